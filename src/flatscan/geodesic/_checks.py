@@ -1,0 +1,73 @@
+"""Input validation shared by the geodesic solvers."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["check_mesh", "check_sources", "check_reachable"]
+
+
+def check_mesh(V, F) -> tuple[np.ndarray, np.ndarray]:
+    """Validate and convert a triangle mesh.
+
+    Returns ``V`` as C-contiguous ``(n, 3) float64`` and ``F`` as
+    C-contiguous ``(m, 3) int64``. Raises ``ValueError`` naming the parameter.
+    """
+    V = np.asarray(V)
+    if V.ndim != 2 or V.shape[1] != 3:
+        raise ValueError(f"V: expected an array of shape (n, 3), got shape {V.shape}")
+    if not (np.issubdtype(V.dtype, np.floating) or np.issubdtype(V.dtype, np.integer)):
+        raise ValueError(f"V: expected a real-valued array, got dtype {V.dtype}")
+    V = np.ascontiguousarray(V, dtype=np.float64)
+    if not np.isfinite(V).all():
+        bad = int((~np.isfinite(V)).any(axis=1).sum())
+        raise ValueError(f"V: {bad} vertices have non-finite coordinates")
+    F = np.asarray(F)
+    if F.ndim != 2 or F.shape[1] != 3:
+        raise ValueError(f"F: expected an array of shape (m, 3), got shape {F.shape}")
+    if F.shape[0] == 0:
+        raise ValueError("F: expected at least one triangle, got 0")
+    if not np.issubdtype(F.dtype, np.integer):
+        raise ValueError(f"F: expected an integer array, got dtype {F.dtype}")
+    n = V.shape[0]
+    lo, hi = int(F.min()), int(F.max())
+    if lo < 0 or hi >= n:
+        raise ValueError(f"F: vertex indices must lie in [0, {n}), got min {lo} and max {hi}")
+    F = np.ascontiguousarray(F, dtype=np.int64)
+    rep = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0])
+    if rep.any():
+        t = int(np.flatnonzero(rep)[0])
+        raise ValueError(f"F: {int(rep.sum())} triangles repeat a vertex index (first: triangle {t})")
+    return V, F
+
+
+def check_sources(sources, n: int) -> np.ndarray:
+    """Validate source vertex indices; returns a ``(L,) int64`` array."""
+    s = np.asarray(sources)
+    if s.ndim == 0:
+        s = s.reshape(1)
+    if s.ndim != 1:
+        raise ValueError(f"sources: expected a 1-D array of vertex indices, got shape {s.shape}")
+    if s.size == 0:
+        raise ValueError("sources: expected at least one source vertex, got 0")
+    if not np.issubdtype(s.dtype, np.integer):
+        raise ValueError(f"sources: expected integer vertex indices, got dtype {s.dtype}")
+    lo, hi = int(s.min()), int(s.max())
+    if lo < 0 or hi >= n:
+        raise ValueError(f"sources: vertex indices must lie in [0, {n}), got min {lo} and max {hi}")
+    return np.ascontiguousarray(s, dtype=np.int64)
+
+
+def check_reachable(D: np.ndarray, allow_unreachable: bool) -> None:
+    """Raise unless every vertex is reachable from every source."""
+    if allow_unreachable:
+        return
+    unreachable = ~np.isfinite(D)
+    if unreachable.any():
+        n_vert = int(unreachable.any(axis=0).sum())
+        n_src = int(unreachable.any(axis=1).sum())
+        raise ValueError(
+            f"{n_vert} of {D.shape[1]} vertices are unreachable from {n_src} of {D.shape[0]} "
+            "sources (the mesh has several components or unreferenced vertices); "
+            "pass allow_unreachable=True to get inf there"
+        )

@@ -1,0 +1,157 @@
+"""YAML loading for flatscan's configs and sidecars.
+
+PyYAML implements YAML 1.1, which has traps for a configuration file:
+
+* ``1e-3`` is not a float (1.1 wants ``1.0e-3``): we resolve YAML 1.2 floats;
+* ``yes``/``no``/``on``/``off`` become booleans: only ``true``/``false`` do here,
+  so ``method: no`` stays the string ``"no"``;
+* duplicate keys pass silently, the last one winning: here they are an error;
+* ``010`` is octal and ``1_000`` an int: we keep YAML 1.2 integers.
+
+Mappings and sequences come back as :class:`MarkedDict` and :class:`MarkedList`,
+plain ``dict``/``list`` subclasses that remember the line of each key/item, so
+a validator can say *where* a problem is.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+__all__ = ["MarkedDict", "MarkedList", "load_yaml", "loads_yaml", "YamlError"]
+
+
+class YamlError(ValueError):
+    """The file is not valid YAML, or has duplicate keys."""
+
+
+class MarkedDict(dict):
+    """A dict that knows the 1-based line of itself and of each key."""
+
+    line: int = 0
+    lines: dict
+
+    def line_of(self, key) -> int:
+        return self.lines.get(key, self.line)
+
+
+class MarkedList(list):
+    """A list that knows the 1-based line of itself and of each item."""
+
+    line: int = 0
+    lines: list
+
+    def line_of(self, index: int) -> int:
+        return self.lines[index] if 0 <= index < len(self.lines) else self.line
+
+
+class _Loader(yaml.SafeLoader):
+    pass
+
+
+# Drop YAML 1.1 implicit resolvers for bool/int/float and install YAML 1.2 core ones.
+_Loader.yaml_implicit_resolvers = {
+    k: [(tag, rx) for tag, rx in v if tag not in (
+        "tag:yaml.org,2002:bool", "tag:yaml.org,2002:float", "tag:yaml.org,2002:int")]
+    for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF"))
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:int", re.compile(r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$"), list("-+0123456789"))
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
+               r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$"),
+    list("-+0123456789."))
+
+
+def _construct_int(loader, node):
+    text = loader.construct_scalar(node)
+    if text.startswith(("0o", "0x")):
+        return int(text, 0)
+    return int(text, 10)
+
+
+def _construct_float(loader, node):
+    text = loader.construct_scalar(node).lower()
+    if text.endswith(("inf", "nan")):
+        sign = -1.0 if text.startswith("-") else 1.0
+        return sign * float("inf") if "inf" in text else float("nan")
+    return float(text)
+
+
+def _construct_mapping(loader, node):
+    loader.flatten_mapping(node)
+    out = MarkedDict()
+    out.line = node.start_mark.line + 1
+    out.lines = {}
+    for key_node, value_node in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        try:
+            hash(key)
+        except TypeError:
+            raise YamlError(f"line {key_node.start_mark.line + 1}: a mapping key must be a plain value") from None
+        if key in out:
+            raise YamlError(
+                f"line {key_node.start_mark.line + 1}: duplicate key {key!r} "
+                f"(first given on line {out.lines[key]})")
+        out[key] = loader.construct_object(value_node, deep=True)
+        out.lines[key] = key_node.start_mark.line + 1
+    return out
+
+
+def _construct_sequence(loader, node):
+    out = MarkedList(loader.construct_object(child, deep=True) for child in node.value)
+    out.line = node.start_mark.line + 1
+    out.lines = [child.start_mark.line + 1 for child in node.value]
+    return out
+
+
+_Loader.add_constructor("tag:yaml.org,2002:int", _construct_int)
+_Loader.add_constructor("tag:yaml.org,2002:float", _construct_float)
+_Loader.add_constructor("tag:yaml.org,2002:map", _construct_mapping)
+_Loader.add_constructor("tag:yaml.org,2002:seq", _construct_sequence)
+
+
+def loads_yaml(text: str, *, source: str = "<string>") -> Any:
+    """Parse YAML text with flatscan's rules (see the module docstring).
+
+    Raises
+    ------
+    YamlError
+        With ``source`` and the line of the problem in the message.
+    """
+    try:
+        return yaml.load(text, Loader=_Loader)  # noqa: S506 -- a SafeLoader subclass
+    except YamlError as exc:
+        raise YamlError(f"{source}: {exc}") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}: " if mark is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise YamlError(f"{source}: {where}invalid YAML: {problem}") from None
+
+
+def load_yaml(path: str | Path) -> Any:
+    """Read and parse a YAML file with flatscan's rules.
+
+    Raises
+    ------
+    YamlError
+        When the file is missing, unreadable, not UTF-8 or not valid YAML;
+        the message names the file.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise YamlError(f"{path}: file not found") from None
+    except UnicodeDecodeError:
+        raise YamlError(f"{path}: not a UTF-8 text file") from None
+    except OSError as exc:
+        raise YamlError(f"{path}: cannot read ({exc.strerror})") from None
+    return loads_yaml(text, source=str(path))

@@ -1,0 +1,189 @@
+"""Reading and writing image files: EXR through OpenEXR, the rest through OpenCV.
+
+OpenCV's wheels have no EXR codec, so EXR goes through the ``OpenEXR`` module
+(``OpenEXR.File(..., separate_channels=True)``). Its channel dict is emptied
+when the file closes, so pixels are copied inside the ``with``. PNG, TIFF and
+JPEG are read with ``cv2.IMREAD_UNCHANGED`` (the default flag would turn 16-bit
+depth into 8-bit colour).
+
+All writers are atomic: they write a temporary file beside the target and
+rename it into place, so an interrupted run never leaves a half-written image.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+import cv2
+import numpy as np
+import OpenEXR
+
+__all__ = [
+    "read_exr_channels", "exr_channel_names", "write_exr", "read_image", "read_color",
+    "write_png", "atomic_path",
+]
+
+
+def _require_file(path: Path) -> None:
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: file not found")
+    if not path.is_file():
+        raise ValueError(f"{path}: not a file")
+
+
+def exr_channel_names(path: str | Path) -> list[str]:
+    """Channel names of an EXR file, read from the header only."""
+    path = Path(path)
+    _require_file(path)
+    try:
+        with OpenEXR.File(str(path), separate_channels=True, header_only=True) as f:
+            return sorted(c.name for c in f.header()["channels"])
+    except RuntimeError:
+        raise ValueError(f"{path}: not a readable OpenEXR file (corrupt or wrong format)") from None
+
+
+def read_exr_channels(path: str | Path, names: list[str] | None = None) -> dict[str, np.ndarray]:
+    """Read channels of a scanline or tiled EXR.
+
+    Parameters
+    ----------
+    path : str or Path
+    names : list of str, optional
+        Channels wanted; all when omitted. A missing one is a ValueError that
+        lists the channels the file has.
+
+    Returns
+    -------
+    dict of str to ndarray, shape (H, W), float64
+        Pixel rows top to bottom, as (row, col).
+    """
+    path = Path(path)
+    _require_file(path)
+    try:
+        with OpenEXR.File(str(path), separate_channels=True) as f:
+            channels = f.channels()
+            have = sorted(channels)
+            wanted = have if names is None else list(names)
+            missing = [n for n in wanted if n not in channels]
+            if missing:
+                raise ValueError(
+                    f"{path}: missing channel {', '.join(missing)} (the file has {', '.join(have) or 'none'})")
+            # copy inside the with: the dict is emptied when the file closes
+            out = {n: np.array(channels[n].pixels, dtype=np.float64, copy=True) for n in wanted}
+    except RuntimeError:
+        raise ValueError(f"{path}: not a readable OpenEXR file (corrupt or wrong format)") from None
+    for n, a in out.items():
+        if a.ndim != 2:
+            raise ValueError(f"{path}: channel {n} has shape {a.shape}, expected a 2D image")
+    return out
+
+
+@contextmanager
+def atomic_path(path: str | Path):
+    """Yield a temporary path beside ``path``; rename it over ``path`` on success."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def write_exr(path: str | Path, channels: dict[str, np.ndarray], *, half: bool = False) -> None:
+    """Write 2D float channels to an EXR file atomically (ZIP compression).
+
+    Parameters
+    ----------
+    channels : dict of str to ndarray, shape (H, W)
+        Stored as float32 (or float16 with ``half=True``).
+    """
+    dtype = np.float16 if half else np.float32
+    data = {k: np.ascontiguousarray(v, dtype=dtype) for k, v in channels.items()}
+    shapes = {v.shape for v in data.values()}
+    if len(shapes) != 1 or len(next(iter(shapes))) != 2:
+        raise ValueError(f"channels: expected 2D arrays of one shape, got {sorted(shapes)}")
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    with atomic_path(path) as tmp:
+        with OpenEXR.File(header, data) as f:
+            f.write(str(tmp))
+
+
+def read_image(path: str | Path) -> np.ndarray:
+    """Read a PNG/TIFF/JPEG exactly as stored (``IMREAD_UNCHANGED``).
+
+    Returns
+    -------
+    ndarray, shape (H, W) or (H, W, C)
+        The file's dtype; colour channels in OpenCV's BGR(A) order.
+    """
+    path = Path(path)
+    _require_file(path)
+    data = np.fromfile(str(path), dtype=np.uint8)
+    img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
+    if img is None:
+        raise ValueError(f"{path}: not a readable image (corrupt or unsupported format)")
+    return img
+
+
+def read_color(path: str | Path) -> np.ndarray:
+    """Read an 8- or 16-bit colour or grey image as RGB float32 in [0, 1].
+
+    Returns
+    -------
+    ndarray, shape (H, W, 3), float32
+    """
+    path = Path(path)
+    img = read_image(path)
+    if img.dtype == np.uint8:
+        scale = 255.0
+    elif img.dtype == np.uint16:
+        scale = 65535.0
+    elif img.dtype in (np.float32, np.float64):
+        scale = 1.0
+    else:
+        raise ValueError(f"{path}: unsupported texture dtype {img.dtype} (expected 8- or 16-bit)")
+    if img.ndim == 2:
+        img = np.repeat(img[..., None], 3, axis=2)
+    elif img.shape[2] == 4:
+        img = cv2.cvtColor(img, cv2.COLOR_BGRA2RGB)
+    elif img.shape[2] == 3:
+        img = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+    elif img.shape[2] == 1:
+        img = np.repeat(img, 3, axis=2)
+    else:
+        raise ValueError(f"{path}: texture has {img.shape[2]} channels (expected 1, 3 or 4)")
+    return np.clip(img.astype(np.float32) / np.float32(scale), 0.0, 1.0)
+
+
+def write_png(path: str | Path, image: np.ndarray) -> None:
+    """Write an RGB/RGBA (or grey) uint8/uint16 image as PNG, atomically.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W), (H, W, 3) or (H, W, 4)
+        RGB(A) order (converted to OpenCV's BGR(A) here).
+    """
+    image = np.asarray(image)
+    if image.dtype not in (np.uint8, np.uint16):
+        raise ValueError(f"image: expected uint8 or uint16, got {image.dtype}")
+    if image.ndim == 3 and image.shape[2] == 3:
+        image = cv2.cvtColor(image, cv2.COLOR_RGB2BGR)
+    elif image.ndim == 3 and image.shape[2] == 4:
+        image = cv2.cvtColor(image, cv2.COLOR_RGBA2BGRA)
+    elif image.ndim != 2:
+        raise ValueError(f"image: expected shape (H, W), (H, W, 3) or (H, W, 4), got {image.shape}")
+    ok, buf = cv2.imencode(".png", image)
+    if not ok:
+        raise ValueError(f"{path}: PNG encoding failed")
+    with atomic_path(path) as tmp:
+        buf.tofile(str(tmp))

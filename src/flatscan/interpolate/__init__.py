@@ -1,0 +1,12 @@
+"""Stage 5: (u, v) -> (s, t) for every vertex and pixel.
+
+* :func:`bilinear_st` -- the paper's bilinear patches between neighbouring
+  landmarks (Section VI, Figs. 6-7);
+* :func:`landmark_st` -- landmark MDS from each vertex's own geodesic
+  distances to the landmarks (de Silva and Tenenbaum 2003; beyond the paper).
+"""
+
+from flatscan.interpolate.bilinear import bilinear_st
+from flatscan.interpolate.landmark import landmark_st
+
+__all__ = ["bilinear_st", "landmark_st"]

@@ -31,6 +31,9 @@ def atomic_output_dir(final: str | Path, *, replace: bool = True):
     tmp = Path(tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{final.name}.", dir=final.parent))
     try:
         yield tmp
+        from flatscan.io.images import _umask
+
+        os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0700
         if final.exists():
             if not replace:
                 raise FileExistsError(f"{final}: already exists")

@@ -1,0 +1,445 @@
+"""The paper end to end: capture -> mesh -> geodesics -> classical scaling -> (s, t) -> images.
+
+Stages (each a plain function; this module wires them and does the I/O):
+
+1. read the capture (:func:`flatscan.io.capture_from_sidecar`);
+2. triangulate the grid (:func:`flatscan.mesh.triangulate_grid`);
+3. landmarks on a regular (u, v) sub-grid and their geodesic distances to every
+   vertex by fast marching (Section II, :class:`flatscan.geodesic.GeodesicSolver`);
+4. classical scaling of the landmark distances (Section IV), oriented so s runs
+   along u and t along v, optionally refined by SMACOF;
+5. (u, v) -> (s, t) for every vertex: the paper's bilinear patches (Section VI)
+   or landmark MDS;
+6. scan conversion into the flat texture, and the chessboard mapped back onto
+   the capture (Sections V-VI);
+7. outputs and metrics.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from flatscan.config.settings import Settings, settings_to_dict
+from flatscan.errors import ScanError
+from flatscan.geodesic import GeodesicSolver, dijkstra_distances
+from flatscan.interpolate import bilinear_st, landmark_st
+from flatscan.io import Capture, Sidecar, capture_from_sidecar, read_sidecar
+from flatscan.mds import ClassicalScaling, Landmarks, SmacofResult, classical_scaling, orient, select_landmarks, smacof
+from flatscan.mesh import GridMesh, triangulate_grid
+
+__all__ = ["Flattening", "flatten_mesh", "process_scan", "register_cli", "STAGES"]
+
+STAGES = ("read", "mesh", "geodesic", "mds", "interpolate", "texture", "outputs")
+
+
+@dataclass(frozen=True, eq=False)
+class Flattening:
+    """A flattened mesh.
+
+    Attributes
+    ----------
+    ST : ndarray, shape (n, 2), float64
+        Flat position (s, t) of every mesh vertex, metres; s roughly along u
+        (columns), t along v (rows), not mirrored.
+    landmarks : Landmarks
+    X : ndarray, shape (k, 2), float64
+        Final (s, t) of the landmarks (oriented, refined if asked).
+    D : ndarray, shape (k, n), float64
+        Geodesic distance from each landmark to every vertex, metres.
+    scaling : ClassicalScaling
+        Classical scaling of the landmark distances (unoriented).
+    refined : SmacofResult or None
+    seconds : dict of str to float
+        Time of the geodesic, mds and interpolate stages.
+    """
+
+    ST: np.ndarray
+    landmarks: Landmarks
+    X: np.ndarray
+    D: np.ndarray
+    scaling: ClassicalScaling
+    refined: SmacofResult | None
+    seconds: dict
+
+    @property
+    def D_landmarks(self) -> np.ndarray:
+        """(k, k) landmark-to-landmark geodesic distances, symmetrised."""
+        return self.scaling.D
+
+
+def flatten_mesh(mesh: GridMesh, settings: Settings = Settings(), *, solver: GeodesicSolver | None = None) -> Flattening:
+    """Flatten a grid mesh (stages 3-5; no I/O).
+
+    Parameters
+    ----------
+    mesh : GridMesh
+    settings : Settings
+        ``landmark_grid``, ``geodesic``, ``refine``, ``interpolation`` are used.
+    solver : GeodesicSolver, optional
+        Reuse a solver already built for ``mesh``.
+
+    Returns
+    -------
+    Flattening
+    """
+    sec = {}
+    t0 = time.perf_counter()
+    lm = select_landmarks(mesh, grid=settings.landmark_grid)
+    if settings.geodesic == "fmm":
+        solver = solver or GeodesicSolver(mesh.V, mesh.F)
+        D = solver.distances(lm.vertex)
+    else:
+        D = dijkstra_distances(mesh.V, mesh.F, lm.vertex)
+    sec["geodesic"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    cs = classical_scaling(D[:, lm.vertex])
+    X = orient(cs.X, lm.uv)
+    refined = None
+    if settings.refine == "smacof":
+        refined = smacof(cs.D, X, max_iter=settings.smacof_max_iter, tol=settings.smacof_tol)
+        X = orient(refined.X, lm.uv)
+    sec["mds"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    if settings.interpolation == "landmark":
+        ST = landmark_st(D, cs, X=X, vertex=lm.vertex)
+    else:
+        ST = bilinear_st(mesh.vertex_pixel.astype(np.float64), lm, X)
+    sec["interpolate"] = time.perf_counter() - t0
+    return Flattening(ST=ST, landmarks=lm, X=X, D=D, scaling=cs, refined=refined, seconds=sec)
+
+
+def _vertex_map(mesh: GridMesh, values: np.ndarray, fill=np.nan) -> np.ndarray:
+    """Scatter per-vertex values (n, ...) onto the (H, W, ...) pixel grid."""
+    out = np.full(mesh.shape + values.shape[1:], fill, dtype=np.float64)
+    r, c = mesh.vertex_pixel.T
+    out[r, c] = values
+    return out
+
+
+def _texture_stage(cap: Capture, mesh: GridMesh, flat: Flattening, settings: Settings):
+    from flatscan.texture import (
+        auto_resolution, chessboard, chessboard_image, flat_bounds, flat_texture, overlay, raster_size,
+        rasterize, texture_from_image,
+    )
+
+    ST = flat.ST
+    ts = settings.texture
+    pixel = ts.pixel_size if ts.pixel_size is not None else auto_resolution(mesh.V, mesh.F, ST, scale=ts.scale)
+    bounds = flat_bounds(ST, pad=2 * pixel, pixel=pixel)
+    size = raster_size(bounds, pixel)
+    if max(size) > ts.max_size:  # keep the image within the cap, same aspect
+        pixel *= max(size) / ts.max_size
+        bounds = flat_bounds(ST, pad=2 * pixel, pixel=pixel)
+        size = raster_size(bounds, pixel)
+    raster = rasterize(ST, mesh.F, mesh.vertex_pixel.astype(np.float64), bounds=bounds, size=size)
+    tmask = cap.mask if cap.texture_mask is None else (cap.mask & cap.texture_mask)
+    flat_rgba = flat_texture(raster, cap.texture, mask=tmask)
+
+    # Reverse mapping (Section V): every valid pixel's (s, t) picks its colour on the flat board.
+    st_pix = _vertex_map(mesh, ST)
+    on = mesh.pixel_vertex >= 0
+    cb = settings.chessboard
+    if cb.image is not None:
+        from flatscan.io.images import read_color
+
+        user = read_color(cb.image)
+        colors = texture_from_image(st_pix, user, bounds=bounds)
+        board = texture_from_image(_centers(bounds, size), user, bounds=bounds)
+    else:
+        colors = chessboard(st_pix, square=cb.square)
+        board = chessboard_image(bounds, size, cb.square)
+    colors = np.where(on[..., None], colors, np.nan)
+    over = overlay(cap.texture, colors, on, alpha=0.6)
+    board_rgba = np.zeros(size + (4,), np.uint8)
+    board_rgba[..., :3] = np.round(np.clip(np.nan_to_num(board), 0, 1) * 255).astype(np.uint8)
+    board_rgba[..., 3] = np.where(raster.coverage, 255, 0)
+    return dict(raster=raster, bounds=bounds, pixel=pixel, flat_rgba=flat_rgba, overlay=over,
+                board_rgba=board_rgba, st_pix=st_pix)
+
+
+def _centers(bounds, size):
+    from flatscan.texture import pixel_centers
+
+    return pixel_centers(bounds, size)
+
+
+def _to_u8(img: np.ndarray) -> np.ndarray:
+    return np.round(np.clip(img, 0, 1) * 255).astype(np.uint8)
+
+
+def _write_outputs(out: Path, cap: Capture, mesh: GridMesh, flat: Flattening, tex: dict, settings: Settings,
+                   metrics: dict, extra: dict) -> list[str]:
+    from flatscan.io.images import write_exr, write_png
+    from flatscan.io.obj import write_textured_obj
+    from flatscan.io.outputs import write_json
+    from flatscan.report.plots import plot_distortion_map, plot_geodesic_vs_flat
+    from flatscan.texture import texcoords
+
+    want = set(settings.outputs)
+    written = []
+    if "flat_texture" in want or "mesh" in want:
+        write_png(out / "flat_texture.png", tex["flat_rgba"])
+        written.append("flat_texture.png")
+    if "chessboard_overlay" in want:
+        write_png(out / "chessboard_overlay.png", _to_u8(tex["overlay"]))
+        written.append("chessboard_overlay.png")
+    if "flat_chessboard" in want or "mesh" in want:
+        write_png(out / "flat_chessboard.png", tex["board_rgba"])
+        written.append("flat_chessboard.png")
+    if "st_map" in want:
+        write_exr(out / "st_map.exr", {"S": tex["st_pix"][..., 0], "T": tex["st_pix"][..., 1]})
+        written.append("st_map.exr")
+    if "mesh" in want:
+        VT = texcoords(flat.ST, tex["bounds"])
+        # F is counter-clockwise in (u, v) with v down, i.e. its normals point away from the
+        # scanner; OBJ viewers expect normals towards the viewer, so the winding is reversed.
+        Fo = mesh.F[:, [0, 2, 1]]
+        write_textured_obj(out / "mesh.obj", mesh.V, Fo, VT, "flat_texture.png")
+        write_textured_obj(out / "mesh_chessboard.obj", mesh.V, Fo, VT, "flat_chessboard.png",
+                           material="chessboard")
+        written += ["mesh.obj", "mesh.mtl", "mesh_chessboard.obj", "mesh_chessboard.mtl"]
+    if "landmarks" in want:
+        lm = flat.landmarks
+        write_json(out / "landmarks.json", {
+            "grid": list(lm.grid_shape),
+            "frames": "pixel = (row, col) in the (cropped) capture; st = (s, t) metres",
+            "landmarks": [
+                {"node": [int(i), int(j)], "vertex": int(v), "pixel": [int(r), int(c)],
+                 "st": [float(s), float(t)]}
+                for (i, j), v, (r, c), (s, t) in zip(lm.node, lm.vertex, lm.pixel, flat.X)],
+            "missing_nodes": [[int(i), int(j)] for i, j in np.argwhere(lm.node_vertex < 0)],
+        })
+        written.append("landmarks.json")
+    if "geodesic_vs_flat" in want:
+        iu = np.triu_indices(flat.landmarks.k, 1)
+        delta = flat.D_landmarks[iu]
+        d = np.linalg.norm(flat.X[iu[0]] - flat.X[iu[1]], axis=1)
+        plot_geodesic_vs_flat(delta, d, out / "geodesic_vs_flat.png")
+        written.append("geodesic_vs_flat.png")
+    if "distortion" in want:
+        plot_distortion_map(extra["area_map"], out / "distortion.png", background=cap.texture,
+                            label="|log(flat area / surface area)| (mean of the triangles at each pixel)")
+        written.append("distortion.png")
+    if "metrics" in want:
+        write_json(out / "metrics.json", metrics)
+        written.append("metrics.json")
+    return written
+
+
+def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: Settings = Settings(), *,
+                 progress: Callable[[str], None] | None = None) -> dict:
+    """Run every stage on one scan and write its outputs into ``out_dir``.
+
+    Parameters
+    ----------
+    sidecar : Sidecar or path
+        The validated sidecar, or the scan folder / ``scan.yaml``.
+    out_dir : path
+        An existing folder (the caller makes it atomic, see
+        :func:`flatscan.io.outputs.atomic_output_dir`).
+    settings : Settings
+    progress : callable, optional
+        Called with each stage's name as it starts.
+
+    Returns
+    -------
+    dict
+        The key metrics (the ``summary`` part of ``metrics.json``).
+
+    Raises
+    ------
+    ScanError
+        Naming the scan, the stage that failed and why.
+    """
+    out_dir = Path(out_dir)
+    name = getattr(sidecar, "name", None) or Path(sidecar).name
+    stage = "read"
+    seconds: dict[str, float] = {}
+    t_all = time.perf_counter()
+
+    def start(s):
+        nonlocal stage
+        stage = s
+        if progress:
+            progress(s)
+        return time.perf_counter()
+
+    try:
+        t = start("read")
+        sc = sidecar if isinstance(sidecar, Sidecar) else read_sidecar(sidecar)
+        name = sc.name
+        cap = capture_from_sidecar(sc)
+        seconds["read"] = time.perf_counter() - t
+
+        t = start("mesh")
+        mesh = triangulate_grid(cap.points, cap.mask, footprint=cap.footprint,
+                                jump_factor=settings.mesh.jump_factor)
+        if mesh.n_vertices < 9:
+            raise ValueError(f"the kept component has only {mesh.n_vertices} vertices")
+        seconds["mesh"] = time.perf_counter() - t
+
+        t = start("geodesic")
+        solver = GeodesicSolver(mesh.V, mesh.F) if settings.geodesic == "fmm" else None
+        seconds["geodesic_setup"] = time.perf_counter() - t
+        stage = "flatten"
+        flat = flatten_mesh(mesh, settings, solver=solver)
+        seconds.update(flat.seconds)
+
+        t = start("metrics")
+        from flatscan.report.metrics import (
+            distortion_summary, sample_pairs_stress, stress1, triangle_distortion, triangle_values_to_pixels,
+        )
+
+        tri = triangle_distortion(mesh.V, mesh.F, flat.ST)
+        summary_d = distortion_summary(mesh.V, mesh.F, flat.ST)
+        if solver is not None:
+            dist_from = lambda src: solver.distances(src, allow_unreachable=True)  # noqa: E731
+        else:
+            dist_from = lambda src: dijkstra_distances(mesh.V, mesh.F, src, allow_unreachable=True)  # noqa: E731
+        n_src = int(min(mesh.n_vertices - 1, 64))
+        pairs = sample_pairs_stress(dist_from, flat.ST, count=settings.pair_samples, n_sources=n_src,
+                                    seed=settings.seed)
+        s_pairs, n_pairs = pairs.stress, int(len(pairs.i))
+        s_land = stress1(flat.D_landmarks, flat.X)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            area_log = np.abs(np.log(tri.area_ratio))
+        area_map = triangle_values_to_pixels(area_log, mesh.F, mesh.vertex_pixel, mesh.shape)
+        seconds["metrics"] = time.perf_counter() - t
+
+        t = start("texture")
+        tex = _texture_stage(cap, mesh, flat, settings)
+        seconds["texture"] = time.perf_counter() - t
+
+        cs = flat.scaling
+        summary = {
+            "scan": name,
+            "n_vertices": mesh.n_vertices,
+            "n_triangles": mesh.n_triangles,
+            "n_landmarks": flat.landmarks.k,
+            "stress1_landmarks": s_land,
+            "stress1_pairs": s_pairs,
+            "spectrum_share": cs.share,
+            "negative_mass": cs.negative_mass,
+            "foldovers": int(tex["raster"].n_foldovers),
+            "flat_texture_size": list(tex["raster"].size),
+        }
+        metrics = {
+            "summary": summary,
+            "capture": {"grid": list(cap.shape), "valid_pixels": int(cap.mask.sum()),
+                        "depth_range_m": [float(np.nanmin(cap.depth)), float(np.nanmax(cap.depth))],
+                        "footprint_median_m": float(np.nanmedian(cap.footprint)),
+                        "range_kind": cap.meta.get("range_kind"),
+                        "cleanup": cap.meta.get("cleanup"), "texture_coverage": cap.meta.get("texture_coverage")},
+            "mesh": {"vertices": mesh.n_vertices, "triangles": mesh.n_triangles,
+                     "cut_triangles": mesh.cut_triangles, "components": len(mesh.component_sizes),
+                     "dropped_component_sizes": list(mesh.component_sizes[1:50])},
+            "landmarks": {"grid": list(flat.landmarks.grid_shape), "count": flat.landmarks.k,
+                          "missing_nodes": int((flat.landmarks.node_vertex < 0).sum())},
+            "mds": {"eigenvalues": cs.eigenvalues, "spectrum_share": cs.share,
+                    "negative_mass": cs.negative_mass,
+                    "refine": settings.refine,
+                    "smacof": None if flat.refined is None else {
+                        "stress1_before": flat.refined.stress_before, "stress1_after": flat.refined.stress_after,
+                        "iterations": flat.refined.iterations, "converged": flat.refined.converged}},
+            "stress1": {"landmark_pairs": s_land, "vertex_pairs": s_pairs, "vertex_pairs_count": n_pairs,
+                        "seed": settings.seed},
+            "distortion": summary_d,
+            "texture": {"pixel_size_m": tex["pixel"], "size": list(tex["raster"].size),
+                        "bounds_st_m": list(tex["bounds"]), "foldover_triangles": int(tex["raster"].n_foldovers)},
+            "settings": settings_to_dict(settings),
+            "seconds": seconds,
+        }
+
+        t = start("outputs")
+        seconds["outputs"] = 0.0
+        seconds["total"] = time.perf_counter() - t_all
+        _write_outputs(out_dir, cap, mesh, flat, tex, settings, metrics, {"area_map": area_map})
+        seconds["outputs"] = time.perf_counter() - t
+        seconds["total"] = time.perf_counter() - t_all
+        if "metrics" in settings.outputs:
+            from flatscan.io.outputs import write_json
+
+            write_json(out_dir / "metrics.json", metrics)  # again, with the output time in it
+        summary["seconds"] = seconds["total"]
+        return summary
+    except ScanError:
+        raise
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:  # noqa: BLE001 -- any failure of one scan is reported, not raised raw
+        raise ScanError(name, stage, exc) from exc
+
+
+# --- CLI -----------------------------------------------------------------------------------------
+
+def _flatten_cmd(args) -> int:
+    from flatscan.config.settings import load_settings
+    from flatscan.io.outputs import atomic_output_dir
+
+    settings = load_settings(args.config) if args.config else Settings()
+    overrides = {}
+    if args.interpolation:
+        overrides["interpolation"] = args.interpolation
+    if args.refine:
+        overrides["refine"] = args.refine
+    if args.landmarks:
+        overrides["landmark_grid"] = (args.landmarks, args.landmarks)
+    if overrides:
+        import dataclasses
+
+        settings = dataclasses.replace(settings, **overrides)
+    bar = None
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(STAGES) + 1, desc=str(args.scan), unit="stage", leave=False)
+    def progress(stage):
+        if bar is not None:
+            bar.set_postfix_str(stage)
+            bar.update(1)
+    try:
+        with atomic_output_dir(args.out) as tmp:
+            summary = process_scan(args.scan, tmp, settings, progress=progress)
+    except ScanError as exc:
+        if bar is not None:
+            bar.close()
+        print(f"flatscan flatten: error: {exc}", file=sys.stderr)
+        return 1
+    if bar is not None:
+        bar.close()
+    print(f"flattened {summary['scan']} -> {args.out}")
+    for key in ("n_vertices", "n_landmarks", "stress1_landmarks", "stress1_pairs", "spectrum_share",
+                "negative_mass", "foldovers", "flat_texture_size", "seconds"):
+        v = summary[key]
+        print(f"  {key:18s} {v:.4g}" if isinstance(v, float) else f"  {key:18s} {v}")
+    return 0
+
+
+def register_cli(sub) -> None:
+    """Add ``flatscan flatten`` to the CLI."""
+    d = Settings()
+    p = sub.add_parser(
+        "flatten", help="flatten one scan folder into a flat texture, chessboard overlay and textured mesh",
+        description=(
+            "Flatten one scan (a folder with scan.yaml) by fast marching geodesics and classical scaling, "
+            "and write flat_texture.png, chessboard_overlay.png, flat_chessboard.png, st_map.exr, mesh.obj "
+            "(+ .mtl), landmarks.json, metrics.json, geodesic_vs_flat.png and distortion.png into OUT. "
+            f"Defaults: {d.landmark_grid[0]}x{d.landmark_grid[1]} landmarks, geodesic {d.geodesic}, "
+            f"interpolation {d.interpolation}, refine {d.refine}, chessboard square "
+            f"{d.chessboard.square * 1000:g} mm, texture pixel auto (one output pixel ~ one input pixel), "
+            f"depth-jump cut at {d.mesh.jump_factor:g} pixel footprints."))
+    p.add_argument("scan", type=Path, help="scan folder holding scan.yaml")
+    p.add_argument("--out", type=Path, required=True, help="output folder (replaced atomically)")
+    p.add_argument("--config", type=Path, help="settings YAML (the keys of configs/reference.yaml's defaults)")
+    p.add_argument("--interpolation", choices=["landmark", "bilinear"], help="override (u,v)->(s,t) method")
+    p.add_argument("--refine", choices=["none", "smacof"], help="override stress refinement")
+    p.add_argument("--landmarks", type=int, help="landmark sub-grid size N (N x N)")
+    p.set_defaults(func=_flatten_cmd)

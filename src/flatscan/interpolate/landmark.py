@@ -100,9 +100,9 @@ def landmark_st(D_all, cs: ClassicalScaling, *, X=None, vertex=None) -> np.ndarr
             raise ValueError(f"vertex: expected an integer array of shape ({k},), got {vertex.dtype} {vertex.shape}")
         if vertex.size and (vertex.min() < 0 or vertex.max() >= D_all.shape[1]):
             raise ValueError(f"vertex: expected ids in [0, {D_all.shape[1]}), got range [{vertex.min()}, {vertex.max()}]")
-        D_all = D_all.copy()
-        D_all[:, vertex] = cs.D
     ST = _classical_positions(D_all, cs)
+    if vertex is not None:
+        ST[vertex] = _classical_positions(cs.D, cs)
     if X is None:
         return ST
     X = np.asarray(X, dtype=np.float64)

@@ -124,24 +124,30 @@ def _check_mesh(V, F, ST) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise ValueError("F: expected at least one triangle")
     if F.min() < 0 or F.max() >= len(V):
         raise ValueError(f"F: vertex indices must lie in [0, {len(V)}), got [{F.min()}, {F.max()}]")
-    used = np.unique(F)
-    if not (np.isfinite(V[used]).all() and np.isfinite(ST[used]).all()):
-        raise ValueError("V, ST: vertices used by F must have finite coordinates")
     return V, F, ST
 
 
-def _corner_angles(P: np.ndarray) -> np.ndarray:
-    """Angles (radians) at the 3 corners of triangles ``P (m, 3, d)``, d = 2 or 3."""
-    out = np.empty(P.shape[:2])
-    for k in range(3):
-        a = P[:, (k + 1) % 3] - P[:, k]
-        b = P[:, (k + 2) % 3] - P[:, k]
-        dot = np.einsum("ij,ij->i", a, b)
-        if P.shape[2] == 2:
-            cross = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
-        else:
-            cross = np.linalg.norm(np.cross(a, b), axis=1)
-        out[:, k] = np.arctan2(cross, dot)
+def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (m, 3) arrays (faster than np.cross here)."""
+    return np.stack(
+        [a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2], a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]],
+        axis=1,
+    )
+
+
+def _corner_angles(e01: np.ndarray, e02: np.ndarray, double_area: np.ndarray) -> np.ndarray:
+    """Angles (radians) at the 3 corners of triangles with edges ``e01, e02 (m, d)``.
+
+    ``double_area`` (m,) is twice the unsigned area, which equals
+    ``|a x b|`` for the two edges at every corner, so each angle is
+    ``atan2(2 A, a . b)`` (accurate for small and obtuse angles alike).
+    """
+    e12 = e02 - e01
+    dot = lambda a, b: np.einsum("ij,ij->i", a, b)
+    out = np.empty((len(e01), 3))
+    out[:, 0] = np.arctan2(double_area, dot(e01, e02))
+    out[:, 1] = np.arctan2(double_area, -dot(e01, e12))
+    out[:, 2] = np.arctan2(double_area, dot(e02, e12))
     return out
 
 
@@ -188,9 +194,11 @@ def triangle_distortion(
         raise ValueError(f"orientation: expected 'uv' or 'majority', got {orientation!r}")
     P = V[F]  # (m, 3, 3)
     Q = ST[F]  # (m, 3, 2)
+    if not (np.isfinite(P).all() and np.isfinite(Q).all()):
+        raise ValueError("V, ST: vertices used by F must have finite coordinates")
     e1 = P[:, 1] - P[:, 0]
     e2 = P[:, 2] - P[:, 0]
-    n = np.cross(e1, e2)
+    n = _cross3(e1, e2)
     A3 = 0.5 * np.linalg.norm(n, axis=1)
     f1 = Q[:, 1] - Q[:, 0]
     f2 = Q[:, 2] - Q[:, 0]
@@ -207,7 +215,7 @@ def triangle_distortion(
     l1 = np.linalg.norm(e1, axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         ex = e1 / l1[:, None]
-        ey = np.cross(n / (2 * A3)[:, None], ex)
+        ey = _cross3(n / (2 * A3)[:, None], ex)
         q2x = np.einsum("ij,ij->i", e2, ex)
         q2y = np.einsum("ij,ij->i", e2, ey)  # = 2 A3 / l1 > 0
         # J [q1 q2] = [f1 f2] with q1 = (l1, 0), q2 = (q2x, q2y).
@@ -226,7 +234,7 @@ def triangle_distortion(
         conformal = s1 / s2
         area_flat = c * c * np.abs(signed)
         ratio = area_flat / A3
-    angle_diff = np.degrees(_corner_angles(c * Q) - _corner_angles(P))
+    angle_diff = np.degrees(_corner_angles(f1, f2, 2 * np.abs(signed)) - _corner_angles(e1, e2, 2 * A3))
 
     if orientation == "uv" or signed[valid].sum() >= 0:
         flipped = signed < 0

@@ -230,6 +230,17 @@ def test_stress1_pairs_and_sampled_stress():
     assert res.stress == pytest.approx(0.0, abs=1e-12)
     assert len(calls) == 1 and len(calls[0]) <= 8
     assert np.allclose(res.delta, res.d)
+    assert res.dropped == 0
+    # Unreachable pairs (inf) are left out and counted.
+    def far(src):
+        D = exact(src)
+        D[:, :20] = np.inf
+        return D
+
+    part = sample_pairs_stress(far, ST, count=500, n_sources=8, seed=1)
+    assert part.dropped == int(np.sum(res.j < 20)) > 0
+    assert (part.j >= 20).all()
+    assert part.dropped + len(part.i) == len(res.i) and part.stress == pytest.approx(0.0, abs=1e-12)
     doubled = sample_pairs_stress(lambda s: 1.25 * exact(s), ST, count=500, n_sources=8, seed=1)
     assert doubled.stress == pytest.approx(0.2)
 
@@ -276,6 +287,7 @@ def test_metrics_validation():
         (lambda: stress1_pairs(np.ones(2), ST, [0, 1], [1, 88]), r"^j: indices must lie in \[0, 88\), got \[1, 88\]$"),
         (lambda: stress1_pairs(np.array([1.0, np.nan]), ST, [0, 1], [1, 2]), r"^delta: contains non-finite distances$"),
         (lambda: sample_pairs_stress(lambda s: np.zeros((1, 1)), ST, count=5), r"^distances_from: expected a \(\d+, 88\) array, got shape \(1, 1\)$"),
+        (lambda: sample_pairs_stress(lambda s: np.full((len(s), 88), np.nan), ST, count=5), r"^distances_from: no sampled pair has a finite distance$"),
         (lambda: sample_pairs_stress(lambda s: None, ST[:, :1]), r"^ST: expected shape \(n, 2\), got \(88, 1\)$"),
         (lambda: triangle_values_to_pixels(np.zeros(3), F, np.zeros((88, 2), int), (8, 11)), r"^values: expected shape \(140,\), got \(3,\)$"),
         (lambda: triangle_values_to_pixels(np.zeros(140), F * 1.0, np.zeros((88, 2), int), (8, 11)), r"^F: expected an integer array of shape \(m, 3\), got float64 \(140, 3\)$"),

@@ -493,6 +493,9 @@ class PairStress:
     d : ndarray, shape (p,), float64
         Their flat distances ``|ST[i] - ST[j]|`` (not rescaled), metres; with
         ``delta``, the data of the paper's Fig. 5.
+    dropped : int
+        Sampled pairs left out because their geodesic distance was not
+        finite (vertices unreachable from each other).
     """
 
     stress: float
@@ -500,6 +503,7 @@ class PairStress:
     j: np.ndarray
     delta: np.ndarray
     d: np.ndarray
+    dropped: int = 0
 
 
 def sample_pairs_stress(
@@ -514,7 +518,9 @@ def sample_pairs_stress(
     """Stress-1 of the flattening over a fixed random sample of all vertex pairs.
 
     Pairs come from :func:`pair_sample` with ``n_sources`` source vertices,
-    so ``distances_from`` is called once with those sources.
+    so ``distances_from`` is called once with those sources. Pairs whose
+    distance comes back infinite or NaN (unreachable) are left out and
+    counted in ``PairStress.dropped``.
 
     Parameters
     ----------
@@ -542,8 +548,13 @@ def sample_pairs_stress(
     if D.shape != (len(src), len(ST)):
         raise ValueError(f"distances_from: expected a ({len(src)}, {len(ST)}) array, got shape {D.shape}")
     delta = D[row, j]
+    keep = np.isfinite(delta)
+    if not keep.any():
+        raise ValueError("distances_from: no sampled pair has a finite distance")
+    i, j, delta = i[keep], j[keep], delta[keep]
     s = stress1_pairs(delta, ST, i, j, best_scale=best_scale)
-    return PairStress(stress=s, i=i, j=j, delta=delta, d=np.linalg.norm(ST[i] - ST[j], axis=1))
+    d = np.linalg.norm(ST[i] - ST[j], axis=1)
+    return PairStress(stress=s, i=i, j=j, delta=delta, d=d, dropped=int((~keep).sum()))
 
 
 def triangle_values_to_pixels(

@@ -13,12 +13,15 @@ from flatscan.io.range import read_range
 from flatscan.io.sidecar import Orthographic, Pinhole, Sidecar, read_sidecar
 from flatscan.mesh.triangulate import grid_footprint
 
-__all__ = ["read_capture", "capture_from_sidecar", "backproject", "CAPTURE_HOOKS"]
+__all__ = ["read_capture", "capture_from_sidecar", "backproject", "CAPTURE_HOOKS", "TEXTURE_HOOK_KEYS"]
 
 GREY = np.float32(0.5)
 
 # Extra steps run on the capture after reading, in order: ``hook(capture, sidecar) -> Capture``.
 CAPTURE_HOOKS: list[Callable] = []
+
+# Sidecar keys whose hook reads ``texture:`` itself (any size): the same-grid check is skipped.
+TEXTURE_HOOK_KEYS: set[str] = set()
 
 
 def backproject(depth: np.ndarray, camera: Pinhole | Orthographic, *, origin=(0, 0),
@@ -127,7 +130,10 @@ def capture_from_sidecar(sc: Sidecar) -> Capture:
         fp = grid_footprint(pts, mask)
     fp = np.where(mask, fp, np.nan)
 
-    if sc.texture is not None:
+    # A hook or the range reader itself may read the texture (a separate colour
+    # camera's image, an OBJ's vt-indexed image): then it need not match the grid.
+    texture_elsewhere = bool(TEXTURE_HOOK_KEYS & set(sc.extra)) or bool(data.meta.get("texture_read"))
+    if sc.texture is not None and not texture_elsewhere:
         tex = read_color(sc.texture)
         if tex.shape[:2] != (H, W):
             raise ValueError(

@@ -143,6 +143,7 @@ def _rotation(raw, path, problems, line):
 def parse_texture_camera(raw, path: str, problems: Problems, line: int = 0) -> TextureCamera | None:
     """Validate ``texture_camera:`` (see the module docstring)."""
     keys = ["fx", "fy", "cx", "cy", "R", "T", "units", "occlusion_tolerance"]
+    n0 = len(problems.items)
     if not check_keys(raw, keys, path, problems, required=keys[:7], line=line):
         return None
     vals = {}
@@ -157,13 +158,14 @@ def parse_texture_camera(raw, path: str, problems: Problems, line: int = 0) -> T
     if raw.get("occlusion_tolerance") is not None:
         tol = as_number(raw["occlusion_tolerance"], join(path, "occlusion_tolerance"), problems,
                         line_of(raw, "occlusion_tolerance"), positive=True)
-    if len(vals) < 4 or None in vals.values() or R is None or T is None or units is None or tol is None:
+    if len(problems.items) > n0:
         return None
     return TextureCamera(**vals, R=R, T=np.array(T) * UNITS[units], units=units, occlusion_tolerance=tol)
 
 
 def parse_depth_window(raw, path: str, problems: Problems, line: int = 0) -> DepthWindow | None:
     """Validate ``depth_window:`` (see the module docstring)."""
+    n0 = len(problems.items)
     if not check_keys(raw, ["width", "near_percentile"], path, problems, required=["width"], line=line):
         return None
     if "width" not in raw:
@@ -173,7 +175,7 @@ def parse_depth_window(raw, path: str, problems: Problems, line: int = 0) -> Dep
     if raw.get("near_percentile") is not None:
         pct = as_number(raw["near_percentile"], join(path, "near_percentile"), problems,
                         line_of(raw, "near_percentile"), minimum=0.0, maximum=50.0)
-    if width is None or pct is None:
+    if len(problems.items) > n0:
         return None
     return DepthWindow(width=width, near_percentile=pct)
 
@@ -193,9 +195,9 @@ def _section(raw, key, path, problems, allowed):
 
 def parse_cleanup(raw, path: str, problems: Problems, line: int = 0) -> Cleanup | None:
     """Validate ``cleanup:`` (see the module docstring)."""
+    n0 = len(problems.items)
     if not check_keys(raw, ["median_outlier", "min_island", "fill_holes", "smooth"], path, problems, line=line):
         return None
-    n0 = len(problems.items)
     out = {}
     sec = _section(raw, "median_outlier", path, problems, ["size", "threshold"])
     if sec is not None:

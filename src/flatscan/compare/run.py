@@ -1,0 +1,266 @@
+"""flatscan's flattenings against the baselines on one mesh, in numbers (no I/O).
+
+The paper's Fig. 13 compares its geodesic MDS flattening with Floater's
+shape-preserving map on a face; :func:`compare_methods` does the same for
+any grid mesh and any of :data:`METHODS`:
+
+* flatscan's own (Sections IV and VI): classical scaling of the landmark
+  geodesic distances, with the paper's bilinear patches or landmark MDS
+  for the other vertices, each with and without SMACOF refinement
+  (:func:`flatscan.pipeline.flatten_mesh`); the landmark distances are
+  computed once and shared by the four variants;
+* the libigl baselines of :mod:`flatscan.compare.baselines`.
+
+Every method is measured the same way, on the same mesh: the distortion
+summary of :func:`flatscan.report.metrics.distortion_summary` (after the best
+global scale), Kruskal's Stress-1 against the geodesic distances over the
+landmark pairs and over one fixed random sample of vertex pairs (the same
+pairs for every method; after the least-squares scale of the flat distances,
+so a method is judged on its shape, not its size), the foldovers, and the
+seconds it took.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from flatscan.config.settings import Settings
+from flatscan.mesh import GridMesh
+
+__all__ = ["COLUMNS", "FLATSCAN_METHODS", "METHODS", "Comparison", "MethodResult", "compare_methods",
+           "comparison_rows", "format_table"]
+
+#: flatscan's variants: method name -> (interpolation, refine).
+FLATSCAN_METHODS = {
+    "classical+landmark": ("landmark", "none"),
+    "classical+landmark+smacof": ("landmark", "smacof"),
+    "classical+bilinear": ("bilinear", "none"),
+    "classical+bilinear+smacof": ("bilinear", "smacof"),
+}
+
+#: Every method name, in table order.
+METHODS = tuple(FLATSCAN_METHODS) + ("tutte-circle", "tutte-convex", "lscm", "arap")
+
+#: Columns of ``compare.csv``, in order (after ``method``).
+COLUMNS = (
+    "stretch_l2", "stretch_linf", "area_distortion_mean", "area_distortion_p95",
+    "angle_distortion_mean_deg", "angle_distortion_p95_deg", "conformal_mean", "conformal_p95",
+    "stress1_landmarks", "stress1_pairs", "foldovers", "collapsed", "scale", "n_triangles", "n_degenerate",
+    "seconds",
+)
+
+
+@dataclass(frozen=True, eq=False)
+class MethodResult:
+    """One method's flattening and its measures.
+
+    Attributes
+    ----------
+    name : str
+        One of :data:`METHODS`.
+    ST : ndarray, shape (n, 2), float64
+        ``(s, t)`` metres of every vertex, s along u, t along v, not mirrored.
+    metrics : dict
+        The :data:`COLUMNS` (plain Python numbers).
+    """
+
+    name: str
+    ST: np.ndarray
+    metrics: dict
+
+
+@dataclass(frozen=True, eq=False)
+class Comparison:
+    """Every method on one mesh.
+
+    Attributes
+    ----------
+    results : tuple of MethodResult
+        In the order asked for.
+    landmark_vertex : ndarray, shape (k,), int64
+        The landmarks the landmark Stress-1 is measured on (flatscan's
+        sub-grid, the same for every method).
+    pair_i, pair_j : ndarray, shape (p,), int64
+        The vertex pairs of the sampled Stress-1.
+    pair_delta : ndarray, shape (p,), float64
+        Their geodesic distances, metres.
+    geodesic_seconds : float
+        Building the solver and the landmark distances (counted in every
+        flatscan method's ``seconds``, as if it ran alone).
+    """
+
+    results: tuple
+    landmark_vertex: np.ndarray
+    pair_i: np.ndarray
+    pair_j: np.ndarray
+    pair_delta: np.ndarray
+    geodesic_seconds: float
+
+    def __getitem__(self, name: str) -> MethodResult:
+        for r in self.results:
+            if r.name == name:
+                return r
+        raise KeyError(name)
+
+
+class _SharedDistances:
+    """A geodesic solver that answers each set of sources once (shared by flatscan's variants)."""
+
+    def __init__(self, solve):
+        self._solve = solve
+        self._cache: dict[bytes, np.ndarray] = {}
+
+    def distances(self, sources, **kw) -> np.ndarray:
+        key = np.asarray(sources, dtype=np.int64).tobytes()
+        if key not in self._cache:
+            self._cache[key] = self._solve(np.asarray(sources, dtype=np.int64))
+        return self._cache[key]
+
+
+def _check_methods(methods) -> tuple[str, ...]:
+    if isinstance(methods, str):
+        methods = (methods,)
+    methods = tuple(methods)
+    if not methods:
+        raise ValueError("methods: expected at least one method")
+    bad = [m for m in methods if m not in METHODS]
+    if bad:
+        raise ValueError(f"methods: unknown {', '.join(map(repr, bad))}; choose from {', '.join(METHODS)}")
+    if len(set(methods)) != len(methods):
+        raise ValueError("methods: a method is listed twice")
+    return methods
+
+
+def _collapsed(ST: np.ndarray, F: np.ndarray) -> int:
+    """Triangles whose flat area is below 1e-9 of the median (zero to rounding)."""
+    from flatscan.texture import signed_areas
+
+    a = np.abs(signed_areas(ST, F))
+    return int(np.sum(a <= 1e-9 * float(np.median(a))))
+
+
+def _measure(mesh: GridMesh, ST, landmark_vertex, D_landmarks, pairs, seconds) -> dict:
+    from flatscan.report.metrics import distortion_summary, stress1, stress1_pairs
+
+    i, j, delta = pairs
+    row = distortion_summary(mesh.V, mesh.F, ST)
+    row["stress1_landmarks"] = stress1(D_landmarks, ST[landmark_vertex], best_scale=True)
+    row["stress1_pairs"] = stress1_pairs(delta, ST, i, j, best_scale=True)
+    row["collapsed"] = _collapsed(ST, mesh.F)
+    row["seconds"] = float(seconds)
+    return {k: row[k] for k in COLUMNS}
+
+
+def compare_methods(mesh: GridMesh, settings: Settings = Settings(), *, methods=METHODS) -> Comparison:
+    """Flatten one mesh by several methods and measure each the same way.
+
+    Parameters
+    ----------
+    mesh : GridMesh
+        A connected grid mesh with a boundary.
+    settings : Settings
+        flatscan's options (``landmark_grid``, ``geodesic``, ``smacof_*``);
+        ``interpolation`` and ``refine`` are set by each method. The pair
+        sample uses ``pair_samples`` pairs from at most 64 sources, seeded by
+        ``seed``.
+    methods : sequence of str, keyword-only
+        Names from :data:`METHODS` (default: all).
+
+    Returns
+    -------
+    Comparison
+
+    Raises
+    ------
+    ValueError
+        On an unknown method; ImportError when a baseline is asked for and
+        libigl is missing.
+    """
+    from flatscan.compare.baselines import BASELINES, require_igl
+    from flatscan.geodesic import GeodesicSolver, dijkstra_distances
+    from flatscan.mds import select_landmarks
+    from flatscan.pipeline import flatten_mesh
+    from flatscan.report.metrics import pair_sample
+
+    methods = _check_methods(methods)
+    if not isinstance(mesh, GridMesh):
+        raise ValueError(f"mesh: expected a GridMesh, got {type(mesh).__name__}")
+    if any(m in BASELINES for m in methods):
+        require_igl()
+
+    t0 = time.perf_counter()
+    if settings.geodesic == "fmm":
+        fmm = GeodesicSolver(mesh.V, mesh.F)
+        solve = lambda src: fmm.distances(src, allow_unreachable=True)  # noqa: E731
+    else:
+        solve = lambda src: dijkstra_distances(mesh.V, mesh.F, src, allow_unreachable=True)  # noqa: E731
+    shared = _SharedDistances(solve)
+    lm = select_landmarks(mesh, grid=settings.landmark_grid)
+    D_lm = shared.distances(lm.vertex)
+    geo_seconds = time.perf_counter() - t0
+    D_landmarks = 0.5 * (D_lm[:, lm.vertex] + D_lm[:, lm.vertex].T)
+
+    i, j = pair_sample(mesh.n_vertices, count=settings.pair_samples, seed=settings.seed,
+                       n_sources=int(min(mesh.n_vertices - 1, 64)))
+    src, row = np.unique(i, return_inverse=True)
+    delta = solve(src)[row, j]
+    ok = np.isfinite(delta)
+    pairs = (i[ok], j[ok], delta[ok])
+
+    uv = mesh.vertex_pixel[:, ::-1].astype(np.float64)
+    results = []
+    for name in methods:
+        if name in FLATSCAN_METHODS:
+            interp, refine = FLATSCAN_METHODS[name]
+            s = dataclasses.replace(settings, interpolation=interp, refine=refine, geodesic="fmm")
+            flat = flatten_mesh(mesh, s, solver=shared)
+            ST = flat.ST
+            seconds = geo_seconds + flat.seconds["mds"] + flat.seconds["interpolate"]
+        else:
+            t = time.perf_counter()
+            ST = BASELINES[name](mesh.V, mesh.F, uv=uv)
+            seconds = time.perf_counter() - t
+        results.append(MethodResult(name, ST, _measure(mesh, ST, lm.vertex, D_landmarks, pairs, seconds)))
+    return Comparison(results=tuple(results), landmark_vertex=lm.vertex, pair_i=pairs[0], pair_j=pairs[1],
+                      pair_delta=pairs[2], geodesic_seconds=geo_seconds)
+
+
+def comparison_rows(comparison: Comparison) -> list[dict]:
+    """One dict per method: ``method`` then the :data:`COLUMNS` (for ``compare.csv``)."""
+    return [{"method": r.name, **r.metrics} for r in comparison.results]
+
+
+_SHORT = {
+    "stretch_l2": "L2", "stretch_linf": "Linf", "area_distortion_mean": "area", "area_distortion_p95": "area95",
+    "angle_distortion_mean_deg": "angle", "angle_distortion_p95_deg": "angle95", "conformal_mean": "conf",
+    "conformal_p95": "conf95", "stress1_landmarks": "S1_lm", "stress1_pairs": "S1_pairs",
+    "foldovers": "folds", "collapsed": "collapsed", "seconds": "sec",
+}
+
+
+def format_table(rows: list[dict]) -> str:
+    """A fixed-width text table of :func:`comparison_rows` (the columns worth reading)."""
+    cols = list(_SHORT)
+    head = ["method"] + [_SHORT[c] for c in cols]
+    body = []
+    for r in rows:
+        cells = [r["method"]]
+        for c in cols:
+            v = r[c]
+            if isinstance(v, int):
+                cells.append(str(v))
+            elif not np.isfinite(v):
+                cells.append("inf" if v > 0 else "nan")
+            elif abs(v) >= 1e4:
+                cells.append(f"{v:.3g}")
+            else:
+                cells.append(f"{v:.4f}" if c != "seconds" else f"{v:.2f}")
+        body.append(cells)
+    w = [max(len(x[k]) for x in [head] + body) for k in range(len(head))]
+    lines = ["  ".join(x.ljust(w[0]) if k == 0 else x.rjust(w[k]) for k, x in enumerate(cells))
+             for cells in [head] + body]
+    return "\n".join(lines)

@@ -1,0 +1,78 @@
+"""``flatscan compare`` on one scan folder: read, mesh, compare, write the table and figure."""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+from flatscan.config.settings import Settings, settings_to_dict
+from flatscan.compare.run import COLUMNS, METHODS, Comparison, compare_methods, comparison_rows
+
+__all__ = ["compare_scan", "rows_to_csv"]
+
+
+def rows_to_csv(rows: list[dict]) -> str:
+    """CSV text of :func:`flatscan.compare.run.comparison_rows` (header ``method`` + :data:`COLUMNS`)."""
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=["method", *COLUMNS], lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    return buf.getvalue()
+
+
+def compare_scan(scan, out_dir, settings: Settings = Settings(), *, methods=METHODS, figure: bool = True) -> Comparison:
+    """Compare flattening methods on one scan and write the results into ``out_dir``.
+
+    Writes ``compare.csv`` (one row per method, :data:`flatscan.compare.run.COLUMNS`),
+    ``compare.json`` (the same rows, the mesh size and the settings) and,
+    unless ``figure=False``, ``compare.png``
+    (:func:`flatscan.compare.figure.plot_comparison`).
+
+    Parameters
+    ----------
+    scan : str or Path
+        Scan folder holding ``scan.yaml``.
+    out_dir : str or Path
+        An existing folder (the CLI makes it atomic with
+        :func:`flatscan.io.outputs.atomic_output_dir`).
+    settings : Settings
+        flatscan's options (see :func:`flatscan.compare.run.compare_methods`).
+    methods : sequence of str, keyword-only
+    figure : bool, keyword-only
+
+    Returns
+    -------
+    Comparison
+    """
+    from flatscan.io import capture_from_sidecar, read_sidecar
+    from flatscan.io.outputs import write_json, write_text
+    from flatscan.mesh import triangulate_grid
+
+    out_dir = Path(out_dir)
+    sc = read_sidecar(scan)
+    cap = capture_from_sidecar(sc)
+    mesh = triangulate_grid(cap.points, cap.mask, footprint=cap.footprint, jump_factor=settings.mesh.jump_factor)
+    if mesh.n_vertices < 9:
+        raise ValueError(f"{scan}: the kept component has only {mesh.n_vertices} vertices")
+    cmp = compare_methods(mesh, settings, methods=methods)
+    rows = comparison_rows(cmp)
+    write_text(out_dir / "compare.csv", rows_to_csv(rows))
+    write_json(out_dir / "compare.json", {
+        "scan": sc.name,
+        "mesh": {"vertices": mesh.n_vertices, "triangles": mesh.n_triangles},
+        "landmarks": int(len(cmp.landmark_vertex)),
+        "vertex_pairs": int(len(cmp.pair_i)),
+        "geodesic_seconds": cmp.geodesic_seconds,
+        "notes": ("metrics after the best global scale; Stress-1 after the least-squares scale of the flat "
+                  "distances; flatscan's seconds include the shared geodesic distances"),
+        "methods": rows,
+        "settings": settings_to_dict(settings),
+    })
+    if figure:
+        from flatscan.compare.figure import plot_comparison
+
+        plot_comparison(cmp.results, F=mesh.F, vertex_pixel=mesh.vertex_pixel, texture=cap.texture,
+                        path=out_dir / "compare.png", square=settings.chessboard.square)
+    return cmp

@@ -1,0 +1,112 @@
+# flatscan batch config: every key, with its default and what it means.
+# Run with `flatscan run configs/reference.yaml`; check with `flatscan validate configs/reference.yaml`.
+#
+# Rules of the file:
+# * Relative paths are relative to THIS file (scan paths, `out:`, `chessboard.image`); a sidecar's
+#   own paths (`range:`, `texture:`) are relative to its scan folder.
+# * YAML 1.2 scalars: `1e-3` is a number, only `true`/`false` are booleans (`no`, `yes`, `on`, `off`
+#   stay strings), `010` is ten, duplicate keys are an error.
+# * Unknown keys are errors that name the closest valid key; every problem is reported at once,
+#   with file and line (`batch.yaml:12: scans[2].camera.fx: expected a positive number, got 'abc'`).
+#   `flatscan run` exits with code 2 on any problem, before anything runs.
+#
+# Exit codes of `flatscan run`: 0 every scan ok (or up to date), 1 some scan failed, 2 config error,
+# 130 interrupted (finished scans are kept; rerun to complete the rest).
+#
+# Output root layout:
+#   OUT/<scan>/          one folder per scan, renamed into place only when complete:
+#                        the pipeline's outputs plus
+#     config.yaml        the resolved sidecar (a valid scan.yaml) and settings of this scan
+#     run.json           resume key, input files (path, sha256, bytes), outputs, metrics, times
+#   OUT/summary.csv      one row per scan: scan, status (ok | failed | skipped | interrupted), stage,
+#   OUT/summary.json     error, seconds, folder, then the key metrics (n_vertices, stress1_pairs, ...)
+#   OUT/flatscan.log     the log of every run (appended), with tracebacks of unexpected errors
+# A failed scan leaves no folder (a result of an earlier run stays untouched). A rerun skips a scan
+# when OUT/<scan>/run.json has the same key: SHA-256 of the resolved sidecar and settings, of the
+# input files' contents and of the flatscan version. `--force` redoes every scan.
+
+# --- scans (required) ---------------------------------------------------------------------------
+# A list; each entry is either
+#   * a string: a scan folder (holding scan.yaml), a sidecar file, or a glob of them
+#     (`../scans/*/`); a glob's matches must all be scans (folders inside `out:` are left out);
+#   * a mapping with `path:` (folder, sidecar file or glob) and optionally
+#       name:      the scan's output folder name (default: the sidecar's `name:`, else the folder's
+#                  name); names must be unique; not for a glob matching several folders;
+#       sidecar:   an inline sidecar: the whole scan.yaml, paths relative to `path`; the folder
+#                  then needs no scan.yaml (this is how read-only captures are described);
+#       any sidecar key (name, range, texture, channel, depth_scale, depth_is, camera, invalid,
+#                  roi, and keys that input stages register): merged over the scan's scan.yaml
+#                  (or the inline sidecar); mappings merge key by key;
+#       any settings key (as under `defaults:` below): overrides the defaults for this scan.
+#   A folder may be listed once.
+scans:
+  - ../scans/cylinder                 # a folder with scan.yaml, default settings
+
+  - path: ../scans/face               # a folder with scan.yaml, plus overrides
+    name: face                        # output folder OUT/face/ (default: the folder's name)
+    camera: {fx: 600.0, fy: 600.0, cx: 99.5, cy: 99.5}   # sidecar keys merged over scan.yaml
+    invalid: {max_depth: 1.0}         #   (only max_depth changes; zero: true stays from scan.yaml)
+    landmarks: {grid: [30, 30]}       # settings keys override `defaults:` for this scan
+    refine: smacof
+
+  - path: ../scans/sinsin             # a folder described by an inline sidecar
+    sidecar:                          # the whole scan.yaml; paths relative to `path`
+      name: sinsin                    # default: the folder's name
+      range: range.exr                # required: EXR (depth channel or X/Y/Z grid), 16-bit PNG/TIFF depth
+      texture: texture.png            # default: none (grey); colour on the same (row, col) grid
+      channel: Z                      # EXR depth channel; default: X/Y/Z grid if present, else Z
+      depth_scale: 1.0                # file units to metres; EXR default 1.0, required for integer depth
+      depth_is: z                     # z (default) or ray (distance along the pixel's ray, pinhole only)
+      camera:                         # needed for depth images: pinhole {fx, fy, cx, cy} in pixels of
+        pixel_pitch: [0.00100502513, 0.00100502513]   # the full frame, or orthographic [dx, dy] metres
+      invalid:                        # pixels that are no data (non-finite always is)
+        zero: true                    # default true: depth 0 is invalid
+        min_depth: null               # metres; default none
+        max_depth: null               # metres; default none
+      roi: {rows: [0, 200], cols: [0, 200]}   # default none; half-open pixel crop [start, stop)
+
+# --- out (required unless --out is given) --------------------------------------------------------
+# Output root, relative to this file; `flatscan run --out DIR` overrides it.
+out: ../out/reference
+
+# --- executor (default: processes) -------------------------------------------------------------
+# A name or a mapping:
+#   processes  worker processes on this machine, each running one scan at a time (memory is
+#              bounded by the number of workers); a worker that dies fails only its scan;
+#   serial     one scan after the other in the flatscan process;
+#   dask       the same per-scan function on a Dask cluster: `address:` of a running scheduler
+#              (its workers must see the scan and output paths), or else a LocalCluster on
+#              127.0.0.1 (no dashboard) with `workers:` single-threaded worker processes.
+#              Needs the extra: pip install 'flatscan[dask]'.
+# `flatscan run --executor NAME --workers N` override these.
+executor:
+  type: processes                     # processes | serial | dask
+  workers: null                       # default null: one per core (processes, dask LocalCluster)
+  address: null                       # dask only, e.g. tcp://10.0.0.5:8786; null: a LocalCluster
+
+# --- defaults: settings for every scan ----------------------------------------------------------
+# Any subset; scans override them key by key. These are the defaults.
+defaults:
+  mesh:
+    jump_factor: 5.0                  # cut triangles with an edge longer than k pixel footprints (> 0, .inf: never)
+  landmarks:
+    grid: [25, 25]                    # landmark sub-grid (rows, cols) in (u, v), each 2..200; or one integer
+  geodesic:
+    method: fmm                       # fmm (fast marching on the triangulated grid) or dijkstra (edge graph)
+  interpolation: landmark             # landmark (landmark MDS) or bilinear (the paper's Section VI patches)
+  refine: none                        # none or smacof (stress majorization of the landmark layout)
+  smacof:
+    max_iter: 300                     # >= 1
+    tol: 1.0e-6                       # > 0, relative stress change to stop at
+  texture:
+    pixel_size: auto                  # metres per flat-texture pixel (> 0), or auto (~ one input pixel)
+    scale: 1.0                        # multiplies the auto pixel size (> 0)
+    max_size: 4096                    # cap on the flat texture's larger side, pixels (16..65536)
+  chessboard:
+    square: 0.01                      # chessboard square side, metres (> 0)
+    image: null                       # a flat image (relative to this file) mapped instead of the chessboard
+  metrics:
+    pair_samples: 20000               # vertex pairs for Stress-1 (>= 10)
+    seed: 0                           # random seed of the pair sample (>= 0)
+  outputs: [all]                      # all, or any of: flat_texture, chessboard_overlay, flat_chessboard,
+                                      # st_map, mesh, landmarks, metrics, geodesic_vs_flat, distortion

@@ -209,7 +209,7 @@ def parse_cleanup(raw, path: str, problems: Problems, line: int = 0) -> Cleanup 
                         positive=True)
         if size is not None and thr is not None:
             out["median_outlier"] = MedianOutlier(size=size, threshold=thr)
-    if raw.get("min_island") not in (None, False):
+    if raw.get("min_island") is not None and raw.get("min_island") is not False:
         v = raw["min_island"]
         v = 200 if v is True else v
         n = as_int(v, join(path, "min_island"), problems, line_of(raw, "min_island"), minimum=1)

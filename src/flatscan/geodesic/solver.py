@@ -83,6 +83,55 @@ def _opposite_triangles(F: np.ndarray, n: int) -> np.ndarray:
     return opp.reshape(m, 3)
 
 
+def _update_entries(sc, sa, sb, sg, n):
+    """Regroup the stencils as entries keyed by support vertex for the sweep.
+
+    A stencil ``(C; A, B)`` is used when A or B is accepted, so it is listed
+    under both. Entries with the same support vertex X and target C share the
+    edge update ``T_X + |XC|`` and are packed two triangles per entry (see
+    :func:`flatscan.geodesic._fmm.march_rows` for the layout).
+    """
+    two = sb >= 0
+    X = np.concatenate([sa, sb[two]])
+    C = np.concatenate([sc, sc[two]])
+    O = np.concatenate([sb, sa[two]])
+    g = np.concatenate([sg, sg[two][:, [2, 3, 0, 1]]])
+    ax, ay, bx, by = g.T
+    # Triangle X, O, C with X at the origin and O on +x; C = (d_c, -h_c).
+    ex, ey = bx - ax, by - ay
+    L = np.hypot(ex, ey)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ux, uy = ex / L, ey / L
+    d_c = -(ux * ax + uy * ay)
+    h_c = np.abs(ux * ay - uy * ax)
+    edge = np.hypot(ax, ay)
+    order = np.lexsort((C, X))
+    X, C, O = X[order], C[order], O[order]
+    slot_geo = np.stack([L, d_c, h_c], axis=1)[order]
+    edge = edge[order]
+    new_group = np.ones(len(X), bool)
+    new_group[1:] = (X[1:] != X[:-1]) | (C[1:] != C[:-1])
+    group_start = np.maximum.accumulate(np.where(new_group, np.arange(len(X)), 0))
+    rank = np.arange(len(X)) - group_start
+    slot = rank % 2
+    first = slot == 0
+    entry = np.cumsum(first) - 1
+    P = int(first.sum())
+    tgt = C[first].astype(np.int32)
+    oth = np.full((P, 2), -1, np.int32)
+    oth[entry, slot] = O
+    geo = np.zeros((P, 7), np.float64)
+    geo[:, 0] = edge[first]
+    geo[entry, 1 + 3 * slot] = slot_geo[:, 0]
+    geo[entry, 2 + 3 * slot] = slot_geo[:, 1]
+    geo[entry, 3 + 3 * slot] = slot_geo[:, 2]
+    # Edge-only stencils (degenerate triangles) carry no triangle geometry.
+    oth[entry[O < 0], slot[O < 0]] = -1
+    indptr = np.zeros(n + 1, np.int64)
+    np.cumsum(np.bincount(X[first], minlength=n), out=indptr[1:])
+    return indptr, tgt, oth, geo
+
+
 class GeodesicSolver:
     """Fast-marching geodesic distances on one triangle mesh.
 
@@ -118,21 +167,7 @@ class GeodesicSolver:
         n = V.shape[0]
         opp = _opposite_triangles(F, n)
         sc, sa, sb, sg, n_obtuse, n_split = _fmm.build_stencils(V, F, opp, _fmm.MAX_UNFOLD)
-        # Reverse entries: one per (stencil, support vertex X).
-        two = sb >= 0
-        X = np.concatenate([sa, sb[two]])
-        tgt = np.concatenate([sc, sc[two]])
-        oth = np.concatenate([sb, sa[two]])
-        g = np.concatenate([sg, sg[two][:, [2, 3, 0, 1]]])
-        order = np.argsort(X, kind="stable")
-        geo = np.empty((len(order), 5), np.float64)
-        geo[:, :4] = g[order]
-        geo[:, 4] = np.hypot(geo[:, 0], geo[:, 1])
-        self._indptr = np.zeros(n + 1, np.int64)
-        np.cumsum(np.bincount(X, minlength=n), out=self._indptr[1:])
-        self._tgt = tgt[order].astype(np.int32)
-        self._oth = oth[order].astype(np.int32)
-        self._geo = geo
+        self._indptr, self._tgt, self._oth, self._geo = _update_entries(sc, sa, sb, sg, n)
         self._n = n
         self._m = F.shape[0]
         self._n_obtuse = int(n_obtuse)

@@ -1,0 +1,214 @@
+"""Benchmark: flatscan's fast marching against scipy's edge-graph Dijkstra.
+
+For each surface and grid size N (N x N vertices) the 625 landmarks of the
+25 x 25 (u, v) sub-grid are used as sources, as in the paper (Section IV).
+Printed per row:
+
+* seconds for all 625 sources to all vertices, flatscan and Dijkstra, run in
+  the same process on the same mesh, and their ratio;
+* per-source time and its growth relative to n log n (1.00 = grows exactly
+  as n log n from the smallest N; below 1 is better);
+* mean and max relative error of landmark-to-landmark distances against the
+  exact reference: exact polyhedral geodesics (``pygeodesic``, the MMP
+  algorithm) from a few landmarks on sin x sin y and the face, cached in
+  ``benchmarks/.cache/``; analytic distances on the plane, the cylinder and
+  the sphere cap.
+
+Run from the repository root::
+
+    python benchmarks/geodesics.py                    # default, a few minutes
+    python benchmarks/geodesics.py --rebuild-exact    # recompute the exact cache
+    python benchmarks/geodesics.py --exact-max-n 400  # exact reference at N=400 too (slow)
+    python benchmarks/geodesics.py --compile-time     # first-call compile time
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import _surfaces  # noqa: E402
+
+from flatscan.geodesic import GeodesicSolver, dijkstra_distances  # noqa: E402
+from flatscan.geodesic import _fmm  # noqa: E402
+
+CACHE = Path(__file__).resolve().parent / ".cache"
+
+# ---------------------------------------------------------------- exact cache
+
+_ALG = None
+
+
+def _exact_init(V, F):
+    global _ALG
+    import pygeodesic.geodesic as pg
+
+    _ALG = pg.PyGeodesicAlgorithmExact(V, F)
+
+
+def _exact_one(args):
+    s, targets = args
+    d, _ = _ALG.geodesicDistances(np.array([s], dtype=np.int32), np.asarray(targets, dtype=np.int32))
+    return d
+
+
+def _mesh_hash(V, F) -> str:
+    h = hashlib.sha1()
+    h.update(np.ascontiguousarray(V).tobytes())
+    h.update(np.ascontiguousarray(F).tobytes())
+    return h.hexdigest()
+
+
+def exact_reference(surf, lm, n_side, *, rebuild=False, workers=2):
+    """Exact polyhedral distances from an n_side x n_side subset of landmarks.
+
+    Returns (row indices into lm of the sources, (k, len(lm)) distances).
+    Cached in benchmarks/.cache/, rebuilt when missing, stale or asked.
+    """
+    N = surf.mesh.shape[0]
+    rows = np.round(np.linspace(0, 24, n_side)).astype(int)
+    pick = (rows[:, None] * 25 + rows[None, :]).ravel()
+    src = lm[pick]
+    key = _mesh_hash(surf.V, surf.F)
+    path = CACHE / f"exact_{surf.name}_N{N}_k{len(src)}.npz"
+    if path.exists() and not rebuild:
+        z = np.load(path)
+        if str(z["mesh_hash"]) == key and np.array_equal(z["src"], src) and np.array_equal(z["lm"], lm):
+            return pick, z["E"]
+    t0 = time.perf_counter()
+    print(f"  building exact reference {path.name}: {len(src)} pygeodesic solves ...", flush=True)
+    V = np.ascontiguousarray(surf.V, np.float64)
+    F = np.ascontiguousarray(surf.F, np.int32)
+    with ProcessPoolExecutor(max_workers=workers, initializer=_exact_init, initargs=(V, F)) as pool:
+        E = np.stack(list(pool.map(_exact_one, [(int(s), lm) for s in src])))
+    CACHE.mkdir(exist_ok=True)
+    np.savez_compressed(path, E=E, src=src, lm=lm, mesh_hash=key)
+    print(f"  ... done in {time.perf_counter() - t0:.0f} s", flush=True)
+    return pick, E
+
+
+# ---------------------------------------------------------------- measuring
+
+
+def rel_errors(D, E):
+    m = E > 0
+    r = np.abs(D[m] - E[m]) / E[m]
+    return 100 * r.mean(), 100 * r.max()
+
+
+def run_case(surf, args, exact_n):
+    lm = _surfaces.landmarks(surf.mesh)
+    n = surf.mesh.n_vertices
+    t0 = time.perf_counter()
+    solver = GeodesicSolver(surf.V, surf.F)
+    t_build = time.perf_counter() - t0
+    solver.distances(lm[:2], workers=args.workers)  # warm (compiled code is cached on disk)
+    t0 = time.perf_counter()
+    D = solver.distances(lm, workers=args.workers)[:, lm]
+    t_fmm = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    Dd = dijkstra_distances(surf.V, surf.F, lm)[:, lm]
+    t_dij = time.perf_counter() - t0
+    row = dict(surface=surf.name, N=surf.mesh.shape[0], n=n, L=len(lm), build=t_build, fmm=t_fmm, dij=t_dij)
+    if surf.exact is not None:
+        E = surf.exact(lm, lm)
+        row["ref"] = "analytic"
+        row["err"] = rel_errors(D, E)
+        row["err_dij"] = rel_errors(Dd, E)
+    elif exact_n:
+        pick, E = exact_reference(surf, lm, exact_n, rebuild=args.rebuild_exact)
+        row["ref"] = f"exact x{len(pick)}"
+        row["err"] = rel_errors(D[pick], E)
+        row["err_dij"] = rel_errors(Dd[pick], E)
+    else:
+        row["ref"] = "-"
+    if args.compare_parallel:
+        src = lm
+        out = np.empty((len(src), n))
+        ind = (solver._indptr, solver._tgt, solver._oth, solver._geo)
+        _fmm.march_parallel(src[:2], out[:2], 2, *ind)
+        t0 = time.perf_counter()
+        _fmm.march_parallel(src, out, os.cpu_count() or 1, *ind)
+        row["prange"] = time.perf_counter() - t0
+    return row
+
+
+HEADER = (
+    f"{'surface':<11}{'N':>5}{'n':>8}{'build s':>8}{'fmm s':>8}{'dijk s':>8}{'ratio':>7}"
+    f"{'ms/src':>8}{'growth':>8}  {'fmm err mean/max %':>19}  {'dijk err mean/max %':>20}  ref"
+)
+
+
+def print_row(row, base):
+    per = 1e3 * row["fmm"] / row["L"]
+    nlogn = row["n"] * np.log(row["n"])
+    if row["surface"] not in base:
+        base[row["surface"]] = per / nlogn
+    growth = per / nlogn / base[row["surface"]]
+    err = "{:8.4f} / {:7.4f}".format(*row["err"]) if "err" in row else f"{'-':>19}"
+    errd = "{:8.3f} / {:8.3f}".format(*row["err_dij"]) if "err_dij" in row else f"{'-':>20}"
+    line = (
+        f"{row['surface']:<11}{row['N']:>5}{row['n']:>8}{row['build']:>8.2f}{row['fmm']:>8.2f}{row['dij']:>8.2f}"
+        f"{row['fmm'] / row['dij']:>7.2f}{per:>8.2f}{growth:>8.2f}  {err:>19}  {errd:>20}  {row['ref']}"
+    )
+    if "prange" in row:
+        line += f"  (prange {row['prange']:.2f} s)"
+    print(line, flush=True)
+
+
+def compile_time():
+    """Time the first call in a fresh process with an empty numba cache."""
+    code = (
+        "import time; t0 = time.perf_counter();"
+        "import numpy as np; from flatscan.geodesic import GeodesicSolver;"
+        "V = np.array([[0,0,0],[1,0,0],[0,1,0],[1,1,0.]]); F = np.array([[0,1,2],[1,3,2]]);"
+        "t1 = time.perf_counter(); GeodesicSolver(V, F).distances([0, 1]);"
+        "print(f'{time.perf_counter() - t1:.1f}')"
+    )
+    with tempfile.TemporaryDirectory() as d:
+        env = dict(os.environ, NUMBA_CACHE_DIR=d)
+        cold = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+        warm = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    print(f"first call with an empty numba cache: {cold.stdout.strip()} s; with the cache: {warm.stdout.strip()} s")
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--sizes", type=int, nargs="+", default=[100, 200, 400], help="grid sizes N")
+    p.add_argument("--analytic-sizes", type=int, nargs="+", default=[100, 200], help="N for plane/cylinder/cap")
+    p.add_argument("--exact-side", type=int, default=4, help="exact sources: a k x k subset of the landmarks")
+    p.add_argument("--exact-max-n", type=int, default=200, help="largest N with an exact reference")
+    p.add_argument("--rebuild-exact", action="store_true", help="recompute the cached exact references")
+    p.add_argument("--workers", type=int, default=None, help="flatscan threads (default: all cores)")
+    p.add_argument("--compare-parallel", action="store_true", help="also time the numba prange variant")
+    p.add_argument("--compile-time", action="store_true", help="measure the first-call compile time and exit")
+    args = p.parse_args(argv)
+    if args.compile_time:
+        compile_time()
+        return
+    print(f"cores: {os.cpu_count()}, sources: 25 x 25 landmark sub-grid")
+    print(HEADER)
+    base = {}
+    for name in ("sinsin", "face"):
+        for N in args.sizes:
+            surf = _surfaces.SURFACES[name](N)
+            exact_n = args.exact_side if N <= args.exact_max_n else 0
+            print_row(run_case(surf, args, exact_n), base)
+    for name in ("plane", "cylinder", "sphere_cap"):
+        for N in args.analytic_sizes:
+            print_row(run_case(_surfaces.SURFACES[name](N), args, 0), base)
+
+
+if __name__ == "__main__":
+    main()

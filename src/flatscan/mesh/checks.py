@@ -6,7 +6,7 @@ boundary -- a disk, possibly with holes: a closed surface (sphere, bunny)
 has no isometric flattening and must be cut open first. A mesh from a file
 may also carry defects that break the fast marching or the flat texture:
 
-* **unreferenced vertices** (used by no triangle): dropped;
+* **unreferenced vertices** (used by no valid triangle): dropped;
 * **degenerate triangles** (a repeated vertex, or zero area): dropped;
 * **duplicate triangles** (the same three vertices again): dropped;
 * **non-manifold edges** (shared by more than two triangles): an error, or
@@ -47,7 +47,7 @@ class MeshReport:
     n_vertices, n_triangles : int
         Size of the input.
     unreferenced_vertices : int
-        Input vertices used by no triangle.
+        Input vertices used by no valid (non-degenerate) triangle.
     degenerate_triangles : int
         Triangles dropped for a repeated vertex or zero area.
     duplicate_triangles : int
@@ -64,7 +64,8 @@ class MeshReport:
         Size of the kept component.
     boundary_edges, boundary_loops : int
         Edges of the kept component used by one triangle, and the connected
-        chains they form (1 for a disk; one more per hole).
+        chains they form (1 for a disk; one more per hole; chains that touch
+        at a non-manifold vertex count once).
     euler_characteristic : int
         ``V - E + F`` of the kept component (1 for a disk).
     genus : int
@@ -234,7 +235,6 @@ def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None) -> CleanMesh
 
     used = np.zeros(n, bool)
     used[F.ravel()] = True
-    n_unref = int(n - used.sum())
 
     # Degenerate triangles: a repeated vertex, or zero area relative to the mesh size.
     rep = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0])
@@ -259,6 +259,9 @@ def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None) -> CleanMesh
         keep[first] = True
         F, face = F[keep], face[keep]
         msgs.append(f"{n_dup} duplicate triangles dropped")
+
+    # Unreferenced: used by no valid triangle (vertices of dropped degenerate ones included).
+    n_unref = int(n - np.count_nonzero(np.bincount(F.ravel(), minlength=n)))
 
     n_cut = 0
     if plane is not None:

@@ -1,0 +1,824 @@
+"""Flattening any disk-like triangle mesh, not only range images (paper Section VI, Fig. 12).
+
+A range image comes with a (u, v) grid, which the range pipeline
+(:mod:`flatscan.pipeline`) uses to place its landmarks and to orient the
+result. A general mesh -- an OBJ or PLY of a face or an object, with or
+without a texture -- has neither, so here:
+
+1. the mesh is read as stored (:func:`flatscan.io.meshfile.read_mesh`) and
+   checked; its largest disk-like component is kept
+   (:func:`flatscan.mesh.checks.clean_mesh`);
+2. landmarks are chosen on the surface by geodesic farthest-point sampling
+   (:func:`flatscan.mds.fps.farthest_points`; the paper's Section VI picks
+   them on the mesh for Fig. 12), whose fast marching rows are the
+   landmark-to-vertex distances ``D`` (Section II);
+3. classical scaling of the landmark-landmark distances (Section IV),
+   optionally refined by SMACOF;
+4. every other vertex is placed from its own geodesic distances to the
+   landmarks by landmark MDS (:func:`flatscan.interpolate.landmark_st`;
+   de Silva and Tenenbaum 2003) -- the alternative to the paper's
+   decimate-then-reinsert scheme;
+5. a deterministic orientation without a grid (:func:`orient_general`):
+   never mirrored relative to the faces' winding, ``s`` along the surface's
+   x axis (or aligned with the mesh's own texture layout);
+6. the flat texture is resampled from the mesh's own texture through its UVs
+   (or from its vertex colours), and the same outputs as for range images
+   are written (:func:`process_mesh_file`).
+
+Winding convention
+------------------
+The package's triangles (:class:`flatscan.mesh.GridMesh`) are
+counter-clockwise in the ``(s, t)`` plane drawn with ``t`` *down* (image
+rows), so a faithful flattening has positive signed ``(s, t)`` area
+(:func:`flatscan.texture.signed_areas`). OBJ/PLY faces are counter-clockwise
+seen from the front. :func:`flatten_general` takes ``F`` in the package
+convention (the majority of its triangles come out with positive signed
+area); :func:`process_mesh_file` reverses the file's winding for it and
+writes the output meshes with the file's winding again, so the flat texture
+shows the surface as seen from its front, not mirrored.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from flatscan.config.settings import Settings, settings_to_dict
+from flatscan.errors import ScanError
+from flatscan.interpolate import landmark_st
+from flatscan.mds import ClassicalScaling, SmacofResult, classical_scaling, smacof
+from flatscan.mds.fps import FarthestPoints, farthest_points
+
+__all__ = [
+    "GeneralFlattening",
+    "MESH_OPTION_KEYS",
+    "MeshOptions",
+    "flatten_general",
+    "orient_general",
+    "parse_mesh_options",
+    "process_mesh_file",
+]
+
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "um": 1e-6, "in": 0.0254, "ft": 0.3048}
+MESH_OPTION_KEYS = ("texture", "units", "landmarks", "nonmanifold", "cut_plane", "orientation", "start_vertex")
+
+
+# --- options -------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class MeshOptions:
+    """Options of the general-mesh pipeline (the ``mesh:`` entry of a batch, or CLI flags).
+
+    Attributes
+    ----------
+    texture : Path or None
+        Texture image overriding the one the file names (relative paths are
+        relative to the mesh file).
+    units : float
+        Metres per file unit (``"mm"`` -> 0.001); the flattening is in metres.
+    landmarks : int
+        Number of farthest-point landmarks (default 625).
+    nonmanifold : {"error", "remove"}
+        See :func:`flatscan.mesh.checks.clean_mesh`.
+    cut_plane : ((nx, ny, nz), offset) or None
+        Plane in file coordinates; triangles with ``n . centroid < offset``
+        are removed (opens a closed surface).
+    orientation : {"x", "uv"}
+        ``"x"``: ``s`` along the surface's x axis; ``"uv"``: rotated to the
+        mesh's texture layout (needs UVs). See :func:`orient_general`.
+    start_vertex : int or None
+        File vertex index farthest-point sampling starts from.
+    """
+
+    texture: Path | None = None
+    units: float = 1.0
+    landmarks: int = 625
+    nonmanifold: str = "error"
+    cut_plane: tuple | None = None
+    orientation: str = "x"
+    start_vertex: int | None = None
+
+
+def parse_mesh_options(raw=None, *, base_dir: Path | None = None) -> MeshOptions:
+    """Validate a mapping of mesh options (all problems reported together).
+
+    Parameters
+    ----------
+    raw : dict or MeshOptions or None
+        Keys of :data:`MESH_OPTION_KEYS`:
+
+        .. code-block:: yaml
+
+            texture: face.png          # override the file's texture
+            units: mm                  # m, cm, mm, um, in, ft or metres per unit
+            landmarks: 625             # farthest-point landmarks
+            nonmanifold: error         # or remove
+            cut_plane: {normal: [0, 0, 1], offset: 0.0}   # or [nx, ny, nz, offset]
+            orientation: x             # or uv
+            start_vertex: null         # file vertex index
+    base_dir : Path, optional, keyword-only
+        Folder a relative ``texture`` is resolved against (a batch file's
+        folder); left relative (to the mesh file) otherwise.
+
+    Returns
+    -------
+    MeshOptions
+
+    Raises
+    ------
+    ValueError
+        ``mesh_options: ...`` listing every unknown key and invalid value.
+    """
+    if raw is None:
+        return MeshOptions()
+    if isinstance(raw, MeshOptions):
+        return raw
+    if not isinstance(raw, dict):
+        raise ValueError(f"mesh_options: expected a mapping, got {type(raw).__name__}")
+    problems: list[str] = []
+    out: dict = {}
+    for k in raw:
+        if k not in MESH_OPTION_KEYS:
+            problems.append(f"unknown key {k!r} (expected one of {', '.join(MESH_OPTION_KEYS)})")
+    if raw.get("texture") is not None:
+        t = raw["texture"]
+        if not isinstance(t, (str, Path)):
+            problems.append(f"texture: expected a file path, got {t!r}")
+        else:
+            out["texture"] = (base_dir / t) if base_dir is not None else Path(t)
+    if raw.get("units") is not None:
+        u = raw["units"]
+        if isinstance(u, str) and u in UNITS:
+            out["units"] = UNITS[u]
+        elif isinstance(u, (int, float)) and not isinstance(u, bool) and np.isfinite(u) and u > 0:
+            out["units"] = float(u)
+        else:
+            problems.append(f"units: expected one of {', '.join(UNITS)} or a positive number of metres, got {u!r}")
+    if raw.get("landmarks") is not None:
+        k = raw["landmarks"]
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 3:
+            problems.append(f"landmarks: expected an integer >= 3, got {k!r}")
+        else:
+            out["landmarks"] = int(k)
+    if raw.get("nonmanifold") is not None:
+        v = raw["nonmanifold"]
+        if v not in ("error", "remove"):
+            problems.append(f"nonmanifold: expected 'error' or 'remove', got {v!r}")
+        else:
+            out["nonmanifold"] = v
+    if raw.get("cut_plane") is not None:
+        c = raw["cut_plane"]
+        try:
+            if isinstance(c, dict):
+                if set(c) != {"normal", "offset"}:
+                    raise ValueError
+                nrm, off = c["normal"], c["offset"]
+            else:
+                *nrm, off = c
+            nrm = tuple(float(x) for x in nrm)
+            off = float(off)
+            if len(nrm) != 3 or not all(np.isfinite(nrm + (off,))) or not any(nrm):
+                raise ValueError
+            out["cut_plane"] = (nrm, off)
+        except (TypeError, ValueError):
+            problems.append(f"cut_plane: expected {{normal: [nx, ny, nz], offset: d}} or [nx, ny, nz, d], got {c!r}")
+    if raw.get("orientation") is not None:
+        v = raw["orientation"]
+        if v not in ("x", "uv"):
+            problems.append(f"orientation: expected 'x' or 'uv', got {v!r}")
+        else:
+            out["orientation"] = v
+    if raw.get("start_vertex") is not None:
+        v = raw["start_vertex"]
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
+            problems.append(f"start_vertex: expected a vertex index >= 0, got {v!r}")
+        else:
+            out["start_vertex"] = int(v)
+    if problems:
+        raise ValueError("mesh_options: " + "; ".join(problems))
+    return MeshOptions(**out)
+
+
+# --- flattening ----------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class GeneralFlattening:
+    """A flattened general mesh.
+
+    Attributes
+    ----------
+    ST : ndarray, shape (n, 2), float64
+        Flat position ``(s, t)`` of every vertex, in the units of ``V``
+        (metres in the pipeline); oriented by :func:`orient_general`.
+    landmarks : FarthestPoints
+        The landmarks and their geodesic distances ``D`` (k, n).
+    X : ndarray, shape (k, 2), float64
+        Final ``(s, t)`` of the landmarks (``ST[landmarks.vertex]``).
+    scaling : ClassicalScaling
+        Classical scaling of the landmark distances (unoriented).
+    refined : SmacofResult or None
+    transform : ndarray, shape (2, 2), float64
+        Orthogonal map applied after centring:
+        ``ST = (ST_raw - centre) @ transform``; ``det < 0`` when the raw
+        embedding had to be mirrored to match the faces' winding.
+    centre : ndarray, shape (2,), float64
+    positive_fraction : float
+        Fraction of triangles with positive signed ``(s, t)`` area.
+    seconds : dict of str to float
+        Time of the geodesic (landmarks), mds and interpolate stages.
+    """
+
+    ST: np.ndarray
+    landmarks: FarthestPoints
+    X: np.ndarray
+    scaling: ClassicalScaling
+    refined: SmacofResult | None
+    transform: np.ndarray
+    centre: np.ndarray
+    positive_fraction: float
+    seconds: dict = field(default_factory=dict)
+
+    @property
+    def D(self) -> np.ndarray:
+        """(k, n) geodesic distances from the landmarks to every vertex."""
+        return self.landmarks.D
+
+    @property
+    def D_landmarks(self) -> np.ndarray:
+        """(k, k) landmark-to-landmark geodesic distances, symmetrised."""
+        return self.scaling.D
+
+
+def _vertex_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    P = V[F]
+    A = 0.5 * np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
+    w = np.zeros(len(V))
+    for k in range(3):
+        np.add.at(w, F[:, k], A / 3.0)
+    return w
+
+
+def _signed(ST: np.ndarray, F: np.ndarray) -> np.ndarray:
+    a, b, c = ST[F[:, 0]], ST[F[:, 1]], ST[F[:, 2]]
+    e1, e2 = b - a, c - a
+    return 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+
+
+def orient_general(ST, V, F, *, align_to=None) -> tuple[np.ndarray, np.ndarray]:
+    """A deterministic orientation of a flattening that has no (u, v) grid.
+
+    Returns ``centre, T`` so that ``(ST - centre) @ T`` is the oriented
+    flattening, with ``T`` orthogonal, chosen as follows:
+
+    1. *Centre*: the area-weighted centroid of the vertices (vertex weight =
+       a third of the 3D area of its triangles), so the result does not
+       depend on how finely a region is triangulated.
+    2. *No mirror relative to the faces*: if the signed ``(s, t)`` areas of
+       ``F`` sum to a negative number, ``t`` is negated first. When ``F`` is
+       consistently wound, the majority of triangles then has positive
+       signed area (in the package convention: counter-clockwise with ``t``
+       drawn downwards, see the module docstring).
+    3. *Rotation* (never a reflection):
+
+       * default: ``+s`` along the direction of the flat plane in which the
+         surface's x coordinate grows fastest (the area-weighted
+         least-squares gradient of x over ``(s, t)``); if x hardly varies
+         over the surface (gradient under a quarter of the largest of the
+         x, y, z gradients) y is used, then z. A scan in a camera frame
+         (x to the right) then shows up as the camera saw it.
+       * ``align_to`` given: the rotation that best aligns the flattening
+         with those reference positions (weighted orthogonal Procrustes
+         restricted to rotations), e.g. a mesh's texture coordinates in
+         pixels ``(col, row)``, so the flat texture looks like the mesh's
+         own texture.
+
+    The result does not depend on any rotation, reflection or translation
+    of ``ST`` beforehand, nor on the vertex order.
+
+    Parameters
+    ----------
+    ST : array_like, shape (n, 2), float64
+        Flat positions (any orientation), units of ``V``.
+    V : array_like, shape (n, 3), float64
+        Vertex positions, x/y/z.
+    F : array_like, shape (m, 3), int64
+        Triangles in the package convention.
+    align_to : array_like, shape (n, 2), float64, optional, keyword-only
+        Reference 2D positions in a frame whose orientation matches
+        ``(s, t)`` (x right, y down, e.g. texture ``(col, row)``).
+
+    Returns
+    -------
+    centre : ndarray, shape (2,), float64
+    T : ndarray, shape (2, 2), float64
+        Orthogonal.
+
+    Raises
+    ------
+    ValueError
+        On shapes that disagree, or a flattening of zero area.
+    """
+    ST = np.asarray(ST, dtype=np.float64)
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    if ST.ndim != 2 or ST.shape[1] != 2:
+        raise ValueError(f"ST: expected shape (n, 2), got {ST.shape}")
+    if V.shape != (len(ST), 3):
+        raise ValueError(f"V: expected shape ({len(ST)}, 3), got {V.shape}")
+    if F.ndim != 2 or F.shape[1] != 3:
+        raise ValueError(f"F: expected shape (m, 3), got {F.shape}")
+    w = _vertex_areas(V, F)
+    if not w.sum() > 0:
+        raise ValueError("V: the surface has zero area")
+    w = w / w.sum()
+    centre = w @ ST
+    Y = ST - centre
+    total = float(_signed(ST, F).sum())
+    if total == 0.0:
+        raise ValueError("ST: the flattening has zero signed area; cannot orient")
+    M = np.eye(2) if total > 0 else np.diag([1.0, -1.0])
+    Y = Y @ M
+    if align_to is not None:
+        P = np.asarray(align_to, dtype=np.float64)
+        if P.shape != ST.shape:
+            raise ValueError(f"align_to: expected shape {ST.shape}, got {P.shape}")
+        P = P - w @ P
+        H = (Y * w[:, None]).T @ P
+        theta = np.arctan2(H[0, 1] - H[1, 0], H[0, 0] + H[1, 1])
+    else:
+        A = np.hstack([Y, np.ones((len(Y), 1))]) * np.sqrt(w)[:, None]
+        G, *_ = np.linalg.lstsq(A, (V - w @ V) * np.sqrt(w)[:, None], rcond=None)
+        g = G[:2].T  # (3, 2): flat gradient of x, y and z
+        norms = np.linalg.norm(g, axis=1)
+        axis = int(np.flatnonzero(norms >= 0.25 * norms.max())[0])
+        theta = np.arctan2(-g[axis, 1], g[axis, 0])
+    c, s = np.cos(theta), np.sin(theta)
+    R = np.array([[c, s], [-s, c]])
+    return centre, M @ R
+
+
+class _DijkstraSolver:
+    """Edge-graph distances behind the solver interface (``settings.geodesic == "dijkstra"``)."""
+
+    def __init__(self, V, F):
+        self.V, self.F = V, F
+
+    def distances(self, sources, *, allow_unreachable: bool = False, workers: int | None = None):
+        from flatscan.geodesic import dijkstra_distances
+
+        return dijkstra_distances(self.V, self.F, sources, allow_unreachable=allow_unreachable)
+
+
+def flatten_general(V, F, *, n_landmarks: int = 625, refine: str = "none", solver=None, start: int | None = None,
+                    align_to=None, smacof_max_iter: int = 300, smacof_tol: float = 1e-6) -> GeneralFlattening:
+    """Flatten a connected disk-like mesh (no I/O).
+
+    Farthest-point landmarks (:func:`flatscan.mds.fps.farthest_points`),
+    classical scaling of their geodesic distances (Section IV), optional
+    SMACOF, landmark MDS for every vertex
+    (:func:`flatscan.interpolate.landmark_st`), and the orientation of
+    :func:`orient_general`.
+
+    Parameters
+    ----------
+    V : array_like, shape (n, 3), float64
+        Vertex positions, x/y/z metres.
+    F : array_like, shape (m, 3), int64
+        Triangles of one connected component with a boundary (see
+        :func:`flatscan.mesh.checks.clean_mesh`), in the package winding
+        (the result has mostly positive signed ``(s, t)`` area for it).
+    n_landmarks : int, keyword-only
+        Landmarks, ``3 <= n_landmarks <= n`` (default 625).
+    refine : {"none", "smacof"}, keyword-only
+        Stress refinement of the landmarks.
+    solver : GeodesicSolver, optional, keyword-only
+        Built on ``(V, F)`` already (reused; else built here).
+    start : int, optional, keyword-only
+        Start vertex of the farthest-point sampling.
+    align_to : array_like, shape (n, 2), optional, keyword-only
+        Reference positions to rotate towards (see :func:`orient_general`).
+    smacof_max_iter, smacof_tol : keyword-only
+        As in :func:`flatscan.mds.smacof`.
+
+    Returns
+    -------
+    GeneralFlattening
+
+    Raises
+    ------
+    ValueError
+        On invalid arguments, unreachable vertices, or degenerate
+        (collinear) landmark distances.
+    """
+    if refine not in ("none", "smacof"):
+        raise ValueError(f"refine: expected 'none' or 'smacof', got {refine!r}")
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F)
+    if F.ndim != 2 or F.shape[1] != 3 or not np.issubdtype(F.dtype, np.integer):
+        raise ValueError(f"F: expected an integer array of shape (m, 3), got {F.dtype} {F.shape}")
+    F = F.astype(np.int64)
+    sec = {}
+    t0 = time.perf_counter()
+    if solver is None:
+        from flatscan.geodesic import GeodesicSolver
+
+        solver = GeodesicSolver(V, F)
+    lm = farthest_points(V, F, count=n_landmarks, start=start, solver=solver)
+    sec["geodesic"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    cs = classical_scaling(lm.D[:, lm.vertex])
+    refined = None
+    X = cs.X
+    if refine == "smacof":
+        refined = smacof(cs.D, cs.X, max_iter=smacof_max_iter, tol=smacof_tol)
+        X = refined.X
+    sec["mds"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    ST = landmark_st(lm.D, cs, X=X, vertex=lm.vertex)
+    centre, T = orient_general(ST, V, F, align_to=align_to)
+    ST = (ST - centre) @ T
+    X = ST[lm.vertex].copy()
+    sec["interpolate"] = time.perf_counter() - t0
+    pos = float(np.mean(_signed(ST, F) > 0))
+    return GeneralFlattening(ST=ST, landmarks=lm, X=X, scaling=cs, refined=refined, transform=T, centre=centre,
+                             positive_fraction=pos, seconds=sec)
+
+
+# --- the file pipeline ---------------------------------------------------------------------------
+
+def _corner_mesh(ST: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unwelded copy of a mesh: one vertex per triangle corner (for per-corner attributes)."""
+    m = len(F)
+    return ST[F].reshape(-1, 2), np.arange(3 * m, dtype=np.int64).reshape(m, 3)
+
+
+def _rgba(rgb: np.ndarray, good: np.ndarray) -> np.ndarray:
+    out = np.zeros(good.shape + (4,), np.uint8)
+    out[good, :3] = np.round(np.clip(rgb[good], 0.0, 1.0) * 255.0).astype(np.uint8)
+    out[good, 3] = 255
+    return out
+
+
+def _shading(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Grey per-vertex shading from the normals (for meshes without texture or colours)."""
+    P = V[F]
+    N = np.cross(P[:, 2] - P[:, 0], P[:, 1] - P[:, 0])  # package winding -> front normal
+    Nv = np.zeros_like(V)
+    for k in range(3):
+        np.add.at(Nv, F[:, k], N)
+    Nv /= np.maximum(np.linalg.norm(Nv, axis=1, keepdims=True), 1e-300)
+    mean = Nv.mean(axis=0)
+    view = mean / max(np.linalg.norm(mean), 1e-300)
+    g = 0.25 + 0.75 * np.clip(Nv @ view, 0.0, 1.0)
+    return np.repeat(g[:, None], 3, axis=1)
+
+
+def _texture_stage(mf, V: np.ndarray, Fp: np.ndarray, Fp_uv, colors, ST: np.ndarray, settings: Settings) -> dict:
+    """Flat texture, chessboard and (with a texture) the overlay and st map; no I/O."""
+    from flatscan.io.meshfile import uv_to_pixel
+    from flatscan.texture import (
+        auto_resolution, chessboard, chessboard_image, flat_bounds, flat_texture, overlay, raster_size, rasterize,
+        signed_areas, texture_from_image,
+    )
+    from flatscan.report.metrics import triangle_distortion
+
+    ts = settings.texture
+    textured = mf.texture is not None and Fp_uv is not None
+    ST_c, F_c = _corner_mesh(ST, Fp)
+    if textured:
+        H, W = mf.texture.shape[:2]
+        rc_c = uv_to_pixel(mf.UV[Fp_uv].reshape(-1, 2), (H, W))
+    if ts.pixel_size is not None:
+        pixel = ts.pixel_size
+    elif textured:
+        # One flat pixel ~ one texture pixel: flat area over texture-pixel area.
+        a_st = np.abs(signed_areas(ST_c, F_c)).sum()
+        a_px = np.abs(signed_areas(rc_c[:, ::-1], F_c)).sum()
+        pixel = ts.scale * float(np.sqrt(a_st / a_px)) if a_px > 0 else auto_resolution(V, Fp, ST, scale=ts.scale)
+    else:
+        pixel = auto_resolution(V, Fp, ST, scale=ts.scale)
+    bounds = flat_bounds(ST, pad=2 * pixel, pixel=pixel)
+    size = raster_size(bounds, pixel)
+    if max(size) > ts.max_size:
+        pixel *= max(size) / ts.max_size
+        bounds = flat_bounds(ST, pad=2 * pixel, pixel=pixel)
+        size = raster_size(bounds, pixel)
+
+    tri = triangle_distortion(V, Fp, ST)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        area_log = np.abs(np.log(tri.area_ratio))
+    area_c = np.repeat(area_log, 3)[:, None]
+    if textured:
+        source = "texture"
+        raster = rasterize(ST_c, F_c, np.hstack([rc_c, area_c]), bounds=bounds, size=size)
+        flat_rgba = flat_texture(raster, mf.texture)
+        area_img = raster.values[..., 2]
+    else:
+        if colors is not None:
+            source, col = "vertex_colors", colors
+        else:
+            source, col = "shading", _shading(V, Fp)
+        raster = rasterize(ST_c, F_c, np.hstack([col[Fp].reshape(-1, 3), area_c]), bounds=bounds, size=size)
+        rgb = raster.values[..., :3].copy()
+        fo = raster.foldover
+        rgb[fo] = 0.5 * rgb[fo] + 0.5 * np.array([1.0, 0.0, 1.0])  # flat_texture's foldover tint
+        flat_rgba = _rgba(rgb, raster.coverage & np.isfinite(rgb).all(axis=-1))
+        area_img = raster.values[..., 3]
+
+    cb = settings.chessboard
+    if cb.image is not None:
+        from flatscan.io.images import read_color
+        from flatscan.texture import pixel_centers
+
+        user = read_color(cb.image)
+        board = texture_from_image(pixel_centers(bounds, size), user, bounds=bounds)
+        board_at = lambda st: texture_from_image(st, user, bounds=bounds)  # noqa: E731
+    else:
+        board = chessboard_image(bounds, size, cb.square)
+        board_at = lambda st: chessboard(st, square=cb.square)  # noqa: E731
+    board_rgba = _rgba(np.nan_to_num(board), raster.coverage)
+
+    out = dict(raster=raster, bounds=bounds, pixel=pixel, size=size, flat_rgba=flat_rgba, board_rgba=board_rgba,
+               area_img=area_img, source=source, overlay=None, st_map=None)
+    if textured:
+        # Reverse mapping onto the mesh's own texture (Section V): every texture pixel that a
+        # triangle covers in UV space takes the board's colour at its (s, t).
+        xy = np.stack([rc_c[:, 1] + 0.5, rc_c[:, 0] + 0.5], axis=1)  # pixel (row, col) -> raster (x, y)
+        uv_raster = rasterize(xy, F_c, ST_c, bounds=(0.0, 0.0, float(W), float(H)), size=(H, W))
+        st_pix = np.where(uv_raster.coverage[..., None], uv_raster.values, np.nan)
+        colors_tex = board_at(st_pix)
+        out["overlay"] = overlay(mf.texture, colors_tex, uv_raster.coverage, alpha=0.6)
+        out["st_map"] = st_pix
+    return out
+
+
+def _to_u8(img: np.ndarray) -> np.ndarray:
+    return np.round(np.clip(img, 0, 1) * 255).astype(np.uint8)
+
+
+def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings = Settings(), *,
+                      mesh_options=None, progress: Callable[[str], None] | None = None) -> dict:
+    """Flatten one OBJ/PLY mesh file and write its outputs into ``out_dir``.
+
+    Outputs (as for range images, where they make sense; filtered by
+    ``settings.outputs``): ``flat_texture.png`` (resampled from the mesh's
+    own texture through its UVs, else from its vertex colours, else a
+    shading), ``flat_chessboard.png``, ``mesh.obj`` + ``mesh.mtl`` (the kept
+    component in the file's coordinates and winding, with new UVs into
+    ``flat_texture.png``), ``mesh_chessboard.obj`` + ``.mtl``, ``mesh.ply``
+    (per-vertex ``s, t`` texture coordinates, ``flat_s, flat_t`` in metres
+    and ``source_vertex``, the file's vertex index), ``landmarks.json``,
+    ``metrics.json``, ``geodesic_vs_flat.png``, ``distortion.png`` (in the
+    flat frame) and, when the mesh has a texture, ``chessboard_overlay.png``
+    and ``st_map.exr`` in the texture's pixels.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.obj`` or ``.ply`` file.
+    out_dir : str or Path
+        An existing folder (the caller makes it atomic, see
+        :func:`flatscan.io.outputs.atomic_output_dir`).
+    settings : Settings
+        ``geodesic``, ``refine``, ``smacof_*``, ``texture``, ``chessboard``,
+        ``pair_samples``, ``seed`` and ``outputs`` are used; ``mesh``,
+        ``landmark_grid`` and ``interpolation`` are range-image options and
+        are ignored (the landmarks come from ``mesh_options``).
+    mesh_options : dict or MeshOptions, optional, keyword-only
+        See :func:`parse_mesh_options` (texture override, units, landmark
+        count, cut plane ...).
+    progress : callable, optional, keyword-only
+        Called with each stage's name as it starts.
+
+    Returns
+    -------
+    dict
+        The key metrics (the ``summary`` part of ``metrics.json``), with the
+        keys of :func:`flatscan.pipeline.process_scan`'s summary.
+
+    Raises
+    ------
+    ScanError
+        Naming the file, the stage that failed and why.
+    """
+    path = Path(path)
+    out_dir = Path(out_dir)
+    name = path.name
+    stage = "read"
+    seconds: dict[str, float] = {}
+    t_all = time.perf_counter()
+
+    def start(s):
+        nonlocal stage
+        stage = s
+        if progress:
+            progress(s)
+        return time.perf_counter()
+
+    try:
+        opts = parse_mesh_options(mesh_options)
+        t = start("read")
+        from flatscan.io.meshfile import read_mesh
+
+        mf = read_mesh(path, texture=opts.texture)
+        seconds["read"] = time.perf_counter() - t
+
+        t = start("mesh")
+        from flatscan.mesh.checks import clean_mesh
+
+        cut = None
+        if opts.cut_plane is not None:
+            cut = opts.cut_plane
+        clean = clean_mesh(mf.V, mf.F, nonmanifold=opts.nonmanifold, cut_plane=cut)
+        if clean.report.kept_vertices < 9:
+            raise ValueError(f"the kept component has only {clean.report.kept_vertices} vertices")
+        V = clean.V * opts.units
+        Ff = clean.F  # file winding
+        Fp = Ff[:, [0, 2, 1]]  # package winding
+        Fp_uv = mf.F_uv[clean.face_old][:, [0, 2, 1]] if mf.F_uv is not None else None
+        colors = mf.colors[clean.vertex_old] if mf.colors is not None else None
+        start_v = None
+        if opts.start_vertex is not None:
+            if not 0 <= opts.start_vertex < mf.n_vertices or clean.vertex_new[opts.start_vertex] < 0:
+                raise ValueError(f"start_vertex: file vertex {opts.start_vertex} is not in the kept component")
+            start_v = int(clean.vertex_new[opts.start_vertex])
+        n_landmarks = min(opts.landmarks, len(V))
+        seconds["mesh"] = time.perf_counter() - t
+
+        t = start("geodesic")
+        if settings.geodesic == "fmm":
+            from flatscan.geodesic import GeodesicSolver
+
+            solver = GeodesicSolver(V, Fp)
+        else:
+            solver = _DijkstraSolver(V, Fp)
+        seconds["geodesic_setup"] = time.perf_counter() - t
+        align = None
+        if opts.orientation == "uv":
+            if mf.UV is None:
+                raise ValueError("orientation: 'uv' needs texture coordinates, and the mesh has none")
+            align = _vertex_uv_pixels(mf, clean, Fp, Fp_uv)
+        stage = "flatten"
+        flat = flatten_general(V, Fp, n_landmarks=n_landmarks, refine=settings.refine, solver=solver,
+                               start=start_v, align_to=align, smacof_max_iter=settings.smacof_max_iter,
+                               smacof_tol=settings.smacof_tol)
+        seconds.update(flat.seconds)
+
+        t = start("metrics")
+        from flatscan.report.metrics import distortion_summary, sample_pairs_stress, stress1
+
+        summary_d = distortion_summary(V, Fp, flat.ST)
+        dist_from = lambda src: solver.distances(src, allow_unreachable=True)  # noqa: E731
+        n_src = int(min(len(V) - 1, 64))
+        pairs = sample_pairs_stress(dist_from, flat.ST, count=settings.pair_samples, n_sources=n_src,
+                                    seed=settings.seed)
+        s_land = stress1(flat.D_landmarks, flat.X)
+        seconds["metrics"] = time.perf_counter() - t
+
+        t = start("texture")
+        tex = _texture_stage(mf, V, Fp, Fp_uv, colors, flat.ST, settings)
+        seconds["texture"] = time.perf_counter() - t
+
+        cs = flat.scaling
+        rep = clean.report
+        summary = {
+            "scan": name,
+            "n_vertices": int(len(V)),
+            "n_triangles": int(len(Fp)),
+            "n_landmarks": flat.landmarks.k,
+            "stress1_landmarks": s_land,
+            "stress1_pairs": pairs.stress,
+            "spectrum_share": cs.share,
+            "negative_mass": cs.negative_mass,
+            "foldovers": int(tex["raster"].n_foldovers),
+            "flat_texture_size": list(tex["raster"].size),
+        }
+        metrics = {
+            "summary": summary,
+            "input": {"file": str(path), "format": path.suffix.lower().lstrip("."),
+                      "vertices": mf.n_vertices, "triangles": mf.n_triangles, "polygons": mf.n_polygons,
+                      "units_m": opts.units, "texture": str(mf.texture_path) if mf.texture_path else None,
+                      "has_uv": mf.UV is not None, "has_vertex_colors": mf.colors is not None,
+                      "notes": list(mf.notes)},
+            "mesh": rep.to_dict(),
+            "method": "farthest-point landmarks, classical scaling, landmark MDS (paper Section VI, Fig. 12)",
+            "landmarks": {"count": flat.landmarks.k, "start_vertex": int(clean.vertex_old[flat.landmarks.start]),
+                          "covering_radius_m": float(flat.landmarks.radius[-1])},
+            "orientation": {"rule": "uv" if align is not None else "x",
+                            "mirrored_from_classical": bool(np.linalg.det(flat.transform) < 0),
+                            "positive_area_fraction": flat.positive_fraction},
+            "mds": {"eigenvalues": cs.eigenvalues, "spectrum_share": cs.share, "negative_mass": cs.negative_mass,
+                    "refine": settings.refine,
+                    "smacof": None if flat.refined is None else {
+                        "stress1_before": flat.refined.stress_before, "stress1_after": flat.refined.stress_after,
+                        "iterations": flat.refined.iterations, "converged": flat.refined.converged}},
+            "stress1": {"landmark_pairs": s_land, "vertex_pairs": pairs.stress, "vertex_pairs_count": int(len(pairs.i)),
+                        "seed": settings.seed},
+            "distortion": summary_d,
+            "texture": {"source": tex["source"], "pixel_size_m": tex["pixel"], "size": list(tex["raster"].size),
+                        "bounds_st_m": list(tex["bounds"]), "foldover_triangles": int(tex["raster"].n_foldovers)},
+            "settings": settings_to_dict(settings),
+            "mesh_options": {"texture": str(opts.texture) if opts.texture else None, "units": opts.units,
+                             "landmarks": opts.landmarks, "nonmanifold": opts.nonmanifold,
+                             "cut_plane": list(opts.cut_plane) if opts.cut_plane else None,
+                             "orientation": opts.orientation, "start_vertex": opts.start_vertex},
+            "seconds": seconds,
+        }
+
+        t = start("outputs")
+        _write_outputs(out_dir, mf, clean, Ff, flat, tex, settings, metrics)
+        seconds["outputs"] = time.perf_counter() - t
+        seconds["total"] = time.perf_counter() - t_all
+        if "metrics" in settings.outputs:
+            from flatscan.io.outputs import write_json
+
+            write_json(out_dir / "metrics.json", metrics)
+        summary["seconds"] = seconds["total"]
+        return summary
+    except ScanError:
+        raise
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:  # noqa: BLE001 -- any failure of one mesh is reported, not raised raw
+        raise ScanError(name, stage, exc) from exc
+
+
+def _vertex_uv_pixels(mf, clean, Fp: np.ndarray, Fp_uv: np.ndarray) -> np.ndarray:
+    """Per-vertex texture position ``(col, row)`` in pixels (mean over the vertex's corners)."""
+    from flatscan.io.meshfile import uv_to_pixel
+
+    shape = mf.texture.shape[:2] if mf.texture is not None else (1, 1)
+    rc = uv_to_pixel(mf.UV[Fp_uv].reshape(-1, 2), shape)
+    n = len(clean.V)
+    acc = np.zeros((n, 2))
+    cnt = np.zeros(n)
+    np.add.at(acc, Fp.reshape(-1), rc[:, ::-1])
+    np.add.at(cnt, Fp.reshape(-1), 1.0)
+    return acc / np.maximum(cnt, 1.0)[:, None]
+
+
+def _write_outputs(out: Path, mf, clean, Ff: np.ndarray, flat: GeneralFlattening, tex: dict, settings: Settings,
+                   metrics: dict) -> list[str]:
+    from flatscan.io.images import write_exr, write_png
+    from flatscan.io.meshfile import write_ply
+    from flatscan.io.obj import write_textured_obj
+    from flatscan.io.outputs import write_json
+    from flatscan.report.plots import plot_distortion_map, plot_geodesic_vs_flat
+    from flatscan.texture import texcoords
+
+    want = set(settings.outputs)
+    written = []
+    if "flat_texture" in want or "mesh" in want:
+        write_png(out / "flat_texture.png", tex["flat_rgba"])
+        written.append("flat_texture.png")
+    if "chessboard_overlay" in want and tex["overlay"] is not None:
+        write_png(out / "chessboard_overlay.png", _to_u8(tex["overlay"]))
+        written.append("chessboard_overlay.png")
+    if "flat_chessboard" in want or "mesh" in want:
+        write_png(out / "flat_chessboard.png", tex["board_rgba"])
+        written.append("flat_chessboard.png")
+    if "st_map" in want and tex["st_map"] is not None:
+        write_exr(out / "st_map.exr", {"S": tex["st_map"][..., 0], "T": tex["st_map"][..., 1]})
+        written.append("st_map.exr")
+    if "mesh" in want:
+        VT = texcoords(flat.ST, tex["bounds"])
+        Vf = mf.V[clean.vertex_old]  # the file's coordinates and units
+        write_textured_obj(out / "mesh.obj", Vf, Ff, VT, "flat_texture.png")
+        write_textured_obj(out / "mesh_chessboard.obj", Vf, Ff, VT, "flat_chessboard.png", material="chessboard")
+        write_ply(out / "mesh.ply", Vf, Ff,
+                  vertex_properties={"s": VT[:, 0], "t": VT[:, 1], "flat_s": flat.ST[:, 0], "flat_t": flat.ST[:, 1],
+                                     "source_vertex": clean.vertex_old.astype(np.float64)},
+                  texture="flat_texture.png",
+                  comments=("flatscan: s, t = texture coordinates into flat_texture.png (v up); "
+                            "flat_s, flat_t = flat position in metres; source_vertex = vertex index in the input",))
+        written += ["mesh.obj", "mesh.mtl", "mesh_chessboard.obj", "mesh_chessboard.mtl", "mesh.ply"]
+    if "landmarks" in want:
+        lm = flat.landmarks
+        write_json(out / "landmarks.json", {
+            "frames": "vertex = index in the input file; xyz in the file's units; st = (s, t) metres",
+            "covering_radius_m": lm.radius,
+            "landmarks": [{"vertex": int(clean.vertex_old[v]), "xyz": mf.V[clean.vertex_old[v]].tolist(),
+                           "st": [float(s), float(t)]} for v, (s, t) in zip(lm.vertex, flat.X)],
+        })
+        written.append("landmarks.json")
+    if "geodesic_vs_flat" in want:
+        iu = np.triu_indices(flat.landmarks.k, 1)
+        delta = flat.D_landmarks[iu]
+        d = np.linalg.norm(flat.X[iu[0]] - flat.X[iu[1]], axis=1)
+        plot_geodesic_vs_flat(delta, d, out / "geodesic_vs_flat.png")
+        written.append("geodesic_vs_flat.png")
+    if "distortion" in want:
+        bg = tex["flat_rgba"][..., :3] / 255.0
+        plot_distortion_map(tex["area_img"], out / "distortion.png", background=bg,
+                            label="|log(flat area / surface area)| per triangle, in the flat (s, t) image")
+        written.append("distortion.png")
+    if "metrics" in want:
+        write_json(out / "metrics.json", metrics)
+        written.append("metrics.json")
+    return written

@@ -20,6 +20,10 @@ from matplotlib.figure import Figure
 __all__ = ["grid_line_segments", "plot_comparison"]
 
 
+def _num(x: float) -> str:
+    return f"{x:.3f}" if abs(x) < 1000 else f"{x:.3g}"
+
+
 def grid_line_segments(vertex_pixel: np.ndarray, F: np.ndarray, *, step: int) -> tuple[np.ndarray, np.ndarray]:
     """Mesh edges that lie on every ``step``-th pixel row or column.
 
@@ -141,7 +145,7 @@ def plot_comparison(
         top.set_xlabel("s [mm]", fontsize=7)
         if k % ncols == 0:
             top.set_ylabel("t [mm]", fontsize=7)
-        top.set_title(f"{res.name}\nL2 {m['stretch_l2']:.3g}  area {m['area_distortion_mean']:.3f}\n"
+        top.set_title(f"{res.name}\nL2 {_num(m['stretch_l2'])}  area {m['area_distortion_mean']:.3f}\n"
                       f"angle {m['angle_distortion_mean_deg']:.2f}°  S1 {m['stress1_pairs']:.4f}"
                       + (f"  folds {m['foldovers']}" if m["foldovers"] else ""), fontsize=8)
 

@@ -110,15 +110,26 @@ class Comparison:
 class _SharedDistances:
     """A geodesic solver that answers each set of sources once (shared by flatscan's variants)."""
 
-    def __init__(self, solve):
+    def __init__(self, solve, n_vertices: int):
         self._solve = solve
         self._cache: dict[bytes, np.ndarray] = {}
+        self.n_vertices = int(n_vertices)
 
     def distances(self, sources, **kw) -> np.ndarray:
         key = np.asarray(sources, dtype=np.int64).tobytes()
         if key not in self._cache:
             self._cache[key] = self._solve(np.asarray(sources, dtype=np.int64))
         return self._cache[key]
+
+
+def _solver_for(mesh: GridMesh, method: str):
+    """``sources -> (k, n) distances`` on ``mesh`` by fast marching or Dijkstra (inf if unreachable)."""
+    from flatscan.geodesic import GeodesicSolver, dijkstra_distances
+
+    if method == "fmm":
+        fmm = GeodesicSolver(mesh.V, mesh.F)
+        return lambda src: fmm.distances(src, allow_unreachable=True)
+    return lambda src: dijkstra_distances(mesh.V, mesh.F, src, allow_unreachable=True)
 
 
 def _check_methods(methods) -> tuple[str, ...]:
@@ -163,10 +174,13 @@ def compare_methods(mesh: GridMesh, settings: Settings = Settings(), *, methods=
     mesh : GridMesh
         A connected grid mesh with a boundary.
     settings : Settings
-        flatscan's options (``landmark_grid``, ``geodesic``, ``smacof_*``);
-        ``interpolation`` and ``refine`` are set by each method. The pair
-        sample uses ``pair_samples`` pairs from at most 64 sources, seeded by
-        ``seed``.
+        flatscan's options (``landmark_grid``, ``geodesic``, ``smacof_*``,
+        and the multi-resolution limit when the pipeline has one: above it
+        flatscan's geodesics run on a coarser level, exactly as in
+        ``flatscan flatten``); ``interpolation`` and ``refine`` are set by
+        each method. The reference distances of the vertex-pair Stress-1
+        are computed on ``mesh`` itself: ``pair_samples`` pairs from at most
+        64 sources, seeded by ``seed``.
     methods : sequence of str, keyword-only
         Names from :data:`METHODS` (default: all).
 
@@ -180,10 +194,8 @@ def compare_methods(mesh: GridMesh, settings: Settings = Settings(), *, methods=
         On an unknown method; ImportError when a baseline is asked for and
         libigl is missing.
     """
+    from flatscan import pipeline
     from flatscan.compare.baselines import BASELINES, require_igl
-    from flatscan.geodesic import GeodesicSolver, dijkstra_distances
-    from flatscan.mds import select_landmarks
-    from flatscan.pipeline import flatten_mesh
     from flatscan.report.metrics import pair_sample
 
     methods = _check_methods(methods)
@@ -192,22 +204,32 @@ def compare_methods(mesh: GridMesh, settings: Settings = Settings(), *, methods=
     if any(m in BASELINES for m in methods):
         require_igl()
 
+    # flatscan's geodesics, as `flatscan flatten` runs them (on a coarser level for large meshes when
+    # the pipeline has that path), once: the landmark distances are shared by the four variants and
+    # are the reference of every method's landmark Stress-1.
     t0 = time.perf_counter()
-    if settings.geodesic == "fmm":
-        fmm = GeodesicSolver(mesh.V, mesh.F)
-        solve = lambda src: fmm.distances(src, allow_unreachable=True)  # noqa: E731
-    else:
-        solve = lambda src: dijkstra_distances(mesh.V, mesh.F, src, allow_unreachable=True)  # noqa: E731
-    shared = _SharedDistances(solve)
-    lm = select_landmarks(mesh, grid=settings.landmark_grid)
-    D_lm = shared.distances(lm.vertex)
-    geo_seconds = time.perf_counter() - t0
-    D_landmarks = 0.5 * (D_lm[:, lm.vertex] + D_lm[:, lm.vertex].T)
+    level = pipeline.geodesic_level(mesh, settings) if hasattr(pipeline, "geodesic_level") else None
+    target = mesh if level is None else level.mesh
+    shared = _SharedDistances(_solver_for(target, settings.geodesic), target.n_vertices)
+    extra = {} if level is None else {"level": level}
 
+    def flatscan(name):
+        interp, refine = FLATSCAN_METHODS[name]
+        # geodesic="fmm" makes flatten_mesh ask `shared`, which runs the method asked for
+        s = dataclasses.replace(settings, interpolation=interp, refine=refine, geodesic="fmm")
+        return pipeline.flatten_mesh(mesh, s, solver=shared, **extra)
+
+    ref = flatscan("classical+landmark")
+    geo_seconds = time.perf_counter() - t0 - ref.seconds["mds"] - ref.seconds["interpolate"]
+    lm_vertex = ref.landmarks.vertex
+    D_landmarks = ref.D_landmarks
+
+    # The vertex pairs: exact geodesics on the mesh itself.
     i, j = pair_sample(mesh.n_vertices, count=settings.pair_samples, seed=settings.seed,
                        n_sources=int(min(mesh.n_vertices - 1, 64)))
     src, row = np.unique(i, return_inverse=True)
-    delta = solve(src)[row, j]
+    solve_full = shared._solve if level is None else _solver_for(mesh, settings.geodesic)
+    delta = solve_full(src)[row, j]
     ok = np.isfinite(delta)
     pairs = (i[ok], j[ok], delta[ok])
 
@@ -215,17 +237,15 @@ def compare_methods(mesh: GridMesh, settings: Settings = Settings(), *, methods=
     results = []
     for name in methods:
         if name in FLATSCAN_METHODS:
-            interp, refine = FLATSCAN_METHODS[name]
-            s = dataclasses.replace(settings, interpolation=interp, refine=refine, geodesic="fmm")
-            flat = flatten_mesh(mesh, s, solver=shared)
+            flat = ref if name == "classical+landmark" else flatscan(name)
             ST = flat.ST
             seconds = geo_seconds + flat.seconds["mds"] + flat.seconds["interpolate"]
         else:
             t = time.perf_counter()
             ST = BASELINES[name](mesh.V, mesh.F, uv=uv)
             seconds = time.perf_counter() - t
-        results.append(MethodResult(name, ST, _measure(mesh, ST, lm.vertex, D_landmarks, pairs, seconds)))
-    return Comparison(results=tuple(results), landmark_vertex=lm.vertex, pair_i=pairs[0], pair_j=pairs[1],
+        results.append(MethodResult(name, ST, _measure(mesh, ST, lm_vertex, D_landmarks, pairs, seconds)))
+    return Comparison(results=tuple(results), landmark_vertex=lm_vertex, pair_i=pairs[0], pair_j=pairs[1],
                       pair_delta=pairs[2], geodesic_seconds=geo_seconds)
 
 

@@ -42,9 +42,10 @@ def _camera_of(cap: Capture):
     return Pinhole(**cam) if "fx" in cam else Orthographic(**cam)
 
 
-def _rebuild(cap: Capture, depth: np.ndarray, mask: np.ndarray, *, points=None) -> tuple:
+def _rebuild(cap: Capture, depth: np.ndarray, mask: np.ndarray, *, points=None, moved: bool = True) -> tuple:
     """Points and footprint for a new depth map: back-projected with the capture's camera,
-    else (point grids) ``points`` with z replaced."""
+    else (point grids) ``points`` with z replaced. ``moved=False``: only pixels were dropped,
+    so a point grid keeps its footprint estimate (it is slow to redo)."""
     cam = _camera_of(cap)
     d = np.where(mask, depth, np.nan)
     if cam is not None:
@@ -53,7 +54,7 @@ def _rebuild(cap: Capture, depth: np.ndarray, mask: np.ndarray, *, points=None) 
         pts = (cap.points if points is None else points).copy()
         pts[..., 2] = d
         pts[~mask] = np.nan
-        fp = grid_footprint(pts, mask)
+        fp = grid_footprint(pts, mask) if moved else cap.footprint
     pts = np.where(mask[..., None], pts, np.nan)
     return pts, np.where(mask, fp, np.nan)
 
@@ -134,7 +135,7 @@ def apply_cleanup(cap: Capture, cfg: sidecar_keys.Cleanup) -> Capture:
         report["smooth"] = {"sigma_px": cfg.smooth.sigma, "depth_sigma_m": cfg.smooth.depth_sigma,
                             "mean_abs_change_m": float(change.mean()), "max_abs_change_m": float(change.max())}
         depth = new
-    pts, fp = _rebuild(cap, depth, mask, points=points)
+    pts, fp = _rebuild(cap, depth, mask, points=points, moved=bool(filled.any()) or cfg.smooth is not None)
     meta = dict(cap.meta)
     meta["cleanup"] = report
     if filled.any():

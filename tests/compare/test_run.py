@@ -141,3 +141,18 @@ def test_compare_cli_rejects_unknown_method(tmp_path, capsys):
         main(["compare", str(scan), "--out", str(tmp_path / "o"), "--methods", "floater"])
     assert "invalid choice: 'floater'" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_compare_follows_the_multiresolution_path(cylinder_cmp):
+    import dataclasses
+
+    if not hasattr(Settings(), "geodesic_max_vertices"):
+        pytest.skip("this pipeline has no multi-resolution path")
+    mesh, _ = cylinder_cmp
+    s = dataclasses.replace(SMALL, geodesic_max_vertices=500)
+    cmp = compare_methods(mesh, s, methods=["classical+landmark", "classical+bilinear", "lscm"])
+    assert len(cmp.landmark_vertex) == 64 and cmp.landmark_vertex.max() < mesh.n_vertices
+    for r in cmp.results:
+        assert r.ST.shape == (mesh.n_vertices, 2)
+    m = cmp["classical+landmark"].metrics
+    assert m["stress1_pairs"] < 0.01 and m["stretch_l2"] == pytest.approx(1.0, abs=0.02)

@@ -186,9 +186,9 @@ def _segments(path: str) -> list:
     return [m.group(1) if m.group(1) is not None else int(m.group(2)) for m in _SEG.finditer(path)]
 
 
-def _find(tree: Any, segs: list) -> tuple[bool, int]:
-    """Whether ``segs`` is a path inside ``tree``, and the line of its last step."""
-    node, line = tree, getattr(tree, "line", 0)
+def _find(tree: Any, segs: list) -> tuple[int, int]:
+    """How many leading steps of ``segs`` exist in ``tree``, and the line of the last of them."""
+    node, line, depth = tree, getattr(tree, "line", 0), 0
     for s in segs:
         if isinstance(node, dict) and s in node:
             line = line_of(node, s) or line
@@ -197,8 +197,9 @@ def _find(tree: Any, segs: list) -> tuple[bool, int]:
             line = line_of(node, s) or line
             node = node[s]
         else:
-            return False, line
-    return True, line
+            break
+        depth += 1
+    return depth, line
 
 
 def _prefixed(prefix: str, path: str) -> str:
@@ -357,6 +358,17 @@ def _overrides(item: dict | None) -> MarkedDict:
     return out
 
 
+_PINHOLE = ("fx", "fy", "cx", "cy")
+
+
+def _switches_camera_model(base: Any, over: Any) -> bool:
+    """Whether a camera override is of the other model (pinhole vs pixel_pitch) than the sidecar's."""
+    if not isinstance(base, dict) or not isinstance(over, dict):
+        return False
+    pin = lambda m: any(k in m for k in _PINHOLE)  # noqa: E731
+    return ("pixel_pitch" in base and pin(over)) or ("pixel_pitch" in over and pin(base))
+
+
 def _sidecar(i: int, item: dict | None, target: Path, config_src: str, col: _Collector,
              problems: Problems, ln: int, multi: bool) -> tuple[Path, Sidecar | None, bool]:
     """Validate the sidecar of one matched path; problems go to the file they are in."""
@@ -394,6 +406,11 @@ def _sidecar(i: int, item: dict | None, target: Path, config_src: str, col: _Col
         base_src, base_prefix = str(sc_path), ""
 
     over = _overrides(item)
+    if isinstance(base_raw, dict) and _switches_camera_model(base_raw.get("camera"), over.get("camera")):
+        trimmed = MarkedDict((k, v) for k, v in base_raw.items() if k != "camera")
+        trimmed.line = getattr(base_raw, "line", 0)
+        trimmed.lines = {k: v for k, v in getattr(base_raw, "lines", {}).items() if k != "camera"}
+        base_raw = trimmed  # a camera of the other model replaces the sidecar's, key by key makes no sense
     if isinstance(base_raw, dict) and over:
         merged = merge_mappings(base_raw, over)
     elif over and base_raw is None:
@@ -404,17 +421,20 @@ def _sidecar(i: int, item: dict | None, target: Path, config_src: str, col: _Col
     sc = parse_sidecar(merged, sc_path, problems=local)
     entry_prefix = f"scans[{i}]"
     for p in local.items:
+        # A problem belongs to the file whose keys reach deepest along its path (the batch
+        # file on a tie: its values win the merge).
         segs = _segments(p.path)
-        found, line = _find(over, segs) if segs else (False, 0)
-        if found:
-            problems.add(_prefixed(entry_prefix, p.path), p.message, line or ln)
+        d_over, l_over = _find(over, segs)
+        d_base, l_base = _find(base_raw, segs) if isinstance(base_raw, dict) else (0, 0)
+        if d_over > 0 and d_over >= d_base:
+            problems.add(_prefixed(entry_prefix, p.path), p.message, l_over or ln)
             continue
-        found, line = _find(base_raw, segs) if segs and isinstance(base_raw, dict) else (False, 0)
         where = _prefixed(base_prefix, p.path)
+        line = l_base if d_base > 0 else p.line
         if base_src == config_src:
-            problems.add(where, p.message, line or p.line or line_of(item, "sidecar"))
+            problems.add(where, p.message, line or line_of(item, "sidecar"))
         else:
-            col.add(base_src, Problem(where, p.message, line or p.line))
+            col.add(base_src, Problem(where, p.message, line))
     return folder, sc, inline
 
 

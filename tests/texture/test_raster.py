@@ -228,3 +228,11 @@ def test_helper_validation():
         raster_size((0, 0, 1, 1), -2)
     with pytest.raises(ValueError, match=r"^st: expected shape \(\.\.\., 2\), got \(3,\)$"):
         st_to_pixel(np.zeros(3), (0, 0, 1, 1), (2, 2))
+
+
+def test_collapsed_triangle_is_not_a_foldover():
+    from flatscan.texture import flipped_triangles
+
+    # rounding noise on a collapsed (zero-area) triangle is not a fold; a real flip is
+    area = np.array([1e-6, 2e-6, -1e-21, 0.0, -1e-7])
+    np.testing.assert_array_equal(flipped_triangles(area), [False, False, False, False, True])

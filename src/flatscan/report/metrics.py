@@ -236,10 +236,12 @@ def triangle_distortion(
         ratio = area_flat / A3
     angle_diff = np.degrees(_corner_angles(f1, f2, 2 * np.abs(signed)) - _corner_angles(e1, e2, 2 * A3))
 
+    from flatscan.texture.raster import flipped_triangles
+
     if orientation == "uv" or signed[valid].sum() >= 0:
-        flipped = signed < 0
+        flipped = flipped_triangles(signed)
     else:
-        flipped = signed > 0
+        flipped = flipped_triangles(-signed)
     flipped &= valid
     nan = ~valid
     for arr in (s1, s2, l2, linf, conformal, area_flat, ratio):

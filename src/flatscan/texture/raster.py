@@ -49,6 +49,7 @@ __all__ = [
     "rasterize",
     "raster_size",
     "sample_image",
+    "flipped_triangles",
     "signed_areas",
     "st_to_pixel",
     "texcoords",
@@ -216,6 +217,32 @@ def pixel_centers(bounds, size) -> np.ndarray:
     return np.stack([S, T], axis=-1)
 
 
+# A triangle counts as flipped when its signed area is below -_FLIP_RTOL times the median
+# |area|: a triangle squeezed onto a line (Tutte's straight boundary) is collapsed, not folded.
+_FLIP_RTOL = 1e-9
+
+
+def flipped_triangles(area: np.ndarray) -> np.ndarray:
+    """Flipped triangles from their signed ``(s, t)`` areas (see :func:`signed_areas`).
+
+    Negative beyond rounding: ``area < -1e-9 * median(|area|)``, so zero-area
+    (collapsed) triangles are not counted as foldovers.
+
+    Parameters
+    ----------
+    area : ndarray, shape (m,), float64
+
+    Returns
+    -------
+    ndarray, shape (m,), bool
+    """
+    area = np.asarray(area, dtype=np.float64)
+    mag = np.abs(area[np.isfinite(area)])
+    tol = _FLIP_RTOL * float(np.median(mag)) if mag.size else 0.0
+    with np.errstate(invalid="ignore"):
+        return area < -tol
+
+
 def signed_areas(ST: np.ndarray, F: np.ndarray) -> np.ndarray:
     """Signed area of each triangle in the ``(s, t)`` plane.
 
@@ -364,7 +391,7 @@ def rasterize(ST: np.ndarray, F: np.ndarray, attrs: np.ndarray, *, bounds, size)
     ``attrs`` is interpolated with barycentric weights, so an attribute that
     is an affine function of ``(s, t)`` is reproduced exactly (to rounding).
 
-    Triangles with non-positive signed area in ``(s, t)`` are *flipped*
+    Triangles with negative signed area (beyond rounding, see :func:`flipped_triangles`) in ``(s, t)`` are *flipped*
     (the grid mesh's ``F`` is counter-clockwise in ``(u, v)``, so a faithful
     flattening has positive areas). Flipped triangles are drawn after all
     the others, so foldovers are visible on top rather than averaged away.
@@ -410,7 +437,7 @@ def rasterize(ST: np.ndarray, F: np.ndarray, attrs: np.ndarray, *, bounds, size)
     XY = np.ascontiguousarray(rc[:, ::-1])  # (x, y) = (col, row)
     area = signed_areas(ST, F)
     with np.errstate(invalid="ignore"):
-        flipped = area < 0
+        flipped = flipped_triangles(area)
     values, owner = scan_convert(XY, np.ascontiguousarray(F), np.ascontiguousarray(attrs), flipped, h, w, _EPS)
     coverage = owner >= 0
     foldover = np.zeros((h, w), bool)

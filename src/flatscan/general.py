@@ -465,6 +465,24 @@ def _rgba(rgb: np.ndarray, good: np.ndarray) -> np.ndarray:
     return out
 
 
+def _bleed(rgba: np.ndarray) -> np.ndarray:
+    """Copy the nearest covered colour into the transparent pixels (alpha stays 0).
+
+    Texture lookups at the surface's boundary (a renderer's bilinear or mip-map
+    filtering at the new UVs) then do not pick up black from outside the
+    surface.
+    """
+    from scipy.ndimage import distance_transform_edt
+
+    empty = rgba[..., 3] == 0
+    if not empty.any() or empty.all():
+        return rgba
+    _, (ri, ci) = distance_transform_edt(empty, return_distances=True, return_indices=True)
+    out = rgba.copy()
+    out[empty, :3] = rgba[ri[empty], ci[empty], :3]
+    return out
+
+
 def _shading(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """Grey per-vertex shading from the normals (for meshes without texture or colours)."""
     P = V[F]
@@ -543,6 +561,7 @@ def _texture_stage(mf, V: np.ndarray, Fp: np.ndarray, Fp_uv, colors, ST: np.ndar
         board = chessboard_image(bounds, size, cb.square)
         board_at = lambda st: chessboard(st, square=cb.square)  # noqa: E731
     board_rgba = _rgba(np.nan_to_num(board), raster.coverage)
+    flat_rgba = _bleed(flat_rgba)
 
     out = dict(raster=raster, bounds=bounds, pixel=pixel, size=size, flat_rgba=flat_rgba, board_rgba=board_rgba,
                area_img=area_img, source=source, overlay=None, st_map=None)
@@ -569,7 +588,9 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
     Outputs (as for range images, where they make sense; filtered by
     ``settings.outputs``): ``flat_texture.png`` (resampled from the mesh's
     own texture through its UVs, else from its vertex colours, else a
-    shading), ``flat_chessboard.png``, ``mesh.obj`` + ``mesh.mtl`` (the kept
+    shading; transparent outside the surface, where the nearest surface
+    colour is copied into RGB so texture filtering at the boundary does not
+    pull in black), ``flat_chessboard.png``, ``mesh.obj`` + ``mesh.mtl`` (the kept
     component in the file's coordinates and winding, with new UVs into
     ``flat_texture.png``), ``mesh_chessboard.obj`` + ``.mtl``, ``mesh.ply``
     (per-vertex ``s, t`` texture coordinates, ``flat_s, flat_t`` in metres

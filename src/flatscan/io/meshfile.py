@@ -21,7 +21,9 @@ Readers
   maintain_order=True`` it drops the texture coordinates of the RealSense
   face mesh in ``../shared/scans`` (``visual`` comes back ``None``), and
   without ``maintain_order`` it merges that file's 18722 vertices into 18715
-  and warns (``RuntimeWarning: All-NaN slice``). The parser keeps ``v``
+  and warns (``RuntimeWarning: All-NaN slice``); with ``maintain_order`` it
+  also drops unreferenced vertices and leaves negative (relative) face
+  indices negative. The parser keeps ``v``
   (optionally ``v x y z r g b`` vertex colours), ``vt`` and ``f`` with
   ``v``, ``v/vt``, ``v//vn``, ``v/vt/vn`` corners and negative (relative)
   indices, ``mtllib``/``usemtl`` and the materials' ``map_Kd``; normals,

@@ -1,0 +1,201 @@
+"""process_mesh_file end to end: textured OBJ and coloured PLY round trips, errors, the real face mesh."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flatscan.config.settings import Settings
+from flatscan.errors import ScanError
+from flatscan.general import MeshOptions, parse_mesh_options, process_mesh_file
+from flatscan.io.images import read_color, read_image, write_png
+from flatscan.io.meshfile import read_mesh, uv_to_pixel, write_ply
+from flatscan.texture import sample_image
+from tests.general.surfaces import cylinder_patch, plane_patch
+
+FAST = Settings(pair_samples=2000)
+FACE = Path(__file__).resolve().parents[2].parent / "shared" / "scans" / "realsense-face-mesh"
+
+
+def gradient_texture(H=96, W=128):
+    r, c = np.mgrid[0:H, 0:W].astype(np.float64)
+    return np.stack([c / (W - 1), r / (H - 1), 0.5 + 0.4 * np.sin(c / 15.0) * np.cos(r / 11.0)], axis=-1)
+
+
+def write_textured_obj(folder: Path, V, F_file, UV, texture) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    write_png(folder / "skin.png", np.round(texture * 255).astype(np.uint8))
+    (folder / "m.mtl").write_text("newmtl skin\nmap_Kd skin.png\n")
+    lines = ["mtllib m.mtl", "usemtl skin"]
+    lines += ["v %.9f %.9f %.9f" % tuple(p) for p in V]
+    lines += ["vt %.9f %.9f" % tuple(t) for t in UV]
+    lines += ["f %d/%d %d/%d %d/%d" % (a, a, b, b, c, c) for a, b, c in F_file + 1]
+    (folder / "m.obj").write_text("\n".join(lines) + "\n")
+    return folder / "m.obj"
+
+
+@pytest.fixture(scope="module")
+def textured_cylinder(tmp_path_factory):
+    V, F, P = cylinder_patch(h=0.005)
+    # UV (v up): the unrolled parameters (a, y) swapped, u = y and v = a, scaled into [0.1, 0.9],
+    # so the file's faces (reversed package winding) are counter-clockwise in UV as in any
+    # texture that is not mirrored on the surface.
+    Q = np.stack([P[:, 1], P[:, 0]], axis=1)
+    UV = 0.1 + 0.8 * (Q - Q.min(axis=0)) / np.ptp(Q, axis=0).max()
+    folder = tmp_path_factory.mktemp("cyl")
+    # File winding: counter-clockwise seen from the front = reversed package winding.
+    path = write_textured_obj(folder, V, F[:, [0, 2, 1]], UV, gradient_texture())
+    out = folder / "out"
+    out.mkdir()
+    summary = process_mesh_file(path, out, FAST, mesh_options={"landmarks": 80})
+    return V, F, UV, path, out, summary
+
+
+def test_textured_obj_round_trip_carries_the_colours(textured_cylinder):
+    V, F, UV, path, out, summary = textured_cylinder
+    assert sorted(p.name for p in out.iterdir()) == sorted([
+        "flat_texture.png", "chessboard_overlay.png", "flat_chessboard.png", "st_map.exr", "mesh.obj", "mesh.mtl",
+        "mesh_chessboard.obj", "mesh_chessboard.mtl", "mesh.ply", "landmarks.json", "metrics.json",
+        "geodesic_vs_flat.png", "distortion.png"])
+    assert summary["stress1_pairs"] <= 0.005 and summary["foldovers"] == 0
+    assert summary["n_vertices"] == len(V) and summary["n_landmarks"] == 80
+    res = read_mesh(out / "mesh.obj")
+    np.testing.assert_allclose(res.V, V, atol=1e-6)  # file order and coordinates kept
+    np.testing.assert_array_equal(res.F, F[:, [0, 2, 1]])  # the file's winding
+    assert res.texture_path == out / "flat_texture.png"
+    flat = read_image(out / "flat_texture.png")
+    assert flat.shape[2] == 4
+    # Every vertex's colour in the flat texture (at its new UV) is the input texture's colour at
+    # its old UV.
+    new = sample_image(res.texture, uv_to_pixel(res.UV[res.F_uv[:, 0]], res.texture.shape))
+    tex = gradient_texture()
+    old = sample_image(tex, uv_to_pixel(UV[F[:, 0]], tex.shape))
+    assert np.median(np.abs(new - old)) < 0.01
+    assert np.percentile(np.abs(new - old), 99) < 0.06
+    # The flat texture is the mesh's texture turned by 90 degrees (s along x = a), not mirrored.
+    A, *_ = np.linalg.lstsq(np.hstack([UV, np.ones((len(UV), 1))]), res.UV, rcond=None)
+    assert np.linalg.det(A[:2]) > 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["texture"]["source"] == "texture"
+    assert metrics["orientation"]["positive_area_fraction"] == 1.0
+    assert metrics["input"]["texture"].endswith("skin.png")
+    ply = read_mesh(out / "mesh.ply")
+    np.testing.assert_allclose(ply.UV, res.UV, atol=1e-6)
+    assert ply.texture_path == out / "flat_texture.png"
+
+
+def test_uv_orientation_lines_the_flat_texture_up_with_the_mesh_texture(textured_cylinder, tmp_path):
+    V, F, UV, path, _, _ = textured_cylinder
+    out = tmp_path / "uv"
+    out.mkdir()
+    process_mesh_file(path, out, Settings(pair_samples=2000, outputs=("mesh",)),
+                      mesh_options={"landmarks": 40, "orientation": "uv"})
+    res = read_mesh(out / "mesh.obj")
+    # The map from old to new texture coordinates is a scaling (the two images' aspect ratios
+    # differ), without rotation or mirror.
+    A, *_ = np.linalg.lstsq(np.hstack([UV, np.ones((len(UV), 1))]), res.UV, rcond=None)
+    J = A[:2]
+    assert J[0, 1] == pytest.approx(0, abs=0.02 * J[0, 0]) and J[1, 0] == pytest.approx(0, abs=0.02 * J[0, 0])
+    assert J[0, 0] > 0 and J[1, 1] > 0
+
+
+def test_ply_with_vertex_colours(tmp_path):
+    V, F, P = plane_patch(h=0.005)
+    colors = np.stack([P[:, 0] / P[:, 0].max(), P[:, 1] / P[:, 1].max(), np.full(len(P), 0.25)], axis=1)
+    from plyfile import PlyData, PlyElement
+
+    vert = np.empty(len(V), dtype=[("x", "f8"), ("y", "f8"), ("z", "f8"), ("red", "u1"), ("green", "u1"),
+                                   ("blue", "u1")])
+    for k, name in enumerate("xyz"):
+        vert[name] = V[:, k]
+    for k, name in enumerate(("red", "green", "blue")):
+        vert[name] = np.round(colors[:, k] * 255)
+    face = np.empty(len(F), dtype=[("vertex_indices", "i4", (3,))])
+    face["vertex_indices"] = F[:, [0, 2, 1]]
+    PlyData([PlyElement.describe(vert, "vertex"), PlyElement.describe(face, "face")]).write(str(tmp_path / "p.ply"))
+    out = tmp_path / "out"
+    out.mkdir()
+    process_mesh_file(tmp_path / "p.ply", out, FAST, mesh_options={"landmarks": 30})
+    names = {p.name for p in out.iterdir()}
+    assert "chessboard_overlay.png" not in names and "st_map.exr" not in names  # no texture to overlay
+    res = read_mesh(out / "mesh.ply")
+    flat = read_color(out / "flat_texture.png")
+    got = sample_image(flat, uv_to_pixel(res.UV, flat.shape))
+    inner = np.isfinite(got).all(axis=1)
+    assert inner.mean() > 0.9
+    assert np.median(np.abs(got[inner] - np.round(colors[inner] * 255) / 255)) < 0.01
+    # The plane comes out as itself: s along x, unmirrored (t along y).
+    from plyfile import PlyData as _P
+
+    st = np.stack([_P.read(str(out / "mesh.ply"))["vertex"][k] for k in ("flat_s", "flat_t")], axis=1)
+    np.testing.assert_allclose(st - st.mean(axis=0), P - P.mean(axis=0), atol=2e-4)
+
+
+def test_closed_mesh_error_names_file_and_stage_and_a_cut_opens_it(tmp_path):
+    from scipy.spatial import ConvexHull
+
+    k = np.arange(200) + 0.5
+    z = 1 - 2 * k / 200
+    phi = np.pi * (1 + 5**0.5) * k
+    P = 0.05 * np.stack([np.sqrt(1 - z * z) * np.cos(phi), np.sqrt(1 - z * z) * np.sin(phi), z], axis=1)
+    F = ConvexHull(P).simplices
+    write_ply(tmp_path / "ball.ply", P, F)
+    out = tmp_path / "out"
+    out.mkdir()
+    with pytest.raises(ScanError, match=(
+            r"^ball\.ply: mesh: F: the mesh is a closed surface \(no boundary edge; Euler characteristic 2\); "
+            r"it cannot be flattened without a cut: pass cut_plane=\(normal, offset\) to cut it open$")) as info:
+        process_mesh_file(tmp_path / "ball.ply", out, FAST)
+    assert info.value.stage == "mesh"
+    s = process_mesh_file(tmp_path / "ball.ply", out, Settings(pair_samples=2000, outputs=("metrics",)),
+                          mesh_options={"cut_plane": {"normal": [0, 0, 1], "offset": 0.01}, "landmarks": 20})
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["mesh"]["boundary_loops"] == 1 and s["n_vertices"] < 200
+
+
+def test_mesh_options_are_validated_together():
+    assert parse_mesh_options(None) == MeshOptions()
+    o = parse_mesh_options({"units": "mm", "landmarks": 50, "cut_plane": [0, 0, 1, 2], "texture": "t.png"},
+                           base_dir=Path("/data"))
+    assert (o.units, o.landmarks, o.cut_plane, o.texture) == (0.001, 50, ((0.0, 0.0, 1.0), 2.0), Path("/data/t.png"))
+    with pytest.raises(ValueError, match=(
+            r"^mesh_options: unknown key 'landmark' \(expected one of texture, units, landmarks, nonmanifold, "
+            r"cut_plane, orientation, start_vertex\); units: expected one of m, cm, mm, um, in, ft or a positive "
+            r"number of metres, got 'furlong'; orientation: expected 'x' or 'uv', got 'z'$")):
+        parse_mesh_options({"landmark": 5, "units": "furlong", "orientation": "z"})
+    with pytest.raises(ValueError, match=r"cut_plane: expected \{normal: \[nx, ny, nz\], offset: d\} or "
+                                         r"\[nx, ny, nz, d\], got \[0, 0, 0, 1\]"):
+        parse_mesh_options({"cut_plane": [0, 0, 0, 1]})
+    with pytest.raises(ValueError, match=r"landmarks: expected an integer >= 3, got 2"):
+        parse_mesh_options({"landmarks": 2})
+    with pytest.raises(ValueError, match=r"^mesh_options: expected a mapping, got list$"):
+        parse_mesh_options([1])
+
+
+def test_real_face_mesh_through_its_obj(tmp_path):
+    if not FACE.is_dir():
+        pytest.skip("../shared/scans is not present")
+    settings = Settings(pair_samples=2000, outputs=("flat_texture", "mesh", "metrics"))
+    s = process_mesh_file(FACE / "realsense_face3_sf2_deep_input.obj", tmp_path, settings,
+                          mesh_options={"texture": "realsense_face3_sf2_deep.png", "units": "mm", "landmarks": 100})
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["mesh"]["unreferenced_vertices"] == 7 and m["mesh"]["kept_vertices"] == s["n_vertices"] == 18708
+    assert m["input"]["texture"].endswith("realsense_face3_sf2_deep.png")
+    assert 0.02 < s["stress1_pairs"] < 0.06  # a face is not developable (the grid path gives ~0.043)
+    assert m["orientation"]["positive_area_fraction"] > 0.99
+    # The face's own texture is carried to the flat texture: each vertex's colour there (at its
+    # new UV) is the texture's colour at its old UV (the .mtl's blank map would give white).
+    from plyfile import PlyData
+
+    res = read_mesh(tmp_path / "mesh.obj")
+    source = np.asarray(PlyData.read(str(tmp_path / "mesh.ply"))["vertex"]["source_vertex"]).astype(np.int64)
+    src = read_mesh(FACE / "realsense_face3_sf2_deep_input.obj", texture="realsense_face3_sf2_deep.png")
+    np.testing.assert_allclose(res.V, src.V[source], atol=1e-4)
+    new = sample_image(res.texture, uv_to_pixel(res.UV, res.texture.shape))  # vt i belongs to vertex i
+    old = sample_image(src.texture, uv_to_pixel(src.UV[source], src.texture.shape))  # the file's vt = v index
+    assert old.std() > 0.05  # a real picture, not a blank
+    assert np.median(np.abs(new - old)) < 0.01
+    assert np.percentile(np.abs(new - old), 95) < 0.05

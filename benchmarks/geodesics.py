@@ -5,7 +5,8 @@ For each surface and grid size N (N x N vertices) the 625 landmarks of the
 Printed per row:
 
 * seconds for all 625 sources to all vertices, flatscan and Dijkstra, run in
-  the same process on the same mesh, and their ratio;
+  the same process on the same mesh, and their ratio (timed in interleaved
+  batches of sources so that both see the same load from other processes);
 * per-source time and its growth relative to n log n (1.00 = grows exactly
   as n log n from the smallest N; below 1 is better);
 * mean and max relative error of landmark-to-landmark distances against the
@@ -114,12 +115,18 @@ def run_case(surf, args, exact_n):
     solver = GeodesicSolver(surf.V, surf.F)
     t_build = time.perf_counter() - t0
     solver.distances(lm[:2], workers=args.workers)  # warm (compiled code is cached on disk)
-    t0 = time.perf_counter()
-    D = solver.distances(lm, workers=args.workers)[:, lm]
-    t_fmm = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    Dd = dijkstra_distances(surf.V, surf.F, lm)[:, lm]
-    t_dij = time.perf_counter() - t0
+    # Interleave the two methods batch by batch so both see the same load
+    # from other processes on the machine; each total covers all sources.
+    D = np.empty((len(lm), len(lm)))
+    Dd = np.empty((len(lm), len(lm)))
+    t_fmm = t_dij = 0.0
+    for b in np.array_split(np.arange(len(lm)), args.batches):
+        t0 = time.perf_counter()
+        D[b] = solver.distances(lm[b], workers=args.workers)[:, lm]
+        t_fmm += time.perf_counter() - t0
+        t0 = time.perf_counter()
+        Dd[b] = dijkstra_distances(surf.V, surf.F, lm[b])[:, lm]
+        t_dij += time.perf_counter() - t0
     row = dict(surface=surf.name, N=surf.mesh.shape[0], n=n, L=len(lm), build=t_build, fmm=t_fmm, dij=t_dij)
     if surf.exact is not None:
         E = surf.exact(lm, lm)
@@ -190,6 +197,7 @@ def main(argv=None):
     p.add_argument("--exact-side", type=int, default=4, help="exact sources: a k x k subset of the landmarks")
     p.add_argument("--exact-max-n", type=int, default=200, help="largest N with an exact reference")
     p.add_argument("--rebuild-exact", action="store_true", help="recompute the cached exact references")
+    p.add_argument("--batches", type=int, default=5, help="interleaved timing batches of sources")
     p.add_argument("--workers", type=int, default=None, help="flatscan threads (default: all cores)")
     p.add_argument("--compare-parallel", action="store_true", help="also time the numba prange variant")
     p.add_argument("--compile-time", action="store_true", help="measure the first-call compile time and exit")

@@ -39,11 +39,21 @@ obtuse corner is split: neighbouring triangles are unfolded into the plane of
 virtual edge ``T_R + |RC|``. A corner whose unfolding runs into the boundary
 keeps its obtuse stencil (and the monotonicity test guards it).
 
-*Sweep.* An indexed binary min-heap with decrease-key in numba arrays; the
-stencils are stored as a CSR "reverse" list keyed by support vertex, so
-accepting a vertex ``X`` visits exactly the stencils in which ``X`` takes
-part. Sources run in parallel, each worker holding O(n) scratch and writing
-its distance maps straight into its rows of the ``(L, n)`` output.
+*Sweep.* A 4-ary min-heap with decrease-key in numba arrays; the stencils
+are stored as a CSR list keyed by support vertex (two triangles sharing the
+edge ``XC`` packed per entry), so accepting a vertex ``X`` visits exactly the
+updates in which ``X`` takes part. Sources run in parallel on a
+``ThreadPoolExecutor`` over chunks of sources calling the ``nogil`` kernel,
+each worker holding O(n) scratch and writing its distance maps straight into
+its rows of the ``(L, n)`` output; a numba ``prange`` variant measured the
+same on 2 cores, and the pool balances better when other processes share the
+machine.
+
+*Limitation.* Behind a boundary or hole corner ``P`` the true wave is
+``T_P + |x - P|``, a circle about ``P`` with an offset, which a zero-offset
+virtual source cannot represent; there the update degrades to about
+first-order accuracy (0.4 % at 10 edges behind the corner of a square hole in
+the tests), still far below the edge-graph error.
 """
 
 from __future__ import annotations

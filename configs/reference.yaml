@@ -93,6 +93,8 @@ defaults:
     grid: [25, 25]                    # landmark sub-grid (rows, cols) in (u, v), each 2..200; or one integer
   geodesic:
     method: fmm                       # fmm (fast marching on the triangulated grid) or dijkstra (edge graph)
+    max_vertices: 60000               # above this many mesh vertices the geodesics and the landmark flattening
+                                      # run on a coarser level of the grid (>= 100; 0 or null: never)
   interpolation: landmark             # landmark (landmark MDS) or bilinear (the paper's Section VI patches)
   refine: none                        # none or smacof (stress majorization of the landmark layout)
   smacof:

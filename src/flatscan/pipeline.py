@@ -13,6 +13,20 @@ Stages (each a plain function; this module wires them and does the I/O):
 6. scan conversion into the flat texture, and the chessboard mapped back onto
    the capture (Sections V-VI);
 7. outputs and metrics.
+
+Multi-resolution path (large captures). When the kept mesh has more than
+``settings.geodesic_max_vertices`` vertices, stages 3-4 run on a coarser level
+of the same capture (:func:`flatscan.mesh.decimate.coarse_level`: every k-th
+pixel, triangulated by the same rules, k the smallest that fits), and stage 5
+gives every full-resolution vertex its (s, t) from that level
+(:func:`flatscan.interpolate.multires.upsample_st`: barycentric in the coarse
+triangles in (u, v); or the paper's bilinear patches between the landmarks,
+evaluated at full resolution). No ``(L, n)`` distance matrix exists at full
+resolution. Scan conversion, the chessboard overlay, the per-triangle
+distortion and all images run at full resolution; the vertex-pair Stress-1 is
+sampled on the geodesic level (its vertices are full-resolution vertices, with
+their final (s, t)), since its reference distances need geodesics from 64
+sources over the whole surface.
 """
 
 from __future__ import annotations
@@ -29,11 +43,13 @@ from flatscan.config.settings import Settings, settings_to_dict
 from flatscan.errors import ScanError
 from flatscan.geodesic import GeodesicSolver, dijkstra_distances
 from flatscan.interpolate import bilinear_st, landmark_st
+from flatscan.interpolate.multires import upsample_st
 from flatscan.io import Capture, Sidecar, capture_from_sidecar, read_sidecar
 from flatscan.mds import ClassicalScaling, Landmarks, SmacofResult, classical_scaling, orient, select_landmarks, smacof
 from flatscan.mesh import GridMesh, triangulate_grid
+from flatscan.mesh.decimate import CoarseLevel, coarse_level
 
-__all__ = ["Flattening", "flatten_mesh", "process_scan", "register_cli", "STAGES"]
+__all__ = ["Flattening", "flatten_mesh", "geodesic_level", "process_scan", "register_cli", "STAGES"]
 
 STAGES = ("read", "mesh", "geodesic", "mds", "interpolate", "texture", "outputs")
 
@@ -50,13 +66,26 @@ class Flattening:
     landmarks : Landmarks
     X : ndarray, shape (k, 2), float64
         Final (s, t) of the landmarks (oriented, refined if asked).
-    D : ndarray, shape (k, n), float64
-        Geodesic distance from each landmark to every vertex, metres.
+    D : ndarray, shape (k, n_g), float64
+        Geodesic distance from each landmark to every vertex of the mesh the
+        geodesics ran on, metres: the mesh itself (``n_g = n``), or on the
+        multi-resolution path the coarse level (``level.mesh``, whose own
+        landmark ids are ``coarse.landmarks.vertex``).
     scaling : ClassicalScaling
         Classical scaling of the landmark distances (unoriented).
     refined : SmacofResult or None
     seconds : dict of str to float
-        Time of the geodesic, mds and interpolate stages.
+        Time of the geodesic, mds and interpolate stages (and ``coarse_mesh``
+        on the multi-resolution path).
+    level : CoarseLevel or None
+        The coarse level the geodesics ran on; None when they ran on the
+        mesh itself.
+    coarse : Flattening or None
+        The flattening of ``level.mesh`` (lattice frame: its landmarks'
+        pixels are lattice ``(i, j)``); None without a level.
+
+    On the multi-resolution path ``landmarks`` are given in the full mesh's
+    frame (vertex ids of the full mesh, full-resolution pixels).
     """
 
     ST: np.ndarray
@@ -66,6 +95,8 @@ class Flattening:
     scaling: ClassicalScaling
     refined: SmacofResult | None
     seconds: dict
+    level: CoarseLevel | None = None
+    coarse: Flattening | None = None
 
     @property
     def D_landmarks(self) -> np.ndarray:
@@ -73,24 +104,38 @@ class Flattening:
         return self.scaling.D
 
 
-def flatten_mesh(mesh: GridMesh, settings: Settings = Settings(), *, solver: GeodesicSolver | None = None) -> Flattening:
-    """Flatten a grid mesh (stages 3-5; no I/O).
+def geodesic_level(mesh: GridMesh, settings: Settings = Settings(), *,
+                   footprint: np.ndarray | None = None) -> CoarseLevel | None:
+    """The coarse level the geodesics run on, or None when ``mesh`` is small enough.
 
     Parameters
     ----------
     mesh : GridMesh
     settings : Settings
-        ``landmark_grid``, ``geodesic``, ``refine``, ``interpolation`` are used.
-    solver : GeodesicSolver, optional
-        Reuse a solver already built for ``mesh``.
+        ``geodesic_max_vertices`` (None or 0: never decimate) and
+        ``mesh.jump_factor`` are used.
+    footprint : ndarray, shape (H, W), float64, optional, keyword-only
+        The capture's pixel footprint (metres), for the depth-jump rule on
+        the coarse grid; estimated there when omitted.
 
     Returns
     -------
-    Flattening
+    CoarseLevel or None
+        None when ``mesh.n_vertices <= geodesic_max_vertices``.
     """
+    maxv = settings.geodesic_max_vertices
+    if not maxv or mesh.n_vertices <= maxv:
+        return None
+    return coarse_level(mesh, max_vertices=maxv, footprint=footprint, jump_factor=settings.mesh.jump_factor)
+
+
+def _flatten_level(mesh: GridMesh, settings: Settings, solver: GeodesicSolver | None,
+                   lm: Landmarks | None = None) -> Flattening:
+    """Stages 3-5 on the mesh the geodesics run on (landmarks selected there unless given)."""
     sec = {}
     t0 = time.perf_counter()
-    lm = select_landmarks(mesh, grid=settings.landmark_grid)
+    if lm is None:
+        lm = select_landmarks(mesh, grid=settings.landmark_grid)
     if settings.geodesic == "fmm":
         solver = solver or GeodesicSolver(mesh.V, mesh.F)
         D = solver.distances(lm.vertex)
@@ -114,6 +159,139 @@ def flatten_mesh(mesh: GridMesh, settings: Settings = Settings(), *, solver: Geo
         ST = bilinear_st(mesh.vertex_pixel.astype(np.float64), lm, X)
     sec["interpolate"] = time.perf_counter() - t0
     return Flattening(ST=ST, landmarks=lm, X=X, D=D, scaling=cs, refined=refined, seconds=sec)
+
+
+def _landmarks_on_level(lm: Landmarks, level: CoarseLevel) -> Landmarks:
+    """Full-resolution landmarks moved to the nearest coarse vertex (lattice frame).
+
+    The nodes are those of the full mesh's sub-grid (over its own bounding
+    box), so the coarse flattening uses the same nominal landmarks as a
+    full-resolution one would; each moves by at most about ``step / sqrt(2)``
+    pixels. A node whose nearest coarse vertex is farther than half the node
+    spacing, or already taken by an earlier node, goes missing.
+    """
+    from scipy.spatial import cKDTree
+
+    gr, gc = lm.grid_shape
+    rows, cols = lm.node_pixel[:, 0, 0], lm.node_pixel[0, :, 1]
+    spacing = min(np.ptp(rows) / (gr - 1), np.ptp(cols) / (gc - 1))
+    radius = max(0.5 * spacing, level.step / np.sqrt(2.0) + 1e-9)
+    dist, cv = cKDTree(level.pixel.astype(np.float64)).query(lm.pixel.astype(np.float64))
+    ok = dist <= radius
+    _, first = np.unique(np.where(ok, cv, -1 - np.arange(len(cv))), return_index=True)
+    keep = np.zeros(len(cv), bool)
+    keep[first] = True
+    keep &= ok
+    if keep.sum() < 3:
+        raise ValueError(f"grid: fewer than 3 landmarks survive on the coarse level (step {level.step})")
+    vertex = cv[keep].astype(np.int64)
+    node = lm.node[keep]
+    node_vertex = np.full((gr, gc), -1, np.int64)
+    node_vertex[node[:, 0], node[:, 1]] = vertex
+    origin = np.asarray(level.origin, np.float64)
+    return Landmarks(vertex=vertex, node=node, node_vertex=node_vertex,
+                     node_pixel=(lm.node_pixel - origin) / level.step, pixel=level.mesh.vertex_pixel[vertex])
+
+
+def _landmarks_on_full(lm: Landmarks, level: CoarseLevel) -> Landmarks:
+    """Coarse-level landmarks (lattice frame) expressed on the full mesh."""
+    nv = np.where(lm.node_vertex >= 0, level.fine_vertex[np.maximum(lm.node_vertex, 0)], -1)
+    return Landmarks(vertex=level.fine_vertex[lm.vertex], node=lm.node, node_vertex=nv,
+                     node_pixel=level.to_pixels(lm.node_pixel),
+                     pixel=np.rint(level.to_pixels(lm.pixel)).astype(np.int64))
+
+
+def flatten_mesh(mesh: GridMesh, settings: Settings = Settings(), *, solver: GeodesicSolver | None = None,
+                 level: CoarseLevel | None = None) -> Flattening:
+    """Flatten a grid mesh (stages 3-5; no I/O).
+
+    Parameters
+    ----------
+    mesh : GridMesh
+    settings : Settings
+        ``landmark_grid``, ``geodesic``, ``geodesic_max_vertices``, ``refine``,
+        ``interpolation`` are used.
+    solver : GeodesicSolver, optional, keyword-only
+        Reuse a solver already built for the mesh the geodesics run on:
+        ``mesh``, or ``level.mesh`` on the multi-resolution path.
+    level : CoarseLevel, optional, keyword-only
+        Run the geodesics and the landmark flattening on this coarse level of
+        ``mesh`` (:func:`geodesic_level`). By default one is made when
+        ``mesh`` has more than ``settings.geodesic_max_vertices`` vertices.
+
+    Returns
+    -------
+    Flattening
+        ``ST`` for every vertex of ``mesh``. On the multi-resolution path the
+        level's (s, t) are carried to every vertex by
+        :func:`flatscan.interpolate.multires.upsample_st` (``interpolation:
+        landmark``), or the paper's bilinear patches between the landmarks
+        are evaluated at every full-resolution vertex (``bilinear``).
+
+    Raises
+    ------
+    ValueError
+        If ``solver`` was built for a mesh of another size than the one the
+        geodesics run on, or ``level`` belongs to another mesh.
+    """
+    t0 = time.perf_counter()
+    made = level is None
+    if level is None:
+        level = geodesic_level(mesh, settings)
+    t_level = time.perf_counter() - t0
+    if level is not None and (level.fine_vertex.size and level.fine_vertex.max() >= mesh.n_vertices):
+        raise ValueError(f"level: its vertices are not vertices of mesh ({mesh.n_vertices} vertices)")
+    target = mesh if level is None else level.mesh
+    if solver is not None and solver.n_vertices != target.n_vertices:
+        where = "the mesh" if level is None else "the coarse level"
+        raise ValueError(f"solver: built for {solver.n_vertices} vertices, but the geodesics run on "
+                         f"{where} with {target.n_vertices}")
+    if level is None:
+        return _flatten_level(mesh, settings, solver)
+
+    t0 = time.perf_counter()
+    lm_sel = select_landmarks(mesh, grid=settings.landmark_grid)
+    lm_level = _landmarks_on_level(lm_sel, level)
+    t_select = time.perf_counter() - t0
+    coarse = _flatten_level(level.mesh, settings, solver, lm_level)
+    coarse.seconds["geodesic"] += t_select
+    lm = _landmarks_on_full(coarse.landmarks, level)
+    t0 = time.perf_counter()
+    if settings.interpolation == "bilinear":
+        ST = bilinear_st(mesh.vertex_pixel.astype(np.float64), lm, coarse.X)
+    else:
+        ST = upsample_st(mesh.vertex_pixel, level, coarse.ST)
+    # The gauge of the full path: origin and rotation from orient() on the full-resolution
+    # sub-grid landmarks (the coarse ones moved by up to step / sqrt(2) pixels).
+    Y = ST[lm_sel.vertex]
+    c = Y.mean(axis=0)
+    R, *_ = np.linalg.lstsq(Y - c, orient(Y, lm_sel.uv), rcond=None)
+    ST = (ST - c) @ R
+    X = (coarse.X - c) @ R
+    sec = dict(coarse.seconds)
+    sec["interpolate"] += time.perf_counter() - t0
+    if made:
+        sec["coarse_mesh"] = t_level
+    return Flattening(ST=ST, landmarks=lm, X=X, D=coarse.D, scaling=coarse.scaling,
+                      refined=coarse.refined, seconds=sec, level=level, coarse=coarse)
+
+
+def _area_log(V: np.ndarray, F: np.ndarray, ST: np.ndarray) -> np.ndarray:
+    """``|log(area_ratio)|`` per triangle, as :func:`flatscan.report.metrics.triangle_distortion` defines it.
+
+    ``area_ratio = c**2 |A_st| / A_3d`` after the global scale
+    ``c**2 = sum A_3d / sum |A_st|``; NaN for triangles of zero surface area.
+    Only the two areas are needed for the distortion map, not the whole
+    per-triangle analysis (which :func:`distortion_summary` already makes).
+    """
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    A3 = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    p, q, r = ST[F[:, 0]], ST[F[:, 1]], ST[F[:, 2]]
+    A2 = 0.5 * np.abs((q[:, 0] - p[:, 0]) * (r[:, 1] - p[:, 1]) - (q[:, 1] - p[:, 1]) * (r[:, 0] - p[:, 0]))
+    ok = A3 > 0
+    scale2 = A3[ok].sum() / A2[ok].sum()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(ok, np.abs(np.log(scale2 * A2 / A3)), np.nan)
 
 
 def _vertex_map(mesh: GridMesh, values: np.ndarray, fill=np.nan) -> np.ndarray:
@@ -141,7 +319,7 @@ def _texture_stage(cap: Capture, mesh: GridMesh, flat: Flattening, settings: Set
         size = raster_size(bounds, pixel)
     raster = rasterize(ST, mesh.F, mesh.vertex_pixel.astype(np.float64), bounds=bounds, size=size)
     tmask = cap.mask if cap.texture_mask is None else (cap.mask & cap.texture_mask)
-    flat_rgba = flat_texture(raster, cap.texture, mask=tmask)
+    flat_rgba = _flat_texture_tiled(raster, cap.texture, tmask)
 
     # Reverse mapping (Section V): every valid pixel's (s, t) picks its colour on the flat board.
     st_pix = _vertex_map(mesh, ST)
@@ -165,6 +343,29 @@ def _texture_stage(cap: Capture, mesh: GridMesh, flat: Flattening, settings: Set
                 board_rgba=board_rgba, st_pix=st_pix)
 
 
+# Rows of the flat texture sampled at a time (bounds the float64 temporaries of the sampling).
+_TILE_ROWS = 512
+
+
+def _flat_texture_tiled(raster, texture: np.ndarray, mask: np.ndarray, rows: int = _TILE_ROWS) -> np.ndarray:
+    """:func:`flatscan.texture.flat_texture` in bands of ``rows`` image rows (same result)."""
+    from flatscan.texture import Raster, flat_texture
+
+    h, w = raster.size
+    if h <= rows:
+        return flat_texture(raster, texture, mask=mask)
+    s0, t0, s1, t1 = raster.bounds
+    dt = (t1 - t0) / h
+    out = np.empty((h, w, 4), np.uint8)
+    for a in range(0, h, rows):
+        b = min(a + rows, h)
+        band = Raster(values=raster.values[a:b], coverage=raster.coverage[a:b], triangle=raster.triangle[a:b],
+                      foldover=raster.foldover[a:b], n_foldovers=raster.n_foldovers,
+                      bounds=(s0, t0 + a * dt, s1, t0 + b * dt))
+        out[a:b] = flat_texture(band, texture, mask=mask)
+    return out
+
+
 def _centers(bounds, size):
     from flatscan.texture import pixel_centers
 
@@ -178,7 +379,7 @@ def _to_u8(img: np.ndarray) -> np.ndarray:
 def _write_outputs(out: Path, cap: Capture, mesh: GridMesh, flat: Flattening, tex: dict, settings: Settings,
                    metrics: dict, extra: dict) -> list[str]:
     from flatscan.io.images import write_exr, write_png
-    from flatscan.io.obj import write_textured_obj
+    from flatscan.io.obj import obj_body, write_textured_obj
     from flatscan.io.outputs import write_json
     from flatscan.report.plots import plot_distortion_map, plot_geodesic_vs_flat
     from flatscan.texture import texcoords
@@ -202,9 +403,10 @@ def _write_outputs(out: Path, cap: Capture, mesh: GridMesh, flat: Flattening, te
         # F is counter-clockwise in (u, v) with v down, i.e. its normals point away from the
         # scanner; OBJ viewers expect normals towards the viewer, so the winding is reversed.
         Fo = mesh.F[:, [0, 2, 1]]
-        write_textured_obj(out / "mesh.obj", mesh.V, Fo, VT, "flat_texture.png")
+        body = obj_body(mesh.V, Fo, VT)  # formatted once, written twice
+        write_textured_obj(out / "mesh.obj", mesh.V, Fo, VT, "flat_texture.png", body=body)
         write_textured_obj(out / "mesh_chessboard.obj", mesh.V, Fo, VT, "flat_chessboard.png",
-                           material="chessboard")
+                           material="chessboard", body=body)
         written += ["mesh.obj", "mesh.mtl", "mesh_chessboard.obj", "mesh_chessboard.mtl"]
     if "landmarks" in want:
         lm = flat.landmarks
@@ -285,33 +487,38 @@ def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: S
         if mesh.n_vertices < 9:
             raise ValueError(f"the kept component has only {mesh.n_vertices} vertices")
         seconds["mesh"] = time.perf_counter() - t
+        t = time.perf_counter()
+        level = geodesic_level(mesh, settings, footprint=cap.footprint)
+        geo = mesh if level is None else level.mesh  # the mesh the geodesics run on
+        seconds["coarse_mesh"] = time.perf_counter() - t
 
         t = start("geodesic")
-        solver = GeodesicSolver(mesh.V, mesh.F) if settings.geodesic == "fmm" else None
+        solver = GeodesicSolver(geo.V, geo.F) if settings.geodesic == "fmm" else None
         seconds["geodesic_setup"] = time.perf_counter() - t
         stage = "flatten"
-        flat = flatten_mesh(mesh, settings, solver=solver)
+        flat = flatten_mesh(mesh, settings, solver=solver, level=level)
         seconds.update(flat.seconds)
 
         t = start("metrics")
         from flatscan.report.metrics import (
-            distortion_summary, sample_pairs_stress, stress1, triangle_distortion, triangle_values_to_pixels,
+            distortion_summary, sample_pairs_stress, stress1, triangle_values_to_pixels,
         )
 
-        tri = triangle_distortion(mesh.V, mesh.F, flat.ST)
         summary_d = distortion_summary(mesh.V, mesh.F, flat.ST)
+        # Vertex-pair Stress-1 on the geodesic level: its reference distances need geodesics from
+        # n_src sources over the whole surface, cheap there; the level's vertices are full-mesh
+        # vertices, measured with their final (s, t).
         if solver is not None:
             dist_from = lambda src: solver.distances(src, allow_unreachable=True)  # noqa: E731
         else:
-            dist_from = lambda src: dijkstra_distances(mesh.V, mesh.F, src, allow_unreachable=True)  # noqa: E731
-        n_src = int(min(mesh.n_vertices - 1, 64))
-        pairs = sample_pairs_stress(dist_from, flat.ST, count=settings.pair_samples, n_sources=n_src,
+            dist_from = lambda src: dijkstra_distances(geo.V, geo.F, src, allow_unreachable=True)  # noqa: E731
+        st_geo = flat.ST if level is None else flat.ST[level.fine_vertex]
+        n_src = int(min(geo.n_vertices - 1, 64))
+        pairs = sample_pairs_stress(dist_from, st_geo, count=settings.pair_samples, n_sources=n_src,
                                     seed=settings.seed)
         s_pairs, n_pairs = pairs.stress, int(len(pairs.i))
         s_land = stress1(flat.D_landmarks, flat.X)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            area_log = np.abs(np.log(tri.area_ratio))
-        area_map = triangle_values_to_pixels(area_log, mesh.F, mesh.vertex_pixel, mesh.shape)
+        area_map = triangle_values_to_pixels(_area_log(mesh.V, mesh.F, flat.ST), mesh.F, mesh.vertex_pixel, mesh.shape)
         seconds["metrics"] = time.perf_counter() - t
 
         t = start("texture")
@@ -350,7 +557,12 @@ def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: S
                         "stress1_before": flat.refined.stress_before, "stress1_after": flat.refined.stress_after,
                         "iterations": flat.refined.iterations, "converged": flat.refined.converged}},
             "stress1": {"landmark_pairs": s_land, "vertex_pairs": s_pairs, "vertex_pairs_count": n_pairs,
+                        "vertex_pairs_on": "mesh" if level is None else "geodesic level",
                         "seed": settings.seed},
+            "geodesic_level": None if level is None else {
+                "step": level.step, "origin_pixel": list(level.origin), "vertices": level.mesh.n_vertices,
+                "triangles": level.mesh.n_triangles, "max_vertices": settings.geodesic_max_vertices,
+                "grid": list(level.mesh.shape)},
             "distortion": summary_d,
             "texture": {"pixel_size_m": tex["pixel"], "size": list(tex["raster"].size),
                         "bounds_st_m": list(tex["bounds"]), "foldover_triangles": int(tex["raster"].n_foldovers)},

@@ -7,7 +7,9 @@ The same mapping appears in ``flatscan flatten --config`` files, as the
 
     mesh: {jump_factor: 5.0}             # cut triangles longer than k pixel footprints
     landmarks: {grid: [25, 25]}          # landmark sub-grid (rows, cols) in (u, v)
-    geodesic: {method: fmm}              # fmm (fast marching) or dijkstra (edge graph)
+    geodesic: {method: fmm, max_vertices: 60000}   # fmm (fast marching) or dijkstra (edge graph);
+                                         # above max_vertices the geodesics run on a coarser
+                                         # level of the grid (0 or null: never)
     interpolation: landmark              # landmark (landmark MDS) or bilinear (the paper)
     refine: none                         # none or smacof (stress majorization)
     smacof: {max_iter: 300, tol: 1.0e-6}
@@ -29,7 +31,11 @@ from flatscan.config.schema import (
 )
 
 __all__ = ["Settings", "MeshSettings", "TextureSettings", "ChessboardSettings", "parse_settings",
-           "settings_to_dict", "merge_mappings", "OUTPUTS", "SETTINGS_KEYS"]
+           "settings_to_dict", "merge_mappings", "OUTPUTS", "SETTINGS_KEYS", "MIN_LEVEL_VERTICES"]
+
+# Smallest non-zero ``geodesic.max_vertices`` accepted from YAML (a coarser level cannot hold a
+# landmark grid worth flattening).
+MIN_LEVEL_VERTICES = 100
 
 OUTPUTS = ("flat_texture", "chessboard_overlay", "flat_chessboard", "st_map", "mesh", "landmarks",
            "metrics", "geodesic_vs_flat", "distortion")
@@ -60,6 +66,9 @@ class Settings:
     mesh: MeshSettings = field(default_factory=MeshSettings)
     landmark_grid: tuple[int, int] = (25, 25)
     geodesic: str = "fmm"
+    # Multi-resolution path: when the kept mesh has more vertices, the geodesics and the landmark
+    # flattening run on a decimated grid of at most this many vertices (None = never).
+    geodesic_max_vertices: int | None = 60000
     interpolation: str = "landmark"
     refine: str = "none"
     smacof_max_iter: int = 300
@@ -144,11 +153,19 @@ def parse_settings(raw: Any, problems: Problems, *, prefix: str = "", base_dir: 
             if a is not None and b is not None:
                 upd["landmark_grid"] = (a, b)
 
-    sec = _section(raw, "geodesic", ["method"], prefix, problems)
+    sec = _section(raw, "geodesic", ["method", "max_vertices"], prefix, problems)
     if "method" in sec:
         v = as_choice(sec["method"], ["fmm", "dijkstra"], P("geodesic", "method"), problems, line_of(sec, "method"))
         if v:
             upd["geodesic"] = v
+    if "max_vertices" in sec:
+        mv, p, ln = sec["max_vertices"], P("geodesic", "max_vertices"), line_of(sec, "max_vertices")
+        if mv is None or (type(mv) is int and mv == 0):  # never decimate
+            upd["geodesic_max_vertices"] = None
+        else:
+            v = as_int(mv, p, problems, ln, minimum=MIN_LEVEL_VERTICES)
+            if v is not None:
+                upd["geodesic_max_vertices"] = v
     for key, choices in (("interpolation", ["landmark", "bilinear"]), ("refine", ["none", "smacof"])):
         if raw.get(key) is not None:
             v = as_choice(raw[key], choices, P(key), problems, line_of(raw, key))
@@ -230,7 +247,7 @@ def settings_to_dict(s: Settings) -> dict:
     return {
         "mesh": {"jump_factor": s.mesh.jump_factor},
         "landmarks": {"grid": list(s.landmark_grid)},
-        "geodesic": {"method": s.geodesic},
+        "geodesic": {"method": s.geodesic, "max_vertices": s.geodesic_max_vertices},
         "interpolation": s.interpolation,
         "refine": s.refine,
         "smacof": {"max_iter": s.smacof_max_iter, "tol": s.smacof_tol},

@@ -1,0 +1,182 @@
+"""Megapixel captures: seconds per stage, peak memory and accuracy of the multi-resolution path.
+
+``python benchmarks/scale.py [--repeat N] [--sizes 320x240,640x480,1280x1024,2048x1536]``
+
+For each size a synthetic face-like capture (:func:`flatscan.synthetic.face`)
+is written as a scan folder, then ``process_scan`` runs it end to end (read
+-> every output written, textured OBJs and all images included) with the
+default settings, in a *fresh subprocess* per run, so that the peak resident
+memory (``resource.getrusage(RUSAGE_SELF).ru_maxrss`` of that process, Python
+and imports included) belongs to that run alone. The best of ``--repeat``
+runs is printed (other processes share the machine; the peak memory printed
+is the largest of the runs).
+
+Accuracy: at 640x480 the default (multi-resolution) solution is compared with
+a full-resolution solution (``geodesic.max_vertices`` disabled; 625 fast
+marching sources over all vertices) computed once:
+
+* mean (s, t) displacement per valid pixel (from ``st_map.exr``), as a
+  fraction of the flat extent (the larger side of the (s, t) bounding box);
+* Stress-1 of both over the same pairs of full-resolution vertices whose
+  reference distances are full-resolution geodesics (64 sources), and their
+  relative difference.
+
+The growth of cost with pixels is printed once the geodesic level is fixed
+(it holds at most ``max_vertices`` vertices at every size above it): the
+seconds of the stages that run at full resolution, per megapixel, and the
+log-log slope between successive sizes (1.0 = linear).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ORDER = ["read", "mesh", "coarse_mesh", "geodesic_setup", "geodesic", "mds", "interpolate", "metrics", "texture",
+         "outputs", "total"]
+# Stages whose cost follows the full-resolution pixels (the rest runs on the geodesic level).
+FULL_RES = ["read", "mesh", "coarse_mesh", "interpolate", "metrics", "texture", "outputs"]
+SIZES = "320x240,640x480,1280x1024,2048x1536"
+
+
+def _child(scan: str, out: str, full: bool) -> None:
+    """Run one case in this (fresh) process and print its figures as JSON."""
+    import dataclasses
+    import resource
+
+    from flatscan.config.settings import Settings
+    from flatscan.pipeline import process_scan
+
+    settings = Settings()
+    if full:
+        settings = dataclasses.replace(settings, geodesic_max_vertices=None)
+    t0 = time.perf_counter()
+    process_scan(scan, out, settings)
+    wall = time.perf_counter() - t0
+    m = json.loads((Path(out) / "metrics.json").read_text())
+    print(json.dumps({"seconds": m["seconds"], "wall": wall, "level": m.get("geodesic_level"),
+                      "vertices": m["summary"]["n_vertices"], "stress1_pairs": m["summary"]["stress1_pairs"],
+                      "stress1_landmarks": m["summary"]["stress1_landmarks"],
+                      "texture": m["summary"]["flat_texture_size"],
+                      "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}))
+
+
+def _run(scan: Path, out: Path, full: bool = False) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    cmd = [sys.executable, __file__, "--child", str(scan), str(out)] + (["--full"] if full else [])
+    res = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if res.returncode != 0:
+        raise SystemExit(f"case {scan.name} failed:\n{res.stderr}")
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def _compare(scan: Path, out_full: Path, out_multi: Path) -> dict:
+    """(s, t) displacement and Stress-1 of the multi-resolution result against the full one."""
+    import numpy as np
+
+    from flatscan.geodesic import GeodesicSolver
+    from flatscan.io import read_capture
+    from flatscan.io.images import read_exr_channels
+    from flatscan.mesh import triangulate_grid
+    from flatscan.report.metrics import pair_sample, stress1_pairs
+
+    def st(out):
+        ch = read_exr_channels(out / "st_map.exr")
+        return np.stack([ch["S"], ch["T"]], -1).astype(np.float64)
+
+    A, B = st(out_full), st(out_multi)
+    ok = np.isfinite(A).all(-1) & np.isfinite(B).all(-1)
+    extent = float(np.ptp(A[ok], axis=0).max())
+    disp = np.linalg.norm(A[ok] - B[ok], axis=1)
+    cap = read_capture(scan)
+    mesh = triangulate_grid(cap.points, cap.mask, footprint=cap.footprint)
+    r, c = mesh.vertex_pixel.T
+    i, j = pair_sample(mesh.n_vertices, count=20000, seed=1, n_sources=64)
+    src, row = np.unique(i, return_inverse=True)
+    delta = GeodesicSolver(mesh.V, mesh.F).distances(src)[row, j]
+    s_full = stress1_pairs(delta, A[r, c], i, j)
+    s_multi = stress1_pairs(delta, B[r, c], i, j)
+    return {"extent_m": extent, "mean_disp": float(disp.mean()), "max_disp": float(disp.max()),
+            "pixels": int(ok.sum()), "stress_full": s_full, "stress_multi": s_multi}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=2, help="runs per case (fresh process each); the best is printed")
+    ap.add_argument("--sizes", default=SIZES, help="comma-separated WxH list")
+    ap.add_argument("--no-compare", action="store_true", help="skip the full-resolution comparison at 640x480")
+    ap.add_argument("--child", nargs=2, metavar=("SCAN", "OUT"), help=argparse.SUPPRESS)
+    ap.add_argument("--full", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        _child(args.child[0], args.child[1], args.full)
+        return
+
+    from flatscan import synthetic
+
+    sizes = [tuple(int(x) for x in s.split("x")) for s in args.sizes.split(",")]
+    print(f"{os.cpu_count()} cores; load average {os.getloadavg()[0]:.1f} at start; best of {args.repeat} "
+          "fresh-process runs per case; default settings (25x25 landmarks, geodesic.max_vertices 60000)")
+    with tempfile.TemporaryDirectory() as t:
+        tmp = Path(t)
+        warm = synthetic.write_scan_folder(synthetic.face(40), tmp / "warm")
+        _run(warm, tmp / "warm-out")  # numba kernels compiled / loaded into the cache
+        rows = []
+        for w, h in sizes:
+            scan = synthetic.write_scan_folder(synthetic.face(h, w), tmp / f"face{w}x{h}")
+            runs = [_run(scan, tmp / f"out{w}x{h}-{k}") for k in range(args.repeat)]
+            best = min(runs, key=lambda r: r["seconds"]["total"])
+            best["maxrss_mb"] = max(r["maxrss_mb"] for r in runs)
+            best["size"] = (w, h)
+            best["out"] = tmp / f"out{w}x{h}-{runs.index(best)}"
+            best["scan"] = scan
+            rows.append(best)
+
+        print(f"\n{'capture':>10s} {'vertices':>9s} {'level':>12s} " + " ".join(f"{k[:9]:>9s}" for k in ORDER)
+              + f" {'peak MB':>8s}")
+        for r in rows:
+            w, h = r["size"]
+            lvl = r["level"]
+            lv = f"{lvl['vertices']}/k={lvl['step']}" if lvl else "full"
+            s = r["seconds"]
+            print(f"{w:>4d}x{h:<5d} {r['vertices']:9d} {lv:>12s} "
+                  + " ".join(f"{s.get(k, 0.0):9.2f}" for k in ORDER) + f" {r['maxrss_mb']:8.0f}")
+
+        print("\ngrowth with pixels (stages at full resolution: " + ", ".join(FULL_RES) + ")")
+        prev = None
+        for r in rows:
+            w, h = r["size"]
+            mp = w * h / 1e6
+            fr = sum(r["seconds"].get(k, 0.0) for k in FULL_RES)
+            line = f"{w:>4d}x{h:<5d} {mp:5.2f} MP  full-res stages {fr:6.2f} s = {fr / mp:5.2f} s/MP"
+            if prev is not None:
+                slope = math.log(fr / prev[1]) / math.log(mp / prev[0])
+                line += f"  slope vs previous {slope:4.2f}"
+            print(line)
+            prev = (mp, fr)
+
+        case = next((r for r in rows if r["size"] == (640, 480)), None)
+        if case is not None and not args.no_compare:
+            full = _run(case["scan"], tmp / "out640x480-full", full=True)
+            cmp = _compare(case["scan"], tmp / "out640x480-full", case["out"])
+            rel = abs(cmp["stress_multi"] - cmp["stress_full"]) / cmp["stress_full"]
+            print(f"\n640x480 against the full-resolution solution (geodesics from 625 sources over all "
+                  f"{full['vertices']} vertices: {full['seconds']['total']:.1f} s, peak {full['maxrss_mb']:.0f} MB)")
+            print(f"  mean (s,t) displacement {cmp['mean_disp'] * 1e3:.3f} mm = "
+                  f"{100 * cmp['mean_disp'] / cmp['extent_m']:.3f} % of the flat extent "
+                  f"({cmp['extent_m'] * 1e3:.1f} mm; max {100 * cmp['max_disp'] / cmp['extent_m']:.3f} %)")
+            print(f"  Stress-1 over 20000 full-res vertex pairs (full-res geodesics): full {cmp['stress_full']:.5f}, "
+                  f"multi-resolution {cmp['stress_multi']:.5f}, relative difference {100 * rel:.2f} %")
+            print(f"  landmark Stress-1: full {full['stress1_landmarks']:.5f}, "
+                  f"multi-resolution {case['stress1_landmarks']:.5f}")
+
+
+if __name__ == "__main__":
+    main()

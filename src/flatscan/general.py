@@ -582,7 +582,8 @@ def _to_u8(img: np.ndarray) -> np.ndarray:
 
 
 def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings = Settings(), *,
-                      mesh_options=None, progress: Callable[[str], None] | None = None) -> dict:
+                      mesh_options=None, name: str | None = None,
+                      progress: Callable[[str], None] | None = None) -> dict:
     """Flatten one OBJ/PLY mesh file and write its outputs into ``out_dir``.
 
     Outputs (as for range images, where they make sense; filtered by
@@ -614,8 +615,12 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
     mesh_options : dict or MeshOptions, optional, keyword-only
         See :func:`parse_mesh_options` (texture override, units, landmark
         count, cut plane ...).
+    name : str, optional, keyword-only
+        Name of the scan in the summary and in errors (a batch entry's
+        ``name``); default the file name.
     progress : callable, optional, keyword-only
-        Called with each stage's name as it starts.
+        Called with each stage's name as it starts (``read``, ``mesh``,
+        ``geodesic``, ``metrics``, ``texture``, ``outputs``).
 
     Returns
     -------
@@ -630,7 +635,7 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
     """
     path = Path(path)
     out_dir = Path(out_dir)
-    name = path.name
+    name = str(name) if name is not None else path.name
     stage = "read"
     seconds: dict[str, float] = {}
     t_all = time.perf_counter()
@@ -835,7 +840,8 @@ def _write_outputs(out: Path, mf, clean, Ff: np.ndarray, flat: GeneralFlattening
         plot_geodesic_vs_flat(delta, d, out / "geodesic_vs_flat.png")
         written.append("geodesic_vs_flat.png")
     if "distortion" in want:
-        bg = tex["flat_rgba"][..., :3] / 255.0
+        rgba = tex["flat_rgba"]
+        bg = np.where(rgba[..., 3:] > 0, rgba[..., :3] / 255.0, 1.0)  # white outside the surface
         plot_distortion_map(tex["area_img"], out / "distortion.png", background=bg,
                             label="|log(flat area / surface area)| per triangle, in the flat (s, t) image")
         written.append("distortion.png")

@@ -199,3 +199,14 @@ def test_real_face_mesh_through_its_obj(tmp_path):
     assert old.std() > 0.05  # a real picture, not a blank
     assert np.median(np.abs(new - old)) < 0.01
     assert np.percentile(np.abs(new - old), 95) < 0.05
+
+
+def test_dijkstra_geodesics_show_their_metrication_error(textured_cylinder, tmp_path):
+    # The paper's Fig. 1: edge-graph distances zig-zag along the irregular edges (metrication
+    # error), so even a developable cylinder's distances no longer fit any flat layout.
+    _, _, _, path, _, fmm = textured_cylinder
+    out = tmp_path / "dij"
+    out.mkdir()
+    s = process_mesh_file(path, out, Settings(pair_samples=2000, geodesic="dijkstra", outputs=("metrics",)),
+                          mesh_options={"landmarks": 80})
+    assert s["stress1_pairs"] > 5 * fmm["stress1_pairs"]

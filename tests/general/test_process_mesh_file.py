@@ -210,3 +210,54 @@ def test_dijkstra_geodesics_show_their_metrication_error(textured_cylinder, tmp_
     s = process_mesh_file(path, out, Settings(pair_samples=2000, geodesic="dijkstra", outputs=("metrics",)),
                           mesh_options={"landmarks": 80})
     assert s["stress1_pairs"] > 5 * fmm["stress1_pairs"]
+
+
+def test_texture_seams_are_sampled_per_corner(tmp_path):
+    # Two UV charts: triangles left of x = 0.03 use the texture's left half, the others the right
+    # half, which holds the same picture. A vertex on the seam has two UVs; sampling per corner
+    # gives a seamless flat texture (per vertex it would smear across the whole texture).
+    V, F, P = plane_patch(width=0.06, height=0.04, h=0.004)
+    left = V[F].mean(axis=1)[:, 0] < 0.03
+    base = np.stack([P[:, 0] / 0.06 * 0.5, P[:, 1] / 0.04], axis=1) * 0.98 + 0.01  # u in [0, 0.5]
+    UV = np.vstack([base, base + [0.5, 0.0]])  # vt i: left chart, vt n + i: right chart
+    n = len(V)
+    Fuv = np.where(left[:, None], F, F + n)
+    half = gradient_texture(64, 64)
+    tex = np.concatenate([half, half], axis=1)
+    (tmp_path / "m.mtl").write_text("newmtl a\nmap_Kd t.png\n")
+    write_png(tmp_path / "t.png", np.round(tex * 255).astype(np.uint8))
+    lines = ["mtllib m.mtl", "usemtl a"] + ["v %.9f %.9f %.9f" % tuple(p) for p in V]
+    lines += ["vt %.9f %.9f" % tuple(t) for t in UV]
+    lines += ["f " + " ".join(f"{v + 1}/{t + 1}" for v, t in zip(fv[[0, 2, 1]], ft[[0, 2, 1]])) for fv, ft in zip(F, Fuv)]
+    (tmp_path / "m.obj").write_text("\n".join(lines) + "\n")
+    out = tmp_path / "out"
+    out.mkdir()
+    process_mesh_file(tmp_path / "m.obj", out, Settings(pair_samples=2000, outputs=("mesh",)),
+                      mesh_options={"landmarks": 20})
+    res = read_mesh(out / "mesh.obj")
+    c = res.UV[res.F_uv].mean(axis=1)  # triangle centroids in the new UVs
+    got = sample_image(res.texture, uv_to_pixel(c, res.texture.shape))
+    want = sample_image(half, uv_to_pixel(base[F].mean(axis=1) * [2, 1], half.shape))
+    assert np.abs(got - want).max() < 0.03
+
+
+def test_shading_start_vertex_and_option_errors(tmp_path):
+    V, F, _ = plane_patch(h=0.006)
+    write_ply(tmp_path / "p.ply", np.vstack([V, [[1.0, 1.0, 1.0]]]), F[:, [0, 2, 1]])  # + an unreferenced vertex
+    out = tmp_path / "out"
+    out.mkdir()
+    st = Settings(pair_samples=2000, outputs=("metrics", "flat_texture"))
+    process_mesh_file(tmp_path / "p.ply", out, st, mesh_options={"landmarks": 10, "start_vertex": 3})
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["texture"]["source"] == "shading" and m["mesh"]["messages"] == ["1 unreferenced vertices dropped"]
+    assert read_image(out / "flat_texture.png")[..., 3].max() == 255
+    with pytest.raises(ScanError, match=rf"^p\.ply: mesh: start_vertex: file vertex {len(V)} is not in the kept "
+                                        r"component$"):
+        process_mesh_file(tmp_path / "p.ply", out, st, mesh_options={"start_vertex": len(V)})
+    with pytest.raises(ScanError, match=r"^plane: geodesic: orientation: 'uv' needs texture coordinates, and the "
+                                        r"mesh has none$"):
+        process_mesh_file(tmp_path / "p.ply", out, st, mesh_options={"orientation": "uv"}, name="plane")
+    with pytest.raises(ScanError, match=r"^p\.ply: read: mesh_options: unknown key 'foo'"):
+        process_mesh_file(tmp_path / "p.ply", out, st, mesh_options={"foo": 1})
+    with pytest.raises(ValueError, match=r"^vertex_properties\['s'\]: expected shape \(\d+,\), got \(2,\)$"):
+        write_ply(tmp_path / "q.ply", V, F, vertex_properties={"s": [1.0, 2.0]})

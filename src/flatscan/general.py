@@ -675,6 +675,11 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
                 raise ValueError(f"start_vertex: file vertex {opts.start_vertex} is not in the kept component")
             start_v = int(clean.vertex_new[opts.start_vertex])
         n_landmarks = min(opts.landmarks, len(V))
+        align = None
+        if opts.orientation == "uv":
+            if mf.UV is None:
+                raise ValueError("orientation: 'uv' needs texture coordinates, and the mesh has none")
+            align = _vertex_uv_pixels(mf, clean, Fp, Fp_uv)
         seconds["mesh"] = time.perf_counter() - t
 
         t = start("geodesic")
@@ -685,11 +690,6 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
         else:
             solver = _DijkstraSolver(V, Fp)
         seconds["geodesic_setup"] = time.perf_counter() - t
-        align = None
-        if opts.orientation == "uv":
-            if mf.UV is None:
-                raise ValueError("orientation: 'uv' needs texture coordinates, and the mesh has none")
-            align = _vertex_uv_pixels(mf, clean, Fp, Fp_uv)
         stage = "flatten"
         flat = flatten_general(V, Fp, n_landmarks=n_landmarks, refine=settings.refine, solver=solver,
                                start=start_v, align_to=align, smacof_max_iter=settings.smacof_max_iter,

@@ -162,3 +162,13 @@ def test_ply_round_trip_with_st_colours_and_polygons(tmp_path):
 def test_uv_to_pixel_puts_corners_on_pixel_edges():
     rc = uv_to_pixel(np.array([[0.0, 1.0], [1.0, 0.0], [0.5, 0.5]]), (4, 8))
     np.testing.assert_allclose(rc, [[-0.5, -0.5], [3.5, 7.5], [1.5, 3.5]])
+
+
+def test_obj_notes_what_it_ignores(tmp_path):
+    text = ("v 0 0 0\nv 1 0 0\nv 0 1 0 0.5 0.5 0.5\nvn 0 0 1\ns 1\nl 1 2\nfoo bar\nvt 0 0\n"
+            "f 1/1 2/1 3/1\nf 1 2 3\n")
+    m = read_mesh(_write(tmp_path, text, mtl=None, texture=False))
+    assert m.notes == ("1 'l' elements ignored (not triangles)", "unknown OBJ keywords ignored: foo",
+                       "vertex colours ignored: only some v lines have them",
+                       "texture coordinates ignored: 1 of 2 faces have none")
+    assert m.UV is None and m.colors is None and m.F.shape == (2, 3)

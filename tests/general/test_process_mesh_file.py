@@ -254,7 +254,7 @@ def test_shading_start_vertex_and_option_errors(tmp_path):
     with pytest.raises(ScanError, match=rf"^p\.ply: mesh: start_vertex: file vertex {len(V)} is not in the kept "
                                         r"component$"):
         process_mesh_file(tmp_path / "p.ply", out, st, mesh_options={"start_vertex": len(V)})
-    with pytest.raises(ScanError, match=r"^plane: geodesic: orientation: 'uv' needs texture coordinates, and the "
+    with pytest.raises(ScanError, match=r"^plane: mesh: orientation: 'uv' needs texture coordinates, and the "
                                         r"mesh has none$"):
         process_mesh_file(tmp_path / "p.ply", out, st, mesh_options={"orientation": "uv"}, name="plane")
     with pytest.raises(ScanError, match=r"^p\.ply: read: mesh_options: unknown key 'foo'"):

@@ -280,9 +280,7 @@ def _read_obj(path: Path):
                 mtllibs.extend(_split_names(rest))
             elif key == "usemtl":
                 material = line[len("usemtl"):].strip() or None
-            elif key in _OBJ_IGNORED:
-                ignored[key] = ignored.get(key, 0) + 1
-            else:
+            else:  # normals, groups, curves ... (unknown keywords are noted below)
                 ignored[key] = ignored.get(key, 0) + 1
     if not verts:
         raise ValueError(f"{path}: no vertices (v lines)")

@@ -531,6 +531,7 @@ def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: S
             "n_vertices": mesh.n_vertices,
             "n_triangles": mesh.n_triangles,
             "n_landmarks": flat.landmarks.k,
+            "geodesic_step": 1 if level is None else level.step,  # pixels between geodesic-level vertices
             "stress1_landmarks": s_land,
             "stress1_pairs": s_pairs,
             "spectrum_share": cs.share,
@@ -604,6 +605,12 @@ def _flatten_cmd(args) -> int:
         overrides["refine"] = args.refine
     if args.landmarks:
         overrides["landmark_grid"] = (args.landmarks, args.landmarks)
+    if args.max_vertices is not None:
+        if args.max_vertices < 0:
+            print("flatscan flatten: error: --max-vertices: expected 0 (never decimate) or a positive integer",
+                  file=sys.stderr)
+            return 2
+        overrides["geodesic_max_vertices"] = args.max_vertices or None
     if overrides:
         import dataclasses
 
@@ -628,7 +635,7 @@ def _flatten_cmd(args) -> int:
     if bar is not None:
         bar.close()
     print(f"flattened {summary['scan']} -> {args.out}")
-    for key in ("n_vertices", "n_landmarks", "stress1_landmarks", "stress1_pairs", "spectrum_share",
+    for key in ("n_vertices", "geodesic_step", "n_landmarks", "stress1_landmarks", "stress1_pairs", "spectrum_share",
                 "negative_mass", "foldovers", "flat_texture_size", "seconds"):
         v = summary[key]
         print(f"  {key:18s} {v:.4g}" if isinstance(v, float) else f"  {key:18s} {v}")
@@ -647,11 +654,14 @@ def register_cli(sub) -> None:
             f"Defaults: {d.landmark_grid[0]}x{d.landmark_grid[1]} landmarks, geodesic {d.geodesic}, "
             f"interpolation {d.interpolation}, refine {d.refine}, chessboard square "
             f"{d.chessboard.square * 1000:g} mm, texture pixel auto (one output pixel ~ one input pixel), "
-            f"depth-jump cut at {d.mesh.jump_factor:g} pixel footprints."))
+            f"depth-jump cut at {d.mesh.jump_factor:g} pixel footprints; captures with more than "
+            f"{d.geodesic_max_vertices} mesh vertices run the geodesics on a decimated grid level."))
     p.add_argument("scan", type=Path, help="scan folder holding scan.yaml")
     p.add_argument("--out", type=Path, required=True, help="output folder (replaced atomically)")
     p.add_argument("--config", type=Path, help="settings YAML (the keys of configs/reference.yaml's defaults)")
     p.add_argument("--interpolation", choices=["landmark", "bilinear"], help="override (u,v)->(s,t) method")
     p.add_argument("--refine", choices=["none", "smacof"], help="override stress refinement")
     p.add_argument("--landmarks", type=int, help="landmark sub-grid size N (N x N)")
+    p.add_argument("--max-vertices", type=int, metavar="N",
+                   help="run the geodesics on every k-th pixel when the mesh has more than N vertices (0: never)")
     p.set_defaults(func=_flatten_cmd)

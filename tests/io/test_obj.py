@@ -59,6 +59,8 @@ def test_non_finite_values_fall_back_to_python():
     VT = np.array([[np.nan, 0.5], [1e12, 0.25]])
     F = np.array([[0, 1, 1]])
     assert obj_body(V, F, VT) == reference(V, F, VT)
+    V = np.array([[5e-324, 1e-310, 1.7e308], [1.0, 2.0, 3.0]])  # subnormal and huge
+    assert obj_body(V, F, VT) == reference(V, F, VT)
 
 
 def test_file_layout(tmp_path):

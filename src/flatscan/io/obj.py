@@ -231,7 +231,8 @@ def obj_body(V: np.ndarray, F: np.ndarray, VT: np.ndarray) -> tuple[bytes, bytes
     """
     V, F, VT = np.asarray(V, float), np.asarray(F, np.int64), np.asarray(VT, float)
     jobs = []
-    if np.isfinite(V).all():
+    aV = np.abs(V)
+    if np.isfinite(V).all() and (aV < 1e290).all() and ((aV > 1e-290) | (aV == 0)).all():
         jobs += [(_vertex_lines, V[a:a + _CHUNK]) for a in range(0, len(V), _CHUNK)]
     else:
         jobs.append((lambda A: _python_lines("v %.7g %.7g %.7g\n", A), V))

@@ -293,7 +293,8 @@ def test_small_scan_outputs_through_write_scan(tmp_path):
     scan = write_scan(tmp_path / "s", depth=depth, sidecar="range: range.exr\ncamera: {pixel_pitch: [0.002, 0.002]}\n")
     out = tmp_path / "out"
     out.mkdir()
-    summary = process_scan(scan, out, dataclasses.replace(SMALL, geodesic_max_vertices=400, outputs=("st_map", "metrics")))
+    settings = dataclasses.replace(SMALL, geodesic_max_vertices=400, outputs=("st_map", "metrics"))
+    summary = process_scan(scan, out, settings)
     m = json.loads((out / "metrics.json").read_text())
     assert summary["n_vertices"] == N * N
     assert m["geodesic_level"]["step"] == 3 and m["geodesic_level"]["vertices"] == 400

@@ -49,7 +49,8 @@ def test_max_vertices_validated(tmp_path, value, msg):
 
 
 def test_unknown_geodesic_key_is_an_error(tmp_path):
-    with pytest.raises(ConfigError, match=re.escape("geodesic.max_vertice: unknown key (did you mean `max_vertices`?)")):
+    msg = "geodesic.max_vertice: unknown key (did you mean `max_vertices`?)"
+    with pytest.raises(ConfigError, match=re.escape(msg)):
         parse("geodesic: {max_vertice: 10}\n", tmp_path)
 
 

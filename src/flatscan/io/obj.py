@@ -1,6 +1,7 @@
 """Textured mesh output: Wavefront OBJ + MTL with one UV per vertex.
 
-File content (unchanged from the first version, byte for byte)::
+File content (byte for byte that of the first, per-line version, for a mesh with
+vertices and triangles)::
 
     # flatscan textured mesh: <n> vertices, <m> triangles
     mtllib <name>.mtl
@@ -12,13 +13,13 @@ File content (unchanged from the first version, byte for byte)::
     f a/a b/b c/c             (1-based; vertex i uses vt i)
 
 A megapixel capture has over a million vertices and two million triangles,
-where Python's per-line ``%`` formatting takes seconds per file. The lines
-are therefore built with numpy: every number is turned into its decimal
-digits by integer arithmetic (numpy), and compiled kernels (numba, releasing
-the GIL, chunks of rows on all cores) write the characters into byte buffers. The digits are exactly those of C's ``%.7g`` /
-``%.7f`` (correct rounding of the binary value): a number whose scaled value
-lies too close to a rounding tie for double arithmetic to decide is
-re-rounded by Python's own formatting (a handful per million).
+where Python's per-line ``%`` formatting takes seconds per file. Here every
+number is turned into its decimal digits by integer arithmetic (numpy), and
+compiled kernels (numba, releasing the GIL, chunks of rows on all cores)
+write the characters into byte buffers. The digits are exactly those of C's
+``%.7g`` / ``%.7f`` (correct rounding of the binary value): a number whose
+scaled value lies too close to a rounding tie for double arithmetic to
+decide is re-rounded by Python's own formatting (a handful per million).
 """
 
 from __future__ import annotations

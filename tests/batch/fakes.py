@@ -74,6 +74,13 @@ def fixed_metrics(sidecar, out_dir, settings):
     return {"n_landmarks": settings.landmark_grid[0] * settings.landmark_grid[1], "value": np.float64(0.5)}
 
 
+def warns(sidecar, out_dir, settings):
+    import warnings
+
+    warnings.warn("texture has no alpha", UserWarning)
+    return fixed_metrics(sidecar, out_dir, settings)
+
+
 def raises_value_error(sidecar, out_dir, settings):
     (Path(out_dir) / "partial.txt").write_text("x")
     raise ValueError("boom")

@@ -267,9 +267,11 @@ def _wait_for(cond, timeout=60.0):
         time.sleep(0.05)
 
 
-@pytest.mark.parametrize("group", [True, False], ids=["ctrl-c-to-the-group", "sigint-to-flatscan"])
-def test_sigint_leaves_no_partial_folder_and_the_next_run_completes(tmp_path, group):
-    cfg = make_batch(tmp_path, good=("a", "slow1", "slow2"), executor="{type: processes, workers: 2}")
+@pytest.mark.parametrize("executor, group", [("processes", True), ("processes", False), ("serial", True)],
+                         ids=["ctrl-c-to-the-group", "sigint-to-flatscan", "serial-ctrl-c"])
+def test_sigint_leaves_no_partial_folder_and_the_next_run_completes(tmp_path, executor, group):
+    cfg = make_batch(tmp_path, good=("a", "slow1", "slow2"), executor=f"{{type: {executor}, workers: 2}}")
+    running = 2 if executor == "processes" else 1
     hook = tmp_path / "hook"
     hook.mkdir()
     (hook / "sitecustomize.py").write_text(fakes.SITECUSTOMIZE)
@@ -281,9 +283,10 @@ def test_sigint_leaves_no_partial_folder_and_the_next_run_completes(tmp_path, gr
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
     out = tmp_path / "out"
     try:
-        # a finishes; slow1 and slow2 are mid-scan, each with a temporary folder holding a partial file
-        _wait_for(lambda: (out / "a" / RUN_JSON).exists() and len(list(started.iterdir())) == 2)
-        assert len(list(out.glob(".tmp-slow*"))) == 2
+        # a finishes; slow1 (and slow2 with two workers) are mid-scan, each with a temporary folder
+        # holding a partial file
+        _wait_for(lambda: (out / "a" / RUN_JSON).exists() and len(list(started.iterdir())) == running)
+        assert len(list(out.glob(".tmp-slow*"))) == running
         if group:
             os.killpg(p.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
         else:
@@ -304,6 +307,55 @@ def test_sigint_leaves_no_partial_folder_and_the_next_run_completes(tmp_path, gr
     assert res.exit_code == 0
     assert statuses(out) == {"a": "skipped", "slow1": "ok", "slow2": "ok"}
     assert_no_partial_folders(out)
+
+
+def test_progress_bar_and_log_lines_share_stderr(tmp_path, capsys):
+    cfg = make_batch(tmp_path, good=("a", "b"))
+    run_batch(load_batch_config(cfg), progress=True, process=fakes.fixed_metrics)
+    err = capsys.readouterr().err
+    assert "ok       a (" in err and "ok       b (" in err
+    assert "flatscan: 100%" in err and "2/2" in err
+    run_batch(load_batch_config(cfg), progress=False, process=fakes.fixed_metrics)
+    err = capsys.readouterr().err
+    assert "skipped  a (up to date)" in err and "%" not in err
+
+
+def test_warnings_of_a_scan_are_logged_and_saved(tmp_path):
+    cfg = make_batch(tmp_path, good=("a",))
+    res = run(cfg, process=fakes.warns)
+    assert res.exit_code == 0
+    line = "UserWarning: texture has no alpha (fakes.py:"
+    assert json.loads((tmp_path / "out" / "a" / RUN_JSON).read_text())["warnings"][0].startswith(line)
+    assert f"warning  a: {line}" in (tmp_path / "out" / "flatscan.log").read_text()
+
+
+def test_inline_sidecar_describes_a_folder_without_scan_yaml(tmp_path):
+    folder = fakes.write_tiny_scan(tmp_path / "capture")
+    (folder / "scan.yaml").rename(folder / "notes.txt")  # a read-only capture has no sidecar
+    cfg = tmp_path / "batch.yaml"
+    cfg.write_text("scans:\n  - path: capture\n    name: cap\n    sidecar:\n      range: range.exr\n"
+                   f"      texture: texture.png\n      camera: {{pixel_pitch: [{fakes.PITCH}, {fakes.PITCH}]}}\n"
+                   "    landmarks: {grid: 5}\nout: out\nexecutor: serial\n" + fakes.TINY_DEFAULTS)
+    res = run(cfg)
+    assert res.exit_code == 0 and statuses(tmp_path / "out") == {"cap": "ok"}
+    saved = load_yaml(tmp_path / "out" / "cap" / CONFIG_YAML)
+    assert saved["sidecar"]["range"] == str(folder / "range.exr")
+    assert saved["settings"]["landmarks"]["grid"] == [5, 5]
+    assert not (folder / "scan.yaml").exists()  # nothing written into the capture
+
+
+def test_existing_dask_cluster_by_address(tmp_path):
+    if importlib.util.find_spec("distributed") is None:
+        pytest.skip("dask[distributed] is not installed (pip install 'flatscan[dask]')")
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        cfg = make_batch(tmp_path, good=("a", "b"), executor=f"{{type: dask, address: '{cluster.scheduler_address}'}}")
+        res = run(cfg, process=fakes.fixed_metrics)
+    assert res.exit_code == 0 and statuses(tmp_path / "out") == {"a": "ok", "b": "ok"}
+    assert summary(tmp_path / "out")["executor"]["address"] == cluster.scheduler_address
+    assert_no_partial_folders(tmp_path / "out")
 
 
 def test_stale_temporary_folders_are_removed(tmp_path):
@@ -361,3 +413,20 @@ def test_main_run_reports_a_batch_error(tmp_path, capsys):
 
     assert main_run(Args) == 2
     assert "cannot use the output root" in capsys.readouterr().err
+
+
+def test_a_task_the_worker_cannot_load_fails_cleanly(tmp_path):
+    import tests.batch.fakes as module
+
+    cfg = make_batch(tmp_path, good=("a",), executor="{type: processes, workers: 1}")
+    module.defined_only_here = lambda *a: {}  # not importable by a spawned worker
+    module.defined_only_here.__qualname__ = "defined_only_here"
+    module.defined_only_here.__module__ = module.__name__
+    try:
+        res = run(cfg, process=module.defined_only_here)
+    finally:
+        del module.defined_only_here
+    row = res.rows[0]
+    assert (row["status"], row["stage"]) == ("failed", "worker")
+    assert row["error"].startswith("the worker process could not load the scan's task (AttributeError: Can't get "
+                                   "attribute 'defined_only_here' on <module 'tests.batch.fakes'")

@@ -334,6 +334,9 @@ def _worker_main(conn) -> None:
                 task = conn.recv()
             except (EOFError, OSError):
                 return
+            except Exception as exc:  # noqa: BLE001 -- e.g. the process function does not import here
+                conn.send({"worker_error": f"{type(exc).__name__}: {exc}"})
+                continue
             if task is None:
                 return
             conn.send(run_task(task))
@@ -408,6 +411,11 @@ def _run_processes(tasks: list[Task], ex: ExecutorConfig, done: Callable[[dict],
                         raise KeyboardInterrupt  # Ctrl-C reached the workers: stop the batch
                     done(_record(task.name, "failed", stage="worker", key=task.key,
                                  error=f"the worker process was stopped ({signal.Signals(msg['signal']).name})"))
+                    continue
+                if isinstance(msg, dict) and "worker_error" in msg:
+                    idle.append(w)
+                    done(_record(task.name, "failed", stage="worker", key=task.key,
+                                 error=f"the worker process could not load the scan's task ({msg['worker_error']})"))
                     continue
                 if msg is None:
                     w.proc.join()

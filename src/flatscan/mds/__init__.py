@@ -5,19 +5,23 @@
 * :func:`classical_scaling` -- classical scaling of the landmark geodesic
   distances (Section IV), with the spectrum's share and negative mass;
 * :func:`orient` -- deterministic orientation (s along u, t along v, no mirror);
+* :func:`farthest_points` -- geodesic farthest-point landmarks for general meshes;
 * :func:`smacof`, :func:`stress1` -- optional stress-majorization refinement
   and Kruskal's Stress-1 (beyond the paper).
 """
 
 from flatscan.mds.classical import ClassicalScaling, classical_scaling, orient
+from flatscan.mds.fps import FarthestPoints, farthest_points
 from flatscan.mds.landmarks import Landmarks, select_landmarks
 from flatscan.mds.smacof import SmacofResult, smacof, stress1
 
 __all__ = [
     "ClassicalScaling",
+    "FarthestPoints",
     "Landmarks",
     "SmacofResult",
     "classical_scaling",
+    "farthest_points",
     "orient",
     "select_landmarks",
     "smacof",

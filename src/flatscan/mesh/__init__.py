@@ -1,5 +1,15 @@
-"""Stage 2: triangulation of the range-image grid and mesh cleaning."""
+"""Stage 2: meshes -- grid triangulation, decimated geodesic levels, clean-up and checks.
 
+* :func:`triangulate_grid` -- a range-image grid into triangles (cut at depth jumps,
+  largest component kept), a :class:`GridMesh` with pixel <-> vertex maps;
+* :func:`coarse_level` -- every k-th pixel of a large capture, for the geodesics;
+* :mod:`flatscan.mesh.cleanup` -- depth clean-up filters on the grid;
+* :func:`clean_mesh` -- checks and cleaning of general triangle meshes.
+"""
+
+from flatscan.mesh.checks import CleanMesh, MeshReport, clean_mesh
+from flatscan.mesh.decimate import CoarseLevel, coarse_level, coarse_step
 from flatscan.mesh.triangulate import GridMesh, triangulate_grid
 
-__all__ = ["GridMesh", "triangulate_grid"]
+__all__ = ["CleanMesh", "CoarseLevel", "GridMesh", "MeshReport", "clean_mesh", "coarse_level", "coarse_step",
+           "triangulate_grid"]

@@ -9,6 +9,11 @@ The scans are copies of ``scans/{cylinder,face,sinsin}`` (200x200 each) in a tem
 folder, so each batch starts from nothing. Both runs use the same config apart from
 the executor, and the script checks that they give the same summary. The timings
 include the workers' start-up (imports, Numba cache loading), as a user sees them.
+
+It also prints the CPU time each run used: the pipeline's geodesic stage already runs
+threads over all cores, so ``serial`` keeps more than one core busy and a process pool
+has correspondingly less to gain on a 2-core machine (the CPU-seconds per wall-second
+columns show how much).
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ import argparse
 import dataclasses
 import itertools
 import os
+import resource
 import shutil
 import tempfile
 import time
@@ -33,17 +39,38 @@ def make_scans(root: Path, n: int) -> None:
         shutil.copytree(REPO / "scans" / name, root / "scans" / f"{i:02d}-{name}")
 
 
-def timed(config, executor: str, workers: int) -> tuple[float, object]:
+def _cpu() -> float:
+    """CPU seconds of this process and its finished children (the workers)."""
+    a, b = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return a.ru_utime + a.ru_stime + b.ru_utime + b.ru_stime
+
+
+def timed(config, executor: str, workers: int) -> tuple[float, float, object]:
+    """Wall and CPU seconds of one batch run into its own output root."""
     cfg = dataclasses.replace(config, out=config.out / executor,
                               executor=dataclasses.replace(config.executor, type=executor, workers=workers))
-    t = time.perf_counter()
+    c, t = _cpu(), time.perf_counter()
     res = run_batch(cfg, log_to_stderr=False, progress=False)
-    return time.perf_counter() - t, res
+    return time.perf_counter() - t, _cpu() - c, res
 
 
-def comparable(res) -> list:
-    return [(r["scan"], r["status"], r["error"], {k: v for k, v in r["metrics"].items() if k != "seconds"})
-            for r in res.rows]
+def same_summary(a, b, rel: float = 1e-9) -> bool:
+    """Same scans, statuses, errors and metrics, floats to ``rel`` (the BLAS thread count changes roundoff)."""
+    import math
+
+    def close(x, y):
+        if isinstance(x, float) and isinstance(y, float):
+            return math.isclose(x, y, rel_tol=rel, abs_tol=1e-12)
+        return x == y
+
+    for ra, rb in zip(a.rows, b.rows, strict=True):
+        if (ra["scan"], ra["status"], ra["error"]) != (rb["scan"], rb["status"], rb["error"]):
+            return False
+        ma = {k: v for k, v in ra["metrics"].items() if k != "seconds"}
+        mb = {k: v for k, v in rb["metrics"].items() if k != "seconds"}
+        if ma.keys() != mb.keys() or not all(close(ma[k], mb[k]) for k in ma):
+            return False
+    return True
 
 
 def main() -> None:
@@ -66,14 +93,16 @@ def main() -> None:
               f"landmarks, outputs {outputs}")
         print(f"load average before      {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores "
               "(other work on the machine shrinks the speed-up)")
-        t_serial, serial = timed(config, "serial", 1)
-        print(f"serial                   {t_serial:7.1f} s   ({t_serial / args.scans:.2f} s per scan)")
-        t_proc, proc = timed(config, "processes", args.workers)
-        print(f"processes ({args.workers} workers)    {t_proc:7.1f} s   ({t_proc / args.scans:.2f} s per scan)")
+        t_serial, c_serial, serial = timed(config, "serial", 1)
+        print(f"serial                   {t_serial:7.1f} s   ({t_serial / args.scans:.2f} s per scan; "
+              f"{c_serial:.1f} CPU s = {c_serial / t_serial:.2f} cores busy)")
+        t_proc, c_proc, proc = timed(config, "processes", args.workers)
+        print(f"processes ({args.workers} workers)    {t_proc:7.1f} s   ({t_proc / args.scans:.2f} s per scan; "
+              f"{c_proc:.1f} CPU s = {c_proc / t_proc:.2f} cores busy)")
         print(f"load average after       {os.getloadavg()[0]:.2f}")
         print(f"speed-up                 {t_serial / t_proc:7.2f} x")
-        same = comparable(serial) == comparable(proc)
-        print(f"same summary             {'yes' if same else 'NO'} "
+        same = same_summary(serial, proc)
+        print(f"same summary             {'yes' if same else 'NO'} (metrics to 1e-9) "
               f"({serial.counts['ok']} ok / {proc.counts['ok']} ok)")
 
 

@@ -248,6 +248,14 @@ def test_a_killed_worker_fails_only_its_scan(tmp_path):
     assert_no_partial_folders(out)
 
 
+def test_worker_thread_pools_share_the_cores():
+    from flatscan.batch.config import default_workers
+    from flatscan.batch.runner import worker_threads
+
+    assert worker_threads(1) == default_workers()
+    assert worker_threads(10 ** 6) == 1
+
+
 def test_worker_exit_codes_are_reported():
     from flatscan.batch.runner import Task, _died
 
@@ -394,11 +402,16 @@ def test_dask_local_cluster_gives_the_same_summary_as_processes(mixed_batch):
     b = run(dask_cfg)
     assert a.exit_code == b.exit_code == 1
 
-    def comparable(res):
-        return [{k: v for k, v in r.items() if k not in ("seconds", "folder", "warnings")} | {
-                 "metrics": {k: v for k, v in r["metrics"].items() if k != "seconds"}} for r in res.rows]
+    def comparable(res, approx=False):
+        # floats to roundoff: the BLAS thread count of a worker may change the summation order
+        def value(v):
+            return pytest.approx(v, rel=1e-9, abs=1e-12) if approx and isinstance(v, float) else v
 
-    assert comparable(a) == comparable(b)
+        return [{k: v for k, v in r.items() if k not in ("seconds", "folder", "warnings")} | {
+                 "metrics": {k: value(v) for k, v in r["metrics"].items() if k != "seconds"}} for r in res.rows]
+
+    assert comparable(b) == comparable(a, approx=True)
+    assert [r["metrics"].get("n_vertices") for r in a.rows] == [fakes.N * fakes.N] * 3 + [None, None]
     assert statuses(tmp_path / "dask-out") == statuses(tmp_path / "out")
     assert summary(tmp_path / "dask-out")["executor"] == {"type": "dask", "workers": 2, "address": None}
     assert_no_partial_folders(tmp_path / "dask-out")

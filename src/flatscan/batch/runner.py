@@ -347,11 +347,31 @@ def _worker_main(conn) -> None:
             pass
 
 
+THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+
+
+def worker_threads(n_workers: int) -> int:
+    """Threads each worker's BLAS/OpenMP/Numba pools get: the cores shared out, at least 1."""
+    from flatscan.batch.config import default_workers
+
+    return max(1, default_workers() // max(1, n_workers))
+
+
 class _Worker:
-    def __init__(self, ctx):
+    def __init__(self, ctx, threads: int):
         self.conn, child = ctx.Pipe(duplex=True)
         self.proc = ctx.Process(target=_worker_main, args=(child,), name="flatscan-batch-worker")
-        self.proc.start()
+        # Thread pools sized for the whole machine in every worker oversubscribe the cores
+        # (OpenBLAS threads spin while waiting): share the cores out, unless the user set them.
+        saved = {k: os.environ.get(k) for k in THREAD_VARS}
+        try:
+            for k in THREAD_VARS:
+                os.environ.setdefault(k, str(threads))
+            self.proc.start()
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
         child.close()
         self.task: Task | None = None
 
@@ -380,7 +400,7 @@ def _run_processes(tasks: list[Task], ex: ExecutorConfig, done: Callable[[dict],
     try:
         while pending or busy:
             while pending and len(busy) < ex.n_workers:
-                w = idle.pop() if idle else _Worker(ctx)
+                w = idle.pop() if idle else _Worker(ctx, worker_threads(ex.n_workers))
                 w.task = pending.popleft()
                 try:
                     w.conn.send(w.task)

@@ -44,8 +44,8 @@ scalars = st.one_of(
     st.none(), st.booleans(), st.integers(-(10 ** 6), 10 ** 20),
     st.floats(allow_nan=True, allow_infinity=True),
     st.text(alphabet="ab*/?[]. -_:", max_size=10), st.sampled_from(WORDS))
-keys = st.one_of(st.sampled_from(TOP_KEYS + ENTRY_KEYS + NESTED + SETTINGS_KEYS), st.text("abcdehklmnoprst_", max_size=9),
-                 st.integers(-3, 3), st.none(), st.booleans())
+keys = st.one_of(st.sampled_from(TOP_KEYS + ENTRY_KEYS + NESTED + SETTINGS_KEYS),
+                 st.text("abcdehklmnoprst_", max_size=9), st.integers(-3, 3), st.none(), st.booleans())
 values = st.recursive(scalars, lambda ch: st.lists(ch, max_size=4) | st.dictionaries(keys, ch, max_size=4),
                       max_leaves=16)
 

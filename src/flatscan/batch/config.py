@@ -38,7 +38,7 @@ from typing import Any
 
 from flatscan.config.loader import MarkedDict, YamlError, load_yaml
 from flatscan.config.schema import (
-    ConfigError, Problem, Problems, as_choice, as_int, as_str, check_keys, describe, join, line_of,
+    ConfigError, Problem, Problems, as_choice, as_int, as_str, check_keys, describe, line_of,
 )
 from flatscan.config.settings import SETTINGS_KEYS, Settings, merge_mappings, parse_settings
 from flatscan.io import sidecar_keys

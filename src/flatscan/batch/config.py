@@ -69,10 +69,9 @@ ENTRY_KEYS = _entry_keys()
 
 def default_workers() -> int:
     """Cores this process may use (the default number of workers)."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not on Linux
-        return max(1, os.cpu_count() or 1)
+    from flatscan._threads import available_cores
+
+    return available_cores()
 
 
 @dataclass(frozen=True)

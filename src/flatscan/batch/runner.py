@@ -752,6 +752,12 @@ def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None
                              exit_code=130 if interrupted else (1 if any(r["status"] == "failed" for r in ordered)
                                                                else 0))
         _write_summary(config, result, started, time.perf_counter() - t0)
+        try:  # the page over all scans; a failure here must not cost the batch its results
+            from flatscan.report.html import write_report
+
+            write_report(out)
+        except Exception as exc:  # noqa: BLE001
+            log.warning("report.html not written: %s", exc)
         c = result.counts
         log.info("done in %.1f s: %d ok, %d failed, %d skipped%s; summary in %s", time.perf_counter() - t0,
                  c["ok"], c["failed"], c["skipped"], f", {c['interrupted']} interrupted" if interrupted else "",

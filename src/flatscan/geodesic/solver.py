@@ -58,11 +58,11 @@ the tests), still far below the edge-graph error.
 
 from __future__ import annotations
 
-import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from flatscan._threads import compute_threads
 from flatscan.geodesic import _fmm
 from flatscan.geodesic._checks import check_mesh, check_reachable, check_sources
 
@@ -214,7 +214,8 @@ class GeodesicSolver:
             Return ``inf`` for vertices that cannot be reached instead of
             raising.
         workers : int, optional, keyword-only
-            Threads to run sources on; default: all cores.
+            Threads to run sources on; default: the available cores, capped by
+            ``NUMBA_NUM_THREADS`` when set (see :func:`flatscan._threads.compute_threads`).
 
         Returns
         -------
@@ -231,7 +232,7 @@ class GeodesicSolver:
         """
         src = check_sources(sources, self._n)
         if workers is None:
-            workers = os.cpu_count() or 1
+            workers = compute_threads()
         if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
             raise ValueError(f"workers: expected a positive integer, got {workers!r}")
         D = np.empty((len(src), self._n), np.float64)

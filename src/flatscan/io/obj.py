@@ -24,11 +24,12 @@ decide is re-rounded by Python's own formatting (a handful per million).
 
 from __future__ import annotations
 
-import os
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
+
+from flatscan._threads import compute_threads
 from numba import njit
 
 from flatscan.io.images import atomic_path
@@ -243,7 +244,7 @@ def obj_body(V: np.ndarray, F: np.ndarray, VT: np.ndarray) -> tuple[bytes, bytes
         jobs.append((lambda A: _python_lines("vt %.7f %.7f\n", A), VT))
     n_vert = len(jobs)
     jobs += [(_face_lines, F[a:a + _CHUNK] + 1) for a in range(0, len(F), _CHUNK)]
-    workers = min(os.cpu_count() or 1, 4)
+    workers = min(compute_threads(), 4)
     if workers > 1 and len(jobs) > 1:  # the kernels release the GIL
         with ThreadPoolExecutor(max_workers=workers) as pool:
             parts = list(pool.map(lambda job: job[0](job[1]), jobs))

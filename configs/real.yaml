@@ -10,8 +10,7 @@
 #   cleanup:        median_outlier, min_island, fill_holes, smooth -- counts go to metrics.json;
 #   range: *.ply (Cyberware range grid), *.pcd (organized PCL cloud), *.obj (grid mesh with pixel vt).
 #
-# The batch lists each folder once, so the second capture of a folder is described from another
-# folder (biwi frame 2 from depth/, the PCD from the scans root, the PrimeSense person from ../shared).
+# A folder holding several captures is listed once per capture (frame), each with its own name.
 scans:
   # Kinect v1 face at ~0.87 m, depth and RGB from separate cameras (calibration_biwi.txt:
   # rgb_K, rgb_R, rgb_T in mm). roi: the head, down to the chin; depth_window: the face and ears.
@@ -39,12 +38,12 @@ scans:
         min_island: 200
         fill_holes: {max_area: 30}
         smooth: {sigma: 1.0, depth_sigma: 0.01}
-  - path: ../../shared/scans/biwi-kinect-face/depth      # frame 2, the same calibration
+  - path: ../../shared/scans/biwi-kinect-face              # frame 2, the same calibration
     name: biwi-face-2
     sidecar:
-      range: frame_00002.png
+      range: depth/frame_00002.png
       depth_scale: 0.001                 # mm
-      texture: ../rgb/frame_00002.png
+      texture: rgb/frame_00002.png
       camera: {fx: 575.816, fy: 575.816, cx: 320.0, cy: 240.0}   # intrinsics.txt (depth camera)
       texture_camera:
         fx: 517.679
@@ -94,10 +93,10 @@ scans:
 
   # PrimeSense depth-only frame of a person (mm, intrinsics assumed 525/525/319.5/239.5): the face
   # is cut out of the head-and-torso capture by the roi and a depth window behind the nearest surface.
-  - path: ../../shared
+  - path: ../../shared/scans/tum-rgbd-frame
     name: primesense-person-face
     sidecar:
-      range: scans/tum-rgbd-frame/person_depth_primesense.png
+      range: person_depth_primesense.png
       depth_scale: 0.001
       camera: {fx: 525, fy: 525, cx: 319.5, cy: 239.5}
       roi: {rows: [15, 150], cols: [280, 420]}
@@ -115,10 +114,10 @@ scans:
       cleanup: {median_outlier: {size: 5, threshold: 0.03}, min_island: 200}
 
   # PCL organized stereo cloud (metres, NaN = no data, colour from rgba): a mug on a table.
-  - path: ../../shared/scans
+  - path: ../../shared/scans/pcl-openni-rgbd
     name: pcl-mug-cloud
     sidecar:
-      range: pcl-openni-rgbd/table_scene_mug_stereo_textured.pcd
+      range: table_scene_mug_stereo_textured.pcd
       cleanup: {median_outlier: {size: 5, threshold: 0.03}, min_island: 200}
 
 out: ../out/real

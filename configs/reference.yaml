@@ -38,7 +38,8 @@
 #                  roi, and keys that input stages register): merged over the scan's scan.yaml
 #                  (or the inline sidecar); mappings merge key by key;
 #       any settings key (as under `defaults:` below): overrides the defaults for this scan.
-#   A folder may be listed once.
+#   A capture (folder and range file) may be listed once; a folder holding several frames may be
+#   listed once per frame, each entry with its own inline sidecar and name.
 scans:
   - ../scans/cylinder                 # a folder with scan.yaml, default settings
 

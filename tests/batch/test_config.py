@@ -44,6 +44,15 @@ OK = "scans: [scans/a]\nout: out\n"
 
 # --- a valid config ---------------------------------------------------------------------------------
 
+def test_one_folder_may_hold_several_captures(root):
+    # two frames in one folder, each its own scan through an inline sidecar
+    cam = "      camera: {fx: 500, fy: 500, cx: 10, cy: 10}\n"
+    cfg = load(root, "scans:\n"
+                     "  - path: bare\n    name: frame-0\n    sidecar:\n      range: f0.png\n      depth_scale: 0.001\n" + cam +
+                     "  - path: bare\n    name: frame-2\n    sidecar:\n      range: f2.png\n      depth_scale: 0.001\n" + cam + "out: out\n")
+    assert [(j.name, j.sidecar.range.name) for j in cfg.scans] == [("frame-0", "f0.png"), ("frame-2", "f2.png")]
+
+
 def test_valid_config_resolves_paths_settings_and_executor(root):
     cfg = load(root, "scans:\n  - scans/*/\n  - path: bare\n    name: bare-scan\n    sidecar:\n"
                      "      range: r.exr\n      camera: {fx: 500, fy: 500, cx: 10, cy: 10}\n"
@@ -247,7 +256,7 @@ def test_out_problems(root, text, expected):
      "batch.yaml:3: scans[0].name: one name for the 2 folders that 'scans/*' matches; drop `name:` or list the "
      "folders one by one"),
     ("scans: [scans/a, scans/*/]\n",
-     "batch.yaml:1: scans[1]: scans/a is already listed by scans[0] (line 1); list a folder once (to give one "
+     "batch.yaml:1: scans[1]: scans/a is already listed by scans[0] (line 1); list a capture once (to give one "
      "scan of a glob its own settings, list it on its own and narrow the glob)"),
     ("scans:\n  - scans/a\n  - {path: scans/b, name: a}\n",
      "batch.yaml:3: scans[1]: duplicate scan name 'a' (scans/b; scans[0] on line 2 already names scans/a); "

@@ -502,7 +502,7 @@ def parse_batch_config(raw: Any, path: str | Path, *, out: str | Path | None = N
     jobs: list[ScanJob] = []
     seen: dict[str, tuple[int, int, Path]] = {}
     folded: dict[str, str] = {}
-    folders: dict[Path, tuple[int, int]] = {}
+    folders: dict[tuple, tuple[int, int]] = {}
     entries = _scan_entries(raw["scans"], problems, line_of(raw, "scans")) if "scans" in raw else ()
     for i, item, spath, ln in entries:
         targets = _resolve_paths(i, item, spath, base_dir, out_root, problems, ln)
@@ -516,10 +516,13 @@ def parse_batch_config(raw: Any, path: str | Path, *, out: str | Path | None = N
             continue
         for target in targets:
             folder, sc, inline = _sidecar(i, item, target, src, col, problems, ln, len(targets) > 1)
-            key = target if not target.is_dir() else folder
+            where = target if not target.is_dir() else folder
+            # One capture is one (folder, range file): a folder holding several captures (frames)
+            # may be listed once per range file, with its own sidecar and name.
+            key = (where, sc.range if sc is not None else None)
             if key in folders:
                 j, lj = folders[key]
-                problems.add(f"scans[{i}]", f"{key} is already listed by scans[{j}] (line {lj}); list a folder "
+                problems.add(f"scans[{i}]", f"{where} is already listed by scans[{j}] (line {lj}); list a capture "
                                             "once (to give one scan of a glob its own settings, list it on its "
                                             "own and narrow the glob)", ln)
                 continue

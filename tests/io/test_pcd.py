@@ -62,7 +62,9 @@ def test_pcd_capture_colour_and_texture_optional(make_scan):
     np.testing.assert_allclose(np.nanmedian(cap.footprint), 1.0 / 500, rtol=0.05)
     scan = make_scan("grey", sidecar="range: c.pcd\n")
     write_pcd(scan / "c.pcd", pts)
-    assert np.all(read_capture(scan).texture == np.float32(0.5))
+    grey = read_capture(scan)  # no colour anywhere: a shaded rendering of the surface
+    assert grey.meta["texture_kind"] == "shading" and grey.texture.shape == (6, 9, 3)
+    assert np.all(grey.texture[~grey.mask] == np.float32(0.5))
 
 
 def test_unpack_rgb_ignores_alpha():

@@ -45,7 +45,11 @@ def test_exr_point_grid_round_trip(make_scan):
     assert not cap.mask[3, 4] and cap.mask.sum() == 20 * 25 - 1
     np.testing.assert_allclose(cap.points[5, 6], [0.06, 0.05, 1.0], rtol=1e-6)
     np.testing.assert_allclose(np.nanmedian(cap.footprint), 0.01, rtol=1e-5)
-    assert np.allclose(cap.texture, 0.5)  # no texture: grey
+    # no texture: a shaded rendering; the plane faces the scanner, so one brightness (not the hole)
+    assert cap.meta["texture_kind"] == "shading"
+    lit = cap.texture[cap.mask]
+    assert np.ptp(lit) < 1e-6 and 0.8 < lit[0, 0] < 1.0
+    assert np.allclose(cap.texture[3, 4], 0.5)
 
 
 def test_png_depth_mm_and_16bit_texture(make_scan):

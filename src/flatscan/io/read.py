@@ -15,7 +15,6 @@ from flatscan.mesh.triangulate import grid_footprint
 
 __all__ = ["read_capture", "capture_from_sidecar", "backproject", "CAPTURE_HOOKS", "TEXTURE_HOOK_KEYS"]
 
-GREY = np.float32(0.5)
 
 # Extra steps run on the capture after reading, in order: ``hook(capture, sidecar) -> Capture``.
 CAPTURE_HOOKS: list[Callable] = []
@@ -142,8 +141,11 @@ def capture_from_sidecar(sc: Sidecar) -> Capture:
         tex = _crop(tex, sc.roi)
     elif data.color is not None:
         tex = _crop(data.color, sc.roi)
-    else:
-        tex = np.full(mask.shape + (3,), GREY, np.float32)
+    else:  # no colour: a shaded rendering shows the surface in the flat texture and overlay
+        from flatscan.texture.shading import shade_grid
+
+        tex = shade_grid(pts, mask)
+        meta["texture_kind"] = "shading"
     cap = Capture(name=sc.name, points=pts, mask=mask, texture=np.ascontiguousarray(tex, np.float32),
                   footprint=fp, meta=meta)
     for hook in CAPTURE_HOOKS:

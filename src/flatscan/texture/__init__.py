@@ -7,6 +7,7 @@ or any image -- back onto the surface (Section V). Image convention: see
 at the smallest ``t``, exactly as the capture shows ``(u, v)``).
 """
 
+from flatscan.texture.shading import shade_grid
 from flatscan.texture.chessboard import chessboard, chessboard_image, overlay, texture_from_image
 from flatscan.texture.raster import (
     Raster,
@@ -35,6 +36,7 @@ __all__ = [
     "raster_size",
     "rasterize",
     "sample_image",
+    "shade_grid",
     "flipped_triangles",
     "signed_areas",
     "st_to_pixel",

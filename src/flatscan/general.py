@@ -47,6 +47,7 @@ from typing import Callable
 
 import numpy as np
 
+from flatscan._run import StageClock, flat_summary, mds_metrics, pair_stress
 from flatscan.config.settings import Settings, settings_to_dict
 from flatscan.errors import ScanError
 from flatscan.interpolate import landmark_st
@@ -636,26 +637,18 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
     path = Path(path)
     out_dir = Path(out_dir)
     name = str(name) if name is not None else path.name
-    stage = "read"
-    seconds: dict[str, float] = {}
-    t_all = time.perf_counter()
-
-    def start(s):
-        nonlocal stage
-        stage = s
-        if progress:
-            progress(s)
-        return time.perf_counter()
+    clock = StageClock(progress)
+    seconds = clock.seconds
 
     try:
         opts = parse_mesh_options(mesh_options)
-        t = start("read")
+        clock.start("read")
         from flatscan.io.meshfile import read_mesh
 
         mf = read_mesh(path, texture=opts.texture)
-        seconds["read"] = time.perf_counter() - t
+        clock.stop()
 
-        t = start("mesh")
+        clock.start("mesh")
         from flatscan.mesh.checks import clean_mesh
 
         cut = None
@@ -680,51 +673,38 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
             if mf.UV is None:
                 raise ValueError("orientation: 'uv' needs texture coordinates, and the mesh has none")
             align = _vertex_uv_pixels(mf, clean, Fp, Fp_uv)
-        seconds["mesh"] = time.perf_counter() - t
+        clock.stop()
 
-        t = start("geodesic")
+        clock.start("geodesic")
         if settings.geodesic == "fmm":
             from flatscan.geodesic import GeodesicSolver
 
             solver = GeodesicSolver(V, Fp)
         else:
             solver = _DijkstraSolver(V, Fp)
-        seconds["geodesic_setup"] = time.perf_counter() - t
-        stage = "flatten"
+        clock.stop("geodesic_setup")
+        clock.start("flatten", report=False)
         flat = flatten_general(V, Fp, n_landmarks=n_landmarks, refine=settings.refine, solver=solver,
                                start=start_v, align_to=align, smacof_max_iter=settings.smacof_max_iter,
                                smacof_tol=settings.smacof_tol)
         seconds.update(flat.seconds)
 
-        t = start("metrics")
-        from flatscan.report.metrics import distortion_summary, sample_pairs_stress, stress1
+        clock.start("metrics")
+        from flatscan.report.metrics import distortion_summary, stress1
 
         summary_d = distortion_summary(V, Fp, flat.ST)
         dist_from = lambda src: solver.distances(src, allow_unreachable=True)  # noqa: E731
-        n_src = int(min(len(V) - 1, 64))
-        pairs = sample_pairs_stress(dist_from, flat.ST, count=settings.pair_samples, n_sources=n_src,
-                                    seed=settings.seed)
+        pairs = pair_stress(dist_from, flat.ST, settings, len(V))
         s_land = stress1(flat.D_landmarks, flat.X)
-        seconds["metrics"] = time.perf_counter() - t
+        clock.stop()
 
-        t = start("texture")
+        clock.start("texture")
         tex = _texture_stage(mf, V, Fp, Fp_uv, colors, flat.ST, settings)
-        seconds["texture"] = time.perf_counter() - t
+        clock.stop()
 
         cs = flat.scaling
         rep = clean.report
-        summary = {
-            "scan": name,
-            "n_vertices": int(len(V)),
-            "n_triangles": int(len(Fp)),
-            "n_landmarks": flat.landmarks.k,
-            "stress1_landmarks": s_land,
-            "stress1_pairs": pairs.stress,
-            "spectrum_share": cs.share,
-            "negative_mass": cs.negative_mass,
-            "foldovers": int(tex["raster"].n_foldovers),
-            "flat_texture_size": list(tex["raster"].size),
-        }
+        summary = flat_summary(name, len(V), len(Fp), flat, s_land, pairs.stress, tex["raster"])
         metrics = {
             "summary": summary,
             "input": {"file": str(path), "format": path.suffix.lower().lstrip("."),
@@ -739,11 +719,7 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
             "orientation": {"rule": "uv" if align is not None else "x",
                             "mirrored_from_classical": bool(np.linalg.det(flat.transform) < 0),
                             "positive_area_fraction": flat.positive_fraction},
-            "mds": {"eigenvalues": cs.eigenvalues, "spectrum_share": cs.share, "negative_mass": cs.negative_mass,
-                    "refine": settings.refine,
-                    "smacof": None if flat.refined is None else {
-                        "stress1_before": flat.refined.stress_before, "stress1_after": flat.refined.stress_after,
-                        "iterations": flat.refined.iterations, "converged": flat.refined.converged}},
+            "mds": mds_metrics(cs, flat.refined, settings.refine),
             "stress1": {"landmark_pairs": s_land, "vertex_pairs": pairs.stress, "vertex_pairs_count": int(len(pairs.i)),
                         "seed": settings.seed},
             "distortion": summary_d,
@@ -757,10 +733,10 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
             "seconds": seconds,
         }
 
-        t = start("outputs")
+        clock.start("outputs")
         _write_outputs(out_dir, mf, clean, Ff, flat, tex, settings, metrics)
-        seconds["outputs"] = time.perf_counter() - t
-        seconds["total"] = time.perf_counter() - t_all
+        clock.stop()
+        clock.total()
         if "metrics" in settings.outputs:
             from flatscan.io.outputs import write_json
 
@@ -772,7 +748,7 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
     except KeyboardInterrupt:
         raise
     except Exception as exc:  # noqa: BLE001 -- any failure of one mesh is reported, not raised raw
-        raise ScanError(name, stage, exc) from exc
+        raise ScanError(name, clock.stage, exc) from exc
 
 
 def _vertex_uv_pixels(mf, clean, Fp: np.ndarray, Fp_uv: np.ndarray) -> np.ndarray:

@@ -39,6 +39,7 @@ from typing import Callable
 
 import numpy as np
 
+from flatscan._run import StageClock, flat_summary, mds_metrics, pair_stress
 from flatscan.config.settings import Settings, settings_to_dict
 from flatscan.errors import ScanError
 from flatscan.geodesic import GeodesicSolver, dijkstra_distances
@@ -51,7 +52,8 @@ from flatscan.mesh.decimate import CoarseLevel, coarse_level
 
 __all__ = ["Flattening", "flatten_mesh", "geodesic_level", "process_scan", "register_cli", "STAGES"]
 
-STAGES = ("read", "mesh", "geodesic", "mds", "interpolate", "texture", "outputs")
+# Stages reported to a progress callback, in order (geodesic covers the flattening too).
+STAGES = ("read", "mesh", "geodesic", "metrics", "texture", "outputs")
 
 
 @dataclass(frozen=True, eq=False)
@@ -463,46 +465,36 @@ def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: S
     """
     out_dir = Path(out_dir)
     name = getattr(sidecar, "name", None) or Path(sidecar).name
-    stage = "read"
-    seconds: dict[str, float] = {}
-    t_all = time.perf_counter()
-
-    def start(s):
-        nonlocal stage
-        stage = s
-        if progress:
-            progress(s)
-        return time.perf_counter()
+    clock = StageClock(progress)
+    seconds = clock.seconds
 
     try:
-        t = start("read")
+        clock.start("read")
         sc = sidecar if isinstance(sidecar, Sidecar) else read_sidecar(sidecar)
         name = sc.name
         cap = capture_from_sidecar(sc)
-        seconds["read"] = time.perf_counter() - t
+        clock.stop()
 
-        t = start("mesh")
+        clock.start("mesh")
         mesh = triangulate_grid(cap.points, cap.mask, footprint=cap.footprint,
                                 jump_factor=settings.mesh.jump_factor)
         if mesh.n_vertices < 9:
             raise ValueError(f"the kept component has only {mesh.n_vertices} vertices")
-        seconds["mesh"] = time.perf_counter() - t
-        t = time.perf_counter()
+        clock.stop()
+        clock.start("mesh", report=False)
         level = geodesic_level(mesh, settings, footprint=cap.footprint)
         geo = mesh if level is None else level.mesh  # the mesh the geodesics run on
-        seconds["coarse_mesh"] = time.perf_counter() - t
+        clock.stop("coarse_mesh")
 
-        t = start("geodesic")
+        clock.start("geodesic")
         solver = GeodesicSolver(geo.V, geo.F) if settings.geodesic == "fmm" else None
-        seconds["geodesic_setup"] = time.perf_counter() - t
-        stage = "flatten"
+        clock.stop("geodesic_setup")
+        clock.start("flatten", report=False)
         flat = flatten_mesh(mesh, settings, solver=solver, level=level)
         seconds.update(flat.seconds)
 
-        t = start("metrics")
-        from flatscan.report.metrics import (
-            distortion_summary, sample_pairs_stress, stress1, triangle_values_to_pixels,
-        )
+        clock.start("metrics")
+        from flatscan.report.metrics import distortion_summary, stress1, triangle_values_to_pixels
 
         summary_d = distortion_summary(mesh.V, mesh.F, flat.ST)
         # Vertex-pair Stress-1 on the geodesic level: its reference distances need geodesics from
@@ -513,50 +505,31 @@ def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: S
         else:
             dist_from = lambda src: dijkstra_distances(geo.V, geo.F, src, allow_unreachable=True)  # noqa: E731
         st_geo = flat.ST if level is None else flat.ST[level.fine_vertex]
-        n_src = int(min(geo.n_vertices - 1, 64))
-        pairs = sample_pairs_stress(dist_from, st_geo, count=settings.pair_samples, n_sources=n_src,
-                                    seed=settings.seed)
+        pairs = pair_stress(dist_from, st_geo, settings, geo.n_vertices)
         s_pairs, n_pairs = pairs.stress, int(len(pairs.i))
         s_land = stress1(flat.D_landmarks, flat.X)
         area_map = triangle_values_to_pixels(_area_log(mesh.V, mesh.F, flat.ST), mesh.F, mesh.vertex_pixel, mesh.shape)
-        seconds["metrics"] = time.perf_counter() - t
+        clock.stop()
 
-        t = start("texture")
+        clock.start("texture")
         tex = _texture_stage(cap, mesh, flat, settings)
-        seconds["texture"] = time.perf_counter() - t
+        clock.stop()
 
-        cs = flat.scaling
-        summary = {
-            "scan": name,
-            "n_vertices": mesh.n_vertices,
-            "n_triangles": mesh.n_triangles,
-            "n_landmarks": flat.landmarks.k,
-            "geodesic_step": 1 if level is None else level.step,  # pixels between geodesic-level vertices
-            "stress1_landmarks": s_land,
-            "stress1_pairs": s_pairs,
-            "spectrum_share": cs.share,
-            "negative_mass": cs.negative_mass,
-            "foldovers": int(tex["raster"].n_foldovers),
-            "flat_texture_size": list(tex["raster"].size),
-        }
+        summary = flat_summary(name, mesh.n_vertices, mesh.n_triangles, flat, s_land, s_pairs, tex["raster"])
+        summary["geodesic_step"] = 1 if level is None else level.step  # pixels between geodesic-level vertices
         metrics = {
             "summary": summary,
             "capture": {"grid": list(cap.shape), "valid_pixels": int(cap.mask.sum()),
                         "depth_range_m": [float(np.nanmin(cap.depth)), float(np.nanmax(cap.depth))],
                         "footprint_median_m": float(np.nanmedian(cap.footprint)),
-                        "range_kind": cap.meta.get("range_kind"),
+                        "range_kind": cap.meta.get("range_kind"), "texture_kind": cap.meta.get("texture_kind", "image"),
                         "cleanup": cap.meta.get("cleanup"), "texture_coverage": cap.meta.get("texture_coverage")},
             "mesh": {"vertices": mesh.n_vertices, "triangles": mesh.n_triangles,
                      "cut_triangles": mesh.cut_triangles, "components": len(mesh.component_sizes),
                      "dropped_component_sizes": list(mesh.component_sizes[1:50])},
             "landmarks": {"grid": list(flat.landmarks.grid_shape), "count": flat.landmarks.k,
                           "missing_nodes": int((flat.landmarks.node_vertex < 0).sum())},
-            "mds": {"eigenvalues": cs.eigenvalues, "spectrum_share": cs.share,
-                    "negative_mass": cs.negative_mass,
-                    "refine": settings.refine,
-                    "smacof": None if flat.refined is None else {
-                        "stress1_before": flat.refined.stress_before, "stress1_after": flat.refined.stress_after,
-                        "iterations": flat.refined.iterations, "converged": flat.refined.converged}},
+            "mds": mds_metrics(flat.scaling, flat.refined, settings.refine),
             "stress1": {"landmark_pairs": s_land, "vertex_pairs": s_pairs, "vertex_pairs_count": n_pairs,
                         "vertex_pairs_on": "mesh" if level is None else "geodesic level",
                         "seed": settings.seed},
@@ -571,12 +544,12 @@ def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: S
             "seconds": seconds,
         }
 
-        t = start("outputs")
+        clock.start("outputs")
         seconds["outputs"] = 0.0
-        seconds["total"] = time.perf_counter() - t_all
+        clock.total()
         _write_outputs(out_dir, cap, mesh, flat, tex, settings, metrics, {"area_map": area_map})
-        seconds["outputs"] = time.perf_counter() - t
-        seconds["total"] = time.perf_counter() - t_all
+        clock.stop()
+        clock.total()
         if "metrics" in settings.outputs:
             from flatscan.io.outputs import write_json
 
@@ -588,7 +561,7 @@ def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: S
     except KeyboardInterrupt:
         raise
     except Exception as exc:  # noqa: BLE001 -- any failure of one scan is reported, not raised raw
-        raise ScanError(name, stage, exc) from exc
+        raise ScanError(name, clock.stage, exc) from exc
 
 
 # --- CLI -----------------------------------------------------------------------------------------
@@ -619,7 +592,7 @@ def _flatten_cmd(args) -> int:
     if sys.stderr.isatty():
         from tqdm import tqdm
 
-        bar = tqdm(total=len(STAGES) + 1, desc=str(args.scan), unit="stage", leave=False)
+        bar = tqdm(total=len(STAGES), desc=str(args.scan), unit="stage", leave=False)
     def progress(stage):
         if bar is not None:
             bar.set_postfix_str(stage)

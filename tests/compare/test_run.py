@@ -156,3 +156,22 @@ def test_compare_follows_the_multiresolution_path(cylinder_cmp):
         assert r.ST.shape == (mesh.n_vertices, 2)
     m = cmp["classical+landmark"].metrics
     assert m["stress1_pairs"] < 0.01 and m["stretch_l2"] == pytest.approx(1.0, abs=0.02)
+
+
+def test_compare_cli_takes_a_scan_from_a_batch_config(tmp_path, capsys):
+    data = write_scan_folder(cylinder(30), tmp_path / "data")
+    (data / "scan.yaml").unlink()  # described inline by the batch config, as for read-only captures
+    cfg = tmp_path / "batch.yaml"
+    dx = 2 * 0.1 * np.sin(np.radians(70)) / 29
+    cfg.write_text(f"scans:\n  - path: data\n    name: cyl\n    sidecar:\n      range: range.exr\n"
+                   f"      texture: texture.png\n      camera: {{pixel_pitch: [{dx}, {dx}]}}\n"
+                   f"out: out\ndefaults:\n  landmarks: {{grid: 6}}\n  metrics: {{pair_samples: 500}}\n")
+    out = tmp_path / "cmp"
+    assert main(["compare", "cyl", "--batch", str(cfg), "--out", str(out), "--methods", "classical+landmark",
+                 "lscm"]) == 0
+    with open(out / "compare.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["method"] for r in rows] == ["classical+landmark", "lscm"]
+    assert float(rows[0]["stress1_landmarks"]) < 1e-3
+    assert main(["compare", "nope", "--batch", str(cfg), "--out", str(out)]) == 2
+    assert "no scan named 'nope' (the config has cyl)" in capsys.readouterr().err

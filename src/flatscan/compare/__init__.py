@@ -15,6 +15,7 @@ Command lines: ``flatscan compare SCAN --out OUT`` and ``flatscan report OUT``
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from flatscan.compare.baselines import BASELINES, fit_to_surface, flatten_arap, flatten_lscm, flatten_tutte
@@ -46,14 +47,31 @@ def _compare_cmd(args) -> int:
     from flatscan.config.settings import Settings, load_settings
     from flatscan.io.outputs import atomic_output_dir
 
-    settings = load_settings(args.config) if args.config else Settings()
+    if args.batch is not None:
+        if args.config is not None:
+            print("flatscan compare: error: --config and --batch: the batch config holds the settings",
+                  file=sys.stderr)
+            return 2
+        from flatscan.batch.config import load_batch_config
+
+        cfg = load_batch_config(args.batch, out=args.out.parent)
+        jobs = {j.name: j for j in cfg.scans}
+        if str(args.scan) not in jobs:
+            print(f"flatscan compare: error: {args.batch}: no scan named {str(args.scan)!r} "
+                  f"(the config has {', '.join(jobs)})", file=sys.stderr)
+            return 2
+        job = jobs[str(args.scan)]
+        scan, settings = job.sidecar, job.settings
+    else:
+        scan = args.scan
+        settings = load_settings(args.config) if args.config else Settings()
     if args.landmarks:
         import dataclasses
 
         settings = dataclasses.replace(settings, landmark_grid=(args.landmarks, args.landmarks))
     methods = tuple(args.methods) if args.methods else METHODS
     with atomic_output_dir(args.out) as tmp:
-        cmp = compare_scan(args.scan, tmp, settings, methods=methods)
+        cmp = compare_scan(scan, tmp, settings, methods=methods)
     print(f"compared {len(cmp.results)} methods on {args.scan} -> {args.out}/compare.csv, compare.png")
     print(format_table(comparison_rows(cmp)))
     return 0
@@ -79,9 +97,11 @@ def register_cli(sub) -> None:
             "a fixed sample of vertex pairs, foldovers, seconds), compare.json and compare.png (each "
             "method's (s, t) grid and its chessboard on the capture, as in the paper's Fig. 13) into OUT, "
             "and prints the table. The baselines need libigl (pip install 'flatscan[compare]')."))
-    p.add_argument("scan", type=Path, help="scan folder holding scan.yaml")
+    p.add_argument("scan", type=Path, help="scan folder holding scan.yaml (or, with --batch, a scan's name)")
     p.add_argument("--out", type=Path, required=True, help="output folder (replaced atomically)")
     p.add_argument("--config", type=Path, help="settings YAML (as for flatscan flatten)")
+    p.add_argument("--batch", type=Path, metavar="CONFIG",
+                   help="take the scan (by name) and its settings from a batch config, e.g. configs/real.yaml")
     p.add_argument("--methods", nargs="+", choices=METHODS, metavar="METHOD",
                    help=f"methods to run (default: all): {', '.join(METHODS)}")
     p.add_argument("--landmarks", type=int, help="landmark sub-grid size N (N x N)")

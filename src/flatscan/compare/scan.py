@@ -32,8 +32,9 @@ def compare_scan(scan, out_dir, settings: Settings = Settings(), *, methods=METH
 
     Parameters
     ----------
-    scan : str or Path
-        Scan folder holding ``scan.yaml``.
+    scan : str, Path or Sidecar
+        Scan folder holding ``scan.yaml``, or a validated sidecar (a batch
+        config's scan).
     out_dir : str or Path
         An existing folder (the CLI makes it atomic with
         :func:`flatscan.io.outputs.atomic_output_dir`).
@@ -46,12 +47,12 @@ def compare_scan(scan, out_dir, settings: Settings = Settings(), *, methods=METH
     -------
     Comparison
     """
-    from flatscan.io import capture_from_sidecar, read_sidecar
+    from flatscan.io import Sidecar, capture_from_sidecar, read_sidecar
     from flatscan.io.outputs import write_json, write_text
     from flatscan.mesh import triangulate_grid
 
     out_dir = Path(out_dir)
-    sc = read_sidecar(scan)
+    sc = scan if isinstance(scan, Sidecar) else read_sidecar(scan)
     cap = capture_from_sidecar(sc)
     mesh = triangulate_grid(cap.points, cap.mask, footprint=cap.footprint, jump_factor=settings.mesh.jump_factor)
     if mesh.n_vertices < 9:

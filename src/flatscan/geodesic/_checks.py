@@ -4,41 +4,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from flatscan.mesh.validate import check_mesh as check_triangle_mesh
+
 __all__ = ["check_mesh", "check_sources", "check_reachable"]
 
 
 def check_mesh(V, F) -> tuple[np.ndarray, np.ndarray]:
-    """Validate and convert a triangle mesh.
+    """Validate and convert a triangle mesh for a solver (a triangle repeating a vertex is an error).
 
     Returns ``V`` as C-contiguous ``(n, 3) float64`` and ``F`` as
     C-contiguous ``(m, 3) int64``. Raises ``ValueError`` naming the parameter.
     """
-    V = np.asarray(V)
-    if V.ndim != 2 or V.shape[1] != 3:
-        raise ValueError(f"V: expected an array of shape (n, 3), got shape {V.shape}")
-    if not (np.issubdtype(V.dtype, np.floating) or np.issubdtype(V.dtype, np.integer)):
-        raise ValueError(f"V: expected a real-valued array, got dtype {V.dtype}")
-    V = np.ascontiguousarray(V, dtype=np.float64)
-    if not np.isfinite(V).all():
-        bad = int((~np.isfinite(V)).any(axis=1).sum())
-        raise ValueError(f"V: {bad} vertices have non-finite coordinates")
-    F = np.asarray(F)
-    if F.ndim != 2 or F.shape[1] != 3:
-        raise ValueError(f"F: expected an array of shape (m, 3), got shape {F.shape}")
-    if F.shape[0] == 0:
-        raise ValueError("F: expected at least one triangle, got 0")
-    if not np.issubdtype(F.dtype, np.integer):
-        raise ValueError(f"F: expected an integer array, got dtype {F.dtype}")
-    n = V.shape[0]
-    lo, hi = int(F.min()), int(F.max())
-    if lo < 0 or hi >= n:
-        raise ValueError(f"F: vertex indices must lie in [0, {n}), got min {lo} and max {hi}")
-    F = np.ascontiguousarray(F, dtype=np.int64)
-    rep = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0])
-    if rep.any():
-        t = int(np.flatnonzero(rep)[0])
-        raise ValueError(f"F: {int(rep.sum())} triangles repeat a vertex index (first: triangle {t})")
-    return V, F
+    return check_triangle_mesh(V, F, repeated="error")
 
 
 def check_sources(sources, n: int) -> np.ndarray:

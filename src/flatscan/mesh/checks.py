@@ -32,6 +32,8 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from flatscan.mesh.validate import check_mesh
+
 __all__ = ["CleanMesh", "MeshReport", "clean_mesh"]
 
 # Triangles with area below this fraction of the squared bounding-box diagonal are degenerate.
@@ -136,26 +138,8 @@ class CleanMesh:
 
 
 def _check_input(V, F) -> tuple[np.ndarray, np.ndarray]:
-    V = np.asarray(V)
-    if V.ndim != 2 or V.shape[1] != 3:
-        raise ValueError(f"V: expected an array of shape (n, 3), got shape {V.shape}")
-    if not (np.issubdtype(V.dtype, np.floating) or np.issubdtype(V.dtype, np.integer)):
-        raise ValueError(f"V: expected a real-valued array, got dtype {V.dtype}")
-    V = np.ascontiguousarray(V, dtype=np.float64)
-    if not np.isfinite(V).all():
-        raise ValueError(f"V: {int((~np.isfinite(V)).any(axis=1).sum())} vertices have non-finite coordinates")
-    F = np.asarray(F)
-    if F.ndim != 2 or F.shape[1] != 3:
-        raise ValueError(f"F: expected an array of shape (m, 3), got shape {F.shape}")
-    if F.shape[0] == 0:
-        raise ValueError("F: expected at least one triangle, got 0")
-    if not np.issubdtype(F.dtype, np.integer):
-        raise ValueError(f"F: expected an integer array, got dtype {F.dtype}")
-    F = np.ascontiguousarray(F, dtype=np.int64)
-    lo, hi = int(F.min()), int(F.max())
-    if lo < 0 or hi >= len(V):
-        raise ValueError(f"F: vertex indices must lie in [0, {len(V)}), got min {lo} and max {hi}")
-    return V, F
+    # repeated vertices are allowed here: cleaning reports and drops those triangles
+    return check_mesh(V, F, repeated="allow")
 
 
 def _check_plane(cut_plane) -> tuple[np.ndarray, float] | None:

@@ -66,6 +66,23 @@ scans:
         max_depth: null               # metres; default none
       roi: {rows: [0, 200], cols: [0, 200]}   # default none; half-open pixel crop [start, stop)
 
+  # A mesh file (.obj or .ply; also matched by globs such as meshes/*.obj) is flattened by the
+  # general-mesh pipeline (farthest-point landmarks, classical scaling, landmark MDS). It takes no
+  # sidecar keys; its options go under `mesh_options:` (all optional, defaults shown), and settings
+  # keys override `defaults:` as for any scan (`landmarks.grid` and `interpolation` do not apply):
+  #
+  # - path: ../meshes/face.obj
+  #   name: face-mesh                 # default: the file's stem
+  #   mesh_options:
+  #     texture: null                 # image overriding the one the OBJ's .mtl names (relative to the file)
+  #     units: 1.0                    # metres per file unit, or m | cm | mm | um | in | ft
+  #     landmarks: 625                # farthest-point landmarks
+  #     nonmanifold: error            # or remove: drop the triangles on non-manifold edges
+  #     cut_plane: null               # {normal: [nx, ny, nz], offset: d}: cut a closed surface open
+  #     orientation: x                # s along the surface's x axis; or uv: follow the mesh's own UVs
+  #     start_vertex: null            # file vertex index farthest-point sampling starts from
+  #   refine: smacof
+
 # --- out (required unless --out is given) --------------------------------------------------------
 # Output root, relative to this file; `flatscan run --out DIR` overrides it.
 out: ../out/reference

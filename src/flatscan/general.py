@@ -58,9 +58,12 @@ __all__ = [
     "GeneralFlattening",
     "MESH_OPTION_KEYS",
     "MeshOptions",
+    "MeshSource",
     "flatten_general",
+    "mesh_options_to_dict",
     "orient_general",
     "parse_mesh_options",
+    "process_source",
     "process_mesh_file",
 ]
 
@@ -72,7 +75,7 @@ MESH_OPTION_KEYS = ("texture", "units", "landmarks", "nonmanifold", "cut_plane",
 
 @dataclass(frozen=True)
 class MeshOptions:
-    """Options of the general-mesh pipeline (the ``mesh:`` entry of a batch, or CLI flags).
+    """Options of the general-mesh pipeline (``mesh_options:`` of a batch entry, or CLI flags).
 
     Attributes
     ----------
@@ -102,6 +105,42 @@ class MeshOptions:
     cut_plane: tuple | None = None
     orientation: str = "x"
     start_vertex: int | None = None
+
+
+@dataclass(frozen=True)
+class MeshSource:
+    """A mesh file as a batch scan: the file, its scan name and its options.
+
+    The batch's counterpart of a :class:`~flatscan.io.Sidecar` for the
+    general-mesh pipeline (:func:`process_source` dispatches on it).
+    """
+
+    path: Path
+    name: str
+    options: MeshOptions = MeshOptions()
+
+
+def process_source(source, out_dir, settings: Settings = Settings(), *, progress=None) -> dict:
+    """Run the pipeline a batch scan needs: a mesh file or a range capture.
+
+    ``source`` is a :class:`MeshSource` (:func:`process_mesh_file`) or a
+    sidecar / scan folder (:func:`flatscan.pipeline.process_scan`).
+    """
+    if isinstance(source, MeshSource):
+        return process_mesh_file(source.path, out_dir, settings, mesh_options=source.options, name=source.name,
+                                 progress=progress)
+    from flatscan.pipeline import process_scan
+
+    return process_scan(source, out_dir, settings, progress=progress)
+
+
+def mesh_options_to_dict(opts: MeshOptions) -> dict:
+    """The options as the ``mesh_options:`` mapping of a batch entry (absolute texture path)."""
+    return {"texture": str(opts.texture) if opts.texture else None, "units": opts.units,
+            "landmarks": opts.landmarks, "nonmanifold": opts.nonmanifold,
+            "cut_plane": {"normal": [float(x) for x in opts.cut_plane[0]], "offset": float(opts.cut_plane[1])}
+            if opts.cut_plane else None,
+            "orientation": opts.orientation, "start_vertex": opts.start_vertex}
 
 
 def parse_mesh_options(raw=None, *, base_dir: Path | None = None) -> MeshOptions:
@@ -726,10 +765,7 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
             "texture": {"source": tex["source"], "pixel_size_m": tex["pixel"], "size": list(tex["raster"].size),
                         "bounds_st_m": list(tex["bounds"]), "foldover_triangles": int(tex["raster"].n_foldovers)},
             "settings": settings_to_dict(settings),
-            "mesh_options": {"texture": str(opts.texture) if opts.texture else None, "units": opts.units,
-                             "landmarks": opts.landmarks, "nonmanifold": opts.nonmanifold,
-                             "cut_plane": list(opts.cut_plane) if opts.cut_plane else None,
-                             "orientation": opts.orientation, "start_vertex": opts.start_vertex},
+            "mesh_options": mesh_options_to_dict(opts),
             "seconds": seconds,
         }
 

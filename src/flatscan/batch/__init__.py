@@ -86,8 +86,13 @@ def main_validate(args) -> int:
     for job in cfg.scans:
         s = job.settings
         mark = "FAILED" if job.name in bad else "ok"
-        print(f"  {mark:6s} {job.name:{width}s}  {job.sidecar.range}  landmarks {s.landmark_grid[0]}x"
-              f"{s.landmark_grid[1]}, {s.geodesic}, {s.interpolation}, refine {s.refine}")
+        src = getattr(job.sidecar, "range", None)
+        if src is None:  # a mesh file: farthest-point landmarks
+            print(f"  {mark:6s} {job.name:{width}s}  {job.sidecar.path}  mesh, {job.sidecar.options.landmarks} "
+                  f"landmarks, {s.geodesic}, refine {s.refine}")
+        else:
+            print(f"  {mark:6s} {job.name:{width}s}  {src}  landmarks {s.landmark_grid[0]}x"
+                  f"{s.landmark_grid[1]}, {s.geodesic}, {s.interpolation}, refine {s.refine}")
         for p in bad.get(job.name, ()):
             print(f"           {p}")
     if bad:

@@ -42,6 +42,7 @@ from flatscan.config.schema import (
 )
 from flatscan.config.settings import SETTINGS_KEYS, Settings, merge_mappings, parse_settings
 from flatscan.io import sidecar_keys
+from flatscan.io.meshfile import MESH_SUFFIXES
 from flatscan.io.sidecar import KEYS as SIDECAR_KEYS
 from flatscan.io.sidecar import SIDECAR_NAME, Sidecar, parse_sidecar
 
@@ -61,7 +62,7 @@ _ADDRESS = re.compile(r"^(?:[a-z][a-z0-9+.-]*://\S+|[^\s/:]+:\d+)$")
 
 def _entry_keys() -> list[str]:
     extra = [k for k in sidecar_keys.EXTRA_KEYS if k not in SIDECAR_KEYS]
-    return ["path", "sidecar", *SIDECAR_KEYS, *extra, *SETTINGS_KEYS]
+    return ["path", "sidecar", "mesh_options", *SIDECAR_KEYS, *extra, *SETTINGS_KEYS]
 
 
 ENTRY_KEYS = _entry_keys()
@@ -107,8 +108,11 @@ class ScanJob:
         Output folder name under the output root; unique in the batch.
     folder : Path
         The scan folder (absolute); the sidecar's relative paths resolve here.
-    sidecar : Sidecar
+    sidecar : Sidecar or MeshSource
         Validated, with per-scan overrides merged in; ``sidecar.name == name``.
+        A ``path:`` naming a mesh file (.obj, .ply), with optional
+        ``mesh_options:``, gives a
+        :class:`flatscan.general.MeshSource` (the general-mesh pipeline).
     settings : Settings
         ``defaults:`` with the entry's overrides on top.
     entry : int
@@ -287,8 +291,8 @@ def _matches(pattern: str, base_dir: Path, out_root: Path) -> list[Path]:
         p = _abspath(m)
         if p == out_root or out_root in p.parents:
             continue  # the output root may sit among the scans
-        if p.is_dir() or (p.is_file() and p.suffix.lower() in (".yaml", ".yml")):
-            found.append(p)  # folders, or sidecar files
+        if p.is_dir() or (p.is_file() and p.suffix.lower() in (".yaml", ".yml", *MESH_SUFFIXES)):
+            found.append(p)  # folders, sidecar files or mesh files
     return found
 
 
@@ -437,6 +441,40 @@ def _sidecar(i: int, item: dict | None, target: Path, config_src: str, col: _Col
     return folder, sc, inline
 
 
+def _mesh_source(i: int, item: dict | None, target: Path, problems: Problems, ln: int):
+    """A mesh-file entry: its name and validated ``mesh_options:`` (sidecar keys do not apply)."""
+    from flatscan.general import MeshSource, parse_mesh_options
+
+    p = f"scans[{i}]"
+    if item is not None:
+        stray = [k for k in item if (k in SIDECAR_KEYS and k != "name") or k == "sidecar"
+                 or k in sidecar_keys.EXTRA_KEYS]
+        for k in stray:
+            problems.add(f"{p}.{k}", f"`{k}` is a range-capture key; a mesh file takes its options under "
+                                     f"`mesh_options:` ({', '.join(_mesh_keys())})", line_of(item, k))
+    else:
+        stray = []
+    raw = item.get("mesh_options") if item is not None else None
+    try:
+        opts = parse_mesh_options(raw, base_dir=target.parent)
+    except ValueError as exc:
+        for line in str(exc).splitlines():
+            line = line.removeprefix("mesh_options: ")
+            problems.add(f"{p}.mesh_options", line, line_of(item, "mesh_options") if item is not None else ln)
+        return None
+    name = item.get("name") if item is not None and item.get("name") is not None else target.stem
+    if not isinstance(name, str) or not name:
+        problems.add(f"{p}.name", f"expected a non-empty string, got {describe(name)}", line_of(item, "name"))
+        return None
+    return None if stray else MeshSource(path=target, name=name, options=opts)
+
+
+def _mesh_keys() -> tuple[str, ...]:
+    from flatscan.general import MESH_OPTION_KEYS
+
+    return MESH_OPTION_KEYS
+
+
 def _check_name(name: str) -> str | None:
     if name in (".", "..") or name.startswith("."):
         return "cannot start with '.' (the output root keeps hidden temporary folders)"
@@ -515,11 +553,19 @@ def parse_batch_config(raw: Any, path: str | Path, *, out: str | Path | None = N
                          line_of(item, "name"))
             continue
         for target in targets:
-            folder, sc, inline = _sidecar(i, item, target, src, col, problems, ln, len(targets) > 1)
+            if target.is_file() and target.suffix.lower() in MESH_SUFFIXES:
+                folder, sc, inline = target.parent, _mesh_source(i, item, target, problems, ln), False
+            else:
+                if item is not None and item.get("mesh_options") is not None:
+                    problems.add(f"scans[{i}].mesh_options", f"mesh options need `path:` to name a mesh file "
+                                                             f"({', '.join(MESH_SUFFIXES)}), not {target}",
+                                 line_of(item, "mesh_options"))
+                    continue
+                folder, sc, inline = _sidecar(i, item, target, src, col, problems, ln, len(targets) > 1)
             where = target if not target.is_dir() else folder
             # One capture is one (folder, range file): a folder holding several captures (frames)
             # may be listed once per range file, with its own sidecar and name.
-            key = (where, sc.range if sc is not None else None)
+            key = (where, getattr(sc, "range", None))
             if key in folders:
                 j, lj = folders[key]
                 problems.add(f"scans[{i}]", f"{where} is already listed by scans[{j}] (line {lj}); list a capture "

@@ -57,7 +57,11 @@ def check_scan_inputs(job: ScanJob) -> list[str]:
     channel, range and texture of different sizes, ROI outside the grid, no
     camera for a depth image.
     """
+    from flatscan.general import MeshSource
+
     sc = job.sidecar
+    if isinstance(sc, MeshSource):
+        return _check_mesh_inputs(job)
     problems: list[str] = []
     shape = None
     try:
@@ -112,6 +116,27 @@ def check_scan_inputs(job: ScanJob) -> list[str]:
     for role, p in scan_inputs(job).items():
         if role.startswith("extra") and not Path(p).exists():
             problems.append(f"{p}: file not found (sidecar key {role[len('extra.'):]})")
+    return problems
+
+
+def _check_mesh_inputs(job) -> list[str]:
+    """A mesh file exists and starts like its format; its texture override opens."""
+    from flatscan.batch.runner import scan_inputs
+
+    problems = []
+    for role, p in scan_inputs(job).items():
+        p = Path(p)
+        if not p.is_file():
+            problems.append(f"{p}: file not found" + ("" if role == "mesh" else f" ({role})"))
+        elif role == "mesh" and p.suffix.lower() == ".ply":
+            with open(p, "rb") as f:
+                if f.read(3) != b"ply":
+                    problems.append(f"{p}: not a PLY file (it does not start with 'ply')")
+        elif role in ("texture", "chessboard_image"):
+            try:
+                _image_size(p)
+            except (ValueError, OSError) as exc:
+                problems.append(str(exc))
     return problems
 
 

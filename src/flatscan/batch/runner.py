@@ -104,7 +104,15 @@ def _plain(x: Any, paths: dict | None = None, where: str = "") -> Any:
 
 
 def sidecar_to_dict(sc: Sidecar) -> dict:
-    """The sidecar as a ``scan.yaml`` mapping with absolute paths (what was used)."""
+    """The sidecar as a ``scan.yaml`` mapping with absolute paths (what was used).
+
+    A mesh-file scan (:class:`flatscan.general.MeshSource`) gives its batch
+    entry instead: ``{name, path, mesh_options: {...}}``.
+    """
+    from flatscan.general import MeshSource, mesh_options_to_dict
+
+    if isinstance(sc, MeshSource):
+        return {"name": sc.name, "path": str(sc.path), "mesh_options": mesh_options_to_dict(sc.options)}
     d: dict[str, Any] = {"name": sc.name, "range": str(sc.range)}
     if sc.texture is not None:
         d["texture"] = str(sc.texture)
@@ -131,7 +139,17 @@ def sidecar_to_dict(sc: Sidecar) -> dict:
 
 
 def scan_inputs(job: ScanJob) -> dict[str, Path]:
-    """The files a scan reads: ``{role: path}`` (range, texture, chessboard image, sidecar extras)."""
+    """The files a scan reads: ``{role: path}`` (range or mesh, texture, chessboard image, sidecar extras)."""
+    from flatscan.general import MeshSource
+
+    if isinstance(job.sidecar, MeshSource):
+        files = {"mesh": job.sidecar.path}
+        tex = job.sidecar.options.texture
+        if tex is not None:
+            files["texture"] = tex if tex.is_absolute() else job.sidecar.path.parent / tex
+        if job.settings.chessboard.image is not None:
+            files["chessboard_image"] = job.settings.chessboard.image
+        return files
     files: dict[str, Path] = {"range": job.sidecar.range}
     if job.sidecar.texture is not None:
         files["texture"] = job.sidecar.texture
@@ -203,9 +221,9 @@ def _record(name: str, status: str, *, stage: str = "", error: str = "", seconds
 
 
 def _default_process() -> Callable:
-    import flatscan.pipeline  # resolved at call time (tests and plugins may replace it)
+    import flatscan.general  # resolved at call time (tests and plugins may replace it)
 
-    return flatscan.pipeline.process_scan
+    return flatscan.general.process_source
 
 
 def _list_outputs(root: Path) -> list[dict]:
@@ -266,8 +284,10 @@ def _warning_lines(caught) -> list[str]:
 
 
 def _config_text(task: Task) -> str:
+    what = ("the batch entry of a mesh file" if "mesh_options" in task.config.get("sidecar", {})
+            else "a valid scan.yaml")
     head = (f"# Resolved config of scan {task.name!r} (flatscan batch {task.batch_config}).\n"
-            "# `sidecar:` is a valid scan.yaml; `settings:` valid `defaults:` of a batch config.\n")
+            f"# `sidecar:` is {what}; `settings:` valid `defaults:` of a batch config.\n")
     return head + yaml.safe_dump(task.config, sort_keys=False, allow_unicode=True, default_flow_style=None)
 
 

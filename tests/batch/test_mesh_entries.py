@@ -1,0 +1,69 @@
+"""Mesh files (.obj, .ply) as scans of a batch: the general-mesh pipeline from YAML."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import numpy as np
+import pytest
+
+from flatscan.batch.config import BatchConfigError, load_batch_config
+from flatscan.batch.runner import run_batch
+from flatscan.general import MeshSource
+
+
+def write_patch(path):
+    """A cylinder patch (R 0.1 m, 115 degrees x 0.1 m) as an OBJ, faces front-facing."""
+    th, y = np.meshgrid(np.linspace(-1, 1, 15), np.linspace(0, 0.1, 12))
+    V = np.stack([0.1 * np.sin(th), y, 0.1 * np.cos(th)], -1).reshape(-1, 3)
+    idx = np.arange(15 * 12).reshape(12, 15)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
+    F = np.concatenate([np.stack([a, c, b], 1), np.stack([b, c, d], 1)])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("".join(f"v {p[0]} {p[1]} {p[2]}\n" for p in V)
+                    + "".join(f"f {i + 1} {j + 1} {k + 1}\n" for i, j, k in F))
+    return path
+
+
+def load(tmp_path, text):
+    (tmp_path / "batch.yaml").write_text(text)
+    return load_batch_config(tmp_path / "batch.yaml")
+
+
+def test_mesh_entry_becomes_a_mesh_source(tmp_path):
+    write_patch(tmp_path / "m" / "patch.obj")
+    cfg = load(tmp_path, "scans:\n  - path: m/patch.obj\n    mesh_options: {landmarks: 30, units: mm}\n"
+                         "    refine: smacof\nout: out\n")
+    (job,) = cfg.scans
+    assert isinstance(job.sidecar, MeshSource) and job.name == "patch"
+    assert job.sidecar.options.landmarks == 30 and job.sidecar.options.units == 0.001
+    assert job.settings.refine == "smacof"
+
+
+def test_mesh_entry_validation_messages(tmp_path):
+    write_patch(tmp_path / "m" / "patch.obj")
+    (tmp_path / "scan").mkdir()
+    (tmp_path / "scan" / "scan.yaml").write_text("range: r.exr\ncamera: {pixel_pitch: [0.001, 0.001]}\n")
+    with pytest.raises(BatchConfigError) as info:
+        load(tmp_path, "scans:\n  - path: m/patch.obj\n    mesh_options: {textur: x}\n    camera: {fx: 1}\n"
+                       "  - path: scan\n    mesh_options: {landmarks: 10}\nout: out\n")
+    text = str(info.value).replace(str(tmp_path) + "/", "")
+    assert re.search(r"batch\.yaml:3: scans\[0\]\.mesh_options: unknown key 'textur'", text)
+    assert ("batch.yaml:4: scans[0].camera: `camera` is a range-capture key; a mesh file takes its options "
+            "under `mesh_options:`") in text
+    assert "batch.yaml:6: scans[1].mesh_options: mesh options need `path:` to name a mesh file (.obj, .ply)" in text
+
+
+def test_batch_runs_a_mesh_file_and_resumes(tmp_path):
+    write_patch(tmp_path / "m" / "patch.obj")
+    cfg = load(tmp_path, "scans:\n  - path: m/patch.obj\n    mesh_options: {landmarks: 30}\n"
+                         "out: out\nexecutor: serial\ndefaults:\n  metrics: {pair_samples: 500}\n")
+    res = run_batch(cfg, progress=False, log_to_stderr=False)
+    assert res.exit_code == 0 and [r["status"] for r in res.rows] == ["ok"]
+    out = tmp_path / "out" / "patch"
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["summary"]["n_vertices"] == 180 and m["summary"]["stress1_pairs"] < 0.01
+    assert (out / "mesh.ply").is_file() and (out / "run.json").is_file()
+    again = run_batch(cfg, progress=False, log_to_stderr=False)
+    assert [r["status"] for r in again.rows] == ["skipped"]

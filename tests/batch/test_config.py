@@ -376,3 +376,8 @@ def test_error_object_lists_sources_and_problems(root):
 def test_parse_from_a_mapping(root):
     raw = loads_yaml("scans: [scans/a]\nout: out\n")
     assert parse_batch_config(raw, root / "any.yaml").scans[0].name == "a"
+
+
+def test_misspelt_setting_at_the_top_names_it_and_defaults(root):
+    assert problems(root, "scans: [scans/a]\nout: out\nlandmark: {grid: 5}\n") == [
+        "batch.yaml:3: landmark: unknown key (did you mean `landmarks`? settings go under `defaults:`)"]

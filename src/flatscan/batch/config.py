@@ -519,7 +519,18 @@ def parse_batch_config(raw: Any, path: str | Path, *, out: str | Path | None = N
         for k in [k for k in raw if k in SETTINGS_KEYS]:
             problems.add(str(k), f"`{k}` is a setting: put it under `defaults:` (or in a scan entry)",
                          line_of(raw, k))
-        rest = MarkedDict({k: v for k, v in raw.items() if k not in SETTINGS_KEYS})
+        import difflib
+
+        near_setting = set()
+        for k in raw:
+            if k in SETTINGS_KEYS or k in TOP_KEYS:
+                continue
+            close = difflib.get_close_matches(str(k), SETTINGS_KEYS, n=1, cutoff=0.6)
+            if close and not difflib.get_close_matches(str(k), TOP_KEYS, n=1, cutoff=0.6):
+                problems.add(str(k), f"unknown key (did you mean `{close[0]}`? settings go under `defaults:`)",
+                             line_of(raw, k))
+                near_setting.add(k)
+        rest = MarkedDict({k: v for k, v in raw.items() if k not in SETTINGS_KEYS and k not in near_setting})
         rest.line, rest.lines = getattr(raw, "line", 0), getattr(raw, "lines", {})
         check_keys(rest, TOP_KEYS, "", problems, required=["scans"])
     else:

@@ -857,7 +857,4 @@ def _write_outputs(out: Path, mf, clean, Ff: np.ndarray, flat: GeneralFlattening
         plot_distortion_map(tex["area_img"], out / "distortion.png", background=bg,
                             label="|log(flat area / surface area)| per triangle, in the flat (s, t) image")
         written.append("distortion.png")
-    if "metrics" in want:
-        write_json(out / "metrics.json", metrics)
-        written.append("metrics.json")
-    return written
+    return written  # metrics.json is written by the caller, once the output time is known

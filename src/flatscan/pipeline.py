@@ -306,7 +306,7 @@ def _vertex_map(mesh: GridMesh, values: np.ndarray, fill=np.nan) -> np.ndarray:
 
 def _texture_stage(cap: Capture, mesh: GridMesh, flat: Flattening, settings: Settings):
     from flatscan.texture import (
-        auto_resolution, chessboard, chessboard_image, flat_bounds, flat_texture, overlay, raster_size,
+        auto_resolution, chessboard, chessboard_image, flat_bounds, overlay, raster_size,
         rasterize, texture_from_image,
     )
 
@@ -432,10 +432,7 @@ def _write_outputs(out: Path, cap: Capture, mesh: GridMesh, flat: Flattening, te
         plot_distortion_map(extra["area_map"], out / "distortion.png", background=cap.texture,
                             label="|log(flat area / surface area)| (mean of the triangles at each pixel)")
         written.append("distortion.png")
-    if "metrics" in want:
-        write_json(out / "metrics.json", metrics)
-        written.append("metrics.json")
-    return written
+    return written  # metrics.json is written by the caller, once the output time is known
 
 
 def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: Settings = Settings(), *,
@@ -545,15 +542,13 @@ def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: S
         }
 
         clock.start("outputs")
-        seconds["outputs"] = 0.0
-        clock.total()
         _write_outputs(out_dir, cap, mesh, flat, tex, settings, metrics, {"area_map": area_map})
         clock.stop()
         clock.total()
         if "metrics" in settings.outputs:
             from flatscan.io.outputs import write_json
 
-            write_json(out_dir / "metrics.json", metrics)  # again, with the output time in it
+            write_json(out_dir / "metrics.json", metrics)
         summary["seconds"] = seconds["total"]
         return summary
     except ScanError:

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from pypcd4 import Encoding, PointCloud
 
-import flatscan.io.extensions  # noqa: F401  (registers .pcd)
 from flatscan.io import read_capture
 from flatscan.io.pcd import read_organized_pcd, unpack_rgb
 

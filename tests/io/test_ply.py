@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from plyfile import PlyData, PlyElement
 
-import flatscan.io.extensions  # noqa: F401  (registers .ply)
 from flatscan.io import read_capture
 from flatscan.io.ply import read_range_grid_ply
 

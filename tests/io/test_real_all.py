@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import flatscan.io.extensions  # noqa: F401  (the real-capture readers, keys and hooks)
 from flatscan.batch.config import load_batch_config
 from flatscan.io.read import capture_from_sidecar
 from flatscan.mesh import triangulate_grid

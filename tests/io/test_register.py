@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import flatscan.io.extensions  # noqa: F401  (registers texture_camera)
 from flatscan.config.schema import ConfigError, Problems
 from flatscan.io import Pinhole, backproject, read_capture
 from flatscan.io.register import project_points, register_texture

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import flatscan.io.extensions  # noqa: F401  (registers cleanup, depth_window)
 from flatscan.config.schema import Problems
 from flatscan.io import read_capture
 from flatscan.io.sidecar_keys import (

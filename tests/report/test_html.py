@@ -9,7 +9,6 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import cv2
-import numpy as np
 import pytest
 
 from flatscan.cli import main

@@ -2,7 +2,7 @@
 
 Each builder samples an N x N ``(u, v)`` grid (``u = col``, ``v = row``) of
 x/y/z points in metres and triangulates it with
-:func:`flatscan.mesh.triangulate_grid`, so the meshes have exactly the
+:func:`flatscan.core.mesh.triangulate_grid`, so the meshes have exactly the
 structure of a scanned range image. Surfaces with a closed-form geodesic
 distance carry it as ``exact(sources, targets)``.
 """
@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from flatscan.mesh import GridMesh, triangulate_grid
+from flatscan.core.mesh import GridMesh, triangulate_grid
 
 __all__ = [
     "Surface",

@@ -4,7 +4,7 @@ Runs ``flatscan.general.process_mesh_file`` on the face mesh in
 ``<repo>/../shared/scans/realsense-face-mesh`` (its faces as stored, the real
 texture ``realsense_face3_sf2_deep.png`` instead of the .mtl's blank map) with
 and without SMACOF, and -- when the OBJ grid reader is registered
-(``flatscan.io.extensions``) -- ``flatscan.pipeline.process_scan`` on the
+(``flatscan.sources.range.extensions``) -- ``flatscan.pipeline.process_scan`` on the
 same file read as a range grid (``realsense_face3_sf2_deep_input.obj`` as
 ``range:``, no clean-up), and prints Stress-1 and distortion of each.
 Also a landmark-count sweep on an irregular cylinder patch (exact answer:
@@ -40,7 +40,7 @@ def run_general(settings, landmarks, out):
 
 def run_grid(settings, out):
     try:
-        from flatscan.io import extensions
+        from flatscan.sources.range import extensions
 
         extensions.register()
     except Exception as exc:  # noqa: BLE001
@@ -95,8 +95,8 @@ def main(argv=None):
     import numpy as np
 
     from flatscan.general import flatten_general
-    from flatscan.geodesic import GeodesicSolver
-    from flatscan.report.metrics import pair_sample, stress1_pairs
+    from flatscan.core.geodesic import GeodesicSolver
+    from flatscan.core.metrics import pair_sample, stress1_pairs
     from tests.general.surfaces import cylinder_patch
 
     V, F, P = cylinder_patch(h=0.002)

@@ -41,8 +41,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import _surfaces  # noqa: E402
 
-from flatscan.geodesic import GeodesicSolver, dijkstra_distances  # noqa: E402
-from flatscan.geodesic import _fmm  # noqa: E402
+from flatscan.core.geodesic import GeodesicSolver, dijkstra_distances  # noqa: E402
+from flatscan.core.geodesic import _fmm  # noqa: E402
 
 CACHE = Path(__file__).resolve().parent / ".cache"
 
@@ -178,7 +178,7 @@ def compile_time():
     """Time the first call in a fresh process with an empty numba cache."""
     code = (
         "import time; t0 = time.perf_counter();"
-        "import numpy as np; from flatscan.geodesic import GeodesicSolver;"
+        "import numpy as np; from flatscan.core.geodesic import GeodesicSolver;"
         "V = np.array([[0,0,0],[1,0,0],[0,1,0],[1,1,0.]]); F = np.array([[0,1,2],[1,3,2]]);"
         "t1 = time.perf_counter(); GeodesicSolver(V, F).distances([0, 1]);"
         "print(f'{time.perf_counter() - t1:.1f}')"

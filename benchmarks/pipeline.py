@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from flatscan import synthetic
-from flatscan.config.settings import Settings
+from flatscan.config.settings import Settings, settings_from
 from flatscan.pipeline import process_scan
 
 REPO = Path(__file__).resolve().parents[1]
@@ -39,7 +39,7 @@ def main() -> None:
         tmp = Path(t)
         warm = synthetic.write_scan_folder(synthetic.face(40), tmp / "warm")
         t0 = time.perf_counter()
-        run(warm, Settings(landmark_grid=(5, 5)), tmp)
+        run(warm, settings_from({"landmarks": {"grid": [5, 5]}}), tmp)
         print(f"warm-up (loads cached kernels, compiles on a cold cache): {time.perf_counter() - t0:.2f} s")
         cases = [("face sample 200x200", REPO / "scans" / "face"),
                  ("sinsin sample 200x200", REPO / "scans" / "sinsin"),

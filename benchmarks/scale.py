@@ -48,15 +48,14 @@ SIZES = "320x240,640x480,1280x1024,2048x1536"
 
 def _child(scan: str, out: str, full: bool) -> None:
     """Run one case in this (fresh) process and print its figures as JSON."""
-    import dataclasses
     import resource
 
-    from flatscan.config.settings import Settings
+    from flatscan.config.settings import Settings, settings_from
     from flatscan.pipeline import process_scan
 
     settings = Settings()
     if full:
-        settings = dataclasses.replace(settings, geodesic_max_vertices=None)
+        settings = settings_from({"geodesic": {"max_vertices": None}}, base=settings)
     t0 = time.perf_counter()
     process_scan(scan, out, settings)
     wall = time.perf_counter() - t0
@@ -81,11 +80,11 @@ def _compare(scan: Path, out_full: Path, out_multi: Path) -> dict:
     """(s, t) displacement and Stress-1 of the multi-resolution result against the full one."""
     import numpy as np
 
-    from flatscan.geodesic import GeodesicSolver
-    from flatscan.io import read_capture
-    from flatscan.io.images import read_exr_channels
-    from flatscan.mesh import triangulate_grid
-    from flatscan.report.metrics import pair_sample, stress1_pairs
+    from flatscan.core.geodesic import GeodesicSolver
+    from flatscan.sources.range import read_capture
+    from flatscan.formats.images import read_exr_channels
+    from flatscan.core.mesh import triangulate_grid
+    from flatscan.core.metrics import pair_sample, stress1_pairs
 
     def st(out):
         ch = read_exr_channels(out / "st_map.exr")

@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from flatscan.batch.config import load_batch_config
-from flatscan.geodesic import GeodesicSolver
-from flatscan.io import capture_from_sidecar
-from flatscan.io.sidecar_keys import Smooth
-from flatscan.mesh import triangulate_grid
+from flatscan.core.geodesic import GeodesicSolver
+from flatscan.sources.range import capture_from_sidecar
+from flatscan.sources.range.sidecar_keys import Smooth
+from flatscan.core.mesh import triangulate_grid
 
 REPO = Path(__file__).resolve().parents[1]
 

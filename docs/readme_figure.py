@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from flatscan.io import read_capture
-from flatscan.io.images import read_image
+from flatscan.sources.range import read_capture
+from flatscan.formats.images import read_image
 from flatscan.pipeline import process_scan
 
 HERE = Path(__file__).resolve().parent

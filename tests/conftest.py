@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flatscan.io.images import write_exr, write_png
+from flatscan.formats.images import write_exr, write_png
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_SCANS = REPO.parent / "shared" / "scans"

@@ -8,17 +8,17 @@ import json
 import numpy as np
 import pytest
 
-from flatscan.config.settings import Settings
-from flatscan.geodesic import GeodesicSolver
-from flatscan.interpolate.multires import upsample_st
-from flatscan.io.images import read_color, read_exr_channels
-from flatscan.mesh import triangulate_grid
-from flatscan.mesh.decimate import coarse_level, coarse_step
+from flatscan.config.settings import settings_from
+from flatscan.core.geodesic import GeodesicSolver
+from flatscan.core.interpolate.multires import upsample_st
+from flatscan.formats.images import read_color, read_exr_channels
+from flatscan.core.mesh import triangulate_grid
+from flatscan.core.mesh.decimate import coarse_level, coarse_step
 from flatscan.pipeline import _area_log, _flat_texture_tiled, flatten_mesh, geodesic_level, process_scan
-from flatscan.report.metrics import pair_sample, stress1_pairs, triangle_distortion
+from flatscan.core.metrics import pair_sample, stress1_pairs, triangle_distortion
 from tests.conftest import write_scan
 
-SMALL = Settings(landmark_grid=(9, 9), pair_samples=2000)
+SMALL = settings_from({"landmarks": {"grid": [9, 9]}, "metrics": {"pair_samples": 2000}})
 
 
 def plane_mesh(H=30, W=40, pitch=0.002, mask=None):
@@ -155,15 +155,15 @@ def test_upsample_validates():
 
 def face_mesh(tmp_path, N):
     from flatscan import synthetic
-    from flatscan.io import read_capture
+    from flatscan.sources.range import read_capture
 
     cap = read_capture(synthetic.write_scan_folder(synthetic.face(N, N), tmp_path / f"face{N}"))
     return triangulate_grid(cap.points, cap.mask, footprint=cap.footprint)
 
 
 def agreement(mesh, settings, max_vertices):
-    full = flatten_mesh(mesh, dataclasses.replace(settings, geodesic_max_vertices=None))
-    multi = flatten_mesh(mesh, dataclasses.replace(settings, geodesic_max_vertices=max_vertices))
+    full = flatten_mesh(mesh, settings_from({"geodesic": {"max_vertices": None}}, base=settings))
+    multi = flatten_mesh(mesh, settings_from({"geodesic": {"max_vertices": max_vertices}}, base=settings))
     assert full.level is None and multi.level is not None and multi.level.step >= 2
     assert multi.ST.shape == full.ST.shape == (mesh.n_vertices, 2)
     extent = np.ptp(full.ST, axis=0).max()
@@ -201,11 +201,11 @@ def test_coarse_path_keeps_stress_on_a_face(tmp_path, max_vertices, step):
 
 def test_flatten_mesh_takes_a_level_and_checks_the_solver():
     mesh = plane_mesh(40, 50)
-    s = dataclasses.replace(SMALL, geodesic_max_vertices=600)
+    s = settings_from({"geodesic": {"max_vertices": 600}}, base=SMALL)
     lvl = geodesic_level(mesh, s)
     assert lvl is not None and lvl.mesh.n_vertices <= 600
-    assert geodesic_level(mesh, dataclasses.replace(s, geodesic_max_vertices=None)) is None
-    assert geodesic_level(mesh, dataclasses.replace(s, geodesic_max_vertices=2000)) is None
+    assert geodesic_level(mesh, settings_from({"geodesic": {"max_vertices": None}}, base=s)) is None
+    assert geodesic_level(mesh, settings_from({"geodesic": {"max_vertices": 2000}}, base=s)) is None
     solver = GeodesicSolver(lvl.mesh.V, lvl.mesh.F)
     flat = flatten_mesh(mesh, s, solver=solver, level=lvl)
     assert flat.level is lvl
@@ -233,7 +233,7 @@ def test_outputs_follow_the_full_resolution(tmp_path):
     for name, mv in (("full", None), ("multi", 1500)):
         out = tmp_path / name
         out.mkdir()
-        process_scan(scan, out, dataclasses.replace(SMALL, geodesic_max_vertices=mv))
+        process_scan(scan, out, settings_from({"geodesic": {"max_vertices": mv}}, base=SMALL))
         runs[name] = out
     m = {k: json.loads((v / "metrics.json").read_text()) for k, v in runs.items()}
     assert m["full"]["geodesic_level"] is None
@@ -272,7 +272,7 @@ def test_area_log_matches_triangle_distortion():
 
 
 def test_flat_texture_in_bands_equals_one_piece():
-    from flatscan.texture import flat_bounds, flat_texture, rasterize, raster_size
+    from flatscan.core.texture import flat_bounds, flat_texture, rasterize, raster_size
 
     mesh = sinsin_mesh(40)
     ST = mesh.V[:, :2]
@@ -293,7 +293,7 @@ def test_small_scan_outputs_through_write_scan(tmp_path):
     scan = write_scan(tmp_path / "s", depth=depth, sidecar="range: range.exr\ncamera: {pixel_pitch: [0.002, 0.002]}\n")
     out = tmp_path / "out"
     out.mkdir()
-    settings = dataclasses.replace(SMALL, geodesic_max_vertices=400, outputs=("st_map", "metrics"))
+    settings = settings_from({"geodesic": {"max_vertices": 400}, "outputs": ["st_map", "metrics"]}, base=SMALL)
     summary = process_scan(scan, out, settings)
     m = json.loads((out / "metrics.json").read_text())
     assert summary["n_vertices"] == N * N

@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 from scipy.interpolate import LinearNDInterpolator
 
-from flatscan.config.settings import Settings
+from flatscan.config.settings import settings_from
 from flatscan.errors import ScanError
-from flatscan.io.images import read_color, read_exr_channels
-from flatscan.mesh import triangulate_grid
+from flatscan.formats.images import read_color, read_exr_channels
+from flatscan.core.mesh import triangulate_grid
 from flatscan.pipeline import flatten_mesh, process_scan
-from flatscan.report.metrics import stress1
+from flatscan.core.metrics import stress1
 from tests.conftest import write_scan
 
-SMALL = Settings(landmark_grid=(9, 9), pair_samples=2000)
+SMALL = settings_from({"landmarks": {"grid": [9, 9]}, "metrics": {"pair_samples": 2000}})
 
 
 def rigid_fit_error(A, B):
@@ -92,8 +92,8 @@ def test_sinsin_landmark_interpolation_no_worse_than_bilinear():
     X, Y = np.meshgrid(c, c)
     Z = 0.5 - 0.02 * np.sin(2 * np.pi * X / 0.1) * np.sin(2 * np.pi * Y / 0.1)
     mesh = triangulate_grid(np.stack([X, Y, Z], -1), np.ones((N, N), bool))
-    from flatscan.geodesic import GeodesicSolver
-    from flatscan.report.metrics import pair_sample, stress1_pairs
+    from flatscan.core.geodesic import GeodesicSolver
+    from flatscan.core.metrics import pair_sample, stress1_pairs
 
     solver = GeodesicSolver(mesh.V, mesh.F)
     i, j = pair_sample(mesh.n_vertices, count=3000, seed=1, n_sources=30)
@@ -165,7 +165,7 @@ def test_textured_obj_round_trip_in_trimesh(tmp_path):
     rows = np.clip(np.round((1 - uv[:, 1]) * h - 0.5).astype(int), 0, h - 1)
     got = img[rows, cols]
     cap_tex = read_color(scan / "texture.png") * 255
-    from flatscan.io import read_capture
+    from flatscan.sources.range import read_capture
 
     cap = read_capture(scan)
     mesh = triangulate_grid(cap.points, cap.mask, footprint=cap.footprint)

@@ -48,10 +48,10 @@ def mds_metrics(scaling, refined, refine: str) -> dict:
 
 def pair_stress(distances_from, ST, settings, n_vertices: int):
     """Stress-1 over the settings' fixed random sample of vertex pairs (at most 64 sources)."""
-    from flatscan.report.metrics import sample_pairs_stress
+    from flatscan.core.metrics import sample_pairs_stress
 
-    return sample_pairs_stress(distances_from, ST, count=settings.pair_samples,
-                               n_sources=int(min(n_vertices - 1, 64)), seed=settings.seed)
+    return sample_pairs_stress(distances_from, ST, count=settings.metrics.pair_samples,
+                               n_sources=int(min(n_vertices - 1, 64)), seed=settings.metrics.seed)
 
 
 def flat_summary(name: str, n_vertices: int, n_triangles: int, flat, s_land: float, s_pairs: float,

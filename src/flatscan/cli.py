@@ -16,8 +16,8 @@ __all__ = ["main", "build_parser"]
 
 
 def _inspect(args) -> int:
-    from flatscan.io import read_capture
-    from flatscan.mesh import triangulate_grid
+    from flatscan.sources.range import read_capture
+    from flatscan.core.mesh import triangulate_grid
 
     cap = read_capture(args.scan)
     mesh = triangulate_grid(cap.points, cap.mask, footprint=cap.footprint, jump_factor=args.jump_factor)

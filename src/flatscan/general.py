@@ -5,17 +5,17 @@ A range image comes with a (u, v) grid, which the range pipeline
 result. A general mesh -- an OBJ or PLY of a face or an object, with or
 without a texture -- has neither, so here:
 
-1. the mesh is read as stored (:func:`flatscan.io.meshfile.read_mesh`) and
+1. the mesh is read as stored (:func:`flatscan.sources.mesh.meshfile.read_mesh`) and
    checked; its largest disk-like component is kept
-   (:func:`flatscan.mesh.checks.clean_mesh`);
+   (:func:`flatscan.core.mesh.checks.clean_mesh`);
 2. landmarks are chosen on the surface by geodesic farthest-point sampling
-   (:func:`flatscan.mds.fps.farthest_points`; the paper's Section VI picks
+   (:func:`flatscan.core.mds.fps.farthest_points`; the paper's Section VI picks
    them on the mesh for Fig. 12), whose fast marching rows are the
    landmark-to-vertex distances ``D`` (Section II);
 3. classical scaling of the landmark-landmark distances (Section IV),
    optionally refined by SMACOF;
 4. every other vertex is placed from its own geodesic distances to the
-   landmarks by landmark MDS (:func:`flatscan.interpolate.landmark_st`;
+   landmarks by landmark MDS (:func:`flatscan.core.interpolate.landmark_st`;
    de Silva and Tenenbaum 2003) -- the alternative to the paper's
    decimate-then-reinsert scheme;
 5. a deterministic orientation without a grid (:func:`orient_general`):
@@ -27,10 +27,10 @@ without a texture -- has neither, so here:
 
 Winding convention
 ------------------
-The package's triangles (:class:`flatscan.mesh.GridMesh`) are
+The package's triangles (:class:`flatscan.core.mesh.GridMesh`) are
 counter-clockwise in the ``(s, t)`` plane drawn with ``t`` *down* (image
 rows), so a faithful flattening has positive signed ``(s, t)`` area
-(:func:`flatscan.texture.signed_areas`). OBJ/PLY faces are counter-clockwise
+(:func:`flatscan.core.texture.signed_areas`). OBJ/PLY faces are counter-clockwise
 seen from the front. :func:`flatten_general` takes ``F`` in the package
 convention (the majority of its triangles come out with positive signed
 area); :func:`process_mesh_file` reverses the file's winding for it and
@@ -48,70 +48,28 @@ from typing import Callable
 import numpy as np
 
 from flatscan._run import StageClock, flat_summary, mds_metrics, pair_stress
+from flatscan.config.mesh_options import MeshOptions, mesh_options_to_dict, parse_mesh_options
 from flatscan.config.settings import Settings, settings_to_dict
 from flatscan.errors import ScanError
-from flatscan.interpolate import landmark_st
-from flatscan.mds import ClassicalScaling, SmacofResult, classical_scaling, smacof
-from flatscan.mds.fps import FarthestPoints, farthest_points
+from flatscan.core.interpolate import landmark_st
+from flatscan.core.mds import ClassicalScaling, SmacofResult, classical_scaling, smacof
+from flatscan.core.mds.fps import FarthestPoints, farthest_points
 
 __all__ = [
     "GeneralFlattening",
-    "MESH_OPTION_KEYS",
-    "MeshOptions",
     "MeshSource",
     "flatten_general",
-    "mesh_options_to_dict",
     "orient_general",
-    "parse_mesh_options",
     "process_source",
     "process_mesh_file",
 ]
-
-UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "um": 1e-6, "in": 0.0254, "ft": 0.3048}
-MESH_OPTION_KEYS = ("texture", "units", "landmarks", "nonmanifold", "cut_plane", "orientation", "start_vertex")
-
-
-# --- options -------------------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class MeshOptions:
-    """Options of the general-mesh pipeline (``mesh_options:`` of a batch entry, or CLI flags).
-
-    Attributes
-    ----------
-    texture : Path or None
-        Texture image overriding the one the file names (relative paths are
-        relative to the mesh file).
-    units : float
-        Metres per file unit (``"mm"`` -> 0.001); the flattening is in metres.
-    landmarks : int
-        Number of farthest-point landmarks (default 625).
-    nonmanifold : {"error", "remove"}
-        See :func:`flatscan.mesh.checks.clean_mesh`.
-    cut_plane : ((nx, ny, nz), offset) or None
-        Plane in file coordinates; triangles with ``n . centroid < offset``
-        are removed (opens a closed surface).
-    orientation : {"x", "uv"}
-        ``"x"``: ``s`` along the surface's x axis; ``"uv"``: rotated to the
-        mesh's texture layout (needs UVs). See :func:`orient_general`.
-    start_vertex : int or None
-        File vertex index farthest-point sampling starts from.
-    """
-
-    texture: Path | None = None
-    units: float = 1.0
-    landmarks: int = 625
-    nonmanifold: str = "error"
-    cut_plane: tuple | None = None
-    orientation: str = "x"
-    start_vertex: int | None = None
 
 
 @dataclass(frozen=True)
 class MeshSource:
     """A mesh file as a batch scan: the file, its scan name and its options.
 
-    The batch's counterpart of a :class:`~flatscan.io.Sidecar` for the
+    The batch's counterpart of a :class:`~flatscan.sources.range.Sidecar` for the
     general-mesh pipeline (:func:`process_source` dispatches on it).
     """
 
@@ -132,115 +90,6 @@ def process_source(source, out_dir, settings: Settings = Settings(), *, progress
     from flatscan.pipeline import process_scan
 
     return process_scan(source, out_dir, settings, progress=progress)
-
-
-def mesh_options_to_dict(opts: MeshOptions) -> dict:
-    """The options as the ``mesh_options:`` mapping of a batch entry (absolute texture path)."""
-    return {"texture": str(opts.texture) if opts.texture else None, "units": opts.units,
-            "landmarks": opts.landmarks, "nonmanifold": opts.nonmanifold,
-            "cut_plane": {"normal": [float(x) for x in opts.cut_plane[0]], "offset": float(opts.cut_plane[1])}
-            if opts.cut_plane else None,
-            "orientation": opts.orientation, "start_vertex": opts.start_vertex}
-
-
-def parse_mesh_options(raw=None, *, base_dir: Path | None = None) -> MeshOptions:
-    """Validate a mapping of mesh options (all problems reported together).
-
-    Parameters
-    ----------
-    raw : dict or MeshOptions or None
-        Keys of :data:`MESH_OPTION_KEYS`:
-
-        .. code-block:: yaml
-
-            texture: face.png          # override the file's texture
-            units: mm                  # m, cm, mm, um, in, ft or metres per unit
-            landmarks: 625             # farthest-point landmarks
-            nonmanifold: error         # or remove
-            cut_plane: {normal: [0, 0, 1], offset: 0.0}   # or [nx, ny, nz, offset]
-            orientation: x             # or uv
-            start_vertex: null         # file vertex index
-    base_dir : Path, optional, keyword-only
-        Folder a relative ``texture`` is resolved against (a batch file's
-        folder); left relative (to the mesh file) otherwise.
-
-    Returns
-    -------
-    MeshOptions
-
-    Raises
-    ------
-    ValueError
-        ``mesh_options: ...`` listing every unknown key and invalid value.
-    """
-    if raw is None:
-        return MeshOptions()
-    if isinstance(raw, MeshOptions):
-        return raw
-    if not isinstance(raw, dict):
-        raise ValueError(f"mesh_options: expected a mapping, got {type(raw).__name__}")
-    problems: list[str] = []
-    out: dict = {}
-    for k in raw:
-        if k not in MESH_OPTION_KEYS:
-            problems.append(f"unknown key {k!r} (expected one of {', '.join(MESH_OPTION_KEYS)})")
-    if raw.get("texture") is not None:
-        t = raw["texture"]
-        if not isinstance(t, (str, Path)):
-            problems.append(f"texture: expected a file path, got {t!r}")
-        else:
-            out["texture"] = (base_dir / t) if base_dir is not None else Path(t)
-    if raw.get("units") is not None:
-        u = raw["units"]
-        if isinstance(u, str) and u in UNITS:
-            out["units"] = UNITS[u]
-        elif isinstance(u, (int, float)) and not isinstance(u, bool) and np.isfinite(u) and u > 0:
-            out["units"] = float(u)
-        else:
-            problems.append(f"units: expected one of {', '.join(UNITS)} or a positive number of metres, got {u!r}")
-    if raw.get("landmarks") is not None:
-        k = raw["landmarks"]
-        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 3:
-            problems.append(f"landmarks: expected an integer >= 3, got {k!r}")
-        else:
-            out["landmarks"] = int(k)
-    if raw.get("nonmanifold") is not None:
-        v = raw["nonmanifold"]
-        if v not in ("error", "remove"):
-            problems.append(f"nonmanifold: expected 'error' or 'remove', got {v!r}")
-        else:
-            out["nonmanifold"] = v
-    if raw.get("cut_plane") is not None:
-        c = raw["cut_plane"]
-        try:
-            if isinstance(c, dict):
-                if set(c) != {"normal", "offset"}:
-                    raise ValueError
-                nrm, off = c["normal"], c["offset"]
-            else:
-                *nrm, off = c
-            nrm = tuple(float(x) for x in nrm)
-            off = float(off)
-            if len(nrm) != 3 or not all(np.isfinite(nrm + (off,))) or not any(nrm):
-                raise ValueError
-            out["cut_plane"] = (nrm, off)
-        except (TypeError, ValueError):
-            problems.append(f"cut_plane: expected {{normal: [nx, ny, nz], offset: d}} or [nx, ny, nz, d], got {c!r}")
-    if raw.get("orientation") is not None:
-        v = raw["orientation"]
-        if v not in ("x", "uv"):
-            problems.append(f"orientation: expected 'x' or 'uv', got {v!r}")
-        else:
-            out["orientation"] = v
-    if raw.get("start_vertex") is not None:
-        v = raw["start_vertex"]
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
-            problems.append(f"start_vertex: expected a vertex index >= 0, got {v!r}")
-        else:
-            out["start_vertex"] = int(v)
-    if problems:
-        raise ValueError("mesh_options: " + "; ".join(problems))
-    return MeshOptions(**out)
 
 
 # --- flattening ----------------------------------------------------------------------------------
@@ -402,13 +251,13 @@ def orient_general(ST, V, F, *, align_to=None) -> tuple[np.ndarray, np.ndarray]:
 
 
 class _DijkstraSolver:
-    """Edge-graph distances behind the solver interface (``settings.geodesic == "dijkstra"``)."""
+    """Edge-graph distances behind the solver interface (``settings.geodesic.method == "dijkstra"``)."""
 
     def __init__(self, V, F):
         self.V, self.F = V, F
 
     def distances(self, sources, *, allow_unreachable: bool = False, workers: int | None = None):
-        from flatscan.geodesic import dijkstra_distances
+        from flatscan.core.geodesic import dijkstra_distances
 
         return dijkstra_distances(self.V, self.F, sources, allow_unreachable=allow_unreachable)
 
@@ -417,10 +266,10 @@ def flatten_general(V, F, *, n_landmarks: int = 625, refine: str = "none", solve
                     align_to=None, smacof_max_iter: int = 300, smacof_tol: float = 1e-6) -> GeneralFlattening:
     """Flatten a connected disk-like mesh (no I/O).
 
-    Farthest-point landmarks (:func:`flatscan.mds.fps.farthest_points`),
+    Farthest-point landmarks (:func:`flatscan.core.mds.fps.farthest_points`),
     classical scaling of their geodesic distances (Section IV), optional
     SMACOF, landmark MDS for every vertex
-    (:func:`flatscan.interpolate.landmark_st`), and the orientation of
+    (:func:`flatscan.core.interpolate.landmark_st`), and the orientation of
     :func:`orient_general`.
 
     Parameters
@@ -429,7 +278,7 @@ def flatten_general(V, F, *, n_landmarks: int = 625, refine: str = "none", solve
         Vertex positions, x/y/z metres.
     F : array_like, shape (m, 3), int64
         Triangles of one connected component with a boundary (see
-        :func:`flatscan.mesh.checks.clean_mesh`), in the package winding
+        :func:`flatscan.core.mesh.checks.clean_mesh`), in the package winding
         (the result has mostly positive signed ``(s, t)`` area for it).
     n_landmarks : int, keyword-only
         Landmarks, ``3 <= n_landmarks <= n`` (default 625).
@@ -442,7 +291,7 @@ def flatten_general(V, F, *, n_landmarks: int = 625, refine: str = "none", solve
     align_to : array_like, shape (n, 2), optional, keyword-only
         Reference positions to rotate towards (see :func:`orient_general`).
     smacof_max_iter, smacof_tol : keyword-only
-        As in :func:`flatscan.mds.smacof`.
+        As in :func:`flatscan.core.mds.smacof`.
 
     Returns
     -------
@@ -464,7 +313,7 @@ def flatten_general(V, F, *, n_landmarks: int = 625, refine: str = "none", solve
     sec = {}
     t0 = time.perf_counter()
     if solver is None:
-        from flatscan.geodesic import GeodesicSolver
+        from flatscan.core.geodesic import GeodesicSolver
 
         solver = GeodesicSolver(V, F)
     lm = farthest_points(V, F, count=n_landmarks, start=start, solver=solver)
@@ -539,12 +388,12 @@ def _shading(V: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 def _texture_stage(mf, V: np.ndarray, Fp: np.ndarray, Fp_uv, colors, ST: np.ndarray, settings: Settings) -> dict:
     """Flat texture, chessboard and (with a texture) the overlay and st map; no I/O."""
-    from flatscan.io.meshfile import uv_to_pixel
-    from flatscan.texture import (
+    from flatscan.sources.mesh.meshfile import uv_to_pixel
+    from flatscan.core.texture import (
         auto_resolution, chessboard, chessboard_image, flat_bounds, flat_texture, overlay, raster_size, rasterize,
         signed_areas, texture_from_image,
     )
-    from flatscan.report.metrics import triangle_distortion
+    from flatscan.core.metrics import triangle_distortion
 
     ts = settings.texture
     textured = mf.texture is not None and Fp_uv is not None
@@ -591,8 +440,8 @@ def _texture_stage(mf, V: np.ndarray, Fp: np.ndarray, Fp_uv, colors, ST: np.ndar
 
     cb = settings.chessboard
     if cb.image is not None:
-        from flatscan.io.images import read_color
-        from flatscan.texture import pixel_centers
+        from flatscan.formats.images import read_color
+        from flatscan.core.texture import pixel_centers
 
         user = read_color(cb.image)
         board = texture_from_image(pixel_centers(bounds, size), user, bounds=bounds)
@@ -646,11 +495,11 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
         ``.obj`` or ``.ply`` file.
     out_dir : str or Path
         An existing folder (the caller makes it atomic, see
-        :func:`flatscan.io.outputs.atomic_output_dir`).
+        :func:`flatscan.outputs.files.atomic_output_dir`).
     settings : Settings
         ``geodesic``, ``refine``, ``smacof_*``, ``texture``, ``chessboard``,
         ``pair_samples``, ``seed`` and ``outputs`` are used; ``mesh``,
-        ``landmark_grid`` and ``interpolation`` are range-image options and
+        ``landmarks.grid`` and ``interpolation`` are range-image options and
         are ignored (the landmarks come from ``mesh_options``).
     mesh_options : dict or MeshOptions, optional, keyword-only
         See :func:`parse_mesh_options` (texture override, units, landmark
@@ -682,13 +531,13 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
     try:
         opts = parse_mesh_options(mesh_options)
         clock.start("read")
-        from flatscan.io.meshfile import read_mesh
+        from flatscan.sources.mesh.meshfile import read_mesh
 
         mf = read_mesh(path, texture=opts.texture)
         clock.stop()
 
         clock.start("mesh")
-        from flatscan.mesh.checks import clean_mesh
+        from flatscan.core.mesh.checks import clean_mesh
 
         cut = None
         if opts.cut_plane is not None:
@@ -715,8 +564,8 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
         clock.stop()
 
         clock.start("geodesic")
-        if settings.geodesic == "fmm":
-            from flatscan.geodesic import GeodesicSolver
+        if settings.geodesic.method == "fmm":
+            from flatscan.core.geodesic import GeodesicSolver
 
             solver = GeodesicSolver(V, Fp)
         else:
@@ -724,12 +573,12 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
         clock.stop("geodesic_setup")
         clock.start("flatten", report=False)
         flat = flatten_general(V, Fp, n_landmarks=n_landmarks, refine=settings.refine, solver=solver,
-                               start=start_v, align_to=align, smacof_max_iter=settings.smacof_max_iter,
-                               smacof_tol=settings.smacof_tol)
+                               start=start_v, align_to=align, smacof_max_iter=settings.smacof.max_iter,
+                               smacof_tol=settings.smacof.tol)
         seconds.update(flat.seconds)
 
         clock.start("metrics")
-        from flatscan.report.metrics import distortion_summary, stress1
+        from flatscan.core.metrics import distortion_summary, stress1
 
         summary_d = distortion_summary(V, Fp, flat.ST)
         dist_from = lambda src: solver.distances(src, allow_unreachable=True)  # noqa: E731
@@ -760,7 +609,7 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
                             "positive_area_fraction": flat.positive_fraction},
             "mds": mds_metrics(cs, flat.refined, settings.refine),
             "stress1": {"landmark_pairs": s_land, "vertex_pairs": pairs.stress, "vertex_pairs_count": int(len(pairs.i)),
-                        "seed": settings.seed},
+                        "seed": settings.metrics.seed},
             "distortion": summary_d,
             "texture": {"source": tex["source"], "pixel_size_m": tex["pixel"], "size": list(tex["raster"].size),
                         "bounds_st_m": list(tex["bounds"]), "foldover_triangles": int(tex["raster"].n_foldovers)},
@@ -774,7 +623,7 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
         clock.stop()
         clock.total()
         if "metrics" in settings.outputs:
-            from flatscan.io.outputs import write_json
+            from flatscan.outputs.files import write_json
 
             write_json(out_dir / "metrics.json", metrics)
         summary["seconds"] = seconds["total"]
@@ -789,7 +638,7 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
 
 def _vertex_uv_pixels(mf, clean, Fp: np.ndarray, Fp_uv: np.ndarray) -> np.ndarray:
     """Per-vertex texture position ``(col, row)`` in pixels (mean over the vertex's corners)."""
-    from flatscan.io.meshfile import uv_to_pixel
+    from flatscan.sources.mesh.meshfile import uv_to_pixel
 
     shape = mf.texture.shape[:2] if mf.texture is not None else (1, 1)
     rc = uv_to_pixel(mf.UV[Fp_uv].reshape(-1, 2), shape)
@@ -803,12 +652,12 @@ def _vertex_uv_pixels(mf, clean, Fp: np.ndarray, Fp_uv: np.ndarray) -> np.ndarra
 
 def _write_outputs(out: Path, mf, clean, Ff: np.ndarray, flat: GeneralFlattening, tex: dict, settings: Settings,
                    metrics: dict) -> list[str]:
-    from flatscan.io.images import write_exr, write_png
-    from flatscan.io.meshfile import write_ply
-    from flatscan.io.obj import write_textured_obj
-    from flatscan.io.outputs import write_json
-    from flatscan.report.plots import plot_distortion_map, plot_geodesic_vs_flat
-    from flatscan.texture import texcoords
+    from flatscan.formats.images import write_exr, write_png
+    from flatscan.sources.mesh.meshfile import write_ply
+    from flatscan.formats.obj import write_textured_obj
+    from flatscan.outputs.files import write_json
+    from flatscan.outputs.plots import plot_distortion_map, plot_geodesic_vs_flat
+    from flatscan.core.texture import texcoords
 
     want = set(settings.outputs)
     written = []

@@ -2,10 +2,10 @@
 
 Stages (each a plain function; this module wires them and does the I/O):
 
-1. read the capture (:func:`flatscan.io.capture_from_sidecar`);
-2. triangulate the grid (:func:`flatscan.mesh.triangulate_grid`);
+1. read the capture (:func:`flatscan.sources.range.capture_from_sidecar`);
+2. triangulate the grid (:func:`flatscan.core.mesh.triangulate_grid`);
 3. landmarks on a regular (u, v) sub-grid and their geodesic distances to every
-   vertex by fast marching (Section II, :class:`flatscan.geodesic.GeodesicSolver`);
+   vertex by fast marching (Section II, :class:`flatscan.core.geodesic.GeodesicSolver`);
 4. classical scaling of the landmark distances (Section IV), oriented so s runs
    along u and t along v, optionally refined by SMACOF;
 5. (u, v) -> (s, t) for every vertex: the paper's bilinear patches (Section VI)
@@ -15,11 +15,11 @@ Stages (each a plain function; this module wires them and does the I/O):
 7. outputs and metrics.
 
 Multi-resolution path (large captures). When the kept mesh has more than
-``settings.geodesic_max_vertices`` vertices, stages 3-4 run on a coarser level
-of the same capture (:func:`flatscan.mesh.decimate.coarse_level`: every k-th
+``settings.geodesic.max_vertices`` vertices, stages 3-4 run on a coarser level
+of the same capture (:func:`flatscan.core.mesh.decimate.coarse_level`: every k-th
 pixel, triangulated by the same rules, k the smallest that fits), and stage 5
 gives every full-resolution vertex its (s, t) from that level
-(:func:`flatscan.interpolate.multires.upsample_st`: barycentric in the coarse
+(:func:`flatscan.core.interpolate.multires.upsample_st`: barycentric in the coarse
 triangles in (u, v); or the paper's bilinear patches between the landmarks,
 evaluated at full resolution). No ``(L, n)`` distance matrix exists at full
 resolution. Scan conversion, the chessboard overlay, the per-triangle
@@ -42,13 +42,13 @@ import numpy as np
 from flatscan._run import StageClock, flat_summary, mds_metrics, pair_stress
 from flatscan.config.settings import Settings, settings_to_dict
 from flatscan.errors import ScanError
-from flatscan.geodesic import GeodesicSolver, dijkstra_distances
-from flatscan.interpolate import bilinear_st, landmark_st
-from flatscan.interpolate.multires import upsample_st
-from flatscan.io import Capture, Sidecar, capture_from_sidecar, read_sidecar
-from flatscan.mds import ClassicalScaling, Landmarks, SmacofResult, classical_scaling, orient, select_landmarks, smacof
-from flatscan.mesh import GridMesh, triangulate_grid
-from flatscan.mesh.decimate import CoarseLevel, coarse_level
+from flatscan.core.geodesic import GeodesicSolver, dijkstra_distances
+from flatscan.core.interpolate import bilinear_st, landmark_st
+from flatscan.core.interpolate.multires import upsample_st
+from flatscan.sources.range import Capture, Sidecar, capture_from_sidecar, read_sidecar
+from flatscan.core.mds import ClassicalScaling, Landmarks, SmacofResult, classical_scaling, orient, select_landmarks, smacof
+from flatscan.core.mesh import GridMesh, triangulate_grid
+from flatscan.core.mesh.decimate import CoarseLevel, coarse_level
 
 __all__ = ["Flattening", "flatten_mesh", "geodesic_level", "process_scan", "register_cli", "STAGES"]
 
@@ -114,7 +114,7 @@ def geodesic_level(mesh: GridMesh, settings: Settings = Settings(), *,
     ----------
     mesh : GridMesh
     settings : Settings
-        ``geodesic_max_vertices`` (None or 0: never decimate) and
+        ``geodesic.max_vertices`` (None or 0: never decimate) and
         ``mesh.jump_factor`` are used.
     footprint : ndarray, shape (H, W), float64, optional, keyword-only
         The capture's pixel footprint (metres), for the depth-jump rule on
@@ -123,9 +123,9 @@ def geodesic_level(mesh: GridMesh, settings: Settings = Settings(), *,
     Returns
     -------
     CoarseLevel or None
-        None when ``mesh.n_vertices <= geodesic_max_vertices``.
+        None when ``mesh.n_vertices <= geodesic.max_vertices``.
     """
-    maxv = settings.geodesic_max_vertices
+    maxv = settings.geodesic.max_vertices
     if not maxv or mesh.n_vertices <= maxv:
         return None
     return coarse_level(mesh, max_vertices=maxv, footprint=footprint, jump_factor=settings.mesh.jump_factor)
@@ -137,8 +137,8 @@ def _flatten_level(mesh: GridMesh, settings: Settings, solver: GeodesicSolver | 
     sec = {}
     t0 = time.perf_counter()
     if lm is None:
-        lm = select_landmarks(mesh, grid=settings.landmark_grid)
-    if settings.geodesic == "fmm":
+        lm = select_landmarks(mesh, grid=settings.landmarks.grid)
+    if settings.geodesic.method == "fmm":
         solver = solver or GeodesicSolver(mesh.V, mesh.F)
         D = solver.distances(lm.vertex)
     else:
@@ -150,7 +150,7 @@ def _flatten_level(mesh: GridMesh, settings: Settings, solver: GeodesicSolver | 
     X = orient(cs.X, lm.uv)
     refined = None
     if settings.refine == "smacof":
-        refined = smacof(cs.D, X, max_iter=settings.smacof_max_iter, tol=settings.smacof_tol)
+        refined = smacof(cs.D, X, max_iter=settings.smacof.max_iter, tol=settings.smacof.tol)
         X = orient(refined.X, lm.uv)
     sec["mds"] = time.perf_counter() - t0
 
@@ -211,7 +211,7 @@ def flatten_mesh(mesh: GridMesh, settings: Settings = Settings(), *, solver: Geo
     ----------
     mesh : GridMesh
     settings : Settings
-        ``landmark_grid``, ``geodesic``, ``geodesic_max_vertices``, ``refine``,
+        ``landmarks.grid``, ``geodesic.method``, ``geodesic.max_vertices``, ``refine``,
         ``interpolation`` are used.
     solver : GeodesicSolver, optional, keyword-only
         Reuse a solver already built for the mesh the geodesics run on:
@@ -219,14 +219,14 @@ def flatten_mesh(mesh: GridMesh, settings: Settings = Settings(), *, solver: Geo
     level : CoarseLevel, optional, keyword-only
         Run the geodesics and the landmark flattening on this coarse level of
         ``mesh`` (:func:`geodesic_level`). By default one is made when
-        ``mesh`` has more than ``settings.geodesic_max_vertices`` vertices.
+        ``mesh`` has more than ``settings.geodesic.max_vertices`` vertices.
 
     Returns
     -------
     Flattening
         ``ST`` for every vertex of ``mesh``. On the multi-resolution path the
         level's (s, t) are carried to every vertex by
-        :func:`flatscan.interpolate.multires.upsample_st` (``interpolation:
+        :func:`flatscan.core.interpolate.multires.upsample_st` (``interpolation:
         landmark``), or the paper's bilinear patches between the landmarks
         are evaluated at every full-resolution vertex (``bilinear``).
 
@@ -252,7 +252,7 @@ def flatten_mesh(mesh: GridMesh, settings: Settings = Settings(), *, solver: Geo
         return _flatten_level(mesh, settings, solver)
 
     t0 = time.perf_counter()
-    lm_sel = select_landmarks(mesh, grid=settings.landmark_grid)
+    lm_sel = select_landmarks(mesh, grid=settings.landmarks.grid)
     lm_level = _landmarks_on_level(lm_sel, level)
     t_select = time.perf_counter() - t0
     coarse = _flatten_level(level.mesh, settings, solver, lm_level)
@@ -279,7 +279,7 @@ def flatten_mesh(mesh: GridMesh, settings: Settings = Settings(), *, solver: Geo
 
 
 def _area_log(V: np.ndarray, F: np.ndarray, ST: np.ndarray) -> np.ndarray:
-    """``|log(area_ratio)|`` per triangle, as :func:`flatscan.report.metrics.triangle_distortion` defines it.
+    """``|log(area_ratio)|`` per triangle, as :func:`flatscan.core.metrics.triangle_distortion` defines it.
 
     ``area_ratio = c**2 |A_st| / A_3d`` after the global scale
     ``c**2 = sum A_3d / sum |A_st|``; NaN for triangles of zero surface area.
@@ -305,7 +305,7 @@ def _vertex_map(mesh: GridMesh, values: np.ndarray, fill=np.nan) -> np.ndarray:
 
 
 def _texture_stage(cap: Capture, mesh: GridMesh, flat: Flattening, settings: Settings):
-    from flatscan.texture import (
+    from flatscan.core.texture import (
         auto_resolution, chessboard, chessboard_image, flat_bounds, overlay, raster_size,
         rasterize, texture_from_image,
     )
@@ -328,7 +328,7 @@ def _texture_stage(cap: Capture, mesh: GridMesh, flat: Flattening, settings: Set
     on = mesh.pixel_vertex >= 0
     cb = settings.chessboard
     if cb.image is not None:
-        from flatscan.io.images import read_color
+        from flatscan.formats.images import read_color
 
         user = read_color(cb.image)
         colors = texture_from_image(st_pix, user, bounds=bounds)
@@ -350,8 +350,8 @@ _TILE_ROWS = 512
 
 
 def _flat_texture_tiled(raster, texture: np.ndarray, mask: np.ndarray, rows: int = _TILE_ROWS) -> np.ndarray:
-    """:func:`flatscan.texture.flat_texture` in bands of ``rows`` image rows (same result)."""
-    from flatscan.texture import Raster, flat_texture
+    """:func:`flatscan.core.texture.flat_texture` in bands of ``rows`` image rows (same result)."""
+    from flatscan.core.texture import Raster, flat_texture
 
     h, w = raster.size
     if h <= rows:
@@ -369,7 +369,7 @@ def _flat_texture_tiled(raster, texture: np.ndarray, mask: np.ndarray, rows: int
 
 
 def _centers(bounds, size):
-    from flatscan.texture import pixel_centers
+    from flatscan.core.texture import pixel_centers
 
     return pixel_centers(bounds, size)
 
@@ -380,11 +380,11 @@ def _to_u8(img: np.ndarray) -> np.ndarray:
 
 def _write_outputs(out: Path, cap: Capture, mesh: GridMesh, flat: Flattening, tex: dict, settings: Settings,
                    metrics: dict, extra: dict) -> list[str]:
-    from flatscan.io.images import write_exr, write_png
-    from flatscan.io.obj import obj_body, write_textured_obj
-    from flatscan.io.outputs import write_json
-    from flatscan.report.plots import plot_distortion_map, plot_geodesic_vs_flat
-    from flatscan.texture import texcoords
+    from flatscan.formats.images import write_exr, write_png
+    from flatscan.formats.obj import obj_body, write_textured_obj
+    from flatscan.outputs.files import write_json
+    from flatscan.outputs.plots import plot_distortion_map, plot_geodesic_vs_flat
+    from flatscan.core.texture import texcoords
 
     want = set(settings.outputs)
     written = []
@@ -445,7 +445,7 @@ def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: S
         The validated sidecar, or the scan folder / ``scan.yaml``.
     out_dir : path
         An existing folder (the caller makes it atomic, see
-        :func:`flatscan.io.outputs.atomic_output_dir`).
+        :func:`flatscan.outputs.files.atomic_output_dir`).
     settings : Settings
     progress : callable, optional
         Called with each stage's name as it starts.
@@ -484,14 +484,14 @@ def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: S
         clock.stop("coarse_mesh")
 
         clock.start("geodesic")
-        solver = GeodesicSolver(geo.V, geo.F) if settings.geodesic == "fmm" else None
+        solver = GeodesicSolver(geo.V, geo.F) if settings.geodesic.method == "fmm" else None
         clock.stop("geodesic_setup")
         clock.start("flatten", report=False)
         flat = flatten_mesh(mesh, settings, solver=solver, level=level)
         seconds.update(flat.seconds)
 
         clock.start("metrics")
-        from flatscan.report.metrics import distortion_summary, stress1, triangle_values_to_pixels
+        from flatscan.core.metrics import distortion_summary, stress1, triangle_values_to_pixels
 
         summary_d = distortion_summary(mesh.V, mesh.F, flat.ST)
         # Vertex-pair Stress-1 on the geodesic level: its reference distances need geodesics from
@@ -529,10 +529,10 @@ def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: S
             "mds": mds_metrics(flat.scaling, flat.refined, settings.refine),
             "stress1": {"landmark_pairs": s_land, "vertex_pairs": s_pairs, "vertex_pairs_count": n_pairs,
                         "vertex_pairs_on": "mesh" if level is None else "geodesic level",
-                        "seed": settings.seed},
+                        "seed": settings.metrics.seed},
             "geodesic_level": None if level is None else {
                 "step": level.step, "origin_pixel": list(level.origin), "vertices": level.mesh.n_vertices,
-                "triangles": level.mesh.n_triangles, "max_vertices": settings.geodesic_max_vertices,
+                "triangles": level.mesh.n_triangles, "max_vertices": settings.geodesic.max_vertices,
                 "grid": list(level.mesh.shape)},
             "distortion": summary_d,
             "texture": {"pixel_size_m": tex["pixel"], "size": list(tex["raster"].size),
@@ -546,7 +546,7 @@ def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: S
         clock.stop()
         clock.total()
         if "metrics" in settings.outputs:
-            from flatscan.io.outputs import write_json
+            from flatscan.outputs.files import write_json
 
             write_json(out_dir / "metrics.json", metrics)
         summary["seconds"] = seconds["total"]
@@ -562,8 +562,10 @@ def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: S
 # --- CLI -----------------------------------------------------------------------------------------
 
 def _flatten_cmd(args) -> int:
-    from flatscan.config.settings import load_settings
-    from flatscan.io.outputs import atomic_output_dir
+    import dataclasses
+
+    from flatscan.config.settings import LandmarkSettings, load_settings
+    from flatscan.outputs.files import atomic_output_dir
 
     settings = load_settings(args.config) if args.config else Settings()
     overrides = {}
@@ -572,16 +574,14 @@ def _flatten_cmd(args) -> int:
     if args.refine:
         overrides["refine"] = args.refine
     if args.landmarks:
-        overrides["landmark_grid"] = (args.landmarks, args.landmarks)
+        overrides["landmarks"] = LandmarkSettings(grid=(args.landmarks, args.landmarks))
     if args.max_vertices is not None:
         if args.max_vertices < 0:
             print("flatscan flatten: error: --max-vertices: expected 0 (never decimate) or a positive integer",
                   file=sys.stderr)
             return 2
-        overrides["geodesic_max_vertices"] = args.max_vertices or None
+        overrides["geodesic"] = dataclasses.replace(settings.geodesic, max_vertices=args.max_vertices or None)
     if overrides:
-        import dataclasses
-
         settings = dataclasses.replace(settings, **overrides)
     bar = None
     if sys.stderr.isatty():
@@ -592,7 +592,7 @@ def _flatten_cmd(args) -> int:
         if bar is not None:
             bar.set_postfix_str(stage)
             bar.update(1)
-    from flatscan.io.meshfile import MESH_SUFFIXES
+    from flatscan.sources.mesh.meshfile import MESH_SUFFIXES
 
     is_mesh = args.scan.is_file() and args.scan.suffix.lower() in MESH_SUFFIXES
     try:
@@ -610,7 +610,7 @@ def _flatten_cmd(args) -> int:
                         opts["units"] = float(args.units)
                     except ValueError:
                         opts["units"] = args.units
-                from flatscan.general import parse_mesh_options
+                from flatscan.config.mesh_options import parse_mesh_options
 
                 summary = process_mesh_file(args.scan, tmp, settings, progress=progress,
                                             mesh_options=parse_mesh_options(opts, base_dir=Path.cwd()))
@@ -646,11 +646,11 @@ def register_cli(sub) -> None:
             "Flatten one scan (a folder with scan.yaml) by fast marching geodesics and classical scaling, "
             "and write flat_texture.png, chessboard_overlay.png, flat_chessboard.png, st_map.exr, mesh.obj "
             "(+ .mtl), landmarks.json, metrics.json, geodesic_vs_flat.png and distortion.png into OUT. "
-            f"Defaults: {d.landmark_grid[0]}x{d.landmark_grid[1]} landmarks, geodesic {d.geodesic}, "
+            f"Defaults: {d.landmarks.grid[0]}x{d.landmarks.grid[1]} landmarks, geodesic {d.geodesic.method}, "
             f"interpolation {d.interpolation}, refine {d.refine}, chessboard square "
             f"{d.chessboard.square * 1000:g} mm, texture pixel auto (one output pixel ~ one input pixel), "
             f"depth-jump cut at {d.mesh.jump_factor:g} pixel footprints; captures with more than "
-            f"{d.geodesic_max_vertices} mesh vertices run the geodesics on a decimated grid level."))
+            f"{d.geodesic.max_vertices} mesh vertices run the geodesics on a decimated grid level."))
     p.add_argument("scan", type=Path, help="scan folder holding scan.yaml, or a mesh file (.obj, .ply)")
     p.add_argument("--out", type=Path, required=True, help="output folder (replaced atomically)")
     p.add_argument("--texture", type=Path, help="mesh files: texture image to use instead of the one the file names")

@@ -141,7 +141,7 @@ def face(rows: int = 200, cols: int | None = None, *, z0: float = 0.6) -> Synthe
 
 def write_scan_folder(scan: SyntheticScan, folder: str | Path) -> Path:
     """Write ``range.exr`` (channel Z), ``texture.png`` and ``scan.yaml`` into ``folder``."""
-    from flatscan.io.images import write_exr, write_png
+    from flatscan.formats.images import write_exr, write_png
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flatscan.io.images import write_exr, write_png
+from flatscan.formats.images import write_exr, write_png
 
 N = 40  # tiny grids keep a whole batch within seconds
 PITCH = 0.002
@@ -70,8 +70,8 @@ def kill_crash_scans(sidecar, out_dir, settings):
 
 def fixed_metrics(sidecar, out_dir, settings):
     """No computation: one output file and metrics derived from the settings."""
-    (Path(out_dir) / "result.txt").write_text(f"{sidecar.name} {settings.landmark_grid}\n")
-    return {"n_landmarks": settings.landmark_grid[0] * settings.landmark_grid[1], "value": np.float64(0.5)}
+    (Path(out_dir) / "result.txt").write_text(f"{sidecar.name} {settings.landmarks.grid}\n")
+    return {"n_landmarks": settings.landmarks.grid[0] * settings.landmarks.grid[1], "value": np.float64(0.5)}
 
 
 def warns(sidecar, out_dir, settings):

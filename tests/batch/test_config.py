@@ -11,7 +11,7 @@ from flatscan.batch.config import (
     BatchConfigError, ExecutorConfig, default_workers, load_batch_config, parse_batch_config,
 )
 from flatscan.config.loader import YamlError, loads_yaml
-from flatscan.config.settings import Settings
+from flatscan.config.settings import LandmarkSettings, Settings
 
 SIDECAR = "range: range.exr\ntexture: texture.png\ncamera: {pixel_pitch: [0.002, 0.002]}\n"
 
@@ -64,11 +64,11 @@ def test_valid_config_resolves_paths_settings_and_executor(root):
     a, _, bare = cfg.scans
     assert a.folder == root / "scans" / "a" and not a.inline
     assert a.sidecar.range == root / "scans" / "a" / "range.exr"
-    assert a.settings == Settings(refine="smacof", landmark_grid=(5, 7))
+    assert a.settings == Settings(refine="smacof", landmarks=LandmarkSettings(grid=(5, 7)))
     assert bare.inline and bare.sidecar.range == root / "bare" / "r.exr"
     assert bare.sidecar.camera.fx == 500.0 and bare.sidecar.name == "bare-scan"
-    assert bare.settings == Settings(refine="smacof", landmark_grid=(8, 8))  # entry over defaults
-    assert cfg.defaults == Settings(refine="smacof", landmark_grid=(5, 7))
+    assert bare.settings == Settings(refine="smacof", landmarks=LandmarkSettings(grid=(8, 8)))  # entry over defaults
+    assert cfg.defaults == Settings(refine="smacof", landmarks=LandmarkSettings(grid=(5, 7)))
 
 
 def test_overrides_merge_over_scan_yaml_key_by_key(root):
@@ -114,7 +114,7 @@ def test_glob_leaves_out_the_output_root(root):
 def test_yaml_12_numbers_and_strings(root):
     cfg = load(root, "scans: [scans/a]\nout: no\ndefaults:\n  smacof: {tol: 1e-3}\n")
     assert cfg.out == root / "no"  # `no` is a string, not false
-    assert cfg.defaults.smacof_tol == 0.001  # `1e-3` is a number
+    assert cfg.defaults.smacof.tol == 0.001  # `1e-3` is a number
 
 
 # --- the file as a whole ---------------------------------------------------------------------------------

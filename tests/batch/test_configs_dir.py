@@ -7,8 +7,8 @@ from pathlib import Path
 from flatscan.batch.config import EXECUTOR_KEYS, ExecutorConfig, load_batch_config
 from flatscan.config.loader import load_yaml
 from flatscan.config.settings import Settings, settings_to_dict
-from flatscan.io.sidecar import KEYS as SIDECAR_KEYS
-from flatscan.io.sidecar import InvalidRules
+from flatscan.sources.range.sidecar import KEYS as SIDECAR_KEYS
+from flatscan.sources.range.sidecar import InvalidRules
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 

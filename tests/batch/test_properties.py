@@ -17,7 +17,7 @@ from flatscan.batch.config import ENTRY_KEYS, TOP_KEYS, BatchConfig, BatchConfig
 from flatscan.batch.inputs import check_inputs
 from flatscan.config.loader import YamlError
 from flatscan.config.settings import SETTINGS_KEYS
-from flatscan.io.sidecar import KEYS as SIDECAR_KEYS
+from flatscan.sources.range.sidecar import KEYS as SIDECAR_KEYS
 
 SIDECAR = {"range": "range.exr", "texture": "texture.png", "camera": {"pixel_pitch": [0.002, 0.002]},
            "invalid": {"zero": True, "max_depth": 2.0}, "roi": {"rows": [0, 10], "cols": [0, 10]}}

@@ -20,7 +20,7 @@ from flatscan.batch.config import load_batch_config
 from flatscan.batch.runner import CONFIG_YAML, RUN_JSON, file_sha256
 from flatscan.cli import main as cli_main
 from flatscan.config.loader import load_yaml
-from flatscan.io.sidecar import parse_sidecar
+from flatscan.sources.range.sidecar import parse_sidecar
 from tests.batch import fakes
 
 REPO = Path(__file__).resolve().parents[2]
@@ -213,7 +213,7 @@ def test_validate_checks_inputs_without_computing(tmp_path, capsys):
 
 def test_validate_texture_size_mismatch(tmp_path, capsys):
     cfg = make_batch(tmp_path, good=("a",))
-    from flatscan.io.images import write_png
+    from flatscan.formats.images import write_png
     import numpy as np
 
     write_png(tmp_path / "scans" / "a" / "texture.png", np.zeros((30, 20, 3), np.uint8))

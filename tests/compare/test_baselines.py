@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from flatscan.compare.baselines import fit_to_surface, flatten_arap, flatten_lscm, flatten_tutte
-from flatscan.mesh import triangulate_grid
-from flatscan.report.metrics import distortion_summary
-from flatscan.texture import signed_areas
+from flatscan.core.mesh import triangulate_grid
+from flatscan.core.metrics import distortion_summary
+from flatscan.core.texture import signed_areas
 
 
 def plane_mesh(H=21, W=31, pitch=0.002):

@@ -10,12 +10,12 @@ import pytest
 
 from flatscan.cli import main
 from flatscan.compare import FLATSCAN_METHODS, METHODS, compare_methods, comparison_rows, format_table
-from flatscan.config.settings import Settings
-from flatscan.io import capture_from_sidecar, read_sidecar
-from flatscan.mesh import triangulate_grid
+from flatscan.config.settings import settings_from
+from flatscan.sources.range import capture_from_sidecar, read_sidecar
+from flatscan.core.mesh import triangulate_grid
 from flatscan.synthetic import cylinder, face, write_scan_folder
 
-SMALL = Settings(landmark_grid=(8, 8), pair_samples=2000)
+SMALL = settings_from({"landmarks": {"grid": [8, 8]}, "metrics": {"pair_samples": 2000}})
 TUTTE = ("tutte-circle", "tutte-convex")
 
 
@@ -144,12 +144,8 @@ def test_compare_cli_rejects_unknown_method(tmp_path, capsys):
 
 
 def test_compare_follows_the_multiresolution_path(cylinder_cmp):
-    import dataclasses
-
-    if not hasattr(Settings(), "geodesic_max_vertices"):
-        pytest.skip("this pipeline has no multi-resolution path")
     mesh, _ = cylinder_cmp
-    s = dataclasses.replace(SMALL, geodesic_max_vertices=500)
+    s = settings_from({"geodesic": {"max_vertices": 500}}, base=SMALL)
     cmp = compare_methods(mesh, s, methods=["classical+landmark", "classical+bilinear", "lscm"])
     assert len(cmp.landmark_vertex) == 64 and cmp.landmark_vertex.max() < mesh.n_vertices
     for r in cmp.results:

@@ -17,7 +17,7 @@ def parse(text, tmp_path):
 
 
 def test_default_max_vertices():
-    assert Settings().geodesic_max_vertices == 60000
+    assert Settings().geodesic.max_vertices == 60000
     assert settings_to_dict(Settings())["geodesic"] == {"method": "fmm", "max_vertices": 60000}
 
 
@@ -30,10 +30,10 @@ def test_default_max_vertices():
 ])
 def test_max_vertices_parsed(tmp_path, text, want):
     s = parse(text, tmp_path)
-    assert s.geodesic_max_vertices == want
+    assert s.geodesic.max_vertices == want
     # the saved form reads back to the same settings
     problems_free = parse_settings(settings_to_dict(s), _Collector())
-    assert problems_free.geodesic_max_vertices == want
+    assert problems_free.geodesic.max_vertices == want
 
 
 @pytest.mark.parametrize("value, msg", [

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from flatscan.general import flatten_general, orient_general
-from flatscan.geodesic import GeodesicSolver
-from flatscan.report.metrics import pair_sample, sample_pairs_stress, stress1_pairs
-from flatscan.texture import signed_areas
+from flatscan.core.geodesic import GeodesicSolver
+from flatscan.core.metrics import pair_sample, sample_pairs_stress, stress1_pairs
+from flatscan.core.texture import signed_areas
 from tests.general.surfaces import cylinder_patch, plane_patch, sphere_cap
 
 
@@ -65,7 +65,7 @@ def test_smacof_lowers_the_landmark_stress_on_the_cap(cap):
     a = flatten_general(V, F, n_landmarks=60, solver=solver)
     b = flatten_general(V, F, n_landmarks=60, solver=solver, refine="smacof")
     assert b.refined is not None and b.refined.stress_after < b.refined.stress_before
-    from flatscan.mds import stress1
+    from flatscan.core.mds import stress1
 
     assert stress1(b.D_landmarks, b.X) < stress1(a.D_landmarks, a.X)
     assert b.positive_fraction == 1.0

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flatscan.geodesic import GeodesicSolver
-from flatscan.mds.fps import farthest_points
+from flatscan.core.geodesic import GeodesicSolver
+from flatscan.core.mds.fps import farthest_points
 from tests.general.surfaces import cylinder_patch, sphere_cap
 
 

@@ -8,15 +8,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flatscan.config.settings import Settings
+from flatscan.config.settings import settings_from
 from flatscan.errors import ScanError
-from flatscan.general import MeshOptions, parse_mesh_options, process_mesh_file
-from flatscan.io.images import read_color, read_image, write_png
-from flatscan.io.meshfile import read_mesh, uv_to_pixel, write_ply
-from flatscan.texture import sample_image
+from flatscan.config.mesh_options import MeshOptions, parse_mesh_options
+from flatscan.general import process_mesh_file
+from flatscan.formats.images import read_color, read_image, write_png
+from flatscan.sources.mesh.meshfile import read_mesh, uv_to_pixel, write_ply
+from flatscan.core.texture import sample_image
 from tests.general.surfaces import cylinder_patch, plane_patch
 
-FAST = Settings(pair_samples=2000)
+FAST = settings_from({"metrics": {"pair_samples": 2000}})
 FACE = Path(__file__).resolve().parents[2].parent / "shared" / "scans" / "realsense-face-mesh"
 
 
@@ -91,7 +92,7 @@ def test_uv_orientation_lines_the_flat_texture_up_with_the_mesh_texture(textured
     V, F, UV, path, _, _ = textured_cylinder
     out = tmp_path / "uv"
     out.mkdir()
-    process_mesh_file(path, out, Settings(pair_samples=2000, outputs=("mesh",)),
+    process_mesh_file(path, out, settings_from({"metrics": {"pair_samples": 2000}, "outputs": ["mesh",]}),
                       mesh_options={"landmarks": 40, "orientation": "uv"})
     res = read_mesh(out / "mesh.obj")
     # The map from old to new texture coordinates is a scaling (the two images' aspect ratios
@@ -150,7 +151,7 @@ def test_closed_mesh_error_names_file_and_stage_and_a_cut_opens_it(tmp_path):
             r"it cannot be flattened without a cut: pass cut_plane=\(normal, offset\) to cut it open$")) as info:
         process_mesh_file(tmp_path / "ball.ply", out, FAST)
     assert info.value.stage == "mesh"
-    s = process_mesh_file(tmp_path / "ball.ply", out, Settings(pair_samples=2000, outputs=("metrics",)),
+    s = process_mesh_file(tmp_path / "ball.ply", out, settings_from({"metrics": {"pair_samples": 2000}, "outputs": ["metrics",]}),
                           mesh_options={"cut_plane": {"normal": [0, 0, 1], "offset": 0.01}, "landmarks": 20})
     m = json.loads((out / "metrics.json").read_text())
     assert m["mesh"]["boundary_loops"] == 1 and s["n_vertices"] < 200
@@ -178,7 +179,7 @@ def test_mesh_options_are_validated_together():
 def test_real_face_mesh_through_its_obj(tmp_path):
     if not FACE.is_dir():
         pytest.skip("../shared/scans is not present")
-    settings = Settings(pair_samples=2000, outputs=("flat_texture", "mesh", "metrics"))
+    settings = settings_from({"metrics": {"pair_samples": 2000}, "outputs": ["flat_texture", "mesh", "metrics"]})
     s = process_mesh_file(FACE / "realsense_face3_sf2_deep_input.obj", tmp_path, settings,
                           mesh_options={"texture": "realsense_face3_sf2_deep.png", "units": "mm", "landmarks": 100})
     m = json.loads((tmp_path / "metrics.json").read_text())
@@ -207,7 +208,7 @@ def test_dijkstra_geodesics_show_their_metrication_error(textured_cylinder, tmp_
     _, _, _, path, _, fmm = textured_cylinder
     out = tmp_path / "dij"
     out.mkdir()
-    s = process_mesh_file(path, out, Settings(pair_samples=2000, geodesic="dijkstra", outputs=("metrics",)),
+    s = process_mesh_file(path, out, settings_from({"metrics": {"pair_samples": 2000}, "geodesic": {"method": "dijkstra"}, "outputs": ["metrics",]}),
                           mesh_options={"landmarks": 80})
     assert s["stress1_pairs"] > 5 * fmm["stress1_pairs"]
 
@@ -232,7 +233,7 @@ def test_texture_seams_are_sampled_per_corner(tmp_path):
     (tmp_path / "m.obj").write_text("\n".join(lines) + "\n")
     out = tmp_path / "out"
     out.mkdir()
-    process_mesh_file(tmp_path / "m.obj", out, Settings(pair_samples=2000, outputs=("mesh",)),
+    process_mesh_file(tmp_path / "m.obj", out, settings_from({"metrics": {"pair_samples": 2000}, "outputs": ["mesh",]}),
                       mesh_options={"landmarks": 20})
     res = read_mesh(out / "mesh.obj")
     c = res.UV[res.F_uv].mean(axis=1)  # triangle centroids in the new UVs
@@ -246,7 +247,7 @@ def test_shading_start_vertex_and_option_errors(tmp_path):
     write_ply(tmp_path / "p.ply", np.vstack([V, [[1.0, 1.0, 1.0]]]), F[:, [0, 2, 1]])  # + an unreferenced vertex
     out = tmp_path / "out"
     out.mkdir()
-    st = Settings(pair_samples=2000, outputs=("metrics", "flat_texture"))
+    st = settings_from({"metrics": {"pair_samples": 2000}, "outputs": ["metrics", "flat_texture"]})
     process_mesh_file(tmp_path / "p.ply", out, st, mesh_options={"landmarks": 10, "start_vertex": 3})
     m = json.loads((out / "metrics.json").read_text())
     assert m["texture"]["source"] == "shading" and m["mesh"]["messages"] == ["1 unreferenced vertices dropped"]

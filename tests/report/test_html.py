@@ -12,12 +12,12 @@ import cv2
 import pytest
 
 from flatscan.cli import main
-from flatscan.config.settings import Settings
+from flatscan.config.settings import settings_from
 from flatscan.pipeline import process_scan
 from flatscan.report.html import collect_scans, write_report
 from flatscan.synthetic import cylinder, face, write_scan_folder
 
-SMALL = Settings(landmark_grid=(8, 8), pair_samples=1000)
+SMALL = settings_from({"landmarks": {"grid": [8, 8]}, "metrics": {"pair_samples": 1000}})
 IMAGES = ("flat_texture.png", "chessboard_overlay.png", "geodesic_vs_flat.png", "distortion.png")
 
 

@@ -89,10 +89,10 @@ def main_validate(args) -> int:
         src = getattr(job.sidecar, "range", None)
         if src is None:  # a mesh file: farthest-point landmarks
             print(f"  {mark:6s} {job.name:{width}s}  {job.sidecar.path}  mesh, {job.sidecar.options.landmarks} "
-                  f"landmarks, {s.geodesic}, refine {s.refine}")
+                  f"landmarks, {s.geodesic.method}, refine {s.refine}")
         else:
-            print(f"  {mark:6s} {job.name:{width}s}  {src}  landmarks {s.landmark_grid[0]}x"
-                  f"{s.landmark_grid[1]}, {s.geodesic}, {s.interpolation}, refine {s.refine}")
+            print(f"  {mark:6s} {job.name:{width}s}  {src}  landmarks {s.landmarks.grid[0]}x"
+                  f"{s.landmarks.grid[1]}, {s.geodesic.method}, {s.interpolation}, refine {s.refine}")
         for p in bad.get(job.name, ()):
             print(f"           {p}")
     if bad:

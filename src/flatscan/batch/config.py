@@ -24,7 +24,7 @@ documented key by key in ``configs/reference.yaml``:
 
 The per-scan settings are the pipeline's (:func:`flatscan.config.settings.parse_settings`),
 so this module checks only the batch-level keys and the scan list; the
-sidecar keys are the reader's (:func:`flatscan.io.sidecar.parse_sidecar`).
+sidecar keys are the reader's (:func:`flatscan.sources.range.sidecar.parse_sidecar`).
 """
 
 from __future__ import annotations
@@ -41,10 +41,10 @@ from flatscan.config.schema import (
     ConfigError, Problem, Problems, as_choice, as_int, as_str, check_keys, describe, line_of,
 )
 from flatscan.config.settings import SETTINGS_KEYS, Settings, merge_mappings, parse_settings
-from flatscan.io import sidecar_keys
-from flatscan.io.meshfile import MESH_SUFFIXES
-from flatscan.io.sidecar import KEYS as SIDECAR_KEYS
-from flatscan.io.sidecar import SIDECAR_NAME, Sidecar, parse_sidecar
+from flatscan.sources.range import sidecar_keys
+from flatscan.sources.mesh.meshfile import MESH_SUFFIXES
+from flatscan.sources.range.sidecar import KEYS as SIDECAR_KEYS
+from flatscan.sources.range.sidecar import SIDECAR_NAME, Sidecar, parse_sidecar
 
 __all__ = [
     "BatchConfig", "BatchConfigError", "ExecutorConfig", "ScanJob", "load_batch_config",
@@ -70,7 +70,7 @@ ENTRY_KEYS = _entry_keys()
 
 def default_workers() -> int:
     """Cores this process may use (the default number of workers)."""
-    from flatscan._threads import available_cores
+    from flatscan.core._threads import available_cores
 
     return available_cores()
 
@@ -443,7 +443,8 @@ def _sidecar(i: int, item: dict | None, target: Path, config_src: str, col: _Col
 
 def _mesh_source(i: int, item: dict | None, target: Path, problems: Problems, ln: int):
     """A mesh-file entry: its name and validated ``mesh_options:`` (sidecar keys do not apply)."""
-    from flatscan.general import MeshSource, parse_mesh_options
+    from flatscan.config.mesh_options import parse_mesh_options
+    from flatscan.general import MeshSource
 
     p = f"scans[{i}]"
     if item is not None:
@@ -470,7 +471,7 @@ def _mesh_source(i: int, item: dict | None, target: Path, problems: Problems, ln
 
 
 def _mesh_keys() -> tuple[str, ...]:
-    from flatscan.general import MESH_OPTION_KEYS
+    from flatscan.config.mesh_options import MESH_OPTION_KEYS
 
     return MESH_OPTION_KEYS
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from flatscan.batch.config import BatchConfig, ScanJob
-from flatscan.io.range import range_header
+from flatscan.sources.range.range import range_header
 
 __all__ = ["check_inputs", "check_scan_inputs"]
 
@@ -33,7 +33,7 @@ def _image_size(path: Path) -> tuple[int, int] | None:
             return int(h), int(w)
         except (UnidentifiedImageError, OSError, ValueError, SyntaxError):
             pass  # Pillow does not know every variant OpenCV reads: try a full read
-    from flatscan.io.images import read_image
+    from flatscan.formats.images import read_image
 
     img = read_image(path)  # ValueError naming the file when it does not open
     return int(img.shape[0]), int(img.shape[1])

@@ -3,7 +3,7 @@
 Each scan runs :func:`flatscan.pipeline.process_scan` into a temporary folder
 beside ``OUT/<name>/`` that is renamed into place only when every output,
 ``config.yaml`` (the resolved sidecar and settings) and ``run.json`` (input
-hashes, resume key, metrics) are written (:func:`flatscan.io.outputs.atomic_output_dir`).
+hashes, resume key, metrics) are written (:func:`flatscan.outputs.files.atomic_output_dir`).
 A failing scan leaves no folder and is reported in ``OUT/summary.csv``,
 ``OUT/summary.json`` and ``OUT/flatscan.log``; the other scans go on.
 
@@ -53,8 +53,8 @@ import yaml
 from flatscan.batch.config import BatchConfig, ExecutorConfig, ScanJob
 from flatscan.config.settings import Settings, settings_to_dict
 from flatscan.errors import ScanError
-from flatscan.io.outputs import TMP_PREFIX, atomic_output_dir, remove_stale, write_json, write_text
-from flatscan.io.sidecar import Orthographic, Pinhole, Sidecar
+from flatscan.outputs.files import TMP_PREFIX, atomic_output_dir, remove_stale, write_json, write_text
+from flatscan.sources.range.sidecar import Orthographic, Pinhole, Sidecar
 
 __all__ = ["BatchResult", "BatchError", "Task", "run_batch", "run_task", "scan_inputs", "scan_key",
            "sidecar_to_dict", "file_sha256", "STATUSES", "SUMMARY_COLUMNS"]
@@ -109,7 +109,8 @@ def sidecar_to_dict(sc: Sidecar) -> dict:
     A mesh-file scan (:class:`flatscan.general.MeshSource`) gives its batch
     entry instead: ``{name, path, mesh_options: {...}}``.
     """
-    from flatscan.general import MeshSource, mesh_options_to_dict
+    from flatscan.config.mesh_options import mesh_options_to_dict
+    from flatscan.general import MeshSource
 
     if isinstance(sc, MeshSource):
         return {"name": sc.name, "path": str(sc.path), "mesh_options": mesh_options_to_dict(sc.options)}

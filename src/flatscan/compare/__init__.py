@@ -44,8 +44,8 @@ __all__ = [
 
 
 def _compare_cmd(args) -> int:
-    from flatscan.config.settings import Settings, load_settings
-    from flatscan.io.outputs import atomic_output_dir
+    from flatscan.config.settings import LandmarkSettings, Settings, load_settings
+    from flatscan.outputs.files import atomic_output_dir
 
     if args.batch is not None:
         if args.config is not None:
@@ -68,7 +68,7 @@ def _compare_cmd(args) -> int:
     if args.landmarks:
         import dataclasses
 
-        settings = dataclasses.replace(settings, landmark_grid=(args.landmarks, args.landmarks))
+        settings = dataclasses.replace(settings, landmarks=LandmarkSettings(grid=(args.landmarks, args.landmarks)))
     methods = tuple(args.methods) if args.methods else METHODS
     with atomic_output_dir(args.out) as tmp:
         cmp = compare_scan(scan, tmp, settings, methods=methods)

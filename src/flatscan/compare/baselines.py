@@ -23,10 +23,10 @@ Every function takes ``V (n, 3)`` x/y/z metres and ``F (m, 3)``
 (counter-clockwise in ``(u, v)`` for a grid mesh) and returns
 ``ST (n, 2)`` float64 in metres, fitted to the surface like flatscan's own
 flattenings (:func:`fit_to_surface`): scaled so the flat area equals the
-surface area (the best global scale of :mod:`flatscan.report.metrics`),
+surface area (the best global scale of :mod:`flatscan.core.metrics`),
 never mirrored (positive total signed area for ``F``'s winding) and, when
 the vertices' ``uv`` grid positions are given, rotated so ``s`` runs along
-``u`` and ``t`` along ``v`` (:func:`flatscan.mds.orient`).
+``u`` and ``t`` along ``v`` (:func:`flatscan.core.mds.orient`).
 """
 
 from __future__ import annotations
@@ -107,7 +107,7 @@ def fit_to_surface(V, F, ST, *, uv=None) -> np.ndarray:
         ``(s, t)`` metres: times ``c = sqrt(surface area / |flat area|)``
         (so the total flat and surface areas agree), mirrored if its total
         signed area for ``F`` was negative, and -- with ``uv`` -- rotated
-        by :func:`flatscan.mds.orient` (centroid at the origin, s along u,
+        by :func:`flatscan.core.mds.orient` (centroid at the origin, s along u,
         t along v). Without ``uv`` it is only centred.
     """
     V, F = _check_vf(V, F)
@@ -124,7 +124,7 @@ def fit_to_surface(V, F, ST, *, uv=None) -> np.ndarray:
     if signed < 0:
         out[:, 0] = -out[:, 0]
     if uv is not None:
-        from flatscan.mds import orient
+        from flatscan.core.mds import orient
 
         uv = np.asarray(uv, dtype=np.float64)
         if uv.shape != (len(V), 2):

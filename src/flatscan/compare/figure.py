@@ -99,7 +99,7 @@ def plot_comparison(
     -------
     Path
     """
-    from flatscan.texture import chessboard, overlay, signed_areas
+    from flatscan.core.texture import chessboard, overlay, signed_areas
 
     results = list(results)
     if not results:

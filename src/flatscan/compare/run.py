@@ -12,7 +12,7 @@ any grid mesh and any of :data:`METHODS`:
 * the libigl baselines of :mod:`flatscan.compare.baselines`.
 
 Every method is measured the same way, on the same mesh: the distortion
-summary of :func:`flatscan.report.metrics.distortion_summary` (after the best
+summary of :func:`flatscan.core.metrics.distortion_summary` (after the best
 global scale), Kruskal's Stress-1 against the geodesic distances over the
 landmark pairs and over one fixed random sample of vertex pairs (the same
 pairs for every method; after the least-squares scale of the flat distances,
@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flatscan.config.settings import Settings
-from flatscan.mesh import GridMesh
+from flatscan.core.mesh import GridMesh
 
 __all__ = ["COLUMNS", "FLATSCAN_METHODS", "METHODS", "Comparison", "MethodResult", "compare_methods",
            "comparison_rows", "format_table"]
@@ -124,7 +124,7 @@ class _SharedDistances:
 
 def _solver_for(mesh: GridMesh, method: str):
     """``sources -> (k, n) distances`` on ``mesh`` by fast marching or Dijkstra (inf if unreachable)."""
-    from flatscan.geodesic import GeodesicSolver, dijkstra_distances
+    from flatscan.core.geodesic import GeodesicSolver, dijkstra_distances
 
     if method == "fmm":
         fmm = GeodesicSolver(mesh.V, mesh.F)
@@ -148,14 +148,14 @@ def _check_methods(methods) -> tuple[str, ...]:
 
 def _collapsed(ST: np.ndarray, F: np.ndarray) -> int:
     """Triangles whose flat area is below 1e-9 of the median (zero to rounding)."""
-    from flatscan.texture import signed_areas
+    from flatscan.core.texture import signed_areas
 
     a = np.abs(signed_areas(ST, F))
     return int(np.sum(a <= 1e-9 * float(np.median(a))))
 
 
 def _measure(mesh: GridMesh, ST, landmark_vertex, D_landmarks, pairs, seconds) -> dict:
-    from flatscan.report.metrics import distortion_summary, stress1, stress1_pairs
+    from flatscan.core.metrics import distortion_summary, stress1, stress1_pairs
 
     i, j, delta = pairs
     row = distortion_summary(mesh.V, mesh.F, ST)
@@ -174,7 +174,7 @@ def compare_methods(mesh: GridMesh, settings: Settings = Settings(), *, methods=
     mesh : GridMesh
         A connected grid mesh with a boundary.
     settings : Settings
-        flatscan's options (``landmark_grid``, ``geodesic``, ``smacof_*``,
+        flatscan's options (``landmarks.grid``, ``geodesic``, ``smacof``,
         and the multi-resolution limit when the pipeline has one: above it
         flatscan's geodesics run on a coarser level, exactly as in
         ``flatscan flatten``); ``interpolation`` and ``refine`` are set by
@@ -196,7 +196,7 @@ def compare_methods(mesh: GridMesh, settings: Settings = Settings(), *, methods=
     """
     from flatscan import pipeline
     from flatscan.compare.baselines import BASELINES, require_igl
-    from flatscan.report.metrics import pair_sample
+    from flatscan.core.metrics import pair_sample
 
     methods = _check_methods(methods)
     if not isinstance(mesh, GridMesh):
@@ -210,13 +210,13 @@ def compare_methods(mesh: GridMesh, settings: Settings = Settings(), *, methods=
     t0 = time.perf_counter()
     level = pipeline.geodesic_level(mesh, settings) if hasattr(pipeline, "geodesic_level") else None
     target = mesh if level is None else level.mesh
-    shared = _SharedDistances(_solver_for(target, settings.geodesic), target.n_vertices)
+    shared = _SharedDistances(_solver_for(target, settings.geodesic.method), target.n_vertices)
     extra = {} if level is None else {"level": level}
 
     def flatscan(name):
         interp, refine = FLATSCAN_METHODS[name]
         # geodesic="fmm" makes flatten_mesh ask `shared`, which runs the method asked for
-        s = dataclasses.replace(settings, interpolation=interp, refine=refine, geodesic="fmm")
+        s = dataclasses.replace(settings, interpolation=interp, refine=refine, geodesic=dataclasses.replace(settings.geodesic, method="fmm"))
         return pipeline.flatten_mesh(mesh, s, solver=shared, **extra)
 
     ref = flatscan("classical+landmark")
@@ -225,10 +225,10 @@ def compare_methods(mesh: GridMesh, settings: Settings = Settings(), *, methods=
     D_landmarks = ref.D_landmarks
 
     # The vertex pairs: exact geodesics on the mesh itself.
-    i, j = pair_sample(mesh.n_vertices, count=settings.pair_samples, seed=settings.seed,
+    i, j = pair_sample(mesh.n_vertices, count=settings.metrics.pair_samples, seed=settings.metrics.seed,
                        n_sources=int(min(mesh.n_vertices - 1, 64)))
     src, row = np.unique(i, return_inverse=True)
-    solve_full = shared._solve if level is None else _solver_for(mesh, settings.geodesic)
+    solve_full = shared._solve if level is None else _solver_for(mesh, settings.geodesic.method)
     delta = solve_full(src)[row, j]
     ok = np.isfinite(delta)
     pairs = (i[ok], j[ok], delta[ok])

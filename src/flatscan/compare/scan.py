@@ -37,7 +37,7 @@ def compare_scan(scan, out_dir, settings: Settings = Settings(), *, methods=METH
         config's scan).
     out_dir : str or Path
         An existing folder (the CLI makes it atomic with
-        :func:`flatscan.io.outputs.atomic_output_dir`).
+        :func:`flatscan.outputs.files.atomic_output_dir`).
     settings : Settings
         flatscan's options (see :func:`flatscan.compare.run.compare_methods`).
     methods : sequence of str, keyword-only
@@ -47,9 +47,9 @@ def compare_scan(scan, out_dir, settings: Settings = Settings(), *, methods=METH
     -------
     Comparison
     """
-    from flatscan.io import Sidecar, capture_from_sidecar, read_sidecar
-    from flatscan.io.outputs import write_json, write_text
-    from flatscan.mesh import triangulate_grid
+    from flatscan.sources.range import Sidecar, capture_from_sidecar, read_sidecar
+    from flatscan.outputs.files import write_json, write_text
+    from flatscan.core.mesh import triangulate_grid
 
     out_dir = Path(out_dir)
     sc = scan if isinstance(scan, Sidecar) else read_sidecar(scan)

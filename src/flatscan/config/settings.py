@@ -22,7 +22,6 @@ The same mapping appears in ``flatscan flatten --config`` files, as the
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -31,54 +30,12 @@ from flatscan.config.schema import (
 )
 
 __all__ = ["Settings", "MeshSettings", "TextureSettings", "ChessboardSettings", "parse_settings",
-           "settings_to_dict", "merge_mappings", "OUTPUTS", "SETTINGS_KEYS", "MIN_LEVEL_VERTICES"]
+           "settings_to_dict", "settings_from", "merge_mappings", "OUTPUTS", "SETTINGS_KEYS", "MIN_LEVEL_VERTICES"]
 
-# Smallest non-zero ``geodesic.max_vertices`` accepted from YAML (a coarser level cannot hold a
-# landmark grid worth flattening).
-MIN_LEVEL_VERTICES = 100
-
-OUTPUTS = ("flat_texture", "chessboard_overlay", "flat_chessboard", "st_map", "mesh", "landmarks",
-           "metrics", "geodesic_vs_flat", "distortion")
-
-
-@dataclass(frozen=True)
-class MeshSettings:
-    jump_factor: float = 5.0
-
-
-@dataclass(frozen=True)
-class TextureSettings:
-    pixel_size: float | None = None  # metres per flat-texture pixel; None = auto
-    scale: float = 1.0  # multiplies the auto pixel size
-    max_size: int = 4096  # cap on the flat texture's larger side (pixels)
-
-
-@dataclass(frozen=True)
-class ChessboardSettings:
-    square: float = 0.01  # metres
-    image: Path | None = None  # a user image used as the flat texture instead
-
-
-@dataclass(frozen=True)
-class Settings:
-    """Options of every pipeline stage (see the module docstring for the YAML)."""
-
-    mesh: MeshSettings = field(default_factory=MeshSettings)
-    landmark_grid: tuple[int, int] = (25, 25)
-    geodesic: str = "fmm"
-    # Multi-resolution path: when the kept mesh has more vertices, the geodesics and the landmark
-    # flattening run on a decimated grid of at most this many vertices (None = never).
-    geodesic_max_vertices: int | None = 60000
-    interpolation: str = "landmark"
-    refine: str = "none"
-    smacof_max_iter: int = 300
-    smacof_tol: float = 1e-6
-    texture: TextureSettings = field(default_factory=TextureSettings)
-    chessboard: ChessboardSettings = field(default_factory=ChessboardSettings)
-    pair_samples: int = 20000
-    seed: int = 0
-    outputs: tuple[str, ...] = OUTPUTS
-
+from flatscan.core.settings import (  # noqa: E402
+    MIN_LEVEL_VERTICES, OUTPUTS, ChessboardSettings, LandmarkSettings, MeshSettings,
+    Settings, TextureSettings,
+)
 
 SETTINGS_KEYS = ["mesh", "landmarks", "geodesic", "interpolation", "refine", "smacof", "texture",
                  "chessboard", "metrics", "outputs"]
@@ -151,21 +108,24 @@ def parse_settings(raw: Any, problems: Problems, *, prefix: str = "", base_dir: 
             a = as_int(g[0], p + "[0]", problems, ln, minimum=2, maximum=200)
             b = as_int(g[1], p + "[1]", problems, ln, minimum=2, maximum=200)
             if a is not None and b is not None:
-                upd["landmark_grid"] = (a, b)
+                upd["landmarks"] = LandmarkSettings(grid=(a, b))
 
     sec = _section(raw, "geodesic", ["method", "max_vertices"], prefix, problems)
+    geo: dict[str, Any] = {}
     if "method" in sec:
         v = as_choice(sec["method"], ["fmm", "dijkstra"], P("geodesic", "method"), problems, line_of(sec, "method"))
         if v:
-            upd["geodesic"] = v
+            geo["method"] = v
     if "max_vertices" in sec:
         mv, p, ln = sec["max_vertices"], P("geodesic", "max_vertices"), line_of(sec, "max_vertices")
         if mv is None or (type(mv) is int and mv == 0):  # never decimate
-            upd["geodesic_max_vertices"] = None
+            geo["max_vertices"] = None
         else:
             v = as_int(mv, p, problems, ln, minimum=MIN_LEVEL_VERTICES)
             if v is not None:
-                upd["geodesic_max_vertices"] = v
+                geo["max_vertices"] = v
+    if geo:
+        upd["geodesic"] = dataclasses.replace(s.geodesic, **geo)
     for key, choices in (("interpolation", ["landmark", "bilinear"]), ("refine", ["none", "smacof"])):
         if raw.get(key) is not None:
             v = as_choice(raw[key], choices, P(key), problems, line_of(raw, key))
@@ -175,11 +135,11 @@ def parse_settings(raw: Any, problems: Problems, *, prefix: str = "", base_dir: 
     if "max_iter" in sec:
         v = as_int(sec["max_iter"], P("smacof", "max_iter"), problems, line_of(sec, "max_iter"), minimum=1)
         if v is not None:
-            upd["smacof_max_iter"] = v
+            upd["smacof"] = dataclasses.replace(upd.get("smacof", s.smacof), max_iter=v)
     if "tol" in sec:
         v = as_number(sec["tol"], P("smacof", "tol"), problems, line_of(sec, "tol"), positive=True)
         if v is not None:
-            upd["smacof_tol"] = v
+            upd["smacof"] = dataclasses.replace(upd.get("smacof", s.smacof), tol=v)
 
     sec = _section(raw, "texture", ["pixel_size", "scale", "max_size"], prefix, problems)
     if sec:
@@ -222,11 +182,11 @@ def parse_settings(raw: Any, problems: Problems, *, prefix: str = "", base_dir: 
         v = as_int(sec["pair_samples"], P("metrics", "pair_samples"), problems, line_of(sec, "pair_samples"),
                    minimum=10)
         if v is not None:
-            upd["pair_samples"] = v
+            upd["metrics"] = dataclasses.replace(upd.get("metrics", s.metrics), pair_samples=v)
     if "seed" in sec:
         v = as_int(sec["seed"], P("metrics", "seed"), problems, line_of(sec, "seed"), minimum=0)
         if v is not None:
-            upd["seed"] = v
+            upd["metrics"] = dataclasses.replace(upd.get("metrics", s.metrics), seed=v)
 
     if raw.get("outputs") is not None:
         o, p, ln = raw["outputs"], P("outputs"), line_of(raw, "outputs")
@@ -246,16 +206,16 @@ def settings_to_dict(s: Settings) -> dict:
     """Plain, JSON/YAML-ready form of the settings in the YAML layout (for saving and hashing)."""
     return {
         "mesh": {"jump_factor": s.mesh.jump_factor},
-        "landmarks": {"grid": list(s.landmark_grid)},
-        "geodesic": {"method": s.geodesic, "max_vertices": s.geodesic_max_vertices},
+        "landmarks": {"grid": list(s.landmarks.grid)},
+        "geodesic": {"method": s.geodesic.method, "max_vertices": s.geodesic.max_vertices},
         "interpolation": s.interpolation,
         "refine": s.refine,
-        "smacof": {"max_iter": s.smacof_max_iter, "tol": s.smacof_tol},
+        "smacof": {"max_iter": s.smacof.max_iter, "tol": s.smacof.tol},
         "texture": {"pixel_size": s.texture.pixel_size if s.texture.pixel_size is not None else "auto",
                     "scale": s.texture.scale, "max_size": s.texture.max_size},
         "chessboard": {"square": s.chessboard.square,
                        "image": str(s.chessboard.image) if s.chessboard.image else None},
-        "metrics": {"pair_samples": s.pair_samples, "seed": s.seed},
+        "metrics": {"pair_samples": s.metrics.pair_samples, "seed": s.metrics.seed},
         "outputs": list(s.outputs),
     }
 
@@ -273,5 +233,22 @@ def load_settings(path: str | Path) -> Settings:
         s = parse_settings(raw, problems, base_dir=path.parent)
     else:
         s = Settings()
+    problems.raise_if_any()
+    return s
+
+
+def settings_from(mapping: dict, *, base: Settings | None = None, base_dir: Path | None = None) -> Settings:
+    """Settings from a mapping shaped like the YAML (``{"landmarks": {"grid": 8}}``), over ``base``.
+
+    Raises
+    ------
+    ConfigError
+        Listing every problem (``key.path: message``).
+    """
+    problems = Problems("<settings>")
+    if check_keys(mapping, SETTINGS_KEYS, "", problems):
+        s = parse_settings(mapping, problems, base_dir=base_dir, base=base)
+    else:
+        s = base or Settings()
     problems.raise_if_any()
     return s

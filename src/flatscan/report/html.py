@@ -383,7 +383,7 @@ def write_report(out_root: str | Path, scans=None, *, title: str | None = None) 
     FileNotFoundError
         When ``out_root`` is not a folder.
     """
-    from flatscan.io.outputs import write_text
+    from flatscan.outputs.files import write_text
 
     root = Path(out_root)
     entries = collect_scans(root, scans)

@@ -1,0 +1,422 @@
+"""Numba kernels of the fast marching solver (see :mod:`flatscan.core.geodesic.solver`).
+
+Two groups of kernels:
+
+* build time, once per mesh: :func:`build_stencils` turns every triangle
+  corner into one or two *update stencils* -- the corner's vertex ``C`` at the
+  origin of a 2D frame and two vertices ``A``, ``B`` at their (possibly
+  unfolded) positions in that frame. Obtuse corners are split by the
+  Kimmel-Sethian unfolding.
+* solve time: :func:`march_rows` runs the fast marching from a range of
+  sources, writing each distance map straight into its row of the output;
+  :func:`march_parallel` runs chunks of sources on all numba threads.
+
+All kernels are ``njit(cache=True, nogil=True)`` so the compiled code is cached
+on disk and the threads of a ``ThreadPoolExecutor`` can run them concurrently.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+__all__ = ["build_stencils", "march_rows", "march_parallel", "MAX_UNFOLD"]
+
+#: Maximum number of triangles unfolded to split one obtuse corner.
+MAX_UNFOLD = 32
+
+# Relative slack of the "characteristic crosses the edge" test; continuity of
+# the update across the test's boundary makes the exact value unimportant.
+_EDGE_SLACK = 1e-9
+
+
+# --------------------------------------------------------------------------
+# Build time
+# --------------------------------------------------------------------------
+
+
+@njit(cache=True, nogil=True)
+def _unfold_point(px, py, qx, qy, d_p, d_q, sx, sy):
+    """Point R of the plane with |R-P| = d_p, |R-Q| = d_q on the side of line
+    PQ away from (sx, sy). Returns (rx, ry, ok)."""
+    ex = qx - px
+    ey = qy - py
+    L2 = ex * ex + ey * ey
+    if L2 <= 0.0:
+        return 0.0, 0.0, False
+    L = np.sqrt(L2)
+    ux = ex / L
+    uy = ey / L
+    a = (d_p * d_p - d_q * d_q + L2) / (2.0 * L)
+    h2 = d_p * d_p - a * a
+    if h2 < 0.0:
+        h2 = 0.0
+    h = np.sqrt(h2)
+    nx = -uy
+    ny = ux
+    if nx * (sx - px) + ny * (sy - py) > 0.0:
+        nx = -nx
+        ny = -ny
+    return px + a * ux + h * nx, py + a * uy + h * ny, True
+
+
+@njit(cache=True, nogil=True)
+def build_stencils(V, F, opp, max_unfold):
+    """Update stencils of every triangle corner.
+
+    Parameters
+    ----------
+    V : (n, 3) float64
+        Vertex positions, metres.
+    F : (m, 3) int64
+        Triangles.
+    opp : (m, 3) int64
+        ``opp[t, k]`` is the triangle across the edge of ``t`` opposite to its
+        corner ``k``, ``-1`` on the boundary.
+    max_unfold : int
+        Unfolding steps tried before an obtuse corner is left unsplit.
+
+    Returns
+    -------
+    sc, sa, sb : (k,) int64
+        Target vertex ``C`` and the two support vertices of each stencil;
+        ``sb = -1`` marks an edge-only stencil (degenerate triangle).
+    sg : (k, 4) float64
+        ``(ax, ay, bx, by)``: positions of ``A`` and ``B`` in a 2D frame with
+        ``C`` at the origin, metres.
+    n_obtuse, n_split : int
+        Obtuse corners found and obtuse corners split by unfolding.
+    """
+    m = F.shape[0]
+    cap = 6 * m
+    sc = np.empty(cap, np.int64)
+    sa = np.empty(cap, np.int64)
+    sb = np.empty(cap, np.int64)
+    sg = np.empty((cap, 4), np.float64)
+    k_out = 0
+    n_obtuse = 0
+    n_split = 0
+    for t in range(m):
+        for k in range(3):
+            c = F[t, k]
+            a = F[t, (k + 1) % 3]
+            b = F[t, (k + 2) % 3]
+            cax = V[a, 0] - V[c, 0]
+            cay = V[a, 1] - V[c, 1]
+            caz = V[a, 2] - V[c, 2]
+            cbx = V[b, 0] - V[c, 0]
+            cby = V[b, 1] - V[c, 1]
+            cbz = V[b, 2] - V[c, 2]
+            la = np.sqrt(cax * cax + cay * cay + caz * caz)
+            lb = np.sqrt(cbx * cbx + cby * cby + cbz * cbz)
+            dot = cax * cbx + cay * cby + caz * cbz
+            # |CA x CB|
+            xx = cay * cbz - caz * cby
+            xy = caz * cbx - cax * cbz
+            xz = cax * cby - cay * cbx
+            cr = np.sqrt(xx * xx + xy * xy + xz * xz)
+            if la <= 0.0 or lb <= 0.0 or cr <= 1e-14 * la * lb:
+                # Degenerate triangle: only its edges carry distance.
+                sc[k_out] = c
+                sa[k_out] = a
+                sb[k_out] = -1
+                sg[k_out, 0] = la
+                sg[k_out, 1] = 0.0
+                sg[k_out, 2] = 0.0
+                sg[k_out, 3] = 0.0
+                k_out += 1
+                sc[k_out] = c
+                sa[k_out] = b
+                sb[k_out] = -1
+                sg[k_out, 0] = lb
+                sg[k_out, 1] = 0.0
+                sg[k_out, 2] = 0.0
+                sg[k_out, 3] = 0.0
+                k_out += 1
+                continue
+            # Frame: C at the origin, A on +x, B in the upper half-plane.
+            ax = la
+            ay = 0.0
+            bx = dot / la
+            by = cr / la
+            if dot >= 0.0:
+                sc[k_out] = c
+                sa[k_out] = a
+                sb[k_out] = b
+                sg[k_out, 0] = ax
+                sg[k_out, 1] = ay
+                sg[k_out, 2] = bx
+                sg[k_out, 3] = by
+                k_out += 1
+                continue
+            # Obtuse at C: unfold across AB until a vertex R falls in the acute
+            # section {dot(R, A) > 0 and dot(R, B) > 0}  (Kimmel-Sethian 1998).
+            n_obtuse += 1
+            bisx = ax / la + bx / lb
+            bisy = ay / la + by / lb
+            p = a
+            q = b
+            px = ax
+            py = ay
+            qx = bx
+            qy = by
+            sx = 0.0  # third vertex of the current triangle (C at first)
+            sy = 0.0
+            cur = t
+            e_opp = k  # local corner of `cur` opposite to edge (p, q)
+            found = False
+            rx = 0.0
+            ry = 0.0
+            r = -1
+            for _step in range(max_unfold):
+                nt = opp[cur, e_opp]
+                if nt < 0:
+                    break
+                # third vertex of nt (not p, not q)
+                r = -1
+                for kk in range(3):
+                    v = F[nt, kk]
+                    if v != p and v != q:
+                        r = v
+                if r < 0 or r == c:
+                    break
+                dpx = V[r, 0] - V[p, 0]
+                dpy = V[r, 1] - V[p, 1]
+                dpz = V[r, 2] - V[p, 2]
+                dqx = V[r, 0] - V[q, 0]
+                dqy = V[r, 1] - V[q, 1]
+                dqz = V[r, 2] - V[q, 2]
+                d_p = np.sqrt(dpx * dpx + dpy * dpy + dpz * dpz)
+                d_q = np.sqrt(dqx * dqx + dqy * dqy + dqz * dqz)
+                rx, ry, ok = _unfold_point(px, py, qx, qy, d_p, d_q, sx, sy)
+                if not ok:
+                    break
+                # (a right angle at C is fine: >= with a rounding slack)
+                lr = np.sqrt(rx * rx + ry * ry)
+                if rx * ax + ry * ay >= -1e-12 * lr * la and rx * bx + ry * by >= -1e-12 * lr * lb:
+                    found = True
+                    break
+                # The acute section lies wholly on one side of the ray C->R;
+                # continue across the edge of nt that the section crosses.
+                cur = nt
+                if rx * bisy - ry * bisx > 0.0:
+                    # bisector counter-clockwise of R: towards q's side
+                    # new edge (r, q); the vertex left behind is p
+                    for kk in range(3):
+                        if F[nt, kk] == p:
+                            e_opp = kk
+                    sx = px
+                    sy = py
+                    p = r
+                    px = rx
+                    py = ry
+                else:
+                    for kk in range(3):
+                        if F[nt, kk] == q:
+                            e_opp = kk
+                    sx = qx
+                    sy = qy
+                    q = r
+                    qx = rx
+                    qy = ry
+            if found:
+                n_split += 1
+                sc[k_out] = c
+                sa[k_out] = a
+                sb[k_out] = r
+                sg[k_out, 0] = ax
+                sg[k_out, 1] = ay
+                sg[k_out, 2] = rx
+                sg[k_out, 3] = ry
+                k_out += 1
+                sc[k_out] = c
+                sa[k_out] = r
+                sb[k_out] = b
+                sg[k_out, 0] = rx
+                sg[k_out, 1] = ry
+                sg[k_out, 2] = bx
+                sg[k_out, 3] = by
+                k_out += 1
+            else:
+                sc[k_out] = c
+                sa[k_out] = a
+                sb[k_out] = b
+                sg[k_out, 0] = ax
+                sg[k_out, 1] = ay
+                sg[k_out, 2] = bx
+                sg[k_out, 3] = by
+                k_out += 1
+    return sc[:k_out], sa[:k_out], sb[:k_out], sg[:k_out], n_obtuse, n_split
+
+
+# --------------------------------------------------------------------------
+# Solve time
+# --------------------------------------------------------------------------
+
+
+# The heap is 4-ary: half the depth of a binary heap, and on this kernel about
+# a third faster (fewer cache lines touched per sift).
+
+
+@njit(cache=True, nogil=True)
+def _heap_push(hk, hv, pos, size, v, key):
+    """Insert ``v`` with ``key`` or decrease its key; returns the new size.
+
+    ``hk``/``hv`` hold the keys and vertices of a 4-ary min-heap, ``pos[v]``
+    the slot of ``v`` (negative when not in the heap).
+    """
+    i = pos[v]
+    if i < 0:
+        i = size
+        size += 1
+    while i > 0:
+        p = (i - 1) >> 2
+        kp = hk[p]
+        if kp <= key:
+            break
+        hk[i] = kp
+        w = hv[p]
+        hv[i] = w
+        pos[w] = i
+        i = p
+    hk[i] = key
+    hv[i] = v
+    pos[v] = i
+    return size
+
+
+@njit(cache=True, nogil=True)
+def _heap_pop(hk, hv, pos, size):
+    """Remove the minimum; returns ``(vertex, new size)``."""
+    v = hv[0]
+    pos[v] = -1
+    size -= 1
+    if size > 0:
+        key = hk[size]
+        w = hv[size]
+        i = 0
+        while True:
+            c0 = 4 * i + 1
+            if c0 >= size:
+                break
+            m = c0
+            km = hk[c0]
+            end = min(c0 + 4, size)
+            for ch in range(c0 + 1, end):
+                kc = hk[ch]
+                if kc < km:
+                    km = kc
+                    m = ch
+            if km >= key:
+                break
+            hk[i] = km
+            u = hv[m]
+            hv[i] = u
+            pos[u] = i
+            i = m
+        hk[i] = key
+        hv[i] = w
+        pos[w] = i
+    return v, size
+
+
+@njit(cache=True, nogil=True)
+def _two_point(L, d_c, h_c, ta, tb):
+    """Virtual-source update of C from the accepted A and B.
+
+    The triangle is in its plane with A at the origin, B at ``(L, 0)`` and C
+    at ``(d_c, -h_c)``, ``h_c > 0``. The virtual source is
+    ``S = (d, h)`` with ``|S - A| = ta``, ``|S - B| = tb`` and ``h >= 0`` (the
+    far side of AB from C). Returns ``|S - C|`` when the segment S -> C
+    crosses the edge AB, else ``inf``.
+    """
+    d = (ta * ta - tb * tb + L * L) / (2.0 * L)
+    h2 = ta * ta - d * d
+    if h2 < 0.0:
+        if h2 < -1e-12 * L * L:
+            return np.inf
+        h2 = 0.0
+    h = np.sqrt(h2)
+    # crossing parameter t_p = (d h_c + h d_c) / (h + h_c) must lie in [0, L]
+    num = d * h_c + h * d_c
+    den = h + h_c
+    slack = _EDGE_SLACK * L * den
+    if num < -slack or num > L * den + slack:
+        return np.inf
+    dx = d - d_c
+    dy = h + h_c
+    return np.sqrt(dx * dx + dy * dy)
+
+
+_DONE = -2
+
+
+@njit(cache=True, nogil=True)
+def march_rows(sources, out, lo, hi, indptr, tgt, oth, geo):
+    """Fast marching from ``sources[lo:hi]`` into ``out[lo:hi]``.
+
+    Parameters
+    ----------
+    sources : (L,) int64
+        Source vertex indices.
+    out : (L, n) float64
+        Output; rows ``lo:hi`` are overwritten.
+    lo, hi : int
+        Row range.
+    indptr : (n + 1,) int64
+        CSR offsets of the update entries by support vertex X.
+    tgt : (P,) int32
+        Target vertex C of each entry (a neighbour of X, possibly through an
+        unfolded virtual edge).
+    oth : (P, 2) int32
+        Second support vertex O of up to two triangles (real or unfolded)
+        with edge XC, ``-1`` for an unused slot.
+    geo : (P, 7) float64
+        ``|XC|`` then ``(L, d_c, h_c)`` for each slot: the triangle
+        ``X, O, C`` laid with X at the origin, O at ``(L, 0)`` and C at
+        ``(d_c, -h_c)``, metres.
+    """
+    n = out.shape[1]
+    hk = np.empty(n, np.float64)
+    hv = np.empty(n, np.int32)
+    pos = np.empty(n, np.int32)
+    for row in range(lo, hi):
+        T = out[row]
+        T[:] = np.inf
+        pos[:] = -1
+        s = sources[row]
+        T[s] = 0.0
+        size = _heap_push(hk, hv, pos, 0, s, 0.0)
+        while size > 0:
+            x, size = _heap_pop(hk, hv, pos, size)
+            pos[x] = _DONE
+            tx = T[x]
+            for e in range(indptr[x], indptr[x + 1]):
+                c = tgt[e]
+                if pos[c] == _DONE:
+                    continue
+                best = tx + geo[e, 0]
+                o = oth[e, 0]
+                if o >= 0 and pos[o] == _DONE:
+                    t2 = _two_point(geo[e, 1], geo[e, 2], geo[e, 3], tx, T[o])
+                    # monotone: tx is the largest accepted value (popped last)
+                    if t2 < best and t2 >= tx:
+                        best = t2
+                o = oth[e, 1]
+                if o >= 0 and pos[o] == _DONE:
+                    t2 = _two_point(geo[e, 4], geo[e, 5], geo[e, 6], tx, T[o])
+                    if t2 < best and t2 >= tx:
+                        best = t2
+                if best < T[c]:
+                    T[c] = best
+                    size = _heap_push(hk, hv, pos, size, c, best)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def march_parallel(sources, out, n_chunks, indptr, tgt, oth, geo):
+    """:func:`march_rows` over ``n_chunks`` contiguous chunks in a prange."""
+    L = sources.shape[0]
+    for j in prange(n_chunks):
+        lo = (L * j) // n_chunks
+        hi = (L * (j + 1)) // n_chunks
+        march_rows(sources, out, lo, hi, indptr, tgt, oth, geo)

@@ -1,0 +1,138 @@
+"""(u, v) -> (s, t) at full resolution from a flattening of a coarser level.
+
+On the multi-resolution path (:mod:`flatscan.core.mesh.decimate`) the geodesics
+and the landmark flattening run on a lattice of every ``step``-th pixel.
+Every full-resolution pixel then takes its (s, t) from the coarse solution
+the way the paper fills in between landmarks (Section VI: each patch of the
+parametric (u, v) plane is mapped onto the corresponding flattened patch),
+with the coarse triangles as the patches: a pixel inside a coarse triangle
+in (u, v) gets the barycentric combination of its corners' (s, t); a pixel
+covered by no coarse triangle (a lattice cell with a missing corner, the
+last ``step - 1`` rows or columns at the border, a part of the surface lost
+by the decimation) gets the affine extrapolation of the nearest coarse
+triangle (by centroid in (u, v)), which is continuous with it.
+
+For the landmark MDS interpolation this is the same as placing the pixel
+from its interpolated distances: the landmark-MDS placement is affine in the
+squared distances, so barycentric weights applied to the corners' squared
+landmark distances give exactly the barycentric combination of their (s, t).
+No ``(L, n)`` distance matrix at full resolution is ever formed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from flatscan.core.mesh.decimate import CoarseLevel
+
+__all__ = ["upsample_st"]
+
+# Barycentric tolerance: pixels on a coarse edge (to rounding) count as inside.
+_EPS = 1e-9
+
+
+def _barycentric(q: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """Barycentric coordinates (N, 3) of points q (N, 2) in triangles (A, B, C) (N, 2 each)."""
+    e1, e2, p = B - A, C - A, q - A
+    det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        l1 = (p[:, 0] * e2[:, 1] - p[:, 1] * e2[:, 0]) / det
+        l2 = (e1[:, 0] * p[:, 1] - e1[:, 1] * p[:, 0]) / det
+    return np.stack([1.0 - l1 - l2, l1, l2], axis=1)
+
+
+def _cell_triangles(ij: np.ndarray, F: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """``(ncell, 2)`` triangle ids of each lattice cell (its top-left node), -1 where absent."""
+    Hc, Wc = shape
+    ncell = max(Hc - 1, 1) * max(Wc - 1, 1)
+    corner = ij[F].min(axis=1)  # (m, 2): the cell of a grid triangle is its smallest (i, j)
+    key = corner[:, 0] * max(Wc - 1, 1) + corner[:, 1]
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    start = np.ones(len(ks), bool)
+    start[1:] = ks[1:] != ks[:-1]
+    rank = np.arange(len(ks)) - np.maximum.accumulate(np.where(start, np.arange(len(ks)), 0))
+    table = np.full((ncell, 2), -1, np.int64)
+    ok = rank < 2  # a grid cell holds at most two triangles
+    table[ks[ok], rank[ok]] = order[ok]
+    return table
+
+
+def upsample_st(pixels, level: CoarseLevel, ST, *, return_inside: bool = False):
+    """(s, t) of full-resolution pixels from the flattening of a coarse level.
+
+    Parameters
+    ----------
+    pixels : array_like, shape (N, 2), float64
+        Full-resolution ``(row, col)`` positions (e.g. ``mesh.vertex_pixel``
+        of the full mesh), pixel centres at integers.
+    level : CoarseLevel
+        The coarse level (:func:`flatscan.core.mesh.decimate.coarse_level`).
+    ST : array_like, shape (nc, d), float64
+        Flat position of every coarse vertex, (s, t) metres.
+    return_inside : bool, keyword-only
+        Also return which pixels lie in a coarse triangle (the others are
+        extrapolated from the nearest one).
+
+    Returns
+    -------
+    ST_full : ndarray, shape (N, d), float64
+        Barycentric in the coarse triangle containing the pixel in (u, v);
+        affine extrapolation of the nearest coarse triangle elsewhere. A
+        pixel on a coarse vertex gets that vertex's row of ``ST`` exactly.
+    inside : ndarray, shape (N,), bool
+        Only with ``return_inside``.
+
+    Raises
+    ------
+    ValueError
+        If the shapes disagree or values are not finite.
+    """
+    if not isinstance(level, CoarseLevel):
+        raise ValueError(f"level: expected a CoarseLevel, got {type(level).__name__}")
+    pixels = np.asarray(pixels, dtype=np.float64)
+    if pixels.ndim != 2 or pixels.shape[1] != 2:
+        raise ValueError(f"pixels: expected shape (N, 2), got {pixels.shape}")
+    if not np.isfinite(pixels).all():
+        raise ValueError("pixels: expected finite values")
+    cm = level.mesh
+    ST = np.asarray(ST, dtype=np.float64)
+    if ST.ndim != 2 or ST.shape[0] != cm.n_vertices:
+        raise ValueError(f"ST: expected shape ({cm.n_vertices}, d), got {ST.shape}")
+    if not np.isfinite(ST).all():
+        raise ValueError("ST: expected finite values")
+
+    ij = cm.vertex_pixel.astype(np.float64)
+    F = cm.F
+    Hc, Wc = cm.shape
+    q = (pixels - np.asarray(level.origin, np.float64)) / level.step  # lattice (i, j)
+    ci = np.clip(np.floor(q[:, 0]).astype(np.int64), 0, max(Hc - 2, 0))
+    cj = np.clip(np.floor(q[:, 1]).astype(np.int64), 0, max(Wc - 2, 0))
+    table = _cell_triangles(cm.vertex_pixel, F, (Hc, Wc))
+    cand = table[ci * max(Wc - 1, 1) + cj]  # (N, 2)
+
+    N = len(q)
+    tri = np.full(N, -1, np.int64)
+    lam = np.zeros((N, 3))
+    for slot in (0, 1):
+        t = cand[:, slot]
+        sel = np.flatnonzero((tri < 0) & (t >= 0))
+        if sel.size == 0:
+            continue
+        f = F[t[sel]]
+        b = _barycentric(q[sel], ij[f[:, 0]], ij[f[:, 1]], ij[f[:, 2]])
+        hit = (b >= -_EPS).all(axis=1)
+        tri[sel[hit]] = t[sel[hit]]
+        lam[sel[hit]] = b[hit]
+    inside = tri >= 0
+    out_ = np.flatnonzero(~inside)
+    if out_.size:
+        centroid = ij[F].mean(axis=1)
+        _, near = cKDTree(centroid).query(q[out_])
+        f = F[near]
+        tri[out_] = near
+        lam[out_] = _barycentric(q[out_], ij[f[:, 0]], ij[f[:, 1]], ij[f[:, 2]])
+    f = F[tri]
+    res = (lam[:, 0:1] * ST[f[:, 0]] + lam[:, 1:2] * ST[f[:, 1]] + lam[:, 2:3] * ST[f[:, 2]])
+    return (res, inside) if return_inside else res

@@ -1,0 +1,15 @@
+"""Stage 2: meshes -- grid triangulation, decimated geodesic levels, clean-up and checks.
+
+* :func:`triangulate_grid` -- a range-image grid into triangles (cut at depth jumps,
+  largest component kept), a :class:`GridMesh` with pixel <-> vertex maps;
+* :func:`coarse_level` -- every k-th pixel of a large capture, for the geodesics;
+* :mod:`flatscan.sources.range.cleanup` -- depth clean-up filters on the grid;
+* :func:`clean_mesh` -- checks and cleaning of general triangle meshes.
+"""
+
+from flatscan.core.mesh.checks import CleanMesh, MeshReport, clean_mesh
+from flatscan.core.mesh.decimate import CoarseLevel, coarse_level, coarse_step
+from flatscan.core.mesh.triangulate import GridMesh, triangulate_grid
+
+__all__ = ["CleanMesh", "CoarseLevel", "GridMesh", "MeshReport", "clean_mesh", "coarse_level", "coarse_step",
+           "triangulate_grid"]

@@ -1,0 +1,386 @@
+"""Checks and cleaning of a general triangle mesh before it is flattened.
+
+The paper flattens range images (Sections II-VI) but also meshes that are not
+(Section VI, Fig. 12). Geodesic flattening needs a connected surface with a
+boundary -- a disk, possibly with holes: a closed surface (sphere, bunny)
+has no isometric flattening and must be cut open first. A mesh from a file
+may also carry defects that break the fast marching or the flat texture:
+
+* **unreferenced vertices** (used by no valid triangle): dropped;
+* **degenerate triangles** (a repeated vertex, or zero area): dropped;
+* **duplicate triangles** (the same three vertices again): dropped;
+* **non-manifold edges** (shared by more than two triangles): an error, or
+  with ``nonmanifold="remove"`` every triangle on such an edge is dropped;
+* **several components**: the largest one *with a boundary* is kept (by
+  vertex count; ties go to the one holding the lowest vertex index);
+* **closed surface** (no boundary edge): an error, unless ``cut_plane``
+  removes the triangles on one side of a plane to open it.
+
+Everything done is reported (``MeshReport.messages``), with index maps from
+the kept mesh back to the input, as in gpytoolbox's
+``remove_unreferenced(..., return_maps=True)``.
+
+Frames: ``V`` in the caller's units (x/y/z metres in the pipeline); the
+winding of ``F`` is kept as given.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from flatscan.core.mesh.validate import check_mesh
+
+__all__ = ["CleanMesh", "MeshReport", "clean_mesh"]
+
+# Triangles with area below this fraction of the squared bounding-box diagonal are degenerate.
+_AREA_RTOL = 1e-14
+
+
+@dataclass(frozen=True)
+class MeshReport:
+    """What :func:`clean_mesh` found and did.
+
+    Attributes
+    ----------
+    n_vertices, n_triangles : int
+        Size of the input.
+    unreferenced_vertices : int
+        Input vertices used by no valid (non-degenerate) triangle.
+    degenerate_triangles : int
+        Triangles dropped for a repeated vertex or zero area.
+    duplicate_triangles : int
+        Repeats of an earlier triangle (same vertex set) dropped.
+    cut_triangles : int
+        Triangles removed by ``cut_plane``.
+    nonmanifold_edges : int
+        Edges shared by more than two triangles (before any removal).
+    nonmanifold_triangles : int
+        Triangles removed because they lie on such an edge.
+    component_sizes : tuple of int
+        Vertex counts of the connected components, largest first.
+    kept_vertices, kept_triangles : int
+        Size of the kept component.
+    boundary_edges, boundary_loops : int
+        Edges of the kept component used by one triangle, and the connected
+        chains they form (1 for a disk; one more per hole; chains that touch
+        at a non-manifold vertex count once).
+    euler_characteristic : int
+        ``V - E + F`` of the kept component (1 for a disk).
+    genus : int
+        ``(2 - chi - loops) / 2`` (0 for a disk with holes).
+    nonmanifold_vertices : int
+        Kept vertices whose triangles form more than one fan (bow ties).
+    inconsistent_edges : int
+        Interior edges whose two triangles traverse them in the same
+        direction (the winding is not consistent there).
+    messages : tuple of str
+        One line per finding, in the order above.
+    """
+
+    n_vertices: int
+    n_triangles: int
+    unreferenced_vertices: int
+    degenerate_triangles: int
+    duplicate_triangles: int
+    cut_triangles: int
+    nonmanifold_edges: int
+    nonmanifold_triangles: int
+    component_sizes: tuple[int, ...]
+    kept_vertices: int
+    kept_triangles: int
+    boundary_edges: int
+    boundary_loops: int
+    euler_characteristic: int
+    genus: int
+    nonmanifold_vertices: int
+    inconsistent_edges: int
+    messages: tuple[str, ...]
+
+    def to_dict(self) -> dict:
+        """Plain JSON-ready form."""
+        from dataclasses import asdict
+
+        d = asdict(self)
+        d["component_sizes"] = list(self.component_sizes[:50])
+        d["messages"] = list(self.messages)
+        return d
+
+
+@dataclass(frozen=True, eq=False)
+class CleanMesh:
+    """The kept disk-like component of a mesh, with index maps to the input.
+
+    Attributes
+    ----------
+    V : ndarray, shape (n', 3), float64
+        Kept vertices (input order preserved).
+    F : ndarray, shape (m', 3), int64
+        Kept triangles, indices into ``V``, winding as in the input.
+    vertex_old : ndarray, shape (n',), int64
+        Input vertex index of each kept vertex (``V == V_in[vertex_old]``).
+    vertex_new : ndarray, shape (n,), int64
+        Kept index of each input vertex, ``-1`` if dropped.
+    face_old : ndarray, shape (m',), int64
+        Input triangle index of each kept triangle.
+    report : MeshReport
+    """
+
+    V: np.ndarray
+    F: np.ndarray
+    vertex_old: np.ndarray
+    vertex_new: np.ndarray
+    face_old: np.ndarray
+    report: MeshReport
+
+
+def _check_input(V, F) -> tuple[np.ndarray, np.ndarray]:
+    # repeated vertices are allowed here: cleaning reports and drops those triangles
+    return check_mesh(V, F, repeated="allow")
+
+
+def _check_plane(cut_plane) -> tuple[np.ndarray, float] | None:
+    if cut_plane is None:
+        return None
+    try:
+        normal, offset = cut_plane
+        n = np.asarray(normal, dtype=np.float64).reshape(-1)
+        d = float(offset)
+    except (TypeError, ValueError):
+        raise ValueError(f"cut_plane: expected (normal (3,), offset), got {cut_plane!r}") from None
+    if n.shape != (3,) or not np.isfinite(n).all() or not np.isfinite(d) or not np.linalg.norm(n) > 0:
+        raise ValueError(f"cut_plane: expected a finite non-zero normal (3,) and a finite offset, got {cut_plane!r}")
+    return n / np.linalg.norm(n), d / np.linalg.norm(n)
+
+
+def _edges(F: np.ndarray):
+    """Directed half-edges ``(a -> b)`` of every triangle, and their undirected keys."""
+    a = F.reshape(-1)
+    b = F[:, [1, 2, 0]].reshape(-1)
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    return a, b, lo, hi
+
+
+def _edge_groups(F: np.ndarray, n: int):
+    """Unique undirected edges, the count of triangles on each, and each half-edge's edge id."""
+    a, b, lo, hi = _edges(F)
+    key = lo * n + hi
+    uniq, inv, counts = np.unique(key, return_inverse=True, return_counts=True)
+    return uniq, inv, counts
+
+
+def _components(F: np.ndarray, n: int) -> tuple[int, np.ndarray]:
+    a, b, _, _ = _edges(F)
+    A = coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(n, n))
+    return connected_components(A, directed=False)
+
+
+def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None) -> CleanMesh:
+    """Check a triangle mesh and keep its largest disk-like component.
+
+    Parameters
+    ----------
+    V : array_like, shape (n, 3), float
+        Vertex positions (any consistent length unit).
+    F : array_like, shape (m, 3), int
+        Triangles (indices into ``V``); the winding is kept.
+    nonmanifold : {"error", "remove"}, keyword-only
+        What to do with edges shared by more than two triangles: raise, or
+        drop every triangle on them (the rest may then fall apart into
+        several components, of which the largest is kept).
+    cut_plane : (normal, offset), optional, keyword-only
+        Open a closed surface (or trim any mesh): triangles whose centroid
+        ``c`` has ``normal . c < offset`` are removed before the components
+        are found. ``normal`` (3,) need not be unit length; the plane is
+        ``normal . x = offset`` in the units of ``V``.
+
+    Returns
+    -------
+    CleanMesh
+
+    Raises
+    ------
+    ValueError
+        On bad arrays; when no non-degenerate triangle is left; on
+        non-manifold edges with ``nonmanifold="error"``; when every
+        component is a closed surface (no boundary edge); or when the cut
+        plane removes every triangle.
+    """
+    if nonmanifold not in ("error", "remove"):
+        raise ValueError(f"nonmanifold: expected 'error' or 'remove', got {nonmanifold!r}")
+    plane = _check_plane(cut_plane)
+    V, F = _check_input(V, F)
+    n, m0 = len(V), len(F)
+    msgs: list[str] = []
+    face = np.arange(m0, dtype=np.int64)
+
+    used = np.zeros(n, bool)
+    used[F.ravel()] = True
+
+    # Degenerate triangles: a repeated vertex, or zero area relative to the mesh size.
+    rep = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0])
+    P = V[F]
+    area = 0.5 * np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
+    diag2 = float(np.sum(np.ptp(V[used], axis=0) ** 2))
+    flat = ~rep & (area <= _AREA_RTOL * diag2)
+    bad = rep | flat
+    if bad.any():
+        msgs.append(f"{int(bad.sum())} degenerate triangles dropped ({int(rep.sum())} repeat a vertex, "
+                    f"{int(flat.sum())} have zero area)")
+    F, face = F[~bad], face[~bad]
+    if len(F) == 0:
+        raise ValueError("F: no non-degenerate triangle (every triangle repeats a vertex or has zero area)")
+
+    # Duplicate triangles (same vertex set, either winding): keep the first.
+    srt = np.sort(F, axis=1)
+    _, first = np.unique(srt, axis=0, return_index=True)
+    n_dup = len(F) - len(first)
+    if n_dup:
+        keep = np.zeros(len(F), bool)
+        keep[first] = True
+        F, face = F[keep], face[keep]
+        msgs.append(f"{n_dup} duplicate triangles dropped")
+
+    # Unreferenced: used by no valid triangle (vertices of dropped degenerate ones included).
+    n_unref = int(n - np.count_nonzero(np.bincount(F.ravel(), minlength=n)))
+
+    n_cut = 0
+    if plane is not None:
+        normal, offset = plane
+        side = V[F].mean(axis=1) @ normal >= offset
+        n_cut = int((~side).sum())
+        F, face = F[side], face[side]
+        msgs.append(f"{n_cut} triangles removed by the cut plane")
+        if len(F) == 0:
+            raise ValueError("cut_plane: every triangle lies on the removed side (normal . centroid < offset)")
+
+    # Non-manifold edges.
+    uniq, inv, counts = _edge_groups(F, n)
+    nm = counts > 2
+    n_nm_edges = int(nm.sum())
+    n_nm_tri = 0
+    if n_nm_edges:
+        e = int(uniq[nm][0])
+        if nonmanifold == "error":
+            raise ValueError(
+                f"F: {n_nm_edges} non-manifold edges (shared by more than 2 triangles), first between vertices "
+                f"{e // n} and {e % n}; pass nonmanifold='remove' to drop the triangles on them")
+        on = nm[inv].reshape(-1, 3).any(axis=1)
+        n_nm_tri = int(on.sum())
+        F, face = F[~on], face[~on]
+        msgs.append(f"{n_nm_tri} triangles on {n_nm_edges} non-manifold edges removed")
+        if len(F) == 0:
+            raise ValueError("F: no triangle is left after removing those on non-manifold edges")
+
+    # Components (through shared vertices), and which have a boundary.
+    n_comp, label = _components(F, n)
+    live = np.zeros(n, bool)
+    live[F.ravel()] = True
+    tri_label = label[F[:, 0]]
+    uniq, inv, counts = _edge_groups(F, n)
+    boundary_edge = counts == 1
+    lo = uniq // n
+    has_boundary = np.zeros(n_comp, bool)
+    has_boundary[label[lo[boundary_edge]]] = True
+    sizes = np.bincount(label[live], minlength=n_comp)
+    comps = np.flatnonzero(sizes > 0)
+    first_vertex = np.full(n_comp, n, np.int64)
+    np.minimum.at(first_vertex, label[live], np.flatnonzero(live))
+    order = comps[np.lexsort((first_vertex[comps], -sizes[comps]))]
+    open_comps = [c for c in order if has_boundary[c]]
+    if not open_comps:
+        chi = int(live.sum()) - len(uniq) + len(F)
+        what = "the mesh is a closed surface" if len(order) == 1 else f"all {len(order)} components are closed surfaces"
+        raise ValueError(
+            f"F: {what} (no boundary edge; Euler characteristic {chi}); it cannot be flattened without a cut: "
+            "pass cut_plane=(normal, offset) to cut it open")
+    kept = open_comps[0]
+    if len(order) > 1:
+        dropped = [int(sizes[c]) for c in order if c != kept]
+        shown = ", ".join(str(s) for s in dropped[:10]) + (", ..." if len(dropped) > 10 else "")
+        head = "" if kept == order[0] else (f" (the largest, {int(sizes[order[0]])} vertices, is closed)")
+        msgs.append(f"{len(order)} components: kept the largest with a boundary{head}, "
+                    f"{int(sizes[kept])} of {int(live.sum())} vertices; dropped component sizes [{shown}]")
+    tri_keep = tri_label == kept
+    F, face = F[tri_keep], face[tri_keep]
+
+    vertex_old = np.flatnonzero(label == kept)
+    vertex_old = vertex_old[live[vertex_old]]
+    vertex_new = np.full(n, -1, np.int64)
+    vertex_new[vertex_old] = np.arange(len(vertex_old))
+    Fk = vertex_new[F]
+    Vk = V[vertex_old]
+    if n_unref:
+        msgs.insert(0, f"{n_unref} unreferenced vertices dropped")
+
+    # Topology of the kept component.
+    nk = len(Vk)
+    uniq, inv, counts = _edge_groups(Fk, nk)
+    b_mask = counts == 1
+    n_b = int(b_mask.sum())
+    be = uniq[b_mask]
+    if n_b:
+        bl, bh = be // nk, be % nk
+        B = coo_matrix((np.ones(n_b, np.int8), (bl, bh)), shape=(nk, nk))
+        nb_comp, blabel = connected_components(B, directed=False)
+        on_b = np.zeros(nk, bool)
+        on_b[bl] = True
+        on_b[bh] = True
+        loops = int(len(np.unique(blabel[on_b])))
+    else:
+        loops = 0
+    chi = nk - len(uniq) + len(Fk)
+    genus = (2 - chi - loops) // 2
+    if loops > 1:
+        msgs.append(f"{loops} boundary loops (a disk with {loops - 1} holes)")
+    if genus > 0:
+        msgs.append(f"genus {genus}: the kept surface has handles (Euler characteristic {chi}, {loops} boundary loops)")
+    # Winding consistency: an interior edge's two half-edges should run in opposite directions.
+    a, b, _, _ = _edges(Fk)
+    interior = counts[inv] == 2
+    fwd = (a < b) & interior
+    n_fwd = np.bincount(inv[fwd], minlength=len(uniq))
+    inconsistent = int(((counts == 2) & (n_fwd != 1)).sum())
+    if inconsistent:
+        msgs.append(f"{inconsistent} edges with inconsistent triangle orientation")
+    nm_vertices = _nonmanifold_vertices(Fk, nk, inv)
+    if nm_vertices:
+        msgs.append(f"{nm_vertices} non-manifold vertices (triangle fans touching at one vertex)")
+    report = MeshReport(
+        n_vertices=n, n_triangles=m0, unreferenced_vertices=n_unref, degenerate_triangles=int(bad.sum()),
+        duplicate_triangles=n_dup, cut_triangles=n_cut, nonmanifold_edges=n_nm_edges,
+        nonmanifold_triangles=n_nm_tri, component_sizes=tuple(int(sizes[c]) for c in order),
+        kept_vertices=nk, kept_triangles=len(Fk), boundary_edges=n_b, boundary_loops=loops,
+        euler_characteristic=int(chi), genus=int(genus), nonmanifold_vertices=nm_vertices,
+        inconsistent_edges=inconsistent, messages=tuple(msgs))
+    return CleanMesh(V=Vk, F=Fk, vertex_old=vertex_old.astype(np.int64), vertex_new=vertex_new,
+                     face_old=face.astype(np.int64), report=report)
+
+
+def _nonmanifold_vertices(F: np.ndarray, n: int, inv: np.ndarray) -> int:
+    """Vertices whose incident triangles form more than one edge-connected fan.
+
+    Every triangle corner is a node; two corners at the same vertex are
+    joined when their triangles share an edge through that vertex. A
+    manifold vertex has all its corners in one group.
+    """
+    m = len(F)
+    a = F.reshape(-1)
+    b = F[:, [1, 2, 0]].reshape(-1)
+    order = np.argsort(inv, kind="stable")
+    same = inv[order][1:] == inv[order][:-1]
+    h1, h2 = order[:-1][same], order[1:][same]  # two half-edges on one edge
+    t1, t2 = h1 // 3, h2 // 3
+
+    def corner(t, v):
+        return 3 * t + np.argmax(F[t] == v[:, None], axis=1)
+
+    r = np.concatenate([corner(t1, a[h1]), corner(t1, b[h1])])
+    c = np.concatenate([corner(t2, a[h1]), corner(t2, b[h1])])
+    G = coo_matrix((np.ones(len(r), np.int8), (r, c)), shape=(3 * m, 3 * m))
+    _, fan = connected_components(G, directed=False)
+    pairs = np.unique(np.stack([a, fan], axis=1), axis=0)
+    return int((np.bincount(pairs[:, 0], minlength=n) > 1).sum())

@@ -1,0 +1,79 @@
+"""Numba kernels for scan conversion (used by :mod:`flatscan.core.texture.raster`)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["scan_convert"]
+
+
+@njit(cache=True, nogil=True)
+def _draw(tri, XY, F, attrs, values, owner, eps):
+    """Rasterise one triangle given in pixel coordinates (x = col, y = row).
+
+    A pixel centre ``(i, j)`` sits at ``x = j, y = i``. It is covered when all
+    three normalised barycentric coordinates are ``>= -eps`` (edges and
+    vertices inclusive); later triangles overwrite earlier ones.
+    """
+    h, w = owner.shape
+    k = attrs.shape[1]
+    a, b, c = F[tri, 0], F[tri, 1], F[tri, 2]
+    xa, ya = XY[a, 0], XY[a, 1]
+    xb, yb = XY[b, 0], XY[b, 1]
+    xc, yc = XY[c, 0], XY[c, 1]
+    area = (xb - xa) * (yc - ya) - (xc - xa) * (yb - ya)
+    if area == 0.0 or not np.isfinite(area):
+        return
+    inv = 1.0 / area
+    x0 = min(xa, min(xb, xc))
+    x1 = max(xa, max(xb, xc))
+    y0 = min(ya, min(yb, yc))
+    y1 = max(ya, max(yb, yc))
+    j0 = max(int(np.ceil(x0 - 1e-9)), 0)
+    j1 = min(int(np.floor(x1 + 1e-9)), w - 1)
+    i0 = max(int(np.ceil(y0 - 1e-9)), 0)
+    i1 = min(int(np.floor(y1 + 1e-9)), h - 1)
+    for i in range(i0, i1 + 1):
+        y = float(i)
+        for j in range(j0, j1 + 1):
+            x = float(j)
+            # Barycentric weight of a = signed area of (p, b, c) / area, etc.
+            la = ((xb - x) * (yc - y) - (xc - x) * (yb - y)) * inv
+            lb = ((xc - x) * (ya - y) - (xa - x) * (yc - y)) * inv
+            lc = 1.0 - la - lb
+            if la >= -eps and lb >= -eps and lc >= -eps:
+                owner[i, j] = tri
+                for q in range(k):
+                    values[i, j, q] = la * attrs[a, q] + lb * attrs[b, q] + lc * attrs[c, q]
+
+
+@njit(cache=True, nogil=True)
+def scan_convert(XY, F, attrs, flipped, h, w, eps):
+    """Rasterise all triangles: non-flipped ones first, then flipped on top.
+
+    Parameters
+    ----------
+    XY : (n, 2) float64, vertex positions in pixel coordinates (col, row).
+    F : (m, 3) int64.
+    attrs : (n, k) float64.
+    flipped : (m,) bool.
+    h, w : int, image size.
+    eps : float, barycentric tolerance.
+
+    Returns
+    -------
+    values : (h, w, k) float64, NaN outside.
+    owner : (h, w) int64, -1 outside.
+    """
+    k = attrs.shape[1]
+    values = np.full((h, w, k), np.nan)
+    owner = np.full((h, w), -1, np.int64)
+    m = F.shape[0]
+    for tri in range(m):
+        if not flipped[tri]:
+            _draw(tri, XY, F, attrs, values, owner, eps)
+    for tri in range(m):
+        if flipped[tri]:
+            _draw(tri, XY, F, attrs, values, owner, eps)
+    return values, owner

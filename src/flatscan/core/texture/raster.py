@@ -1,0 +1,585 @@
+"""Scan conversion of a flattened mesh into a flat image (the paper's Section VI).
+
+After the flattening every vertex has a position ``(s, t)`` in the flat plane
+(metres). The flat texture image (the paper's Figs. 3b, 4b) is made by scan
+conversion: each mesh triangle is rasterised in the ``(s, t)`` plane and any
+per-vertex attribute -- typically the ``(row, col)`` pixel of the vertex in the
+capture -- is interpolated barycentrically at the pixel centres it covers
+(the paper's Fig. 7 maps ``P^MDS`` back to ``P^R`` this way). The capture's
+texture is then sampled at those ``(row, col)`` positions
+(:func:`flatscan.core.texture.flat_texture`).
+
+Image convention (used by every function of :mod:`flatscan.core.texture`)
+-------------------------------------------------------------------
+The image covers ``bounds = (s0, t0, s1, t1)`` with ``size = (h, w)``; pixel
+sizes are ``ds = (s1 - s0) / w`` and ``dt = (t1 - t0) / h``. Pixel ``(i, j)``
+(row ``i``, column ``j``) has its centre at::
+
+    s = s0 + (j + 0.5) * ds
+    t = t0 + (i + 0.5) * dt
+
+so columns grow with ``s`` and rows grow with ``t``: the flat image shows the
+``(s, t)`` plane exactly the way the capture shows its ``(u, v)`` grid
+(``u = col`` right, ``v = row`` down, row 0 at the top). This is the only
+choice consistent with the package's orientation rule -- ``F`` is
+counter-clockwise in ``(u, v)`` and a non-mirrored flattening has positive
+signed ``(s, t)`` area, with ``s`` roughly along ``u`` and ``t`` along ``v``:
+the identity flattening ``(s, t) = pitch * (u, v)`` then reproduces the
+capture's picture pixel for pixel. (Drawing ``t`` upwards instead would show
+every non-flipped flattening as a vertical mirror image of the capture.)
+For a textured OBJ, whose ``vt`` has ``v = 0`` at the *bottom* image row, use
+:func:`texcoords`. :func:`st_to_pixel` and :func:`pixel_centers` implement
+the convention.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from flatscan.core.texture._kernels import scan_convert
+
+__all__ = [
+    "Raster",
+    "auto_resolution",
+    "flat_texture",
+    "flat_bounds",
+    "pixel_centers",
+    "rasterize",
+    "raster_size",
+    "sample_image",
+    "flipped_triangles",
+    "signed_areas",
+    "st_to_pixel",
+    "texcoords",
+]
+
+# Barycentric tolerance: pixel centres on an edge (to rounding) are covered.
+_EPS = 1e-12
+
+
+@dataclass(frozen=True, eq=False)
+class Raster:
+    """The result of scan-converting a flattened mesh.
+
+    Attributes
+    ----------
+    values : ndarray, shape (h, w, k), float64
+        Per-vertex attributes interpolated barycentrically at each pixel
+        centre; NaN where no triangle covers the pixel.
+    coverage : ndarray, shape (h, w), bool
+        Pixels whose centre lies in (or on the edge of) some triangle.
+    triangle : ndarray, shape (h, w), int64
+        Index into ``F`` of the triangle that painted the pixel; ``-1``
+        outside. Where triangles overlap, the last one drawn wins (flipped
+        triangles are drawn after all others, each pass in index order).
+    foldover : ndarray, shape (h, w), bool
+        Pixels covered by a flipped triangle (negative signed area in
+        ``(s, t)``). Because flipped triangles are drawn last, these are
+        exactly the pixels whose ``triangle`` is flipped.
+    n_foldovers : int
+        Number of flipped triangles in the whole mesh (drawn or not).
+    bounds : tuple of float
+        ``(s0, t0, s1, t1)`` in metres, the extent of the image.
+    """
+
+    values: np.ndarray
+    coverage: np.ndarray
+    triangle: np.ndarray
+    foldover: np.ndarray
+    n_foldovers: int
+    bounds: tuple[float, float, float, float]
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """Image size ``(h, w)``."""
+        return self.coverage.shape
+
+    @property
+    def pixel_size(self) -> tuple[float, float]:
+        """``(ds, dt)``: metres per pixel along s (columns) and t (rows)."""
+        s0, t0, s1, t1 = self.bounds
+        h, w = self.coverage.shape
+        return (s1 - s0) / w, (t1 - t0) / h
+
+
+def _check_bounds_size(bounds, size) -> tuple[tuple[float, float, float, float], tuple[int, int]]:
+    try:
+        b = tuple(float(x) for x in bounds)
+    except (TypeError, ValueError):
+        raise ValueError(f"bounds: expected (s0, t0, s1, t1), got {bounds!r}") from None
+    if len(b) != 4 or not all(np.isfinite(b)) or not (b[2] > b[0] and b[3] > b[1]):
+        raise ValueError(f"bounds: expected finite (s0, t0, s1, t1) with s1 > s0 and t1 > t0, got {bounds!r}")
+    try:
+        sz = tuple(int(x) for x in size)
+        ok = len(sz) == 2 and all(int(x) == x for x in size) and min(sz) >= 1
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise ValueError(f"size: expected (height, width) positive integers, got {size!r}")
+    return b, sz
+
+
+def _check_st(ST, name="ST") -> np.ndarray:
+    ST = np.asarray(ST, dtype=np.float64)
+    if ST.ndim != 2 or ST.shape[1] != 2:
+        raise ValueError(f"{name}: expected shape (n, 2), got {ST.shape}")
+    return ST
+
+
+def _check_faces(F, n) -> np.ndarray:
+    F = np.asarray(F)
+    if F.ndim != 2 or F.shape[1] != 3:
+        raise ValueError(f"F: expected shape (m, 3), got {F.shape}")
+    if not np.issubdtype(F.dtype, np.integer):
+        raise ValueError(f"F: expected an integer array, got dtype {F.dtype}")
+    F = F.astype(np.int64)
+    if F.size and (F.min() < 0 or F.max() >= n):
+        raise ValueError(f"F: vertex indices must lie in [0, {n}), got [{F.min()}, {F.max()}]")
+    return F
+
+
+def st_to_pixel(st: np.ndarray, bounds, size) -> np.ndarray:
+    """Map ``(s, t)`` metres to float ``(row, col)`` pixel coordinates.
+
+    Parameters
+    ----------
+    st : ndarray, shape (..., 2), float64
+        Points in the flat plane, metres.
+    bounds : (s0, t0, s1, t1)
+        Extent of the image, metres.
+    size : (h, w)
+        Image size in pixels.
+
+    Returns
+    -------
+    ndarray, shape (..., 2), float64
+        ``(row, col)`` with integer values at pixel centres:
+        ``col = (s - s0) / ds - 0.5`` and ``row = (t - t0) / dt - 0.5``
+        (row 0 at the top = smallest t; see the module docstring).
+    """
+    (s0, t0, s1, t1), (h, w) = _check_bounds_size(bounds, size)
+    st = np.asarray(st, dtype=np.float64)
+    if st.shape[-1:] != (2,):
+        raise ValueError(f"st: expected shape (..., 2), got {st.shape}")
+    ds, dt = (s1 - s0) / w, (t1 - t0) / h
+    col = (st[..., 0] - s0) / ds - 0.5
+    row = (st[..., 1] - t0) / dt - 0.5
+    return np.stack([row, col], axis=-1)
+
+
+def texcoords(ST: np.ndarray, bounds) -> np.ndarray:
+    """OBJ/glTF texture coordinates of flat positions in an image over ``bounds``.
+
+    Texture coordinates put ``(0, 0)`` at the *bottom-left* corner of the
+    image and ``(1, 1)`` at the top-right. With this module's convention
+    (row 0 = smallest ``t``) that is ``u' = (s - s0) / (s1 - s0)`` and
+    ``v' = 1 - (t - t0) / (t1 - t0)``.
+
+    Parameters
+    ----------
+    ST : ndarray, shape (n, 2), float64
+        Flat positions, metres.
+    bounds : (s0, t0, s1, t1)
+        Extent of the texture image, metres.
+
+    Returns
+    -------
+    ndarray, shape (n, 2), float64
+        ``(u', v')`` in [0, 1] for points inside ``bounds``.
+    """
+    ST = _check_st(ST)
+    (s0, t0, s1, t1), _ = _check_bounds_size(bounds, (1, 1))
+    return np.stack([(ST[:, 0] - s0) / (s1 - s0), 1.0 - (ST[:, 1] - t0) / (t1 - t0)], axis=1)
+
+
+def pixel_centers(bounds, size) -> np.ndarray:
+    """``(s, t)`` of every pixel centre of an image.
+
+    Parameters
+    ----------
+    bounds : (s0, t0, s1, t1)
+        Extent of the image, metres.
+    size : (h, w)
+        Image size in pixels.
+
+    Returns
+    -------
+    ndarray, shape (h, w, 2), float64
+        ``[i, j] = (s0 + (j + 0.5) ds, t0 + (i + 0.5) dt)``.
+    """
+    (s0, t0, s1, t1), (h, w) = _check_bounds_size(bounds, size)
+    ds, dt = (s1 - s0) / w, (t1 - t0) / h
+    s = s0 + (np.arange(w) + 0.5) * ds
+    t = t0 + (np.arange(h) + 0.5) * dt
+    S, T = np.meshgrid(s, t)
+    return np.stack([S, T], axis=-1)
+
+
+# A triangle counts as flipped when its signed area is below -_FLIP_RTOL times the median
+# |area|: a triangle squeezed onto a line (Tutte's straight boundary) is collapsed, not folded.
+_FLIP_RTOL = 1e-9
+
+
+def flipped_triangles(area: np.ndarray) -> np.ndarray:
+    """Flipped triangles from their signed ``(s, t)`` areas (see :func:`signed_areas`).
+
+    Negative beyond rounding: ``area < -1e-9 * median(|area|)``, so zero-area
+    (collapsed) triangles are not counted as foldovers.
+
+    Parameters
+    ----------
+    area : ndarray, shape (m,), float64
+
+    Returns
+    -------
+    ndarray, shape (m,), bool
+    """
+    area = np.asarray(area, dtype=np.float64)
+    mag = np.abs(area[np.isfinite(area)])
+    tol = _FLIP_RTOL * float(np.median(mag)) if mag.size else 0.0
+    with np.errstate(invalid="ignore"):
+        return area < -tol
+
+
+def signed_areas(ST: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Signed area of each triangle in the ``(s, t)`` plane.
+
+    Parameters
+    ----------
+    ST : ndarray, shape (n, 2), float64
+        Flat positions, metres.
+    F : ndarray, shape (m, 3), int64
+        Triangles, counter-clockwise in ``(u, v)``.
+
+    Returns
+    -------
+    ndarray, shape (m,), float64
+        Square metres, ``((b - a) x (c - a)) / 2`` with ``x`` the 2D cross
+        product ``s1 t2 - t1 s2``; positive when the triangle keeps its
+        ``(u, v)`` orientation, negative when flipped.
+    """
+    ST = _check_st(ST)
+    F = _check_faces(F, len(ST))
+    a, b, c = ST[F[:, 0]], ST[F[:, 1]], ST[F[:, 2]]
+    e1, e2 = b - a, c - a
+    return 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+
+
+def flat_bounds(ST: np.ndarray, pad: float = 0.0, *, pixel: float | None = None) -> tuple[float, float, float, float]:
+    """Bounding box of a flattening, padded.
+
+    Parameters
+    ----------
+    ST : ndarray, shape (n, 2), float64
+        Flat positions in metres; non-finite rows are ignored.
+    pad : float
+        Margin added on every side, metres (>= 0).
+    pixel : float, optional, keyword-only
+        Pixel size in metres. When given, the box is grown symmetrically so
+        that both extents are whole multiples of ``pixel``; then
+        :func:`raster_size` gives square pixels of exactly that size.
+
+    Returns
+    -------
+    (s0, t0, s1, t1) : tuple of float
+        Metres.
+    """
+    ST = _check_st(ST)
+    if not (np.isfinite(pad) and pad >= 0):
+        raise ValueError(f"pad: expected a non-negative number, got {pad!r}")
+    if pixel is not None and not (np.isfinite(pixel) and pixel > 0):
+        raise ValueError(f"pixel: expected a positive number, got {pixel!r}")
+    good = np.isfinite(ST).all(axis=1)
+    if not good.any():
+        raise ValueError("ST: no finite point")
+    lo = ST[good].min(axis=0) - pad
+    hi = ST[good].max(axis=0) + pad
+    if pixel is not None:
+        ext = hi - lo
+        n = np.maximum(np.ceil(ext / pixel - 1e-9), 1.0)
+        grow = (n * pixel - ext) / 2
+        lo, hi = lo - grow, hi + grow
+    else:
+        # A degenerate extent still gives a valid (tiny) image.
+        same = hi <= lo
+        lo, hi = np.where(same, lo - 0.5e-3, lo), np.where(same, hi + 0.5e-3, hi)
+    return float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
+
+
+def raster_size(bounds, pixel: float) -> tuple[int, int]:
+    """Image size ``(h, w)`` for square pixels of about ``pixel`` metres.
+
+    Parameters
+    ----------
+    bounds : (s0, t0, s1, t1)
+        Metres.
+    pixel : float
+        Pixel size, metres.
+
+    Returns
+    -------
+    (h, w) : tuple of int
+        ``round(extent / pixel)``, at least 1. Exact when ``bounds`` came
+        from :func:`flat_bounds` with the same ``pixel``.
+    """
+    (s0, t0, s1, t1), _ = _check_bounds_size(bounds, (1, 1))
+    if not (np.isfinite(pixel) and pixel > 0):
+        raise ValueError(f"pixel: expected a positive number, got {pixel!r}")
+    h = max(int(round((t1 - t0) / pixel)), 1)
+    w = max(int(round((s1 - s0) / pixel)), 1)
+    return h, w
+
+
+def auto_resolution(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, scale: float = 1.0) -> float:
+    """Pixel size of the flat image so one output pixel ~ one input pixel.
+
+    The surface footprint of an input pixel is estimated per triangle as
+    ``sqrt(2 * A)`` with ``A`` its 3D area: a grid-mesh triangle is half of a
+    2x2 pixel cell, so this is the side of the (square-equivalent) cell.
+    The median over triangles is taken, then converted to ``(s, t)`` units by
+    the global scale of the flattening, ``sqrt(sum A_st / sum A_3d)`` (1 for a
+    metric flattening such as classical scaling; it makes the function work
+    for parameterisations of another scale, e.g. a unit disk).
+
+    Parameters
+    ----------
+    V : ndarray, shape (n, 3), float64
+        Vertex positions, x/y/z metres.
+    F : ndarray, shape (m, 3), int64
+        Triangles.
+    ST : ndarray, shape (n, 2), float64
+        Flat positions, metres.
+    scale : float, keyword-only
+        Multiplier of the result: 2.0 gives pixels twice as large (an image
+        half as wide).
+
+    Returns
+    -------
+    float
+        Pixel size in ``(s, t)`` metres.
+    """
+    V = np.asarray(V, dtype=np.float64)
+    if V.ndim != 2 or V.shape[1] != 3:
+        raise ValueError(f"V: expected shape (n, 3), got {V.shape}")
+    ST = _check_st(ST)
+    if len(ST) != len(V):
+        raise ValueError(f"ST: expected {len(V)} rows (one per vertex), got {len(ST)}")
+    F = _check_faces(F, len(V))
+    if not (np.isfinite(scale) and scale > 0):
+        raise ValueError(f"scale: expected a positive number, got {scale!r}")
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    A3 = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    A2 = np.abs(signed_areas(ST, F))
+    good = np.isfinite(A3) & np.isfinite(A2) & (A3 > 0)
+    if not good.any():
+        raise ValueError("F: no triangle with a positive, finite surface area")
+    foot = np.median(np.sqrt(2.0 * A3[good]))
+    ratio = np.sqrt(A2[good].sum() / A3[good].sum())
+    if not ratio > 0:
+        raise ValueError("ST: the flattening has zero total area")
+    return float(scale * foot * ratio)
+
+
+def rasterize(ST: np.ndarray, F: np.ndarray, attrs: np.ndarray, *, bounds, size) -> Raster:
+    """Scan-convert a flattened mesh (the paper's Section VI).
+
+    Every triangle of ``F`` is rasterised in the ``(s, t)`` plane; a pixel is
+    covered when its centre lies inside the triangle or on its edge (edges
+    shared by two triangles go to the one drawn last, so there are no gaps).
+    ``attrs`` is interpolated with barycentric weights, so an attribute that
+    is an affine function of ``(s, t)`` is reproduced exactly (to rounding).
+
+    Triangles with negative signed area (beyond rounding, see :func:`flipped_triangles`) in ``(s, t)`` are *flipped*
+    (the grid mesh's ``F`` is counter-clockwise in ``(u, v)``, so a faithful
+    flattening has positive areas). Flipped triangles are drawn after all
+    the others, so foldovers are visible on top rather than averaged away.
+    Zero-area triangles cover nothing and are not counted as flipped.
+
+    Parameters
+    ----------
+    ST : ndarray, shape (n, 2), float64
+        Flat positions ``(s, t)`` of the vertices, metres.
+    F : ndarray, shape (m, 3), int64
+        Triangles, counter-clockwise in ``(u, v)``.
+    attrs : ndarray, shape (n, k), float64
+        Per-vertex attributes, e.g. the ``(row, col)`` pixel of each vertex
+        in the capture.
+    bounds : (s0, t0, s1, t1), keyword-only
+        Extent of the image, metres (see :func:`flat_bounds`).
+    size : (h, w), keyword-only
+        Image size in pixels (see :func:`raster_size`).
+
+    Returns
+    -------
+    Raster
+        Image convention: columns grow with ``s``, rows with ``t`` (row 0
+        at the top is the smallest ``t``, as ``v = row`` in the capture);
+        pixel ``(i, j)`` has its centre at
+        ``(s0 + (j + 0.5) ds, t0 + (i + 0.5) dt)``.
+
+    Raises
+    ------
+    ValueError
+        On shapes that disagree, bad ``bounds``/``size`` or indices out of
+        range.
+    """
+    ST = _check_st(ST)
+    F = _check_faces(F, len(ST))
+    attrs = np.asarray(attrs, dtype=np.float64)
+    if attrs.ndim == 1:
+        attrs = attrs[:, None]
+    if attrs.ndim != 2 or attrs.shape[0] != len(ST):
+        raise ValueError(f"attrs: expected shape ({len(ST)}, k), got {attrs.shape}")
+    b, (h, w) = _check_bounds_size(bounds, size)
+    rc = st_to_pixel(ST, b, (h, w))
+    XY = np.ascontiguousarray(rc[:, ::-1])  # (x, y) = (col, row)
+    area = signed_areas(ST, F)
+    with np.errstate(invalid="ignore"):
+        flipped = flipped_triangles(area)
+    values, owner = scan_convert(XY, np.ascontiguousarray(F), np.ascontiguousarray(attrs), flipped, h, w, _EPS)
+    coverage = owner >= 0
+    foldover = np.zeros((h, w), bool)
+    foldover[coverage] = flipped[owner[coverage]]
+    return Raster(
+        values=values,
+        coverage=coverage,
+        triangle=owner,
+        foldover=foldover,
+        n_foldovers=int(flipped.sum()),
+        bounds=b,
+    )
+
+
+def sample_image(image: np.ndarray, rowcol: np.ndarray, *, mask: np.ndarray | None = None) -> np.ndarray:
+    """Bilinear sampling of an image at float ``(row, col)`` positions.
+
+    Pixel ``(r, c)`` of ``image`` is the value *at* integer position
+    ``(r, c)`` (pixel centres on integers, row 0 at the top); in between, the
+    four surrounding pixels are blended bilinearly, so a linear image is
+    reproduced exactly. Positions up to half a pixel outside the outermost
+    centres are clamped to the edge; further out, or NaN, give NaN.
+    (Implemented in numpy rather than ``cv2.remap``, whose interpolation
+    weights are quantised to 1/32 pixel.)
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W) or (H, W, C), any real dtype
+        Values are used as they are (a uint8 image gives 0-255 floats).
+    rowcol : ndarray, shape (..., 2), float64
+        ``(row, col)`` positions in pixels.
+    mask : ndarray, shape (H, W), bool, optional, keyword-only
+        Valid pixels. Invalid neighbours get zero weight and the remaining
+        weights are renormalised; a position with no valid neighbour of
+        positive weight gives NaN.
+
+    Returns
+    -------
+    ndarray, shape (..., C) (or (...) for a 2D image), float64
+    """
+    image = np.asarray(image)
+    if image.ndim not in (2, 3) or image.shape[0] < 1 or image.shape[1] < 1:
+        raise ValueError(f"image: expected shape (H, W) or (H, W, C), got {image.shape}")
+    if not (np.issubdtype(image.dtype, np.number) or image.dtype == bool) or np.iscomplexobj(image):
+        raise ValueError(f"image: expected a real-valued array, got dtype {image.dtype}")
+    rowcol = np.asarray(rowcol, dtype=np.float64)
+    if rowcol.shape[-1:] != (2,):
+        raise ValueError(f"rowcol: expected shape (..., 2), got {rowcol.shape}")
+    H, W = image.shape[:2]
+    if mask is not None:
+        mask = np.asarray(mask)
+        if mask.shape != (H, W):
+            raise ValueError(f"mask: expected shape {(H, W)}, got {mask.shape}")
+        mask = mask.astype(bool)
+    img = image.reshape(H, W, -1).astype(np.float64, copy=False)
+    lead = rowcol.shape[:-1]
+    rc = rowcol.reshape(-1, 2)
+    r, c = rc[:, 0], rc[:, 1]
+    with np.errstate(invalid="ignore"):
+        ok = (r >= -0.5) & (r <= H - 0.5) & (c >= -0.5) & (c <= W - 0.5)
+    r = np.clip(np.where(ok, r, 0.0), 0, H - 1)
+    c = np.clip(np.where(ok, c, 0.0), 0, W - 1)
+    r0 = np.minimum(np.floor(r).astype(np.int64), max(H - 2, 0))
+    c0 = np.minimum(np.floor(c).astype(np.int64), max(W - 2, 0))
+    r1 = np.minimum(r0 + 1, H - 1)
+    c1 = np.minimum(c0 + 1, W - 1)
+    fr, fc = r - r0, c - c0
+    corners = ((r0, c0, (1 - fr) * (1 - fc)), (r0, c1, (1 - fr) * fc), (r1, c0, fr * (1 - fc)), (r1, c1, fr * fc))
+    out = np.zeros((len(rc), img.shape[2]))
+    if mask is None:
+        for rr, cc, wgt in corners:
+            out += wgt[:, None] * img[rr, cc]
+    else:
+        den = np.zeros(len(rc))
+        for rr, cc, wgt in corners:
+            wm = np.where(mask[rr, cc], wgt, 0.0)
+            # where() keeps NaN/garbage of masked pixels out of the sum.
+            out += np.where(wm[:, None] > 0, wm[:, None] * img[rr, cc], 0.0)
+            den += wm
+        ok &= den > 0
+        out /= np.where(den > 0, den, 1.0)[:, None]
+    out[~ok] = np.nan
+    if image.ndim == 2:
+        return out[:, 0].reshape(lead)
+    return out.reshape(lead + (img.shape[2],))
+
+
+def flat_texture(
+    raster: Raster,
+    texture: np.ndarray,
+    *,
+    mask: np.ndarray | None = None,
+    foldover_color: tuple[float, float, float] = (1.0, 0.0, 1.0),
+    foldover_mix: float = 0.5,
+) -> np.ndarray:
+    """The flat texture image (the paper's Figs. 3b, 4b) as RGBA.
+
+    The capture's texture is sampled bilinearly (:func:`sample_image`) at
+    the ``(row, col)`` positions that :func:`rasterize` interpolated, so
+    ``raster.values[..., :2]`` must be the capture's ``(row, col)`` of each
+    vertex. Pixels outside the surface are fully transparent. Foldover
+    pixels are blended with ``foldover_color`` so they stand out.
+
+    Parameters
+    ----------
+    raster : Raster
+        From :func:`rasterize` with ``attrs[:, :2] = (row, col)`` of the
+        vertices in the capture.
+    texture : ndarray, shape (H, W, 3), float32 or float64
+        The capture's colours (RGB) in [0, 1], ``(row, col)`` frame.
+    mask : ndarray, shape (H, W), bool, optional, keyword-only
+        Valid pixels of ``texture`` (see :func:`sample_image`).
+    foldover_color : (r, g, b), keyword-only
+        Tint of foldover pixels, in [0, 1]; magenta by default.
+    foldover_mix : float, keyword-only
+        Weight of the tint in [0, 1] (1 paints foldovers solid).
+
+    Returns
+    -------
+    ndarray, shape (h, w, 4), uint8
+        RGBA; alpha is 255 on covered pixels with a defined colour, 0
+        elsewhere (where RGB is 0).
+    """
+    if not isinstance(raster, Raster):
+        raise ValueError(f"raster: expected a Raster, got {type(raster).__name__}")
+    if raster.values.shape[2] < 2:
+        raise ValueError(f"raster: expected values with (row, col) in the first 2 channels, got {raster.values.shape[2]} channel(s)")
+    texture = np.asarray(texture)
+    if texture.ndim != 3 or texture.shape[2] != 3:
+        raise ValueError(f"texture: expected shape (H, W, 3), got {texture.shape}")
+    if not np.issubdtype(texture.dtype, np.floating):
+        raise ValueError(f"texture: expected float RGB in [0, 1], got dtype {texture.dtype}")
+    fc = np.asarray(foldover_color, dtype=np.float64)
+    if fc.shape != (3,):
+        raise ValueError(f"foldover_color: expected (r, g, b), got {foldover_color!r}")
+    if not (0.0 <= foldover_mix <= 1.0):
+        raise ValueError(f"foldover_mix: expected a number in [0, 1], got {foldover_mix!r}")
+    rgb = sample_image(texture, raster.values[..., :2], mask=mask)
+    fo = raster.foldover
+    rgb[fo] = (1.0 - foldover_mix) * rgb[fo] + foldover_mix * fc
+    good = raster.coverage & np.isfinite(rgb).all(axis=-1)
+    out = np.zeros(raster.coverage.shape + (4,), np.uint8)
+    out[good, :3] = np.round(np.clip(rgb[good], 0.0, 1.0) * 255.0).astype(np.uint8)
+    out[good, 3] = 255
+    return out

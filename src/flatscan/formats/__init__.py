@@ -1,0 +1,1 @@
+"""File formats read and written by the sources and outputs (images, OBJ)."""

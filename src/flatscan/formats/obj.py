@@ -1,0 +1,291 @@
+"""Textured mesh output: Wavefront OBJ + MTL with one UV per vertex.
+
+File content (byte for byte that of the first, per-line version, for a mesh with
+vertices and triangles)::
+
+    # flatscan textured mesh: <n> vertices, <m> triangles
+    mtllib <name>.mtl
+    o scan
+    v %.7g %.7g %.7g          (one per vertex, x/y/z metres)
+    vt %.7f %.7f              (one per vertex)
+    usemtl <material>
+    s off
+    f a/a b/b c/c             (1-based; vertex i uses vt i)
+
+A megapixel capture has over a million vertices and two million triangles,
+where Python's per-line ``%`` formatting takes seconds per file. Here every
+number is turned into its decimal digits by integer arithmetic (numpy), and
+compiled kernels (numba, releasing the GIL, chunks of rows on all cores)
+write the characters into byte buffers. The digits are exactly those of C's
+``%.7g`` / ``%.7f`` (correct rounding of the binary value): a number whose
+scaled value lies too close to a rounding tie for double arithmetic to
+decide is re-rounded by Python's own formatting (a handful per million).
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from flatscan.core._threads import compute_threads
+from numba import njit
+
+from flatscan.formats.images import atomic_path
+from flatscan.outputs.files import write_text
+
+__all__ = ["obj_body", "write_textured_obj"]
+
+# Rows formatted per chunk (bounds the temporary buffers to tens of MB).
+_CHUNK = 1 << 17
+# A scaled value whose fraction is within this of 1/2 is re-rounded by Python.
+_TIE = 1e-6
+
+
+def _rounded(y: np.ndarray, exact) -> np.ndarray:
+    """``rint(y)`` as int64; entries too close to a tie for doubles get ``exact(i)``."""
+    r = np.rint(y).astype(np.int64)
+    for i in np.flatnonzero(np.abs(y - np.floor(y) - 0.5) < _TIE):
+        r.flat[i] = exact(int(i))
+    return r
+
+
+def _fixed7(x: np.ndarray) -> np.ndarray:
+    """``round(|x| * 1e7)``: the digits of ``%.7f`` (|x| < 1e11)."""
+    a = np.abs(x)
+    return _rounded(a * 1e7, lambda i: int(("%.7f" % a.flat[i]).replace(".", "")))
+
+
+def _sig7(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(r, e)`` with ``|x| = r * 10**(e - 6)`` rounded to 7 significant digits (``%.6e``).
+
+    ``r`` is in ``[10**6, 10**7)``; ``r = e = 0`` for zero.
+    """
+    a = np.abs(x)
+    zero = a == 0
+    a = np.where(zero, 1.0, a)
+    e = np.floor(np.log10(a)).astype(np.int64)
+    for _ in range(2):  # log10 may miss by one next to a power of ten
+        y = a * 10.0 ** (6 - e)
+        e = e - (y < 1e6) + (y >= 1e7)
+    y = a * 10.0 ** (6 - e)
+    r = np.rint(y).astype(np.int64)
+    for i in np.flatnonzero(np.abs(y - np.floor(y) - 0.5) < _TIE):
+        m, ex = ("%.6e" % a.flat[i]).split("e")
+        r.flat[i], e.flat[i] = int(m.replace(".", "")), int(ex)
+    carry = r >= 10_000_000  # 9999999.5 rounds up to the next power of ten
+    r[carry] //= 10
+    e[carry] += 1
+    r[zero], e[zero] = 0, 0
+    return r, e
+
+
+@njit(cache=True, nogil=True)
+def _put_digits(buf, pos, x, width):
+    """Write ``x >= 0`` zero-padded to ``width`` digits at ``buf[pos:]``; return the end."""
+    for k in range(width - 1, -1, -1):
+        buf[pos + k] = 48 + x % 10
+        x //= 10
+    return pos + width
+
+
+@njit(cache=True, nogil=True)
+def _ndigits(x):
+    n = 1
+    while x >= 10:
+        x //= 10
+        n += 1
+    return n
+
+
+@njit(cache=True, nogil=True)
+def _put_g7(buf, pos, neg, r, e):
+    """``%.7g`` of ``(-1)**neg * r * 10**(e - 6)`` (see :func:`_sig7`)."""
+    if neg:
+        buf[pos] = 45  # '-'
+        pos += 1
+    if r == 0:
+        buf[pos] = 48
+        return pos + 1
+    if -4 <= e < 7:
+        dec = 6 - e
+        p = 1
+        for _ in range(dec):
+            p *= 10
+        ip, frac = r // p, r % p
+    else:
+        dec = 6
+        ip, frac = r // 1_000_000, r % 1_000_000
+    pos = _put_digits(buf, pos, ip, _ndigits(ip))
+    fw = dec
+    while fw > 0 and frac % 10 == 0:
+        frac //= 10
+        fw -= 1
+    if fw > 0:
+        buf[pos] = 46  # '.'
+        pos = _put_digits(buf, pos + 1, frac, fw)
+    if not (-4 <= e < 7):
+        buf[pos] = 101  # 'e'
+        buf[pos + 1] = 45 if e < 0 else 43
+        ae = -e if e < 0 else e
+        pos = _put_digits(buf, pos + 2, ae, max(2, _ndigits(ae)))
+    return pos
+
+
+@njit(cache=True, nogil=True)
+def _vertex_kernel(neg, r, e):
+    n = r.shape[0]
+    buf = np.empty(n * 64 + 1, np.uint8)
+    pos = 0
+    for i in range(n):
+        buf[pos] = 118  # 'v'
+        pos += 1
+        for k in range(3):
+            buf[pos] = 32
+            pos = _put_g7(buf, pos + 1, neg[i, k], r[i, k], e[i, k])
+        buf[pos] = 10
+        pos += 1
+    return buf[:pos]
+
+
+@njit(cache=True, nogil=True)
+def _texcoord_kernel(neg, r):
+    n = r.shape[0]
+    buf = np.empty(n * 56 + 1, np.uint8)
+    pos = 0
+    for i in range(n):
+        buf[pos] = 118  # 'v'
+        buf[pos + 1] = 116  # 't'
+        pos += 2
+        for k in range(2):
+            buf[pos] = 32
+            pos += 1
+            if neg[i, k]:
+                buf[pos] = 45
+                pos += 1
+            ip = r[i, k] // 10_000_000
+            pos = _put_digits(buf, pos, ip, _ndigits(ip))
+            buf[pos] = 46
+            pos = _put_digits(buf, pos + 1, r[i, k] % 10_000_000, 7)
+        buf[pos] = 10
+        pos += 1
+    return buf[:pos]
+
+
+@njit(cache=True, nogil=True)
+def _face_kernel(F1):
+    n = F1.shape[0]
+    buf = np.empty(n * 125 + 1, np.uint8)
+    pos = 0
+    for i in range(n):
+        buf[pos] = 102  # 'f'
+        pos += 1
+        for k in range(3):
+            x = F1[i, k]
+            w = _ndigits(x)
+            buf[pos] = 32
+            pos = _put_digits(buf, pos + 1, x, w)
+            buf[pos] = 47  # '/'
+            pos = _put_digits(buf, pos + 1, x, w)
+        buf[pos] = 10
+        pos += 1
+    return buf[:pos]
+
+
+def _vertex_lines(V: np.ndarray) -> bytes:
+    r, e = _sig7(V)
+    return _vertex_kernel(np.signbit(V), r, e).tobytes()
+
+
+def _texcoord_lines(VT: np.ndarray) -> bytes:
+    return _texcoord_kernel(np.signbit(VT), _fixed7(VT)).tobytes()
+
+
+def _face_lines(F1: np.ndarray) -> bytes:
+    return _face_kernel(np.ascontiguousarray(F1, dtype=np.int64)).tobytes()
+
+
+def _python_lines(fmt: str, A: np.ndarray) -> bytes:
+    """Fallback for arrays with non-finite or huge values: Python's formatting."""
+    return "".join(fmt % tuple(p) for p in A.tolist()).encode()
+
+
+def obj_body(V: np.ndarray, F: np.ndarray, VT: np.ndarray) -> tuple[bytes, bytes]:
+    """The ``v``/``vt`` block and the ``f`` block of the OBJ text, as bytes.
+
+    Parameters
+    ----------
+    V : ndarray, shape (n, 3), float64
+        Vertex positions, x/y/z metres.
+    F : ndarray, shape (m, 3), int
+        Triangles (0-based; written 1-based).
+    VT : ndarray, shape (n, 2), float64
+        Texture coordinates.
+
+    Returns
+    -------
+    (vertices, faces) : tuple of bytes
+        ``v %.7g %.7g %.7g`` lines then ``vt %.7f %.7f`` lines; and the
+        ``f a/a b/b c/c`` lines; each line ends with a newline. Shared by
+        OBJ files of the same mesh with different materials
+        (:func:`write_textured_obj`'s ``body``).
+    """
+    V, F, VT = np.asarray(V, float), np.asarray(F, np.int64), np.asarray(VT, float)
+    jobs = []
+    aV = np.abs(V)
+    if np.isfinite(V).all() and (aV < 1e290).all() and ((aV > 1e-290) | (aV == 0)).all():
+        jobs += [(_vertex_lines, V[a:a + _CHUNK]) for a in range(0, len(V), _CHUNK)]
+    else:
+        jobs.append((lambda A: _python_lines("v %.7g %.7g %.7g\n", A), V))
+    if np.isfinite(VT).all() and (np.abs(VT) < 1e11).all():
+        jobs += [(_texcoord_lines, VT[a:a + _CHUNK]) for a in range(0, len(VT), _CHUNK)]
+    else:
+        jobs.append((lambda A: _python_lines("vt %.7f %.7f\n", A), VT))
+    n_vert = len(jobs)
+    jobs += [(_face_lines, F[a:a + _CHUNK] + 1) for a in range(0, len(F), _CHUNK)]
+    workers = min(compute_threads(), 4)
+    if workers > 1 and len(jobs) > 1:  # the kernels release the GIL
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            parts = list(pool.map(lambda job: job[0](job[1]), jobs))
+    else:
+        parts = [fn(A) for fn, A in jobs]
+    return b"".join(parts[:n_vert]), b"".join(parts[n_vert:])
+
+
+def write_textured_obj(path: str | Path, V: np.ndarray, F: np.ndarray, VT: np.ndarray, texture: str,
+                       *, material: str = "flatscan", body: tuple[bytes, bytes] | None = None) -> None:
+    """Write ``path`` (.obj) and its ``.mtl`` beside it, atomically.
+
+    Parameters
+    ----------
+    V : ndarray, shape (n, 3), float64
+        Vertex positions, x/y/z metres (scanner frame).
+    F : ndarray, shape (m, 3), int
+        Triangles; written as given (the caller chooses the winding).
+    VT : ndarray, shape (n, 2), float64
+        Texture coordinates in [0, 1], ``v = 0`` at the bottom image row
+        (OBJ convention); vertex ``i`` uses ``vt`` ``i``.
+    texture : str
+        File name of the texture image, relative to the OBJ's folder
+        (written as ``map_Kd``).
+    material : str, keyword-only
+        Material name (``newmtl`` / ``usemtl``).
+    body : (bytes, bytes), optional, keyword-only
+        :func:`obj_body` of the same ``V, F, VT``, to write several OBJ files
+        of one mesh without formatting it again.
+    """
+    path = Path(path)
+    V, F, VT = np.asarray(V, float), np.asarray(F, np.int64), np.asarray(VT, float)
+    if VT.shape != (len(V), 2):
+        raise ValueError(f"VT: expected shape ({len(V)}, 2), got {VT.shape}")
+    if body is None:
+        body = obj_body(V, F, VT)
+    mtl = path.with_suffix(".mtl")
+    write_text(mtl, f"newmtl {material}\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nd 1\nillum 1\nmap_Kd {texture}\n")
+    head = f"# flatscan textured mesh: {len(V)} vertices, {len(F)} triangles\nmtllib {mtl.name}\no scan\n"
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        fh.write(head.encode())
+        fh.write(body[0])
+        fh.write(f"usemtl {material}\ns off\n".encode())
+        fh.write(body[1])

@@ -1,0 +1,1 @@
+"""Results out: the output catalog, its writer, metrics.json and the figures."""

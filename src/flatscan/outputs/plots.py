@@ -1,0 +1,171 @@
+"""Figures of a flattening's quality, written as PNG files.
+
+Each function builds a :class:`matplotlib.figure.Figure` directly (Agg
+canvas, no pyplot, no global state), writes one PNG and returns its path.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib import colormaps
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+__all__ = ["plot_distortion_map", "plot_geodesic_vs_flat"]
+
+
+def _save(fig: Figure, path, dpi: int) -> Path:
+    path = Path(path)
+    FigureCanvasAgg(fig)
+    fig.savefig(path, format="png", dpi=dpi)
+    return path
+
+
+def plot_geodesic_vs_flat(
+    delta: np.ndarray,
+    d: np.ndarray,
+    path,
+    *,
+    max_points: int = 20_000,
+    seed: int = 0,
+    title: str | None = None,
+    dpi: int = 100,
+) -> Path:
+    """Geodesic against flat distance, with the diagonal (the paper's Fig. 5).
+
+    A perfect (isometric) flattening puts every pair on the diagonal. The
+    Stress-1 of the plotted pairs is shown in the legend.
+
+    Parameters
+    ----------
+    delta : ndarray, shape (p,), float64
+        Geodesic distance of each pair on the surface, metres.
+    d : ndarray, shape (p,), float64
+        Euclidean distance of the same pair in the ``(s, t)`` plane, metres.
+    path : str or Path
+        PNG file to write.
+    max_points : int, keyword-only
+        At most this many pairs are drawn (a fixed random subset).
+    seed : int, keyword-only
+        Seed of that subset.
+    title : str, optional, keyword-only
+    dpi : int, keyword-only
+        The figure is 6 x 6 inches.
+
+    Returns
+    -------
+    Path
+    """
+    delta = np.asarray(delta, dtype=np.float64)
+    d = np.asarray(d, dtype=np.float64)
+    if delta.ndim != 1 or len(delta) == 0:
+        raise ValueError(f"delta: expected shape (p,) with p >= 1, got {delta.shape}")
+    if d.shape != delta.shape:
+        raise ValueError(f"d: expected shape {delta.shape}, got {d.shape}")
+    if isinstance(max_points, bool) or not isinstance(max_points, (int, np.integer)) or max_points < 1:
+        raise ValueError(f"max_points: expected an integer >= 1, got {max_points!r}")
+    ok = np.isfinite(delta) & np.isfinite(d)
+    if not ok.any():
+        raise ValueError("delta, d: no pair with finite distances")
+    x, y = delta[ok] * 1e3, d[ok] * 1e3
+    den = np.sum(x**2)
+    stress = np.sqrt(np.sum((y - x) ** 2) / den) if den > 0 else np.nan
+    if len(x) > max_points:
+        keep = np.random.default_rng(seed).choice(len(x), size=max_points, replace=False)
+        x, y = x[keep], y[keep]
+    top = max(float(x.max()), float(y.max()), 1e-9) * 1.05
+
+    fig = Figure(figsize=(6, 6))
+    ax = fig.add_subplot()
+    ax.scatter(x, y, s=2, alpha=0.3, color="tab:blue", linewidths=0, rasterized=True, label=f"{ok.sum()} pairs, Stress-1 = {stress:.4f}")
+    ax.plot([0, top], [0, top], color="tab:red", lw=1, label="diagonal (isometry)")
+    ax.set_xlim(0, top)
+    ax.set_ylim(0, top)
+    ax.set_aspect("equal")
+    ax.set_xlabel("geodesic distance on the surface [mm]")
+    ax.set_ylabel("Euclidean distance in the flat (s, t) plane [mm]")
+    ax.set_title(title or "Geodesic vs flat distance")
+    ax.legend(loc="upper left", markerscale=4)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, path, dpi)
+
+
+def plot_distortion_map(
+    values: np.ndarray,
+    path,
+    *,
+    label: str,
+    background: np.ndarray | None = None,
+    vmin: float | None = None,
+    vmax: float | None = None,
+    cmap: str = "magma",
+    title: str | None = None,
+    dpi: int = 100,
+) -> Path:
+    """A per-pixel distortion map in the scanner's view, with a colour bar.
+
+    NaN pixels are transparent: the ``background`` (e.g. the capture's
+    texture, shown in grey) or the white page shows through.
+
+    Parameters
+    ----------
+    values : ndarray, shape (H, W), float64
+        ``(row, col)`` frame, row 0 at the top (e.g. from
+        :func:`flatscan.core.metrics.triangle_values_to_pixels`).
+    path : str or Path
+        PNG file to write.
+    label : str, keyword-only
+        Colour-bar label (the quantity and its unit).
+    background : ndarray, shape (H, W) or (H, W, 3), float, optional, keyword-only
+        Image in [0, 1] drawn (in grey) under the map.
+    vmin, vmax : float, optional, keyword-only
+        Colour range; by default the finite minimum and the 99th percentile
+        (so a few outliers do not wash the map out).
+    cmap : str, keyword-only
+        A matplotlib colormap name.
+    title : str, optional, keyword-only
+    dpi : int, keyword-only
+        The figure is about 7 inches wide.
+
+    Returns
+    -------
+    Path
+    """
+    values = np.asarray(values, dtype=np.float64)
+    if values.ndim != 2 or min(values.shape) < 1:
+        raise ValueError(f"values: expected shape (H, W), got {values.shape}")
+    if not isinstance(label, str):
+        raise ValueError(f"label: expected a string, got {type(label).__name__}")
+    if background is not None:
+        background = np.asarray(background, dtype=np.float64)
+        if background.shape[:2] != values.shape or background.ndim not in (2, 3):
+            raise ValueError(f"background: expected shape {values.shape} or {values.shape + (3,)}, got {background.shape}")
+        if background.ndim == 3:
+            background = background[..., :3].mean(axis=-1)
+    try:
+        cm = colormaps[cmap].with_extremes(bad=(0.0, 0.0, 0.0, 0.0))
+    except KeyError:
+        raise ValueError(f"cmap: unknown colormap {cmap!r}") from None
+    finite = values[np.isfinite(values)]
+    if vmin is None:
+        vmin = float(finite.min()) if finite.size else 0.0
+    if vmax is None:
+        vmax = float(np.percentile(finite, 99)) if finite.size else 1.0
+    if not vmax > vmin:
+        vmax = vmin + 1e-12 if vmin != 0 else 1.0
+
+    H, W = values.shape
+    fig = Figure(figsize=(7.0, max(2.0, min(7.0 * H / W, 12.0))))
+    ax = fig.add_subplot()
+    if background is not None:
+        ax.imshow(background, cmap="gray", vmin=0.0, vmax=1.0, interpolation="nearest")
+    im = ax.imshow(np.ma.masked_invalid(values), cmap=cm, vmin=vmin, vmax=vmax, interpolation="nearest")
+    ax.set_axis_off()
+    ax.set_title(title or label)
+    cb = fig.colorbar(im, ax=ax, shrink=0.8)
+    cb.set_label(label)
+    fig.tight_layout()
+    return _save(fig, path, dpi)

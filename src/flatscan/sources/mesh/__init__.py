@@ -1,0 +1,1 @@
+"""Mesh files (OBJ, PLY) as a flattening input."""

@@ -1,0 +1,143 @@
+"""Stanford/Cyberware range-grid PLY: a laser range image on its (u, v) grid.
+
+The Stanford 3D Scanning Repository's raw scans (``bun000.ply`` ...) are
+range images of a Cyberware 3030MS laser triangulation scanner -- the paper's
+own setting (Section VI: "a textured range image on a rectangular grid that
+is considered as a parameterization plane"). The file holds::
+
+    obj_info num_cols 512
+    obj_info num_rows 400
+    element vertex 40256              # float x, y, z in metres
+    element range_grid 204800         # num_rows * num_cols, row-major
+    property list uchar int vertex_indices   # "0" no sample, "1 <vertex>"
+
+Row order: the file's grid row 0 is the *bottom* of the scan (in
+``bun000.ply`` the first rows hold the bunny's base, y ~ 0.04 m, the last
+ones its ears, y ~ 0.19 m, with y up). The reader flips the rows so that
+row 0 is the top, as in an image seen from the scanner; columns follow +x.
+With the scanner on the +z side (the surface normals of the outward side
+point to +z), the grid is then not mirrored: like a pinhole capture, the
+(u, v) cross product ``dP/du x dP/dv`` points away from the scanner.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+from plyfile import PlyData, PlyParseError
+
+from flatscan.sources.range.range import RangeData
+
+__all__ = ["read_range_grid_ply", "range_grid_points"]
+
+
+def _obj_info(ply: PlyData) -> dict[str, str]:
+    info = {}
+    for line in ply.obj_info:
+        parts = str(line).split(None, 1)
+        if parts:
+            info[parts[0]] = parts[1].strip() if len(parts) > 1 else ""
+    return info
+
+
+def range_grid_points(xyz: np.ndarray, lists, rows: int, cols: int) -> tuple[np.ndarray, np.ndarray]:
+    """Place vertices on the range grid.
+
+    Parameters
+    ----------
+    xyz : ndarray, shape (n, 3), float
+        Vertex positions.
+    lists : sequence of int arrays, length ``rows * cols``
+        The ``range_grid`` entries in file order (row-major, file row 0
+        first): empty for no sample, one vertex index otherwise.
+    rows, cols : int
+        ``num_rows`` and ``num_cols`` of the file.
+
+    Returns
+    -------
+    points : ndarray, shape (rows, cols, 3), float64
+        x/y/z on the (row, col) grid with row 0 at the top (file rows
+        flipped); NaN where there is no sample.
+    index : ndarray, shape (rows, cols), int64
+        Vertex index of each pixel, -1 where there is no sample.
+    """
+    lens = np.fromiter((len(e) for e in lists), dtype=np.int64, count=len(lists))
+    if len(lens) != rows * cols:
+        raise ValueError(f"range_grid: expected num_rows x num_cols = {rows} x {cols} = {rows * cols} "
+                         f"entries, got {len(lens)}")
+    if lens.max(initial=0) > 1:
+        raise ValueError(f"range_grid: entries hold at most one vertex index, got one with {lens.max()}")
+    index = np.full(rows * cols, -1, np.int64)
+    one = lens == 1
+    if one.any():
+        index[one] = np.concatenate([np.asarray(e, dtype=np.int64) for e, k in zip(lists, one) if k])
+    n = len(xyz)
+    if one.any() and (index[one].min() < 0 or index[one].max() >= n):
+        raise ValueError(f"range_grid: vertex index out of range (the file has {n} vertices)")
+    index = index.reshape(rows, cols)[::-1].copy()
+    points = np.full((rows, cols, 3), np.nan)
+    ok = index >= 0
+    points[ok] = np.asarray(xyz, dtype=np.float64)[index[ok]]
+    return points, index
+
+
+def read_range_grid_ply(path: Path, sidecar=None) -> RangeData:
+    """Range reader for ``.ply``: a Cyberware/Stanford ``range_grid`` PLY.
+
+    Points are in the file's units times ``depth_scale`` (default 1: the
+    Stanford scans are in metres). No camera is needed: the file holds the
+    3D points of its grid.
+
+    Returns
+    -------
+    RangeData
+        ``points`` (num_rows, num_cols, 3) float64 on the (row, col) grid,
+        row 0 at the top; ``meta`` has the obj_info facts and the counts.
+
+    Raises
+    ------
+    ValueError
+        Not a PLY, no ``range_grid`` element, or inconsistent sizes.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: file not found")
+    try:
+        with warnings.catch_warnings():
+            # plyfile's ASCII list parsing warns on every empty ("0") entry
+            warnings.simplefilter("ignore", UserWarning)
+            ply = PlyData.read(str(path))
+    except (PlyParseError, ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not a readable PLY file ({exc})") from None
+    names = [e.name for e in ply.elements]
+    if "range_grid" not in names:
+        raise ValueError(f"{path}: not a range-grid PLY (elements {', '.join(names)}; flatscan reads "
+                         "range images: a PLY needs `element range_grid` and num_rows/num_cols)")
+    if "vertex" not in names:
+        raise ValueError(f"{path}: range-grid PLY without `element vertex`")
+    info = _obj_info(ply)
+    try:
+        rows, cols = int(info["num_rows"]), int(info["num_cols"])
+    except (KeyError, ValueError):
+        raise ValueError(f"{path}: range-grid PLY needs `obj_info num_rows` and `obj_info num_cols`") from None
+    v = ply["vertex"]
+    try:
+        xyz = np.stack([np.asarray(v[k], dtype=np.float64) for k in ("x", "y", "z")], axis=-1)
+    except (KeyError, ValueError):
+        raise ValueError(f"{path}: vertices need x, y, z properties") from None
+    grid = ply["range_grid"]
+    prop = grid.properties[0].name if grid.properties else None
+    if prop is None:
+        raise ValueError(f"{path}: element range_grid has no property")
+    try:
+        points, index = range_grid_points(xyz, grid[prop], rows, cols)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    scale = 1.0 if sidecar is None or sidecar.depth_scale is None else sidecar.depth_scale
+    meta = {"range_kind": "ply_range_grid", "num_rows": rows, "num_cols": cols,
+            "vertices": int(len(xyz)), "samples": int((index >= 0).sum()),
+            "row_order": "flipped (file row 0 is the bottom of the scan)",
+            "obj_info": {k: info[k] for k in info if not k.startswith("echo_")}}
+    return RangeData(points=points * scale, meta=meta)

@@ -1,0 +1,235 @@
+"""The scan sidecar ``scan.yaml``: what a capture's files are and how to read them.
+
+Example::
+
+    range: depth.png          # EXR depth / X,Y,Z point grid, or 16-bit PNG/TIFF depth
+    depth_scale: 0.001        # file units to metres (mm here); EXR default 1.0
+    texture: color.png        # optional 8/16-bit PNG/JPEG/TIFF colour, same grid
+    camera: {fx: 525, fy: 525, cx: 319.5, cy: 239.5}   # or {pixel_pitch: [dx, dy]}
+    invalid: {zero: true, min_depth: 0.3, max_depth: 2.0}
+    roi: {rows: [100, 380], cols: [200, 440]}          # half-open pixel ranges
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from flatscan.config.loader import load_yaml
+from flatscan.config.schema import (
+    Problems, as_bool, as_choice, as_int, as_number, as_number_list, as_str, check_keys,
+    join, line_of,
+)
+
+__all__ = ["Sidecar", "Pinhole", "Orthographic", "InvalidRules", "Roi", "read_sidecar",
+           "parse_sidecar", "SIDECAR_NAME"]
+
+SIDECAR_NAME = "scan.yaml"
+
+
+@dataclass(frozen=True)
+class Pinhole:
+    """Pinhole intrinsics in pixels; ``(cx, cy)`` in (col, row) of the full frame."""
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+
+@dataclass(frozen=True)
+class Orthographic:
+    """Orthographic range image: ``dx`` metres per column, ``dy`` per row."""
+
+    dx: float
+    dy: float
+
+
+@dataclass(frozen=True)
+class InvalidRules:
+    """Rules that together make the validity mask (depths in metres)."""
+
+    zero: bool = True
+    min_depth: float | None = None
+    max_depth: float | None = None
+
+
+@dataclass(frozen=True)
+class Roi:
+    """Half-open pixel rectangle ``rows[0] <= row < rows[1]``, same for cols."""
+
+    row0: int
+    row1: int
+    col0: int
+    col1: int
+
+
+@dataclass(frozen=True)
+class Sidecar:
+    """A validated ``scan.yaml``; file paths are resolved against its folder."""
+
+    path: Path
+    name: str
+    range: Path
+    texture: Path | None = None
+    channel: str | None = None
+    depth_scale: float | None = None
+    depth_is: str = "z"
+    camera: Pinhole | Orthographic | None = None
+    invalid: InvalidRules = field(default_factory=InvalidRules)
+    roi: Roi | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+KEYS = ["name", "range", "texture", "channel", "depth_scale", "depth_is", "camera",
+        "invalid", "roi"]
+
+
+def _camera(raw, path, problems, line=0):
+    if not check_keys(raw, ["fx", "fy", "cx", "cy", "pixel_pitch"], path, problems, line=line):
+        return None
+    if "pixel_pitch" in raw:
+        if set(raw) - {"pixel_pitch"}:
+            problems.add(path, "give either pinhole intrinsics {fx, fy, cx, cy} or pixel_pitch, not both",
+                         raw.line)
+            return None
+        pitch = as_number_list(raw["pixel_pitch"], 2, join(path, "pixel_pitch"), problems,
+                               line_of(raw, "pixel_pitch"), positive=True)
+        return Orthographic(*pitch) if pitch else None
+    missing = [k for k in ("fx", "fy", "cx", "cy") if k not in raw]
+    if missing:
+        problems.add(path, f"pinhole intrinsics need fx, fy, cx, cy (missing {', '.join(missing)})"
+                     " or give pixel_pitch: [dx, dy]", raw.line)
+        return None
+    vals = {}
+    for k in ("fx", "fy", "cx", "cy"):
+        vals[k] = as_number(raw[k], join(path, k), problems, line_of(raw, k), positive=k in ("fx", "fy"))
+    return None if None in vals.values() else Pinhole(**vals)
+
+
+def _invalid(raw, path, problems, line=0):
+    if not check_keys(raw, ["zero", "min_depth", "max_depth"], path, problems, line=line):
+        return InvalidRules()
+    zero = as_bool(raw.get("zero", True), join(path, "zero"), problems, line_of(raw, "zero"))
+    lo = hi = None
+    if raw.get("min_depth") is not None:
+        lo = as_number(raw["min_depth"], join(path, "min_depth"), problems, line_of(raw, "min_depth"),
+                       minimum=0.0)
+    if raw.get("max_depth") is not None:
+        hi = as_number(raw["max_depth"], join(path, "max_depth"), problems, line_of(raw, "max_depth"),
+                       positive=True)
+    if lo is not None and hi is not None and lo >= hi:
+        problems.add(path, f"min_depth ({lo:g}) must be smaller than max_depth ({hi:g})", raw.line)
+    return InvalidRules(zero=bool(zero) if zero is not None else True, min_depth=lo, max_depth=hi)
+
+
+def _roi(raw, path, problems, line=0):
+    if not check_keys(raw, ["rows", "cols"], path, problems, required=["rows", "cols"], line=line):
+        return None
+    out = []
+    for k in ("rows", "cols"):
+        v = raw.get(k)
+        if v is None:
+            return None
+        p = join(path, k)
+        if not isinstance(v, list) or len(v) != 2:
+            problems.add(p, f"expected [start, stop], got {v!r}", line_of(raw, k))
+            return None
+        a = as_int(v[0], f"{p}[0]", problems, line_of(raw, k), minimum=0)
+        b = as_int(v[1], f"{p}[1]", problems, line_of(raw, k), minimum=1)
+        if a is None or b is None:
+            return None
+        if b <= a:
+            problems.add(p, f"stop ({b}) must be larger than start ({a})", line_of(raw, k))
+            return None
+        out += [a, b]
+    return Roi(*out)
+
+
+def parse_sidecar(raw: Any, path: Path, *, problems: Problems | None = None,
+                  extra_keys: dict | None = None) -> Sidecar | None:
+    """Validate a parsed sidecar mapping into a :class:`Sidecar`.
+
+    Parameters
+    ----------
+    raw : mapping
+        The parsed YAML.
+    path : Path
+        The sidecar file (its folder resolves relative file names).
+    problems : Problems, optional
+        Collector to add to; when omitted, problems raise a ``ConfigError``.
+    extra_keys : dict, optional
+        ``{key: validator(value, path, problems, line) -> value}`` for keys
+        that other stages add to the sidecar.
+
+    Returns
+    -------
+    Sidecar or None
+        None when problems were collected into a caller's ``problems``.
+    """
+    path = Path(path)
+    own = problems is None
+    problems = problems if problems is not None else Problems(str(path))
+    extra_keys = dict(extra_keys or {})
+    from flatscan.sources.range import sidecar_keys
+
+    extra_keys = {**sidecar_keys.EXTRA_KEYS, **extra_keys}
+    base = path.parent
+    if not check_keys(raw, KEYS + list(extra_keys), "", problems, required=["range"]):
+        problems.raise_if_any() if own else None
+        return None
+    name = raw.get("name", base.name)
+    name = as_str(name, "name", problems, line_of(raw, "name")) or base.name
+    rng = as_str(raw.get("range"), "range", problems, line_of(raw, "range")) if "range" in raw else None
+    tex = None
+    if raw.get("texture") is not None:
+        tex = as_str(raw["texture"], "texture", problems, line_of(raw, "texture"))
+    channel = None
+    if raw.get("channel") is not None:
+        channel = as_str(raw["channel"], "channel", problems, line_of(raw, "channel"))
+    scale = None
+    if raw.get("depth_scale") is not None:
+        scale = as_number(raw["depth_scale"], "depth_scale", problems, line_of(raw, "depth_scale"),
+                          positive=True)
+    depth_is = as_choice(raw.get("depth_is", "z"), ["z", "ray"], "depth_is", problems,
+                         line_of(raw, "depth_is")) or "z"
+    camera = _camera(raw["camera"], "camera", problems, line_of(raw, "camera")) if raw.get("camera") is not None else None
+    invalid = _invalid(raw["invalid"], "invalid", problems, line_of(raw, "invalid")) if raw.get("invalid") is not None else InvalidRules()
+    roi = _roi(raw["roi"], "roi", problems, line_of(raw, "roi")) if raw.get("roi") is not None else None
+    extra = {}
+    for key, validator in extra_keys.items():
+        if raw.get(key) is not None:
+            extra[key] = validator(raw[key], key, problems, line_of(raw, key))
+    if problems:
+        if own:
+            problems.raise_if_any()
+        return None
+    return Sidecar(
+        path=path, name=name, range=base / rng, texture=base / tex if tex else None,
+        channel=channel, depth_scale=scale, depth_is=depth_is, camera=camera,
+        invalid=invalid, roi=roi, extra=extra,
+    )
+
+
+def read_sidecar(scan: str | Path) -> Sidecar:
+    """Read and validate a scan's sidecar.
+
+    Parameters
+    ----------
+    scan : str or Path
+        The scan folder (holding ``scan.yaml``) or the sidecar file itself.
+
+    Raises
+    ------
+    ValueError
+        ``YamlError`` or ``ConfigError`` naming the file, the line and the key.
+    """
+    scan = Path(scan)
+    path = scan / SIDECAR_NAME if scan.is_dir() else scan
+    if not path.exists():
+        if not scan.exists():
+            raise FileNotFoundError(f"{scan}: scan folder not found")
+        raise FileNotFoundError(f"{path}: sidecar not found (a scan folder needs a {SIDECAR_NAME})")
+    raw = load_yaml(path)
+    return parse_sidecar(raw, path)

@@ -1,0 +1,83 @@
+"""Tests of flatscan.outputs.plots: valid PNG files of the expected size."""
+
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+
+from flatscan.outputs.plots import plot_distortion_map, plot_geodesic_vs_flat
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def read_png(path):
+    assert path.read_bytes()[:8] == PNG_SIGNATURE
+    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    assert img is not None
+    return img
+
+
+def test_geodesic_vs_flat_writes_a_png(tmp_path):
+    rng = np.random.default_rng(0)
+    delta = rng.uniform(0, 0.1, 5000)
+    d = delta * rng.normal(1.0, 0.02, 5000)
+    out = plot_geodesic_vs_flat(delta, d, tmp_path / "fig5.png", max_points=1000)
+    assert out == tmp_path / "fig5.png"
+    img = read_png(out)
+    assert img.shape[:2] == (600, 600)  # 6 x 6 inches at 100 dpi
+    assert img.std() > 10  # not blank
+
+
+def test_distortion_map_writes_a_png_with_transparent_nan(tmp_path):
+    H, W = 60, 80
+    values = np.full((H, W), np.nan)
+    values[:, W // 2 :] = np.linspace(0, 1, W // 2)[None, :]
+    out = plot_distortion_map(values, tmp_path / "d.png", label="|log area ratio|")
+    img = read_png(out)
+    h, w = img.shape[:2]
+    assert w == 700 and 400 <= h <= 700
+    assert img.std() > 10
+    # Grey background under NaN: the NaN half shows the grey, not the page white.
+    bg = np.full((H, W), 0.5)
+    grey = read_png(plot_distortion_map(values, tmp_path / "g.png", label="x", background=bg, cmap="viridis"))
+    white = read_png(plot_distortion_map(values, tmp_path / "w.png", label="x", cmap="viridis"))
+    changed = np.any(grey[..., :3] != white[..., :3], axis=-1)
+    assert changed.sum() > 500
+    # ... and only where the values are NaN: the changed pixels sit in the left part.
+    cols = np.nonzero(changed)[1]
+    assert np.percentile(cols, 99) < 0.6 * w
+
+
+def test_plots_do_not_use_pyplot(tmp_path):
+    code = (
+        "import sys, numpy as np\n"
+        "from flatscan.outputs import plots\n"
+        f"plots.plot_distortion_map(np.ones((4, 4)), {str(tmp_path / 'a.png')!r}, label='x')\n"
+        f"plots.plot_geodesic_vs_flat(np.ones(3), np.ones(3), {str(tmp_path / 'b.png')!r})\n"
+        "print('matplotlib.pyplot' in sys.modules)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert res.stdout.strip() == "False"
+
+
+def test_plot_validation(tmp_path):
+    p = tmp_path / "x.png"
+    with pytest.raises(ValueError, match=r"^delta: expected shape \(p,\) with p >= 1, got \(0,\)$"):
+        plot_geodesic_vs_flat(np.zeros(0), np.zeros(0), p)
+    with pytest.raises(ValueError, match=r"^d: expected shape \(3,\), got \(2,\)$"):
+        plot_geodesic_vs_flat(np.ones(3), np.ones(2), p)
+    with pytest.raises(ValueError, match=r"^max_points: expected an integer >= 1, got 0$"):
+        plot_geodesic_vs_flat(np.ones(3), np.ones(3), p, max_points=0)
+    with pytest.raises(ValueError, match=r"^delta, d: no pair with finite distances$"):
+        plot_geodesic_vs_flat(np.full(3, np.nan), np.ones(3), p)
+    with pytest.raises(ValueError, match=r"^values: expected shape \(H, W\), got \(3,\)$"):
+        plot_distortion_map(np.ones(3), p, label="x")
+    with pytest.raises(ValueError, match=r"^label: expected a string, got int$"):
+        plot_distortion_map(np.ones((3, 3)), p, label=3)
+    with pytest.raises(ValueError, match=r"^background: expected shape \(3, 3\) or \(3, 3, 3\), got \(2, 2\)$"):
+        plot_distortion_map(np.ones((3, 3)), p, label="x", background=np.ones((2, 2)))
+    with pytest.raises(ValueError, match=r"^cmap: unknown colormap 'nope'$"):
+        plot_distortion_map(np.ones((3, 3)), p, label="x", cmap="nope")
+    assert not p.exists()

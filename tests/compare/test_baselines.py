@@ -105,15 +105,15 @@ def test_fit_to_surface_scales_unmirrors_and_orients():
 def test_validation():
     mesh = plane_mesh(5, 6)
     V, F = mesh.V, mesh.F
-    with pytest.raises(ValueError, match=r"V: expected shape \(n, 3\), got \(30, 2\)"):
+    with pytest.raises(ValueError, match=r"V: expected an array of shape \(n, 3\), got shape \(30, 2\)"):
         flatten_lscm(V[:, :2], F)
-    with pytest.raises(ValueError, match="V: expected finite coordinates"):
+    with pytest.raises(ValueError, match="V: 1 vertices have non-finite coordinates"):
         flatten_lscm(np.where(np.arange(len(V))[:, None] == 3, np.nan, V), F)
-    with pytest.raises(ValueError, match=r"F: expected shape \(m, 3\) with m >= 1, got \(0, 3\)"):
+    with pytest.raises(ValueError, match="F: expected at least one triangle, got 0"):
         flatten_lscm(V, F[:0])
     with pytest.raises(ValueError, match="F: expected an integer array, got dtype float64"):
         flatten_lscm(V, F.astype(float))
-    with pytest.raises(ValueError, match=r"F: vertex indices must lie in \[0, 30\), got \[0, 30\]"):
+    with pytest.raises(ValueError, match=r"F: vertex indices must lie in \[0, 30\), got min 0 and max 30"):
         flatten_lscm(V, np.vstack([F, [[0, 1, 30]]]))
     with pytest.raises(ValueError, match="V: every vertex must be used by a triangle of F"):
         flatten_lscm(np.vstack([V, [[0, 0, 0]]]), F)

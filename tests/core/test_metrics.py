@@ -177,7 +177,7 @@ def test_stress1_known_answers():
     assert stress1(D, X) == pytest.approx(0.0, abs=1e-12)
     # Flat distances half the reference: sqrt(sum (d/2 - d)^2 / sum d^2) = 1/2.
     assert stress1(D, X / 2) == pytest.approx(0.5)
-    assert stress1(D, X / 2, best_scale=True) == pytest.approx(0.0, abs=1e-12)
+    assert stress1(D, X / 2, scale="best") == pytest.approx(0.0, abs=1e-12)
     # Symmetrisation: an asymmetric D counts the mean of both directions.
     D2 = D.copy()
     D2[0, 1] += 0.2
@@ -223,7 +223,7 @@ def test_stress1_pairs_and_sampled_stress():
     delta = np.linalg.norm(ST[i] - ST[j], axis=1)
     assert stress1_pairs(delta, ST, i, j) == pytest.approx(0.0, abs=1e-12)
     assert stress1_pairs(2 * delta, ST, i, j) == pytest.approx(0.5)
-    assert stress1_pairs(2 * delta, ST, i, j, best_scale=True) == pytest.approx(0.0, abs=1e-12)
+    assert stress1_pairs(2 * delta, ST, i, j, scale="best") == pytest.approx(0.0, abs=1e-12)
     calls = []
     res = sample_pairs_stress(lambda s: (calls.append(s), exact(s))[1], ST, count=500, n_sources=8, seed=1)
     assert isinstance(res, PairStress)
@@ -260,13 +260,13 @@ def test_triangle_values_to_pixels_averages_around_vertices():
 def test_metrics_validation():
     V, F, ST = isometric_case()
     cases = [
-        (lambda: triangle_distortion(V[:, :2], F, ST), r"^V: expected shape \(n, 3\), got \(88, 2\)$"),
+        (lambda: triangle_distortion(V[:, :2], F, ST), r"^V: expected an array of shape \(n, 3\), got shape \(88, 2\)$"),
         (lambda: triangle_distortion(V, F, ST[:, :1]), r"^ST: expected shape \(n, 2\), got \(88, 1\)$"),
         (lambda: triangle_distortion(V, F, ST[:-1]), r"^ST: expected 88 rows \(one per vertex\), got 87$"),
-        (lambda: triangle_distortion(V, F[:, :2], ST), r"^F: expected shape \(m, 3\), got \(140, 2\)$"),
+        (lambda: triangle_distortion(V, F[:, :2], ST), r"^F: expected an array of shape \(m, 3\), got shape \(140, 2\)$"),
         (lambda: triangle_distortion(V, F * 1.0, ST), r"^F: expected an integer array, got dtype float64$"),
-        (lambda: triangle_distortion(V, F[:0], ST), r"^F: expected at least one triangle$"),
-        (lambda: triangle_distortion(V, F + 1, ST), r"^F: vertex indices must lie in \[0, 88\), got \[1, 88\]$"),
+        (lambda: triangle_distortion(V, F[:0], ST), r"^F: expected at least one triangle, got 0$"),
+        (lambda: triangle_distortion(V, F + 1, ST), r"^F: vertex indices must lie in \[0, 88\), got min 1 and max 88$"),
         (lambda: triangle_distortion(V, F, ST * np.nan), r"^V, ST: vertices used by F must have finite coordinates$"),
         (lambda: triangle_distortion(V * 0, F, ST), r"^V: every triangle has zero surface area$"),
         (lambda: triangle_distortion(V, F, ST * 0), r"^ST: the flattening has zero total area$"),
@@ -290,9 +290,9 @@ def test_metrics_validation():
         (lambda: sample_pairs_stress(lambda s: np.full((len(s), 88), np.nan), ST, count=5), r"^distances_from: no sampled pair has a finite distance$"),
         (lambda: sample_pairs_stress(lambda s: None, ST[:, :1]), r"^ST: expected shape \(n, 2\), got \(88, 1\)$"),
         (lambda: triangle_values_to_pixels(np.zeros(3), F, np.zeros((88, 2), int), (8, 11)), r"^values: expected shape \(140,\), got \(3,\)$"),
-        (lambda: triangle_values_to_pixels(np.zeros(140), F * 1.0, np.zeros((88, 2), int), (8, 11)), r"^F: expected an integer array of shape \(m, 3\), got float64 \(140, 3\)$"),
+        (lambda: triangle_values_to_pixels(np.zeros(140), F * 1.0, np.zeros((88, 2), int), (8, 11)), r"^F: expected an integer array, got dtype float64$"),
         (lambda: triangle_values_to_pixels(np.zeros(140), F, np.zeros((88, 3), int), (8, 11)), r"^vertex_pixel: expected shape \(n, 2\), got \(88, 3\)$"),
-        (lambda: triangle_values_to_pixels(np.zeros(140), F, np.zeros((80, 2), int), (8, 11)), r"^F: vertex indices must lie in \[0, 80\), got \[0, 87\]$"),
+        (lambda: triangle_values_to_pixels(np.zeros(140), F, np.zeros((80, 2), int), (8, 11)), r"^F: vertex indices must lie in \[0, 80\), got min 0 and max 87$"),
         (lambda: triangle_values_to_pixels(np.zeros(140), F, np.full((88, 2), 9), (8, 11)), r"^vertex_pixel: pixels must lie inside shape \(8, 11\)$"),
     ]
     for call, message in cases:

@@ -33,6 +33,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from flatscan.core.geometry import check_mesh, signed_areas, surface_area
+
 __all__ = ["BASELINES", "fit_to_surface", "flatten_arap", "flatten_lscm", "flatten_tutte", "require_igl"]
 
 
@@ -59,32 +61,11 @@ def require_igl():
 
 
 def _check_vf(V, F) -> tuple[np.ndarray, np.ndarray]:
-    V = np.ascontiguousarray(V, dtype=np.float64)
-    if V.ndim != 2 or V.shape[1] != 3:
-        raise ValueError(f"V: expected shape (n, 3), got {V.shape}")
-    if not np.isfinite(V).all():
-        raise ValueError("V: expected finite coordinates")
-    F = np.asarray(F)
-    if F.ndim != 2 or F.shape[1] != 3 or len(F) == 0:
-        raise ValueError(f"F: expected shape (m, 3) with m >= 1, got {F.shape}")
-    if not np.issubdtype(F.dtype, np.integer):
-        raise ValueError(f"F: expected an integer array, got dtype {F.dtype}")
-    F = np.ascontiguousarray(F, dtype=np.int64)
-    if F.min() < 0 or F.max() >= len(V):
-        raise ValueError(f"F: vertex indices must lie in [0, {len(V)}), got [{F.min()}, {F.max()}]")
-    if len(np.unique(F)) != len(V):
-        raise ValueError("V: every vertex must be used by a triangle of F (remove unreferenced vertices)")
-    return V, F
+    return check_mesh(V, F, repeated="allow", unreferenced="error")
 
 
 def _signed_area_total(ST: np.ndarray, F: np.ndarray) -> float:
-    a, b, c = ST[F[:, 0]], ST[F[:, 1]], ST[F[:, 2]]
-    return 0.5 * float(np.sum((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])))
-
-
-def _surface_area(V: np.ndarray, F: np.ndarray) -> float:
-    e1, e2 = V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]
-    return 0.5 * float(np.linalg.norm(np.cross(e1, e2), axis=1).sum())
+    return float(signed_areas(ST, F).sum())
 
 
 def fit_to_surface(V, F, ST, *, uv=None) -> np.ndarray:
@@ -120,7 +101,7 @@ def fit_to_surface(V, F, ST, *, uv=None) -> np.ndarray:
     flat = abs(signed)
     if not flat > 0:
         raise ValueError("ST: the parameterisation has zero total area")
-    out = (ST - ST.mean(axis=0)) * np.sqrt(_surface_area(V, F) / flat)
+    out = (ST - ST.mean(axis=0)) * np.sqrt(surface_area(V, F) / flat)
     if signed < 0:
         out[:, 0] = -out[:, 0]
     if uv is not None:

@@ -99,7 +99,8 @@ def plot_comparison(
     -------
     Path
     """
-    from flatscan.core.texture import chessboard, overlay, signed_areas
+    from flatscan.core.geometry import flipped_triangles, signed_areas
+    from flatscan.core.texture import chessboard, overlay
 
     results = list(results)
     if not results:
@@ -132,7 +133,7 @@ def plot_comparison(
         top, bottom = axes[2 * (k // ncols), k % ncols], axes[2 * (k // ncols) + 1, k % ncols]
         seg = np.stack([ST[a], ST[b]], axis=1) * 1e3
         top.add_collection(LineCollection(seg, colors="0.15", linewidths=0.5))
-        flipped = signed_areas(ST, F) < 0
+        flipped = flipped_triangles(signed_areas(ST, F))
         if flipped.any():
             top.add_collection(PolyCollection(ST[F[flipped]] * 1e3, facecolors="red", edgecolors="red",
                                               linewidths=0.8))

@@ -148,10 +148,9 @@ def _check_methods(methods) -> tuple[str, ...]:
 
 def _collapsed(ST: np.ndarray, F: np.ndarray) -> int:
     """Triangles whose flat area is below 1e-9 of the median (zero to rounding)."""
-    from flatscan.core.texture import signed_areas
+    from flatscan.core.geometry import collapsed_triangles, signed_areas
 
-    a = np.abs(signed_areas(ST, F))
-    return int(np.sum(a <= 1e-9 * float(np.median(a))))
+    return int(collapsed_triangles(signed_areas(ST, F)).sum())
 
 
 def _measure(mesh: GridMesh, ST, landmark_vertex, D_landmarks, pairs, seconds) -> dict:
@@ -159,8 +158,8 @@ def _measure(mesh: GridMesh, ST, landmark_vertex, D_landmarks, pairs, seconds) -
 
     i, j, delta = pairs
     row = distortion_summary(mesh.V, mesh.F, ST)
-    row["stress1_landmarks"] = stress1(D_landmarks, ST[landmark_vertex], best_scale=True)
-    row["stress1_pairs"] = stress1_pairs(delta, ST, i, j, best_scale=True)
+    row["stress1_landmarks"] = stress1(D_landmarks, ST[landmark_vertex], scale="best")
+    row["stress1_pairs"] = stress1_pairs(delta, ST, i, j, scale="best")
     row["collapsed"] = _collapsed(ST, mesh.F)
     row["seconds"] = float(seconds)
     return {k: row[k] for k in COLUMNS}

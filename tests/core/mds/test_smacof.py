@@ -121,5 +121,5 @@ def test_smacof_validation_messages():
         smacof(np.zeros((5, 5)), X0)
     with pytest.raises(ValueError, match=re.escape("D: expected a square (k, k) array, got shape (5, 4)")):
         smacof(D[:, :4], X0)
-    with pytest.raises(ValueError, match=re.escape("X: expected shape (5, dim), got (5,)")):
+    with pytest.raises(ValueError, match=re.escape("X: expected shape (5, k), got (5,)")):
         stress1(D, X0[:, 0])

@@ -187,9 +187,9 @@ def test_texcoords_put_v_zero_at_the_bottom_row():
     "kwargs, message",
     [
         (dict(ST=np.zeros((4, 3))), r"^ST: expected shape \(n, 2\), got \(4, 3\)$"),
-        (dict(F=np.array([[0, 1]])), r"^F: expected shape \(m, 3\), got \(1, 2\)$"),
+        (dict(F=np.array([[0, 1]])), r"^F: expected an array of shape \(m, 3\), got shape \(1, 2\)$"),
         (dict(F=np.array([[0, 1, 2.0]])), r"^F: expected an integer array, got dtype float64$"),
-        (dict(F=np.array([[0, 1, 4]])), r"^F: vertex indices must lie in \[0, 4\), got \[0, 4\]$"),
+        (dict(F=np.array([[0, 1, 4]])), r"^F: vertex indices must lie in \[0, 4\), got min 0 and max 4$"),
         (dict(attrs=np.zeros((3, 2))), r"^attrs: expected shape \(4, k\), got \(3, 2\)$"),
         (dict(bounds=(0, 0, 1)), r"^bounds: expected finite \(s0, t0, s1, t1\) with s1 > s0 and t1 > t0, got \(0, 0, 1\)$"),
         (dict(bounds=(0, 1, 1, 0)), r"^bounds: expected finite .* got \(0, 1, 1, 0\)$"),

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from flatscan.core.mesh.validate import check_mesh as check_triangle_mesh
+from flatscan.core.geometry import check_mesh as check_triangle_mesh
 
 __all__ = ["check_mesh", "check_sources", "check_reachable"]
 

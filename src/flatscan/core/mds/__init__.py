@@ -10,10 +10,12 @@
   and Kruskal's Stress-1 (beyond the paper).
 """
 
-from flatscan.core.mds.classical import ClassicalScaling, classical_scaling, orient
+from flatscan.core.mds.classical import ClassicalScaling, classical_scaling
+from flatscan.core.orient import orient  # re-exported: the grid orientation of the landmarks
 from flatscan.core.mds.fps import FarthestPoints, farthest_points
 from flatscan.core.mds.landmarks import Landmarks, select_landmarks
-from flatscan.core.mds.smacof import SmacofResult, smacof, stress1
+from flatscan.core.mds.smacof import SmacofResult, smacof
+from flatscan.core.metrics.stress import stress1  # the one Stress-1, re-exported
 
 __all__ = [
     "ClassicalScaling",

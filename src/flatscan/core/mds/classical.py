@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import eigh, eigvalsh
 
-__all__ = ["ClassicalScaling", "check_distances", "classical_scaling", "orient"]
+__all__ = ["ClassicalScaling", "check_distances", "classical_scaling"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -182,69 +182,3 @@ def classical_scaling(D, *, dim: int = 2) -> ClassicalScaling:
         mean_sq=mean_sq,
         pinv=(Q / root[None, :]).T.copy(),
     )
-
-
-def orient(X, uv) -> np.ndarray:
-    """Rotate (or un-mirror) a flattening so that s follows u and t follows v.
-
-    Deterministic orientation of a 2D flattening, so the same scan always
-    gives the same picture: the result is ``(X - mean(X)) R`` with ``R``
-    orthogonal, chosen as follows.
-
-    1. The mirror test: the least-squares affine map ``(u, v) -> X`` has a
-       2x2 Jacobian ``A``; ``det A < 0`` means ``X`` is mirrored relative to
-       (u, v).
-    2. ``R`` is the orthogonal Procrustes solution aligning the centred ``X``
-       to the centred ``uv`` (scale ignored), restricted to rotations when
-       ``X`` is not mirrored and to reflections when it is (Kabsch), so the
-       result is never mirrored: the Jacobian of ``(u, v) -> (s, t)`` has a
-       positive determinant, s runs roughly along u (columns, rightwards) and
-       t roughly along v (rows, downwards in the capture), and a triangle
-       that is counter-clockwise in (u, v) keeps positive signed area in
-       (s, t).
-
-    The centroid of the landmarks becomes the (s, t) origin. The result does
-    not depend on any rotation, reflection or translation applied to ``X``
-    beforehand.
-
-    Parameters
-    ----------
-    X : array_like, shape (k, 2), float64
-        Flat landmark positions (s, t), e.g. ``ClassicalScaling.X`` or a
-        SMACOF refinement.
-    uv : array_like, shape (k, 2), float64
-        ``(u, v) = (col, row)`` pixel position of each landmark
-        (``Landmarks.uv``).
-
-    Returns
-    -------
-    ndarray, shape (k, 2), float64
-        Oriented (s, t) positions.
-
-    Raises
-    ------
-    ValueError
-        If the shapes disagree, the values are not finite, or the landmarks
-        are collinear in (u, v) or in ``X``.
-    """
-    X = np.asarray(X, dtype=np.float64)
-    uv = np.asarray(uv, dtype=np.float64)
-    if X.ndim != 2 or X.shape[1] != 2:
-        raise ValueError(f"X: expected shape (k, 2), got {X.shape}")
-    if uv.shape != X.shape:
-        raise ValueError(f"uv: expected shape {X.shape}, got {uv.shape}")
-    if not (np.isfinite(X).all() and np.isfinite(uv).all()):
-        raise ValueError("X, uv: expected finite values")
-    Xc = X - X.mean(axis=0)
-    Uc = uv - uv.mean(axis=0)
-    # Mirror test by the affine Jacobian of (u, v) -> X.
-    A, *_ = np.linalg.lstsq(Uc, Xc, rcond=None)
-    det_a = np.linalg.det(A)
-    ref = max(np.abs(A).max() ** 2, np.finfo(float).tiny)
-    if not abs(det_a) > 1e-12 * ref or np.linalg.matrix_rank(Uc) < 2:
-        raise ValueError("uv: the landmarks are collinear in (u, v) or in X; cannot orient")
-    want = 1.0 if det_a > 0 else -1.0
-    U, _, Vt = np.linalg.svd(Xc.T @ Uc)
-    d = want * np.sign(np.linalg.det(U) * np.linalg.det(Vt))
-    R = U @ np.diag([1.0, d]) @ Vt
-    return Xc @ R

@@ -18,8 +18,9 @@ import numpy as np
 from scipy.spatial.distance import pdist, squareform
 
 from flatscan.core.mds.classical import check_distances
+from flatscan.core.metrics.stress import check_weights, stress1
 
-__all__ = ["SmacofResult", "smacof", "stress1"]
+__all__ = ["SmacofResult", "smacof"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,21 +52,6 @@ class SmacofResult:
     history: np.ndarray
 
 
-def _check_weights(weights, k: int) -> np.ndarray | None:
-    if weights is None:
-        return None
-    W = np.asarray(weights, dtype=np.float64)
-    if W.shape != (k, k):
-        raise ValueError(f"weights: expected shape ({k}, {k}), got {W.shape}")
-    if not np.isfinite(W).all() or (W < 0).any():
-        raise ValueError("weights: expected finite non-negative values")
-    W = 0.5 * (W + W.T)
-    np.fill_diagonal(W, 0.0)
-    if not (W > 0).any():
-        raise ValueError("weights: expected at least one positive off-diagonal weight")
-    return W
-
-
 def _check_positions(X, k: int, name: str) -> np.ndarray:
     X = np.asarray(X, dtype=np.float64)
     if X.ndim != 2 or X.shape[0] != k or X.shape[1] < 1:
@@ -75,52 +61,12 @@ def _check_positions(X, k: int, name: str) -> np.ndarray:
     return X
 
 
-def _stress1(S: np.ndarray, X: np.ndarray, W: np.ndarray | None, den: float) -> float:
-    d = squareform(pdist(X))
-    r = (d - S) ** 2
-    if W is not None:
-        r = r * W
-    return float(np.sqrt(0.5 * r.sum() / den))
-
-
 def _denominator(S: np.ndarray, W: np.ndarray | None) -> float:
     q = S * S if W is None else W * S * S
     den = 0.5 * float(q.sum())
     if not den > 0:
         raise ValueError("D: expected at least one positive (weighted) distance")
     return den
-
-
-def stress1(D, X, *, weights=None) -> float:
-    """Kruskal's Stress-1 of a configuration.
-
-    ``sqrt( sum_{i<j} w_ij (d_ij - delta_ij)^2 / sum_{i<j} w_ij delta_ij^2 )``
-    with ``d_ij`` the Euclidean distances between rows of ``X`` and
-    ``delta_ij`` the given distances (``w = 1`` without weights).
-
-    Parameters
-    ----------
-    D : array_like, shape (k, k), float64
-        Target distances (e.g. geodesic, metres); symmetrised first.
-    X : array_like, shape (k, dim), float64
-        Positions, e.g. flat (s, t) in metres.
-    weights : array_like, shape (k, k), optional, keyword-only
-        Non-negative pair weights (symmetrised).
-
-    Returns
-    -------
-    float
-
-    Raises
-    ------
-    ValueError
-        If the shapes disagree or the values are invalid.
-    """
-    S = check_distances(D)
-    k = S.shape[0]
-    X = _check_positions(X, k, "X")
-    W = _check_weights(weights, k)
-    return _stress1(S, X, W, _denominator(S, W))
 
 
 def smacof(D, X0, *, max_iter: int = 300, tol: float = 1e-6, weights=None) -> SmacofResult:
@@ -168,8 +114,8 @@ def smacof(D, X0, *, max_iter: int = 300, tol: float = 1e-6, weights=None) -> Sm
     S = check_distances(D)
     k = S.shape[0]
     X = _check_positions(X0, k, "X0").copy()
-    W = _check_weights(weights, k)
-    den = _denominator(S, W)
+    W = check_weights(weights, k)
+    _denominator(S, W)
     Wd = S if W is None else W * S
     if W is None:
         Vp = None
@@ -179,7 +125,7 @@ def smacof(D, X0, *, max_iter: int = 300, tol: float = 1e-6, weights=None) -> Sm
         ones = np.full((k, k), 1.0 / k)
         Vp = np.linalg.inv(V + ones) - ones
 
-    s = _stress1(S, X, W, den)
+    s = stress1(S, X, weights=W)
     history = [s]
     converged = False
     it = 0
@@ -191,7 +137,7 @@ def smacof(D, X0, *, max_iter: int = 300, tol: float = 1e-6, weights=None) -> Sm
         np.fill_diagonal(Bm, 0.0)
         np.fill_diagonal(Bm, -Bm.sum(axis=1))
         X_new = Bm @ X / k if Vp is None else Vp @ (Bm @ X)
-        s_new = _stress1(S, X_new, W, den)
+        s_new = stress1(S, X_new, weights=W)
         it += 1
         if s_new > s:  # cannot happen in exact arithmetic; guards round-off at convergence
             converged = True

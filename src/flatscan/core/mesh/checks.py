@@ -32,7 +32,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from flatscan.core.mesh.validate import check_mesh
+from flatscan.core.geometry import check_mesh, face_areas
 
 __all__ = ["CleanMesh", "MeshReport", "clean_mesh"]
 
@@ -222,8 +222,7 @@ def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None) -> CleanMesh
 
     # Degenerate triangles: a repeated vertex, or zero area relative to the mesh size.
     rep = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0])
-    P = V[F]
-    area = 0.5 * np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
+    area = face_areas(V, F)
     diag2 = float(np.sum(np.ptp(V[used], axis=0) ** 2))
     flat = ~rep & (area <= _AREA_RTOL * diag2)
     bad = rep | flat

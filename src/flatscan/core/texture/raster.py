@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from flatscan.core.geometry import check_faces, check_flat, face_areas, flipped_triangles, signed_areas
 from flatscan.core.texture._kernels import scan_convert
 
 __all__ = [
@@ -49,8 +50,8 @@ __all__ = [
     "rasterize",
     "raster_size",
     "sample_image",
-    "flipped_triangles",
-    "signed_areas",
+    "flipped_triangles",  # re-exported from flatscan.core.geometry
+    "signed_areas",  # re-exported from flatscan.core.geometry
     "st_to_pixel",
     "texcoords",
 ]
@@ -122,22 +123,11 @@ def _check_bounds_size(bounds, size) -> tuple[tuple[float, float, float, float],
 
 
 def _check_st(ST, name="ST") -> np.ndarray:
-    ST = np.asarray(ST, dtype=np.float64)
-    if ST.ndim != 2 or ST.shape[1] != 2:
-        raise ValueError(f"{name}: expected shape (n, 2), got {ST.shape}")
-    return ST
+    return check_flat(ST, name=name)
 
 
 def _check_faces(F, n) -> np.ndarray:
-    F = np.asarray(F)
-    if F.ndim != 2 or F.shape[1] != 3:
-        raise ValueError(f"F: expected shape (m, 3), got {F.shape}")
-    if not np.issubdtype(F.dtype, np.integer):
-        raise ValueError(f"F: expected an integer array, got dtype {F.dtype}")
-    F = F.astype(np.int64)
-    if F.size and (F.min() < 0 or F.max() >= n):
-        raise ValueError(f"F: vertex indices must lie in [0, {n}), got [{F.min()}, {F.max()}]")
-    return F
+    return check_faces(F, n, allow_empty=True)
 
 
 def st_to_pixel(st: np.ndarray, bounds, size) -> np.ndarray:
@@ -215,56 +205,6 @@ def pixel_centers(bounds, size) -> np.ndarray:
     t = t0 + (np.arange(h) + 0.5) * dt
     S, T = np.meshgrid(s, t)
     return np.stack([S, T], axis=-1)
-
-
-# A triangle counts as flipped when its signed area is below -_FLIP_RTOL times the median
-# |area|: a triangle squeezed onto a line (Tutte's straight boundary) is collapsed, not folded.
-_FLIP_RTOL = 1e-9
-
-
-def flipped_triangles(area: np.ndarray) -> np.ndarray:
-    """Flipped triangles from their signed ``(s, t)`` areas (see :func:`signed_areas`).
-
-    Negative beyond rounding: ``area < -1e-9 * median(|area|)``, so zero-area
-    (collapsed) triangles are not counted as foldovers.
-
-    Parameters
-    ----------
-    area : ndarray, shape (m,), float64
-
-    Returns
-    -------
-    ndarray, shape (m,), bool
-    """
-    area = np.asarray(area, dtype=np.float64)
-    mag = np.abs(area[np.isfinite(area)])
-    tol = _FLIP_RTOL * float(np.median(mag)) if mag.size else 0.0
-    with np.errstate(invalid="ignore"):
-        return area < -tol
-
-
-def signed_areas(ST: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """Signed area of each triangle in the ``(s, t)`` plane.
-
-    Parameters
-    ----------
-    ST : ndarray, shape (n, 2), float64
-        Flat positions, metres.
-    F : ndarray, shape (m, 3), int64
-        Triangles, counter-clockwise in ``(u, v)``.
-
-    Returns
-    -------
-    ndarray, shape (m,), float64
-        Square metres, ``((b - a) x (c - a)) / 2`` with ``x`` the 2D cross
-        product ``s1 t2 - t1 s2``; positive when the triangle keeps its
-        ``(u, v)`` orientation, negative when flipped.
-    """
-    ST = _check_st(ST)
-    F = _check_faces(F, len(ST))
-    a, b, c = ST[F[:, 0]], ST[F[:, 1]], ST[F[:, 2]]
-    e1, e2 = b - a, c - a
-    return 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
 
 
 def flat_bounds(ST: np.ndarray, pad: float = 0.0, *, pixel: float | None = None) -> tuple[float, float, float, float]:
@@ -369,8 +309,7 @@ def auto_resolution(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, scale: floa
     F = _check_faces(F, len(V))
     if not (np.isfinite(scale) and scale > 0):
         raise ValueError(f"scale: expected a positive number, got {scale!r}")
-    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    A3 = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    A3 = face_areas(V, F)
     A2 = np.abs(signed_areas(ST, F))
     good = np.isfinite(A3) & np.isfinite(A2) & (A3 > 0)
     if not good.any():

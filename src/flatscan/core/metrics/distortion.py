@@ -35,21 +35,15 @@ flattening has positive areas everywhere; see
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
-__all__ = [
-    "PairStress",
-    "TriangleDistortion",
-    "distortion_summary",
-    "pair_sample",
-    "sample_pairs_stress",
-    "stress1",
-    "stress1_pairs",
-    "triangle_distortion",
-    "triangle_values_to_pixels",
-]
+from flatscan.core.geometry import (
+    check_faces, check_flat, check_mesh, cross_rows, face_areas, face_normals, flipped_triangles, signed_areas,
+)
+
+__all__ = ["TriangleDistortion", "distortion_summary", "log_area_ratio", "triangle_distortion",
+           "triangle_values_to_pixels"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,33 +100,9 @@ class TriangleDistortion:
 
 
 def _check_mesh(V, F, ST) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    V = np.asarray(V, dtype=np.float64)
-    if V.ndim != 2 or V.shape[1] != 3:
-        raise ValueError(f"V: expected shape (n, 3), got {V.shape}")
-    ST = np.asarray(ST, dtype=np.float64)
-    if ST.ndim != 2 or ST.shape[1] != 2:
-        raise ValueError(f"ST: expected shape (n, 2), got {ST.shape}")
-    if len(ST) != len(V):
-        raise ValueError(f"ST: expected {len(V)} rows (one per vertex), got {len(ST)}")
-    F = np.asarray(F)
-    if F.ndim != 2 or F.shape[1] != 3:
-        raise ValueError(f"F: expected shape (m, 3), got {F.shape}")
-    if not np.issubdtype(F.dtype, np.integer):
-        raise ValueError(f"F: expected an integer array, got dtype {F.dtype}")
-    F = F.astype(np.int64)
-    if len(F) == 0:
-        raise ValueError("F: expected at least one triangle")
-    if F.min() < 0 or F.max() >= len(V):
-        raise ValueError(f"F: vertex indices must lie in [0, {len(V)}), got [{F.min()}, {F.max()}]")
-    return V, F, ST
-
-
-def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (m, 3) arrays (faster than np.cross here)."""
-    return np.stack(
-        [a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2], a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]],
-        axis=1,
-    )
+    # repeated vertices are allowed: such triangles have zero area and get NaN measures
+    V, F = check_mesh(V, F, repeated="allow")
+    return V, F, check_flat(ST, len(V))
 
 
 def _corner_angles(e01: np.ndarray, e02: np.ndarray, double_area: np.ndarray) -> np.ndarray:
@@ -198,7 +168,7 @@ def triangle_distortion(
         raise ValueError("V, ST: vertices used by F must have finite coordinates")
     e1 = P[:, 1] - P[:, 0]
     e2 = P[:, 2] - P[:, 0]
-    n = _cross3(e1, e2)
+    n = face_normals(V, F)
     A3 = 0.5 * np.linalg.norm(n, axis=1)
     f1 = Q[:, 1] - Q[:, 0]
     f2 = Q[:, 2] - Q[:, 0]
@@ -215,7 +185,7 @@ def triangle_distortion(
     l1 = np.linalg.norm(e1, axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         ex = e1 / l1[:, None]
-        ey = _cross3(n / (2 * A3)[:, None], ex)
+        ey = cross_rows(n / (2 * A3)[:, None], ex)
         q2x = np.einsum("ij,ij->i", e2, ex)
         q2y = np.einsum("ij,ij->i", e2, ey)  # = 2 A3 / l1 > 0
         # J [q1 q2] = [f1 f2] with q1 = (l1, 0), q2 = (q2x, q2y).
@@ -235,8 +205,6 @@ def triangle_distortion(
         area_flat = c * c * np.abs(signed)
         ratio = area_flat / A3
     angle_diff = np.degrees(_corner_angles(f1, f2, 2 * np.abs(signed)) - _corner_angles(e1, e2, 2 * A3))
-
-    from flatscan.core.texture.raster import flipped_triangles
 
     if orientation == "uv" or signed[valid].sum() >= 0:
         flipped = flipped_triangles(signed)
@@ -326,237 +294,32 @@ def distortion_summary(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, orientat
     }
 
 
-def _stress(delta: np.ndarray, d: np.ndarray, best_scale: bool) -> float:
-    den = float(np.sum(delta**2))
-    if not den > 0:
-        raise ValueError("delta: all reference distances are zero")
-    if best_scale:
-        dd = float(np.sum(d * d))
-        k = float(np.sum(d * delta)) / dd if dd > 0 else 0.0
-        d = k * d
-    return float(np.sqrt(np.sum((d - delta) ** 2) / den))
+def log_area_ratio(V: np.ndarray, F: np.ndarray, ST: np.ndarray) -> np.ndarray:
+    """``|log(area_ratio)|`` per triangle, as :func:`triangle_distortion` defines it.
 
-
-def stress1(D: np.ndarray, X: np.ndarray, *, best_scale: bool = False) -> float:
-    """Kruskal's Stress-1 of a configuration against reference distances.
-
-    ``sqrt(sum_{i<j} (d_ij - delta_ij)^2 / sum_{i<j} delta_ij^2)`` with
-    ``delta`` the reference (geodesic) distances and ``d`` the Euclidean
-    distances between rows of ``X``. 0 for a perfect embedding.
+    ``area_ratio = c**2 |A_st| / A_3d`` after the global scale
+    ``c**2 = sum A_3d / sum |A_st|``. Only the two areas are computed, not
+    the whole per-triangle analysis (for the distortion images).
 
     Parameters
     ----------
-    D : ndarray, shape (L, L), float64
-        Reference distances, e.g. geodesic distances between landmarks in
-        metres; symmetrised as ``(D + D.T) / 2`` (fast marching is not
-        exactly symmetric).
-    X : ndarray, shape (L, k), float64
-        Configuration, e.g. the landmarks' ``(s, t)``.
-    best_scale : bool, keyword-only
-        Scale ``d`` by the least-squares factor ``sum d delta / sum d^2``
-        first, for configurations of arbitrary scale (e.g. a unit disk).
-
-    Returns
-    -------
-    float
-    """
-    D = np.asarray(D, dtype=np.float64)
-    if D.ndim != 2 or D.shape[0] != D.shape[1]:
-        raise ValueError(f"D: expected a square (L, L) matrix, got shape {D.shape}")
-    X = np.asarray(X, dtype=np.float64)
-    if X.ndim != 2 or X.shape[0] != D.shape[0]:
-        raise ValueError(f"X: expected shape ({D.shape[0]}, k), got {X.shape}")
-    if D.shape[0] < 2:
-        raise ValueError(f"D: expected at least 2 points, got {D.shape[0]}")
-    if not np.isfinite(D).all():
-        raise ValueError("D: contains non-finite distances")
-    i, j = np.triu_indices(D.shape[0], 1)
-    delta = 0.5 * (D[i, j] + D[j, i])
-    d = np.linalg.norm(X[i] - X[j], axis=1)
-    return _stress(delta, d, best_scale)
-
-
-def pair_sample(n: int, *, count: int, seed: int = 0, n_sources: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """A fixed random sample of distinct vertex pairs.
-
-    Parameters
-    ----------
-    n : int
-        Number of vertices (>= 2).
-    count : int, keyword-only
-        Number of pairs wanted (>= 1).
-    seed : int, keyword-only
-        Seed of :func:`numpy.random.default_rng`; the same arguments always
-        give the same pairs.
-    n_sources : int, optional, keyword-only
-        Draw the first vertex of every pair from only this many distinct
-        random vertices, so the geodesic distances of all pairs need just
-        ``n_sources`` single-source solves (``np.unique(i)``).
-
-    Returns
-    -------
-    i, j : ndarray, shape (p,), int64
-        ``i != j``, no pair repeated (as an unordered pair). ``p = count``,
-        or all pairs when fewer exist. Without ``n_sources`` pairs have
-        ``i < j``; with it ``i`` is always a source, and a pair of two
-        sources drawn both ways is kept once (so ``p`` may fall slightly
-        short of ``count``).
-    """
-    n, count = _check_int(n, "n", 2), _check_int(count, "count", 1)
-    rng = np.random.default_rng(seed)
-    if n_sources is None:
-        total = n * (n - 1) // 2
-        if count >= total:
-            i, j = np.triu_indices(n, 1)
-            return i.astype(np.int64), j.astype(np.int64)
-        k = np.sort(rng.choice(total, size=count, replace=False)).astype(np.int64)
-        # Pair number k -> (i, j), i < j, ordered by j then i: k = j (j - 1) / 2 + i.
-        j = np.floor((1.0 + np.sqrt(1.0 + 8.0 * k)) / 2.0).astype(np.int64)
-        j -= (j * (j - 1) // 2) > k
-        j += ((j + 1) * j // 2) <= k
-        i = k - j * (j - 1) // 2
-        return i, j
-    n_sources = _check_int(n_sources, "n_sources", 1)
-    n_sources = min(n_sources, n)
-    src = np.sort(rng.choice(n, size=n_sources, replace=False)).astype(np.int64)
-    # Pairs (src[a], v) with v != src[a]; numbered a * (n - 1) + b.
-    total = n_sources * (n - 1)
-    if count >= total:
-        k = np.arange(total, dtype=np.int64)
-    else:
-        k = np.sort(rng.choice(total, size=count, replace=False)).astype(np.int64)
-    a, b = k // (n - 1), k % (n - 1)
-    i = src[a]
-    j = b + (b >= i)
-    # Both (x, y) and (y, x) can occur when x and y are both sources: keep one.
-    key = np.minimum(i, j) * n + np.maximum(i, j)
-    _, first = np.unique(key, return_index=True)
-    first = np.sort(first)
-    return i[first], j[first]
-
-
-def _check_int(x, name: str, lo: int) -> int:
-    if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or x < lo:
-        raise ValueError(f"{name}: expected an integer >= {lo}, got {x!r}")
-    return int(x)
-
-
-def stress1_pairs(delta: np.ndarray, ST: np.ndarray, i: np.ndarray, j: np.ndarray, *, best_scale: bool = False) -> float:
-    """Stress-1 over given vertex pairs.
-
-    Parameters
-    ----------
-    delta : ndarray, shape (p,), float64
-        Reference (geodesic) distance of each pair, metres.
-    ST : ndarray, shape (n, k), float64
-        Flat positions.
-    i, j : ndarray, shape (p,), int64
-        The pairs, e.g. from :func:`pair_sample`.
-    best_scale : bool, keyword-only
-        As in :func:`stress1`.
-
-    Returns
-    -------
-    float
-        ``sqrt(sum (|ST[i] - ST[j]| - delta)^2 / sum delta^2)``.
-    """
-    delta = np.asarray(delta, dtype=np.float64)
-    ST = np.asarray(ST, dtype=np.float64)
-    i, j = np.asarray(i), np.asarray(j)
-    if delta.ndim != 1 or len(delta) == 0:
-        raise ValueError(f"delta: expected shape (p,) with p >= 1, got {delta.shape}")
-    if ST.ndim != 2:
-        raise ValueError(f"ST: expected shape (n, k), got {ST.shape}")
-    for name, idx in (("i", i), ("j", j)):
-        if idx.shape != delta.shape:
-            raise ValueError(f"{name}: expected shape {delta.shape}, got {idx.shape}")
-        if not np.issubdtype(idx.dtype, np.integer):
-            raise ValueError(f"{name}: expected an integer array, got dtype {idx.dtype}")
-        if idx.min() < 0 or idx.max() >= len(ST):
-            raise ValueError(f"{name}: indices must lie in [0, {len(ST)}), got [{idx.min()}, {idx.max()}]")
-    if not np.isfinite(delta).all():
-        raise ValueError("delta: contains non-finite distances")
-    d = np.linalg.norm(ST[i] - ST[j], axis=1)
-    return _stress(delta, d, best_scale)
-
-
-@dataclass(frozen=True, eq=False)
-class PairStress:
-    """Stress-1 over a random sample of vertex pairs, with the sample.
-
-    Attributes
-    ----------
-    stress : float
-        Stress-1 (see :func:`stress1_pairs`).
-    i, j : ndarray, shape (p,), int64
-        The pairs.
-    delta : ndarray, shape (p,), float64
-        Their geodesic distances, metres.
-    d : ndarray, shape (p,), float64
-        Their flat distances ``|ST[i] - ST[j]|`` (not rescaled), metres; with
-        ``delta``, the data of the paper's Fig. 5.
-    dropped : int
-        Sampled pairs left out because their geodesic distance was not
-        finite (vertices unreachable from each other).
-    """
-
-    stress: float
-    i: np.ndarray
-    j: np.ndarray
-    delta: np.ndarray
-    d: np.ndarray
-    dropped: int = 0
-
-
-def sample_pairs_stress(
-    distances_from: Callable[[np.ndarray], np.ndarray],
-    ST: np.ndarray,
-    *,
-    count: int = 10_000,
-    n_sources: int = 32,
-    seed: int = 0,
-    best_scale: bool = False,
-) -> PairStress:
-    """Stress-1 of the flattening over a fixed random sample of all vertex pairs.
-
-    Pairs come from :func:`pair_sample` with ``n_sources`` source vertices,
-    so ``distances_from`` is called once with those sources. Pairs whose
-    distance comes back infinite or NaN (unreachable) are left out and
-    counted in ``PairStress.dropped``.
-
-    Parameters
-    ----------
-    distances_from : callable
-        ``distances_from(sources (k,) int64) -> (k, n) float64``: geodesic
-        distances in metres from each source to every vertex (e.g. a fast
-        marching solver built once on the mesh).
+    V : ndarray, shape (n, 3), float64
+        x/y/z metres.
+    F : ndarray, shape (m, 3), int64
     ST : ndarray, shape (n, 2), float64
-        Flat positions, metres.
-    count, n_sources, seed : int, keyword-only
-        As in :func:`pair_sample`.
-    best_scale : bool, keyword-only
-        As in :func:`stress1`.
+        ``(s, t)`` metres.
 
     Returns
     -------
-    PairStress
+    ndarray, shape (m,), float64
+        NaN for triangles of zero surface area.
     """
-    ST = np.asarray(ST, dtype=np.float64)
-    if ST.ndim != 2 or ST.shape[1] != 2:
-        raise ValueError(f"ST: expected shape (n, 2), got {ST.shape}")
-    i, j = pair_sample(len(ST), count=count, seed=seed, n_sources=n_sources)
-    src, row = np.unique(i, return_inverse=True)
-    D = np.asarray(distances_from(src), dtype=np.float64)
-    if D.shape != (len(src), len(ST)):
-        raise ValueError(f"distances_from: expected a ({len(src)}, {len(ST)}) array, got shape {D.shape}")
-    delta = D[row, j]
-    keep = np.isfinite(delta)
-    if not keep.any():
-        raise ValueError("distances_from: no sampled pair has a finite distance")
-    i, j, delta = i[keep], j[keep], delta[keep]
-    s = stress1_pairs(delta, ST, i, j, best_scale=best_scale)
-    d = np.linalg.norm(ST[i] - ST[j], axis=1)
-    return PairStress(stress=s, i=i, j=j, delta=delta, d=d, dropped=int((~keep).sum()))
+    A3 = face_areas(V, F)
+    A2 = np.abs(signed_areas(ST, F))
+    ok = A3 > 0
+    scale2 = A3[ok].sum() / A2[ok].sum()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(ok, np.abs(np.log(scale2 * A2 / A3)), np.nan)
 
 
 def triangle_values_to_pixels(
@@ -585,17 +348,16 @@ def triangle_values_to_pixels(
         finite value.
     """
     values = np.asarray(values, dtype=np.float64)
-    F = np.asarray(F)
     vertex_pixel = np.asarray(vertex_pixel)
-    if F.ndim != 2 or F.shape[1] != 3 or not np.issubdtype(F.dtype, np.integer):
-        raise ValueError(f"F: expected an integer array of shape (m, 3), got {F.dtype} {F.shape}")
+    F = np.asarray(F)
+    if F.ndim == 2 and F.shape[1] == 3 and F.size and not np.issubdtype(F.dtype, np.integer):
+        raise ValueError(f"F: expected an integer array, got dtype {F.dtype}")
     if values.shape != (len(F),):
         raise ValueError(f"values: expected shape ({len(F)},), got {values.shape}")
     if vertex_pixel.ndim != 2 or vertex_pixel.shape[1] != 2:
         raise ValueError(f"vertex_pixel: expected shape (n, 2), got {vertex_pixel.shape}")
     H, W = (int(x) for x in shape)
-    if len(F) and (F.min() < 0 or F.max() >= len(vertex_pixel)):
-        raise ValueError(f"F: vertex indices must lie in [0, {len(vertex_pixel)}), got [{F.min()}, {F.max()}]")
+    F = check_faces(F, len(vertex_pixel), allow_empty=True)
     vp = vertex_pixel.astype(np.int64)
     if len(vp) and (vp.min() < 0 or vp[:, 0].max() >= H or vp[:, 1].max() >= W):
         raise ValueError(f"vertex_pixel: pixels must lie inside shape {(H, W)}")

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["Landmarks", "select_landmarks"]
+__all__ = ["Landmarks", "landmarks_on_fine", "landmarks_on_level", "select_landmarks"]
 
 # A node whose nearest vertex is farther than this many sub-grid spacings is missing.
 _RADIUS_SPACINGS = 0.5
@@ -172,3 +172,60 @@ def select_landmarks(mesh, *, grid: tuple[int, int] = (25, 25)) -> Landmarks:
         node_pixel=node_pixel,
         pixel=vp[vertex].astype(np.int64),
     )
+
+
+def landmarks_on_level(lm: Landmarks, level) -> Landmarks:
+    """Full-resolution landmarks moved to the nearest vertex of a coarse level (lattice frame).
+
+    The nodes are those of the full mesh's sub-grid (over its own bounding
+    box), so the coarse flattening uses the same nominal landmarks as a
+    full-resolution one would; each moves by at most about ``step / sqrt(2)``
+    pixels. A node whose nearest coarse vertex is farther than half the node
+    spacing, or already taken by an earlier node, goes missing.
+
+    Parameters
+    ----------
+    lm : Landmarks
+        On the full-resolution grid (``(row, col)`` pixels).
+    level : CoarseLevel
+        :func:`flatscan.core.mesh.decimate.coarse_level` of that grid.
+
+    Returns
+    -------
+    Landmarks
+        Vertex ids of ``level.mesh``; pixels in lattice ``(i, j)`` units.
+
+    Raises
+    ------
+    ValueError
+        When fewer than 3 landmarks survive.
+    """
+    from scipy.spatial import cKDTree
+
+    gr, gc = lm.grid_shape
+    rows, cols = lm.node_pixel[:, 0, 0], lm.node_pixel[0, :, 1]
+    spacing = min(np.ptp(rows) / (gr - 1), np.ptp(cols) / (gc - 1))
+    radius = max(0.5 * spacing, level.step / np.sqrt(2.0) + 1e-9)
+    dist, cv = cKDTree(level.pixel.astype(np.float64)).query(lm.pixel.astype(np.float64))
+    ok = dist <= radius
+    _, first = np.unique(np.where(ok, cv, -1 - np.arange(len(cv))), return_index=True)
+    keep = np.zeros(len(cv), bool)
+    keep[first] = True
+    keep &= ok
+    if keep.sum() < 3:
+        raise ValueError(f"grid: fewer than 3 landmarks survive on the coarse level (step {level.step})")
+    vertex = cv[keep].astype(np.int64)
+    node = lm.node[keep]
+    node_vertex = np.full((gr, gc), -1, np.int64)
+    node_vertex[node[:, 0], node[:, 1]] = vertex
+    origin = np.asarray(level.origin, np.float64)
+    return Landmarks(vertex=vertex, node=node, node_vertex=node_vertex,
+                     node_pixel=(lm.node_pixel - origin) / level.step, pixel=level.mesh.vertex_pixel[vertex])
+
+
+def landmarks_on_fine(lm: Landmarks, level) -> Landmarks:
+    """Coarse-level landmarks (lattice frame) expressed on the full-resolution mesh (pixels)."""
+    nv = np.where(lm.node_vertex >= 0, level.fine_vertex[np.maximum(lm.node_vertex, 0)], -1)
+    return Landmarks(vertex=level.fine_vertex[lm.vertex], node=lm.node, node_vertex=nv,
+                     node_pixel=level.to_pixels(lm.node_pixel),
+                     pixel=np.rint(level.to_pixels(lm.pixel)).astype(np.int64))

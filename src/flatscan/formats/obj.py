@@ -35,7 +35,7 @@ from numba import njit
 from flatscan.formats.images import atomic_path
 from flatscan.outputs.files import write_text
 
-__all__ = ["obj_body", "write_textured_obj"]
+__all__ = ["mtl_text", "obj_body", "write_textured_obj"]
 
 # Rows formatted per chunk (bounds the temporary buffers to tens of MB).
 _CHUNK = 1 << 17
@@ -253,6 +253,11 @@ def obj_body(V: np.ndarray, F: np.ndarray, VT: np.ndarray) -> tuple[bytes, bytes
     return b"".join(parts[:n_vert]), b"".join(parts[n_vert:])
 
 
+def mtl_text(material: str, texture: str) -> str:
+    """The MTL text of one unlit material textured with ``texture`` (a file name beside the MTL)."""
+    return f"newmtl {material}\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nd 1\nillum 1\nmap_Kd {texture}\n"
+
+
 def write_textured_obj(path: str | Path, V: np.ndarray, F: np.ndarray, VT: np.ndarray, texture: str,
                        *, material: str = "flatscan", body: tuple[bytes, bytes] | None = None) -> None:
     """Write ``path`` (.obj) and its ``.mtl`` beside it, atomically.
@@ -282,7 +287,7 @@ def write_textured_obj(path: str | Path, V: np.ndarray, F: np.ndarray, VT: np.nd
     if body is None:
         body = obj_body(V, F, VT)
     mtl = path.with_suffix(".mtl")
-    write_text(mtl, f"newmtl {material}\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nd 1\nillum 1\nmap_Kd {texture}\n")
+    write_text(mtl, mtl_text(material, texture))
     head = f"# flatscan textured mesh: {len(V)} vertices, {len(F)} triangles\nmtllib {mtl.name}\no scan\n"
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         fh.write(head.encode())

@@ -128,5 +128,11 @@ defaults:
   metrics:
     pair_samples: 20000               # vertex pairs for Stress-1 (>= 10)
     seed: 0                           # random seed of the pair sample (>= 0)
+  quality:                            # thresholds of the quality verdict (above them: a warning)
+    max_foldover_fraction: 0.05       # of the triangles flipped in (s, t)
+    max_collapsed_area_fraction: 0.01 # of the surface area in collapsed triangles
+    collapse_ratio: 1.0e-3            # a triangle is collapsed below this flat / surface area ratio
+    max_inner_loop_ratio: 0.5         # longest inner boundary loop / outer loop length
+    min_spectrum_share: 0.7           # share of the two kept classical-scaling eigenvalues
   outputs: [all]                      # all, or any of: flat_texture, chessboard_overlay, flat_chessboard,
                                       # st_map, mesh, landmarks, metrics, geodesic_vs_flat, distortion

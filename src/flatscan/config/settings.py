@@ -16,6 +16,8 @@ The same mapping appears in ``flatscan flatten --config`` files, as the
     texture: {pixel_size: auto, scale: 1.0, max_size: 4096}
     chessboard: {square: 0.01, image: null}   # square side in metres, or a flat image
     metrics: {pair_samples: 20000, seed: 0}
+    quality: {max_foldover_fraction: 0.05, max_collapsed_area_fraction: 0.01, collapse_ratio: 1.0e-3,
+              max_inner_loop_ratio: 0.5, min_spectrum_share: 0.7}   # thresholds of the quality verdict
     outputs: [all]
 """
 
@@ -33,12 +35,12 @@ __all__ = ["Settings", "MeshSettings", "TextureSettings", "ChessboardSettings", 
            "settings_to_dict", "settings_from", "merge_mappings", "OUTPUTS", "SETTINGS_KEYS", "MIN_LEVEL_VERTICES"]
 
 from flatscan.core.settings import (  # noqa: E402
-    MIN_LEVEL_VERTICES, OUTPUTS, ChessboardSettings, LandmarkSettings, MeshSettings,
+    MIN_LEVEL_VERTICES, OUTPUTS, ChessboardSettings, LandmarkSettings, MeshSettings, QualitySettings,
     Settings, TextureSettings,
 )
 
 SETTINGS_KEYS = ["mesh", "landmarks", "geodesic", "interpolation", "refine", "smacof", "texture",
-                 "chessboard", "metrics", "outputs"]
+                 "chessboard", "metrics", "quality", "outputs"]
 
 
 def merge_mappings(base: dict, override: dict) -> dict:
@@ -188,6 +190,17 @@ def parse_settings(raw: Any, problems: Problems, *, prefix: str = "", base_dir: 
         if v is not None:
             upd["metrics"] = dataclasses.replace(upd.get("metrics", s.metrics), seed=v)
 
+    qkeys = [f.name for f in dataclasses.fields(QualitySettings)]
+    sec = _section(raw, "quality", qkeys, prefix, problems)
+    qv = {}
+    for k in qkeys:
+        if k in sec:
+            v = as_number(sec[k], P("quality", k), problems, line_of(sec, k), positive=True)
+            if v is not None:
+                qv[k] = v
+    if qv:
+        upd["quality"] = dataclasses.replace(s.quality, **qv)
+
     if raw.get("outputs") is not None:
         o, p, ln = raw["outputs"], P("outputs"), line_of(raw, "outputs")
         if not isinstance(o, list) or not o:
@@ -216,6 +229,7 @@ def settings_to_dict(s: Settings) -> dict:
         "chessboard": {"square": s.chessboard.square,
                        "image": str(s.chessboard.image) if s.chessboard.image else None},
         "metrics": {"pair_samples": s.metrics.pair_samples, "seed": s.metrics.seed},
+        "quality": dataclasses.asdict(s.quality),
         "outputs": list(s.outputs),
     }
 

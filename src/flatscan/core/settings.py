@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 __all__ = ["Settings", "MeshSettings", "LandmarkSettings", "GeodesicSettings", "SmacofSettings",
-           "TextureSettings", "ChessboardSettings", "MetricsSettings", "OUTPUTS", "MIN_LEVEL_VERTICES"]
+           "TextureSettings", "ChessboardSettings", "MetricsSettings", "QualitySettings", "OUTPUTS", "MIN_LEVEL_VERTICES"]
 
 # Smallest non-zero ``geodesic.max_vertices`` accepted from YAML (a coarser level cannot hold a
 # landmark grid worth flattening).
@@ -64,6 +64,17 @@ class MetricsSettings:
 
 
 @dataclass(frozen=True)
+class QualitySettings:
+    """Thresholds of the quality verdict (:func:`flatscan.outputs.quality.assess`); above them: a warning."""
+
+    max_foldover_fraction: float = 0.05  # of the triangles flipped in (s, t)
+    max_collapsed_area_fraction: float = 0.01  # of the surface area in collapsed triangles
+    collapse_ratio: float = 1e-3  # a triangle is collapsed below this flat / surface area (after the global scale)
+    max_inner_loop_ratio: float = 0.5  # longest inner boundary loop / outer loop length
+    min_spectrum_share: float = 0.7  # share of the two kept classical-scaling eigenvalues
+
+
+@dataclass(frozen=True)
 class Settings:
     """Options of every pipeline stage, one field per top-level YAML key."""
 
@@ -76,4 +87,5 @@ class Settings:
     texture: TextureSettings = field(default_factory=TextureSettings)
     chessboard: ChessboardSettings = field(default_factory=ChessboardSettings)
     metrics: MetricsSettings = field(default_factory=MetricsSettings)
+    quality: QualitySettings = field(default_factory=QualitySettings)
     outputs: tuple[str, ...] = OUTPUTS

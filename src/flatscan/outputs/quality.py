@@ -1,0 +1,228 @@
+"""Is a flattening to be trusted? A verdict from arrays, and stretch figures flagged when they mean nothing.
+
+The paper's method assumes a disk-like surface that is close to developable
+(Sections I, IV). Non-disk inputs -- a full-frame scene, a tube, a Moebius
+strip -- still come out as an image, but folded or collapsed. This module
+measures the symptoms on the result and turns them into ``ok`` / ``warning``
+with the reasons (:func:`assess`), against thresholds that are settings
+(:class:`flatscan.core.settings.QualitySettings`):
+
+- the fraction of triangles flipped in ``(s, t)`` (foldovers);
+- the fraction of the surface area in *collapsed* triangles, whose flat area
+  is below ``collapse_ratio`` of their surface area after the global scale;
+- a non-orientable surface (no consistent winding exists);
+- several boundary loops with a long inner one (a tube, or objects in a
+  scene, rather than a disk with small holes);
+- the share of the two kept eigenvalues in the classical-scaling spectrum
+  (Section IV: a flat surface has exactly two).
+
+Stretch (Sander's L2 / L-infinity) is unbounded on collapsed triangles, so a
+handful of them dominate the mesh norm (a face scan reading "L2 stretch
+3990824443829.8"). :func:`flag_stretch` reports such figures as null with a
+note, and the L2 norm over the other triangles.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flatscan.outputs.metrics import Distortion, Quality
+
+__all__ = ["assess", "boundary_loop_lengths", "collapsed_triangles", "flag_stretch", "is_non_orientable"]
+
+
+def collapsed_triangles(tri, collapse_ratio: float) -> np.ndarray:
+    """Triangles whose flat area is below ``collapse_ratio`` of their surface area, shape (m,), bool.
+
+    Parameters
+    ----------
+    tri : TriangleDistortion
+        From :func:`flatscan.core.metrics.triangle_distortion` (after the
+        best global scale); triangles of zero surface area never count.
+    collapse_ratio : float
+    """
+    with np.errstate(invalid="ignore"):
+        return tri.valid & (tri.area_ratio < collapse_ratio)
+
+
+def _edges(F: np.ndarray):
+    """Undirected edges (sorted pairs), their use counts, and for each directed edge its undirected id."""
+    E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    key = np.sort(E, axis=1)
+    und, inv, count = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    return E, und, inv.ravel(), count
+
+
+def boundary_loop_lengths(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Length of every boundary loop (chains of edges used by one triangle), longest first.
+
+    Chains that touch at a vertex count as one loop (as in
+    :class:`flatscan.core.mesh.checks.MeshReport`).
+
+    Parameters
+    ----------
+    V : ndarray, shape (n, 3), float64
+        Vertex positions, metres.
+    F : ndarray, shape (m, 3), int
+
+    Returns
+    -------
+    ndarray, shape (loops,), float64
+        Metres; empty for a closed surface.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    V = np.asarray(V, np.float64)
+    F = np.asarray(F, np.int64)
+    _, und, _, count = _edges(F)
+    b = und[count == 1]
+    if len(b) == 0:
+        return np.zeros(0)
+    n = len(V)
+    g = coo_matrix((np.ones(len(b)), (b[:, 0], b[:, 1])), shape=(n, n))
+    _, label = connected_components(g, directed=False)
+    lab = label[b[:, 0]]
+    length = np.linalg.norm(V[b[:, 0]] - V[b[:, 1]], axis=1)
+    _, idx = np.unique(lab, return_inverse=True)
+    return np.sort(np.bincount(idx.ravel(), weights=length))[::-1]
+
+
+def is_non_orientable(F: np.ndarray) -> bool:
+    """True when no choice of winding per triangle makes every manifold edge consistent (a Moebius strip).
+
+    Each triangle is a node in two copies (kept, reversed); two triangles
+    sharing an edge in opposite directions link kept-kept and
+    reversed-reversed, in the same direction kept-reversed. The surface is
+    non-orientable exactly when some triangle's two copies end up connected.
+    Edges of more than two triangles are ignored.
+
+    Parameters
+    ----------
+    F : ndarray, shape (m, 3), int
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    F = np.asarray(F, np.int64)
+    m = len(F)
+    E, _, inv, count = _edges(F)
+    face = np.tile(np.arange(m), 3)
+    forward = E[:, 0] < E[:, 1]
+    two = count[inv] == 2
+    if not two.any():
+        return False
+    order = np.argsort(inv[two], kind="stable")
+    f2, fw2 = face[two][order].reshape(-1, 2), forward[two][order].reshape(-1, 2)
+    if (fw2[:, 0] != fw2[:, 1]).all():  # every shared edge consistent: orientable as wound
+        return False
+    a, b = f2[:, 0], f2[:, 1]
+    flip = (fw2[:, 0] == fw2[:, 1]).astype(np.int64) * m  # same direction: link to the reversed copy
+    rows = np.concatenate([a, a + m])
+    cols = np.concatenate([b + flip, (b + m + flip) % (2 * m)])
+    g = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(2 * m, 2 * m))
+    _, label = connected_components(g, directed=False)
+    return bool((label[:m] == label[m:]).any())
+
+
+def flag_stretch(summary: dict, tri, collapse_ratio: float) -> Distortion:
+    """The ``distortion`` section: ``summary`` with stretch figures that mean nothing set to null.
+
+    Parameters
+    ----------
+    summary : dict
+        :func:`flatscan.core.metrics.distortion_summary` of the flattening.
+    tri : TriangleDistortion
+        :func:`flatscan.core.metrics.triangle_distortion` of the same one.
+    collapse_ratio : float
+        See :func:`collapsed_triangles`.
+
+    Returns
+    -------
+    Distortion
+        ``stretch_l2`` null when it is not finite or when the collapsed
+        triangles carry more than half of ``sum A L2^2``; ``stretch_linf``
+        null when not finite or attained on a collapsed triangle;
+        ``stretch_note`` says why ("not finite (12 collapsed triangles)",
+        "dominated by 12 collapsed triangles"); ``stretch_l2_uncollapsed``
+        is the L2 norm over the other triangles.
+    """
+    ok = tri.valid
+    col = collapsed_triangles(tri, collapse_ratio)
+    n_col = int(col.sum())
+    A = np.where(ok, tri.area_surface, 0.0)
+    with np.errstate(invalid="ignore", over="ignore"):
+        w = np.where(ok, A * tri.stretch_l2 ** 2, 0.0)
+        keep = ok & ~col
+        l2_rest = float(np.sqrt(w[keep].sum() / A[keep].sum())) if A[keep].sum() > 0 else None
+        total = float(w.sum())
+        share = float(w[col].sum()) / total if np.isfinite(total) and total > 0 else 1.0
+    d = {k: summary.get(k) for k in ("stretch_l2", "stretch_linf", "area_distortion_mean", "area_distortion_p95",
+                                     "angle_distortion_mean_deg", "angle_distortion_p95_deg", "conformal_mean",
+                                     "conformal_p95", "foldovers", "scale", "n_triangles", "n_degenerate")}
+    note = None
+    l2, linf = d["stretch_l2"], d["stretch_linf"]
+    if l2 is None or not np.isfinite(l2):
+        d["stretch_l2"], note = None, f"not finite ({n_col} collapsed triangles)"
+    elif n_col and share > 0.5:
+        d["stretch_l2"], note = None, f"dominated by {n_col} collapsed triangles"
+    linf_tri = tri.stretch_linf[ok]
+    at_col = bool(n_col) and linf_tri.size and bool(col[ok][int(np.nanargmax(np.where(
+        np.isfinite(linf_tri), linf_tri, np.inf)))])
+    if linf is None or not np.isfinite(linf) or at_col:
+        d["stretch_linf"] = None
+        note = note or (f"not finite ({n_col} collapsed triangles)" if linf is None or not np.isfinite(linf)
+                        else f"L-inf at one of {n_col} collapsed triangles")
+    surface = float(A.sum())
+    return Distortion(**d, collapsed_triangles=n_col,
+                      collapsed_area_fraction=float(A[col].sum() / surface) if surface > 0 else 0.0,
+                      stretch_l2_uncollapsed=l2_rest, stretch_note=note)
+
+
+def assess(V: np.ndarray, F: np.ndarray, *, foldovers: int, collapsed_area_fraction: float,
+           spectrum_share: float | None, settings) -> Quality:
+    """The verdict on a flattening: ``ok``, or ``warning`` with one reason per symptom.
+
+    Parameters
+    ----------
+    V : ndarray, shape (n, 3), float64
+        The flattened surface, metres.
+    F : ndarray, shape (m, 3), int
+        Its triangles (either winding).
+    foldovers : int
+        Triangles flipped in ``(s, t)``.
+    collapsed_area_fraction : float
+        Of the surface area (:attr:`Distortion.collapsed_area_fraction`).
+    spectrum_share : float or None
+        Of the classical scaling (:class:`flatscan.core.mds.ClassicalScaling`).
+    settings : QualitySettings
+        The thresholds.
+
+    Returns
+    -------
+    Quality
+    """
+    m = max(len(F), 1)
+    fold = foldovers / m
+    loops = boundary_loop_lengths(V, F)
+    inner = float(loops[1] / loops[0]) if len(loops) > 1 and loops[0] > 0 else None
+    non_orient = is_non_orientable(F)
+    s = settings
+    reasons = []
+    if fold > s.max_foldover_fraction:
+        reasons.append(f"foldovers: {100 * fold:.1f} % of the triangles are flipped "
+                       f"(limit {100 * s.max_foldover_fraction:g} %)")
+    if collapsed_area_fraction > s.max_collapsed_area_fraction:
+        reasons.append(f"collapsed: {100 * collapsed_area_fraction:.2f} % of the surface area has (nearly) zero "
+                       f"flat area (limit {100 * s.max_collapsed_area_fraction:g} %)")
+    if non_orient:
+        reasons.append("non-orientable surface (no consistent winding, e.g. a Moebius strip)")
+    if inner is not None and inner > s.max_inner_loop_ratio:
+        reasons.append(f"{len(loops)} boundary loops, the longest inner one {100 * inner:.0f} % of the outer "
+                       f"(limit {100 * s.max_inner_loop_ratio:g} %): not a disk (a tube, or a scene)")
+    if spectrum_share is not None and spectrum_share < s.min_spectrum_share:
+        reasons.append(f"spectrum share {spectrum_share:.3f} below {s.min_spectrum_share:g}: the geodesic "
+                       "distances are far from those of a flat surface")
+    return Quality(verdict="warning" if reasons else "ok", reasons=tuple(reasons), foldover_fraction=fold,
+                   collapsed_area_fraction=float(collapsed_area_fraction), non_orientable=non_orient,
+                   boundary_loops=int(len(loops)), inner_loop_ratio=inner, spectrum_share=spectrum_share)

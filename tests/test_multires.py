@@ -236,8 +236,8 @@ def test_outputs_follow_the_full_resolution(tmp_path):
         process_scan(scan, out, settings_from({"geodesic": {"max_vertices": mv}}, base=SMALL))
         runs[name] = out
     m = {k: json.loads((v / "metrics.json").read_text()) for k, v in runs.items()}
-    assert m["full"]["geodesic_level"] is None
-    lvl = m["multi"]["geodesic_level"]
+    assert m["full"]["grid"]["geodesic_level"] is None
+    lvl = m["multi"]["grid"]["geodesic_level"]
     assert lvl["step"] >= 2 and lvl["vertices"] <= 1500
     assert m["multi"]["stress1"]["vertex_pairs_on"] == "geodesic level"
     assert m["multi"]["summary"]["n_vertices"] == m["full"]["summary"]["n_vertices"]
@@ -297,5 +297,5 @@ def test_small_scan_outputs_through_write_scan(tmp_path):
     summary = process_scan(scan, out, settings)
     m = json.loads((out / "metrics.json").read_text())
     assert summary["n_vertices"] == N * N
-    assert m["geodesic_level"]["step"] == 3 and m["geodesic_level"]["vertices"] == 400
+    assert m["grid"]["geodesic_level"]["step"] == 3 and m["grid"]["geodesic_level"]["vertices"] == 400
     assert read_exr_channels(out / "st_map.exr")["S"].shape == (N, N)

@@ -40,6 +40,7 @@ shows the surface as seen from its front, not mirrored.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -47,7 +48,7 @@ from typing import Callable
 
 import numpy as np
 
-from flatscan._run import StageClock, flat_summary, mds_metrics, pair_stress
+from flatscan._run import StageClock, pair_stress
 from flatscan.config.mesh_options import MeshOptions, mesh_options_to_dict, parse_mesh_options
 from flatscan.config.settings import Settings, settings_to_dict
 from flatscan.errors import ScanError
@@ -466,10 +467,6 @@ def _texture_stage(mf, V: np.ndarray, Fp: np.ndarray, Fp_uv, colors, ST: np.ndar
     return out
 
 
-def _to_u8(img: np.ndarray) -> np.ndarray:
-    return np.round(np.clip(img, 0, 1) * 255).astype(np.uint8)
-
-
 def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings = Settings(), *,
                       mesh_options=None, name: str | None = None,
                       progress: Callable[[str], None] | None = None) -> dict:
@@ -578,56 +575,63 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
         seconds.update(flat.seconds)
 
         clock.start("metrics")
-        from flatscan.core.metrics import distortion_summary, stress1
+        from flatscan.outputs import metrics as M
+        from flatscan.outputs.sections import measure, mds_section, stress_section, summary_section
 
-        summary_d = distortion_summary(V, Fp, flat.ST)
+        mds = mds_section(flat.scaling, flat.refined, settings.refine)
+        distortion, quality = measure(V, Fp, flat.ST, spectrum_share=mds.spectrum_share, settings=settings.quality)
         dist_from = lambda src: solver.distances(src, allow_unreachable=True)  # noqa: E731
         pairs = pair_stress(dist_from, flat.ST, settings, len(V))
-        s_land = stress1(flat.D_landmarks, flat.X)
+        stress = stress_section(flat.D_landmarks, flat.X, pairs, flat.ST, seed=settings.metrics.seed)
         clock.stop()
 
         clock.start("texture")
         tex = _texture_stage(mf, V, Fp, Fp_uv, colors, flat.ST, settings)
         clock.stop()
 
-        cs = flat.scaling
         rep = clean.report
-        summary = flat_summary(name, len(V), len(Fp), flat, s_land, pairs.stress, tex["raster"])
-        metrics = {
-            "summary": summary,
-            "input": {"file": str(path), "format": path.suffix.lower().lstrip("."),
-                      "vertices": mf.n_vertices, "triangles": mf.n_triangles, "polygons": mf.n_polygons,
-                      "units_m": opts.units, "texture": str(mf.texture_path) if mf.texture_path else None,
-                      "has_uv": mf.UV is not None, "has_vertex_colors": mf.colors is not None,
-                      "notes": list(mf.notes)},
-            "mesh": rep.to_dict(),
-            "method": "farthest-point landmarks, classical scaling, landmark MDS (paper Section VI, Fig. 12)",
-            "landmarks": {"count": flat.landmarks.k, "start_vertex": int(clean.vertex_old[flat.landmarks.start]),
-                          "covering_radius_m": float(flat.landmarks.radius[-1])},
-            "orientation": {"rule": "uv" if align is not None else "x",
-                            "mirrored_from_classical": bool(np.linalg.det(flat.transform) < 0),
-                            "positive_area_fraction": flat.positive_fraction},
-            "mds": mds_metrics(cs, flat.refined, settings.refine),
-            "stress1": {"landmark_pairs": s_land, "vertex_pairs": pairs.stress, "vertex_pairs_count": int(len(pairs.i)),
-                        "seed": settings.metrics.seed},
-            "distortion": summary_d,
-            "texture": {"source": tex["source"], "pixel_size_m": tex["pixel"], "size": list(tex["raster"].size),
-                        "bounds_st_m": list(tex["bounds"]), "foldover_triangles": int(tex["raster"].n_foldovers)},
-            "settings": settings_to_dict(settings),
-            "mesh_options": mesh_options_to_dict(opts),
-            "seconds": seconds,
-        }
+        summary = summary_section(name, "mesh", len(V), len(Fp), n_landmarks=flat.landmarks.k, stress=stress,
+                                  mds=mds, foldovers=tex["raster"].n_foldovers, texture_size=tex["raster"].size,
+                                  quality=quality)
+        metrics = dict(
+            summary=summary,
+            surface=M.SurfaceCounts(vertices=len(V), triangles=len(Fp), components=len(rep.component_sizes),
+                                    dropped_component_sizes=tuple(rep.component_sizes[1:50]),
+                                    boundary_loops=rep.boundary_loops, nonmanifold_vertices=rep.nonmanifold_vertices),
+            cleaning=M.Cleaning(dropped_components=max(len(rep.component_sizes) - 1, 0),
+                                cut_plane_triangles=rep.cut_triangles, nonmanifold_edges=rep.nonmanifold_edges,
+                                nonmanifold_triangles=rep.nonmanifold_triangles,
+                                degenerate_triangles=rep.degenerate_triangles,
+                                duplicate_triangles=rep.duplicate_triangles,
+                                unreferenced_vertices=rep.unreferenced_vertices,
+                                inconsistent_edges=rep.inconsistent_edges),
+            landmarks=M.LandmarkInfo(count=flat.landmarks.k, kind="farthest points",
+                                     start_vertex=int(clean.vertex_old[flat.landmarks.start]),
+                                     covering_radius_m=float(flat.landmarks.radius[-1])),
+            mds=mds, stress1=stress, distortion=distortion,
+            texture=M.TextureInfo(source=tex["source"], pixel_size_m=tex["pixel"], size=tuple(tex["raster"].size),
+                                  bounds_st_m=tuple(tex["bounds"]), foldover_triangles=int(tex["raster"].n_foldovers)),
+            quality=quality, settings=settings_to_dict(settings), seconds=seconds,
+            mesh_file=M.MeshFile(
+                file=str(path), format=path.suffix.lower().lstrip("."), vertices=mf.n_vertices,
+                triangles=mf.n_triangles, polygons=mf.n_polygons, units_m=float(opts.units),
+                texture=str(mf.texture_path) if mf.texture_path else None, has_uv=mf.UV is not None,
+                has_vertex_colors=mf.colors is not None, notes=tuple(mf.notes),
+                cut_plane=None if opts.cut_plane is None else (*map(float, opts.cut_plane[0]), float(opts.cut_plane[1])),
+                orientation={"rule": "uv" if align is not None else "x",
+                             "mirrored_from_classical": bool(np.linalg.det(flat.transform) < 0),
+                             "positive_area_fraction": flat.positive_fraction},
+                options=mesh_options_to_dict(opts), clean_report=rep.to_dict()))
 
         clock.start("outputs")
-        _write_outputs(out_dir, mf, clean, Ff, flat, tex, settings, metrics)
+        from flatscan.outputs.writer import write_metrics, write_outputs
+
+        write_outputs(out_dir, _output_data(mf, clean, Ff, flat, tex), settings)
         clock.stop()
         clock.total()
-        if "metrics" in settings.outputs:
-            from flatscan.outputs.files import write_json
-
-            write_json(out_dir / "metrics.json", metrics)
-        summary["seconds"] = seconds["total"]
-        return summary
+        summary = dataclasses.replace(summary, seconds=seconds["total"])
+        write_metrics(out_dir, M.Metrics(**{**metrics, "summary": summary}), settings)
+        return summary.to_dict()
     except ScanError:
         raise
     except KeyboardInterrupt:
@@ -650,60 +654,24 @@ def _vertex_uv_pixels(mf, clean, Fp: np.ndarray, Fp_uv: np.ndarray) -> np.ndarra
     return acc / np.maximum(cnt, 1.0)[:, None]
 
 
-def _write_outputs(out: Path, mf, clean, Ff: np.ndarray, flat: GeneralFlattening, tex: dict, settings: Settings,
-                   metrics: dict) -> list[str]:
-    from flatscan.formats.images import write_exr, write_png
-    from flatscan.sources.mesh.meshfile import write_ply
-    from flatscan.formats.obj import write_textured_obj
-    from flatscan.outputs.files import write_json
-    from flatscan.outputs.plots import plot_distortion_map, plot_geodesic_vs_flat
+def _output_data(mf, clean, Ff: np.ndarray, flat: GeneralFlattening, tex: dict):
+    """The mesh file's :class:`~flatscan.outputs.data.OutputData` (the file's coordinates and winding)."""
     from flatscan.core.texture import texcoords
+    from flatscan.outputs.data import OutputData, fig5_pairs, point_landmarks_document
 
-    want = set(settings.outputs)
-    written = []
-    if "flat_texture" in want or "mesh" in want:
-        write_png(out / "flat_texture.png", tex["flat_rgba"])
-        written.append("flat_texture.png")
-    if "chessboard_overlay" in want and tex["overlay"] is not None:
-        write_png(out / "chessboard_overlay.png", _to_u8(tex["overlay"]))
-        written.append("chessboard_overlay.png")
-    if "flat_chessboard" in want or "mesh" in want:
-        write_png(out / "flat_chessboard.png", tex["board_rgba"])
-        written.append("flat_chessboard.png")
-    if "st_map" in want and tex["st_map"] is not None:
-        write_exr(out / "st_map.exr", {"S": tex["st_map"][..., 0], "T": tex["st_map"][..., 1]})
-        written.append("st_map.exr")
-    if "mesh" in want:
-        VT = texcoords(flat.ST, tex["bounds"])
-        Vf = mf.V[clean.vertex_old]  # the file's coordinates and units
-        write_textured_obj(out / "mesh.obj", Vf, Ff, VT, "flat_texture.png")
-        write_textured_obj(out / "mesh_chessboard.obj", Vf, Ff, VT, "flat_chessboard.png", material="chessboard")
-        write_ply(out / "mesh.ply", Vf, Ff,
-                  vertex_properties={"s": VT[:, 0], "t": VT[:, 1], "flat_s": flat.ST[:, 0], "flat_t": flat.ST[:, 1],
-                                     "source_vertex": clean.vertex_old.astype(np.float64)},
-                  texture="flat_texture.png",
-                  comments=("flatscan: s, t = texture coordinates into flat_texture.png (v up); "
-                            "flat_s, flat_t = flat position in metres; source_vertex = vertex index in the input",))
-        written += ["mesh.obj", "mesh.mtl", "mesh_chessboard.obj", "mesh_chessboard.mtl", "mesh.ply"]
-    if "landmarks" in want:
-        lm = flat.landmarks
-        write_json(out / "landmarks.json", {
-            "frames": "vertex = index in the input file; xyz in the file's units; st = (s, t) metres",
-            "covering_radius_m": lm.radius,
-            "landmarks": [{"vertex": int(clean.vertex_old[v]), "xyz": mf.V[clean.vertex_old[v]].tolist(),
-                           "st": [float(s), float(t)]} for v, (s, t) in zip(lm.vertex, flat.X)],
-        })
-        written.append("landmarks.json")
-    if "geodesic_vs_flat" in want:
-        iu = np.triu_indices(flat.landmarks.k, 1)
-        delta = flat.D_landmarks[iu]
-        d = np.linalg.norm(flat.X[iu[0]] - flat.X[iu[1]], axis=1)
-        plot_geodesic_vs_flat(delta, d, out / "geodesic_vs_flat.png")
-        written.append("geodesic_vs_flat.png")
-    if "distortion" in want:
-        rgba = tex["flat_rgba"]
-        bg = np.where(rgba[..., 3:] > 0, rgba[..., :3] / 255.0, 1.0)  # white outside the surface
-        plot_distortion_map(tex["area_img"], out / "distortion.png", background=bg,
-                            label="|log(flat area / surface area)| per triangle, in the flat (s, t) image")
-        written.append("distortion.png")
-    return written  # metrics.json is written by the caller, once the output time is known
+    VT = texcoords(flat.ST, tex["bounds"])
+    lm = flat.landmarks
+    delta, d = fig5_pairs(flat.D_landmarks, flat.X)
+    rgba = tex["flat_rgba"]
+    return OutputData(
+        V=mf.V[clean.vertex_old], F=Ff, VT=VT, flat_rgba=rgba, board_rgba=tex["board_rgba"],
+        landmarks=point_landmarks_document(clean.vertex_old[lm.vertex], mf.V[clean.vertex_old[lm.vertex]], flat.X,
+                                           lm.radius),
+        fig5_geodesic=delta, fig5_flat=d, distortion_map=tex["area_img"],
+        distortion_background=np.where(rgba[..., 3:] > 0, rgba[..., :3] / 255.0, 1.0),  # white outside
+        distortion_label="|log(flat area / surface area)| per triangle, in the flat (s, t) image",
+        overlay=tex["overlay"], st_map=tex["st_map"],
+        ply_properties={"s": VT[:, 0], "t": VT[:, 1], "flat_s": flat.ST[:, 0], "flat_t": flat.ST[:, 1],
+                        "source_vertex": clean.vertex_old.astype(np.float64)},
+        ply_comment=("flatscan: s, t = texture coordinates into flat_texture.png (v up); "
+                     "flat_s, flat_t = flat position in metres; source_vertex = vertex index in the input"))

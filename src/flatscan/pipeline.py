@@ -31,6 +31,7 @@ sources over the whole surface.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from dataclasses import dataclass
@@ -39,7 +40,7 @@ from typing import Callable
 
 import numpy as np
 
-from flatscan._run import StageClock, flat_summary, mds_metrics, pair_stress
+from flatscan._run import StageClock, pair_stress
 from flatscan.config.settings import Settings, settings_to_dict
 from flatscan.errors import ScanError
 from flatscan.core.geodesic import GeodesicSolver, dijkstra_distances
@@ -374,65 +375,22 @@ def _centers(bounds, size):
     return pixel_centers(bounds, size)
 
 
-def _to_u8(img: np.ndarray) -> np.ndarray:
-    return np.round(np.clip(img, 0, 1) * 255).astype(np.uint8)
-
-
-def _write_outputs(out: Path, cap: Capture, mesh: GridMesh, flat: Flattening, tex: dict, settings: Settings,
-                   metrics: dict, extra: dict) -> list[str]:
-    from flatscan.formats.images import write_exr, write_png
-    from flatscan.formats.obj import obj_body, write_textured_obj
-    from flatscan.outputs.files import write_json
-    from flatscan.outputs.plots import plot_distortion_map, plot_geodesic_vs_flat
+def _output_data(cap: Capture, mesh: GridMesh, flat: Flattening, tex: dict, area_map: np.ndarray):
+    """The range capture's :class:`~flatscan.outputs.data.OutputData`."""
     from flatscan.core.texture import texcoords
+    from flatscan.outputs.data import OutputData, fig5_pairs, grid_landmarks_document
 
-    want = set(settings.outputs)
-    written = []
-    if "flat_texture" in want or "mesh" in want:
-        write_png(out / "flat_texture.png", tex["flat_rgba"])
-        written.append("flat_texture.png")
-    if "chessboard_overlay" in want:
-        write_png(out / "chessboard_overlay.png", _to_u8(tex["overlay"]))
-        written.append("chessboard_overlay.png")
-    if "flat_chessboard" in want or "mesh" in want:
-        write_png(out / "flat_chessboard.png", tex["board_rgba"])
-        written.append("flat_chessboard.png")
-    if "st_map" in want:
-        write_exr(out / "st_map.exr", {"S": tex["st_pix"][..., 0], "T": tex["st_pix"][..., 1]})
-        written.append("st_map.exr")
-    if "mesh" in want:
-        VT = texcoords(flat.ST, tex["bounds"])
-        # F is counter-clockwise in (u, v) with v down, i.e. its normals point away from the
-        # scanner; OBJ viewers expect normals towards the viewer, so the winding is reversed.
-        Fo = mesh.F[:, [0, 2, 1]]
-        body = obj_body(mesh.V, Fo, VT)  # formatted once, written twice
-        write_textured_obj(out / "mesh.obj", mesh.V, Fo, VT, "flat_texture.png", body=body)
-        write_textured_obj(out / "mesh_chessboard.obj", mesh.V, Fo, VT, "flat_chessboard.png",
-                           material="chessboard", body=body)
-        written += ["mesh.obj", "mesh.mtl", "mesh_chessboard.obj", "mesh_chessboard.mtl"]
-    if "landmarks" in want:
-        lm = flat.landmarks
-        write_json(out / "landmarks.json", {
-            "grid": list(lm.grid_shape),
-            "frames": "pixel = (row, col) in the (cropped) capture; st = (s, t) metres",
-            "landmarks": [
-                {"node": [int(i), int(j)], "vertex": int(v), "pixel": [int(r), int(c)],
-                 "st": [float(s), float(t)]}
-                for (i, j), v, (r, c), (s, t) in zip(lm.node, lm.vertex, lm.pixel, flat.X)],
-            "missing_nodes": [[int(i), int(j)] for i, j in np.argwhere(lm.node_vertex < 0)],
-        })
-        written.append("landmarks.json")
-    if "geodesic_vs_flat" in want:
-        iu = np.triu_indices(flat.landmarks.k, 1)
-        delta = flat.D_landmarks[iu]
-        d = np.linalg.norm(flat.X[iu[0]] - flat.X[iu[1]], axis=1)
-        plot_geodesic_vs_flat(delta, d, out / "geodesic_vs_flat.png")
-        written.append("geodesic_vs_flat.png")
-    if "distortion" in want:
-        plot_distortion_map(extra["area_map"], out / "distortion.png", background=cap.texture,
-                            label="|log(flat area / surface area)| (mean of the triangles at each pixel)")
-        written.append("distortion.png")
-    return written  # metrics.json is written by the caller, once the output time is known
+    lm = flat.landmarks
+    delta, d = fig5_pairs(flat.D_landmarks, flat.X)
+    # F is counter-clockwise in (u, v) with v down, i.e. its normals point away from the
+    # scanner; OBJ viewers expect normals towards the viewer, so the winding is reversed.
+    return OutputData(
+        V=mesh.V, F=mesh.F[:, [0, 2, 1]], VT=texcoords(flat.ST, tex["bounds"]), flat_rgba=tex["flat_rgba"],
+        board_rgba=tex["board_rgba"],
+        landmarks=grid_landmarks_document(lm.grid_shape, lm.node, lm.vertex, lm.pixel, flat.X, lm.node_vertex),
+        fig5_geodesic=delta, fig5_flat=d, distortion_map=area_map, distortion_background=cap.texture,
+        distortion_label="|log(flat area / surface area)| (mean of the triangles at each pixel)",
+        overlay=tex["overlay"], st_map=tex["st_pix"])
 
 
 def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: Settings = Settings(), *,
@@ -491,9 +449,13 @@ def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: S
         seconds.update(flat.seconds)
 
         clock.start("metrics")
-        from flatscan.core.metrics import distortion_summary, stress1, triangle_values_to_pixels
+        from flatscan.core.metrics import triangle_values_to_pixels
+        from flatscan.outputs import metrics as M
+        from flatscan.outputs.sections import measure, mds_section, stress_section, summary_section
 
-        summary_d = distortion_summary(mesh.V, mesh.F, flat.ST)
+        mds = mds_section(flat.scaling, flat.refined, settings.refine)
+        distortion, quality = measure(mesh.V, mesh.F, flat.ST, spectrum_share=mds.spectrum_share,
+                                      settings=settings.quality)
         # Vertex-pair Stress-1 on the geodesic level: its reference distances need geodesics from
         # n_src sources over the whole surface, cheap there; the level's vertices are full-mesh
         # vertices, measured with their final (s, t).
@@ -503,8 +465,8 @@ def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: S
             dist_from = lambda src: dijkstra_distances(geo.V, geo.F, src, allow_unreachable=True)  # noqa: E731
         st_geo = flat.ST if level is None else flat.ST[level.fine_vertex]
         pairs = pair_stress(dist_from, st_geo, settings, geo.n_vertices)
-        s_pairs, n_pairs = pairs.stress, int(len(pairs.i))
-        s_land = stress1(flat.D_landmarks, flat.X)
+        stress = stress_section(flat.D_landmarks, flat.X, pairs, st_geo, seed=settings.metrics.seed,
+                                on="mesh" if level is None else "geodesic level")
         area_map = triangle_values_to_pixels(_area_log(mesh.V, mesh.F, flat.ST), mesh.F, mesh.vertex_pixel, mesh.shape)
         clock.stop()
 
@@ -512,45 +474,46 @@ def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: S
         tex = _texture_stage(cap, mesh, flat, settings)
         clock.stop()
 
-        summary = flat_summary(name, mesh.n_vertices, mesh.n_triangles, flat, s_land, s_pairs, tex["raster"])
-        summary["geodesic_step"] = 1 if level is None else level.step  # pixels between geodesic-level vertices
-        metrics = {
-            "summary": summary,
-            "capture": {"grid": list(cap.shape), "valid_pixels": int(cap.mask.sum()),
-                        "depth_range_m": [float(np.nanmin(cap.depth)), float(np.nanmax(cap.depth))],
-                        "footprint_median_m": float(np.nanmedian(cap.footprint)),
-                        "range_kind": cap.meta.get("range_kind"), "texture_kind": cap.meta.get("texture_kind", "image"),
-                        "cleanup": cap.meta.get("cleanup"), "texture_coverage": cap.meta.get("texture_coverage")},
-            "mesh": {"vertices": mesh.n_vertices, "triangles": mesh.n_triangles,
-                     "cut_triangles": mesh.cut_triangles, "components": len(mesh.component_sizes),
-                     "dropped_component_sizes": list(mesh.component_sizes[1:50])},
-            "landmarks": {"grid": list(flat.landmarks.grid_shape), "count": flat.landmarks.k,
-                          "missing_nodes": int((flat.landmarks.node_vertex < 0).sum())},
-            "mds": mds_metrics(flat.scaling, flat.refined, settings.refine),
-            "stress1": {"landmark_pairs": s_land, "vertex_pairs": s_pairs, "vertex_pairs_count": n_pairs,
-                        "vertex_pairs_on": "mesh" if level is None else "geodesic level",
-                        "seed": settings.metrics.seed},
-            "geodesic_level": None if level is None else {
-                "step": level.step, "origin_pixel": list(level.origin), "vertices": level.mesh.n_vertices,
-                "triangles": level.mesh.n_triangles, "max_vertices": settings.geodesic.max_vertices,
-                "grid": list(level.mesh.shape)},
-            "distortion": summary_d,
-            "texture": {"pixel_size_m": tex["pixel"], "size": list(tex["raster"].size),
-                        "bounds_st_m": list(tex["bounds"]), "foldover_triangles": int(tex["raster"].n_foldovers)},
-            "settings": settings_to_dict(settings),
-            "seconds": seconds,
-        }
+        summary = summary_section(name, "range", mesh.n_vertices, mesh.n_triangles, n_landmarks=flat.landmarks.k,
+                                  stress=stress, mds=mds, foldovers=tex["raster"].n_foldovers,
+                                  texture_size=tex["raster"].size, quality=quality,
+                                  geodesic_step=1 if level is None else level.step)
+        lm = flat.landmarks
+        metrics = dict(
+            summary=summary,
+            surface=M.SurfaceCounts(vertices=mesh.n_vertices, triangles=mesh.n_triangles,
+                                    components=len(mesh.component_sizes),
+                                    dropped_component_sizes=tuple(int(c) for c in mesh.component_sizes[1:50]),
+                                    boundary_loops=quality.boundary_loops),
+            cleaning=M.Cleaning(dropped_components=max(len(mesh.component_sizes) - 1, 0),
+                                depth_jump_triangles=int(mesh.cut_triangles), filters=cap.meta.get("cleanup")),
+            landmarks=M.LandmarkInfo(count=lm.k, kind="grid", grid=tuple(lm.grid_shape),
+                                     missing_nodes=int((lm.node_vertex < 0).sum())),
+            mds=mds, stress1=stress, distortion=distortion,
+            texture=M.TextureInfo(source="capture", pixel_size_m=tex["pixel"], size=tuple(tex["raster"].size),
+                                  bounds_st_m=tuple(tex["bounds"]), foldover_triangles=int(tex["raster"].n_foldovers)),
+            quality=quality, settings=settings_to_dict(settings), seconds=seconds,
+            grid=M.Grid(
+                capture=M.CaptureInfo(
+                    grid=tuple(cap.shape), valid_pixels=int(cap.mask.sum()),
+                    depth_range_m=(float(np.nanmin(cap.depth)), float(np.nanmax(cap.depth))),
+                    footprint_median_m=float(np.nanmedian(cap.footprint)), range_kind=cap.meta.get("range_kind"),
+                    texture_kind=cap.meta.get("texture_kind", "image"),
+                    texture_coverage=cap.meta.get("texture_coverage")),
+                geodesic_level=None if level is None else M.GeodesicLevelInfo(
+                    step=level.step, origin_pixel=tuple(level.origin), vertices=level.mesh.n_vertices,
+                    triangles=level.mesh.n_triangles, max_vertices=settings.geodesic.max_vertices,
+                    grid=tuple(level.mesh.shape))))
 
         clock.start("outputs")
-        _write_outputs(out_dir, cap, mesh, flat, tex, settings, metrics, {"area_map": area_map})
+        from flatscan.outputs.writer import write_metrics, write_outputs
+
+        write_outputs(out_dir, _output_data(cap, mesh, flat, tex, area_map), settings)
         clock.stop()
         clock.total()
-        if "metrics" in settings.outputs:
-            from flatscan.outputs.files import write_json
-
-            write_json(out_dir / "metrics.json", metrics)
-        summary["seconds"] = seconds["total"]
-        return summary
+        summary = dataclasses.replace(summary, seconds=seconds["total"])
+        write_metrics(out_dir, M.Metrics(**{**metrics, "summary": summary}), settings)
+        return summary.to_dict()
     except ScanError:
         raise
     except KeyboardInterrupt:

@@ -59,7 +59,7 @@ def test_textured_obj_round_trip_carries_the_colours(textured_cylinder):
     V, F, UV, path, out, summary = textured_cylinder
     assert sorted(p.name for p in out.iterdir()) == sorted([
         "flat_texture.png", "chessboard_overlay.png", "flat_chessboard.png", "st_map.exr", "mesh.obj", "mesh.mtl",
-        "mesh_chessboard.obj", "mesh_chessboard.mtl", "mesh.ply", "landmarks.json", "metrics.json",
+        "mesh_chessboard.mtl", "mesh.ply", "landmarks.json", "metrics.json",
         "geodesic_vs_flat.png", "distortion.png"])
     assert summary["stress1_pairs"] <= 0.005 and summary["foldovers"] == 0
     assert summary["n_vertices"] == len(V) and summary["n_landmarks"] == 80
@@ -81,8 +81,8 @@ def test_textured_obj_round_trip_carries_the_colours(textured_cylinder):
     assert np.linalg.det(A[:2]) > 0
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["texture"]["source"] == "texture"
-    assert metrics["orientation"]["positive_area_fraction"] == 1.0
-    assert metrics["input"]["texture"].endswith("skin.png")
+    assert metrics["mesh_file"]["orientation"]["positive_area_fraction"] == 1.0
+    assert metrics["mesh_file"]["texture"].endswith("skin.png")
     ply = read_mesh(out / "mesh.ply")
     np.testing.assert_allclose(ply.UV, res.UV, atol=1e-6)
     assert ply.texture_path == out / "flat_texture.png"
@@ -154,7 +154,7 @@ def test_closed_mesh_error_names_file_and_stage_and_a_cut_opens_it(tmp_path):
     s = process_mesh_file(tmp_path / "ball.ply", out, settings_from({"metrics": {"pair_samples": 2000}, "outputs": ["metrics",]}),
                           mesh_options={"cut_plane": {"normal": [0, 0, 1], "offset": 0.01}, "landmarks": 20})
     m = json.loads((out / "metrics.json").read_text())
-    assert m["mesh"]["boundary_loops"] == 1 and s["n_vertices"] < 200
+    assert m["surface"]["boundary_loops"] == 1 and s["n_vertices"] < 200
 
 
 def test_mesh_options_are_validated_together():
@@ -183,10 +183,10 @@ def test_real_face_mesh_through_its_obj(tmp_path):
     s = process_mesh_file(FACE / "realsense_face3_sf2_deep_input.obj", tmp_path, settings,
                           mesh_options={"texture": "realsense_face3_sf2_deep.png", "units": "mm", "landmarks": 100})
     m = json.loads((tmp_path / "metrics.json").read_text())
-    assert m["mesh"]["unreferenced_vertices"] == 7 and m["mesh"]["kept_vertices"] == s["n_vertices"] == 18708
-    assert m["input"]["texture"].endswith("realsense_face3_sf2_deep.png")
+    assert m["cleaning"]["unreferenced_vertices"] == 7 and m["surface"]["vertices"] == s["n_vertices"] == 18708
+    assert m["mesh_file"]["texture"].endswith("realsense_face3_sf2_deep.png")
     assert 0.02 < s["stress1_pairs"] < 0.06  # a face is not developable (the grid path gives ~0.043)
-    assert m["orientation"]["positive_area_fraction"] > 0.99
+    assert m["mesh_file"]["orientation"]["positive_area_fraction"] > 0.99
     # The face's own texture is carried to the flat texture: each vertex's colour there (at its
     # new UV) is the texture's colour at its old UV (the .mtl's blank map would give white).
     from plyfile import PlyData
@@ -250,7 +250,7 @@ def test_shading_start_vertex_and_option_errors(tmp_path):
     st = settings_from({"metrics": {"pair_samples": 2000}, "outputs": ["metrics", "flat_texture"]})
     process_mesh_file(tmp_path / "p.ply", out, st, mesh_options={"landmarks": 10, "start_vertex": 3})
     m = json.loads((out / "metrics.json").read_text())
-    assert m["texture"]["source"] == "shading" and m["mesh"]["messages"] == ["1 unreferenced vertices dropped"]
+    assert m["texture"]["source"] == "shading" and m["mesh_file"]["clean_report"]["messages"] == ["1 unreferenced vertices dropped"]
     assert read_image(out / "flat_texture.png")[..., 3].max() == 255
     with pytest.raises(ScanError, match=rf"^p\.ply: mesh: start_vertex: file vertex {len(V)} is not in the kept "
                                         r"component$"):

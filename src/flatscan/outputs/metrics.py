@@ -234,7 +234,7 @@ class MeshFile:
     has_uv: bool = False
     has_vertex_colors: bool = False
     notes: tuple[str, ...] = ()
-    cut_plane: tuple[float, ...] | None = None
+    cut_plane: tuple[float, ...] | None = None  # (nx, ny, nz, offset): triangles with n . centroid < offset are removed
     orientation: dict | None = None
     options: dict | None = None
     clean_report: dict | None = None

@@ -20,62 +20,22 @@ from __future__ import annotations
 import csv
 import html
 import json
-import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import quote
 
+from flatscan.outputs.catalog import FIGURES
+from flatscan.outputs.metrics import Metrics, MetricsSchemaError
+from flatscan.report.rows import metric_rows, summary_cells, SUMMARY_COLUMNS
+
 __all__ = ["REPORT_NAME", "ScanEntry", "collect_scans", "render_report", "write_report"]
 
 REPORT_NAME = "report.html"
 
-#: The images of a scan folder shown in its section, in order: (file, caption).
-IMAGES = (
-    ("flat_texture.png", "Flat texture"),
-    ("chessboard_overlay.png", "Chessboard mapped back onto the capture"),
-    ("geodesic_vs_flat.png", "Geodesic vs flat distance (Fig. 5)"),
-    ("distortion.png", "Area distortion in the scanner's view"),
-    ("compare.png", "Comparison with the baselines (Fig. 13)"),
-)
-
-#: Columns of the summary table: (label, path into metrics.json, format).
-SUMMARY_COLUMNS = (
-    ("vertices", ("summary", "n_vertices"), "d"),
-    ("landmarks", ("summary", "n_landmarks"), "d"),
-    ("Stress-1 landmarks", ("stress1", "landmark_pairs"), ".4f"),
-    ("Stress-1 pairs", ("stress1", "vertex_pairs"), ".4f"),
-    ("L2 stretch", ("distortion", "stretch_l2"), ".4f"),
-    ("area distortion", ("distortion", "area_distortion_mean"), ".4f"),
-    ("angle distortion [deg]", ("distortion", "angle_distortion_mean_deg"), ".2f"),
-    ("foldovers", ("summary", "foldovers"), "d"),
-    ("seconds", ("seconds", "total"), ".2f"),
-)
-
-#: Rows of a scan's metrics table: (label, path into metrics.json, format).
-METRIC_ROWS = (
-    ("vertices", ("mesh", "vertices"), "d"),
-    ("triangles", ("mesh", "triangles"), "d"),
-    ("cut triangles (depth jumps)", ("mesh", "cut_triangles"), "d"),
-    ("landmarks", ("landmarks", "count"), "d"),
-    ("missing landmark nodes", ("landmarks", "missing_nodes"), "d"),
-    ("spectrum share (2 of all eigenvalues)", ("mds", "spectrum_share"), ".4f"),
-    ("negative mass", ("mds", "negative_mass"), ".4f"),
-    ("refinement", ("mds", "refine"), "s"),
-    ("Stress-1, landmark pairs", ("stress1", "landmark_pairs"), ".5f"),
-    ("Stress-1, sampled vertex pairs", ("stress1", "vertex_pairs"), ".5f"),
-    ("Sander L2 stretch", ("distortion", "stretch_l2"), ".4f"),
-    ("Sander L-inf stretch", ("distortion", "stretch_linf"), ".4f"),
-    ("area distortion mean |log ratio|", ("distortion", "area_distortion_mean"), ".4f"),
-    ("area distortion 95th percentile", ("distortion", "area_distortion_p95"), ".4f"),
-    ("angle distortion mean [deg]", ("distortion", "angle_distortion_mean_deg"), ".3f"),
-    ("angle distortion 95th percentile [deg]", ("distortion", "angle_distortion_p95_deg"), ".3f"),
-    ("conformal factor mean", ("distortion", "conformal_mean"), ".4f"),
-    ("foldovers (flipped triangles)", ("distortion", "foldovers"), "d"),
-    ("flat texture pixel [mm]", ("texture", "pixel_size_m"), "mm"),
-    ("flat texture size (rows, cols)", ("texture", "size"), "s"),
-    ("seconds, total", ("seconds", "total"), ".2f"),
-)
+#: The images of a scan folder shown in its section, in order: (file, caption) -- the catalog's
+#: figures, then the comparison ``flatscan compare`` may add.
+IMAGES = FIGURES + (("compare.png", "Comparison with the baselines (Fig. 13)"),)
 
 
 @dataclass(frozen=True)
@@ -93,15 +53,16 @@ class ScanEntry:
         ``"ok"`` or what the batch summary said (``"failed"`` ...).
     error : str or None
         Why it failed.
-    metrics : dict or None
-        Its ``metrics.json``.
+    metrics : Metrics or None
+        Its ``metrics.json``, read through the schema
+        (:meth:`flatscan.outputs.metrics.Metrics.from_dict`).
     """
 
     name: str
     folder: str | None
     status: str = "ok"
     error: str | None = None
-    metrics: dict | None = field(default=None, compare=False)
+    metrics: Metrics | None = field(default=None, compare=False)
 
 
 def _read_json(path: Path):
@@ -124,13 +85,11 @@ def _entry_from_folder(root: Path, folder: Path, name: str | None = None, status
     metrics = None
     if folder.is_dir() and (folder / "metrics.json").is_file():
         try:
-            metrics = _read_json(folder / "metrics.json")
-            if not isinstance(metrics, dict):
-                raise ValueError("expected a JSON object")
-        except (OSError, ValueError) as exc:
+            metrics = Metrics.from_dict(_read_json(folder / "metrics.json"))
+        except (OSError, ValueError, MetricsSchemaError) as exc:
             metrics, status, error = None, "failed", error or f"metrics.json: {exc}"
     if name is None:
-        name = str((metrics or {}).get("summary", {}).get("scan") or folder.name)
+        name = str(metrics.summary.scan if metrics is not None else folder.name)
     if status is None:
         status = "ok" if metrics is not None else "failed"
         if metrics is None and error is None:
@@ -220,31 +179,6 @@ def collect_scans(out_root: str | Path, scans=None) -> list[ScanEntry]:
 
 # --- rendering -----------------------------------------------------------------------------------
 
-def _get(d, path):
-    for k in path:
-        if not isinstance(d, dict) or k not in d:
-            return None
-        d = d[k]
-    return d
-
-
-def _fmt(v, spec: str) -> str:
-    if v is None:
-        return "&ndash;"
-    if isinstance(v, float) and not math.isfinite(v):
-        return "inf" if v > 0 else ("&minus;inf" if v < 0 else "nan")
-    try:
-        if spec == "s":
-            return html.escape(" x ".join(map(str, v)) if isinstance(v, list) else str(v))
-        if spec == "d":
-            return f"{int(v):d}"
-        if spec == "mm":
-            return f"{float(v) * 1e3:.3f}"
-        return format(float(v), spec)
-    except (TypeError, ValueError):
-        return html.escape(str(v))
-
-
 def _href(*parts: str) -> str:
     """A relative URL from POSIX path parts (each segment percent-encoded)."""
     segs = []
@@ -265,7 +199,7 @@ h1 { font-size: 1.5em; } h2 { font-size: 1.2em; margin-top: 2em; border-bottom: 
 table { border-collapse: collapse; margin: 0.5em 0 1em; font-size: 0.9em; }
 th, td { border: 1px solid #ccc; padding: 0.2em 0.5em; text-align: right; }
 th:first-child, td:first-child { text-align: left; }
-tr.failed td { background: #fde8e8; }
+tr.failed td { background: #fde8e8; } tr.warning td { background: #fff4d6; }
 .error { color: #a00; white-space: pre-wrap; text-align: left; }
 .figures { display: grid; grid-template-columns: repeat(auto-fill, minmax(300px, 1fr)); gap: 1em;
            align-items: start; }
@@ -311,8 +245,7 @@ def _section(root: Path, e: ScanEntry, anchor: str) -> str:
     if e.error:
         out.append(f'<p class="error">{html.escape(e.status)}: {html.escape(e.error)}</p>\n')
     if e.metrics is not None:
-        rows = "".join(f"<tr><td>{html.escape(label)}</td><td>{_fmt(_get(e.metrics, path), spec)}</td></tr>"
-                       for label, path, spec in METRIC_ROWS if _get(e.metrics, path) is not None)
+        rows = "".join(f"<tr><td>{html.escape(label)}</td><td>{cell}</td></tr>" for label, cell in metric_rows(e.metrics))
         out.append(f"<table><tr><th>metric</th><th>value</th></tr>{rows}</table>\n")
     if e.folder is not None:
         figs = []
@@ -342,9 +275,10 @@ def render_report(out_root: str | Path, entries: list[ScanEntry], *, title: str 
         link = f'<a href="#{a}">{html.escape(e.name)}</a>'
         if e.folder is not None:
             link += f' (<a href="{_href(e.folder)}/">folder</a>)'
-        cells = "".join(f"<td>{_fmt(_get(e.metrics, p), s) if ok else '&ndash;'}</td>" for _, p, s in SUMMARY_COLUMNS)
+        cells = "".join(f"<td>{c}</td>" for c in (summary_cells(e.metrics) if ok else ["&ndash;"] * len(SUMMARY_COLUMNS)))
         err = f'<td class="error">{html.escape(e.error)}</td>' if e.error else "<td></td>"
-        rows.append(f'<tr class="{"ok" if ok else "failed"}"><td>{link}</td><td>{html.escape(e.status)}</td>'
+        cls = "failed" if not ok else ("warning" if e.metrics.quality.verdict == "warning" else "ok")
+        rows.append(f'<tr class="{cls}"><td>{link}</td><td>{html.escape(e.status)}</td>'
                     f"{cells}{err}</tr>")
     summary = (f"<table><tr><th>scan</th><th>status</th>{head}<th>error</th></tr>\n" + "\n".join(rows)
                + "</table>\n") if entries else "<p>No scans found.</p>\n"

@@ -84,3 +84,24 @@ def test_report_of_a_mesh_file_shows_its_counts_and_its_own_cleanup(tmp_path):
         assert label not in rows
     # The summary row says which input it is.
     assert summary["input"] == "mesh" and summary["quality"] == "ok" and summary["quality_reasons"] == ""
+
+
+def test_flagged_stretch_and_the_quality_warning_are_shown_as_such(tmp_path):
+    from flatscan.outputs.files import write_json
+    from tests.outputs.test_metrics import example
+
+    m = example("mesh")  # stretch nulled: "not finite (3 collapsed triangles)"; quality: warning ("x")
+    write_json(tmp_path / "metrics.json", m.to_dict())
+    text = write_report(tmp_path).read_text()
+    rows = table_rows(text)
+    assert rows["Sander L2 stretch"] == rows["Sander L-inf stretch"] == ["not finite (3 collapsed triangles)"]
+    assert rows["quality"] == ["warning"] and rows["quality warning"] == ["x"]
+    assert rows["triangles removed by the cut plane"] == ["1"] and "cut triangles (depth jumps)" not in rows
+    assert '<tr class="warning">' in text and "<td>flagged</td>" in text
+
+
+def test_a_metrics_file_of_another_schema_is_a_failed_entry_with_the_reason(tmp_path):
+    (tmp_path / "metrics.json").write_text(json.dumps({"summary": {"scan": "old"}, "mesh": {"vertices": 3}}))
+    text = write_report(tmp_path).read_text()
+    assert "metrics.json: no schema_version: written by a flatscan older than the metrics schema" in text
+    assert "0 of 1 scan(s)" in text

@@ -366,6 +366,8 @@ def _value(hint, v, path: str):
             raise MetricsSchemaError(f"{path}: expected a value, got null")
         hint = next(a for a in args if a is not NoneType)
         return _value(hint, v, path)
+    if v is None and hint is not typing.Any:
+        raise MetricsSchemaError(f"{path}: expected a value, got null")
     if dataclasses.is_dataclass(hint):
         return _build(hint, v, path + ".")
     if typing.get_origin(hint) is tuple:

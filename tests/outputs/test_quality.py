@@ -1,0 +1,137 @@
+"""Tests of flatscan.outputs.quality on surfaces with known answers: disk, annulus, tube, Moebius strip."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from flatscan.core.metrics import distortion_summary, triangle_distortion
+from flatscan.core.settings import QualitySettings
+from flatscan.outputs.quality import assess, boundary_loop_lengths, flag_stretch, is_non_orientable
+
+
+def band(n: int, rows: int = 3, twist: bool = False):
+    """A closed band of n x rows quads around a circle of radius 1 (z across): a tube, or a Moebius strip."""
+    t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    w = np.linspace(-0.2, 0.2, rows + 1)
+    V = []
+    for a in t:
+        half = a / 2 if twist else 0.0
+        for s in w:  # the cross-section turns by half the angle for a Moebius strip
+            r = 1 + s * np.sin(half)
+            V.append([r * np.cos(a), r * np.sin(a), s * np.cos(half)])
+    V = np.array(V)
+    idx = lambda i, j: (i % n) * (rows + 1) + j  # noqa: E731
+    F = []
+    for i in range(n):
+        for j in range(rows):
+            a, b = idx(i, j), idx(i + 1, j)
+            c, d = idx(i, j + 1), idx(i + 1, j + 1)
+            if twist and i == n - 1:  # the seam joins j to rows - j
+                b, d = idx(0, rows - j), idx(0, rows - j - 1)
+            F += [[a, b, d], [a, d, c]]
+    return V, np.array(F)
+
+
+def annulus(r_in: float, r_out: float, n: int = 48, rings: int = 4):
+    t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    r = np.linspace(r_in, r_out, rings + 1)
+    V = np.array([[ri * np.cos(a), ri * np.sin(a), 0.0] for ri in r for a in t])
+    F = []
+    for k in range(rings):
+        for i in range(n):
+            a, b = k * n + i, k * n + (i + 1) % n
+            c, d = a + n, b + n
+            F += [[a, b, d], [a, d, c]]
+    return V, np.array(F)
+
+
+def grid_plane(n: int = 12, h: float = 0.01):
+    """A flat n x n grid (x, y, 0) with triangles of positive signed (x, y) area."""
+    r, c = np.mgrid[0:n, 0:n]
+    V = np.stack([c.ravel() * h, r.ravel() * h, np.zeros(n * n)], axis=1)
+    idx = np.arange(n * n).reshape(n, n)
+    a, b, cc, d = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
+    F = np.concatenate([np.stack([a, b, d], 1), np.stack([a, d, cc], 1)])
+    return V, F
+
+
+def test_boundary_loops_of_an_annulus_are_its_two_polygons():
+    V, F = annulus(0.3, 1.0, n=48)
+    loops = boundary_loop_lengths(V, F)
+    polygon = lambda r: 48 * 2 * r * np.sin(np.pi / 48)  # noqa: E731
+    np.testing.assert_allclose(loops, [polygon(1.0), polygon(0.3)], rtol=1e-12)
+    assert boundary_loop_lengths(*grid_plane()).shape == (1,)
+    assert boundary_loop_lengths(*grid_plane())[0] == pytest.approx(4 * 11 * 0.01)
+
+
+def test_orientability():
+    assert is_non_orientable(band(24, twist=True)[1])
+    assert not is_non_orientable(band(24)[1])
+    V, F = grid_plane()
+    G = F.copy()
+    G[::3] = G[::3, [0, 2, 1]]  # orientable, but wound inconsistently: not a Moebius strip
+    assert not is_non_orientable(F) and not is_non_orientable(G)
+
+
+def test_verdict_reasons():
+    s = QualitySettings()
+    V, F = grid_plane()
+    q = assess(V, F, foldovers=0, collapsed_area_fraction=0.0, spectrum_share=0.95, settings=s)
+    assert q.verdict == "ok" and q.reasons == () and q.boundary_loops == 1 and q.inner_loop_ratio is None
+    tube = band(24)
+    q = assess(*tube, foldovers=0, collapsed_area_fraction=0.0, spectrum_share=0.95, settings=s)
+    assert q.verdict == "warning" and q.inner_loop_ratio == pytest.approx(1.0)
+    assert q.reasons == ("2 boundary loops, the longest inner one 100 % of the outer (limit 50 %): "
+                         "not a disk (a tube, or a scene)",)
+    mobius = band(24, twist=True)
+    m = len(mobius[1])
+    q = assess(*mobius, foldovers=m // 2, collapsed_area_fraction=0.02, spectrum_share=0.6, settings=s)
+    assert q.verdict == "warning" and q.non_orientable and q.boundary_loops == 1
+    assert q.reasons == (
+        "foldovers: 50.0 % of the triangles are flipped (limit 5 %)",
+        "collapsed: 2.00 % of the surface area has (nearly) zero flat area (limit 1 %)",
+        "non-orientable surface (no consistent winding, e.g. a Moebius strip)",
+        "spectrum share 0.600 below 0.7: the geodesic distances are far from those of a flat surface")
+    # Thresholds are settings: a lenient one passes the annulus' short inner loop, a strict one does not.
+    V, F = annulus(0.3, 1.0)
+    assert assess(V, F, foldovers=0, collapsed_area_fraction=0, spectrum_share=None, settings=s).verdict == "ok"
+    strict = QualitySettings(max_inner_loop_ratio=0.2)
+    assert assess(V, F, foldovers=0, collapsed_area_fraction=0, spectrum_share=None, settings=strict).verdict == "warning"
+
+
+def flagged(V, F, ST, ratio=1e-3):
+    return flag_stretch(distortion_summary(V, F, ST), triangle_distortion(V, F, ST), ratio)
+
+
+def test_stretch_of_an_isometry_is_kept():
+    V, F = grid_plane()
+    d = flagged(V, F, V[:, :2])
+    assert d.stretch_l2 == pytest.approx(1.0) and d.stretch_linf == pytest.approx(1.0)
+    assert d.stretch_note is None and d.collapsed_triangles == 0 and d.collapsed_area_fraction == 0.0
+    assert d.foldovers == 0
+    assert d.stretch_l2_uncollapsed == pytest.approx(1.0)
+
+
+def test_stretch_on_collapsed_triangles_is_flagged_not_printed():
+    V, F = grid_plane()
+    n = 12
+    ST = V[:, :2].copy()
+    v = 5 * n + 5  # an interior vertex moved onto its right neighbour: the two triangles on that edge collapse
+    ST[v] = ST[v + 1]
+    d = flagged(V, F, ST)
+    on_edge = np.isin(F, [v, v + 1]).sum(axis=1) == 2
+    assert d.stretch_l2 is None and d.stretch_linf is None
+    assert d.collapsed_triangles == int(on_edge.sum()) == 2
+    assert d.stretch_note == "not finite (2 collapsed triangles)"
+    assert d.collapsed_area_fraction == pytest.approx(2 / len(F))
+    assert 1.0 < d.stretch_l2_uncollapsed < 3.0
+    # Nearly collapsed instead: finite but enormous, carried by those triangles -> flagged as dominated.
+    ST[v] = V[v + 1, :2] - [1e-9, 0.0]
+    d = flagged(V, F, ST)
+    assert d.stretch_l2 is None and d.stretch_note == "dominated by 2 collapsed triangles"
+    assert d.collapsed_triangles == 2 and d.stretch_l2_uncollapsed < 3.0
+    # A mild distortion with no collapsed triangle is left as it is.
+    ST = V[:, :2] * [1.2, 1.0]
+    d = flagged(V, F, ST)
+    assert d.stretch_note is None and d.stretch_l2 == pytest.approx(distortion_summary(V, F, ST)["stretch_l2"])

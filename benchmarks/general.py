@@ -97,7 +97,7 @@ def main(argv=None):
     from flatscan.general import flatten_general
     from flatscan.core.geodesic import GeodesicSolver
     from flatscan.core.metrics import pair_sample, stress1_pairs
-    from tests.general.surfaces import cylinder_patch
+    from tests.core.mesh.surfaces import cylinder_patch
 
     V, F, P = cylinder_patch(h=0.002)
     solver = GeodesicSolver(V, F)

@@ -13,7 +13,7 @@ from flatscan.outputs.metrics import Metrics
 from flatscan.pipeline import process_scan
 from flatscan.report.html import write_report
 from flatscan.synthetic import face, write_scan_folder
-from tests.general.surfaces import plane_patch
+from tests.core.mesh.surfaces import plane_patch
 
 SMALL = settings_from({"landmarks": {"grid": [8, 8]}, "metrics": {"pair_samples": 1000}})
 

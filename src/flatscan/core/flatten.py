@@ -256,11 +256,12 @@ def _flatten_grid(surface: Surface, settings: Settings, solver, level: CoarseLev
 def _flatten_points(surface: Surface, settings: Settings, solver, n_landmarks: int | None) -> Flattening:
     """Surfaces without a grid: farthest-point landmarks, landmark MDS, orient_general."""
     V, F = surface.V, surface.F
-    k = n_landmarks if n_landmarks is not None else int(np.prod(settings.landmarks.grid))
+    # default: as many as the grid setting's nodes, at most every vertex
+    k = n_landmarks if n_landmarks is not None else min(int(np.prod(settings.landmarks.grid)), len(V))
     sec = {}
     t0 = time.perf_counter()
     solver = solver or make_solver(settings.geodesic.method, V, F)
-    lm = farthest_points(V, F, count=min(int(k), len(V)), start=surface.start_vertex, solver=solver)
+    lm = farthest_points(V, F, count=k, start=surface.start_vertex, solver=solver)
     sec["geodesic"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -306,9 +307,13 @@ def refine_map(surface: Surface, flat: Flattening, settings: Settings) -> Flatte
     ValueError
         On an unknown ``settings.refine``.
     """
-    if settings.refine not in REFINE_METHODS:
-        raise ValueError(f"refine: expected one of {', '.join(map(repr, REFINE_METHODS))}, got {settings.refine!r}")
+    _check_refine(settings.refine)
     return flat
+
+
+def _check_refine(refine: str) -> None:
+    if refine not in REFINE_METHODS:
+        raise ValueError(f"refine: expected {' or '.join(map(repr, REFINE_METHODS))}, got {refine!r}")
 
 
 def flatten(surface: Surface, settings: Settings = Settings(), solver=None, *, level=_AUTO,
@@ -335,8 +340,8 @@ def flatten(surface: Surface, settings: Settings = Settings(), solver=None, *, l
         reported as ``seconds["coarse_mesh"]``.
     n_landmarks : int, optional, keyword-only
         Without a grid: number of farthest-point landmarks (default: as many
-        as the grid setting's nodes, ``prod(settings.landmarks.grid)``;
-        at most ``n``).
+        as the grid setting's nodes, ``prod(settings.landmarks.grid)``, at
+        most ``n``; given: ``3 <= n_landmarks <= n``).
 
     Returns
     -------
@@ -363,6 +368,7 @@ def flatten(surface: Surface, settings: Settings = Settings(), solver=None, *, l
     """
     if not isinstance(surface, Surface):
         raise TypeError(f"surface: expected a Surface, got {type(surface).__name__}")
+    _check_refine(settings.refine)
     sec = {}
     if surface.grid is None:
         if level is not _AUTO and level is not None:
@@ -374,10 +380,10 @@ def flatten(surface: Surface, settings: Settings = Settings(), solver=None, *, l
         if level is not None:
             sec["coarse_mesh"] = time.perf_counter() - t0
     if level is not None and level.fine_vertex.size and level.fine_vertex.max() >= surface.n_vertices:
-        raise ValueError(f"level: its vertices are not vertices of the surface ({surface.n_vertices} vertices)")
+        raise ValueError(f"level: its vertices are not vertices of mesh ({surface.n_vertices} vertices)")
     n_target = surface.n_vertices if level is None else level.mesh.n_vertices
     if solver is not None and solver.n_vertices != n_target:
-        where = "the surface" if level is None else "the coarse level"
+        where = "the mesh" if level is None else "the coarse level"
         raise ValueError(f"solver: built for {solver.n_vertices} vertices, but the geodesics run on "
                          f"{where} with {n_target}")
     if surface.grid is None:

@@ -50,12 +50,12 @@ def stress_section(D_landmarks: np.ndarray, X: np.ndarray, pairs, ST_pairs: np.n
     on : str
         Where the pairs were sampled (``"mesh"`` or ``"geodesic level"``).
     """
-    from flatscan.core.metrics import stress1, stress1_pairs
+    from flatscan.core.metrics import stress1
 
     return Stress1(landmark_pairs=stress1(D_landmarks, X), vertex_pairs=pairs.stress,
                    vertex_pairs_count=int(len(pairs.i)), seed=int(seed),
-                   landmark_pairs_best_scale=stress1(D_landmarks, X, best_scale=True),
-                   vertex_pairs_best_scale=stress1_pairs(pairs.delta, ST_pairs, pairs.i, pairs.j, best_scale=True),
+                   landmark_pairs_best_scale=stress1(D_landmarks, X, scale="best"),
+                   vertex_pairs_best_scale=pairs.stress_best,
                    vertex_pairs_on=on)
 
 

@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial import ConvexHull
 
 from flatscan.core.mesh.checks import clean_mesh
-from tests.general.surfaces import plane_patch
+from tests.core.mesh.surfaces import plane_patch
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ or any image -- back onto the surface (Section V). Image convention: see
 at the smallest ``t``, exactly as the capture shows ``(u, v)``).
 """
 
-from flatscan.core.texture.shading import shade_grid
+from flatscan.core.texture.shading import shade_grid, vertex_shading
 from flatscan.core.texture.chessboard import chessboard, chessboard_image, overlay, texture_from_image
 from flatscan.core.texture.raster import (
     Raster,
@@ -42,4 +42,5 @@ __all__ = [
     "st_to_pixel",
     "texcoords",
     "texture_from_image",
+    "vertex_shading",
 ]

@@ -1,15 +1,24 @@
-"""flatten_general on irregular analytic meshes: cylinder isometric, cap with its known distortion."""
+"""flatten() on surfaces without a grid (irregular analytic meshes): cylinder isometric, cap with its known distortion."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from flatscan.general import flatten_general, orient_general
+from flatscan.core.flatten import flatten
+from flatscan.core.orient import orient_general
+from flatscan.core.settings import Settings
+from flatscan.core.surface import Surface
 from flatscan.core.geodesic import GeodesicSolver
 from flatscan.core.metrics import pair_sample, sample_pairs_stress, stress1_pairs
 from flatscan.core.texture import signed_areas
-from tests.general.surfaces import cylinder_patch, plane_patch, sphere_cap
+from tests.core.mesh.surfaces import cylinder_patch, plane_patch, sphere_cap
+
+
+def flatten_general(V, F, *, n_landmarks=625, refine="none", solver=None, start=None, align_to=None):
+    """flatten() of a surface without a grid, with the old flatten_general's arguments."""
+    surface = Surface("mesh", V, F, orient_to=align_to, start_vertex=start)
+    return flatten(surface, Settings(refine=refine), solver, n_landmarks=n_landmarks)
 
 
 @pytest.fixture(scope="module")
@@ -120,5 +129,5 @@ def test_validation():
         flatten_general(V, F, refine="yes")
     with pytest.raises(ValueError, match=r"^count: expected an integer in \[3, \d+\]"):
         flatten_general(V, F, n_landmarks=10**6)
-    with pytest.raises(ValueError, match=r"^F: expected an integer array of shape \(m, 3\), got float64"):
+    with pytest.raises(ValueError, match=r"^F: expected an integer array, got dtype float64"):
         flatten_general(V, F.astype(float))

@@ -14,9 +14,12 @@ from flatscan.core.interpolate.multires import upsample_st
 from flatscan.formats.images import read_color, read_exr_channels
 from flatscan.core.mesh import triangulate_grid
 from flatscan.core.mesh.decimate import coarse_level, coarse_step
-from flatscan.pipeline import _area_log, _flat_texture_tiled, flatten_mesh, geodesic_level, process_scan
-from flatscan.core.metrics import pair_sample, stress1_pairs, triangle_distortion
+from flatscan.core.flatten import flatten, geodesic_level
+from flatscan.core.texture.stage import flat_texture_tiled
+from flatscan.run import process_scan
+from flatscan.core.metrics import log_area_ratio, pair_sample, stress1_pairs, triangle_distortion
 from tests.conftest import write_scan
+from tests.core.grid import grid_surface
 
 SMALL = settings_from({"landmarks": {"grid": [9, 9]}, "metrics": {"pair_samples": 2000}})
 
@@ -162,8 +165,8 @@ def face_mesh(tmp_path, N):
 
 
 def agreement(mesh, settings, max_vertices):
-    full = flatten_mesh(mesh, settings_from({"geodesic": {"max_vertices": None}}, base=settings))
-    multi = flatten_mesh(mesh, settings_from({"geodesic": {"max_vertices": max_vertices}}, base=settings))
+    full = flatten(grid_surface(mesh), settings_from({"geodesic": {"max_vertices": None}}, base=settings))
+    multi = flatten(grid_surface(mesh), settings_from({"geodesic": {"max_vertices": max_vertices}}, base=settings))
     assert full.level is None and multi.level is not None and multi.level.step >= 2
     assert multi.ST.shape == full.ST.shape == (mesh.n_vertices, 2)
     extent = np.ptp(full.ST, axis=0).max()
@@ -202,21 +205,21 @@ def test_coarse_path_keeps_stress_on_a_face(tmp_path, max_vertices, step):
 def test_flatten_mesh_takes_a_level_and_checks_the_solver():
     mesh = plane_mesh(40, 50)
     s = settings_from({"geodesic": {"max_vertices": 600}}, base=SMALL)
-    lvl = geodesic_level(mesh, s)
+    lvl = geodesic_level(grid_surface(mesh), s)
     assert lvl is not None and lvl.mesh.n_vertices <= 600
-    assert geodesic_level(mesh, settings_from({"geodesic": {"max_vertices": None}}, base=s)) is None
-    assert geodesic_level(mesh, settings_from({"geodesic": {"max_vertices": 2000}}, base=s)) is None
+    assert geodesic_level(grid_surface(mesh), settings_from({"geodesic": {"max_vertices": None}}, base=s)) is None
+    assert geodesic_level(grid_surface(mesh), settings_from({"geodesic": {"max_vertices": 2000}}, base=s)) is None
     solver = GeodesicSolver(lvl.mesh.V, lvl.mesh.F)
-    flat = flatten_mesh(mesh, s, solver=solver, level=lvl)
+    flat = flatten(grid_surface(mesh), s, solver=solver, level=lvl)
     assert flat.level is lvl
     with pytest.raises(ValueError, match=rf"solver: built for {lvl.mesh.n_vertices} vertices, but the geodesics "
                                          rf"run on the mesh with {mesh.n_vertices}"):
-        flatten_mesh(mesh, SMALL, solver=solver)
+        flatten(grid_surface(mesh), SMALL, solver=solver)
     with pytest.raises(ValueError, match=rf"solver: built for {mesh.n_vertices} vertices, but the geodesics run on "
                                          rf"the coarse level with {lvl.mesh.n_vertices}"):
-        flatten_mesh(mesh, s, solver=GeodesicSolver(mesh.V, mesh.F), level=lvl)
+        flatten(grid_surface(mesh), s, solver=GeodesicSolver(mesh.V, mesh.F), level=lvl)
     with pytest.raises(ValueError, match=r"level: its vertices are not vertices of mesh \(300 vertices\)"):
-        flatten_mesh(plane_mesh(15, 20), s, level=lvl)
+        flatten(grid_surface(plane_mesh(15, 20)), s, level=lvl)
 
 
 # --- full-resolution outputs ---------------------------------------------------------------------
@@ -268,7 +271,7 @@ def test_area_log_matches_triangle_distortion():
     rng = np.random.default_rng(3)
     ST = mesh.V[:, :2] * [1.1, 0.9] + 1e-4 * rng.standard_normal((mesh.n_vertices, 2))
     want = np.abs(np.log(triangle_distortion(mesh.V, mesh.F, ST).area_ratio))
-    np.testing.assert_allclose(_area_log(mesh.V, mesh.F, ST), want, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(log_area_ratio(mesh.V, mesh.F, ST), want, rtol=1e-9, atol=1e-12)
 
 
 def test_flat_texture_in_bands_equals_one_piece():
@@ -282,7 +285,7 @@ def test_flat_texture_in_bands_equals_one_piece():
     tex = np.stack([r / 40, c / 40, (r + c) / 80], -1)
     one = flat_texture(raster, tex)
     assert raster.size[0] > 7
-    np.testing.assert_array_equal(_flat_texture_tiled(raster, tex, None, rows=7), one)
+    np.testing.assert_array_equal(flat_texture_tiled(raster, tex, None, rows=7), one)
 
 
 def test_small_scan_outputs_through_write_scan(tmp_path):

@@ -11,11 +11,11 @@ import pytest
 from flatscan.config.settings import settings_from
 from flatscan.errors import ScanError
 from flatscan.config.mesh_options import MeshOptions, parse_mesh_options
-from flatscan.general import process_mesh_file
+from flatscan.run import process_mesh_file
 from flatscan.formats.images import read_color, read_image, write_png
 from flatscan.sources.mesh.meshfile import read_mesh, uv_to_pixel, write_ply
 from flatscan.core.texture import sample_image
-from tests.general.surfaces import cylinder_patch, plane_patch
+from tests.core.mesh.surfaces import cylinder_patch, plane_patch
 
 FAST = settings_from({"metrics": {"pair_samples": 2000}})
 FACE = Path(__file__).resolve().parents[2].parent / "shared" / "scans" / "realsense-face-mesh"

@@ -7,7 +7,7 @@ import pytest
 
 from flatscan.core.geodesic import GeodesicSolver
 from flatscan.core.mds.fps import farthest_points
-from tests.general.surfaces import cylinder_patch, sphere_cap
+from tests.core.mesh.surfaces import cylinder_patch, sphere_cap
 
 
 @pytest.fixture(scope="module")

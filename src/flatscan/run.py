@@ -1,0 +1,338 @@
+"""One scan end to end: a source in, its outputs and ``metrics.json`` out (both inputs, one path).
+
+:func:`flatten_scan` runs the stages, timing each (:class:`StageClock`) and
+naming the one that failed in a :class:`~flatscan.errors.ScanError`:
+
+1. ``read``: the capture (:func:`flatscan.sources.range.surface.read_range`) or
+   the mesh file (:func:`flatscan.sources.mesh.read_mesh_source`);
+2. ``mesh``: the front end's clean-up into a :class:`~flatscan.core.surface.Surface`
+   (:func:`~flatscan.sources.range.surface.surface_from_capture`,
+   :func:`~flatscan.sources.mesh.surface_from_mesh_file`), and the coarse
+   geodesic level of a large grid (``coarse_mesh``);
+3. ``geodesic``: the solver (:func:`flatscan.core.geodesic.make_solver`) and the
+   flattening (:func:`flatscan.core.flatten.flatten`; paper Sections II, IV, VI);
+4. ``metrics``: distortion, quality, Stress-1 at metric and best scale;
+5. ``texture``: every image (:func:`flatscan.core.texture.stage.texture_stage`);
+6. ``outputs``: the catalog's files (:func:`flatscan.outputs.writer.write_outputs`),
+   then ``metrics.json`` (:mod:`flatscan.outputs.metrics`), last so it holds
+   the output time.
+
+The vertex-pair Stress-1 is sampled on the mesh the geodesics ran on (the
+coarse level of a large grid, whose vertices are surface vertices, measured
+with their final (s, t)), since its reference distances need geodesics from
+up to 64 sources over the whole surface.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from flatscan.config.mesh_options import mesh_options_to_dict, parse_mesh_options
+from flatscan.config.settings import settings_to_dict
+from flatscan.core.flatten import Flattening, flatten, geodesic_level
+from flatscan.core.geodesic import make_solver
+from flatscan.core.metrics import sample_pairs_stress
+from flatscan.core.settings import Settings
+from flatscan.core.surface import Surface
+from flatscan.core.texture.stage import TextureImages, texture_stage
+from flatscan.errors import ScanError
+from flatscan.outputs import metrics as M
+from flatscan.sources.mesh import MeshInput, MeshSource, read_mesh_source, surface_from_mesh_file
+from flatscan.sources.range import Sidecar
+from flatscan.sources.range.surface import RangeSource, read_range, surface_from_capture
+
+__all__ = ["STAGES", "MeshSource", "RangeSource", "StageClock", "flatten_scan", "process_mesh_file",
+           "process_scan", "process_source"]
+
+# Stages reported to a progress callback, in order (geodesic covers the flattening too).
+STAGES = ("read", "mesh", "geodesic", "metrics", "texture", "outputs")
+
+
+class StageClock:
+    """Times the stages of one scan and remembers which one is running (for ``ScanError``).
+
+    ``start(name)`` begins a stage (reporting it to ``progress``); ``stop()``
+    records its seconds under its name (or ``key``).
+    """
+
+    def __init__(self, progress: Callable[[str], None] | None = None):
+        self.progress = progress
+        self.stage = "read"
+        self.seconds: dict[str, float] = {}
+        self._t0 = self._t = time.perf_counter()
+
+    def start(self, stage: str, *, report: bool = True) -> None:
+        self.stage = stage
+        if report and self.progress:
+            self.progress(stage)
+        self._t = time.perf_counter()
+
+    def stop(self, key: str | None = None) -> float:
+        dt = time.perf_counter() - self._t
+        self.seconds[key or self.stage] = dt
+        return dt
+
+    def total(self) -> float:
+        self.seconds["total"] = time.perf_counter() - self._t0
+        return self.seconds["total"]
+
+
+def _typed(source):
+    """A :class:`RangeSource` or :class:`MeshSource` for any accepted ``source``."""
+    from flatscan.sources.mesh.meshfile import MESH_SUFFIXES
+
+    if isinstance(source, (RangeSource, MeshSource)):
+        return source
+    if isinstance(source, Sidecar):
+        return RangeSource(source)
+    if isinstance(source, (str, Path)):
+        p = Path(source)
+        if p.suffix.lower() in MESH_SUFFIXES and not p.is_dir():
+            return MeshSource(p, p.name)
+        return RangeSource(p)
+    raise TypeError(f"source: expected a RangeSource, MeshSource, Sidecar or path, got {type(source).__name__}")
+
+
+def _surface(source, settings: Settings, clock: StageClock):
+    """Stages read and mesh: the surface, the front end's record (Capture or MeshInput), the level."""
+    clock.start("read")
+    raw = read_range(source) if isinstance(source, RangeSource) else read_mesh_source(source)
+    clock.stop()
+    clock.start("mesh")
+    if isinstance(source, RangeSource):
+        surface, record = surface_from_capture(raw, jump_factor=settings.mesh.jump_factor), raw
+    else:
+        surface, record = surface_from_mesh_file(raw, source.options, name=source.name)
+    clock.stop()
+    level = None
+    if surface.grid is not None:
+        clock.start("mesh", report=False)
+        level = geodesic_level(surface, settings)
+        clock.stop("coarse_mesh")
+    return surface, record, level
+
+
+def _board_image(settings: Settings):
+    if settings.chessboard.image is None:
+        return None
+    from flatscan.formats.images import read_color
+
+    return read_color(settings.chessboard.image)
+
+
+def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
+                 progress: Callable[[str], None] | None = None) -> dict:
+    """Flatten one scan -- a range capture or a mesh file -- and write its outputs into ``out_dir``.
+
+    Parameters
+    ----------
+    source : RangeSource, MeshSource, Sidecar, str or Path
+        A range capture (its sidecar, scan folder or ``scan.yaml``) or a
+        mesh file (a :class:`MeshSource` with its options, or the path of an
+        ``.obj`` / ``.ply`` with default options).
+    out_dir : str or Path
+        An existing folder (the caller makes it atomic, see
+        :func:`flatscan.outputs.files.atomic_output_dir`).
+    settings : Settings
+    progress : callable, optional, keyword-only
+        Called with each stage's name (:data:`STAGES`) as it starts.
+
+    Returns
+    -------
+    dict
+        The ``summary`` section of ``metrics.json`` (a batch's summary row).
+
+    Raises
+    ------
+    ScanError
+        Naming the scan, the stage that failed and why.
+    """
+    out_dir = Path(out_dir)
+    clock = StageClock(progress)
+    name = str(getattr(source, "name", None) or (Path(source).name if isinstance(source, (str, Path)) else source))
+    try:
+        source = _typed(source)
+        name = source.name
+        if isinstance(source, MeshSource):
+            source = dataclasses.replace(source, options=parse_mesh_options(source.options))
+        surface, record, level = _surface(source, settings, clock)
+        name = surface.name
+        clock.start("geodesic")
+        geo = surface if level is None else level.mesh  # the mesh the geodesics run on
+        solver = make_solver(settings.geodesic.method, geo.V, geo.F)
+        clock.stop("geodesic_setup")
+        clock.start("flatten", report=False)
+        n_lm = min(record.options.landmarks, surface.n_vertices) if isinstance(record, MeshInput) else None
+        flat = flatten(surface, settings, solver, level=level, n_landmarks=n_lm)
+        clock.seconds.update(flat.seconds)
+
+        clock.start("metrics")
+        sections = _measure(surface, flat, solver, settings)
+        clock.stop()
+        clock.start("texture")
+        tex = texture_stage(surface, flat.ST, settings, board_image=_board_image(settings))
+        clock.stop()
+        metrics = _metrics(surface, record, flat, tex, sections, settings, clock.seconds)
+
+        clock.start("outputs")
+        from flatscan.outputs.writer import write_metrics, write_outputs
+
+        write_outputs(out_dir, _output_data(surface, record, flat, tex), settings)
+        clock.stop()
+        clock.total()
+        summary = dataclasses.replace(metrics["summary"], seconds=clock.seconds["total"])
+        write_metrics(out_dir, M.Metrics(**{**metrics, "summary": summary}), settings)
+        return summary.to_dict()
+    except ScanError:
+        raise
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:  # noqa: BLE001 -- any failure of one scan is reported, not raised raw
+        raise ScanError(name, clock.stage, exc) from exc
+
+
+def _measure(surface: Surface, flat: Flattening, solver, settings: Settings) -> dict:
+    """The ``mds``, ``stress1``, ``distortion`` and ``quality`` sections (stage metrics)."""
+    from flatscan.outputs.sections import measure, mds_section, stress_section
+
+    mds = mds_section(flat.scaling, flat.refined, settings.refine)
+    distortion, quality = measure(surface.V, surface.F, flat.ST, spectrum_share=mds.spectrum_share,
+                                  settings=settings.quality)
+    st_geo = flat.ST if flat.level is None else flat.ST[flat.level.fine_vertex]
+    pairs = sample_pairs_stress(lambda src: solver.distances(src, allow_unreachable=True), st_geo,
+                                count=settings.metrics.pair_samples, n_sources=int(min(len(st_geo) - 1, 64)),
+                                seed=settings.metrics.seed)
+    stress = stress_section(flat.D_landmarks, flat.X, pairs, st_geo, seed=settings.metrics.seed,
+                            on="mesh" if flat.level is None else "geodesic level")
+    return dict(mds=mds, stress1=stress, distortion=distortion, quality=quality)
+
+
+def _metrics(surface: Surface, record, flat: Flattening, tex: TextureImages, sections: dict, settings: Settings,
+             seconds: dict) -> dict:
+    """Every section of :class:`flatscan.outputs.metrics.Metrics` but the final seconds."""
+    from flatscan.outputs.sections import summary_section
+
+    grid = surface.grid is not None
+    q = sections["quality"]
+    summary = summary_section(surface.name, "range" if grid else "mesh", surface.n_vertices, surface.n_triangles,
+                              n_landmarks=flat.landmarks.k, stress=sections["stress1"], mds=sections["mds"],
+                              foldovers=tex.raster.n_foldovers, texture_size=tex.raster.size, quality=q,
+                              geodesic_step=(1 if flat.level is None else flat.level.step) if grid else None)
+    cl = surface.cleaning
+    details = cl.details if not grid else {}
+    surf = M.SurfaceCounts(vertices=surface.n_vertices, triangles=surface.n_triangles,
+                           components=1 + len(cl.dropped_component_sizes),
+                           dropped_component_sizes=tuple(int(c) for c in cl.dropped_component_sizes[:49]),
+                           boundary_loops=details.get("boundary_loops", q.boundary_loops),
+                           nonmanifold_vertices=details.get("nonmanifold_vertices"))
+    cleaning = M.Cleaning(dropped_components=len(cl.dropped_component_sizes),
+                          depth_jump_triangles=cl.depth_jump_triangles,
+                          filters=cl.details.get("filters") if grid else None,
+                          cut_plane_triangles=cl.cut_plane_triangles, nonmanifold_edges=details.get("nonmanifold_edges"),
+                          nonmanifold_triangles=cl.nonmanifold_triangles, degenerate_triangles=cl.degenerate_triangles,
+                          duplicate_triangles=cl.duplicate_triangles, unreferenced_vertices=cl.unreferenced_vertices,
+                          inconsistent_edges=details.get("inconsistent_edges"))
+    texture = M.TextureInfo(source=tex.source, pixel_size_m=tex.pixel, size=tuple(tex.raster.size),
+                            bounds_st_m=tuple(tex.bounds), foldover_triangles=int(tex.raster.n_foldovers))
+    out = dict(summary=summary, surface=surf, cleaning=cleaning, texture=texture,
+               settings=settings_to_dict(settings), seconds=seconds, **sections)
+    out.update(_grid_sections(surface, flat, settings) if grid else _mesh_sections(surface, record, flat))
+    return out
+
+
+def _grid_sections(surface: Surface, flat: Flattening, settings: Settings) -> dict:
+    """Range captures: grid landmarks and the ``grid`` section (capture, geodesic level)."""
+    lm, level, c = flat.landmarks, flat.level, surface.source
+    capture = M.CaptureInfo(grid=tuple(c["grid"]), valid_pixels=c["valid_pixels"],
+                            depth_range_m=tuple(c["depth_range_m"]), footprint_median_m=c["footprint_median_m"],
+                            range_kind=c["range_kind"], texture_kind=c["texture_kind"],
+                            texture_coverage=c["texture_coverage"])
+    return dict(
+        landmarks=M.LandmarkInfo(count=lm.k, kind="grid", grid=tuple(lm.grid_shape),
+                                 missing_nodes=int((lm.node_vertex < 0).sum())),
+        grid=M.Grid(capture=capture, geodesic_level=None if level is None else M.GeodesicLevelInfo(
+            step=level.step, origin_pixel=tuple(level.origin), vertices=level.mesh.n_vertices,
+            triangles=level.mesh.n_triangles, max_vertices=settings.geodesic.max_vertices,
+            grid=tuple(level.mesh.shape))))
+
+
+def _mesh_sections(surface: Surface, record: MeshInput, flat: Flattening) -> dict:
+    """Mesh files: farthest-point landmarks and the ``mesh_file`` section."""
+    lm, src, opts = flat.landmarks, surface.source, record.options
+    cut = None if opts.cut_plane is None else (*map(float, opts.cut_plane[0]), float(opts.cut_plane[1]))
+    return dict(
+        landmarks=M.LandmarkInfo(count=lm.k, kind="farthest points", start_vertex=int(record.vertex_file[lm.start]),
+                                 covering_radius_m=float(lm.radius[-1])),
+        mesh_file=M.MeshFile(
+            file=src["file"], format=src["format"], vertices=src["vertices"], triangles=src["triangles"],
+            polygons=src["polygons"], units_m=float(src["units_m"]), texture=src["texture"], has_uv=src["has_uv"],
+            has_vertex_colors=src["has_vertex_colors"], notes=tuple(src["notes"]), cut_plane=cut,
+            orientation={"rule": flat.orientation.rule, "mirrored_from_classical": flat.orientation.mirrored,
+                         "positive_area_fraction": flat.positive_fraction},
+            options=mesh_options_to_dict(opts), clean_report=dict(surface.cleaning.details)))
+
+
+def _output_data(surface: Surface, record, flat: Flattening, tex: TextureImages):
+    """The :class:`~flatscan.outputs.data.OutputData` of a flattened scan (the writer's one input)."""
+    from flatscan.core.texture import texcoords
+    from flatscan.outputs.data import OutputData, fig5_pairs, grid_landmarks_document, point_landmarks_document
+
+    VT = texcoords(flat.ST, tex.bounds)
+    lm = flat.landmarks
+    delta, d = fig5_pairs(flat.D_landmarks, flat.X)
+    common = dict(VT=VT, flat_rgba=tex.flat_rgba, board_rgba=tex.board_rgba, fig5_geodesic=delta, fig5_flat=d,
+                  distortion_map=tex.area_map, distortion_background=tex.area_background,
+                  overlay=tex.overlay, st_map=tex.st_map)
+    if surface.grid is not None:
+        # F is counter-clockwise in (u, v) with v down, i.e. its normals point away from the
+        # scanner; OBJ viewers expect normals towards the viewer, so the winding is reversed.
+        return OutputData(
+            V=surface.V, F=surface.F[:, [0, 2, 1]],
+            landmarks=grid_landmarks_document(lm.grid_shape, lm.node, lm.vertex, lm.pixel, flat.X, lm.node_vertex),
+            distortion_label="|log(flat area / surface area)| (mean of the triangles at each pixel)", **common)
+    vf = record.vertex_file
+    return OutputData(
+        V=record.V_file, F=record.F_file,
+        landmarks=point_landmarks_document(vf[lm.vertex], record.file.V[vf[lm.vertex]], flat.X, lm.radius),
+        distortion_label="|log(flat area / surface area)| per triangle, in the flat (s, t) image",
+        ply_properties={"s": VT[:, 0], "t": VT[:, 1], "flat_s": flat.ST[:, 0], "flat_t": flat.ST[:, 1],
+                        "source_vertex": vf.astype(np.float64)},
+        ply_comment=("flatscan: s, t = texture coordinates into flat_texture.png (v up); "
+                     "flat_s, flat_t = flat position in metres; source_vertex = vertex index in the input"),
+        **common)
+
+
+# --- the names the CLI and the batch call (until they call flatten_scan) -------------------------
+
+def process_scan(sidecar, out_dir, settings: Settings = Settings(), *,
+                 progress: Callable[[str], None] | None = None) -> dict:
+    """Flatten one range capture (its :class:`Sidecar`, scan folder or ``scan.yaml``); see :func:`flatten_scan`."""
+    src = sidecar if isinstance(sidecar, RangeSource) else RangeSource(sidecar if isinstance(sidecar, Sidecar)
+                                                                        else Path(sidecar))
+    return flatten_scan(src, out_dir, settings, progress=progress)
+
+
+def process_mesh_file(path, out_dir, settings: Settings = Settings(), *, mesh_options=None, name: str | None = None,
+                      progress: Callable[[str], None] | None = None) -> dict:
+    """Flatten one OBJ/PLY mesh file with ``mesh_options`` (see :func:`flatscan.config.mesh_options.parse_mesh_options`).
+
+    ``name`` is the scan's name in the summary and in errors (default: the
+    file name). See :func:`flatten_scan`.
+    """
+    path = Path(path)
+    name = str(name) if name is not None else path.name
+    try:
+        opts = parse_mesh_options(mesh_options)
+    except Exception as exc:  # noqa: BLE001 -- reported like any failure of the scan
+        raise ScanError(name, "read", exc) from exc
+    return flatten_scan(MeshSource(path, name, opts), out_dir, settings, progress=progress)
+
+
+def process_source(source, out_dir, settings: Settings = Settings(), *, progress=None) -> dict:
+    """Flatten a batch scan: a :class:`MeshSource` or a range capture (sidecar / folder); see :func:`flatten_scan`."""
+    return flatten_scan(source, out_dir, settings, progress=progress)

@@ -1,0 +1,170 @@
+"""Mesh files as a :class:`~flatscan.core.surface.Surface`: the mesh front end (paper Section VI, Fig. 12).
+
+OBJ/PLY (:func:`flatscan.sources.mesh.meshfile.read_mesh`) -> checks and the
+largest disk-like component (:func:`flatscan.core.mesh.checks.clean_mesh`) ->
+:class:`Surface` in metres and in the package winding, with the file's
+texture (through its UVs, per triangle corner) or vertex colours, and no
+pixel grid.
+
+Winding convention
+------------------
+The package's triangles are counter-clockwise in the ``(s, t)`` plane drawn
+with ``t`` *down* (image rows), so a faithful flattening has positive signed
+``(s, t)`` area (:mod:`flatscan.core.geometry`). OBJ/PLY faces are
+counter-clockwise seen from the front. :func:`surface_from_mesh_file`
+reverses the file's winding for the core (:attr:`MeshInput.F_file` keeps the
+file's), so the flat texture shows the surface as seen from its front, not
+mirrored; the output meshes are written with the file's winding again.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from flatscan.config.mesh_options import MeshOptions, parse_mesh_options
+from flatscan.core.mesh.checks import CleanMesh, clean_mesh
+from flatscan.core.surface import Cleaning, Colors, Surface
+from flatscan.sources.mesh.meshfile import MeshFile, read_mesh, uv_to_pixel
+
+__all__ = ["MeshInput", "MeshSource", "read_mesh_source", "surface_from_mesh_file"]
+
+# Fewer kept vertices than this cannot hold a landmark set worth flattening.
+_MIN_VERTICES = 9
+
+
+@dataclass(frozen=True)
+class MeshSource:
+    """A mesh file as a scan to run: the file, its scan name and its options.
+
+    The counterpart of a :class:`~flatscan.sources.range.Sidecar` for mesh
+    files (batch entries with ``mesh_options:``, ``flatscan flatten mesh.obj``).
+    """
+
+    path: Path
+    name: str
+    options: MeshOptions = MeshOptions()
+
+
+@dataclass(frozen=True, eq=False)
+class MeshInput:
+    """What the mesh front end read and kept, for the outputs in the file's own frame.
+
+    Attributes
+    ----------
+    file : MeshFile
+        The file as read (its units, its winding).
+    clean : CleanMesh
+        The kept component and its index maps to the file.
+    options : MeshOptions
+    """
+
+    file: MeshFile
+    clean: CleanMesh
+    options: MeshOptions
+
+    @property
+    def vertex_file(self) -> np.ndarray:
+        """(n,) int64 file index of each surface vertex."""
+        return self.clean.vertex_old
+
+    @property
+    def V_file(self) -> np.ndarray:
+        """(n, 3) float64 surface vertices in the file's coordinates and units."""
+        return self.file.V[self.clean.vertex_old]
+
+    @property
+    def F_file(self) -> np.ndarray:
+        """(m, 3) int64 surface triangles in the file's winding."""
+        return self.clean.F
+
+
+def read_mesh_source(source: MeshSource) -> MeshFile:
+    """Read the file of a :class:`MeshSource` (its ``texture`` option overriding the file's)."""
+    opts = parse_mesh_options(source.options)
+    return read_mesh(source.path, texture=opts.texture)
+
+
+def _vertex_uv_pixels(corner_rc: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
+    """Per-vertex texture position ``(col, row)`` in pixels (mean over the vertex's corners)."""
+    acc = np.zeros((n, 2))
+    cnt = np.zeros(n)
+    np.add.at(acc, F.reshape(-1), corner_rc.reshape(-1, 2)[:, ::-1])
+    np.add.at(cnt, F.reshape(-1), 1.0)
+    return acc / np.maximum(cnt, 1.0)[:, None]
+
+
+def _colors(mf: MeshFile, clean: CleanMesh, F_uv) -> Colors:
+    if mf.texture is not None and F_uv is not None:
+        rc = uv_to_pixel(mf.UV[F_uv].reshape(-1, 2), mf.texture.shape[:2]).reshape(-1, 3, 2)
+        return Colors(texture=mf.texture, corner_rc=rc)
+    if mf.colors is not None:
+        return Colors(vertex_rgb=mf.colors[clean.vertex_old])
+    return Colors()
+
+
+def _cleaning(clean: CleanMesh) -> Cleaning:
+    rep = clean.report
+    return Cleaning(dropped_component_sizes=tuple(rep.component_sizes[1:]), cut_plane_triangles=rep.cut_triangles,
+                    nonmanifold_triangles=rep.nonmanifold_triangles, degenerate_triangles=rep.degenerate_triangles,
+                    duplicate_triangles=rep.duplicate_triangles, unreferenced_vertices=rep.unreferenced_vertices,
+                    messages=rep.messages, details=rep.to_dict())
+
+
+def surface_from_mesh_file(mf: MeshFile, options=None, *, name: str | None = None) -> tuple[Surface, MeshInput]:
+    """Clean a mesh file and make it a :class:`Surface` (metres, package winding).
+
+    Parameters
+    ----------
+    mf : MeshFile
+    options : MeshOptions or dict, optional
+        ``units``, ``nonmanifold``, ``cut_plane``, ``orientation``,
+        ``start_vertex`` are used here (see
+        :func:`flatscan.config.mesh_options.parse_mesh_options`).
+    name : str, optional, keyword-only
+        The scan's name (default: the file name).
+
+    Returns
+    -------
+    surface : Surface
+        ``V`` in metres; ``F`` reversed from the file's winding; the texture
+        through per-corner positions, or vertex colours, or nothing
+        (shading); ``orient_to`` the texture layout when ``orientation:
+        uv``; ``start_vertex`` the kept index of the file's start vertex.
+    mesh_input : MeshInput
+
+    Raises
+    ------
+    ValueError
+        From the clean-up (closed surface, non-manifold edges ...), when
+        fewer than 9 vertices are kept, a start vertex is not kept, or
+        ``orientation: uv`` is asked of a mesh without texture coordinates.
+    """
+    opts = parse_mesh_options(options)
+    clean = clean_mesh(mf.V, mf.F, nonmanifold=opts.nonmanifold, cut_plane=opts.cut_plane)
+    if clean.report.kept_vertices < _MIN_VERTICES:
+        raise ValueError(f"the kept component has only {clean.report.kept_vertices} vertices")
+    Fp = clean.F[:, [0, 2, 1]]  # package winding
+    F_uv = mf.F_uv[clean.face_old][:, [0, 2, 1]] if mf.F_uv is not None else None
+    start = None
+    if opts.start_vertex is not None:
+        if not 0 <= opts.start_vertex < mf.n_vertices or clean.vertex_new[opts.start_vertex] < 0:
+            raise ValueError(f"start_vertex: file vertex {opts.start_vertex} is not in the kept component")
+        start = int(clean.vertex_new[opts.start_vertex])
+    align = None
+    if opts.orientation == "uv":
+        if mf.UV is None:
+            raise ValueError("orientation: 'uv' needs texture coordinates, and the mesh has none")
+        shape = mf.texture.shape[:2] if mf.texture is not None else (1, 1)
+        align = _vertex_uv_pixels(uv_to_pixel(mf.UV[F_uv].reshape(-1, 2), shape), Fp, len(clean.V))
+    path = Path(mf.path)
+    source = {"file": str(path), "format": path.suffix.lower().lstrip("."),
+              "vertices": mf.n_vertices, "triangles": mf.n_triangles, "polygons": mf.n_polygons,
+              "units_m": opts.units, "texture": str(mf.texture_path) if mf.texture_path else None,
+              "has_uv": mf.UV is not None, "has_vertex_colors": mf.colors is not None, "notes": list(mf.notes)}
+    surface = Surface(name=str(name) if name is not None else path.name, V=clean.V * opts.units, F=Fp,
+                      colors=_colors(mf, clean, F_uv), cleaning=_cleaning(clean), orient_to=align,
+                      start_vertex=start, source=source)
+    return surface, MeshInput(file=mf, clean=clean, options=opts)

@@ -1,0 +1,102 @@
+"""Range captures as a :class:`~flatscan.core.surface.Surface`: the range front end.
+
+sidecar -> capture (:func:`flatscan.sources.range.capture_from_sidecar`: the
+readers, the sidecar's clean-up filters) -> grid mesh
+(:func:`flatscan.core.mesh.triangulate_grid`: cut at depth jumps, largest
+component kept) -> :class:`Surface` with its pixel :class:`Grid` and the
+capture's texture as its colours (registered to the grid, so every vertex's
+texture position is its own pixel).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from flatscan.core.mesh import triangulate_grid
+from flatscan.core.surface import Cleaning, Colors, Grid, Surface
+from flatscan.sources.range.capture import Capture
+from flatscan.sources.range.read import capture_from_sidecar
+from flatscan.sources.range.sidecar import Sidecar, read_sidecar
+
+__all__ = ["RangeSource", "capture_info", "read_range", "surface_from_capture"]
+
+# Fewer kept vertices than this cannot hold a landmark grid worth flattening.
+_MIN_VERTICES = 9
+
+
+@dataclass(frozen=True)
+class RangeSource:
+    """A range capture as a scan to run: its validated sidecar (or its folder / ``scan.yaml``).
+
+    Attributes
+    ----------
+    sidecar : Sidecar or Path
+    """
+
+    sidecar: Sidecar | Path
+
+    @property
+    def name(self) -> str:
+        sc = self.sidecar
+        return sc.name if isinstance(sc, Sidecar) else Path(sc).name
+
+
+def read_range(source) -> Capture:
+    """The capture of a :class:`RangeSource`, a :class:`Sidecar`, or a scan folder / ``scan.yaml`` path."""
+    sc = source.sidecar if isinstance(source, RangeSource) else source
+    sc = sc if isinstance(sc, Sidecar) else read_sidecar(sc)
+    return capture_from_sidecar(sc)
+
+
+def capture_info(cap: Capture) -> dict:
+    """The ``capture`` section of ``metrics.json``: grid, valid pixels, depth range, footprint, provenance."""
+    return {"grid": list(cap.shape), "valid_pixels": int(cap.mask.sum()),
+            "depth_range_m": [float(np.nanmin(cap.depth)), float(np.nanmax(cap.depth))],
+            "footprint_median_m": float(np.nanmedian(cap.footprint)),
+            "range_kind": cap.meta.get("range_kind"), "texture_kind": cap.meta.get("texture_kind", "image"),
+            "cleanup": cap.meta.get("cleanup"), "texture_coverage": cap.meta.get("texture_coverage")}
+
+
+def surface_from_capture(cap: Capture, *, jump_factor: float = 5.0) -> Surface:
+    """Triangulate a capture's grid into a :class:`Surface` (paper Section II: the range image as a mesh).
+
+    Parameters
+    ----------
+    cap : Capture
+        x/y/z metres on the ``(row, col)`` grid, its mask, texture and
+        footprint.
+    jump_factor : float, keyword-only
+        Depth-jump rule of :func:`flatscan.core.mesh.triangulate_grid`
+        (``settings.mesh.jump_factor``).
+
+    Returns
+    -------
+    Surface
+        ``F`` counter-clockwise in ``(u, v)`` (the package winding); colours
+        the capture's texture at each vertex's own pixel, sampled where
+        ``mask & texture_mask``; ``source`` the capture's description.
+
+    Raises
+    ------
+    ValueError
+        When the kept component has fewer than 9 vertices.
+    """
+    mesh = triangulate_grid(cap.points, cap.mask, footprint=cap.footprint, jump_factor=jump_factor)
+    if mesh.n_vertices < _MIN_VERTICES:
+        raise ValueError(f"the kept component has only {mesh.n_vertices} vertices")
+    tmask = cap.mask if cap.texture_mask is None else (cap.mask & cap.texture_mask)
+    colors = Colors(texture=cap.texture, texture_mask=tmask, vertex_rc=mesh.vertex_pixel.astype(np.float64))
+    dropped = tuple(int(s) for s in mesh.component_sizes[1:])
+    msgs = []
+    if mesh.cut_triangles:
+        msgs.append(f"{mesh.cut_triangles} triangles cut at depth jumps")
+    if dropped:
+        msgs.append(f"{len(mesh.component_sizes)} components: kept the largest, {mesh.n_vertices} vertices")
+    cleaning = Cleaning(depth_jump_triangles=int(mesh.cut_triangles), dropped_component_sizes=dropped,
+                        messages=tuple(msgs), details={"filters": cap.meta.get("cleanup")})
+    grid = Grid(mesh.vertex_pixel, mesh.pixel_vertex, footprint=cap.footprint, jump_factor=jump_factor)
+    return Surface(name=cap.name, V=mesh.V, F=mesh.F, colors=colors, grid=grid, cleaning=cleaning,
+                   source=capture_info(cap))

@@ -7,7 +7,7 @@ any grid mesh and any of :data:`METHODS`:
 * flatscan's own (Sections IV and VI): classical scaling of the landmark
   geodesic distances, with the paper's bilinear patches or landmark MDS
   for the other vertices, each with and without SMACOF refinement
-  (:func:`flatscan.pipeline.flatten_mesh`); the landmark distances are
+  (:func:`flatscan.core.flatten.flatten`); the landmark distances are
   computed once and shared by the four variants;
 * the libigl baselines of :mod:`flatscan.compare.baselines`.
 
@@ -15,9 +15,10 @@ Every method is measured the same way, on the same mesh: the distortion
 summary of :func:`flatscan.core.metrics.distortion_summary` (after the best
 global scale), Kruskal's Stress-1 against the geodesic distances over the
 landmark pairs and over one fixed random sample of vertex pairs (the same
-pairs for every method; after the least-squares scale of the flat distances,
-so a method is judged on its shape, not its size), the foldovers, and the
-seconds it took.
+pairs for every method), at the metric scale (the map's own metres, as in
+``metrics.json``) and after the least-squares scale of the flat distances
+(``*_best_scale``: a method judged on its shape, not its size), the
+foldovers, the collapsed triangles, and the seconds it took.
 """
 
 from __future__ import annotations
@@ -28,8 +29,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flatscan.config.settings import Settings
+from flatscan.core.flatten import flatten, geodesic_level
+from flatscan.core.geodesic import make_solver
 from flatscan.core.mesh import GridMesh
+from flatscan.core.settings import Settings
+from flatscan.core.surface import Grid, Surface
 
 __all__ = ["COLUMNS", "FLATSCAN_METHODS", "METHODS", "Comparison", "MethodResult", "compare_methods",
            "comparison_rows", "format_table"]
@@ -49,7 +53,7 @@ METHODS = tuple(FLATSCAN_METHODS) + ("tutte-circle", "tutte-convex", "lscm", "ar
 COLUMNS = (
     "stretch_l2", "stretch_linf", "area_distortion_mean", "area_distortion_p95",
     "angle_distortion_mean_deg", "angle_distortion_p95_deg", "conformal_mean", "conformal_p95",
-    "stress1_landmarks", "stress1_pairs", "foldovers", "collapsed", "scale", "n_triangles", "n_degenerate",
+    "stress1_landmarks", "stress1_landmarks_best_scale", "stress1_pairs", "stress1_pairs_best_scale", "foldovers", "collapsed", "scale", "n_triangles", "n_degenerate",
     "seconds",
 )
 
@@ -122,14 +126,20 @@ class _SharedDistances:
         return self._cache[key]
 
 
-def _solver_for(mesh: GridMesh, method: str):
-    """``sources -> (k, n) distances`` on ``mesh`` by fast marching or Dijkstra (inf if unreachable)."""
-    from flatscan.core.geodesic import GeodesicSolver, dijkstra_distances
+def _distances(solver):
+    """``sources -> (k, n) distances`` of a solver, inf where unreachable."""
+    return lambda src: solver.distances(src, allow_unreachable=True)
 
-    if method == "fmm":
-        fmm = GeodesicSolver(mesh.V, mesh.F)
-        return lambda src: fmm.distances(src, allow_unreachable=True)
-    return lambda src: dijkstra_distances(mesh.V, mesh.F, src, allow_unreachable=True)
+
+def _surface(mesh) -> Surface:
+    """The surface compared: a grid :class:`Surface`, or a :class:`GridMesh` made one."""
+    if isinstance(mesh, GridMesh):
+        return Surface("mesh", mesh.V, mesh.F, grid=Grid(mesh.vertex_pixel, mesh.pixel_vertex))
+    if not isinstance(mesh, Surface):
+        raise ValueError(f"mesh: expected a GridMesh, got {type(mesh).__name__}")
+    if mesh.grid is None:
+        raise ValueError("mesh: the baselines need a surface with a pixel grid (its (u, v) for orientation)")
+    return mesh
 
 
 def _check_methods(methods) -> tuple[str, ...]:
@@ -153,33 +163,35 @@ def _collapsed(ST: np.ndarray, F: np.ndarray) -> int:
     return int(collapsed_triangles(signed_areas(ST, F)).sum())
 
 
-def _measure(mesh: GridMesh, ST, landmark_vertex, D_landmarks, pairs, seconds) -> dict:
+def _measure(mesh: Surface, ST, landmark_vertex, D_landmarks, pairs, seconds) -> dict:
     from flatscan.core.metrics import distortion_summary, stress1, stress1_pairs
 
     i, j, delta = pairs
     row = distortion_summary(mesh.V, mesh.F, ST)
-    row["stress1_landmarks"] = stress1(D_landmarks, ST[landmark_vertex], scale="best")
-    row["stress1_pairs"] = stress1_pairs(delta, ST, i, j, scale="best")
+    for scale, tail in (("metric", ""), ("best", "_best_scale")):
+        row["stress1_landmarks" + tail] = stress1(D_landmarks, ST[landmark_vertex], scale=scale)
+        row["stress1_pairs" + tail] = stress1_pairs(delta, ST, i, j, scale=scale)
     row["collapsed"] = _collapsed(ST, mesh.F)
     row["seconds"] = float(seconds)
     return {k: row[k] for k in COLUMNS}
 
 
-def compare_methods(mesh: GridMesh, settings: Settings = Settings(), *, methods=METHODS) -> Comparison:
+def compare_methods(mesh, settings: Settings = Settings(), *, methods=METHODS) -> Comparison:
     """Flatten one mesh by several methods and measure each the same way.
 
     Parameters
     ----------
-    mesh : GridMesh
-        A connected grid mesh with a boundary.
+    mesh : Surface or GridMesh
+        A connected grid surface with a boundary (a :class:`GridMesh` is
+        taken as a surface with its grid).
     settings : Settings
         flatscan's options (``landmarks.grid``, ``geodesic``, ``smacof``,
-        and the multi-resolution limit when the pipeline has one: above it
-        flatscan's geodesics run on a coarser level, exactly as in
-        ``flatscan flatten``); ``interpolation`` and ``refine`` are set by
-        each method. The reference distances of the vertex-pair Stress-1
-        are computed on ``mesh`` itself: ``pair_samples`` pairs from at most
-        64 sources, seeded by ``seed``.
+        and the multi-resolution limit: above it flatscan's geodesics run
+        on a coarser level, exactly as in ``flatscan flatten``);
+        ``interpolation`` and ``refine`` are set by each method. The
+        reference distances of the vertex-pair Stress-1 are computed on the
+        surface itself: ``pair_samples`` pairs from at most 64 sources,
+        seeded by ``seed``.
     methods : sequence of str, keyword-only
         Names from :data:`METHODS` (default: all).
 
@@ -193,46 +205,45 @@ def compare_methods(mesh: GridMesh, settings: Settings = Settings(), *, methods=
         On an unknown method; ImportError when a baseline is asked for and
         libigl is missing.
     """
-    from flatscan import pipeline
     from flatscan.compare.baselines import BASELINES, require_igl
     from flatscan.core.metrics import pair_sample
 
     methods = _check_methods(methods)
-    if not isinstance(mesh, GridMesh):
-        raise ValueError(f"mesh: expected a GridMesh, got {type(mesh).__name__}")
+    surface = _surface(mesh)
     if any(m in BASELINES for m in methods):
         require_igl()
 
-    # flatscan's geodesics, as `flatscan flatten` runs them (on a coarser level for large meshes when
-    # the pipeline has that path), once: the landmark distances are shared by the four variants and
-    # are the reference of every method's landmark Stress-1.
+    # flatscan's geodesics, as `flatscan flatten` runs them (on a coarser level for large meshes), once:
+    # the landmark distances are shared by the four variants and are the reference of every method's
+    # landmark Stress-1.
     t0 = time.perf_counter()
-    level = pipeline.geodesic_level(mesh, settings) if hasattr(pipeline, "geodesic_level") else None
-    target = mesh if level is None else level.mesh
-    shared = _SharedDistances(_solver_for(target, settings.geodesic.method), target.n_vertices)
-    extra = {} if level is None else {"level": level}
+    level = geodesic_level(surface, settings)
+    target = surface if level is None else level.mesh
+    solver = make_solver(settings.geodesic.method, target.V, target.F)
+    shared = _SharedDistances(_distances(solver), target.n_vertices)
 
     def flatscan(name):
         interp, refine = FLATSCAN_METHODS[name]
-        # geodesic="fmm" makes flatten_mesh ask `shared`, which runs the method asked for
-        s = dataclasses.replace(settings, interpolation=interp, refine=refine, geodesic=dataclasses.replace(settings.geodesic, method="fmm"))
-        return pipeline.flatten_mesh(mesh, s, solver=shared, **extra)
+        return flatten(surface, dataclasses.replace(settings, interpolation=interp, refine=refine), shared,
+                       level=level)
 
     ref = flatscan("classical+landmark")
     geo_seconds = time.perf_counter() - t0 - ref.seconds["mds"] - ref.seconds["interpolate"]
     lm_vertex = ref.landmarks.vertex
     D_landmarks = ref.D_landmarks
 
-    # The vertex pairs: exact geodesics on the mesh itself.
-    i, j = pair_sample(mesh.n_vertices, count=settings.metrics.pair_samples, seed=settings.metrics.seed,
-                       n_sources=int(min(mesh.n_vertices - 1, 64)))
+    # The vertex pairs: exact geodesics on the surface itself.
+    n = surface.n_vertices
+    i, j = pair_sample(n, count=settings.metrics.pair_samples, seed=settings.metrics.seed,
+                       n_sources=int(min(n - 1, 64)))
     src, row = np.unique(i, return_inverse=True)
-    solve_full = shared._solve if level is None else _solver_for(mesh, settings.geodesic.method)
+    solve_full = shared._solve if level is None else _distances(make_solver(settings.geodesic.method,
+                                                                            surface.V, surface.F))
     delta = solve_full(src)[row, j]
     ok = np.isfinite(delta)
     pairs = (i[ok], j[ok], delta[ok])
 
-    uv = mesh.vertex_pixel[:, ::-1].astype(np.float64)
+    uv = surface.grid.vertex_pixel[:, ::-1].astype(np.float64)
     results = []
     for name in methods:
         if name in FLATSCAN_METHODS:
@@ -241,9 +252,9 @@ def compare_methods(mesh: GridMesh, settings: Settings = Settings(), *, methods=
             seconds = geo_seconds + flat.seconds["mds"] + flat.seconds["interpolate"]
         else:
             t = time.perf_counter()
-            ST = BASELINES[name](mesh.V, mesh.F, uv=uv)
+            ST = BASELINES[name](surface.V, surface.F, uv=uv)
             seconds = time.perf_counter() - t
-        results.append(MethodResult(name, ST, _measure(mesh, ST, lm_vertex, D_landmarks, pairs, seconds)))
+        results.append(MethodResult(name, ST, _measure(surface, ST, lm_vertex, D_landmarks, pairs, seconds)))
     return Comparison(results=tuple(results), landmark_vertex=lm_vertex, pair_i=pairs[0], pair_j=pairs[1],
                       pair_delta=pairs[2], geodesic_seconds=geo_seconds)
 
@@ -257,7 +268,7 @@ _SHORT = {
     "stretch_l2": "L2", "stretch_linf": "Linf", "area_distortion_mean": "area", "area_distortion_p95": "area95",
     "angle_distortion_mean_deg": "angle", "angle_distortion_p95_deg": "angle95", "conformal_mean": "conf",
     "conformal_p95": "conf95", "stress1_landmarks": "S1_lm", "stress1_pairs": "S1_pairs",
-    "foldovers": "folds", "collapsed": "collapsed", "seconds": "sec",
+    "stress1_pairs_best_scale": "S1_pairs_best", "foldovers": "folds", "collapsed": "collapsed", "seconds": "sec",
 }
 
 

@@ -47,16 +47,17 @@ def compare_scan(scan, out_dir, settings: Settings = Settings(), *, methods=METH
     -------
     Comparison
     """
-    from flatscan.sources.range import Sidecar, capture_from_sidecar, read_sidecar
     from flatscan.outputs.files import write_json, write_text
-    from flatscan.core.mesh import triangulate_grid
+    from flatscan.sources.range import Sidecar, read_sidecar
+    from flatscan.sources.range.surface import read_range, surface_from_capture
 
     out_dir = Path(out_dir)
     sc = scan if isinstance(scan, Sidecar) else read_sidecar(scan)
-    cap = capture_from_sidecar(sc)
-    mesh = triangulate_grid(cap.points, cap.mask, footprint=cap.footprint, jump_factor=settings.mesh.jump_factor)
-    if mesh.n_vertices < 9:
-        raise ValueError(f"{scan}: the kept component has only {mesh.n_vertices} vertices")
+    cap = read_range(sc)
+    try:
+        mesh = surface_from_capture(cap, jump_factor=settings.mesh.jump_factor)
+    except ValueError as exc:
+        raise ValueError(f"{scan}: {exc}") from exc
     cmp = compare_methods(mesh, settings, methods=methods)
     rows = comparison_rows(cmp)
     write_text(out_dir / "compare.csv", rows_to_csv(rows))
@@ -74,6 +75,6 @@ def compare_scan(scan, out_dir, settings: Settings = Settings(), *, methods=METH
     if figure:
         from flatscan.compare.figure import plot_comparison
 
-        plot_comparison(cmp.results, F=mesh.F, vertex_pixel=mesh.vertex_pixel, texture=cap.texture,
+        plot_comparison(cmp.results, F=mesh.F, vertex_pixel=mesh.grid.vertex_pixel, texture=cap.texture,
                         path=out_dir / "compare.png", square=settings.chessboard.square)
     return cmp

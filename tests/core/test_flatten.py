@@ -117,3 +117,42 @@ def test_smacof_refinement_lowers_landmark_stress():
     assert stress1(ref.D_landmarks, ref.X) < stress1(plain.D_landmarks, plain.X)
 
 
+
+
+def test_grid_and_mesh_surfaces_of_one_cylinder_both_unroll_it_exactly():
+    # The same analytic cylinder as a grid surface (sub-grid landmarks, orient) and as a mesh surface
+    # without grid (farthest points, orient_general): both give the unrolling (R theta, y) up to a
+    # rigid motion, never mirrored, with s along u / along x.
+    from flatscan.core.surface import Surface
+
+    P, truth = cylinder_points()
+    mesh = triangulate_grid(P, np.ones(P.shape[:2], bool))
+    T = truth.reshape(-1, 2)[mesh.pixel_vertex.ravel() >= 0]
+    extent = np.ptp(T, axis=0).max()
+    grid = flatten(grid_surface(mesh), SMALL)
+    points = flatten(Surface("cylinder", mesh.V, mesh.F), SMALL, n_landmarks=81)
+    assert grid.orientation.rule == "grid" and points.orientation.rule == "x"
+    assert grid.interpolation == "landmark" and grid.landmark_pixel is not None and points.landmark_pixel is None
+    for flat in (grid, points):
+        assert flat.ST.shape == (mesh.n_vertices, 2) and flat.positive_fraction == 1.0
+        assert rigid_fit_error(flat.ST, T) <= 5e-3 * extent
+        # the rigid map is a rotation (truth's frame is (u, v)-aligned), so s grows with u = theta
+        J = np.linalg.lstsq(np.c_[T, np.ones(len(T))], flat.ST, rcond=None)[0][:2]
+        assert np.linalg.det(J) > 0 and J[0, 0] > 0.99
+        # the Orientation maps the MDS frame onto the final (s, t)
+        raw = flat.scaling.X if flat.refined is None else flat.refined.X
+        np.testing.assert_allclose((raw - flat.centre) @ flat.transform, flat.X, atol=1e-9 * extent)
+    # the two unrollings agree with each other vertex by vertex
+    assert np.abs(grid.ST - points.ST).max() <= 1e-2 * extent
+
+
+def test_flatten_validates():
+    from flatscan.core.surface import Surface
+
+    mesh = plane_mesh(6, 7)
+    with pytest.raises(TypeError, match=r"^surface: expected a Surface, got GridMesh$"):
+        flatten(mesh, SMALL)
+    with pytest.raises(ValueError, match=r"^refine: expected 'none' or 'smacof', got 'yes'$"):
+        flatten(grid_surface(mesh), dataclasses.replace(SMALL, refine="yes"))
+    with pytest.raises(ValueError, match=r"^level: a coarse level needs a surface with a pixel grid$"):
+        flatten(Surface("m", mesh.V, mesh.F), SMALL, level=object())

@@ -1,0 +1,55 @@
+"""The mesh front end: a mesh file becomes a Surface in metres and in the package winding."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flatscan.core.geometry import signed_areas
+from flatscan.sources.mesh import MeshSource, surface_from_mesh_file
+from flatscan.sources.mesh.meshfile import MeshFile
+from tests.core.mesh.surfaces import plane_patch
+
+
+def mesh_file(V, F_file, *, UV=None, texture=None, colors=None):
+    return MeshFile(path=Path("m.obj"), V=V, F=F_file, polygon=np.arange(len(F_file)), UV=UV,
+                    F_uv=None if UV is None else F_file, texture=texture, texture_path=None, colors=colors, notes=())
+
+
+def test_units_winding_and_maps():
+    V, F, P = plane_patch()  # F in the package winding over the plane's (x, y)
+    extra = np.vstack([V, [[9.0, 9.0, 9.0]]])  # an unreferenced vertex, dropped by the clean-up
+    s, rec = surface_from_mesh_file(mesh_file(extra * 1000, F[:, [0, 2, 1]]), {"units": "mm"}, name="plane")
+    assert s.name == "plane" and s.grid is None and s.n_vertices == len(V)
+    np.testing.assert_allclose(s.V, V, rtol=1e-12)  # millimetres in, metres out
+    # the package winding is the file's reversed: positive (s, t) area for the plane's own (x, y)
+    assert (signed_areas(V[:, :2], s.F) > 0).all()
+    np.testing.assert_array_equal(rec.F_file, s.F[:, [0, 2, 1]])
+    np.testing.assert_allclose(rec.V_file, extra[rec.vertex_file] * 1000)
+    assert s.cleaning.unreferenced_vertices == 1 and s.colors.kind == "shading"
+    assert s.source["units_m"] == 0.001 and s.source["vertices"] == len(V) + 1
+
+
+def test_texture_corners_colours_orientation_and_start():
+    V, F, P = plane_patch()
+    UV = (P - P.min(0)) / np.ptp(P, 0).max()
+    tex = np.zeros((8, 8, 3), np.float32)
+    s, _ = surface_from_mesh_file(mesh_file(V, F[:, [0, 2, 1]], UV=UV, texture=tex),
+                                  {"orientation": "uv", "start_vertex": 3})
+    assert s.colors.kind == "texture" and s.colors.corner_rc.shape == (len(s.F), 3, 2)
+    assert s.orient_to.shape == (s.n_vertices, 2) and s.start_vertex == 3
+    c, _ = surface_from_mesh_file(mesh_file(V, F[:, [0, 2, 1]], colors=np.ones((len(V), 3))))
+    assert c.colors.kind == "vertex_colors"
+
+
+def test_front_end_errors():
+    V, F, _ = plane_patch()
+    with pytest.raises(ValueError, match=r"^orientation: 'uv' needs texture coordinates, and the mesh has none$"):
+        surface_from_mesh_file(mesh_file(V, F), {"orientation": "uv"})
+    with pytest.raises(ValueError, match=r"^start_vertex: file vertex 99999 is not in the kept component$"):
+        surface_from_mesh_file(mesh_file(V, F), {"start_vertex": 99999})
+    with pytest.raises(ValueError, match=r"^the kept component has only 3 vertices$"):
+        surface_from_mesh_file(mesh_file(np.eye(3), np.array([[0, 1, 2]])))
+    assert MeshSource(Path("a.obj"), "a").options.landmarks == 625

@@ -1,10 +1,10 @@
 """General-mesh flattening: the RealSense face through its OBJ against the range-grid path.
 
-Runs ``flatscan.general.process_mesh_file`` on the face mesh in
+Runs ``flatscan.run.process_mesh_file`` on the face mesh in
 ``<repo>/../shared/scans/realsense-face-mesh`` (its faces as stored, the real
 texture ``realsense_face3_sf2_deep.png`` instead of the .mtl's blank map) with
 and without SMACOF, and -- when the OBJ grid reader is registered
-(``flatscan.sources.range.extensions``) -- ``flatscan.pipeline.process_scan`` on the
+(``flatscan.sources.range.extensions``) -- ``flatscan.run.process_scan`` on the
 same file read as a range grid (``realsense_face3_sf2_deep_input.obj`` as
 ``range:``, no clean-up), and prints Stress-1 and distortion of each.
 Also a landmark-count sweep on an irregular cylinder patch (exact answer:
@@ -28,7 +28,7 @@ sys.path.insert(0, str(REPO))
 
 
 def run_general(settings, landmarks, out):
-    from flatscan.general import process_mesh_file
+    from flatscan.run import process_mesh_file
 
     t = time.perf_counter()
     s = process_mesh_file(FACE / "realsense_face3_sf2_deep_input.obj", out, settings,
@@ -46,7 +46,7 @@ def run_grid(settings, out):
     except Exception as exc:  # noqa: BLE001
         print(f"  grid path unavailable ({exc})")
         return None
-    from flatscan.pipeline import process_scan
+    from flatscan.run import process_scan
 
     scan = Path(tempfile.mkdtemp(prefix="facegrid-"))
     for name in ("realsense_face3_sf2_deep_input.obj", "realsense_face3_sf2_deep.png"):
@@ -94,7 +94,8 @@ def main(argv=None):
         return
     import numpy as np
 
-    from flatscan.general import flatten_general
+    from flatscan.core.flatten import flatten
+    from flatscan.core.surface import Surface
     from flatscan.core.geodesic import GeodesicSolver
     from flatscan.core.metrics import pair_sample, stress1_pairs
     from tests.core.mesh.surfaces import cylinder_patch
@@ -106,7 +107,7 @@ def main(argv=None):
     print(f"irregular cylinder patch R 50 mm, 120 deg x 80 mm, {len(V)} vertices (exact Stress-1 = 0):")
     for k in (25, 100, 400, 625):
         t = time.perf_counter()
-        flat = flatten_general(V, F, n_landmarks=k, solver=solver)
+        flat = flatten(Surface("cylinder", V, F), solver=solver, n_landmarks=k)
         sec = time.perf_counter() - t
         print(f"  k={k:4d}  Stress-1 vs exact {stress1_pairs(delta, flat.ST, i, j):.2e}  covering radius "
               f"{flat.landmarks.radius[-1] * 1e3:.2f} mm  {sec:.2f} s")

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from flatscan import synthetic
 from flatscan.config.settings import Settings, settings_from
-from flatscan.pipeline import process_scan
+from flatscan.run import process_scan
 
 REPO = Path(__file__).resolve().parents[1]
 ORDER = ["read", "mesh", "geodesic_setup", "geodesic", "mds", "interpolate", "metrics", "texture", "outputs", "total"]

@@ -51,7 +51,7 @@ def _child(scan: str, out: str, full: bool) -> None:
     import resource
 
     from flatscan.config.settings import Settings, settings_from
-    from flatscan.pipeline import process_scan
+    from flatscan.run import process_scan
 
     settings = Settings()
     if full:

@@ -161,20 +161,24 @@ def orient_general(ST, V, F, *, align_to=None) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError("ST: the flattening has zero signed area; cannot orient")
     M = np.eye(2) if total > 0 else np.diag([1.0, -1.0])
     Y = Y @ M
-    if align_to is not None:
-        P = np.asarray(align_to, dtype=np.float64)
-        if P.shape != ST.shape:
-            raise ValueError(f"align_to: expected shape {ST.shape}, got {P.shape}")
-        P = P - w @ P
-        H = (Y * w[:, None]).T @ P
-        theta = np.arctan2(H[0, 1] - H[1, 0], H[0, 0] + H[1, 1])
-    else:
-        A = np.hstack([Y, np.ones((len(Y), 1))]) * np.sqrt(w)[:, None]
-        G, *_ = np.linalg.lstsq(A, (V - w @ V) * np.sqrt(w)[:, None], rcond=None)
-        g = G[:2].T  # (3, 2): flat gradient of x, y and z
-        norms = np.linalg.norm(g, axis=1)
-        axis = int(np.flatnonzero(norms >= 0.25 * norms.max())[0])
-        theta = np.arctan2(-g[axis, 1], g[axis, 0])
+    theta = _rotation_angle(Y, V, w, align_to, ST.shape)
     c, s = np.cos(theta), np.sin(theta)
     R = np.array([[c, s], [-s, c]])
     return centre, M @ R
+
+
+def _rotation_angle(Y: np.ndarray, V: np.ndarray, w: np.ndarray, align_to, shape) -> float:
+    """The rotation of :func:`orient_general` rule 3: towards ``align_to``, else s along x (or y, z)."""
+    if align_to is not None:
+        P = np.asarray(align_to, dtype=np.float64)
+        if P.shape != shape:
+            raise ValueError(f"align_to: expected shape {shape}, got {P.shape}")
+        P = P - w @ P
+        H = (Y * w[:, None]).T @ P
+        return float(np.arctan2(H[0, 1] - H[1, 0], H[0, 0] + H[1, 1]))
+    A = np.hstack([Y, np.ones((len(Y), 1))]) * np.sqrt(w)[:, None]
+    G, *_ = np.linalg.lstsq(A, (V - w @ V) * np.sqrt(w)[:, None], rcond=None)
+    g = G[:2].T  # (3, 2): flat gradient of x, y and z
+    norms = np.linalg.norm(g, axis=1)
+    axis = int(np.flatnonzero(norms >= 0.25 * norms.max())[0])
+    return float(np.arctan2(-g[axis, 1], g[axis, 0]))

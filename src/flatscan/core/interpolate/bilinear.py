@@ -136,11 +136,50 @@ def bilinear_st(pixels, landmarks: Landmarks, X) -> np.ndarray:
         raise ValueError(f"X: expected shape ({k}, d), got {X.shape}")
     if not np.isfinite(X).all():
         raise ValueError("X: expected finite values")
-    d = X.shape[1]
-    gr, gc = landmarks.grid_shape
     rows = landmarks.node_pixel[:, 0, 0]
     cols = landmarks.node_pixel[0, :, 1]
+    CP, CX, CO, maps_beta, maps_origin, donor = _cell_maps(landmarks, X, rows, cols)
+    gc = landmarks.grid_shape[1]
+    r, c = pixels[:, 0], pixels[:, 1]
+    i = _cell_index(r, rows)
+    j = _cell_index(c, cols)
+    cell = i * (gc - 1) + j
+    m = donor[cell]
+    dr = r - maps_origin[m, 0]
+    dc = c - maps_origin[m, 1]
+    ST = maps_beta[m, 0] * dr[:, None] + maps_beta[m, 1] * dc[:, None] + maps_beta[m, 2]
+    # Inside cells with four landmarks: the bilinear patch itself.
+    full = CO[cell].all(axis=1)
+    if full.any():
+        sel = np.flatnonzero(full)
+        cs = cell[sel]
+        P = CP[cs]
+        hr = rows[i[sel] + 1] - rows[i[sel]]
+        hc = cols[j[sel] + 1] - cols[j[sel]]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a0 = np.where(hc > 0, (c[sel] - cols[j[sel]]) / hc, 0.5)
+            b0 = np.where(hr > 0, (r[sel] - rows[i[sel]]) / hr, 0.5)
+            a, b, good = _inverse_bilinear(pixels[sel], P[:, 0], P[:, 1], P[:, 2], P[:, 3], a0, b0)
+        sel, a, b, cs = sel[good], a[good], b[good], cs[good]
+        Y = CX[cs]
+        ST[sel] = (
+            ((1 - a) * (1 - b))[:, None] * Y[:, 0]
+            + (a * (1 - b))[:, None] * Y[:, 1]
+            + ((1 - a) * b)[:, None] * Y[:, 2]
+            + (a * b)[:, None] * Y[:, 3]
+        )
+    return ST
 
+
+def _cell_maps(landmarks: Landmarks, X: np.ndarray, rows: np.ndarray, cols: np.ndarray):
+    """Per sub-grid cell: corner pixels, corner (s, t), corner presence, and the affine map each cell uses.
+
+    A cell without its own affine map borrows the nearest valid cell's; when no
+    cell has one, one global affine map of all landmarks is used (index ncell).
+    """
+    d = X.shape[1]
+    k = landmarks.k
+    gr, gc = landmarks.grid_shape
     # Per-node actual pixel and flat position (NaN where missing).
     NP = np.full((gr, gc, 2), np.nan)
     NX = np.full((gr, gc, d), np.nan)
@@ -177,33 +216,4 @@ def bilinear_st(pixels, landmarks: Landmarks, X) -> np.ndarray:
             raise ValueError("landmarks: collinear landmarks, no affine (u, v) -> (s, t) map exists")
         maps_beta[-1], *_ = np.linalg.lstsq(A, X, rcond=None)
         donor[:] = ncell
-
-    r, c = pixels[:, 0], pixels[:, 1]
-    i = _cell_index(r, rows)
-    j = _cell_index(c, cols)
-    cell = i * (gc - 1) + j
-    m = donor[cell]
-    dr = r - maps_origin[m, 0]
-    dc = c - maps_origin[m, 1]
-    ST = maps_beta[m, 0] * dr[:, None] + maps_beta[m, 1] * dc[:, None] + maps_beta[m, 2]
-
-    full = CO[cell].all(axis=1)
-    if full.any():
-        sel = np.flatnonzero(full)
-        cs = cell[sel]
-        P = CP[cs]
-        hr = rows[i[sel] + 1] - rows[i[sel]]
-        hc = cols[j[sel] + 1] - cols[j[sel]]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            a0 = np.where(hc > 0, (c[sel] - cols[j[sel]]) / hc, 0.5)
-            b0 = np.where(hr > 0, (r[sel] - rows[i[sel]]) / hr, 0.5)
-            a, b, good = _inverse_bilinear(pixels[sel], P[:, 0], P[:, 1], P[:, 2], P[:, 3], a0, b0)
-        sel, a, b, cs = sel[good], a[good], b[good], cs[good]
-        Y = CX[cs]
-        ST[sel] = (
-            ((1 - a) * (1 - b))[:, None] * Y[:, 0]
-            + (a * (1 - b))[:, None] * Y[:, 1]
-            + ((1 - a) * b)[:, None] * Y[:, 2]
-            + (a * b)[:, None] * Y[:, 3]
-        )
-    return ST
+    return CP, CX, CO, maps_beta, maps_origin, donor

@@ -216,11 +216,33 @@ def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None) -> CleanMesh
     n, m0 = len(V), len(F)
     msgs: list[str] = []
     face = np.arange(m0, dtype=np.int64)
+    F, face, n_bad = _drop_degenerate(V, F, face, msgs)
+    F, face, n_dup = _drop_duplicates(F, face, msgs)
+    # Unreferenced: used by no valid triangle (vertices of dropped degenerate ones included).
+    n_unref = int(n - np.count_nonzero(np.bincount(F.ravel(), minlength=n)))
+    F, face, n_cut = _cut(V, F, face, plane, msgs)
+    F, face, n_nm_edges, n_nm_tri = _nonmanifold_edges(F, face, n, nonmanifold, msgs)
+    F, face, vertex_old, sizes = _keep_component(F, face, n, msgs)
+    vertex_new = np.full(n, -1, np.int64)
+    vertex_new[vertex_old] = np.arange(len(vertex_old))
+    Fk = vertex_new[F]
+    Vk = V[vertex_old]
+    if n_unref:
+        msgs.insert(0, f"{n_unref} unreferenced vertices dropped")
+    topo = _topology(Fk, len(Vk), msgs)
+    report = MeshReport(
+        n_vertices=n, n_triangles=m0, unreferenced_vertices=n_unref, degenerate_triangles=n_bad,
+        duplicate_triangles=n_dup, cut_triangles=n_cut, nonmanifold_edges=n_nm_edges,
+        nonmanifold_triangles=n_nm_tri, component_sizes=sizes, kept_vertices=len(Vk), kept_triangles=len(Fk),
+        messages=tuple(msgs), **topo)
+    return CleanMesh(V=Vk, F=Fk, vertex_old=vertex_old.astype(np.int64), vertex_new=vertex_new,
+                     face_old=face.astype(np.int64), report=report)
 
-    used = np.zeros(n, bool)
+
+def _drop_degenerate(V, F, face, msgs):
+    """Triangles with a repeated vertex, or zero area relative to the mesh size."""
+    used = np.zeros(len(V), bool)
     used[F.ravel()] = True
-
-    # Degenerate triangles: a repeated vertex, or zero area relative to the mesh size.
     rep = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0])
     area = face_areas(V, F)
     diag2 = float(np.sum(np.ptp(V[used], axis=0) ** 2))
@@ -232,8 +254,11 @@ def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None) -> CleanMesh
     F, face = F[~bad], face[~bad]
     if len(F) == 0:
         raise ValueError("F: no non-degenerate triangle (every triangle repeats a vertex or has zero area)")
+    return F, face, int(bad.sum())
 
-    # Duplicate triangles (same vertex set, either winding): keep the first.
+
+def _drop_duplicates(F, face, msgs):
+    """Duplicate triangles (same vertex set, either winding): keep the first."""
     srt = np.sort(F, axis=1)
     _, first = np.unique(srt, axis=0, return_index=True)
     n_dup = len(F) - len(first)
@@ -242,39 +267,46 @@ def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None) -> CleanMesh
         keep[first] = True
         F, face = F[keep], face[keep]
         msgs.append(f"{n_dup} duplicate triangles dropped")
+    return F, face, int(n_dup)
 
-    # Unreferenced: used by no valid triangle (vertices of dropped degenerate ones included).
-    n_unref = int(n - np.count_nonzero(np.bincount(F.ravel(), minlength=n)))
 
-    n_cut = 0
-    if plane is not None:
-        normal, offset = plane
-        side = V[F].mean(axis=1) @ normal >= offset
-        n_cut = int((~side).sum())
-        F, face = F[side], face[side]
-        msgs.append(f"{n_cut} triangles removed by the cut plane")
-        if len(F) == 0:
-            raise ValueError("cut_plane: every triangle lies on the removed side (normal . centroid < offset)")
+def _cut(V, F, face, plane, msgs):
+    """Triangles whose centroid lies on the removed side of the cut plane."""
+    if plane is None:
+        return F, face, 0
+    normal, offset = plane
+    side = V[F].mean(axis=1) @ normal >= offset
+    n_cut = int((~side).sum())
+    F, face = F[side], face[side]
+    msgs.append(f"{n_cut} triangles removed by the cut plane")
+    if len(F) == 0:
+        raise ValueError("cut_plane: every triangle lies on the removed side (normal . centroid < offset)")
+    return F, face, n_cut
 
-    # Non-manifold edges.
+
+def _nonmanifold_edges(F, face, n, nonmanifold, msgs):
+    """Edges shared by more than two triangles: an error, or their triangles removed."""
     uniq, inv, counts = _edge_groups(F, n)
     nm = counts > 2
     n_nm_edges = int(nm.sum())
-    n_nm_tri = 0
-    if n_nm_edges:
-        e = int(uniq[nm][0])
-        if nonmanifold == "error":
-            raise ValueError(
-                f"F: {n_nm_edges} non-manifold edges (shared by more than 2 triangles), first between vertices "
-                f"{e // n} and {e % n}; pass nonmanifold='remove' to drop the triangles on them")
-        on = nm[inv].reshape(-1, 3).any(axis=1)
-        n_nm_tri = int(on.sum())
-        F, face = F[~on], face[~on]
-        msgs.append(f"{n_nm_tri} triangles on {n_nm_edges} non-manifold edges removed")
-        if len(F) == 0:
-            raise ValueError("F: no triangle is left after removing those on non-manifold edges")
+    if not n_nm_edges:
+        return F, face, 0, 0
+    e = int(uniq[nm][0])
+    if nonmanifold == "error":
+        raise ValueError(
+            f"F: {n_nm_edges} non-manifold edges (shared by more than 2 triangles), first between vertices "
+            f"{e // n} and {e % n}; pass nonmanifold='remove' to drop the triangles on them")
+    on = nm[inv].reshape(-1, 3).any(axis=1)
+    n_nm_tri = int(on.sum())
+    F, face = F[~on], face[~on]
+    msgs.append(f"{n_nm_tri} triangles on {n_nm_edges} non-manifold edges removed")
+    if len(F) == 0:
+        raise ValueError("F: no triangle is left after removing those on non-manifold edges")
+    return F, face, n_nm_edges, n_nm_tri
 
-    # Components (through shared vertices), and which have a boundary.
+
+def _keep_component(F, face, n, msgs):
+    """The largest component (through shared vertices) with a boundary; its input vertex ids."""
     n_comp, label = _components(F, n)
     live = np.zeros(n, bool)
     live[F.ravel()] = True
@@ -304,33 +336,26 @@ def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None) -> CleanMesh
         msgs.append(f"{len(order)} components: kept the largest with a boundary{head}, "
                     f"{int(sizes[kept])} of {int(live.sum())} vertices; dropped component sizes [{shown}]")
     tri_keep = tri_label == kept
-    F, face = F[tri_keep], face[tri_keep]
-
     vertex_old = np.flatnonzero(label == kept)
     vertex_old = vertex_old[live[vertex_old]]
-    vertex_new = np.full(n, -1, np.int64)
-    vertex_new[vertex_old] = np.arange(len(vertex_old))
-    Fk = vertex_new[F]
-    Vk = V[vertex_old]
-    if n_unref:
-        msgs.insert(0, f"{n_unref} unreferenced vertices dropped")
+    return F[tri_keep], face[tri_keep], vertex_old, tuple(int(sizes[c]) for c in order)
 
-    # Topology of the kept component.
-    nk = len(Vk)
+
+def _topology(Fk, nk, msgs) -> dict:
+    """Boundary loops, Euler characteristic, genus, winding consistency, bow ties of the kept mesh."""
     uniq, inv, counts = _edge_groups(Fk, nk)
     b_mask = counts == 1
     n_b = int(b_mask.sum())
     be = uniq[b_mask]
+    loops = 0
     if n_b:
         bl, bh = be // nk, be % nk
         B = coo_matrix((np.ones(n_b, np.int8), (bl, bh)), shape=(nk, nk))
-        nb_comp, blabel = connected_components(B, directed=False)
+        _, blabel = connected_components(B, directed=False)
         on_b = np.zeros(nk, bool)
         on_b[bl] = True
         on_b[bh] = True
         loops = int(len(np.unique(blabel[on_b])))
-    else:
-        loops = 0
     chi = nk - len(uniq) + len(Fk)
     genus = (2 - chi - loops) // 2
     if loops > 1:
@@ -348,15 +373,8 @@ def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None) -> CleanMesh
     nm_vertices = _nonmanifold_vertices(Fk, nk, inv)
     if nm_vertices:
         msgs.append(f"{nm_vertices} non-manifold vertices (triangle fans touching at one vertex)")
-    report = MeshReport(
-        n_vertices=n, n_triangles=m0, unreferenced_vertices=n_unref, degenerate_triangles=int(bad.sum()),
-        duplicate_triangles=n_dup, cut_triangles=n_cut, nonmanifold_edges=n_nm_edges,
-        nonmanifold_triangles=n_nm_tri, component_sizes=tuple(int(sizes[c]) for c in order),
-        kept_vertices=nk, kept_triangles=len(Fk), boundary_edges=n_b, boundary_loops=loops,
-        euler_characteristic=int(chi), genus=int(genus), nonmanifold_vertices=nm_vertices,
-        inconsistent_edges=inconsistent, messages=tuple(msgs))
-    return CleanMesh(V=Vk, F=Fk, vertex_old=vertex_old.astype(np.int64), vertex_new=vertex_new,
-                     face_old=face.astype(np.int64), report=report)
+    return dict(boundary_edges=n_b, boundary_loops=loops, euler_characteristic=int(chi), genus=int(genus),
+                nonmanifold_vertices=nm_vertices, inconsistent_edges=inconsistent)
 
 
 def _nonmanifold_vertices(F: np.ndarray, n: int, inv: np.ndarray) -> int:

@@ -121,6 +121,30 @@ def _corner_angles(e01: np.ndarray, e02: np.ndarray, double_area: np.ndarray) ->
     return out
 
 
+def _singular_values(e1, e2, n, A3, f1, f2, c: float) -> tuple[np.ndarray, np.ndarray]:
+    """Singular values ``sigma1 >= sigma2`` of each triangle's Jacobian surface -> plane (scaled by ``c``).
+
+    ``e1, e2`` (m, 3) are the 3D edges from corner 0, ``n`` (m, 3) their
+    cross product, ``A3`` (m,) the areas, ``f1, f2`` (m, 2) the flat edges.
+    """
+    # Local orthonormal frame of each 3D triangle: x along e1, y in-plane.
+    l1 = np.linalg.norm(e1, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ex = e1 / l1[:, None]
+        ey = cross_rows(n / (2 * A3)[:, None], ex)
+        q2x = np.einsum("ij,ij->i", e2, ex)
+        q2y = np.einsum("ij,ij->i", e2, ey)  # = 2 A3 / l1 > 0
+        # J [q1 q2] = [f1 f2] with q1 = (l1, 0), q2 = (q2x, q2y).
+        j11 = c * f1[:, 0] / l1
+        j21 = c * f1[:, 1] / l1
+        j12 = (c * f2[:, 0] - j11 * q2x) / q2y
+        j22 = (c * f2[:, 1] - j21 * q2x) / q2y
+    # Stable closed-form singular values of a 2x2 matrix.
+    plus = np.hypot(j11 + j22, j12 - j21)
+    minus = np.hypot(j11 - j22, j12 + j21)
+    return 0.5 * (plus + minus), 0.5 * np.abs(plus - minus)  # plus and minus swap roles when det J < 0
+
+
 def triangle_distortion(
     V: np.ndarray,
     F: np.ndarray,
@@ -181,23 +205,7 @@ def triangle_distortion(
         raise ValueError("ST: the flattening has zero total area")
     c = float(np.sqrt(A3[valid].sum() / total_flat)) if normalize else 1.0
 
-    # Local orthonormal frame of each 3D triangle: x along e1, y in-plane.
-    l1 = np.linalg.norm(e1, axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ex = e1 / l1[:, None]
-        ey = cross_rows(n / (2 * A3)[:, None], ex)
-        q2x = np.einsum("ij,ij->i", e2, ex)
-        q2y = np.einsum("ij,ij->i", e2, ey)  # = 2 A3 / l1 > 0
-        # J [q1 q2] = [f1 f2] with q1 = (l1, 0), q2 = (q2x, q2y).
-        j11 = c * f1[:, 0] / l1
-        j21 = c * f1[:, 1] / l1
-        j12 = (c * f2[:, 0] - j11 * q2x) / q2y
-        j22 = (c * f2[:, 1] - j21 * q2x) / q2y
-    # Stable closed-form singular values of a 2x2 matrix.
-    plus = np.hypot(j11 + j22, j12 - j21)
-    minus = np.hypot(j11 - j22, j12 + j21)
-    s1 = 0.5 * (plus + minus)
-    s2 = 0.5 * np.abs(plus - minus)  # plus and minus swap roles when det J < 0
+    s1, s2 = _singular_values(e1, e2, n, A3, f1, f2, c)
     with np.errstate(divide="ignore", invalid="ignore"):
         l2 = np.sqrt(0.5 * (1.0 / s1**2 + 1.0 / s2**2))
         linf = 1.0 / s2

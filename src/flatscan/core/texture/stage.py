@@ -29,9 +29,8 @@ from flatscan.core.geometry import signed_areas
 from flatscan.core.metrics import log_area_ratio, triangle_values_to_pixels
 from flatscan.core.surface import Surface
 from flatscan.core.texture.chessboard import chessboard, chessboard_image, overlay, texture_from_image
-from flatscan.core.texture.raster import (
-    Raster, auto_resolution, flat_bounds, flat_texture, pixel_centers, raster_size, rasterize,
-)
+from flatscan.core.texture.raster import Raster, auto_resolution, flat_bounds, pixel_centers, raster_size, rasterize
+from flatscan.core.texture.sampling import flat_texture
 from flatscan.core.texture.shading import vertex_shading
 
 __all__ = ["FOLDOVER_TINT", "TextureImages", "bleed", "flat_texture_tiled", "rgba", "texture_stage", "to_u8"]

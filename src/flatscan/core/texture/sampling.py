@@ -1,0 +1,147 @@
+"""Sampling images at fractional pixels, and the flat texture sampled from a capture (paper Section VI).
+
+:func:`sample_image` reads an image bilinearly at ``(row, col)`` positions;
+:func:`flat_texture` samples a capture's (or a mesh's) texture at the
+``(row, col)`` a scan conversion interpolated (:func:`flatscan.core.texture.rasterize`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["flat_texture", "sample_image"]
+
+
+def sample_image(image: np.ndarray, rowcol: np.ndarray, *, mask: np.ndarray | None = None) -> np.ndarray:
+    """Bilinear sampling of an image at float ``(row, col)`` positions.
+
+    Pixel ``(r, c)`` of ``image`` is the value *at* integer position
+    ``(r, c)`` (pixel centres on integers, row 0 at the top); in between, the
+    four surrounding pixels are blended bilinearly, so a linear image is
+    reproduced exactly. Positions up to half a pixel outside the outermost
+    centres are clamped to the edge; further out, or NaN, give NaN.
+    (Implemented in numpy rather than ``cv2.remap``, whose interpolation
+    weights are quantised to 1/32 pixel.)
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W) or (H, W, C), any real dtype
+        Values are used as they are (a uint8 image gives 0-255 floats).
+    rowcol : ndarray, shape (..., 2), float64
+        ``(row, col)`` positions in pixels.
+    mask : ndarray, shape (H, W), bool, optional, keyword-only
+        Valid pixels. Invalid neighbours get zero weight and the remaining
+        weights are renormalised; a position with no valid neighbour of
+        positive weight gives NaN.
+
+    Returns
+    -------
+    ndarray, shape (..., C) (or (...) for a 2D image), float64
+    """
+    image = np.asarray(image)
+    if image.ndim not in (2, 3) or image.shape[0] < 1 or image.shape[1] < 1:
+        raise ValueError(f"image: expected shape (H, W) or (H, W, C), got {image.shape}")
+    if not (np.issubdtype(image.dtype, np.number) or image.dtype == bool) or np.iscomplexobj(image):
+        raise ValueError(f"image: expected a real-valued array, got dtype {image.dtype}")
+    rowcol = np.asarray(rowcol, dtype=np.float64)
+    if rowcol.shape[-1:] != (2,):
+        raise ValueError(f"rowcol: expected shape (..., 2), got {rowcol.shape}")
+    H, W = image.shape[:2]
+    if mask is not None:
+        mask = np.asarray(mask)
+        if mask.shape != (H, W):
+            raise ValueError(f"mask: expected shape {(H, W)}, got {mask.shape}")
+        mask = mask.astype(bool)
+    img = image.reshape(H, W, -1).astype(np.float64, copy=False)
+    lead = rowcol.shape[:-1]
+    rc = rowcol.reshape(-1, 2)
+    r, c = rc[:, 0], rc[:, 1]
+    with np.errstate(invalid="ignore"):
+        ok = (r >= -0.5) & (r <= H - 0.5) & (c >= -0.5) & (c <= W - 0.5)
+    r = np.clip(np.where(ok, r, 0.0), 0, H - 1)
+    c = np.clip(np.where(ok, c, 0.0), 0, W - 1)
+    r0 = np.minimum(np.floor(r).astype(np.int64), max(H - 2, 0))
+    c0 = np.minimum(np.floor(c).astype(np.int64), max(W - 2, 0))
+    r1 = np.minimum(r0 + 1, H - 1)
+    c1 = np.minimum(c0 + 1, W - 1)
+    fr, fc = r - r0, c - c0
+    corners = ((r0, c0, (1 - fr) * (1 - fc)), (r0, c1, (1 - fr) * fc), (r1, c0, fr * (1 - fc)), (r1, c1, fr * fc))
+    out = np.zeros((len(rc), img.shape[2]))
+    if mask is None:
+        for rr, cc, wgt in corners:
+            out += wgt[:, None] * img[rr, cc]
+    else:
+        den = np.zeros(len(rc))
+        for rr, cc, wgt in corners:
+            wm = np.where(mask[rr, cc], wgt, 0.0)
+            # where() keeps NaN/garbage of masked pixels out of the sum.
+            out += np.where(wm[:, None] > 0, wm[:, None] * img[rr, cc], 0.0)
+            den += wm
+        ok &= den > 0
+        out /= np.where(den > 0, den, 1.0)[:, None]
+    out[~ok] = np.nan
+    if image.ndim == 2:
+        return out[:, 0].reshape(lead)
+    return out.reshape(lead + (img.shape[2],))
+
+
+def flat_texture(
+    raster: Raster,
+    texture: np.ndarray,
+    *,
+    mask: np.ndarray | None = None,
+    foldover_color: tuple[float, float, float] = (1.0, 0.0, 1.0),
+    foldover_mix: float = 0.5,
+) -> np.ndarray:
+    """The flat texture image (the paper's Figs. 3b, 4b) as RGBA.
+
+    The capture's texture is sampled bilinearly (:func:`sample_image`) at
+    the ``(row, col)`` positions that :func:`rasterize` interpolated, so
+    ``raster.values[..., :2]`` must be the capture's ``(row, col)`` of each
+    vertex. Pixels outside the surface are fully transparent. Foldover
+    pixels are blended with ``foldover_color`` so they stand out.
+
+    Parameters
+    ----------
+    raster : Raster
+        From :func:`rasterize` with ``attrs[:, :2] = (row, col)`` of the
+        vertices in the capture.
+    texture : ndarray, shape (H, W, 3), float32 or float64
+        The capture's colours (RGB) in [0, 1], ``(row, col)`` frame.
+    mask : ndarray, shape (H, W), bool, optional, keyword-only
+        Valid pixels of ``texture`` (see :func:`sample_image`).
+    foldover_color : (r, g, b), keyword-only
+        Tint of foldover pixels, in [0, 1]; magenta by default.
+    foldover_mix : float, keyword-only
+        Weight of the tint in [0, 1] (1 paints foldovers solid).
+
+    Returns
+    -------
+    ndarray, shape (h, w, 4), uint8
+        RGBA; alpha is 255 on covered pixels with a defined colour, 0
+        elsewhere (where RGB is 0).
+    """
+    from flatscan.core.texture.raster import Raster
+
+    if not isinstance(raster, Raster):
+        raise ValueError(f"raster: expected a Raster, got {type(raster).__name__}")
+    if raster.values.shape[2] < 2:
+        raise ValueError(f"raster: expected values with (row, col) in the first 2 channels, got {raster.values.shape[2]} channel(s)")
+    texture = np.asarray(texture)
+    if texture.ndim != 3 or texture.shape[2] != 3:
+        raise ValueError(f"texture: expected shape (H, W, 3), got {texture.shape}")
+    if not np.issubdtype(texture.dtype, np.floating):
+        raise ValueError(f"texture: expected float RGB in [0, 1], got dtype {texture.dtype}")
+    fc = np.asarray(foldover_color, dtype=np.float64)
+    if fc.shape != (3,):
+        raise ValueError(f"foldover_color: expected (r, g, b), got {foldover_color!r}")
+    if not (0.0 <= foldover_mix <= 1.0):
+        raise ValueError(f"foldover_mix: expected a number in [0, 1], got {foldover_mix!r}")
+    rgb = sample_image(texture, raster.values[..., :2], mask=mask)
+    fo = raster.foldover
+    rgb[fo] = (1.0 - foldover_mix) * rgb[fo] + foldover_mix * fc
+    good = raster.coverage & np.isfinite(rgb).all(axis=-1)
+    out = np.zeros(raster.coverage.shape + (4,), np.uint8)
+    out[good, :3] = np.round(np.clip(rgb[good], 0.0, 1.0) * 255.0).astype(np.uint8)
+    out[good, 3] = 255
+    return out

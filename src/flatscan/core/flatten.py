@@ -358,11 +358,12 @@ def flatten(surface: Surface, settings: Settings = Settings(), solver=None, *, l
     --------
     >>> import numpy as np
     >>> from flatscan.core.mesh import triangulate_grid
+    >>> from flatscan.core.settings import LandmarkSettings
     >>> from flatscan.core.surface import Grid, Surface
     >>> r, c = np.mgrid[0:20, 0:20] * 0.01
     >>> m = triangulate_grid(np.stack([c, r, np.ones_like(r)], -1), np.ones((20, 20), bool))
     >>> s = Surface("plane", m.V, m.F, grid=Grid(m.vertex_pixel, m.pixel_vertex))
-    >>> flat = flatten(s, Settings(landmarks=type(Settings().landmarks)(grid=(5, 5))))
+    >>> flat = flatten(s, Settings(landmarks=LandmarkSettings(grid=(5, 5))))
     >>> bool(np.ptp(flat.ST[:, 0]) > 0.189)
     True
     """

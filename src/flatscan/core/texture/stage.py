@@ -59,8 +59,9 @@ class TextureImages:
         texture), ``"texture"`` (a mesh file's), ``"vertex_colors"`` or
         ``"shading"``.
     flat_rgba, board_rgba : ndarray, shape (h, w, 4), uint8
-        Flat texture and flat chessboard; alpha 0 off the surface (the flat
-        texture's RGB there is the nearest surface colour, :func:`bleed`).
+        Flat texture and flat chessboard; alpha 0 off the surface, where the
+        flat texture's RGB is the nearest surface colour (:func:`bleed`) and
+        the chessboard's the board itself.
     overlay : ndarray, shape (H, W, 3), float64, optional
         The chessboard mapped back (Section V) over the capture or the
         mesh's texture, RGB in [0, 1]; None without either.
@@ -252,7 +253,9 @@ def texture_stage(surface: Surface, ST: np.ndarray, settings, *, board_image: np
     else:
         board = chessboard_image(bounds, size, square)
         board_at = lambda st: chessboard(st, square=square)  # noqa: E731
-    board_rgba = rgba(np.nan_to_num(board), raster.coverage)
+    # The board's colours everywhere (alpha on the surface only), so texture filtering at the
+    # boundary of mesh_chessboard.mtl's texture finds the board, not black.
+    board_rgba = np.dstack([to_u8(np.nan_to_num(board)), np.where(raster.coverage, 255, 0).astype(np.uint8)])
     over, st_map = _map_back(surface, ST, board_at)
     if surface.grid is not None:
         g = surface.grid

@@ -171,3 +171,15 @@ def test_compare_cli_takes_a_scan_from_a_batch_config(tmp_path, capsys):
     assert float(rows[0]["stress1_landmarks"]) < 1e-3
     assert main(["compare", "nope", "--batch", str(cfg), "--out", str(out)]) == 2
     assert "no scan named 'nope' (the config has cyl)" in capsys.readouterr().err
+
+
+def test_stress_is_reported_at_both_scales_as_in_metrics_json(cylinder_cmp, face_cmp):
+    # compare.csv and metrics.json measure Stress-1 the same way: the map's own metres, and after the
+    # least-squares scale (never larger); on the cylinder flatscan's map is metric, so both agree.
+    for _, cmp in (cylinder_cmp, face_cmp):
+        for r in cmp.results:
+            m = r.metrics
+            for key in ("stress1_landmarks", "stress1_pairs"):
+                assert m[key + "_best_scale"] <= m[key] + 1e-15, (r.name, key)
+    m = cylinder_cmp[1]["classical+landmark"].metrics
+    assert m["stress1_pairs_best_scale"] == pytest.approx(m["stress1_pairs"], abs=1e-9)

@@ -151,7 +151,8 @@ def _frame(surface: Surface, ST: np.ndarray, ts) -> tuple[tuple, tuple[int, int]
     if pixel is None and c.corner_rc is not None:
         # a mesh's texture: flat area over texture-pixel area
         a_st = float(np.abs(signed_areas(ST, surface.F)).sum())
-        a_px = float(np.abs(_signed_corner_areas(c.corner_rc[..., ::-1])).sum())
+        m = len(surface.F)
+        a_px = float(np.abs(signed_areas(c.corner_rc.reshape(-1, 2)[:, ::-1], np.arange(3 * m).reshape(m, 3))).sum())
         pixel = ts.scale * float(np.sqrt(a_st / a_px)) if a_px > 0 else None
     if pixel is None:
         pixel = auto_resolution(surface.V, surface.F, ST, scale=ts.scale)
@@ -162,12 +163,6 @@ def _frame(surface: Surface, ST: np.ndarray, ts) -> tuple[tuple, tuple[int, int]
         bounds = flat_bounds(ST, pad=2 * pixel, pixel=pixel)
         size = raster_size(bounds, pixel)
     return bounds, size, pixel
-
-
-def _signed_corner_areas(P: np.ndarray) -> np.ndarray:
-    """Signed areas of triangles given by their corners, shape (m, 3, 2)."""
-    e1, e2 = P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]
-    return 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
 
 
 def _corners(ST: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -54,9 +54,18 @@ def stress_section(D_landmarks: np.ndarray, X: np.ndarray, pairs, ST_pairs: np.n
 
     return Stress1(landmark_pairs=stress1(D_landmarks, X), vertex_pairs=pairs.stress,
                    vertex_pairs_count=int(len(pairs.i)), seed=int(seed),
-                   landmark_pairs_best_scale=stress1(D_landmarks, X, best_scale=True),
-                   vertex_pairs_best_scale=stress1_pairs(pairs.delta, ST_pairs, pairs.i, pairs.j, best_scale=True),
+                   landmark_pairs_best_scale=stress1(D_landmarks, X, **_best(stress1)),
+                   vertex_pairs_best_scale=stress1_pairs(pairs.delta, ST_pairs, pairs.i, pairs.j,
+                                                         **_best(stress1_pairs)),
                    vertex_pairs_on=on)
+
+
+def _best(fn) -> dict:
+    """The best-scale keyword of ``fn``: ``scale="best"`` (the one stress1 of branch w2-core) or
+    ``best_scale=True`` (before it). Drop the old spelling once that branch is merged."""
+    import inspect
+
+    return {"scale": "best"} if "scale" in inspect.signature(fn).parameters else {"best_scale": True}
 
 
 def measure(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, spectrum_share, settings) -> tuple[Distortion, Quality]:

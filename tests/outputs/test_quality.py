@@ -135,3 +135,13 @@ def test_stretch_on_collapsed_triangles_is_flagged_not_printed():
     ST = V[:, :2] * [1.2, 1.0]
     d = flagged(V, F, ST)
     assert d.stretch_note is None and d.stretch_l2 == pytest.approx(distortion_summary(V, F, ST)["stretch_l2"])
+
+
+def test_a_conformal_mean_carried_by_collapsed_triangles_is_flagged():
+    V, F = grid_plane()
+    ST = V[:, :2].copy()
+    v = 5 * 12 + 5
+    ST[v] = V[v + 1, :2] - [1e-9, 0.0]
+    d = flagged(V, F, ST)
+    assert d.conformal_mean is None and d.conformal_p95 == pytest.approx(1.0)
+    assert flagged(V, F, V[:, :2]).conformal_mean == pytest.approx(1.0)

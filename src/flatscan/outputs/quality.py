@@ -16,7 +16,7 @@ with the reasons (:func:`assess`), against thresholds that are settings
 - the share of the two kept eigenvalues in the classical-scaling spectrum
   (Section IV: a flat surface has exactly two).
 
-Stretch (Sander's L2 / L-infinity) is unbounded on collapsed triangles, so a
+Stretch (Sander's L2 / L-infinity) and the conformal factor are unbounded on collapsed triangles, so a
 handful of them dominate the mesh norm (a face scan reading "L2 stretch
 3990824443829.8"). :func:`flag_stretch` reports such figures as null with a
 note, and the L2 norm over the other triangles.
@@ -142,7 +142,8 @@ def flag_stretch(summary: dict, tri, collapse_ratio: float) -> Distortion:
     Distortion
         ``stretch_l2`` null when it is not finite or when the collapsed
         triangles carry more than half of ``sum A L2^2``; ``stretch_linf``
-        null when not finite or attained on a collapsed triangle;
+        null when not finite or attained on a collapsed triangle; ``conformal_mean``
+        null when not finite or more than half carried by collapsed triangles;
         ``stretch_note`` says why ("not finite (12 collapsed triangles)",
         "dominated by 12 collapsed triangles"); ``stretch_l2_uncollapsed``
         is the L2 norm over the other triangles.
@@ -166,6 +167,13 @@ def flag_stretch(summary: dict, tri, collapse_ratio: float) -> Distortion:
         d["stretch_l2"], note = None, f"not finite ({n_col} collapsed triangles)"
     elif n_col and share > 0.5:
         d["stretch_l2"], note = None, f"dominated by {n_col} collapsed triangles"
+    conf = tri.conformal[ok]
+    with np.errstate(invalid="ignore", over="ignore"):
+        c_total = float(conf.sum())
+        c_share = float(conf[col[ok]].sum()) / c_total if np.isfinite(c_total) and c_total > 0 else 1.0
+    if d["conformal_mean"] is None or not np.isfinite(d["conformal_mean"]) or (n_col and c_share > 0.5):
+        d["conformal_mean"] = None
+        note = note or f"dominated by {n_col} collapsed triangles"
     linf_tri = tri.stretch_linf[ok]
     at_col = bool(n_col) and linf_tri.size and bool(col[ok][int(np.nanargmax(np.where(
         np.isfinite(linf_tri), linf_tri, np.inf)))])

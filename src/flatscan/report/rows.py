@@ -67,7 +67,7 @@ _FLATTENING = (
     ("area distortion 95th percentile", ("distortion", "area_distortion_p95"), ".4f"),
     ("angle distortion mean [deg]", ("distortion", "angle_distortion_mean_deg"), ".3f"),
     ("angle distortion 95th percentile [deg]", ("distortion", "angle_distortion_p95_deg"), ".3f"),
-    ("conformal factor mean", ("distortion", "conformal_mean"), ".4f"),
+    ("conformal factor mean", ("distortion", "conformal_mean"), "stretch"),
     ("foldovers (flipped triangles)", ("distortion", "foldovers"), "d"),
     ("flat texture pixel [mm]", ("texture", "pixel_size_m"), "mm"),
     ("flat texture size (rows, cols)", ("texture", "size"), "s"),

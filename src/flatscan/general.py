@@ -589,11 +589,39 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
         tex = _texture_stage(mf, V, Fp, Fp_uv, colors, flat.ST, settings)
         clock.stop()
 
+        rep = clean.report
         summary = summary_section(name, "mesh", len(V), len(Fp), n_landmarks=flat.landmarks.k, stress=stress,
                                   mds=mds, foldovers=tex["raster"].n_foldovers, texture_size=tex["raster"].size,
                                   quality=quality)
-        metrics = _mesh_sections(path, mf, clean, opts, align, flat, tex, settings, seconds, summary, mds, stress,
-                                 distortion, quality, V, Fp)
+        metrics = dict(
+            summary=summary,
+            surface=M.SurfaceCounts(vertices=len(V), triangles=len(Fp), components=len(rep.component_sizes),
+                                    dropped_component_sizes=tuple(rep.component_sizes[1:50]),
+                                    boundary_loops=rep.boundary_loops, nonmanifold_vertices=rep.nonmanifold_vertices),
+            cleaning=M.Cleaning(dropped_components=max(len(rep.component_sizes) - 1, 0),
+                                cut_plane_triangles=rep.cut_triangles, nonmanifold_edges=rep.nonmanifold_edges,
+                                nonmanifold_triangles=rep.nonmanifold_triangles,
+                                degenerate_triangles=rep.degenerate_triangles,
+                                duplicate_triangles=rep.duplicate_triangles,
+                                unreferenced_vertices=rep.unreferenced_vertices,
+                                inconsistent_edges=rep.inconsistent_edges),
+            landmarks=M.LandmarkInfo(count=flat.landmarks.k, kind="farthest points",
+                                     start_vertex=int(clean.vertex_old[flat.landmarks.start]),
+                                     covering_radius_m=float(flat.landmarks.radius[-1])),
+            mds=mds, stress1=stress, distortion=distortion,
+            texture=M.TextureInfo(source=tex["source"], pixel_size_m=tex["pixel"], size=tuple(tex["raster"].size),
+                                  bounds_st_m=tuple(tex["bounds"]), foldover_triangles=int(tex["raster"].n_foldovers)),
+            quality=quality, settings=settings_to_dict(settings), seconds=seconds,
+            mesh_file=M.MeshFile(
+                file=str(path), format=path.suffix.lower().lstrip("."), vertices=mf.n_vertices,
+                triangles=mf.n_triangles, polygons=mf.n_polygons, units_m=float(opts.units),
+                texture=str(mf.texture_path) if mf.texture_path else None, has_uv=mf.UV is not None,
+                has_vertex_colors=mf.colors is not None, notes=tuple(mf.notes),
+                cut_plane=None if opts.cut_plane is None else (*map(float, opts.cut_plane[0]), float(opts.cut_plane[1])),
+                orientation={"rule": "uv" if align is not None else "x",
+                             "mirrored_from_classical": bool(np.linalg.det(flat.transform) < 0),
+                             "positive_area_fraction": flat.positive_fraction},
+                options=mesh_options_to_dict(opts), clean_report=rep.to_dict()))
 
         clock.start("outputs")
         from flatscan.outputs.writer import write_metrics, write_outputs
@@ -610,43 +638,6 @@ def process_mesh_file(path: str | Path, out_dir: str | Path, settings: Settings 
         raise
     except Exception as exc:  # noqa: BLE001 -- any failure of one mesh is reported, not raised raw
         raise ScanError(name, clock.stage, exc) from exc
-
-
-def _mesh_sections(path, mf, clean, opts, align, flat, tex, settings, seconds, summary, mds, stress, distortion,
-                   quality, V, Fp) -> dict:
-    """The sections of a mesh file's :class:`~flatscan.outputs.metrics.Metrics` (keyword arguments)."""
-    from flatscan.outputs import metrics as M
-
-    rep = clean.report
-    return dict(
-        summary=summary,
-        surface=M.SurfaceCounts(vertices=len(V), triangles=len(Fp), components=len(rep.component_sizes),
-                                dropped_component_sizes=tuple(rep.component_sizes[1:50]),
-                                boundary_loops=rep.boundary_loops, nonmanifold_vertices=rep.nonmanifold_vertices),
-        cleaning=M.Cleaning(dropped_components=max(len(rep.component_sizes) - 1, 0),
-                            cut_plane_triangles=rep.cut_triangles, nonmanifold_edges=rep.nonmanifold_edges,
-                            nonmanifold_triangles=rep.nonmanifold_triangles,
-                            degenerate_triangles=rep.degenerate_triangles,
-                            duplicate_triangles=rep.duplicate_triangles,
-                            unreferenced_vertices=rep.unreferenced_vertices,
-                            inconsistent_edges=rep.inconsistent_edges),
-        landmarks=M.LandmarkInfo(count=flat.landmarks.k, kind="farthest points",
-                                 start_vertex=int(clean.vertex_old[flat.landmarks.start]),
-                                 covering_radius_m=float(flat.landmarks.radius[-1])),
-        mds=mds, stress1=stress, distortion=distortion,
-        texture=M.TextureInfo(source=tex["source"], pixel_size_m=tex["pixel"], size=tuple(tex["raster"].size),
-                              bounds_st_m=tuple(tex["bounds"]), foldover_triangles=int(tex["raster"].n_foldovers)),
-        quality=quality, settings=settings_to_dict(settings), seconds=seconds,
-        mesh_file=M.MeshFile(
-            file=str(path), format=path.suffix.lower().lstrip("."), vertices=mf.n_vertices,
-            triangles=mf.n_triangles, polygons=mf.n_polygons, units_m=float(opts.units),
-            texture=str(mf.texture_path) if mf.texture_path else None, has_uv=mf.UV is not None,
-            has_vertex_colors=mf.colors is not None, notes=tuple(mf.notes),
-            cut_plane=None if opts.cut_plane is None else (*map(float, opts.cut_plane[0]), float(opts.cut_plane[1])),
-            orientation={"rule": "uv" if align is not None else "x",
-                         "mirrored_from_classical": bool(np.linalg.det(flat.transform) < 0),
-                         "positive_area_fraction": flat.positive_fraction},
-            options=mesh_options_to_dict(opts), clean_report=rep.to_dict()))
 
 
 def _vertex_uv_pixels(mf, clean, Fp: np.ndarray, Fp_uv: np.ndarray) -> np.ndarray:

@@ -393,38 +393,6 @@ def _output_data(cap: Capture, mesh: GridMesh, flat: Flattening, tex: dict, area
         overlay=tex["overlay"], st_map=tex["st_pix"])
 
 
-def _range_sections(cap, mesh, level, flat, tex, settings, seconds, summary, mds, stress, distortion, quality) -> dict:
-    """The sections of a range capture's :class:`~flatscan.outputs.metrics.Metrics` (keyword arguments)."""
-    from flatscan.outputs import metrics as M
-
-    lm = flat.landmarks
-    return dict(
-        summary=summary,
-        surface=M.SurfaceCounts(vertices=mesh.n_vertices, triangles=mesh.n_triangles,
-                                components=len(mesh.component_sizes),
-                                dropped_component_sizes=tuple(int(c) for c in mesh.component_sizes[1:50]),
-                                boundary_loops=quality.boundary_loops),
-        cleaning=M.Cleaning(dropped_components=max(len(mesh.component_sizes) - 1, 0),
-                            depth_jump_triangles=int(mesh.cut_triangles), filters=cap.meta.get("cleanup")),
-        landmarks=M.LandmarkInfo(count=lm.k, kind="grid", grid=tuple(lm.grid_shape),
-                                 missing_nodes=int((lm.node_vertex < 0).sum())),
-        mds=mds, stress1=stress, distortion=distortion,
-        texture=M.TextureInfo(source="capture", pixel_size_m=tex["pixel"], size=tuple(tex["raster"].size),
-                              bounds_st_m=tuple(tex["bounds"]), foldover_triangles=int(tex["raster"].n_foldovers)),
-        quality=quality, settings=settings_to_dict(settings), seconds=seconds,
-        grid=M.Grid(
-            capture=M.CaptureInfo(
-                grid=tuple(cap.shape), valid_pixels=int(cap.mask.sum()),
-                depth_range_m=(float(np.nanmin(cap.depth)), float(np.nanmax(cap.depth))),
-                footprint_median_m=float(np.nanmedian(cap.footprint)), range_kind=cap.meta.get("range_kind"),
-                texture_kind=cap.meta.get("texture_kind", "image"),
-                texture_coverage=cap.meta.get("texture_coverage")),
-            geodesic_level=None if level is None else M.GeodesicLevelInfo(
-                step=level.step, origin_pixel=tuple(level.origin), vertices=level.mesh.n_vertices,
-                triangles=level.mesh.n_triangles, max_vertices=settings.geodesic.max_vertices,
-                grid=tuple(level.mesh.shape))))
-
-
 def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: Settings = Settings(), *,
                  progress: Callable[[str], None] | None = None) -> dict:
     """Run every stage on one scan and write its outputs into ``out_dir``.
@@ -510,8 +478,32 @@ def process_scan(sidecar: Sidecar | str | Path, out_dir: str | Path, settings: S
                                   stress=stress, mds=mds, foldovers=tex["raster"].n_foldovers,
                                   texture_size=tex["raster"].size, quality=quality,
                                   geodesic_step=1 if level is None else level.step)
-        metrics = _range_sections(cap, mesh, level, flat, tex, settings, seconds, summary, mds, stress, distortion,
-                                  quality)
+        lm = flat.landmarks
+        metrics = dict(
+            summary=summary,
+            surface=M.SurfaceCounts(vertices=mesh.n_vertices, triangles=mesh.n_triangles,
+                                    components=len(mesh.component_sizes),
+                                    dropped_component_sizes=tuple(int(c) for c in mesh.component_sizes[1:50]),
+                                    boundary_loops=quality.boundary_loops),
+            cleaning=M.Cleaning(dropped_components=max(len(mesh.component_sizes) - 1, 0),
+                                depth_jump_triangles=int(mesh.cut_triangles), filters=cap.meta.get("cleanup")),
+            landmarks=M.LandmarkInfo(count=lm.k, kind="grid", grid=tuple(lm.grid_shape),
+                                     missing_nodes=int((lm.node_vertex < 0).sum())),
+            mds=mds, stress1=stress, distortion=distortion,
+            texture=M.TextureInfo(source="capture", pixel_size_m=tex["pixel"], size=tuple(tex["raster"].size),
+                                  bounds_st_m=tuple(tex["bounds"]), foldover_triangles=int(tex["raster"].n_foldovers)),
+            quality=quality, settings=settings_to_dict(settings), seconds=seconds,
+            grid=M.Grid(
+                capture=M.CaptureInfo(
+                    grid=tuple(cap.shape), valid_pixels=int(cap.mask.sum()),
+                    depth_range_m=(float(np.nanmin(cap.depth)), float(np.nanmax(cap.depth))),
+                    footprint_median_m=float(np.nanmedian(cap.footprint)), range_kind=cap.meta.get("range_kind"),
+                    texture_kind=cap.meta.get("texture_kind", "image"),
+                    texture_coverage=cap.meta.get("texture_coverage")),
+                geodesic_level=None if level is None else M.GeodesicLevelInfo(
+                    step=level.step, origin_pixel=tuple(level.origin), vertices=level.mesh.n_vertices,
+                    triangles=level.mesh.n_triangles, max_vertices=settings.geodesic.max_vertices,
+                    grid=tuple(level.mesh.shape))))
 
         clock.start("outputs")
         from flatscan.outputs.writer import write_metrics, write_outputs

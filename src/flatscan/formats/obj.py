@@ -33,7 +33,6 @@ from flatscan.core._threads import compute_threads
 from numba import njit
 
 from flatscan.formats.images import atomic_path
-from flatscan.outputs.files import write_text
 
 __all__ = ["mtl_text", "obj_body", "write_textured_obj"]
 
@@ -287,7 +286,8 @@ def write_textured_obj(path: str | Path, V: np.ndarray, F: np.ndarray, VT: np.nd
     if body is None:
         body = obj_body(V, F, VT)
     mtl = path.with_suffix(".mtl")
-    write_text(mtl, mtl_text(material, texture))
+    with atomic_path(mtl) as tmp:
+        Path(tmp).write_text(mtl_text(material, texture), encoding="utf-8")
     head = f"# flatscan textured mesh: {len(V)} vertices, {len(F)} triangles\nmtllib {mtl.name}\no scan\n"
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         fh.write(head.encode())

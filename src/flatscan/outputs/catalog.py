@@ -80,7 +80,7 @@ def _mesh(out: Path, data: OutputData) -> list[str]:
     write_text(out / "mesh_chessboard.mtl", mtl_text(MATERIAL, "flat_chessboard.png"))
     written = ["mesh.obj", "mesh.mtl", "mesh_chessboard.mtl"]
     if data.ply_properties is not None:
-        from flatscan.sources.mesh.meshfile import write_ply
+        from flatscan.formats.ply import write_ply
 
         write_ply(out / "mesh.ply", data.V, data.F, vertex_properties=dict(data.ply_properties),
                   texture="flat_texture.png", comments=(data.ply_comment,) if data.ply_comment else ())

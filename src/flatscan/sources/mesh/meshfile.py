@@ -46,7 +46,6 @@ opposite of the package's grid convention (:class:`flatscan.core.mesh.GridMesh`)
 
 from __future__ import annotations
 
-import os
 import shlex
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,6 +53,8 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["MeshFile", "read_mesh", "uv_to_pixel", "write_ply", "MESH_SUFFIXES"]
+
+from flatscan.formats.ply import write_ply  # noqa: E402  (the PLY writer lives with the file formats)
 
 MESH_SUFFIXES = (".obj", ".ply")
 
@@ -457,50 +458,3 @@ def _read_ply(path: Path):
         notes.append(f"texture {', '.join(tex_names)} ignored: the mesh has no texture coordinates")
         tex_names = []
     return V, F, polygon, UV, F_uv, colors, tex_names[:1] if len(set(tex_names)) == 1 else tex_names, notes
-
-
-def write_ply(path: str | Path, V: np.ndarray, F: np.ndarray, *, vertex_properties: dict | None = None,
-              texture: str | None = None, comments: tuple[str, ...] = ()) -> None:
-    """Write a binary little-endian PLY (through ``plyfile``), atomically.
-
-    Parameters
-    ----------
-    path : str or Path
-    V : ndarray, shape (n, 3), float
-        Vertex positions, stored as double ``x, y, z``.
-    F : ndarray, shape (m, 3), int
-        Triangles, written as given (the caller chooses the winding).
-    vertex_properties : dict of str to ndarray (n,), optional, keyword-only
-        Extra per-vertex properties, stored as double (e.g. ``s, t``).
-    texture : str, optional, keyword-only
-        Texture file name written as ``comment TextureFile NAME`` (the
-        MeshLab convention for per-vertex ``s, t`` texture coordinates).
-    comments : tuple of str, keyword-only
-        More header comments.
-    """
-    from plyfile import PlyData, PlyElement
-
-    from flatscan.formats.images import atomic_path
-
-    V = np.asarray(V, dtype=np.float64)
-    F = np.asarray(F, dtype=np.int64)
-    if V.ndim != 2 or V.shape[1] != 3:
-        raise ValueError(f"V: expected shape (n, 3), got {V.shape}")
-    if F.ndim != 2 or F.shape[1] != 3:
-        raise ValueError(f"F: expected shape (m, 3), got {F.shape}")
-    props = dict(vertex_properties or {})
-    fields = [("x", "f8"), ("y", "f8"), ("z", "f8")] + [(k, "f8") for k in props]
-    vert = np.empty(len(V), dtype=fields)
-    vert["x"], vert["y"], vert["z"] = V.T
-    for k, a in props.items():
-        a = np.asarray(a, dtype=np.float64)
-        if a.shape != (len(V),):
-            raise ValueError(f"vertex_properties[{k!r}]: expected shape ({len(V)},), got {a.shape}")
-        vert[k] = a
-    face = np.empty(len(F), dtype=[("vertex_indices", "i4", (3,))])
-    face["vertex_indices"] = F
-    com = list(comments) + ([f"TextureFile {texture}"] if texture else [])
-    data = PlyData([PlyElement.describe(vert, "vertex"), PlyElement.describe(face, "face")],
-                   text=False, byte_order="<", comments=com)
-    with atomic_path(path) as tmp:
-        data.write(os.fspath(tmp))

@@ -96,3 +96,9 @@ def test_output_data_validation():
         data(ply_properties={"s": np.zeros(3)})
     with pytest.raises(TypeError, match="^data: expected an OutputData, got dict$"):
         write_outputs(".", {}, Settings())
+    with pytest.raises(ValueError, match=r"^distortion_map: expected shape \(H, W\), got \(6,\)$"):
+        data(distortion_map=np.zeros(6))
+    with pytest.raises(ValueError, match=r"^V: expected shape \(n, 3\), got \(4, 2\)$"):
+        data(V=np.zeros((4, 2)))
+    with pytest.raises(ValueError, match=r"^fig5_geodesic: expected shape \(p,\), got \(3, 1\)$"):
+        data(fig5_geodesic=np.zeros((3, 1)))

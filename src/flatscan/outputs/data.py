@@ -18,10 +18,11 @@ import numpy as np
 __all__ = ["OutputData", "fig5_pairs", "grid_landmarks_document", "point_landmarks_document"]
 
 
-def _check_array(x, name: str, ndim: int, last: tuple[int, ...] | None = None, dtype=None) -> np.ndarray:
+def _check_array(x, name: str, want: str, last: tuple[int, ...] = (), dtype=None) -> np.ndarray:
+    """``x`` as an array of ``len(want)`` dimensions ending in ``last`` (``want`` names them: "(n, 3)")."""
     x = np.asarray(x) if dtype is None else np.asarray(x, dtype=dtype)
-    if x.ndim != ndim or (last is not None and x.shape[ndim - len(last):] != last):
-        want = "(" + ", ".join(["..."] * (ndim - len(last or ())) + [str(k) for k in (last or ())]) + ")"
+    ndim = sum(1 for t in want.strip("()").split(",") if t.strip())
+    if x.ndim != ndim or (last and x.shape[ndim - len(last):] != last):
         raise ValueError(f"{name}: expected shape {want}, got {x.shape}")
     return x
 
@@ -99,9 +100,9 @@ class OutputData:
     ply_comment: str = ""
 
     def __post_init__(self):
-        V = _check_array(self.V, "V", 2, (3,), np.float64)
-        F = _check_array(self.F, "F", 2, (3,), np.int64)
-        VT = _check_array(self.VT, "VT", 2, (2,), np.float64)
+        V = _check_array(self.V, "V", "(n, 3)", (3,), np.float64)
+        F = _check_array(self.F, "F", "(m, 3)", (3,), np.int64)
+        VT = _check_array(self.VT, "VT", "(n, 2)", (2,), np.float64)
         if len(VT) != len(V):
             raise ValueError(f"VT: expected shape ({len(V)}, 2), got {VT.shape}")
         if F.size and (F.min() < 0 or F.max() >= len(V)):
@@ -110,14 +111,14 @@ class OutputData:
         board = _check_rgba(self.board_rgba, "board_rgba")
         if board.shape != flat.shape:
             raise ValueError(f"board_rgba: expected shape {flat.shape}, got {board.shape}")
-        g = _check_array(self.fig5_geodesic, "fig5_geodesic", 1, None, np.float64)
-        d = _check_array(self.fig5_flat, "fig5_flat", 1, None, np.float64)
+        g = _check_array(self.fig5_geodesic, "fig5_geodesic", "(p,)", (), np.float64)
+        d = _check_array(self.fig5_flat, "fig5_flat", "(p,)", (), np.float64)
         if d.shape != g.shape:
             raise ValueError(f"fig5_flat: expected shape {g.shape}, got {d.shape}")
-        dm = _check_array(self.distortion_map, "distortion_map", 2, None, np.float64)
+        dm = _check_array(self.distortion_map, "distortion_map", "(H, W)", (), np.float64)
         if self.overlay is not None:
-            _check_array(self.overlay, "overlay", 3, (3,))
-        st = None if self.st_map is None else _check_array(self.st_map, "st_map", 3, (2,), np.float64)
+            _check_array(self.overlay, "overlay", "(H, W, 3)", (3,))
+        st = None if self.st_map is None else _check_array(self.st_map, "st_map", "(H, W, 2)", (2,), np.float64)
         if not isinstance(self.landmarks, Mapping):
             raise TypeError(f"landmarks: expected a mapping (the landmarks.json document), "
                             f"got {type(self.landmarks).__name__}")

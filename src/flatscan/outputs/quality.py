@@ -45,15 +45,43 @@ def collapsed_triangles(tri, collapse_ratio: float) -> np.ndarray:
         return tri.valid & (tri.area_ratio < collapse_ratio)
 
 
-def _edges(F: np.ndarray):
-    """Undirected edges (sorted pairs), their use counts, and for each directed edge its undirected id."""
-    E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    key = np.sort(E, axis=1)
-    und, inv, count = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    return E, und, inv.ravel(), count
+class _Edges:
+    """The undirected edges of ``F`` from one sort of integer keys, shared by the checks.
+
+    Each directed edge ``(a, b)`` becomes ``(lo * n + hi) * 2 + (a > b)``: sorted, equal
+    ``key >> 1`` are one undirected edge, and two equal keys are two triangles running the
+    edge the same way. ``lo, hi, count`` (u,) are the undirected edges and their triangle
+    counts; ``first`` (u,) where each starts among the sorted keys; ``same`` (number of
+    two-triangle edges,) whether their two triangles run them the same way.
+    """
+
+    def __init__(self, F: np.ndarray, n: int):
+        self.F, self.n = F, max(int(n), 1)
+        E0 = F.ravel()
+        E1 = F[:, [1, 2, 0]].ravel()
+        lo, hi = np.minimum(E0, E1), np.maximum(E0, E1)
+        keys = np.sort((lo * np.int64(self.n) + hi) * 2 + (E0 > E1))
+        und = keys >> 1
+        start = np.ones(len(keys), bool)
+        start[1:] = und[1:] != und[:-1]
+        self.first = np.flatnonzero(start)
+        self.count = np.diff(np.append(self.first, len(keys)))
+        self.lo, self.hi = np.divmod(und[self.first], np.int64(self.n))
+        s = self.first[self.count == 2]
+        self.same = keys[s] == keys[s + 1]
+
+    def shared_faces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(a, b, same)``: the two triangles of every two-triangle edge, and whether they agree in direction."""
+        E0 = self.F.ravel()
+        E1 = self.F[:, [1, 2, 0]].ravel()
+        lo, hi = np.minimum(E0, E1), np.maximum(E0, E1)
+        order = np.argsort((lo * np.int64(self.n) + hi) * 2 + (E0 > E1), kind="stable")
+        face = order // 3  # row-major ravel: directed edge 3 f + k belongs to triangle f
+        s = self.first[self.count == 2]
+        return face[s], face[s + 1], self.same
 
 
-def boundary_loop_lengths(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+def boundary_loop_lengths(V: np.ndarray, F: np.ndarray, *, _edges: _Edges | None = None) -> np.ndarray:
     """Length of every boundary loop (chains of edges used by one triangle), longest first.
 
     Chains that touch at a vertex count as one loop (as in
@@ -75,20 +103,20 @@ def boundary_loop_lengths(V: np.ndarray, F: np.ndarray) -> np.ndarray:
 
     V = np.asarray(V, np.float64)
     F = np.asarray(F, np.int64)
-    _, und, _, count = _edges(F)
-    b = und[count == 1]
-    if len(b) == 0:
+    e = _edges or _Edges(F, len(V))
+    one = e.count == 1
+    a, b = e.lo[one], e.hi[one]
+    if len(a) == 0:
         return np.zeros(0)
-    n = len(V)
-    g = coo_matrix((np.ones(len(b)), (b[:, 0], b[:, 1])), shape=(n, n))
+    used, local = np.unique(np.concatenate([a, b]), return_inverse=True)  # only the boundary's vertices
+    k = len(used)
+    g = coo_matrix((np.ones(len(a)), (local[:len(a)], local[len(a):])), shape=(k, k))
     _, label = connected_components(g, directed=False)
-    lab = label[b[:, 0]]
-    length = np.linalg.norm(V[b[:, 0]] - V[b[:, 1]], axis=1)
-    _, idx = np.unique(lab, return_inverse=True)
-    return np.sort(np.bincount(idx.ravel(), weights=length))[::-1]
+    length = np.linalg.norm(V[a] - V[b], axis=1)
+    return np.sort(np.bincount(label[local[:len(a)]], weights=length))[::-1]
 
 
-def is_non_orientable(F: np.ndarray) -> bool:
+def is_non_orientable(F: np.ndarray, *, _edges: _Edges | None = None) -> bool:
     """True when no choice of winding per triangle makes every manifold edge consistent (a Moebius strip).
 
     Each triangle is a node in two copies (kept, reversed); two triangles
@@ -106,18 +134,11 @@ def is_non_orientable(F: np.ndarray) -> bool:
 
     F = np.asarray(F, np.int64)
     m = len(F)
-    E, _, inv, count = _edges(F)
-    face = np.tile(np.arange(m), 3)
-    forward = E[:, 0] < E[:, 1]
-    two = count[inv] == 2
-    if not two.any():
+    e = _edges or _Edges(F, int(F.max()) + 1 if m else 0)
+    if not e.same.any():  # every shared edge consistent: orientable as wound (every grid mesh)
         return False
-    order = np.argsort(inv[two], kind="stable")
-    f2, fw2 = face[two][order].reshape(-1, 2), forward[two][order].reshape(-1, 2)
-    if (fw2[:, 0] != fw2[:, 1]).all():  # every shared edge consistent: orientable as wound
-        return False
-    a, b = f2[:, 0], f2[:, 1]
-    flip = (fw2[:, 0] == fw2[:, 1]).astype(np.int64) * m  # same direction: link to the reversed copy
+    a, b, same = e.shared_faces()
+    flip = same.astype(np.int64) * m  # same direction: link to the reversed copy
     rows = np.concatenate([a, a + m])
     cols = np.concatenate([b + flip, (b + m + flip) % (2 * m)])
     g = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(2 * m, 2 * m))
@@ -210,11 +231,12 @@ def assess(V: np.ndarray, F: np.ndarray, *, foldovers: int, collapsed_area_fract
     -------
     Quality
     """
-    m = max(len(F), 1)
-    fold = foldovers / m
-    loops = boundary_loop_lengths(V, F)
+    F = np.asarray(F, np.int64)
+    fold = foldovers / max(len(F), 1)
+    edges = _Edges(F, len(V))
+    loops = boundary_loop_lengths(V, F, _edges=edges)
     inner = float(loops[1] / loops[0]) if len(loops) > 1 and loops[0] > 0 else None
-    non_orient = is_non_orientable(F)
+    non_orient = is_non_orientable(F, _edges=edges)
     s = settings
     reasons = []
     if fold > s.max_foldover_fraction:

@@ -195,9 +195,8 @@ def flag_stretch(summary: dict, tri, collapse_ratio: float) -> Distortion:
     if d["conformal_mean"] is None or not np.isfinite(d["conformal_mean"]) or (n_col and c_share > 0.5):
         d["conformal_mean"] = None
         note = note or f"dominated by {n_col} collapsed triangles"
-    linf_tri = tri.stretch_linf[ok]
-    at_col = bool(n_col) and linf_tri.size and bool(col[ok][int(np.nanargmax(np.where(
-        np.isfinite(linf_tri), linf_tri, np.inf)))])
+    linf_all = np.where(ok, tri.stretch_linf, -np.inf)  # NaN-free: invalid triangles never the largest
+    at_col = bool(n_col) and bool(col[int(np.argmax(np.nan_to_num(linf_all, nan=-np.inf, posinf=np.inf)))])
     if linf is None or not np.isfinite(linf) or at_col:
         d["stretch_linf"] = None
         note = note or (f"not finite ({n_col} collapsed triangles)" if linf is None or not np.isfinite(linf)

@@ -49,10 +49,58 @@ def test_mesh_entry_validation_messages(tmp_path):
         load(tmp_path, "scans:\n  - path: m/patch.obj\n    mesh_options: {textur: x}\n    camera: {fx: 1}\n"
                        "  - path: scan\n    mesh_options: {landmarks: 10}\nout: out\n")
     text = str(info.value).replace(str(tmp_path) + "/", "")
-    assert re.search(r"batch\.yaml:3: scans\[0\]\.mesh_options: unknown key 'textur'", text)
+    assert "batch.yaml:3: scans[0].mesh_options.textur: unknown key (did you mean `texture`?)" in text
     assert ("batch.yaml:4: scans[0].camera: `camera` is a range-capture key; a mesh file takes its options "
             "under `mesh_options:`") in text
     assert "batch.yaml:6: scans[1].mesh_options: mesh options need `path:` to name a mesh file (.obj, .ply)" in text
+
+
+def test_three_problem_mesh_options_give_three_lines(tmp_path):
+    """Mesh options are parsed like the settings: one line per problem, with its key path and line."""
+    write_patch(tmp_path / "m" / "patch.obj")
+    write_patch(tmp_path / "m" / "other.obj")
+    with pytest.raises(BatchConfigError) as info:
+        load(tmp_path, "out: out\nscans:\n  - m/patch.obj\n  - path: m/other.obj\n    name: again\n"
+                       "    mesh_options:\n      units: furlong\n      landmarks: 2\n      orientaton: uv\n")
+    lines = str(info.value).replace(str(tmp_path) + "/", "").splitlines()
+    assert lines == [
+        "batch.yaml:7: scans[1].mesh_options.units: expected one of m, cm, mm, um, in, ft or a positive number "
+        "of metres, got 'furlong'",
+        "batch.yaml:8: scans[1].mesh_options.landmarks: expected an integer >= 3, got 2",
+        "batch.yaml:9: scans[1].mesh_options.orientaton: unknown key (did you mean `orientation`?)",
+    ]
+
+
+@pytest.mark.parametrize("options, line", [
+    ("{cut_plane: [0, 0, 0, 1]}", "scans[0].mesh_options.cut_plane: expected {normal: [nx, ny, nz], offset: d} "
+                                  "or [nx, ny, nz, d], got a list"),
+    ("{cut_plane: {normal: [0, 1], offset: 0}}", "scans[0].mesh_options.cut_plane: expected {normal: [nx, ny, nz], "
+                                                 "offset: d} or [nx, ny, nz, d], got a mapping"),
+    ("{units: -1}", "scans[0].mesh_options.units: expected one of m, cm, mm, um, in, ft or a positive number of "
+                    "metres, got -1"),
+    ("{nonmanifold: keep}", "scans[0].mesh_options.nonmanifold: expected one of `error`, `remove`, got 'keep'"),
+    ("{start_vertex: -1}", "scans[0].mesh_options.start_vertex: expected an integer >= 0, got -1"),
+    ("{texture: 3}", "scans[0].mesh_options.texture: expected a non-empty string, got 3"),
+    ("[1]", "scans[0].mesh_options: expected a mapping, got a list"),
+])
+def test_mesh_option_messages(tmp_path, options, line):
+    write_patch(tmp_path / "m" / "patch.obj")
+    with pytest.raises(BatchConfigError) as info:
+        load(tmp_path, f"out: out\nscans:\n  - path: m/patch.obj\n    mesh_options: {options}\n")
+    assert str(info.value).replace(str(tmp_path) + "/", "") == f"batch.yaml:4: {line}"
+
+
+def test_mesh_options_resolve_and_read_back(tmp_path):
+    write_patch(tmp_path / "m" / "patch.obj")
+    cfg = load(tmp_path, "out: out\nscans:\n  - path: m/patch.obj\n    mesh_options:\n      texture: t.png\n"
+                         "      cut_plane: {normal: [0, 0, 1], offset: 0.5}\n      start_vertex: 4\n"
+                         "      units: 0.5\n")
+    o = cfg.scans[0].source.options
+    assert o.texture == tmp_path / "m" / "t.png"  # relative to the mesh file's folder
+    assert (o.cut_plane, o.start_vertex, o.units) == (((0.0, 0.0, 1.0), 0.5), 4, 0.5)
+    from flatscan.config.mesh_options import mesh_options_to_dict, parse_mesh_options
+
+    assert parse_mesh_options(mesh_options_to_dict(o)) == o
 
 
 def test_batch_runs_a_mesh_file_and_resumes(tmp_path):

@@ -250,14 +250,15 @@ def test_a_killed_worker_fails_only_its_scan(tmp_path):
 
 def test_worker_thread_pools_share_the_cores():
     from flatscan.batch.config import default_workers
-    from flatscan.batch.runner import worker_threads
+    from flatscan.batch.executors.processes import worker_threads
 
     assert worker_threads(1) == default_workers()
     assert worker_threads(10 ** 6) == 1
 
 
 def test_worker_exit_codes_are_reported():
-    from flatscan.batch.runner import Task, _died
+    from flatscan.batch.executors.processes import _died
+    from flatscan.batch.task import Task
 
     t = Task(name="s", sidecar=None, settings=None, out="", key="k", inputs={}, config={}, batch_config="")
     assert _died(t, 3)["error"] == "the worker process running this scan died (exit code 3); no output was kept"

@@ -162,17 +162,18 @@ def test_mesh_options_are_validated_together():
     o = parse_mesh_options({"units": "mm", "landmarks": 50, "cut_plane": [0, 0, 1, 2], "texture": "t.png"},
                            base_dir=Path("/data"))
     assert (o.units, o.landmarks, o.cut_plane, o.texture) == (0.001, 50, ((0.0, 0.0, 1.0), 2.0), Path("/data/t.png"))
+    # one line per problem, each with its key path (parsed like the settings)
     with pytest.raises(ValueError, match=(
-            r"^mesh_options: unknown key 'landmark' \(expected one of texture, units, landmarks, nonmanifold, "
-            r"cut_plane, orientation, start_vertex\); units: expected one of m, cm, mm, um, in, ft or a positive "
-            r"number of metres, got 'furlong'; orientation: expected 'x' or 'uv', got 'z'$")):
+            r"^mesh_options\.landmark: unknown key \(did you mean `landmarks`\?\)\n"
+            r"mesh_options\.units: expected one of m, cm, mm, um, in, ft or a positive number of metres, got "
+            r"'furlong'\nmesh_options\.orientation: expected one of `x`, `uv`, got 'z'$")):
         parse_mesh_options({"landmark": 5, "units": "furlong", "orientation": "z"})
     with pytest.raises(ValueError, match=r"cut_plane: expected \{normal: \[nx, ny, nz\], offset: d\} or "
-                                         r"\[nx, ny, nz, d\], got \[0, 0, 0, 1\]"):
+                                         r"\[nx, ny, nz, d\], got a list"):
         parse_mesh_options({"cut_plane": [0, 0, 0, 1]})
     with pytest.raises(ValueError, match=r"landmarks: expected an integer >= 3, got 2"):
         parse_mesh_options({"landmarks": 2})
-    with pytest.raises(ValueError, match=r"^mesh_options: expected a mapping, got list$"):
+    with pytest.raises(ValueError, match=r"^mesh_options: expected a mapping, got a list$"):
         parse_mesh_options([1])
 
 
@@ -258,7 +259,7 @@ def test_shading_start_vertex_and_option_errors(tmp_path):
     with pytest.raises(ScanError, match=r"^plane: mesh: orientation: 'uv' needs texture coordinates, and the "
                                         r"mesh has none$"):
         process_mesh_file(tmp_path / "p.ply", out, st, mesh_options={"orientation": "uv"}, name="plane")
-    with pytest.raises(ScanError, match=r"^p\.ply: read: mesh_options: unknown key 'foo'"):
+    with pytest.raises(ScanError, match=r"^p\.ply: read: mesh_options\.foo: unknown key"):
         process_mesh_file(tmp_path / "p.ply", out, st, mesh_options={"foo": 1})
     with pytest.raises(ValueError, match=r"^vertex_properties\['s'\]: expected shape \(\d+,\), got \(2,\)$"):
         write_ply(tmp_path / "q.ply", V, F, vertex_properties={"s": [1.0, 2.0]})

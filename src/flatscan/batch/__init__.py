@@ -18,11 +18,13 @@ import sys
 from pathlib import Path
 
 from flatscan.batch.config import (
-    BatchConfig, BatchConfigError, ExecutorConfig, ScanJob, load_batch_config, parse_batch_config,
+    BatchConfig, BatchConfigError, BatchError, ExecutorConfig, load_batch_config, parse_batch_config,
 )
-from flatscan.batch.runner import BatchError, BatchResult, run_batch, run_task
+from flatscan.batch.runner import BatchResult, run_batch, run_task
+from flatscan.batch.sources import MeshFile, RangeScan, ScanJob, ScanSource, is_mesh
 
 __all__ = ["BatchConfig", "BatchConfigError", "BatchError", "BatchResult", "ExecutorConfig", "ScanJob",
+           "ScanSource", "RangeScan", "MeshFile", "is_mesh",
            "load_batch_config", "parse_batch_config", "run_batch", "run_task", "register_cli", "main_run",
            "main_validate"]
 
@@ -34,6 +36,7 @@ def _load(args, command: str) -> BatchConfig | None:
 
     try:
         cfg = load_batch_config(args.config, out=args.out)
+        cfg.check_out()  # never write where an input is
     except BatchConfigError as exc:
         n = len(exc.items)
         print(f"flatscan {command}: {args.config}: {n} problem{'s' if n != 1 else ''}:", file=sys.stderr)
@@ -63,7 +66,7 @@ def main_run(args) -> int:
     if cfg is None:
         return EXIT_CONFIG
     try:
-        result = run_batch(cfg, force=args.force)
+        result = run_batch(cfg, force=args.force, strict=getattr(args, "strict", False))
     except BatchError as exc:
         print(f"flatscan run: error: {exc}", file=sys.stderr)
         return EXIT_CONFIG
@@ -86,12 +89,11 @@ def main_validate(args) -> int:
     for job in cfg.scans:
         s = job.settings
         mark = "FAILED" if job.name in bad else "ok"
-        src = getattr(job.sidecar, "range", None)
-        if src is None:  # a mesh file: farthest-point landmarks
-            print(f"  {mark:6s} {job.name:{width}s}  {job.sidecar.path}  mesh, {job.sidecar.options.landmarks} "
+        if is_mesh(job.source):  # farthest-point landmarks
+            print(f"  {mark:6s} {job.name:{width}s}  {job.source.path}  mesh, {job.source.options.landmarks} "
                   f"landmarks, {s.geodesic.method}, refine {s.refine}")
         else:
-            print(f"  {mark:6s} {job.name:{width}s}  {src}  landmarks {s.landmarks.grid[0]}x"
+            print(f"  {mark:6s} {job.name:{width}s}  {job.source.range}  landmarks {s.landmarks.grid[0]}x"
                   f"{s.landmarks.grid[1]}, {s.geodesic.method}, {s.interpolation}, refine {s.refine}")
         for p in bad.get(job.name, ()):
             print(f"           {p}")
@@ -116,6 +118,8 @@ def register_cli(sub) -> None:
     p.add_argument("--force", action="store_true", help="redo scans whose results are up to date")
     p.add_argument("--executor", choices=["processes", "serial", "dask"], help="override `executor.type`")
     p.add_argument("--workers", type=int, help="override `executor.workers`")
+    p.add_argument("--strict", action="store_true",
+                   help="count a scan whose quality verdict is `warning` as failed (its reasons in summary.csv)")
     p.set_defaults(func=main_run)
     p = sub.add_parser(
         "validate", help="check a batch config and that every input opens, without computing",

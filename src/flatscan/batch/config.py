@@ -29,43 +29,32 @@ sidecar keys are the reader's (:func:`flatscan.sources.range.sidecar.parse_sidec
 
 from __future__ import annotations
 
-import glob
+import difflib
+import importlib.util
 import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from flatscan.config.loader import MarkedDict, YamlError, load_yaml
+from flatscan.batch.entries import ENTRY_KEYS, RESERVED_NAMES, abspath, bad_path_chars, resolve_jobs
+from flatscan.batch.overlap import output_overlaps
+from flatscan.batch.sources import ScanJob
+from flatscan.config.loader import MarkedDict, load_yaml
 from flatscan.config.schema import (
     ConfigError, Problem, Problems, as_choice, as_int, as_str, check_keys, describe, line_of,
 )
-from flatscan.config.settings import SETTINGS_KEYS, Settings, merge_mappings, parse_settings
-from flatscan.sources.range import sidecar_keys
-from flatscan.sources.mesh.meshfile import MESH_SUFFIXES
-from flatscan.sources.range.sidecar import KEYS as SIDECAR_KEYS
-from flatscan.sources.range.sidecar import SIDECAR_NAME, Sidecar, parse_sidecar
+from flatscan.config.settings import SETTINGS_KEYS, Settings, parse_settings
 
 __all__ = [
-    "BatchConfig", "BatchConfigError", "ExecutorConfig", "ScanJob", "load_batch_config",
+    "BatchConfig", "BatchConfigError", "BatchError", "ExecutorConfig", "ScanJob", "load_batch_config",
     "parse_batch_config", "default_workers", "TOP_KEYS", "ENTRY_KEYS", "EXECUTORS", "RESERVED_NAMES",
 ]
 
 TOP_KEYS = ["scans", "out", "executor", "defaults"]
 EXECUTOR_KEYS = ["type", "workers", "address"]
 EXECUTORS = ["processes", "serial", "dask"]
-# Files the batch writes in the output root: no scan may take these names.
-RESERVED_NAMES = ("summary.csv", "summary.json", "flatscan.log")
-_GLOB_CHARS = re.compile(r"[*?\[]")
 _ADDRESS = re.compile(r"^(?:[a-z][a-z0-9+.-]*://\S+|[^\s/:]+:\d+)$")
-
-
-def _entry_keys() -> list[str]:
-    extra = [k for k in sidecar_keys.EXTRA_KEYS if k not in SIDECAR_KEYS]
-    return ["path", "sidecar", "mesh_options", *SIDECAR_KEYS, *extra, *SETTINGS_KEYS]
-
-
-ENTRY_KEYS = _entry_keys()
 
 
 def default_workers() -> int:
@@ -99,37 +88,6 @@ class ExecutorConfig:
 
 
 @dataclass(frozen=True)
-class ScanJob:
-    """One scan of a batch: its validated sidecar and resolved settings.
-
-    Attributes
-    ----------
-    name : str
-        Output folder name under the output root; unique in the batch.
-    folder : Path
-        The scan folder (absolute); the sidecar's relative paths resolve here.
-    sidecar : Sidecar or MeshSource
-        Validated, with per-scan overrides merged in; ``sidecar.name == name``.
-        A ``path:`` naming a mesh file (.obj, .ply), with optional
-        ``mesh_options:``, gives a
-        :class:`flatscan.general.MeshSource` (the general-mesh pipeline).
-    settings : Settings
-        ``defaults:`` with the entry's overrides on top.
-    entry : int
-        Index of the ``scans:`` entry that named this scan (a glob names several).
-    inline : bool
-        Whether the sidecar is given inline in the batch file.
-    """
-
-    name: str
-    folder: Path
-    sidecar: Sidecar
-    settings: Settings
-    entry: int
-    inline: bool = False
-
-
-@dataclass(frozen=True)
 class BatchConfig:
     """A validated batch config; all paths absolute."""
 
@@ -138,6 +96,28 @@ class BatchConfig:
     out: Path
     executor: ExecutorConfig
     defaults: Settings
+    out_line: int = 0  # line of `out:` in the config; 0 when given by --out
+
+    def check_out(self) -> None:
+        """Refuse an output root that overlaps an input (:mod:`flatscan.batch.overlap`).
+
+        ``flatscan run`` and ``flatscan validate`` call it; a reader of the
+        config that writes elsewhere (``flatscan compare``) need not.
+
+        Raises
+        ------
+        BatchConfigError
+            One problem per scan whose inputs the output root is, lies in or holds.
+        """
+        found = output_overlaps(self.out, list(self.scans))
+        if found:
+            key = "out" if self.out_line else "--out"
+            raise BatchConfigError(str(self.path), [(str(self.path), Problem(key, msg, self.out_line))
+                                                    for msg in found])
+
+
+class BatchError(RuntimeError):
+    """The batch cannot start (output root locked or not writable, Dask missing)."""
 
 
 class BatchConfigError(ConfigError):
@@ -181,45 +161,6 @@ class _Collector:
 
 
 # --- helpers ---------------------------------------------------------------------------------------
-
-_SEG = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
-
-
-def _segments(path: str) -> list:
-    return [m.group(1) if m.group(1) is not None else int(m.group(2)) for m in _SEG.finditer(path)]
-
-
-def _find(tree: Any, segs: list) -> tuple[int, int]:
-    """How many leading steps of ``segs`` exist in ``tree``, and the line of the last of them."""
-    node, line, depth = tree, getattr(tree, "line", 0), 0
-    for s in segs:
-        if isinstance(node, dict) and s in node:
-            line = line_of(node, s) or line
-            node = node[s]
-        elif isinstance(node, list) and isinstance(s, int) and 0 <= s < len(node):
-            line = line_of(node, s) or line
-            node = node[s]
-        else:
-            break
-        depth += 1
-    return depth, line
-
-
-def _prefixed(prefix: str, path: str) -> str:
-    if not prefix:
-        return path
-    if not path:
-        return prefix
-    return prefix + path if path.startswith("[") else f"{prefix}.{path}"
-
-
-def _abspath(p: str | Path) -> Path:
-    return Path(os.path.abspath(p))
-
-
-def _bad_path_chars(s: str) -> bool:
-    return any(ord(c) < 32 for c in s)
-
 
 # --- sections -------------------------------------------------------------------------------------
 
@@ -271,221 +212,17 @@ def _defaults(raw: Any, problems: Problems, base_dir: Path, line: int) -> Settin
 def _out(raw: Any, out: str | Path | None, problems: Problems, base_dir: Path, line: int,
          present: bool) -> Path:
     if out is not None:
-        return _abspath(out)
+        return abspath(out)
     if not present:
         problems.add("out", "required key is missing (the output root; or give --out DIR)", line)
-        return _abspath(base_dir / "out")
+        return abspath(base_dir / "out")
     value = as_str(raw, "out", problems, line)
     if value is None:
-        return _abspath(base_dir / "out")
-    if _bad_path_chars(value):
+        return abspath(base_dir / "out")
+    if bad_path_chars(value):
         problems.add("out", f"control characters in the path {value!r}", line)
-        return _abspath(base_dir / "out")
-    return _abspath(base_dir / os.path.expanduser(value))
-
-
-def _matches(pattern: str, base_dir: Path, out_root: Path) -> list[Path]:
-    full = os.path.join(str(base_dir), os.path.expanduser(pattern))
-    found = []
-    for m in sorted(glob.glob(full)):
-        p = _abspath(m)
-        if p == out_root or out_root in p.parents:
-            continue  # the output root may sit among the scans
-        if p.is_dir() or (p.is_file() and p.suffix.lower() in (".yaml", ".yml", *MESH_SUFFIXES)):
-            found.append(p)  # folders, sidecar files or mesh files
-    return found
-
-
-# --- the scan list ----------------------------------------------------------------------------------
-
-def _scan_entries(raw: Any, problems: Problems, line: int):
-    """Yield ``(index, entry mapping or None, path string, line)`` for valid-looking entries."""
-    if not isinstance(raw, list):
-        problems.add("scans", f"expected a list of scan folders (or mappings with `path:`), got {describe(raw)}",
-                     line)
-        return
-    if not raw:
-        problems.add("scans", "expected at least one scan folder", line)
-        return
-    for i, item in enumerate(raw):
-        p, ln = f"scans[{i}]", line_of(raw, i) or line
-        if isinstance(item, str):
-            yield i, None, item, ln
-            continue
-        if not isinstance(item, dict):
-            problems.add(p, f"expected a scan folder (string) or a mapping with `path:`, got {describe(item)}",
-                         ln)
-            continue
-        ok = check_keys(item, ENTRY_KEYS, p, problems, required=["path"], line=ln)
-        if not ok or "path" not in item:
-            continue
-        ln = getattr(item, "line", 0) or ln
-        path = as_str(item["path"], f"{p}.path", problems, line_of(item, "path"))
-        if path is not None:
-            yield i, item, path, ln
-
-
-def _resolve_paths(i: int, item: dict | None, path: str, base_dir: Path, out_root: Path,
-                   problems: Problems, ln: int) -> list[Path]:
-    pp = f"scans[{i}]" if item is None else f"scans[{i}].path"
-    pln = line_of(item, "path") if item is not None else ln
-    if _bad_path_chars(path):
-        problems.add(pp, f"control characters in the path {path!r}", pln)
-        return []
-    try:
-        if _GLOB_CHARS.search(path):
-            found = _matches(path, base_dir, out_root)
-            if not found:
-                problems.add(pp, f"{path!r} matches no scan folder (looked in {base_dir})", pln)
-            return found
-        p = _abspath(base_dir / os.path.expanduser(path))
-        if not p.exists():
-            problems.add(pp, f"{path!r} does not exist (looked for {p})", pln)
-            return []
-        return [p]
-    except OSError as exc:
-        problems.add(pp, f"cannot look up {path!r}: {exc.strerror or exc}", pln)
-        return []
-
-
-def _overrides(item: dict | None) -> MarkedDict:
-    """The entry's sidecar keys, as a mapping that keeps their lines."""
-    out = MarkedDict()
-    out.line, out.lines = getattr(item, "line", 0), {}
-    if item is None:
-        return out
-    keys = [k for k in item if k in SIDECAR_KEYS or k in sidecar_keys.EXTRA_KEYS]
-    for k in keys:
-        out[k] = item[k]
-        out.lines[k] = line_of(item, k)
-    return out
-
-
-_PINHOLE = ("fx", "fy", "cx", "cy")
-
-
-def _switches_camera_model(base: Any, over: Any) -> bool:
-    """Whether a camera override is of the other model (pinhole vs pixel_pitch) than the sidecar's."""
-    if not isinstance(base, dict) or not isinstance(over, dict):
-        return False
-    pin = lambda m: any(k in m for k in _PINHOLE)  # noqa: E731
-    return ("pixel_pitch" in base and pin(over)) or ("pixel_pitch" in over and pin(base))
-
-
-def _sidecar(i: int, item: dict | None, target: Path, config_src: str, col: _Collector,
-             problems: Problems, ln: int, multi: bool) -> tuple[Path, Sidecar | None, bool]:
-    """Validate the sidecar of one matched path; problems go to the file they are in."""
-    inline = item is not None and "sidecar" in item
-    pp = f"scans[{i}]" if item is None else f"scans[{i}].path"
-    pln = line_of(item, "path") if item is not None else ln
-    if inline:
-        if not target.is_dir():
-            problems.add(pp, f"with an inline `sidecar:`, `path` must be a scan folder; {target} is not a folder",
-                         pln)
-            return target, None, True
-        folder = target
-        base_raw = item["sidecar"]
-        if not isinstance(base_raw, dict):
-            problems.add(f"scans[{i}].sidecar", f"expected a mapping of sidecar keys, got {describe(base_raw)}",
-                         line_of(item, "sidecar"))
-            return folder, None, True
-        sc_path = folder / f"{SIDECAR_NAME} (inline in {Path(config_src).name})"
-        base_src, base_prefix = config_src, f"scans[{i}].sidecar"
-    else:
-        if target.is_dir():
-            folder, sc_path = target, target / SIDECAR_NAME
-            if not sc_path.is_file():
-                hint = "a glob's folders must all be scans" if multi else "add one"
-                problems.add(pp, f"{folder} has no {SIDECAR_NAME} ({hint}, or describe the capture with an "
-                                 "inline `sidecar:`)", pln)
-                return folder, None, False
-        else:
-            folder, sc_path = target.parent, target
-        try:
-            base_raw = load_yaml(sc_path)
-        except YamlError as exc:
-            col.add("", Problem("", str(exc)))
-            return folder, None, False
-        base_src, base_prefix = str(sc_path), ""
-
-    over = _overrides(item)
-    if isinstance(base_raw, dict) and _switches_camera_model(base_raw.get("camera"), over.get("camera")):
-        trimmed = MarkedDict((k, v) for k, v in base_raw.items() if k != "camera")
-        trimmed.line = getattr(base_raw, "line", 0)
-        trimmed.lines = {k: v for k, v in getattr(base_raw, "lines", {}).items() if k != "camera"}
-        base_raw = trimmed  # a camera of the other model replaces the sidecar's, key by key makes no sense
-    if isinstance(base_raw, dict) and over:
-        merged = merge_mappings(base_raw, over)
-    elif over and base_raw is None:
-        merged = over
-    else:
-        merged = base_raw
-    local = Problems(str(sc_path))
-    sc = parse_sidecar(merged, sc_path, problems=local)
-    entry_prefix = f"scans[{i}]"
-    for p in local.items:
-        # A problem belongs to the file whose keys reach deepest along its path (the batch
-        # file on a tie: its values win the merge).
-        segs = _segments(p.path)
-        d_over, l_over = _find(over, segs)
-        d_base, l_base = _find(base_raw, segs) if isinstance(base_raw, dict) else (0, 0)
-        if d_over > 0 and d_over >= d_base:
-            problems.add(_prefixed(entry_prefix, p.path), p.message, l_over or ln)
-            continue
-        where = _prefixed(base_prefix, p.path)
-        line = l_base if d_base > 0 else p.line
-        if base_src == config_src:
-            problems.add(where, p.message, line or line_of(item, "sidecar"))
-        else:
-            col.add(base_src, Problem(where, p.message, line))
-    return folder, sc, inline
-
-
-def _mesh_source(i: int, item: dict | None, target: Path, problems: Problems, ln: int):
-    """A mesh-file entry: its name and validated ``mesh_options:`` (sidecar keys do not apply)."""
-    from flatscan.config.mesh_options import parse_mesh_options
-    from flatscan.general import MeshSource
-
-    p = f"scans[{i}]"
-    if item is not None:
-        stray = [k for k in item if (k in SIDECAR_KEYS and k != "name") or k == "sidecar"
-                 or k in sidecar_keys.EXTRA_KEYS]
-        for k in stray:
-            problems.add(f"{p}.{k}", f"`{k}` is a range-capture key; a mesh file takes its options under "
-                                     f"`mesh_options:` ({', '.join(_mesh_keys())})", line_of(item, k))
-    else:
-        stray = []
-    raw = item.get("mesh_options") if item is not None else None
-    try:
-        opts = parse_mesh_options(raw, base_dir=target.parent)
-    except ValueError as exc:
-        for line in str(exc).splitlines():
-            line = line.removeprefix("mesh_options: ")
-            problems.add(f"{p}.mesh_options", line, line_of(item, "mesh_options") if item is not None else ln)
-        return None
-    name = item.get("name") if item is not None and item.get("name") is not None else target.stem
-    if not isinstance(name, str) or not name:
-        problems.add(f"{p}.name", f"expected a non-empty string, got {describe(name)}", line_of(item, "name"))
-        return None
-    return None if stray else MeshSource(path=target, name=name, options=opts)
-
-
-def _mesh_keys() -> tuple[str, ...]:
-    from flatscan.config.mesh_options import MESH_OPTION_KEYS
-
-    return MESH_OPTION_KEYS
-
-
-def _check_name(name: str) -> str | None:
-    if name in (".", "..") or name.startswith("."):
-        return "cannot start with '.' (the output root keeps hidden temporary folders)"
-    if any(c in name for c in "/\\") or _bad_path_chars(name):
-        return "must be a single folder name (no '/', '\\' or control characters)"
-    if name in RESERVED_NAMES:
-        return f"is a file the batch writes in the output root ({', '.join(RESERVED_NAMES)})"
-    if len(name.encode("utf-8", "surrogatepass")) > 200:
-        return "is too long for a folder name (over 200 bytes)"
-    return None
+        return abspath(base_dir / "out")
+    return abspath(base_dir / os.path.expanduser(value))
 
 
 def parse_batch_config(raw: Any, path: str | Path, *, out: str | Path | None = None) -> BatchConfig:
@@ -507,7 +244,7 @@ def parse_batch_config(raw: Any, path: str | Path, *, out: str | Path | None = N
         Listing every problem of the config and of the sidecars it names,
         each with its file, line and dotted key path.
     """
-    path = _abspath(path)
+    path = abspath(path)
     base_dir = path.parent
     src = str(path)
     problems = Problems(src)
@@ -520,8 +257,6 @@ def parse_batch_config(raw: Any, path: str | Path, *, out: str | Path | None = N
         for k in [k for k in raw if k in SETTINGS_KEYS]:
             problems.add(str(k), f"`{k}` is a setting: put it under `defaults:` (or in a scan entry)",
                          line_of(raw, k))
-        import difflib
-
         near_setting = set()
         for k in raw:
             if k in SETTINGS_KEYS or k in TOP_KEYS:
@@ -541,77 +276,22 @@ def parse_batch_config(raw: Any, path: str | Path, *, out: str | Path | None = N
 
     executor = _executor(raw.get("executor"), problems, line_of(raw, "executor"))
     if executor.type == "dask":
-        import importlib.util
-
         if importlib.util.find_spec("distributed") is None:
             problems.add("executor", "`dask` needs the optional extra: pip install 'flatscan[dask]'",
                          line_of(raw, "executor"))
     defaults = _defaults(raw.get("defaults"), problems, base_dir, line_of(raw, "defaults"))
     out_root = _out(raw.get("out"), out, problems, base_dir, line_of(raw, "out"), "out" in raw)
 
-    jobs: list[ScanJob] = []
-    seen: dict[str, tuple[int, int, Path]] = {}
-    folded: dict[str, str] = {}
-    folders: dict[tuple, tuple[int, int]] = {}
-    entries = _scan_entries(raw["scans"], problems, line_of(raw, "scans")) if "scans" in raw else ()
-    for i, item, spath, ln in entries:
-        targets = _resolve_paths(i, item, spath, base_dir, out_root, problems, ln)
-        settings = defaults
-        if item is not None:
-            settings = parse_settings(item, problems, prefix=f"scans[{i}]", base_dir=base_dir, base=defaults)
-        if item is not None and item.get("name") is not None and len(targets) > 1:
-            problems.add(f"scans[{i}].name", f"one name for the {len(targets)} folders that {spath!r} matches; "
-                                             "drop `name:` or list the folders one by one",
-                         line_of(item, "name"))
-            continue
-        for target in targets:
-            if target.is_file() and target.suffix.lower() in MESH_SUFFIXES:
-                folder, sc, inline = target.parent, _mesh_source(i, item, target, problems, ln), False
-            else:
-                if item is not None and item.get("mesh_options") is not None:
-                    problems.add(f"scans[{i}].mesh_options", f"mesh options need `path:` to name a mesh file "
-                                                             f"({', '.join(MESH_SUFFIXES)}), not {target}",
-                                 line_of(item, "mesh_options"))
-                    continue
-                folder, sc, inline = _sidecar(i, item, target, src, col, problems, ln, len(targets) > 1)
-            where = target if not target.is_dir() else folder
-            # One capture is one (folder, range file): a folder holding several captures (frames)
-            # may be listed once per range file, with its own sidecar and name.
-            key = (where, getattr(sc, "range", None))
-            if key in folders:
-                j, lj = folders[key]
-                problems.add(f"scans[{i}]", f"{where} is already listed by scans[{j}] (line {lj}); list a capture "
-                                            "once (to give one scan of a glob its own settings, list it on its "
-                                            "own and narrow the glob)", ln)
-                continue
-            folders[key] = (i, ln)
-            if sc is None:
-                continue
-            name = sc.name
-            bad = _check_name(name)
-            if bad:
-                problems.add(f"scans[{i}]", f"scan name {name!r} {bad}", ln)
-                continue
-            if name in seen:
-                j, lj, fj = seen[name]
-                problems.add(f"scans[{i}]", f"duplicate scan name {name!r} ({folder}; scans[{j}] on line {lj} "
-                                            f"already names {fj}); give one of them its own `name:`", ln)
-                continue
-            if name.casefold() in folded:
-                other = folded[name.casefold()]
-                problems.add(f"scans[{i}]", f"scan names {other!r} and {name!r} differ only in case (one output "
-                                            "folder on case-insensitive file systems); rename one with `name:`",
-                             ln)
-                continue
-            seen[name] = (i, ln, folder)
-            folded[name.casefold()] = name
-            jobs.append(ScanJob(name=name, folder=folder, sidecar=sc, settings=settings, entry=i, inline=inline))
-
+    jobs = []
+    if "scans" in raw:
+        jobs = resolve_jobs(raw["scans"], line_of(raw, "scans"), base_dir=base_dir, out_root=out_root,
+                            defaults=defaults, src=src, col=col, problems=problems)
     col.take(src, problems)
     # the config's problems first, in line order; then each sidecar's, as found
     col.items.sort(key=lambda sp: (0, sp[1].line) if sp[0] == src else (1, 0))
     col.raise_if_any()
-    return BatchConfig(path=path, scans=tuple(jobs), out=out_root, executor=executor, defaults=defaults)
+    return BatchConfig(path=path, scans=tuple(jobs), out=out_root, executor=executor, defaults=defaults,
+                       out_line=line_of(raw, "out") if out is None else 0)
 
 
 def load_batch_config(path: str | Path, *, out: str | Path | None = None) -> BatchConfig:

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from flatscan.batch.config import BatchConfig, ScanJob
+from flatscan.batch.config import BatchConfig
+from flatscan.batch.sources import ScanJob, is_mesh, scan_inputs
 from flatscan.sources.range.range import range_header
 
 __all__ = ["check_inputs", "check_scan_inputs"]
@@ -57,10 +58,8 @@ def check_scan_inputs(job: ScanJob) -> list[str]:
     channel, range and texture of different sizes, ROI outside the grid, no
     camera for a depth image.
     """
-    from flatscan.general import MeshSource
-
-    sc = job.sidecar
-    if isinstance(sc, MeshSource):
+    sc = job.source
+    if is_mesh(sc):
         return _check_mesh_inputs(job)
     problems: list[str] = []
     shape = None
@@ -111,8 +110,6 @@ def check_scan_inputs(job: ScanJob) -> list[str]:
             _image_size(Path(image))
         except (ValueError, OSError) as exc:
             problems.append(f"chessboard.image: {exc}")
-    from flatscan.batch.runner import scan_inputs
-
     for role, p in scan_inputs(job).items():
         if role.startswith("extra") and not Path(p).exists():
             problems.append(f"{p}: file not found (sidecar key {role[len('extra.'):]})")
@@ -121,8 +118,6 @@ def check_scan_inputs(job: ScanJob) -> list[str]:
 
 def _check_mesh_inputs(job) -> list[str]:
     """A mesh file exists and starts like its format; its texture override opens."""
-    from flatscan.batch.runner import scan_inputs
-
     problems = []
     for role, p in scan_inputs(job).items():
         p = Path(p)

@@ -2,20 +2,61 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+import numbers
+from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
+from flatscan.config.schema import Problems, describe
+from flatscan.config.tree import parse_tree, tree_keys, tree_to_dict
 
-__all__ = ["MESH_OPTION_KEYS", "UNITS", "MeshOptions", "mesh_options_to_dict", "parse_mesh_options"]
+__all__ = ["MESH_OPTION_KEYS", "UNITS", "MeshOptions", "mesh_options_to_dict", "parse_mesh_options",
+           "parse_mesh_tree"]
 
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "um": 1e-6, "in": 0.0254, "ft": 0.3048}
-MESH_OPTION_KEYS = ("texture", "units", "landmarks", "nonmanifold", "cut_plane", "orientation", "start_vertex")
+
+
+def _finite(x) -> bool:
+    return isinstance(x, numbers.Real) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _units(v, path: str, problems: Problems, line: int) -> float | None:
+    """A unit name of :data:`UNITS` or a positive number of metres per file unit."""
+    if isinstance(v, str) and v in UNITS:
+        return UNITS[v]
+    if _finite(v) and v > 0:
+        return float(v)
+    problems.add(path, f"expected one of {', '.join(UNITS)} or a positive number of metres, got {describe(v)}",
+                 line)
+    return None
+
+
+def _cut_plane(v, path: str, problems: Problems, line: int) -> tuple | None:
+    """``{normal: [nx, ny, nz], offset: d}`` or ``[nx, ny, nz, d]``, with a non-zero normal."""
+    if isinstance(v, dict) and set(v) == {"normal", "offset"}:
+        nrm, off = v["normal"], v["offset"]
+    elif isinstance(v, (list, tuple)) and len(v) == 4:
+        *nrm, off = v
+    else:
+        nrm, off = None, None
+    ok = isinstance(nrm, (list, tuple)) and len(nrm) == 3 and all(_finite(x) for x in (*nrm, off)) and any(nrm)
+    if not ok:
+        problems.add(path, f"expected {{normal: [nx, ny, nz], offset: d}} or [nx, ny, nz, d], got {describe(v)}",
+                     line)
+        return None
+    return tuple(float(x) for x in nrm), float(off)
+
+
+def _dump_cut_plane(c):
+    return {"normal": [float(x) for x in c[0]], "offset": float(c[1])} if c else None
 
 
 @dataclass(frozen=True)
 class MeshOptions:
     """Options of the general-mesh pipeline (``mesh_options:`` of a batch entry, or CLI flags).
+
+    Parsed like the pipeline settings (:func:`flatscan.config.tree.parse_tree`):
+    every problem is one line with its key path and line.
 
     Attributes
     ----------
@@ -39,21 +80,30 @@ class MeshOptions:
     """
 
     texture: Path | None = None
-    units: float = 1.0
-    landmarks: int = 625
-    nonmanifold: str = "error"
-    cut_plane: tuple | None = None
-    orientation: str = "x"
-    start_vertex: int | None = None
+    units: float = field(default=1.0, metadata={"parse": _units})
+    landmarks: int = field(default=625, metadata={"min": 3})
+    nonmanifold: str = field(default="error", metadata={"choices": ("error", "remove")})
+    cut_plane: tuple | None = field(default=None, metadata={"parse": _cut_plane, "dump": _dump_cut_plane})
+    orientation: str = field(default="x", metadata={"choices": ("x", "uv")})
+    start_vertex: int | None = field(default=None, metadata={"min": 0})
+
+
+MESH_OPTION_KEYS = tuple(tree_keys(MeshOptions))
 
 
 def mesh_options_to_dict(opts: MeshOptions) -> dict:
     """The options as the ``mesh_options:`` mapping of a batch entry (absolute texture path)."""
-    return {"texture": str(opts.texture) if opts.texture else None, "units": opts.units,
-            "landmarks": opts.landmarks, "nonmanifold": opts.nonmanifold,
-            "cut_plane": {"normal": [float(x) for x in opts.cut_plane[0]], "offset": float(opts.cut_plane[1])}
-            if opts.cut_plane else None,
-            "orientation": opts.orientation, "start_vertex": opts.start_vertex}
+    return tree_to_dict(opts)
+
+
+def parse_mesh_tree(raw, problems: Problems, *, prefix: str = "mesh_options", line: int = 0,
+                    base_dir: Path | None = None) -> MeshOptions:
+    """Validate a ``mesh_options:`` mapping into :class:`MeshOptions`, problems into ``problems``.
+
+    Each problem is recorded with its key path (``scans[1].mesh_options.units``)
+    and line; see :func:`flatscan.config.tree.parse_tree`.
+    """
+    return parse_tree(MeshOptions, raw, problems, prefix=prefix, line=line, base_dir=base_dir)
 
 
 def parse_mesh_options(raw=None, *, base_dir: Path | None = None) -> MeshOptions:
@@ -84,73 +134,15 @@ def parse_mesh_options(raw=None, *, base_dir: Path | None = None) -> MeshOptions
     Raises
     ------
     ValueError
-        ``mesh_options: ...`` listing every unknown key and invalid value.
+        One line per problem, ``mesh_options.KEY: message``, naming every
+        unknown key and invalid value.
     """
     if raw is None:
         return MeshOptions()
     if isinstance(raw, MeshOptions):
         return raw
-    if not isinstance(raw, dict):
-        raise ValueError(f"mesh_options: expected a mapping, got {type(raw).__name__}")
-    problems: list[str] = []
-    out: dict = {}
-    for k in raw:
-        if k not in MESH_OPTION_KEYS:
-            problems.append(f"unknown key {k!r} (expected one of {', '.join(MESH_OPTION_KEYS)})")
-    if raw.get("texture") is not None:
-        t = raw["texture"]
-        if not isinstance(t, (str, Path)):
-            problems.append(f"texture: expected a file path, got {t!r}")
-        else:
-            out["texture"] = (base_dir / t) if base_dir is not None else Path(t)
-    if raw.get("units") is not None:
-        u = raw["units"]
-        if isinstance(u, str) and u in UNITS:
-            out["units"] = UNITS[u]
-        elif isinstance(u, (int, float)) and not isinstance(u, bool) and np.isfinite(u) and u > 0:
-            out["units"] = float(u)
-        else:
-            problems.append(f"units: expected one of {', '.join(UNITS)} or a positive number of metres, got {u!r}")
-    if raw.get("landmarks") is not None:
-        k = raw["landmarks"]
-        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 3:
-            problems.append(f"landmarks: expected an integer >= 3, got {k!r}")
-        else:
-            out["landmarks"] = int(k)
-    if raw.get("nonmanifold") is not None:
-        v = raw["nonmanifold"]
-        if v not in ("error", "remove"):
-            problems.append(f"nonmanifold: expected 'error' or 'remove', got {v!r}")
-        else:
-            out["nonmanifold"] = v
-    if raw.get("cut_plane") is not None:
-        c = raw["cut_plane"]
-        try:
-            if isinstance(c, dict):
-                if set(c) != {"normal", "offset"}:
-                    raise ValueError
-                nrm, off = c["normal"], c["offset"]
-            else:
-                *nrm, off = c
-            nrm = tuple(float(x) for x in nrm)
-            off = float(off)
-            if len(nrm) != 3 or not all(np.isfinite(nrm + (off,))) or not any(nrm):
-                raise ValueError
-            out["cut_plane"] = (nrm, off)
-        except (TypeError, ValueError):
-            problems.append(f"cut_plane: expected {{normal: [nx, ny, nz], offset: d}} or [nx, ny, nz, d], got {c!r}")
-    if raw.get("orientation") is not None:
-        v = raw["orientation"]
-        if v not in ("x", "uv"):
-            problems.append(f"orientation: expected 'x' or 'uv', got {v!r}")
-        else:
-            out["orientation"] = v
-    if raw.get("start_vertex") is not None:
-        v = raw["start_vertex"]
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
-            problems.append(f"start_vertex: expected a vertex index >= 0, got {v!r}")
-        else:
-            out["start_vertex"] = int(v)
+    problems = Problems("mesh_options")
+    opts = parse_mesh_tree(raw, problems, base_dir=base_dir)
     if problems:
-        raise ValueError("mesh_options: " + "; ".join(problems))
-    return MeshOptions(**out)
+        raise ValueError("\n".join(f"{p.path}: {p.message}" for p in problems.items))
+    return opts

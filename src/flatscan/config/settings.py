@@ -21,24 +21,20 @@ The same mapping appears in ``flatscan flatten --config`` files, as the
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 from typing import Any
 
-from flatscan.config.schema import (
-    Problems, as_choice, as_int, as_number, as_str, check_keys, describe, join, line_of,
+from flatscan.config.schema import Problems, check_keys
+from flatscan.config.tree import parse_tree, tree_keys, tree_to_dict
+from flatscan.core.settings import (
+    MIN_LEVEL_VERTICES, OUTPUTS, ChessboardSettings, LandmarkSettings, MeshSettings, Settings, TextureSettings,
 )
 
-__all__ = ["Settings", "MeshSettings", "TextureSettings", "ChessboardSettings", "parse_settings",
-           "settings_to_dict", "settings_from", "merge_mappings", "OUTPUTS", "SETTINGS_KEYS", "MIN_LEVEL_VERTICES"]
+__all__ = ["Settings", "MeshSettings", "TextureSettings", "ChessboardSettings", "LandmarkSettings",
+           "parse_settings", "settings_to_dict", "settings_from", "load_settings", "merge_mappings", "OUTPUTS",
+           "SETTINGS_KEYS", "MIN_LEVEL_VERTICES"]
 
-from flatscan.core.settings import (  # noqa: E402
-    MIN_LEVEL_VERTICES, OUTPUTS, ChessboardSettings, LandmarkSettings, MeshSettings,
-    Settings, TextureSettings,
-)
-
-SETTINGS_KEYS = ["mesh", "landmarks", "geodesic", "interpolation", "refine", "smacof", "texture",
-                 "chessboard", "metrics", "outputs"]
+SETTINGS_KEYS = tree_keys(Settings)
 
 
 def merge_mappings(base: dict, override: dict) -> dict:
@@ -57,26 +53,19 @@ def merge_mappings(base: dict, override: dict) -> dict:
     return out
 
 
-def _section(raw, key, allowed, prefix, problems):
-    value = raw.get(key)
-    if value is None:
-        return {}
-    path = join(prefix, key)
-    if not check_keys(value, allowed, path, problems, line=line_of(raw, key)):
-        return {}
-    return value
-
-
 def parse_settings(raw: Any, problems: Problems, *, prefix: str = "", base_dir: Path | None = None,
                    base: Settings | None = None) -> Settings:
     """Validate the settings keys of a mapping (other keys are the caller's to check).
+
+    The parsing is :func:`flatscan.config.tree.parse_tree`'s, driven by the
+    field types and metadata of :class:`~flatscan.core.settings.Settings`.
 
     Parameters
     ----------
     raw : mapping
         Parsed YAML holding any of :data:`SETTINGS_KEYS`.
     problems : Problems
-        Collector; on problems the returned Settings holds defaults there.
+        Collector; on problems the returned Settings holds ``base`` values there.
     prefix : str
         Dotted path of ``raw`` for messages (``defaults``, ``scans[2]``).
     base_dir : Path, optional
@@ -84,140 +73,12 @@ def parse_settings(raw: Any, problems: Problems, *, prefix: str = "", base_dir: 
     base : Settings, optional
         Values for keys that ``raw`` does not give (defaults otherwise).
     """
-    s = base or Settings()
-    if not isinstance(raw, dict):
-        return s
-    upd: dict[str, Any] = {}
-    P = lambda *k: ".".join([prefix, *k]) if prefix else ".".join(k)  # noqa: E731
-
-    sec = _section(raw, "mesh", ["jump_factor"], prefix, problems)
-    if "jump_factor" in sec:
-        v = as_number(sec["jump_factor"], P("mesh", "jump_factor"), problems, line_of(sec, "jump_factor"),
-                      positive=True, allow_inf=True)
-        if v is not None:
-            upd["mesh"] = MeshSettings(jump_factor=v)
-
-    sec = _section(raw, "landmarks", ["grid"], prefix, problems)
-    if "grid" in sec:
-        g, p, ln = sec["grid"], P("landmarks", "grid"), line_of(sec, "grid")
-        if isinstance(g, int) and not isinstance(g, bool):
-            g = [g, g]
-        if not isinstance(g, list) or len(g) != 2:
-            problems.add(p, f"expected an integer or [rows, cols], got {describe(g)}", ln)
-        else:
-            a = as_int(g[0], p + "[0]", problems, ln, minimum=2, maximum=200)
-            b = as_int(g[1], p + "[1]", problems, ln, minimum=2, maximum=200)
-            if a is not None and b is not None:
-                upd["landmarks"] = LandmarkSettings(grid=(a, b))
-
-    sec = _section(raw, "geodesic", ["method", "max_vertices"], prefix, problems)
-    geo: dict[str, Any] = {}
-    if "method" in sec:
-        v = as_choice(sec["method"], ["fmm", "dijkstra"], P("geodesic", "method"), problems, line_of(sec, "method"))
-        if v:
-            geo["method"] = v
-    if "max_vertices" in sec:
-        mv, p, ln = sec["max_vertices"], P("geodesic", "max_vertices"), line_of(sec, "max_vertices")
-        if mv is None or (type(mv) is int and mv == 0):  # never decimate
-            geo["max_vertices"] = None
-        else:
-            v = as_int(mv, p, problems, ln, minimum=MIN_LEVEL_VERTICES)
-            if v is not None:
-                geo["max_vertices"] = v
-    if geo:
-        upd["geodesic"] = dataclasses.replace(s.geodesic, **geo)
-    for key, choices in (("interpolation", ["landmark", "bilinear"]), ("refine", ["none", "smacof"])):
-        if raw.get(key) is not None:
-            v = as_choice(raw[key], choices, P(key), problems, line_of(raw, key))
-            if v:
-                upd[key] = v
-    sec = _section(raw, "smacof", ["max_iter", "tol"], prefix, problems)
-    if "max_iter" in sec:
-        v = as_int(sec["max_iter"], P("smacof", "max_iter"), problems, line_of(sec, "max_iter"), minimum=1)
-        if v is not None:
-            upd["smacof"] = dataclasses.replace(upd.get("smacof", s.smacof), max_iter=v)
-    if "tol" in sec:
-        v = as_number(sec["tol"], P("smacof", "tol"), problems, line_of(sec, "tol"), positive=True)
-        if v is not None:
-            upd["smacof"] = dataclasses.replace(upd.get("smacof", s.smacof), tol=v)
-
-    sec = _section(raw, "texture", ["pixel_size", "scale", "max_size"], prefix, problems)
-    if sec:
-        t = s.texture
-        tv = {}
-        if "pixel_size" in sec:
-            ps = sec["pixel_size"]
-            if ps == "auto" or ps is None:
-                tv["pixel_size"] = None
-            else:
-                v = as_number(ps, P("texture", "pixel_size"), problems, line_of(sec, "pixel_size"), positive=True)
-                if v is not None:
-                    tv["pixel_size"] = v
-        if "scale" in sec:
-            v = as_number(sec["scale"], P("texture", "scale"), problems, line_of(sec, "scale"), positive=True)
-            if v is not None:
-                tv["scale"] = v
-        if "max_size" in sec:
-            v = as_int(sec["max_size"], P("texture", "max_size"), problems, line_of(sec, "max_size"),
-                       minimum=16, maximum=65536)
-            if v is not None:
-                tv["max_size"] = v
-        upd["texture"] = dataclasses.replace(t, **tv)
-
-    sec = _section(raw, "chessboard", ["square", "image"], prefix, problems)
-    if sec:
-        cv = {}
-        if "square" in sec:
-            v = as_number(sec["square"], P("chessboard", "square"), problems, line_of(sec, "square"), positive=True)
-            if v is not None:
-                cv["square"] = v
-        if sec.get("image") is not None:
-            v = as_str(sec["image"], P("chessboard", "image"), problems, line_of(sec, "image"))
-            if v is not None:
-                cv["image"] = (base_dir / v) if base_dir is not None else Path(v)
-        upd["chessboard"] = dataclasses.replace(s.chessboard, **cv)
-
-    sec = _section(raw, "metrics", ["pair_samples", "seed"], prefix, problems)
-    if "pair_samples" in sec:
-        v = as_int(sec["pair_samples"], P("metrics", "pair_samples"), problems, line_of(sec, "pair_samples"),
-                   minimum=10)
-        if v is not None:
-            upd["metrics"] = dataclasses.replace(upd.get("metrics", s.metrics), pair_samples=v)
-    if "seed" in sec:
-        v = as_int(sec["seed"], P("metrics", "seed"), problems, line_of(sec, "seed"), minimum=0)
-        if v is not None:
-            upd["metrics"] = dataclasses.replace(upd.get("metrics", s.metrics), seed=v)
-
-    if raw.get("outputs") is not None:
-        o, p, ln = raw["outputs"], P("outputs"), line_of(raw, "outputs")
-        if not isinstance(o, list) or not o:
-            problems.add(p, f"expected a list of output names, got {describe(o)}", ln)
-        else:
-            names = []
-            for i, item in enumerate(o):
-                v = as_choice(item, ("all",) + OUTPUTS, f"{p}[{i}]", problems, line_of(o, i) or ln)
-                if v:
-                    names.extend(OUTPUTS if v == "all" else [v])
-            upd["outputs"] = tuple(n for n in OUTPUTS if n in names)
-    return dataclasses.replace(s, **upd)
+    return parse_tree(Settings, raw, problems, prefix=prefix, base=base, base_dir=base_dir, only_known=True)
 
 
 def settings_to_dict(s: Settings) -> dict:
     """Plain, JSON/YAML-ready form of the settings in the YAML layout (for saving and hashing)."""
-    return {
-        "mesh": {"jump_factor": s.mesh.jump_factor},
-        "landmarks": {"grid": list(s.landmarks.grid)},
-        "geodesic": {"method": s.geodesic.method, "max_vertices": s.geodesic.max_vertices},
-        "interpolation": s.interpolation,
-        "refine": s.refine,
-        "smacof": {"max_iter": s.smacof.max_iter, "tol": s.smacof.tol},
-        "texture": {"pixel_size": s.texture.pixel_size if s.texture.pixel_size is not None else "auto",
-                    "scale": s.texture.scale, "max_size": s.texture.max_size},
-        "chessboard": {"square": s.chessboard.square,
-                       "image": str(s.chessboard.image) if s.chessboard.image else None},
-        "metrics": {"pair_samples": s.metrics.pair_samples, "seed": s.metrics.seed},
-        "outputs": list(s.outputs),
-    }
+    return tree_to_dict(s)
 
 
 def load_settings(path: str | Path) -> Settings:

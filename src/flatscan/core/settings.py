@@ -1,7 +1,18 @@
 """Settings of every stage, as frozen dataclasses shaped like the YAML (no parsing here).
 
 The tree mirrors the YAML keys one to one (``settings.geodesic.max_vertices`` is
-``geodesic: {max_vertices: ...}``); :mod:`flatscan.config.settings` parses YAML into it.
+``geodesic: {max_vertices: ...}``); :mod:`flatscan.config.settings` parses YAML into it
+generically, from each field's type and its ``metadata``:
+
+* ``min`` / ``max``: bounds of a number (of each item of a tuple);
+* ``positive``: a number > 0; ``allow_inf``: ``.inf`` accepted;
+* ``choices``: the accepted strings (of each item of a ``tuple[str, ...]``); ``all``: the item
+  ``all`` stands for every choice;
+* ``none``: YAML values that mean None besides null (``auto``, ``0``);
+* ``broadcast``: one scalar stands for every item of a fixed-length tuple;
+* ``expected``: how a message describes the value when its shape is wrong.
+
+``Path`` fields are resolved against the folder of the config that gives them.
 """
 
 from __future__ import annotations
@@ -22,45 +33,50 @@ OUTPUTS = ("flat_texture", "chessboard_overlay", "flat_chessboard", "st_map", "m
 
 @dataclass(frozen=True)
 class MeshSettings:
-    jump_factor: float = 5.0
+    jump_factor: float = field(default=5.0, metadata={"positive": True, "allow_inf": True})
 
 
 @dataclass(frozen=True)
 class TextureSettings:
-    pixel_size: float | None = None  # metres per flat-texture pixel; None = auto
-    scale: float = 1.0  # multiplies the auto pixel size
-    max_size: int = 4096  # cap on the flat texture's larger side (pixels)
+    # metres per flat-texture pixel; None = auto
+    pixel_size: float | None = field(default=None, metadata={"positive": True, "none": ("auto",)})
+    scale: float = field(default=1.0, metadata={"positive": True})  # multiplies the auto pixel size
+    # cap on the flat texture's larger side (pixels)
+    max_size: int = field(default=4096, metadata={"min": 16, "max": 65536})
 
 
 @dataclass(frozen=True)
 class ChessboardSettings:
-    square: float = 0.01  # metres
-    image: Path | None = None  # a user image used as the flat texture instead
+    square: float = field(default=0.01, metadata={"positive": True})  # metres
+    # a user image used as the flat texture instead (relative to the config's folder)
+    image: Path | None = None
 
 
 @dataclass(frozen=True)
 class LandmarkSettings:
-    grid: tuple[int, int] = (25, 25)  # landmark sub-grid (rows, cols) in (u, v)
+    # landmark sub-grid (rows, cols) in (u, v); one integer n means (n, n)
+    grid: tuple[int, int] = field(default=(25, 25), metadata={"min": 2, "max": 200, "broadcast": True,
+                                                               "expected": "an integer or [rows, cols]"})
 
 
 @dataclass(frozen=True)
 class GeodesicSettings:
-    method: str = "fmm"  # fmm (fast marching) or dijkstra (edge graph)
+    method: str = field(default="fmm", metadata={"choices": ("fmm", "dijkstra")})  # fast marching or edge graph
     # Multi-resolution path: when the kept mesh has more vertices, the geodesics and the landmark
     # flattening run on a decimated grid of at most this many vertices (None = never).
-    max_vertices: int | None = 60000
+    max_vertices: int | None = field(default=60000, metadata={"min": MIN_LEVEL_VERTICES, "none": (0,)})
 
 
 @dataclass(frozen=True)
 class SmacofSettings:
-    max_iter: int = 300
-    tol: float = 1e-6
+    max_iter: int = field(default=300, metadata={"min": 1})
+    tol: float = field(default=1e-6, metadata={"positive": True})
 
 
 @dataclass(frozen=True)
 class MetricsSettings:
-    pair_samples: int = 20000  # vertex pairs of the Stress-1 sample
-    seed: int = 0  # seed of that sample
+    pair_samples: int = field(default=20000, metadata={"min": 10})  # vertex pairs of the Stress-1 sample
+    seed: int = field(default=0, metadata={"min": 0})  # seed of that sample
 
 
 @dataclass(frozen=True)
@@ -70,10 +86,12 @@ class Settings:
     mesh: MeshSettings = field(default_factory=MeshSettings)
     landmarks: LandmarkSettings = field(default_factory=LandmarkSettings)
     geodesic: GeodesicSettings = field(default_factory=GeodesicSettings)
-    interpolation: str = "landmark"
-    refine: str = "none"
+    interpolation: str = field(default="landmark", metadata={"choices": ("landmark", "bilinear")})
+    refine: str = field(default="none", metadata={"choices": ("none", "smacof")})
     smacof: SmacofSettings = field(default_factory=SmacofSettings)
     texture: TextureSettings = field(default_factory=TextureSettings)
     chessboard: ChessboardSettings = field(default_factory=ChessboardSettings)
     metrics: MetricsSettings = field(default_factory=MetricsSettings)
-    outputs: tuple[str, ...] = OUTPUTS
+    # output names; "all" stands for every one (kept in the order of OUTPUTS)
+    outputs: tuple[str, ...] = field(default=OUTPUTS, metadata={"choices": OUTPUTS, "all": True,
+                                                               "expected": "a list of output names"})

@@ -1,0 +1,87 @@
+"""Resume: what a scan's result depends on, and whether ``OUT/<name>/`` already holds it.
+
+A scan is skipped when ``OUT/<name>/run.json`` holds the same key -- the
+SHA-256 of the resolved sidecar and settings, the input files' SHA-256 and the
+flatscan version -- and every output it lists is there with its size.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+from flatscan.batch.sources import ScanJob, scan_inputs
+
+__all__ = ["RUN_JSON", "CONFIG_YAML", "file_sha256", "input_hashes", "scan_key", "up_to_date"]
+
+RUN_JSON = "run.json"
+CONFIG_YAML = "config.yaml"
+
+
+def file_sha256(path: str | Path, *, chunk: int = 1 << 20) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        while block := f.read(chunk):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _swap(x: Any, table: dict) -> Any:
+    if isinstance(x, str):
+        return table.get(x, x)
+    if isinstance(x, dict):
+        return {k: _swap(v, table) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_swap(v, table) for v in x]
+    return x
+
+
+def scan_key(sidecar: dict, settings: dict, inputs: dict) -> str:
+    """Resume key: SHA-256 over what the results depend on.
+
+    ``sidecar`` and ``settings`` are the resolved mappings, ``inputs``
+    ``{role: {"sha256": ...}}``. File locations and the scan name are left
+    out, so moving the data or renaming a scan does not redo it; contents are in.
+    """
+    from flatscan import __version__
+
+    # extras name files by path: put their hashes in instead
+    swap = {v["path"]: "sha256:" + v["sha256"] for role, v in inputs.items() if role.startswith("extra")}
+    sc = _swap({k: v for k, v in sidecar.items() if k not in ("name", "range", "texture")}, swap)
+    st = json.loads(json.dumps(settings))
+    st.get("chessboard", {}).pop("image", None)
+    doc = {"flatscan": __version__, "sidecar": sc, "settings": st,
+           "inputs": {role: v["sha256"] for role, v in sorted(inputs.items())}}
+    text = json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=True)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def up_to_date(final: Path, key: str) -> dict | None:
+    """The stored run.json when ``final`` holds complete results for ``key``."""
+    try:
+        run = json.loads((final / RUN_JSON).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(run, dict) or run.get("status") != "ok" or run.get("key") != key:
+        return None
+    if not (final / CONFIG_YAML).is_file():
+        return None
+    for o in run.get("outputs") or []:
+        try:
+            if (final / o["path"]).stat().st_size != o["bytes"]:
+                return None
+        except (OSError, KeyError, TypeError):
+            return None
+    return run
+
+
+
+def input_hashes(job: ScanJob) -> dict[str, dict]:
+    """``{role: {path, sha256, bytes}}`` of every file the scan reads (OSError when one does not open)."""
+    inputs = {}
+    for role, p in scan_inputs(job).items():
+        inputs[role] = {"path": str(p), "sha256": file_sha256(p), "bytes": p.stat().st_size}
+    return inputs

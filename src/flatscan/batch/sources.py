@@ -1,0 +1,151 @@
+"""What a batch scan reads: a range capture or a mesh file, as one typed union.
+
+A scan entry of a batch config is either a range capture -- a validated
+:class:`~flatscan.sources.range.sidecar.Sidecar` (:data:`RangeScan`) -- or a mesh
+file with its ``mesh_options:`` (:data:`MeshFile`). Everything in the batch that
+depends on the kind (the saved ``config.yaml``, the input files hashed for
+resume, ``flatscan validate``'s header checks) dispatches here with
+:func:`is_mesh`, never by probing attributes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Union
+
+from flatscan.config.mesh_options import mesh_options_to_dict
+from flatscan.config.settings import Settings
+# The mesh-file source type; the one place batch imports it from (it moves to sources/mesh/).
+from flatscan.general import MeshSource
+from flatscan.sources.range.sidecar import Orthographic, Pinhole, Sidecar
+
+__all__ = ["RangeScan", "MeshFile", "ScanSource", "ScanJob", "is_mesh", "source_to_dict", "sidecar_to_dict",
+           "scan_inputs", "plain"]
+
+RangeScan = Sidecar
+MeshFile = MeshSource
+ScanSource = Union[RangeScan, MeshFile]
+
+
+def is_mesh(source: ScanSource) -> bool:
+    """Whether a scan source is a mesh file (else a range capture)."""
+    return isinstance(source, MeshFile)
+
+
+@dataclass(frozen=True)
+class ScanJob:
+    """One scan of a batch: its validated source and resolved settings.
+
+    Attributes
+    ----------
+    name : str
+        Output folder name under the output root; unique in the batch.
+    folder : Path
+        The scan folder (absolute); the sidecar's relative paths resolve here
+        (a mesh file's folder for a mesh file).
+    source : RangeScan or MeshFile
+        A range capture's sidecar, with per-scan overrides merged in, or a mesh
+        file with its ``mesh_options:``; ``source.name == name``.
+    settings : Settings
+        ``defaults:`` with the entry's overrides on top.
+    entry : int
+        Index of the ``scans:`` entry that named this scan (a glob names several).
+    inline : bool
+        Whether the sidecar is given inline in the batch file.
+    """
+
+    name: str
+    folder: Path
+    source: ScanSource
+    settings: Settings
+    entry: int
+    inline: bool = False
+
+    @property
+    def sidecar(self) -> ScanSource:
+        """The source (the name from before mesh files were scans)."""
+        return self.source
+
+
+def plain(x: Any, paths: dict | None = None, where: str = "") -> Any:
+    """JSON/YAML-ready copy of a value; ``Path`` values are noted in ``paths`` by their key path."""
+    if isinstance(x, Path):
+        if paths is not None:
+            paths[where] = x
+        return str(x)
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        return {f.name: plain(getattr(x, f.name), paths, f"{where}.{f.name}") for f in dataclasses.fields(x)}
+    if isinstance(x, dict):
+        return {str(k): plain(v, paths, f"{where}.{k}") for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [plain(v, paths, f"{where}[{i}]") for i, v in enumerate(x)]
+    if isinstance(x, (bool, int, float, str)) or x is None:
+        return x
+    if hasattr(x, "tolist"):  # numpy arrays and scalars
+        return x.tolist()
+    return repr(x)
+
+
+def source_to_dict(source: ScanSource) -> dict:
+    """The source as written in ``config.yaml``, with absolute paths (what was used).
+
+    A range capture gives a ``scan.yaml`` mapping; a mesh file its batch entry
+    ``{name, path, mesh_options: {...}}``.
+    """
+    if is_mesh(source):
+        return {"name": source.name, "path": str(source.path), "mesh_options": mesh_options_to_dict(source.options)}
+    sc = source
+    d: dict[str, Any] = {"name": sc.name, "range": str(sc.range)}
+    if sc.texture is not None:
+        d["texture"] = str(sc.texture)
+    if sc.channel is not None:
+        d["channel"] = sc.channel
+    if sc.depth_scale is not None:
+        d["depth_scale"] = sc.depth_scale
+    d["depth_is"] = sc.depth_is
+    if isinstance(sc.camera, Pinhole):
+        d["camera"] = {"fx": sc.camera.fx, "fy": sc.camera.fy, "cx": sc.camera.cx, "cy": sc.camera.cy}
+    elif isinstance(sc.camera, Orthographic):
+        d["camera"] = {"pixel_pitch": [sc.camera.dx, sc.camera.dy]}
+    inv = {"zero": sc.invalid.zero}
+    if sc.invalid.min_depth is not None:
+        inv["min_depth"] = sc.invalid.min_depth
+    if sc.invalid.max_depth is not None:
+        inv["max_depth"] = sc.invalid.max_depth
+    d["invalid"] = inv
+    if sc.roi is not None:
+        d["roi"] = {"rows": [sc.roi.row0, sc.roi.row1], "cols": [sc.roi.col0, sc.roi.col1]}
+    for k, v in sc.extra.items():
+        d[k] = plain(v)
+    return d
+
+
+sidecar_to_dict = source_to_dict  # the name from before mesh files were scans
+
+
+def scan_inputs(job: ScanJob) -> dict[str, Path]:
+    """The files a scan reads: ``{role: path}``.
+
+    Roles: ``range`` or ``mesh``, ``texture``, ``chessboard_image`` and, for a
+    range capture, ``extra.KEY`` for each file a sidecar extension names.
+    """
+    src = job.source
+    files: dict[str, Path] = {}
+    if is_mesh(src):
+        files["mesh"] = src.path
+        tex = src.options.texture
+        if tex is not None:
+            files["texture"] = tex if tex.is_absolute() else src.path.parent / tex
+    else:
+        files["range"] = src.range
+        if src.texture is not None:
+            files["texture"] = src.texture
+    if job.settings.chessboard.image is not None:
+        files["chessboard_image"] = job.settings.chessboard.image
+    if not is_mesh(src):
+        extra: dict[str, Path] = {}
+        plain(src.extra, extra, "extra")
+        files.update(extra)
+    return files

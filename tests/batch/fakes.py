@@ -106,3 +106,11 @@ if os.environ.get("FLATSCAN_TEST_SLOW"):
 
     _pipeline.process_scan = process_scan
 '''
+
+
+def quality_by_name(sidecar, out_dir, settings):
+    """fixed_metrics, with a quality warning for scans named ``fold*`` (as the pipeline's verdict)."""
+    m = fixed_metrics(sidecar, out_dir, settings)
+    if sidecar.name.startswith("fold"):
+        return {**m, "quality": "warning", "quality_reasons": ["foldovers 12.0 % > 1 %", "2 boundary loops"]}
+    return {**m, "quality": "ok", "quality_reasons": []}

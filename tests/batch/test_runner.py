@@ -1,4 +1,8 @@
-"""Batch runs over tiny synthetic scans: faults stay local, resume, --force, interrupts, Dask."""
+"""Batch runs over tiny synthetic scans: faults stay local, resume, --force, interrupts, Dask.
+
+The tests that start worker processes, Dask clusters or send signals are marked ``slow``
+(``pytest -m "not slow"`` leaves them out; ``.ci/run`` runs them all).
+"""
 
 from __future__ import annotations
 
@@ -77,6 +81,7 @@ def mixed_batch(tmp_path_factory):
 
 # --- faults stay local; outputs you can trust -------------------------------------------------------------
 
+@pytest.mark.slow
 def test_corrupt_and_empty_scans_fail_alone(mixed_batch):
     tmp_path, cfg, res = mixed_batch
     out = tmp_path / "out"
@@ -230,6 +235,7 @@ def test_validate_reference_config(capsys):
 
 # --- killed workers and interrupts ---------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_a_killed_worker_fails_only_its_scan(tmp_path):
     cfg = make_batch(tmp_path, good=("a", "crash", "d"), executor="{type: processes, workers: 2}")
     out = tmp_path / "out"
@@ -276,6 +282,7 @@ def _wait_for(cond, timeout=60.0):
         time.sleep(0.05)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("executor, group", [("processes", True), ("processes", False), ("serial", True)],
                          ids=["ctrl-c-to-the-group", "sigint-to-flatscan", "serial-ctrl-c"])
 def test_sigint_leaves_no_partial_folder_and_the_next_run_completes(tmp_path, executor, group):
@@ -353,6 +360,7 @@ def test_inline_sidecar_describes_a_folder_without_scan_yaml(tmp_path):
     assert not (folder / "scan.yaml").exists()  # nothing written into the capture
 
 
+@pytest.mark.slow
 def test_existing_dask_cluster_by_address(tmp_path):
     if importlib.util.find_spec("distributed") is None:
         pytest.skip("dask[distributed] is not installed (pip install 'flatscan[dask]')")
@@ -394,6 +402,7 @@ def test_a_second_run_on_the_same_output_root_is_refused(tmp_path):
 
 # --- Dask ------------------------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_same_summary_as_processes(mixed_batch):
     if importlib.util.find_spec("distributed") is None:
         pytest.skip("dask[distributed] is not installed (pip install 'flatscan[dask]')")
@@ -429,6 +438,7 @@ def test_main_run_reports_a_batch_error(tmp_path, capsys):
     assert "cannot use the output root" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_task_the_worker_cannot_load_fails_cleanly(tmp_path):
     import tests.batch.fakes as module
 

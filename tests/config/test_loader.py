@@ -54,3 +54,21 @@ def test_missing_and_binary_files(tmp_path):
 def test_unhashable_key():
     with pytest.raises(YamlError, match="a mapping key must be a plain value"):
         loads_yaml("? [1, 2]\n: 3\n")
+
+
+@pytest.mark.parametrize("text, line", [
+    ("[" * 5000 + "]" * 5000, 1),
+    ("a:\n" + "".join("  " * i + "-\n" for i in range(1, 3000)), 65),
+    ("{a: " * 100 + "1" + "}" * 100, 1),
+])
+def test_deep_nesting_is_a_clear_error_not_a_recursion_error(text, line):
+    with pytest.raises(YamlError, match=re.escape(
+            f"deep.yaml: line {line}: nested more than 64 levels deep (lists or mappings inside each other)")):
+        loads_yaml(text, source="deep.yaml")
+
+
+def test_nesting_up_to_the_limit_loads():
+    doc = loads_yaml("[" * 63 + "1" + "]" * 63)
+    for _ in range(63):
+        doc = doc[0]
+    assert doc == 1

@@ -6,7 +6,9 @@ PyYAML implements YAML 1.1, which has traps for a configuration file:
 * ``yes``/``no``/``on``/``off`` become booleans: only ``true``/``false`` do here,
   so ``method: no`` stays the string ``"no"``;
 * duplicate keys pass silently, the last one winning: here they are an error;
-* ``010`` is octal and ``1_000`` an int: we keep YAML 1.2 integers.
+* ``010`` is octal and ``1_000`` an int: we keep YAML 1.2 integers;
+* a deeply nested document (``[[[[...]]]]`` 5000 deep) overflows Python's stack
+  in PyYAML's recursive composer: nesting is limited to :data:`MAX_DEPTH` levels.
 
 Mappings and sequences come back as :class:`MarkedDict` and :class:`MarkedList`,
 plain ``dict``/``list`` subclasses that remember the line of each key/item, so
@@ -21,7 +23,10 @@ from typing import Any
 
 import yaml
 
-__all__ = ["MarkedDict", "MarkedList", "load_yaml", "loads_yaml", "YamlError"]
+__all__ = ["MarkedDict", "MarkedList", "load_yaml", "loads_yaml", "YamlError", "MAX_DEPTH"]
+
+# Deepest nesting of mappings and lists accepted; flatscan's own files are a few levels deep.
+MAX_DEPTH = 64
 
 
 class YamlError(ValueError):
@@ -49,7 +54,19 @@ class MarkedList(list):
 
 
 class _Loader(yaml.SafeLoader):
-    pass
+    _depth = 0
+
+    def compose_node(self, parent, index):
+        # PyYAML composes (and constructs) recursively: refuse a depth that would exhaust the stack
+        self._depth += 1
+        try:
+            if self._depth > MAX_DEPTH:
+                mark = self.peek_event().start_mark
+                raise YamlError(f"line {mark.line + 1}: nested more than {MAX_DEPTH} levels deep "
+                                "(lists or mappings inside each other); a flatscan file needs a few")
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
 
 
 # Drop YAML 1.1 implicit resolvers for bool/int/float and install YAML 1.2 core ones.
@@ -129,6 +146,8 @@ def loads_yaml(text: str, *, source: str = "<string>") -> Any:
         return yaml.load(text, Loader=_Loader)  # noqa: S506 -- a SafeLoader subclass
     except YamlError as exc:
         raise YamlError(f"{source}: {exc}") from None
+    except RecursionError:  # pragma: no cover -- MAX_DEPTH keeps the composer well within the stack
+        raise YamlError(f"{source}: nested too deeply to parse") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}: " if mark is not None else ""

@@ -1,0 +1,120 @@
+"""The output root never overlaps an input: validate and run refuse it, naming both (issue 13, item 2)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import pytest
+
+from flatscan.batch import BatchError, main_run, main_validate, run_batch
+from flatscan.batch.config import BatchConfigError, load_batch_config
+from flatscan.batch.overlap import overlaps
+from tests.batch import fakes
+
+
+def snapshot(root: Path) -> dict:
+    return {p.relative_to(root).as_posix(): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def write(root: Path, text: str) -> Path:
+    cfg = root / "batch.yaml"
+    cfg.write_text(text)
+    return cfg
+
+
+class Args:
+    def __init__(self, config, out=None):
+        self.config, self.out, self.force, self.executor, self.workers, self.strict = config, out, False, None, None, False
+
+
+def test_overlaps_relation(tmp_path):
+    a = tmp_path / "a"
+    assert overlaps(a, a) == "is"
+    assert overlaps(a / "out", a) == "lies inside"
+    assert overlaps(tmp_path, a) == "holds"
+    assert overlaps(tmp_path / "b", a) is None
+    assert overlaps(tmp_path / "ab", a) is None  # a name prefix is not a parent
+
+
+def test_overlaps_sees_through_symbolic_links(tmp_path):
+    (tmp_path / "real").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "real")
+    assert overlaps(tmp_path / "link", tmp_path / "real" / "scan") == "holds"
+
+
+def test_out_holding_a_listed_scan_is_refused_by_validate_and_run(tmp_path, capsys):
+    fakes.write_tiny_scan(tmp_path / "in" / "scanA")
+    cfg = write(tmp_path, "scans: [in/scanA]\nout: in\nexecutor: serial\n")
+    before = snapshot(tmp_path / "in")
+    for main in (main_validate, main_run):
+        assert main(Args(cfg)) == 2
+        err = capsys.readouterr().err
+        assert (f"batch.yaml:2: out: the output root {tmp_path / 'in'} holds the scan folder "
+                f"{tmp_path / 'in' / 'scanA'} of scan 'scanA'; the results would overwrite it") in err
+    assert snapshot(tmp_path / "in") == before  # not a byte lost
+    assert not (tmp_path / "in" / "summary.csv").exists()
+
+
+@pytest.mark.parametrize("out, how, what", [
+    ("in/scanA", "is", "scan folder"),
+    ("in/scanA/results", "lies inside", "scan folder"),
+])
+def test_out_equal_to_or_inside_a_scan_folder(tmp_path, out, how, what):
+    fakes.write_tiny_scan(tmp_path / "in" / "scanA")
+    cfg = load_batch_config(write(tmp_path, f"scans: [in/scanA]\nout: {out}\n"))
+    with pytest.raises(BatchConfigError) as info:
+        cfg.check_out()
+    assert str(info.value) == (f"{tmp_path / 'batch.yaml'}:2: out: the output root {tmp_path / out} {how} the "
+                               f"{what} {tmp_path / 'in' / 'scanA'} of scan 'scanA'; the results would overwrite "
+                               "it: choose an output root apart from every input")
+
+
+def test_a_file_the_sidecar_names_outside_the_folder(tmp_path):
+    scan = fakes.write_tiny_scan(tmp_path / "scan")
+    (tmp_path / "shared").mkdir()
+    (scan / "texture.png").rename(tmp_path / "shared" / "texture.png")
+    (scan / "scan.yaml").write_text((scan / "scan.yaml").read_text().replace("texture.png", "../shared/texture.png"))
+    cfg = load_batch_config(write(tmp_path, "scans: [scan]\nout: shared\n"))
+    with pytest.raises(BatchConfigError, match="out: the output root .*shared holds the texture .*shared/texture.png "
+                                               "of scan 'scan'"):
+        cfg.check_out()
+
+
+def test_a_mesh_file_inside_out(tmp_path):
+    from tests.batch.test_mesh_entries import write_patch
+
+    write_patch(tmp_path / "m" / "patch.obj")
+    cfg = load_batch_config(write(tmp_path, "scans: [m/patch.obj]\nout: m\n"))
+    with pytest.raises(BatchConfigError, match=r"holds the mesh .*m/patch\.obj of scan 'patch'"):
+        cfg.check_out()
+
+
+def test_out_option_overlapping_is_named_as_the_option(tmp_path):
+    fakes.write_tiny_scan(tmp_path / "in" / "scanA")
+    cfg = load_batch_config(write(tmp_path, "scans: [in/scanA]\nout: elsewhere\n"), out=tmp_path / "in")
+    with pytest.raises(BatchConfigError, match=r"batch\.yaml: --out: the output root .* holds the scan folder"):
+        cfg.check_out()
+
+
+def test_run_batch_refuses_too(tmp_path):
+    fakes.write_tiny_scan(tmp_path / "in" / "scanA")
+    cfg = load_batch_config(write(tmp_path, "scans: [in/scanA]\nout: out\n"))
+    cfg = dataclasses.replace(cfg, out=tmp_path / "in")
+    with pytest.raises(BatchError, match="holds the scan folder"):
+        run_batch(cfg, log_to_stderr=False)
+
+
+def test_apart_is_fine(tmp_path):
+    fakes.write_tiny_scan(tmp_path / "in" / "scanA")
+    load_batch_config(write(tmp_path, "scans: [in/scanA]\nout: out\n")).check_out()
+
+
+def test_a_glob_inside_out_says_so(tmp_path):
+    """A glob whose only matches lie inside the output root says that, not 'matches no scan folder'."""
+    fakes.write_tiny_scan(tmp_path / "out" / "old")
+    with pytest.raises(BatchConfigError) as info:
+        load_batch_config(write(tmp_path, "scans: [out/*/]\nout: out\n"))
+    assert str(info.value).replace(str(tmp_path) + "/", "") == (
+        "batch.yaml:1: scans[0]: 'out/*/' matches only 1 path inside the output root out (old ...), "
+        "which the batch never reads as scans; move `out:` away from the scans or narrow the glob")

@@ -3,8 +3,7 @@
 Runs ``flatscan.general.process_mesh_file`` on the face mesh in
 ``<repo>/../shared/scans/realsense-face-mesh`` (its faces as stored, the real
 texture ``realsense_face3_sf2_deep.png`` instead of the .mtl's blank map) with
-and without SMACOF, and -- when the OBJ grid reader is registered
-(``flatscan.sources.range.extensions``) -- ``flatscan.pipeline.process_scan`` on the
+and without SMACOF, and ``flatscan.pipeline.process_scan`` on the
 same file read as a range grid (``realsense_face3_sf2_deep_input.obj`` as
 ``range:``, no clean-up), and prints Stress-1 and distortion of each.
 Also a landmark-count sweep on an irregular cylinder patch (exact answer:
@@ -39,13 +38,6 @@ def run_general(settings, landmarks, out):
 
 
 def run_grid(settings, out):
-    try:
-        from flatscan.sources.range import extensions
-
-        extensions.register()
-    except Exception as exc:  # noqa: BLE001
-        print(f"  grid path unavailable ({exc})")
-        return None
     from flatscan.pipeline import process_scan
 
     scan = Path(tempfile.mkdtemp(prefix="facegrid-"))

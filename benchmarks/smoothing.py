@@ -34,10 +34,10 @@ def main() -> int:
           f"{'raw / this':>10s} {'area cm2':>9s} {'raw / this':>10s}")
     for name in ("biwi-face-0", "biwi-face-2"):
         sc = jobs[name].sidecar
-        base = sc.extra["cleanup"]
+        base = sc.extra.cleanup
         variants = {"none (raw)": None, "sigma 1.0": Smooth(1.0, 0.01), "sigma 2.0": Smooth(2.0, 0.01)}
         caps = {k: capture_from_sidecar(dataclasses.replace(
-                    sc, extra={**sc.extra, "cleanup": dataclasses.replace(base, smooth=sm)}))
+                    sc, extra=dataclasses.replace(sc.extra, cleanup=dataclasses.replace(base, smooth=sm))))
                 for k, sm in variants.items()}
         mask = np.logical_and.reduce([c.mask for c in caps.values()])  # one vertex set for all
         H, W = mask.shape

@@ -4,7 +4,7 @@
 #   flatscan validate configs/real.yaml
 #   flatscan run configs/real.yaml          # outputs in ../out/real/<scan>/
 #
-# Keys beyond configs/reference.yaml come from the real-capture input stages (flatscan.sources.range.extensions):
+# Keys beyond configs/reference.yaml come from the real-capture input stages (flatscan.sources.range.sidecar_keys):
 #   texture_camera: colour from a separate, calibrated camera (X_color = R X_depth + T);
 #   depth_window:   keep depths within `width` metres behind the nearest surface (a low percentile);
 #   cleanup:        median_outlier, min_island, fill_holes, smooth -- counts go to metrics.json;

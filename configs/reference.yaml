@@ -35,7 +35,7 @@
 #       sidecar:   an inline sidecar: the whole scan.yaml, paths relative to `path`; the folder
 #                  then needs no scan.yaml (this is how read-only captures are described);
 #       any sidecar key (name, range, texture, channel, depth_scale, depth_is, camera, invalid,
-#                  roi, and keys that input stages register): merged over the scan's scan.yaml
+#                  roi, max_pixels, texture_camera, depth_window, cleanup): merged over the scan's scan.yaml
 #                  (or the inline sidecar); mappings merge key by key;
 #       any settings key (as under `defaults:` below): overrides the defaults for this scan.
 #   A capture (folder and range file) may be listed once; a folder holding several frames may be
@@ -65,6 +65,7 @@ scans:
         min_depth: null               # metres; default none
         max_depth: null               # metres; default none
       roi: {rows: [0, 200], cols: [0, 200]}   # default none; half-open pixel crop [start, stop)
+      max_pixels: 100000000           # default 1e8: larger images are refused from their header
 
   # A mesh file (.obj or .ply; also matched by globs such as meshes/*.obj) is flattened by the
   # general-mesh pipeline (farthest-point landmarks, classical scaling, landmark MDS). It takes no

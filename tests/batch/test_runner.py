@@ -105,7 +105,7 @@ def test_corrupt_and_empty_scans_fail_alone(mixed_batch):
     # the resolved config and the input hashes sit beside the results
     a = out / "a"
     saved = load_yaml(a / CONFIG_YAML)
-    sc = parse_sidecar(saved["sidecar"], a / CONFIG_YAML)
+    sc = parse_sidecar(saved["sidecar"], a / CONFIG_YAML, allow_outside_paths=True)  # absolute, as recorded
     assert sc.range == tmp_path / "scans" / "a" / "range.exr" and sc.camera.dx == fakes.PITCH
     assert saved["settings"]["landmarks"] == {"grid": [6, 6]}
     runj = json.loads((a / RUN_JSON).read_text())

@@ -7,9 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
+from flatscan.formats.units import UNITS  # the one units table
+
 __all__ = ["MESH_OPTION_KEYS", "UNITS", "MeshOptions", "mesh_options_to_dict", "parse_mesh_options"]
 
-UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "um": 1e-6, "in": 0.0254, "ft": 0.3048}
 MESH_OPTION_KEYS = ("texture", "units", "landmarks", "nonmanifold", "cut_plane", "orientation", "start_vertex")
 
 

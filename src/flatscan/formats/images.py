@@ -21,31 +21,25 @@ import cv2
 import numpy as np
 import OpenEXR
 
+from flatscan.formats.headers import exr_header, image_header, require_regular_file
+
 __all__ = [
     "read_exr_channels", "exr_channel_names", "write_exr", "read_image", "read_color",
     "write_png", "atomic_path",
 ]
 
 
-def _require_file(path: Path) -> None:
-    if not path.exists():
-        raise FileNotFoundError(f"{path}: file not found")
-    if not path.is_file():
-        raise ValueError(f"{path}: not a file")
+def exr_channel_names(path: str | Path, *, max_pixels: int | None = None) -> list[str]:
+    """Channel names of an EXR file, read from the header only (see :func:`~flatscan.formats.headers.exr_header`)."""
+    return sorted(_exr_checked(Path(path), max_pixels).channels)
 
 
-def exr_channel_names(path: str | Path) -> list[str]:
-    """Channel names of an EXR file, read from the header only."""
-    path = Path(path)
-    _require_file(path)
-    try:
-        with OpenEXR.File(str(path), separate_channels=True, header_only=True) as f:
-            return sorted(c.name for c in f.header()["channels"])
-    except RuntimeError:
-        raise ValueError(f"{path}: not a readable OpenEXR file (corrupt or wrong format)") from None
+def _exr_checked(path: Path, max_pixels):
+    return exr_header(path, max_pixels=max_pixels)
 
 
-def read_exr_channels(path: str | Path, names: list[str] | None = None) -> dict[str, np.ndarray]:
+def read_exr_channels(path: str | Path, names: list[str] | None = None, *,
+                      max_pixels: int | None = None) -> dict[str, np.ndarray]:
     """Read channels of a scanline or tiled EXR.
 
     Parameters
@@ -59,9 +53,13 @@ def read_exr_channels(path: str | Path, names: list[str] | None = None) -> dict[
     -------
     dict of str to ndarray, shape (H, W), float64
         Pixel rows top to bottom, as (row, col).
+
+    The header is checked first (size against ``max_pixels``, chunk table
+    against the file size), so a truncated or oversized file is refused
+    before any pixel is decoded.
     """
     path = Path(path)
-    _require_file(path)
+    _exr_checked(path, max_pixels)
     try:
         with OpenEXR.File(str(path), separate_channels=True) as f:
             channels = f.channels()
@@ -73,8 +71,10 @@ def read_exr_channels(path: str | Path, names: list[str] | None = None) -> dict[
                     f"{path}: missing channel {', '.join(missing)} (the file has {', '.join(have) or 'none'})")
             # copy inside the with: the dict is emptied when the file closes
             out = {n: np.array(channels[n].pixels, dtype=np.float64, copy=True) for n in wanted}
-    except RuntimeError:
-        raise ValueError(f"{path}: not a readable OpenEXR file (corrupt or wrong format)") from None
+    except (RuntimeError, ValueError) as exc:
+        if str(exc).startswith(str(path)):
+            raise
+        raise ValueError(f"{path}: truncated or corrupt OpenEXR file (its pixels do not decode)") from None
     for n, a in out.items():
         if a.ndim != 2:
             raise ValueError(f"{path}: channel {n} has shape {a.shape}, expected a 2D image")
@@ -125,16 +125,25 @@ def write_exr(path: str | Path, channels: dict[str, np.ndarray], *, half: bool =
             f.write(str(tmp))
 
 
-def read_image(path: str | Path) -> np.ndarray:
+def read_image(path: str | Path, *, max_pixels: int | None = None) -> np.ndarray:
     """Read a PNG/TIFF/JPEG exactly as stored (``IMREAD_UNCHANGED``).
+
+    The header is read first: a size above ``max_pixels``
+    (:data:`~flatscan.formats.headers.DEFAULT_MAX_PIXELS` when omitted) is
+    refused before any pixel is decoded.
 
     Returns
     -------
     ndarray, shape (H, W) or (H, W, C)
         The file's dtype; colour channels in OpenCV's BGR(A) order.
     """
-    path = Path(path)
-    _require_file(path)
+    path = require_regular_file(path)
+    try:
+        image_header(path, max_pixels=max_pixels)
+    except ValueError as exc:
+        if "declares" in str(exc):
+            raise
+        # Pillow does not know every variant OpenCV reads: let the decoder decide
     data = np.fromfile(str(path), dtype=np.uint8)
     img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
     if img is None:
@@ -142,15 +151,17 @@ def read_image(path: str | Path) -> np.ndarray:
     return img
 
 
-def read_color(path: str | Path) -> np.ndarray:
+def read_color(path: str | Path, *, max_pixels: int | None = None) -> np.ndarray:
     """Read an 8- or 16-bit colour or grey image as RGB float32 in [0, 1].
+
+    ``max_pixels`` as in :func:`read_image`.
 
     Returns
     -------
     ndarray, shape (H, W, 3), float32
     """
     path = Path(path)
-    img = read_image(path)
+    img = read_image(path, max_pixels=max_pixels)
     if img.dtype == np.uint8:
         scale = 255.0
     elif img.dtype == np.uint16:

@@ -121,6 +121,11 @@ def test_texture_camera_key_validates():
     cam, _ = _problems({**GOOD, "units": "m", "T": [0.1, 0, 0], "occlusion_tolerance": 0.02})
     np.testing.assert_allclose(cam.T, [0.1, 0, 0])
     assert cam.occlusion_tolerance == 0.02
+    # the one units table (flatscan.formats.units, shared with mesh_options: units:)
+    cam, _ = _problems({**GOOD, "units": "cm", "T": [-2.5, 0, 0]})
+    np.testing.assert_allclose(cam.T, [-0.025, 0, 0])
+    cam, _ = _problems({**GOOD, "units": "in", "T": [1, 0, 0]})
+    np.testing.assert_allclose(cam.T, [0.0254, 0, 0])
 
 
 @pytest.mark.parametrize("change, expected", [
@@ -131,8 +136,9 @@ def test_texture_camera_key_validates():
      ("texture_camera.R", "not a rotation: R R^T differs from the identity by 3 (tolerance 0.001)")),
     ({"R": [[1, 0, 0], [0, 1, 0], [0, 0, -1]]}, ("texture_camera.R", "not a rotation: det(R) is negative (a reflection)")),
     ({"T": [1, 2]}, ("texture_camera.T", "expected a list of 3 numbers, got a list")),
-    ({"units": "cm"}, ("texture_camera.units", "expected one of `mm`, `m`, got 'cm' (did you mean `m`?)")),
-    ({"units": "inch"}, ("texture_camera.units", "expected one of `mm`, `m`, got 'inch'")),
+    ({"units": "inch"}, ("texture_camera.units", "expected one of `m`, `cm`, `mm`, `um`, `in`, `ft`, got 'inch' "
+                                                 "(did you mean `in`?)")),
+    ({"units": "furlong"}, ("texture_camera.units", "expected one of `m`, `cm`, `mm`, `um`, `in`, `ft`, got 'furlong'")),
     ({"fx": -5}, ("texture_camera.fx", "expected a positive number, got -5")),
     ({"cy": True}, ("texture_camera.cy", "expected a number, got true")),
     ({"occlusion_tolerance": 0}, ("texture_camera.occlusion_tolerance", "expected a positive number, got 0")),
@@ -155,8 +161,8 @@ def test_texture_camera_key_missing_keys_and_not_a_mapping():
 
 def test_texture_camera_through_the_sidecar_names_file_and_key(tmp_path):
     raw = {"range": "d.png", "texture_camera": {**GOOD, "units": "inch"}}
-    with pytest.raises(ConfigError, match=r"scan.yaml: texture_camera.units: expected one of `mm`, `m`, "
-                                          r"got 'inch'"):
+    with pytest.raises(ConfigError, match=r"scan.yaml: texture_camera.units: expected one of `m`, `cm`, `mm`, "
+                                          r"`um`, `in`, `ft`, got 'inch'"):
         parse_sidecar(raw, tmp_path / "scan.yaml")
 
 

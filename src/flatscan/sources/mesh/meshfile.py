@@ -53,7 +53,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["MeshFile", "read_mesh", "uv_to_pixel", "write_ply", "MESH_SUFFIXES"]
+__all__ = ["MeshFile", "read_mesh", "uv_to_pixel", "write_ply", "MESH_SUFFIXES", "read_obj_tables", "load_ply",
+           "excerpt"]
 
 MESH_SUFFIXES = (".obj", ".ply")
 
@@ -203,6 +204,12 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None) -> MeshFil
                     texture_path=tex_path, colors=colors, notes=tuple(notes))
 
 
+def excerpt(text: str, limit: int = 120) -> str:
+    """At most ``limit`` characters of ``text`` on one line (errors never echo a whole file)."""
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
 # --- OBJ -----------------------------------------------------------------------------------------
 
 _OBJ_IGNORED = {"vn", "vp", "o", "g", "s", "l", "p", "mg", "cstype", "deg", "bmat", "step", "curv", "curv2",
@@ -231,6 +238,25 @@ def _obj_index(path: Path, ln: int, token: str, count: int, what: str) -> int:
     if not 0 <= j < count:
         raise ValueError(f"{path}:{ln}: {what} index {i} out of range (the file has {count} so far)")
     return j
+
+
+def read_obj_tables(path: Path):
+    """The OBJ parser shared by the mesh reader and the grid-OBJ range reader.
+
+    Returns
+    -------
+    V : ndarray, shape (n, 3), float64
+    F : ndarray, shape (m, 3), int64
+        Triangle fans of the faces, file winding.
+    polygon : ndarray, shape (m,), int64
+    UV : ndarray, shape (k, 2), float64, or None
+    F_uv : ndarray, shape (m, 3), int64, or None
+    colors : ndarray, shape (n, 3), float64, or None
+    texture_names : list of str
+        ``map_Kd`` files of the materials the faces use.
+    notes : list of str
+    """
+    return _read_obj(path)
 
 
 def _read_obj(path: Path):
@@ -390,13 +416,37 @@ def _fan(polys) -> tuple[np.ndarray, np.ndarray]:
 _PLY_UV = (("s", "t"), ("u", "v"), ("texture_u", "texture_v"), ("texture_s", "texture_t"))
 
 
-def _read_ply(path: Path):
+def load_ply(path: Path):
+    """Parse a PLY file with ``plyfile`` (the one PLY reader of the mesh and range-grid front ends).
+
+    Returns
+    -------
+    plyfile.PlyData
+
+    Raises
+    ------
+    ValueError
+        Not a PLY, or corrupt (the message quotes at most a short excerpt).
+    """
+    import warnings
+
     from plyfile import PlyData
 
+    path = Path(path)
+    with open(path, "rb") as fh:
+        if fh.read(3) != b"ply":
+            raise ValueError(f"{path}: not a readable PLY file (it does not start with 'ply')")
     try:
-        ply = PlyData.read(str(path))
+        with warnings.catch_warnings():
+            # plyfile's ASCII list parsing warns on every empty ("0") range_grid entry
+            warnings.simplefilter("ignore", UserWarning)
+            return PlyData.read(str(path))
     except Exception as exc:  # plyfile raises several types for corrupt files
-        raise ValueError(f"{path}: not a readable PLY file ({exc})") from None
+        raise ValueError(f"{path}: not a readable PLY file ({excerpt(exc)})") from None
+
+
+def _read_ply(path: Path):
+    ply = load_ply(path)
     names = [e.name for e in ply.elements]
     if "vertex" not in names:
         raise ValueError(f"{path}: no 'vertex' element")

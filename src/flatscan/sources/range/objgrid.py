@@ -21,15 +21,22 @@ from pathlib import Path
 
 import numpy as np
 
-from flatscan.formats.images import read_color
-from flatscan.sources.range.range import RangeData
 from flatscan.core.texture.raster import sample_image
+from flatscan.formats.images import read_color
+from flatscan.sources.mesh.meshfile import read_obj_tables
+from flatscan.sources.range.rangedata import RangeData
 
-__all__ = ["read_obj_grid", "parse_obj", "vt_grid"]
+__all__ = ["read_obj_grid", "parse_obj", "vt_grid", "check_obj_grid"]
+
+_NEEDS_SCALE = ("OBJ coordinates have no units; give `depth_scale:` in the sidecar "
+                "(file units to metres, e.g. 0.001 for mm)")
 
 
 def parse_obj(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vertices, texture coordinates and each vertex's ``vt`` index of an OBJ.
+
+    The file is parsed by the mesh reader's OBJ parser
+    (:func:`flatscan.sources.mesh.meshfile.read_obj_tables`).
 
     Returns
     -------
@@ -38,39 +45,20 @@ def parse_obj(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     vertex_vt : ndarray, shape (n,), int64
         The ``vt`` index faces pair with each vertex (from ``f v/vt``), or
         the vertex's own index when the file has as many ``vt`` as ``v`` and
-        the faces give none (or pair every ``v`` with the ``vt`` of the same
-        number); -1 where a vertex has none.
+        the faces pair every ``v`` with the ``vt`` of the same number (then
+        vertices outside faces get theirs too); -1 where a vertex has none.
     """
-    v, vt, pairs = [], [], []
-    with open(path, encoding="utf-8", errors="replace") as fh:
-        for line in fh:
-            if line.startswith("v "):
-                v.append(line.split()[1:4])
-            elif line.startswith("vt "):
-                vt.append(line.split()[1:3])
-            elif line.startswith("f "):
-                for corner in line.split()[1:]:
-                    parts = corner.split("/")
-                    if len(parts) > 1 and parts[1]:
-                        pairs.append((int(parts[0]), int(parts[1])))
-    try:
-        V = np.array(v, dtype=np.float64).reshape(-1, 3)
-        VT = np.array(vt, dtype=np.float64).reshape(-1, 2)
-    except ValueError:
-        raise ValueError(f"{path}: malformed `v` or `vt` line") from None
+    V, F, _, UV, F_uv, _, _, _ = read_obj_tables(path)
     n = len(V)
+    VT = np.zeros((0, 2)) if UV is None else UV
     vertex_vt = np.full(n, -1, np.int64)
-    if pairs:
-        P = np.array(pairs, dtype=np.int64)
-        P = np.where(P < 0, P + np.array([n, len(VT)]), P - 1)  # negative = relative
-        vi, ti = P[:, 0], P[:, 1]
+    if F_uv is not None:
+        vi, ti = F.ravel(), F_uv.ravel()
         vertex_vt[vi] = ti
         if (vertex_vt[vi] != ti).any():
             raise ValueError(f"{path}: a vertex has several texture coordinates; not a grid mesh")
         if len(VT) == n and (vi == ti).all():
-            vertex_vt = np.arange(n)  # v and vt numbered alike: vertices outside faces too
-    elif len(VT) == n:
-        vertex_vt = np.arange(n)
+            vertex_vt = np.arange(n)
     return V, VT, vertex_vt
 
 
@@ -129,9 +117,7 @@ def read_obj_grid(path: Path, sidecar=None) -> RangeData:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: file not found")
-    if sidecar is None or sidecar.depth_scale is None:
-        raise ValueError(f"{path}: OBJ coordinates have no units; give `depth_scale:` in the sidecar "
-                         "(file units to metres, e.g. 0.001 for mm)")
+    check_obj_grid(path, sidecar, None)
     V, VT, vvt = parse_obj(path)
     if len(V) == 0:
         raise ValueError(f"{path}: no vertices")
@@ -155,7 +141,7 @@ def read_obj_grid(path: Path, sidecar=None) -> RangeData:
             "vertices": int(len(V))}
     color = None
     if sidecar.texture is not None:
-        img = read_color(sidecar.texture)
+        img = read_color(sidecar.texture, max_pixels=sidecar.max_pixels)
         Ht, Wt = img.shape[:2]
         rc = np.stack([(1.0 - uv[:, 1]) * Ht - 0.5, uv[:, 0] * Wt - 0.5], axis=-1)
         color = np.full((H, W, 3), 0.5, np.float32)
@@ -164,3 +150,10 @@ def read_obj_grid(path: Path, sidecar=None) -> RangeData:
         color[rr[ok], cc[ok]] = vals[ok].astype(np.float32)
         meta["texture_read"] = True
     return RangeData(points=pts, color=color, meta=meta)
+
+
+def check_obj_grid(path: Path, sidecar, max_pixels: int | None) -> tuple[None, str]:
+    """Header check of a grid OBJ (it has no header): ``depth_scale`` must be given."""
+    if sidecar is None or sidecar.depth_scale is None:
+        raise ValueError(f"{path}: {_NEEDS_SCALE}")
+    return None, "points"

@@ -13,9 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
-from flatscan.sources.range.range import RangeData
+from flatscan.formats.headers import check_size
+from flatscan.sources.mesh.meshfile import excerpt
+from flatscan.sources.range.rangedata import RangeData
 
-__all__ = ["read_organized_pcd", "unpack_rgb"]
+__all__ = ["read_organized_pcd", "unpack_rgb", "check_organized_pcd"]
 
 
 def unpack_rgb(packed: np.ndarray) -> np.ndarray:
@@ -63,10 +65,11 @@ def read_organized_pcd(path: Path, sidecar=None) -> RangeData:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: file not found")
+    check_organized_pcd(path, sidecar, None if sidecar is None else sidecar.max_pixels)
     try:
         pc = PointCloud.from_path(path)
     except Exception as exc:  # pypcd4 raises assorted errors on a bad header or payload
-        raise ValueError(f"{path}: not a readable PCD file ({type(exc).__name__}: {exc})") from None
+        raise ValueError(f"{path}: not a readable PCD file ({type(exc).__name__}: {excerpt(exc)})") from None
     md = pc.metadata
     W, H = int(md.width), int(md.height)
     fields = list(md.fields)
@@ -93,3 +96,29 @@ def read_organized_pcd(path: Path, sidecar=None) -> RangeData:
     meta = {"range_kind": "pcd_organized", "pcd_fields": fields, "pcd_encoding": str(md.data.value),
             "viewpoint": [float(x) for x in md.viewpoint], "color_field": cfield}
     return RangeData(points=pts, color=color, meta=meta)
+
+
+def check_organized_pcd(path: Path, sidecar, max_pixels: int | None) -> tuple[tuple[int, int] | None, str]:
+    """Header check (the lines up to ``DATA``): ``((HEIGHT, WIDTH), "points")``.
+
+    Raises
+    ------
+    ValueError
+        No PCD header, or WIDTH x HEIGHT above ``max_pixels``.
+    """
+    path = Path(path)
+    with open(path, "rb") as fh:
+        head = fh.read(1 << 14).decode("ascii", "replace")
+    fields = {}
+    for line in head.splitlines():
+        parts = line.split()
+        if parts and parts[0] in ("WIDTH", "HEIGHT") and len(parts) > 1:
+            fields[parts[0]] = parts[1]
+        if parts and parts[0] == "DATA":
+            break
+    try:
+        W, H = int(fields["WIDTH"]), int(fields["HEIGHT"])
+    except (KeyError, ValueError):
+        raise ValueError(f"{path}: not a readable PCD file (no WIDTH and HEIGHT in its header)") from None
+    check_size(path, H, W, max_pixels)
+    return (H, W), "points"

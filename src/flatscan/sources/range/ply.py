@@ -22,18 +22,18 @@ point to +z), the grid is then not mirrored: like a pinhole capture, the
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import numpy as np
-from plyfile import PlyData, PlyParseError
 
-from flatscan.sources.range.range import RangeData
+from flatscan.formats.headers import check_size
+from flatscan.sources.mesh.meshfile import load_ply
+from flatscan.sources.range.rangedata import RangeData
 
-__all__ = ["read_range_grid_ply", "range_grid_points"]
+__all__ = ["read_range_grid_ply", "range_grid_points", "check_range_grid_ply"]
 
 
-def _obj_info(ply: PlyData) -> dict[str, str]:
+def _obj_info(ply) -> dict[str, str]:
     info = {}
     for line in ply.obj_info:
         parts = str(line).split(None, 1)
@@ -104,13 +104,8 @@ def read_range_grid_ply(path: Path, sidecar=None) -> RangeData:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: file not found")
-    try:
-        with warnings.catch_warnings():
-            # plyfile's ASCII list parsing warns on every empty ("0") entry
-            warnings.simplefilter("ignore", UserWarning)
-            ply = PlyData.read(str(path))
-    except (PlyParseError, ValueError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: not a readable PLY file ({exc})") from None
+    check_range_grid_ply(path, sidecar, None if sidecar is None else sidecar.max_pixels)
+    ply = load_ply(path)
     names = [e.name for e in ply.elements]
     if "range_grid" not in names:
         raise ValueError(f"{path}: not a range-grid PLY (elements {', '.join(names)}; flatscan reads "
@@ -141,3 +136,32 @@ def read_range_grid_ply(path: Path, sidecar=None) -> RangeData:
             "row_order": "flipped (file row 0 is the bottom of the scan)",
             "obj_info": {k: info[k] for k in info if not k.startswith("echo_")}}
     return RangeData(points=points * scale, meta=meta)
+
+
+def check_range_grid_ply(path: Path, sidecar, max_pixels: int | None) -> tuple[tuple[int, int] | None, str]:
+    """Header check (the text up to ``end_header``): ``((num_rows, num_cols), "points")``.
+
+    Raises
+    ------
+    ValueError
+        Not a PLY, a header that does not end, or a grid above ``max_pixels``.
+    """
+    path = Path(path)
+    with open(path, "rb") as fh:
+        head = fh.read(1 << 16)
+    if not head.startswith(b"ply"):
+        raise ValueError(f"{path}: not a readable PLY file (it does not start with 'ply')")
+    end = head.find(b"end_header")
+    if end < 0:
+        raise ValueError(f"{path}: not a readable PLY file (no end_header in the first 64 KiB)")
+    info = {}
+    for line in head[:end].decode("ascii", "replace").splitlines():
+        parts = line.split()
+        if len(parts) >= 3 and parts[0] == "obj_info" and parts[1] in ("num_rows", "num_cols"):
+            info[parts[1]] = parts[2]
+    try:
+        shape = (int(info["num_rows"]), int(info["num_cols"]))
+    except (KeyError, ValueError):
+        return None, "points"  # the reader says what is missing
+    check_size(path, shape[0], shape[1], max_pixels)
+    return shape, "points"

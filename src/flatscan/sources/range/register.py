@@ -179,12 +179,12 @@ def texture_camera_hook(cap: Capture, sidecar) -> Capture:
     Records ``meta["texture_registration"]`` (counts) and
     ``meta["texture_coverage"]``.
     """
-    cam = sidecar.extra.get("texture_camera")
+    cam = sidecar.extra.texture_camera
     if cam is None:
         return cap
     if sidecar.texture is None:
         raise ValueError(f"{sidecar.path}: `texture_camera:` needs `texture:`, the colour camera's image")
-    color = read_color(sidecar.texture)
+    color = read_color(sidecar.texture, max_pixels=sidecar.max_pixels)
     reg = register_texture(cap.points, cap.mask, color, cam)
     meta = dict(cap.meta)
     meta["texture_registration"] = {

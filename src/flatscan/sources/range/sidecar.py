@@ -8,10 +8,16 @@ Example::
     camera: {fx: 525, fy: 525, cx: 319.5, cy: 239.5}   # or {pixel_pitch: [dx, dy]}
     invalid: {zero: true, min_depth: 0.3, max_depth: 2.0}
     roi: {rows: [100, 380], cols: [200, 440]}          # half-open pixel ranges
+    max_pixels: 100000000     # largest image (pixels) read; larger ones are refused from their header
+
+``range:`` and ``texture:`` must lie inside the scan folder (no ``../``, no
+absolute path, no symlink out of it) unless the caller passes
+``allow_outside_paths=True`` (the batch config's ``allow_outside_paths: true``).
 """
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,6 +27,9 @@ from flatscan.config.schema import (
     Problems, as_bool, as_choice, as_int, as_number, as_number_list, as_str, check_keys,
     join, line_of,
 )
+from flatscan.formats.headers import DEFAULT_MAX_PIXELS, require_regular_file
+from flatscan.sources.mesh.meshfile import excerpt
+from flatscan.sources.range.sidecar_keys import EXTRA_KEYS, SidecarExtras
 
 __all__ = ["Sidecar", "Pinhole", "Orthographic", "InvalidRules", "Roi", "read_sidecar",
            "parse_sidecar", "SIDECAR_NAME"]
@@ -79,11 +88,12 @@ class Sidecar:
     camera: Pinhole | Orthographic | None = None
     invalid: InvalidRules = field(default_factory=InvalidRules)
     roi: Roi | None = None
-    extra: dict[str, Any] = field(default_factory=dict)
+    extra: SidecarExtras = field(default_factory=SidecarExtras)
+    max_pixels: int = DEFAULT_MAX_PIXELS
 
 
 KEYS = ["name", "range", "texture", "channel", "depth_scale", "depth_is", "camera",
-        "invalid", "roi"]
+        "invalid", "roi", "max_pixels"]
 
 
 def _camera(raw, path, problems, line=0):
@@ -147,8 +157,19 @@ def _roi(raw, path, problems, line=0):
     return Roi(*out)
 
 
+def _inside(base: Path, rel: str, key: str, problems: Problems, line: int, allow: bool) -> Path:
+    """``base / rel``; a problem when it leaves ``base`` (``../``, absolute, symlink) and ``allow`` is off."""
+    p = base / rel
+    if not allow:
+        real, root = os.path.realpath(p), os.path.realpath(base)
+        if os.path.commonpath([real, root]) != root:
+            problems.add(key, f"{rel} leaves the scan folder {base} (it resolves to {real}); "
+                              "set `allow_outside_paths: true` in the batch config to read it", line)
+    return p
+
+
 def parse_sidecar(raw: Any, path: Path, *, problems: Problems | None = None,
-                  extra_keys: dict | None = None) -> Sidecar | None:
+                  allow_outside_paths: bool = False) -> Sidecar | None:
     """Validate a parsed sidecar mapping into a :class:`Sidecar`.
 
     Parameters
@@ -159,9 +180,8 @@ def parse_sidecar(raw: Any, path: Path, *, problems: Problems | None = None,
         The sidecar file (its folder resolves relative file names).
     problems : Problems, optional
         Collector to add to; when omitted, problems raise a ``ConfigError``.
-    extra_keys : dict, optional
-        ``{key: validator(value, path, problems, line) -> value}`` for keys
-        that other stages add to the sidecar.
+    allow_outside_paths : bool, keyword-only
+        Accept ``range:``/``texture:`` paths that leave the scan folder.
 
     Returns
     -------
@@ -171,12 +191,13 @@ def parse_sidecar(raw: Any, path: Path, *, problems: Problems | None = None,
     path = Path(path)
     own = problems is None
     problems = problems if problems is not None else Problems(str(path))
-    extra_keys = dict(extra_keys or {})
-    from flatscan.sources.range import sidecar_keys
-
-    extra_keys = {**sidecar_keys.EXTRA_KEYS, **extra_keys}
     base = path.parent
-    if not check_keys(raw, KEYS + list(extra_keys), "", problems, required=["range"]):
+    if isinstance(raw, str) and len(raw) > 60:  # e.g. a symlink to some text file: quote a few words only
+        problems.add("", f"expected a mapping of sidecar keys (range:, camera: ...), got a text of "
+                         f"{len(raw)} characters starting {excerpt(raw, 40)!r}")
+        problems.raise_if_any() if own else None
+        return None
+    if not check_keys(raw, KEYS + list(EXTRA_KEYS), "", problems, required=["range"]):
         problems.raise_if_any() if own else None
         return None
     name = raw.get("name", base.name)
@@ -192,33 +213,39 @@ def parse_sidecar(raw: Any, path: Path, *, problems: Problems | None = None,
     if raw.get("depth_scale") is not None:
         scale = as_number(raw["depth_scale"], "depth_scale", problems, line_of(raw, "depth_scale"),
                           positive=True)
+    max_pixels = DEFAULT_MAX_PIXELS
+    if raw.get("max_pixels") is not None:
+        max_pixels = as_int(raw["max_pixels"], "max_pixels", problems, line_of(raw, "max_pixels"), minimum=1)
     depth_is = as_choice(raw.get("depth_is", "z"), ["z", "ray"], "depth_is", problems,
                          line_of(raw, "depth_is")) or "z"
     camera = _camera(raw["camera"], "camera", problems, line_of(raw, "camera")) if raw.get("camera") is not None else None
     invalid = _invalid(raw["invalid"], "invalid", problems, line_of(raw, "invalid")) if raw.get("invalid") is not None else InvalidRules()
     roi = _roi(raw["roi"], "roi", problems, line_of(raw, "roi")) if raw.get("roi") is not None else None
-    extra = {}
-    for key, validator in extra_keys.items():
-        if raw.get(key) is not None:
-            extra[key] = validator(raw[key], key, problems, line_of(raw, key))
+    extra = {key: validator(raw[key], key, problems, line_of(raw, key))
+             for key, validator in EXTRA_KEYS.items() if raw.get(key) is not None}
+    paths = {k: _inside(base, v, k, problems, line_of(raw, k), allow_outside_paths)
+             for k, v in (("range", rng), ("texture", tex)) if v}
     if problems:
         if own:
             problems.raise_if_any()
         return None
     return Sidecar(
-        path=path, name=name, range=base / rng, texture=base / tex if tex else None,
+        path=path, name=name, range=paths["range"], texture=paths.get("texture"),
         channel=channel, depth_scale=scale, depth_is=depth_is, camera=camera,
-        invalid=invalid, roi=roi, extra=extra,
+        invalid=invalid, roi=roi, extra=SidecarExtras(**extra), max_pixels=max_pixels,
     )
 
 
-def read_sidecar(scan: str | Path) -> Sidecar:
+def read_sidecar(scan: str | Path, *, allow_outside_paths: bool = False) -> Sidecar:
     """Read and validate a scan's sidecar.
 
     Parameters
     ----------
     scan : str or Path
-        The scan folder (holding ``scan.yaml``) or the sidecar file itself.
+        The scan folder (holding ``scan.yaml``) or the sidecar file itself
+        (a regular file: a FIFO or device is refused unopened).
+    allow_outside_paths : bool, keyword-only
+        Accept ``range:``/``texture:`` outside the scan folder.
 
     Raises
     ------
@@ -231,5 +258,6 @@ def read_sidecar(scan: str | Path) -> Sidecar:
         if not scan.exists():
             raise FileNotFoundError(f"{scan}: scan folder not found")
         raise FileNotFoundError(f"{path}: sidecar not found (a scan folder needs a {SIDECAR_NAME})")
+    require_regular_file(path)
     raw = load_yaml(path)
-    return parse_sidecar(raw, path)
+    return parse_sidecar(raw, path, allow_outside_paths=allow_outside_paths)

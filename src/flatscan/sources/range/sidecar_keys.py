@@ -1,9 +1,9 @@
-"""Sidecar keys contributed by optional input stages.
+"""Sidecar keys of the real-capture steps: colour from a separate camera, depth window, clean-up.
 
-Maps a key of ``scan.yaml`` to ``validator(value, path, problems, line)``,
-whose result lands in ``Sidecar.extra[key]``. Stages that add keys (colour
-from a separate camera, clean-up filters, depth windows) register them here
-(:mod:`flatscan.sources.range.extensions` does it for the real-capture stages).
+:data:`EXTRA_KEYS` maps each key of ``scan.yaml`` to its
+``validator(value, path, problems, line)``; the results are the typed fields
+of :class:`SidecarExtras` (``Sidecar.extra``). The table is written out here;
+nothing registers itself.
 
 The keys defined in this module::
 
@@ -14,7 +14,7 @@ The keys defined in this module::
       cy: 240.5
       R: [[0.99995, 0.00432, 0.00929], [-0.00446, 0.99988, 0.01504], [-0.00923, -0.01509, 0.99984]]
       T: [-24.0198, 5.8896, -13.2308]   # X_color = R X_depth + T
-      units: mm                  #   units of T: mm or m (required)
+      units: mm                  #   units of T (required): m, cm, mm, um, in or ft
       occlusion_tolerance: 0.01  #   metres a point may lie behind the colour z-buffer (default 0.01)
 
     depth_window:                # keep a slab behind the nearest surface (face out of a torso)
@@ -30,20 +30,17 @@ The keys defined in this module::
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from flatscan.config.schema import (
     Problems, as_choice, as_int, as_number, as_number_list, check_keys, describe, join, line_of,
 )
+from flatscan.formats.units import UNITS
 
-__all__ = ["EXTRA_KEYS", "TextureCamera", "DepthWindow", "Cleanup", "MedianOutlier", "FillHoles",
-           "Smooth", "parse_texture_camera", "parse_depth_window", "parse_cleanup"]
-
-EXTRA_KEYS: dict = {}
-
-UNITS = {"mm": 1e-3, "m": 1.0}
+__all__ = ["EXTRA_KEYS", "SidecarExtras", "TextureCamera", "DepthWindow", "Cleanup", "MedianOutlier",
+           "FillHoles", "Smooth", "parse_texture_camera", "parse_depth_window", "parse_cleanup"]
 
 
 @dataclass(frozen=True)
@@ -233,3 +230,37 @@ def parse_cleanup(raw, path: str, problems: Problems, line: int = 0) -> Cleanup 
     if len(problems.items) > n0:
         return None
     return Cleanup(**out)
+
+
+@dataclass(frozen=True)
+class SidecarExtras:
+    """The real-capture keys of a sidecar (``Sidecar.extra``); None where the key is absent.
+
+    Attributes
+    ----------
+    texture_camera : TextureCamera or None
+        Colour from a separate camera (:mod:`flatscan.sources.range.register`).
+    depth_window : DepthWindow or None
+        Keep a slab behind the nearest surface.
+    cleanup : Cleanup or None
+        The clean-up filters (:mod:`flatscan.sources.range.cleanup`).
+    """
+
+    texture_camera: TextureCamera | None = None
+    depth_window: DepthWindow | None = None
+    cleanup: Cleanup | None = None
+
+    def items(self) -> list[tuple[str, object]]:
+        """``(key, value)`` of the keys given, in table order (for writing the sidecar back)."""
+        return [(f.name, getattr(self, f.name)) for f in fields(self) if getattr(self, f.name) is not None]
+
+    def keys(self) -> list[str]:
+        return [k for k, _ in self.items()]
+
+
+# key -> validator; each key is a field of SidecarExtras
+EXTRA_KEYS = {
+    "texture_camera": parse_texture_camera,
+    "depth_window": parse_depth_window,
+    "cleanup": parse_cleanup,
+}

@@ -1,14 +1,10 @@
-"""Real-capture input stages, registered into the reading machinery on import.
+"""The steps run on a capture after reading, in the order of :data:`CAPTURE_STEPS`.
 
-* range readers by extension (:data:`flatscan.sources.range.range.RANGE_READERS`):
-  ``.ply`` (Cyberware/Stanford range grid), ``.pcd`` (organized PCL cloud),
-  ``.obj`` (a grid mesh with pixel ``vt``);
-* sidecar keys (:data:`flatscan.sources.range.sidecar_keys.EXTRA_KEYS`):
-  ``texture_camera``, ``depth_window``, ``cleanup``;
-* capture hooks (:data:`flatscan.sources.range.read.CAPTURE_HOOKS`), run in this order:
-  colour from the separate camera (on every valid point inside the ROI, so
-  occluders outside the depth window still hide what is behind them), the
-  depth window, then the clean-up filters.
+Colour from the separate camera (``texture_camera:``, on every valid point
+inside the ROI, so occluders outside the depth window still hide what is
+behind them), the depth window (``depth_window:``), then the clean-up filters
+(``cleanup:``). Each is ``step(capture, sidecar) -> Capture`` and a no-op when
+its sidecar key is absent (:class:`~flatscan.sources.range.sidecar_keys.SidecarExtras`).
 
 What each hook did is recorded in ``capture.meta["cleanup"]`` (written to
 ``metrics.json`` by the pipeline) and ``capture.meta["texture_registration"]``.
@@ -20,19 +16,15 @@ import dataclasses
 
 import numpy as np
 
-from flatscan.sources.range import range as _range
-from flatscan.sources.range import read as _read
+from flatscan.core.mesh.triangulate import grid_footprint
+from flatscan.sources.range import cleanup as _cl
 from flatscan.sources.range import sidecar_keys
+from flatscan.sources.range.backproject import backproject
 from flatscan.sources.range.capture import Capture
-from flatscan.sources.range.objgrid import read_obj_grid
-from flatscan.sources.range.pcd import read_organized_pcd
-from flatscan.sources.range.ply import read_range_grid_ply
 from flatscan.sources.range.register import texture_camera_hook, texture_coverage
 from flatscan.sources.range.sidecar import Orthographic, Pinhole
-from flatscan.sources.range import cleanup as _cl
-from flatscan.core.mesh.triangulate import grid_footprint
 
-__all__ = ["depth_window_hook", "cleanup_hook", "apply_cleanup", "register"]
+__all__ = ["depth_window_hook", "cleanup_hook", "apply_cleanup", "CAPTURE_STEPS"]
 
 
 def _camera_of(cap: Capture):
@@ -49,7 +41,7 @@ def _rebuild(cap: Capture, depth: np.ndarray, mask: np.ndarray, *, points=None, 
     cam = _camera_of(cap)
     d = np.where(mask, depth, np.nan)
     if cam is not None:
-        pts, fp = _read.backproject(d, cam, origin=tuple(cap.meta.get("roi_origin", (0, 0))))
+        pts, fp = backproject(d, cam, origin=tuple(cap.meta.get("roi_origin", (0, 0))))
     else:
         pts = (cap.points if points is None else points).copy()
         pts[..., 2] = d
@@ -69,7 +61,7 @@ def _cleanup_meta(cap: Capture, key: str, value) -> dict:
 
 def depth_window_hook(cap: Capture, sidecar) -> Capture:
     """Capture hook for ``depth_window:`` (no-op without it)."""
-    win = sidecar.extra.get("depth_window")
+    win = sidecar.extra.depth_window
     if win is None:
         return cap
     mask, near = _cl.depth_window(cap.depth, cap.mask, width=win.width, near_percentile=win.near_percentile)
@@ -150,24 +142,11 @@ def apply_cleanup(cap: Capture, cfg: sidecar_keys.Cleanup) -> Capture:
 
 def cleanup_hook(cap: Capture, sidecar) -> Capture:
     """Capture hook for ``cleanup:`` (no-op without it)."""
-    cfg = sidecar.extra.get("cleanup")
+    cfg = sidecar.extra.cleanup
     if cfg is None:
         return cap
     return apply_cleanup(cap, cfg)
 
 
-def register() -> None:
-    """Add the readers, sidecar keys and hooks (idempotent; done on import)."""
-    _range.RANGE_READERS.setdefault(".ply", read_range_grid_ply)
-    _range.RANGE_READERS.setdefault(".pcd", read_organized_pcd)
-    _range.RANGE_READERS.setdefault(".obj", read_obj_grid)
-    sidecar_keys.EXTRA_KEYS.setdefault("texture_camera", sidecar_keys.parse_texture_camera)
-    sidecar_keys.EXTRA_KEYS.setdefault("depth_window", sidecar_keys.parse_depth_window)
-    sidecar_keys.EXTRA_KEYS.setdefault("cleanup", sidecar_keys.parse_cleanup)
-    _read.TEXTURE_HOOK_KEYS.add("texture_camera")
-    for hook in (texture_camera_hook, depth_window_hook, cleanup_hook):
-        if hook not in _read.CAPTURE_HOOKS:
-            _read.CAPTURE_HOOKS.append(hook)
-
-
-register()
+# What runs after reading, in order (colour first: occluders outside the window still occlude).
+CAPTURE_STEPS = (texture_camera_hook, depth_window_hook, cleanup_hook)

@@ -1,0 +1,52 @@
+"""Back-projection of a depth image to 3D points with the sidecar's camera model."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flatscan.sources.range.sidecar import Orthographic, Pinhole
+
+__all__ = ["backproject"]
+
+
+def backproject(depth: np.ndarray, camera: Pinhole | Orthographic, *, origin=(0, 0),
+                depth_is: str = "z") -> tuple[np.ndarray, np.ndarray]:
+    """Back-project a depth image to 3D.
+
+    Parameters
+    ----------
+    depth : ndarray, shape (H, W), float64
+        Metres; NaN where invalid.
+    camera : Pinhole or Orthographic
+        Pinhole: ``x = (col - cx) z / fx``, ``y = (row - cy) z / fy``; cx, cy
+        refer to the full frame, so ``origin = (row0, col0)`` of a crop shifts
+        the pixel grid. Orthographic: ``x = col dx``, ``y = row dy``.
+    depth_is : {"z", "ray"}
+        Whether ``depth`` is the z coordinate or the distance along the ray
+        (pinhole only).
+
+    Returns
+    -------
+    points : ndarray, shape (H, W, 3), float64
+        x/y/z in metres.
+    footprint : ndarray, shape (H, W), float64
+        Surface size of a pixel in metres (``z / sqrt(fx fy)`` or
+        ``sqrt(dx dy)``).
+    """
+    H, W = depth.shape
+    rows, cols = np.mgrid[0:H, 0:W].astype(np.float64)
+    rows += origin[0]
+    cols += origin[1]
+    if isinstance(camera, Pinhole):
+        a = (cols - camera.cx) / camera.fx
+        b = (rows - camera.cy) / camera.fy
+        z = depth / np.sqrt(1.0 + a * a + b * b) if depth_is == "ray" else depth
+        pts = np.stack([a * z, b * z, z], axis=-1)
+        fp = z / np.sqrt(camera.fx * camera.fy)
+    elif isinstance(camera, Orthographic):
+        pts = np.stack([cols * camera.dx, rows * camera.dy, depth], axis=-1)
+        fp = np.full((H, W), np.sqrt(camera.dx * camera.dy))
+        fp[~np.isfinite(depth)] = np.nan
+    else:
+        raise TypeError(f"camera: expected Pinhole or Orthographic, got {type(camera).__name__}")
+    return pts, fp

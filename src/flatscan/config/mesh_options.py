@@ -9,11 +9,10 @@ from pathlib import Path
 
 from flatscan.config.schema import Problems, describe
 from flatscan.config.tree import parse_tree, tree_keys, tree_to_dict
+from flatscan.formats.units import UNITS  # the one units table
 
 __all__ = ["MESH_OPTION_KEYS", "UNITS", "MeshOptions", "mesh_options_to_dict", "parse_mesh_options",
            "parse_mesh_tree"]
-
-UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "um": 1e-6, "in": 0.0254, "ft": 0.3048}
 
 
 def _finite(x) -> bool:

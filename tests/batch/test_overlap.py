@@ -75,7 +75,7 @@ def test_a_file_the_sidecar_names_outside_the_folder(tmp_path):
     (tmp_path / "shared").mkdir()
     (scan / "texture.png").rename(tmp_path / "shared" / "texture.png")
     (scan / "scan.yaml").write_text((scan / "scan.yaml").read_text().replace("texture.png", "../shared/texture.png"))
-    cfg = load_batch_config(write(tmp_path, "scans: [scan]\nout: shared\n"))
+    cfg = load_batch_config(write(tmp_path, "scans: [scan]\nout: shared\nallow_outside_paths: true\n"))
     with pytest.raises(BatchConfigError, match="out: the output root .*shared holds the texture .*shared/texture.png "
                                                "of scan 'scan'"):
         cfg.check_out()
@@ -103,6 +103,18 @@ def test_run_batch_refuses_too(tmp_path):
     cfg = dataclasses.replace(cfg, out=tmp_path / "in")
     with pytest.raises(BatchError, match="holds the scan folder"):
         run_batch(cfg, log_to_stderr=False)
+
+
+def test_outside_paths_need_the_batch_key(tmp_path):
+    scan = fakes.write_tiny_scan(tmp_path / "scan")
+    (scan / "scan.yaml").write_text((scan / "scan.yaml").read_text().replace("texture.png", "../texture.png"))
+    (scan / "texture.png").rename(tmp_path / "texture.png")
+    with pytest.raises(BatchConfigError, match=r"scan\.yaml:2: texture: \.\./texture\.png leaves the scan folder"):
+        load_batch_config(write(tmp_path, "scans: [scan]\nout: out\n"))
+    with pytest.raises(BatchConfigError, match=r"batch\.yaml:3: allow_outside_paths: expected true or false, got 'yes'"):
+        load_batch_config(write(tmp_path, "scans: [scan]\nout: out\nallow_outside_paths: 'yes'\n"))
+    cfg = load_batch_config(write(tmp_path, "scans: [scan]\nout: out\nallow_outside_paths: true\n"))
+    assert cfg.scans[0].source.texture.resolve() == tmp_path / "texture.png"
 
 
 def test_apart_is_fine(tmp_path):

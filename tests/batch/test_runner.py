@@ -193,9 +193,12 @@ def test_validate_checks_inputs_without_computing(tmp_path, capsys):
         "range: none.exr\ntexture: t.png\ncamera: {pixel_pitch: [1, 1]}\n")
     (tmp_path / "scans" / "c").mkdir()
     fakes.write_tiny_scan(tmp_path / "scans" / "c")
-    (tmp_path / "scans" / "c" / "scan.yaml").write_text("range: range.exr\ntexture: texture.png\nchannel: D\n"
+    (tmp_path / "scans" / "c" / "scan.yaml").write_text("range: range.exr\ntexture: texture.png\n"
                                                         "roi: {rows: [0, 50], cols: [0, 10]}\n")
     (tmp_path / "scans" / "c" / "texture.png").write_bytes(b"not a png")
+    fakes.write_tiny_scan(tmp_path / "scans" / "d")
+    (tmp_path / "scans" / "d" / "scan.yaml").write_text("range: range.exr\nchannel: D\n"
+                                                        "camera: {pixel_pitch: [1, 1]}\n")
     assert cli_main(["validate", str(cfg)]) == 1
     lines = capsys.readouterr().out.replace(str(tmp_path) + "/", "").splitlines()
     assert lines[1].split()[:2] == ["ok", "a"]
@@ -205,12 +208,12 @@ def test_validate_checks_inputs_without_computing(tmp_path, capsys):
     assert problems == [
         "scans/b/none.exr: file not found",
         "scans/b/t.png: file not found",
-        "scans/c/range.exr: missing channel D (the file has Z)",
         "scans/c/scan.yaml: `camera:` is needed to back-project the depth image range.exr "
         "(pinhole {fx, fy, cx, cy} or {pixel_pitch: [dx, dy]})",
         "scans/c/texture.png: not a readable image (corrupt or unsupported format)",
         "scans/c/scan.yaml: roi rows 0:50, cols 0:10 lies outside the 40x40 range grid of range.exr",
-        "scans/corrupt/range.exr: not a readable OpenEXR file (corrupt or wrong format)"]
+        "scans/corrupt/range.exr: not a readable OpenEXR file (corrupt or wrong format)",
+        "scans/d/range.exr: missing channel D (the file has Z)"]
     assert not (tmp_path / "out").exists()  # nothing computed, nothing written
     (tmp_path / "scans" / "b" / "scan.yaml").unlink()
     assert cli_main(["validate", str(cfg)]) == 2
@@ -454,3 +457,24 @@ def test_a_task_the_worker_cannot_load_fails_cleanly(tmp_path):
     assert (row["status"], row["stage"]) == ("failed", "worker")
     assert row["error"].startswith("the worker process could not load the scan's task (AttributeError: Can't get "
                                    "attribute 'defined_only_here' on <module 'tests.batch.fakes'")
+
+
+def test_validate_checks_each_header_against_its_sidecar(tmp_path, capsys):
+    """8-bit depth, RGB depth and integer depth without depth_scale are found from the headers (issue 13, item 8)."""
+    import numpy as np
+
+    from flatscan.formats.images import write_png
+
+    cfg = make_batch(tmp_path, good=("a",))
+    for name, img, extra in (("u8", np.ones((8, 8), np.uint8), "depth_scale: 0.001\n"),
+                             ("rgb", np.ones((8, 8, 3), np.uint16), "depth_scale: 0.001\n"),
+                             ("noscale", np.ones((8, 8), np.uint16), "")):
+        folder = tmp_path / "scans" / name
+        folder.mkdir()
+        write_png(folder / "d.png", img)
+        (folder / "scan.yaml").write_text("range: d.png\ncamera: {fx: 5, fy: 5, cx: 4, cy: 4}\n" + extra)
+    assert cli_main(["validate", str(cfg)]) == 1
+    out = capsys.readouterr().out.replace(str(tmp_path) + "/", "")
+    failed = {ln.split()[1] for ln in out.splitlines() if ln.strip().startswith("FAILED")}
+    assert failed == {"u8", "rgb", "noscale"}
+    assert "scans/noscale/d.png" in out and "depth_scale" in out

@@ -19,6 +19,7 @@ documented key by key in ``configs/reference.yaml``:
           depth_scale: 0.0002
     out: ../out/batch            # output root, relative to this file (`--out` overrides)
     executor: processes          # processes | serial | dask, or a mapping {type, workers, address}
+    allow_outside_paths: false   # sidecars may name files outside their scan folder (default: refused)
     defaults:                    # settings for every scan (flatscan.config.settings)
       landmarks: {grid: [25, 25]}
 
@@ -42,7 +43,7 @@ from flatscan.batch.overlap import output_overlaps
 from flatscan.batch.sources import ScanJob
 from flatscan.config.loader import MarkedDict, load_yaml
 from flatscan.config.schema import (
-    ConfigError, Problem, Problems, as_choice, as_int, as_str, check_keys, describe, line_of,
+    ConfigError, Problem, Problems, as_bool, as_choice, as_int, as_str, check_keys, describe, line_of,
 )
 from flatscan.config.settings import SETTINGS_KEYS, Settings, parse_settings
 
@@ -51,7 +52,7 @@ __all__ = [
     "parse_batch_config", "default_workers", "TOP_KEYS", "ENTRY_KEYS", "EXECUTORS", "RESERVED_NAMES",
 ]
 
-TOP_KEYS = ["scans", "out", "executor", "defaults"]
+TOP_KEYS = ["scans", "out", "executor", "defaults", "allow_outside_paths"]
 EXECUTOR_KEYS = ["type", "workers", "address"]
 EXECUTORS = ["processes", "serial", "dask"]
 _ADDRESS = re.compile(r"^(?:[a-z][a-z0-9+.-]*://\S+|[^\s/:]+:\d+)$")
@@ -284,8 +285,11 @@ def parse_batch_config(raw: Any, path: str | Path, *, out: str | Path | None = N
 
     jobs = []
     if "scans" in raw:
+        allow = raw.get("allow_outside_paths", False)
+        if as_bool(allow, "allow_outside_paths", problems, line_of(raw, "allow_outside_paths")) is None:
+            allow = False
         jobs = resolve_jobs(raw["scans"], line_of(raw, "scans"), base_dir=base_dir, out_root=out_root,
-                            defaults=defaults, src=src, col=col, problems=problems)
+                            defaults=defaults, src=src, col=col, problems=problems, allow_outside=allow)
     col.take(src, problems)
     # the config's problems first, in line order; then each sidecar's, as found
     col.items.sort(key=lambda sp: (0, sp[1].line) if sp[0] == src else (1, 0))

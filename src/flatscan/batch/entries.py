@@ -178,7 +178,7 @@ def _switches_camera_model(base: Any, over: Any) -> bool:
 
 
 def _sidecar(i: int, item: dict | None, target: Path, config_src: str, col,
-             problems: Problems, ln: int, multi: bool) -> tuple[Path, ScanSource | None, bool]:
+             problems: Problems, ln: int, multi: bool, allow_outside: bool = False) -> tuple[Path, ScanSource | None, bool]:
     """Validate the sidecar of one matched path; problems go to the file they are in."""
     inline = item is not None and "sidecar" in item
     pp = f"scans[{i}]" if item is None else f"scans[{i}].path"
@@ -226,7 +226,7 @@ def _sidecar(i: int, item: dict | None, target: Path, config_src: str, col,
     else:
         merged = base_raw
     local = Problems(str(sc_path))
-    sc = parse_sidecar(merged, sc_path, problems=local)
+    sc = parse_sidecar(merged, sc_path, problems=local, allow_outside_paths=allow_outside)
     entry_prefix = f"scans[{i}]"
     for p in local.items:
         # A problem belongs to the file whose keys reach deepest along its path (the batch
@@ -309,7 +309,7 @@ class _Names:
         return None
 
 
-def _source(i, item, target, n_targets, src, col, problems, ln):
+def _source(i, item, target, n_targets, src, col, problems, ln, allow_outside):
     """``(folder, source or None, inline)`` of one matched path, or None when the entry is refused."""
     if target.is_file() and target.suffix.lower() in MESH_SUFFIXES:
         return target.parent, _mesh_source(i, item, target, problems, ln), False
@@ -318,15 +318,16 @@ def _source(i, item, target, n_targets, src, col, problems, ln):
                                                  f"({', '.join(MESH_SUFFIXES)}), not {target}",
                      line_of(item, "mesh_options"))
         return None
-    return _sidecar(i, item, target, src, col, problems, ln, n_targets > 1)
+    return _sidecar(i, item, target, src, col, problems, ln, n_targets > 1, allow_outside)
 
 
 def resolve_jobs(scans: Any, scans_line: int, *, base_dir: Path, out_root: Path, defaults: Settings, src: str,
-                 col, problems: Problems) -> list[ScanJob]:
+                 col, problems: Problems, allow_outside: bool = False) -> list[ScanJob]:
     """The jobs of a ``scans:`` list, in order; every problem recorded.
 
     ``problems`` collects the batch file's problems, ``col`` (``add(source,
-    Problem)``) those of the sidecar files the entries name.
+    Problem)``) those of the sidecar files the entries name. ``allow_outside``
+    lets sidecars name files outside their scan folder (``allow_outside_paths: true``).
     """
     jobs: list[ScanJob] = []
     names = _Names()
@@ -342,7 +343,7 @@ def resolve_jobs(scans: Any, scans_line: int, *, base_dir: Path, out_root: Path,
                          line_of(item, "name"))
             continue
         for target in targets:
-            got = _source(i, item, target, len(targets), src, col, problems, ln)
+            got = _source(i, item, target, len(targets), src, col, problems, ln, allow_outside)
             if got is None:
                 continue
             folder, sc, inline = got

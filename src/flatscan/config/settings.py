@@ -16,6 +16,8 @@ The same mapping appears in ``flatscan flatten --config`` files, as the
     texture: {pixel_size: auto, scale: 1.0, max_size: 4096}
     chessboard: {square: 0.01, image: null}   # square side in metres, or a flat image
     metrics: {pair_samples: 20000, seed: 0}
+    quality: {max_foldover_fraction: 0.05, max_collapsed_area_fraction: 0.01, collapse_ratio: 1.0e-3,
+              max_inner_loop_ratio: 0.5, min_spectrum_share: 0.7}   # thresholds of the quality verdict
     outputs: [all]
 """
 
@@ -27,10 +29,11 @@ from typing import Any
 from flatscan.config.schema import Problems, check_keys
 from flatscan.config.tree import parse_tree, tree_keys, tree_to_dict
 from flatscan.core.settings import (
-    MIN_LEVEL_VERTICES, OUTPUTS, ChessboardSettings, LandmarkSettings, MeshSettings, Settings, TextureSettings,
+    MIN_LEVEL_VERTICES, OUTPUTS, ChessboardSettings, LandmarkSettings, MeshSettings, QualitySettings, Settings,
+    TextureSettings,
 )
 
-__all__ = ["Settings", "MeshSettings", "TextureSettings", "ChessboardSettings", "LandmarkSettings",
+__all__ = ["Settings", "MeshSettings", "TextureSettings", "ChessboardSettings", "LandmarkSettings", "QualitySettings",
            "parse_settings", "settings_to_dict", "settings_from", "load_settings", "merge_mappings", "OUTPUTS",
            "SETTINGS_KEYS", "MIN_LEVEL_VERTICES"]
 

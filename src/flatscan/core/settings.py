@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 __all__ = ["Settings", "MeshSettings", "LandmarkSettings", "GeodesicSettings", "SmacofSettings",
-           "TextureSettings", "ChessboardSettings", "MetricsSettings", "OUTPUTS", "MIN_LEVEL_VERTICES"]
+           "TextureSettings", "ChessboardSettings", "MetricsSettings", "QualitySettings", "OUTPUTS", "MIN_LEVEL_VERTICES"]
 
 # Smallest non-zero ``geodesic.max_vertices`` accepted from YAML (a coarser level cannot hold a
 # landmark grid worth flattening).
@@ -80,6 +80,19 @@ class MetricsSettings:
 
 
 @dataclass(frozen=True)
+class QualitySettings:
+    """Thresholds of the quality verdict (:func:`flatscan.outputs.quality.assess`); above them: a warning."""
+
+    max_foldover_fraction: float = field(default=0.05, metadata={"positive": True})  # of the triangles flipped in (s, t)
+    # of the surface area in collapsed triangles
+    max_collapsed_area_fraction: float = field(default=0.01, metadata={"positive": True})
+    # a triangle is collapsed below this flat / surface area (after the global scale)
+    collapse_ratio: float = field(default=1e-3, metadata={"positive": True})
+    max_inner_loop_ratio: float = field(default=0.5, metadata={"positive": True})  # longest inner boundary loop / outer loop length
+    min_spectrum_share: float = field(default=0.7, metadata={"positive": True})  # share of the two kept classical-scaling eigenvalues
+
+
+@dataclass(frozen=True)
 class Settings:
     """Options of every pipeline stage, one field per top-level YAML key."""
 
@@ -92,6 +105,7 @@ class Settings:
     texture: TextureSettings = field(default_factory=TextureSettings)
     chessboard: ChessboardSettings = field(default_factory=ChessboardSettings)
     metrics: MetricsSettings = field(default_factory=MetricsSettings)
+    quality: QualitySettings = field(default_factory=QualitySettings)
     # output names; "all" stands for every one (kept in the order of OUTPUTS)
     outputs: tuple[str, ...] = field(default=OUTPUTS, metadata={"choices": OUTPUTS, "all": True,
                                                                "expected": "a list of output names"})

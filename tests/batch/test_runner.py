@@ -15,7 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from flatscan.batch import main_run, run_batch
+from flatscan.batch import run_batch
+from flatscan.cli.run import main_run
 from flatscan.batch.config import load_batch_config
 from flatscan.batch.runner import CONFIG_YAML, RUN_JSON, file_sha256
 from flatscan.cli import main as cli_main

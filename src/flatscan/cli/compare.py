@@ -1,0 +1,98 @@
+"""``flatscan compare SCAN --out OUT``: flatscan against baseline parameterisations on one scan."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+from flatscan.cli._common import CommandError, checked_out, landmark_count
+
+__all__ = ["register", "run"]
+
+
+def _need_libigl(methods) -> None:
+    """Refuse up front (exit 2) when a baseline is asked for and libigl is missing."""
+    from flatscan.compare.run import FLATSCAN_METHODS
+
+    baselines = [m for m in methods if m not in FLATSCAN_METHODS]
+    if not baselines:
+        return
+    try:
+        import igl  # noqa: F401
+    except ImportError:
+        raise CommandError(
+            f"the baseline methods ({', '.join(baselines)}) need libigl: install flatscan[compare] "
+            f"(pip install 'flatscan[compare]'), or run flatscan's own methods only: --methods "
+            f"{' '.join(FLATSCAN_METHODS)}") from None
+
+
+def _scan_and_settings(args):
+    """The scan (folder or a batch's sidecar), its settings and the files it reads."""
+    from flatscan.config.settings import Settings, load_settings
+
+    if args.batch is None:
+        from flatscan.cli.flatten import scan_inputs
+
+        settings = load_settings(args.config) if args.config else Settings()
+        return args.scan, settings, scan_inputs(args.scan)
+    if args.config is not None:
+        raise CommandError("--config and --batch: the batch config holds the settings")
+    from flatscan.batch.config import load_batch_config
+    from flatscan.cli._batch import job_inputs
+
+    cfg = load_batch_config(args.batch, out=args.out.parent)
+    jobs = {j.name: j for j in cfg.scans}
+    if str(args.scan) not in jobs:
+        raise CommandError(f"{args.batch}: no scan named {str(args.scan)!r} (the config has {', '.join(jobs)})")
+    job = jobs[str(args.scan)]
+    return job.sidecar, job.settings, job_inputs(job)
+
+
+def run(args) -> int:
+    from flatscan.compare import METHODS, compare_scan, comparison_rows, format_table
+    from flatscan.config.settings import LandmarkSettings, settings_to_dict
+    from flatscan.outputs.files import atomic_output_dir, write_marker
+
+    n = landmark_count(args.landmarks, mesh=False)
+    methods = tuple(args.methods) if args.methods else METHODS
+    _need_libigl(methods)
+    scan, settings, inputs = _scan_and_settings(args)
+    if n is not None:
+        settings = dataclasses.replace(settings, landmarks=LandmarkSettings(grid=(n, n)))
+    out = checked_out(args.out, inputs, kind="compare")
+    t0 = time.perf_counter()
+    with atomic_output_dir(out) as tmp:
+        cmp = compare_scan(scan, tmp, settings, methods=methods)
+        write_marker(tmp, "compare", command="compare", input=str(inputs[0].resolve()),
+                     inputs=[str(Path(p).resolve()) for p in inputs], methods=list(methods),
+                     settings=settings_to_dict(settings), seconds=time.perf_counter() - t0)
+    print(f"compared {len(cmp.results)} methods on {args.scan} -> {args.out}/compare.csv, compare.png")
+    print(format_table(comparison_rows(cmp)))
+    return 0
+
+
+def register(sub) -> None:
+    from flatscan.compare.run import METHODS
+
+    p = sub.add_parser(
+        "compare", help="flatten one scan by flatscan and by baseline methods; table and figure",
+        description=(
+            "Flatten one scan (a folder with scan.yaml) by flatscan's classical scaling (bilinear and "
+            "landmark interpolation, with and without SMACOF) and by libigl's Tutte/Floater-style "
+            "fixed-boundary maps (circle, convex boundary), LSCM and ARAP, on the same mesh and geodesic "
+            "distances. Writes compare.csv (every distortion metric, Stress-1 over landmark pairs and over "
+            "a fixed sample of vertex pairs, foldovers, seconds), compare.json, compare.png (each "
+            "method's (s, t) grid and its chessboard on the capture, as in the paper's Fig. 13) and run.json "
+            "into OUT, and prints the table. OUT is replaced only when it is a folder flatscan wrote or empty. "
+            "The baselines need libigl (pip install 'flatscan[compare]')."))
+    p.add_argument("scan", type=Path, help="scan folder holding scan.yaml (or, with --batch, a scan's name)")
+    p.add_argument("--out", type=Path, required=True,
+                   help="output folder (new, empty, or written by flatscan; replaced atomically)")
+    p.add_argument("--config", type=Path, help="settings YAML (as for flatscan flatten)")
+    p.add_argument("--batch", type=Path, metavar="CONFIG",
+                   help="take the scan (by name) and its settings from a batch config, e.g. configs/real.yaml")
+    p.add_argument("--methods", nargs="+", choices=METHODS, metavar="METHOD",
+                   help=f"methods to run (default: all): {', '.join(METHODS)}")
+    p.add_argument("--landmarks", type=int, metavar="N", help="landmark sub-grid size N (N x N, 2..200)")
+    p.set_defaults(func=run)

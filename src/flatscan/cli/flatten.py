@@ -1,0 +1,157 @@
+"""``flatscan flatten SCAN --out OUT``: one scan folder or mesh file into a folder of flat textures.
+
+The flags live here: each overrides one setting of the ``--config`` YAML
+(or of the defaults), and the mesh-file flags become ``mesh_options``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+from flatscan.cli._common import EXIT_FAILED, CommandError, checked_out, error, explain, landmark_count
+
+__all__ = ["register", "run", "settings_from_args", "scan_inputs"]
+
+_SUMMARY_KEYS = ("n_vertices", "geodesic_step", "n_landmarks", "stress1_landmarks", "stress1_pairs", "spectrum_share",
+                 "negative_mass", "foldovers", "flat_texture_size", "seconds")
+
+
+def _is_mesh(path: Path) -> bool:
+    from flatscan.sources.mesh.meshfile import MESH_SUFFIXES
+
+    return path.is_file() and path.suffix.lower() in MESH_SUFFIXES
+
+
+def settings_from_args(args, *, mesh: bool):
+    """The run's :class:`~flatscan.core.settings.Settings`: ``--config`` (or defaults) with the flags on top."""
+    from flatscan.config.settings import LandmarkSettings, Settings, load_settings
+
+    settings = load_settings(args.config) if args.config else Settings()
+    overrides = {}
+    if args.interpolation:
+        overrides["interpolation"] = args.interpolation
+    if args.refine:
+        overrides["refine"] = args.refine
+    n = landmark_count(args.landmarks, mesh=mesh)
+    if n is not None and not mesh:
+        overrides["landmarks"] = LandmarkSettings(grid=(n, n))
+    if args.max_vertices is not None:
+        if args.max_vertices < 0:
+            raise CommandError("--max-vertices: expected 0 (never decimate) or a positive integer")
+        overrides["geodesic"] = dataclasses.replace(settings.geodesic, max_vertices=args.max_vertices or None)
+    return dataclasses.replace(settings, **overrides) if overrides else settings
+
+
+def _mesh_options(args):
+    from flatscan.config.mesh_options import parse_mesh_options
+
+    opts = {}
+    if args.texture is not None:
+        opts["texture"] = str(args.texture)
+    if args.landmarks is not None:
+        opts["landmarks"] = args.landmarks
+    if args.units is not None:
+        try:
+            opts["units"] = float(args.units)
+        except ValueError:
+            opts["units"] = args.units
+    if args.cut_plane is not None:
+        opts["cut_plane"] = list(args.cut_plane)
+    try:
+        return parse_mesh_options(opts, base_dir=Path.cwd())
+    except ValueError as exc:
+        raise CommandError(str(exc)) from None
+
+
+def scan_inputs(scan: Path) -> list[Path]:
+    """The files a scan folder's run reads: the folder, its scan.yaml, range and texture (when readable)."""
+    inputs = [scan]
+    try:
+        from flatscan.sources.range import read_sidecar
+
+        sc = read_sidecar(scan)
+    except Exception:  # noqa: BLE001 -- an unreadable sidecar is the run's error to report, with its stage
+        return inputs
+    return inputs + [p for p in (sc.path, sc.range, sc.texture) if p is not None]
+
+
+def run(args) -> int:
+    mesh = _is_mesh(args.scan)
+    if not mesh and (args.texture is not None or args.units is not None or args.cut_plane is not None):
+        raise CommandError("--texture, --units and --cut-plane are for mesh files (.obj, .ply); "
+                           "a scan folder's scan.yaml names its texture and units"
+                           if args.cut_plane is not None else
+                           "--texture and --units are for mesh files (.obj, .ply); "
+                           "a scan folder's scan.yaml names its texture and units")
+    settings = settings_from_args(args, mesh=mesh)
+    opts = _mesh_options(args) if mesh else None
+    inputs = [args.scan] + ([args.texture] if args.texture is not None else []) if mesh else scan_inputs(args.scan)
+    out = checked_out(args.out, inputs, kind="scan")
+
+    from flatscan.config.settings import settings_to_dict
+    from flatscan.errors import ScanError
+    from flatscan.outputs.files import atomic_output_dir, write_marker
+    from flatscan.cli.progress import Progress
+
+    t0 = time.perf_counter()
+    try:
+        with Progress(args.scan) as progress, atomic_output_dir(out) as tmp:
+            if mesh:
+                from flatscan.general import process_mesh_file
+
+                summary = process_mesh_file(args.scan, tmp, settings, progress=progress, mesh_options=opts)
+            else:
+                from flatscan.pipeline import process_scan
+
+                summary = process_scan(args.scan, tmp, settings, progress=progress)
+            progress.close()
+            write_marker(tmp, "scan", command="flatten", input=str(args.scan.resolve()),
+                         inputs=[str(Path(p).resolve()) for p in inputs], settings=settings_to_dict(settings),
+                         seconds=time.perf_counter() - t0, stages=progress.seconds, summary=summary)
+    except ScanError as exc:
+        error("flatten", explain(exc, out))
+        return EXIT_FAILED
+    print(f"flattened {summary['scan']} -> {args.out}")
+    for key in _SUMMARY_KEYS:
+        if key in summary:
+            v = summary[key]
+            print(f"  {key:18s} {v:.4g}" if isinstance(v, float) else f"  {key:18s} {v}")
+    return 0
+
+
+def register(sub) -> None:
+    from flatscan.core.settings import Settings
+
+    d = Settings()
+    p = sub.add_parser(
+        "flatten", help="flatten one scan folder into a flat texture, chessboard overlay and textured mesh",
+        description=(
+            "Flatten one scan (a folder with scan.yaml) by fast marching geodesics and classical scaling, "
+            "and write flat_texture.png, chessboard_overlay.png, flat_chessboard.png, st_map.exr, mesh.obj "
+            "(+ .mtl), landmarks.json, metrics.json, geodesic_vs_flat.png, distortion.png and run.json into OUT. "
+            f"Defaults: {d.landmarks.grid[0]}x{d.landmarks.grid[1]} landmarks, geodesic {d.geodesic.method}, "
+            f"interpolation {d.interpolation}, refine {d.refine}, chessboard square "
+            f"{d.chessboard.square * 1000:g} mm, texture pixel auto (one output pixel ~ one input pixel), "
+            f"depth-jump cut at {d.mesh.jump_factor:g} pixel footprints; captures with more than "
+            f"{d.geodesic.max_vertices} mesh vertices run the geodesics on a decimated grid level. "
+            "OUT is replaced only when it is a folder flatscan wrote (its run.json) or empty; it may not be, "
+            "lie inside or hold an input. Exit code 0 done, 1 the scan failed, 2 wrong flags or OUT."))
+    p.add_argument("scan", type=Path, help="scan folder holding scan.yaml, or a mesh file (.obj, .ply)")
+    p.add_argument("--out", type=Path, required=True,
+                   help="output folder (new, empty, or written by flatscan; replaced atomically)")
+    p.add_argument("--texture", type=Path, help="mesh files: texture image to use instead of the one the file names")
+    p.add_argument("--units", help="mesh files: units of the coordinates (m, cm, mm, um, in, ft or metres per unit)")
+    p.add_argument("--cut-plane", type=float, nargs=4, metavar=("NX", "NY", "NZ", "D"),
+                   help="mesh files: remove the triangles whose centroid c has n.c < D (file units), e.g. to "
+                        "open a closed surface")
+    p.add_argument("--config", type=Path, help="settings YAML (the keys of configs/reference.yaml's defaults)")
+    p.add_argument("--interpolation", choices=["landmark", "bilinear"], help="override (u,v)->(s,t) method")
+    p.add_argument("--refine", choices=["none", "smacof"], help="override stress refinement")
+    p.add_argument("--landmarks", type=int, metavar="N",
+                   help="landmark sub-grid size N (N x N, 2..200); for mesh files the number of farthest-point "
+                        "landmarks (>= 3)")
+    p.add_argument("--max-vertices", type=int, metavar="N",
+                   help="run the geodesics on every k-th pixel when the mesh has more than N vertices (0: never)")
+    p.set_defaults(func=run)

@@ -1,0 +1,42 @@
+"""``flatscan inspect SCAN``: what a scan folder holds (grid, valid pixels, depth, mesh, components)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = ["register", "run"]
+
+
+def run(args) -> int:
+    import numpy as np
+
+    from flatscan.core.mesh import triangulate_grid
+    from flatscan.sources.range import read_capture
+
+    cap = read_capture(args.scan)
+    mesh = triangulate_grid(cap.points, cap.mask, footprint=cap.footprint, jump_factor=args.jump_factor)
+    H, W = cap.shape
+    z = cap.depth[cap.mask]
+    sizes = mesh.component_sizes
+    print(f"scan        {cap.name} ({args.scan})")
+    print(f"range       {Path(cap.meta['range']).name} [{cap.meta.get('range_kind')}]")
+    print(f"texture     {Path(cap.meta['texture']).name if cap.meta.get('texture') else 'none (grey)'}")
+    print(f"grid        {H} x {W} (rows x cols)")
+    print(f"valid       {cap.mask.sum()} pixels ({100 * cap.mask.mean():.1f} %)")
+    print(f"depth       {z.min():.4f} .. {z.max():.4f} m (median {np.median(z):.4f} m)")
+    print(f"footprint   {np.nanmedian(cap.footprint) * 1e3:.3f} mm per pixel (median)")
+    print(f"mesh        {mesh.n_vertices} vertices, {mesh.n_triangles} triangles "
+          f"({mesh.cut_triangles} cut at depth jumps)")
+    more = f"; dropped: {', '.join(map(str, sizes[1:6]))}{' ...' if len(sizes) > 6 else ''}" if len(sizes) > 1 else ""
+    print(f"components  {len(sizes)} (kept the largest, {sizes[0]} vertices{more})")
+    return 0
+
+
+def register(sub) -> None:
+    sp = sub.add_parser("inspect", help="read a scan folder and print what it holds",
+                        description="Read a scan folder (its scan.yaml) and print grid size, valid "
+                                    "fraction, depth range, mesh size and components.")
+    sp.add_argument("scan", type=Path, help="scan folder holding scan.yaml")
+    sp.add_argument("--jump-factor", type=float, default=5.0,
+                    help="cut triangles with an edge longer than this many pixel footprints (default 5)")
+    sp.set_defaults(func=run)

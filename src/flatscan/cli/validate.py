@@ -1,0 +1,68 @@
+"""``flatscan validate CONFIG``: the batch config and every input's header checked, nothing computed.
+
+Exit codes: 0 valid, 1 some input does not open, 2 the config or the output root is invalid.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from flatscan.cli._batch import load_config
+from flatscan.cli._common import EXIT_FAILED, EXIT_OK, EXIT_USAGE, CommandError, error
+
+__all__ = ["register", "main_validate"]
+
+
+def _job_line(job, mark: str, width: int) -> str:
+    s = job.settings
+    src = getattr(job.sidecar, "range", None)
+    if src is None:  # a mesh file: farthest-point landmarks
+        return (f"  {mark:6s} {job.name:{width}s}  {job.sidecar.path}  mesh, {job.sidecar.options.landmarks} "
+                f"landmarks, {s.geodesic.method}, refine {s.refine}")
+    return (f"  {mark:6s} {job.name:{width}s}  {src}  landmarks {s.landmarks.grid[0]}x"
+            f"{s.landmarks.grid[1]}, {s.geodesic.method}, {s.interpolation}, refine {s.refine}")
+
+
+def main_validate(args) -> int:
+    try:
+        return _main_validate(args)
+    except CommandError as exc:
+        error("validate", str(exc))
+        return exc.code
+
+
+def _main_validate(args) -> int:
+    """``flatscan validate``: exit 0 valid, 1 some input does not open, 2 config error."""
+    from flatscan.batch.inputs import check_inputs
+
+    cfg = load_config(args, "validate")
+    if cfg is None:
+        return EXIT_USAGE
+    bad = {name: probs for name, probs in check_inputs(cfg).items() if probs}
+    ex = cfg.executor
+    where = "" if ex.type == "serial" else (f" at {ex.address}" if ex.address else f", {ex.n_workers} workers")
+    print(f"{cfg.path}: {len(cfg.scans)} scan{'s' if len(cfg.scans) != 1 else ''}, executor {ex.type}{where}, "
+          f"out {cfg.out}")
+    width = max((len(j.name) for j in cfg.scans), default=4)
+    for job in cfg.scans:
+        print(_job_line(job, "FAILED" if job.name in bad else "ok", width))
+        for p in bad.get(job.name, ()):
+            print(f"           {p}")
+    if bad:
+        print(f"flatscan validate: {len(bad)} scan{'s' if len(bad) != 1 else ''} with inputs that do not open",
+              file=sys.stderr)
+        return EXIT_FAILED
+    print("valid: every input exists and opens (headers only; nothing computed)")
+    return EXIT_OK
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "validate", help="check a batch config and that every input opens, without computing",
+        description="Validate CONFIG like `flatscan run` does (all problems with file and line, and the output "
+                    "root), then check that every input file exists and opens, reading headers only. Exit code "
+                    "0 valid, 1 some input does not open, 2 config or output root error.")
+    p.add_argument("config", type=Path, help="batch config YAML")
+    p.add_argument("--out", type=Path, help="output root (overrides `out:` of the config)")
+    p.set_defaults(func=main_validate)

@@ -25,7 +25,7 @@ from typing import Any, Iterable
 from flatscan.formats.images import atomic_path
 
 __all__ = ["atomic_output_dir", "remove_stale", "write_json", "write_text", "write_marker", "read_marker",
-           "check_output_target", "disk_full_message", "OutputTargetError", "RUN_JSON", "TMP_PREFIX",
+           "check_output_target", "disk_full_message", "list_outputs", "foreign_files", "OutputTargetError", "RUN_JSON", "TMP_PREFIX",
            "BATCH_ROOT_FILES"]
 
 TMP_PREFIX = ".tmp-"
@@ -65,9 +65,36 @@ def write_marker(folder: str | Path, kind: str, **fields: Any) -> Path:
         raise ValueError(f"kind: expected one of {', '.join(KINDS)}, got {kind!r}")
     from flatscan import __version__
 
-    path = Path(folder) / RUN_JSON
+    folder = Path(folder)
+    fields.setdefault("outputs", list_outputs(folder))
+    path = folder / RUN_JSON
     write_json(path, {"flatscan": __version__, "kind": kind, **fields})
     return path
+
+
+def list_outputs(folder: str | Path) -> list[dict]:
+    """Every file below ``folder``: ``{"path": relative POSIX path, "bytes": size}``, sorted."""
+    root = Path(folder)
+    return [{"path": p.relative_to(root).as_posix(), "bytes": p.stat().st_size}
+            for p in sorted(root.rglob("*")) if p.is_file()]
+
+
+# Files flatscan adds to an output folder after listing its outputs in run.json.
+_LATE_FILES = frozenset({RUN_JSON, "config.yaml", "report.html"})
+
+
+def foreign_files(folder: str | Path, marker: dict) -> list[str]:
+    """Files in a flatscan output folder that its marker does not list (a user's additions).
+
+    A marker without an ``outputs`` list (older versions) lists nothing to check against: [].
+    """
+    listed = marker.get("outputs")
+    if not isinstance(listed, list):
+        return []
+    names = {o.get("path") for o in listed if isinstance(o, dict)} | _LATE_FILES
+    root = Path(folder)
+    return [rel for rel in (p.relative_to(root).as_posix() for p in sorted(root.rglob("*"))
+                            if p.is_file() or p.is_symlink()) if rel not in names]
 
 
 def read_marker(folder: str | Path) -> dict | None:
@@ -140,6 +167,16 @@ def _refuse_existing(out: Path, kind: str, label: str) -> None:
         raise OutputTargetError(
             f"{label}: holds a flatscan {marker['kind']} output ({RUN_JSON}), not a {kind} output; "
             f"name another folder; nothing was written")
+    _refuse_foreign(out, marker, label, "nothing was written")
+
+
+def _refuse_foreign(out: Path, marker: dict, label: str, tail: str) -> None:
+    extra = foreign_files(out, marker)
+    if extra:
+        shown = ", ".join(extra[:4]) + (f" and {len(extra) - 4} more" if len(extra) > 4 else "")
+        raise OutputTargetError(
+            f"{label}: is a flatscan output, but holds {len(extra)} file{'s' if len(extra) != 1 else ''} flatscan "
+            f"did not write ({shown}); move them or name another folder; {tail}")
 
 
 def _inside(a: Path, b: Path) -> bool:
@@ -177,10 +214,11 @@ def check_output_target(out: str | Path, inputs: Iterable[str | Path] = (), *, k
     given = str(out)
     out = Path(out).resolve()
     label = f"{what} {given}" if given == str(out) else f"{what} {given} ({out})"
-    for raw in inputs:
-        src = Path(raw).resolve()
+    inputs = [(raw, Path(raw).resolve()) for raw in inputs]
+    for raw, src in inputs:
         if out == src:
             raise OutputTargetError(f"{label}: is the input {raw}; nothing was written")
+    for raw, src in inputs:
         if _inside(out, src):
             raise OutputTargetError(f"{label}: lies inside the input {raw}; nothing was written")
         if _inside(src, out):
@@ -246,9 +284,13 @@ def _replaceable(final: Path) -> None:
     """At the moment of replacement: ``final`` must be an empty folder or carry flatscan's marker."""
     if not final.is_dir() or final.is_symlink():
         raise OutputTargetError(f"{final}: is an existing file, not a folder flatscan wrote; left untouched")
-    if any(final.iterdir()) and read_marker(final) is None:
+    if not any(final.iterdir()):
+        return
+    marker = read_marker(final)
+    if marker is None:
         raise OutputTargetError(f"{final}: is a folder that flatscan did not write (no flatscan {RUN_JSON}), "
                                 f"holding {_describe_entries(final)}; left untouched")
+    _refuse_foreign(final, marker, str(final), "left untouched")
 
 
 @contextmanager

@@ -48,7 +48,8 @@ class Progress:
             self.done(self._name, time.perf_counter() - self._t)
         self._name, self._t = str(name), time.perf_counter()
         if self._bar is not None:
-            self._bar.reset(total=None)
+            self._bar.reset()
+            self._bar.total = None  # reset(total=None) keeps the old total
             self._bar.set_description_str(f"{self.label}: {self._name}")
 
     def advance(self, n: int, total: int) -> None:
@@ -60,6 +61,8 @@ class Progress:
             bar.reset(total=total)
             bar.set_description_str(f"{self.label}: {self._name}")
         bar.update(max(0, int(n) - bar.n))
+        if n >= total:
+            bar.refresh()  # the last count is shown even inside tqdm's refresh interval
 
     def done(self, name: str, seconds: float) -> None:
         """Stage ``name`` ended after ``seconds``."""
@@ -82,7 +85,8 @@ class Progress:
         if self._bar is None and self.tty:
             from tqdm import tqdm
 
-            self._bar = tqdm(total=None, desc=f"{self.label}: {self._name}", file=self.stream, leave=False,
+            desc = self.label if self._name is None else f"{self.label}: {self._name}"
+            self._bar = tqdm(total=None, desc=desc, file=self.stream, leave=False,
                              disable=None, unit="it", dynamic_ncols=True)
         return self._bar
 

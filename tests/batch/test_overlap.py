@@ -1,4 +1,8 @@
-"""The output root never overlaps an input: validate and run refuse it, naming both (issue 13, item 2)."""
+"""The output root never overlaps an input: validate and run refuse it, naming both (issue 13, item 2).
+
+The check is the one of every output (:func:`flatscan.outputs.files.check_output_target`), given
+every path the batch reads (:meth:`flatscan.batch.config.BatchConfig.inputs`).
+"""
 
 from __future__ import annotations
 
@@ -7,9 +11,9 @@ from pathlib import Path
 
 import pytest
 
-from flatscan.batch import BatchError, main_run, main_validate, run_batch
+from flatscan.batch import BatchError, run_batch
 from flatscan.batch.config import BatchConfigError, load_batch_config
-from flatscan.batch.overlap import overlaps
+from flatscan.outputs.files import OutputTargetError
 from tests.batch import fakes
 
 
@@ -23,51 +27,43 @@ def write(root: Path, text: str) -> Path:
     return cfg
 
 
-class Args:
-    def __init__(self, config, out=None):
-        self.config, self.out, self.force, self.executor, self.workers, self.strict = config, out, False, None, None, False
-
-
-def test_overlaps_relation(tmp_path):
-    a = tmp_path / "a"
-    assert overlaps(a, a) == "is"
-    assert overlaps(a / "out", a) == "lies inside"
-    assert overlaps(tmp_path, a) == "holds"
-    assert overlaps(tmp_path / "b", a) is None
-    assert overlaps(tmp_path / "ab", a) is None  # a name prefix is not a parent
-
-
-def test_overlaps_sees_through_symbolic_links(tmp_path):
-    (tmp_path / "real").mkdir()
-    (tmp_path / "link").symlink_to(tmp_path / "real")
-    assert overlaps(tmp_path / "link", tmp_path / "real" / "scan") == "holds"
-
-
 def test_out_holding_a_listed_scan_is_refused_by_validate_and_run(tmp_path, capsys):
+    from flatscan.cli import main
+
     fakes.write_tiny_scan(tmp_path / "in" / "scanA")
     cfg = write(tmp_path, "scans: [in/scanA]\nout: in\nexecutor: serial\n")
     before = snapshot(tmp_path / "in")
-    for main in (main_validate, main_run):
-        assert main(Args(cfg)) == 2
+    for command in ("validate", "run"):
+        assert main([command, str(cfg)]) == 2
         err = capsys.readouterr().err
-        assert (f"batch.yaml:2: out: the output root {tmp_path / 'in'} holds the scan folder "
-                f"{tmp_path / 'in' / 'scanA'} of scan 'scanA'; the results would overwrite it") in err
+        assert f"holds the input {tmp_path / 'in' / 'scanA'}; nothing was written" in err
+        assert str(tmp_path / "in") in err
     assert snapshot(tmp_path / "in") == before  # not a byte lost
     assert not (tmp_path / "in" / "summary.csv").exists()
 
 
-@pytest.mark.parametrize("out, how, what", [
-    ("in/scanA", "is", "scan folder"),
-    ("in/scanA/results", "lies inside", "scan folder"),
+@pytest.mark.parametrize("out, how", [
+    ("in/scanA", "is the input"),
+    ("in/scanA/results", "lies inside the input"),
+    ("in", "holds the input"),
 ])
-def test_out_equal_to_or_inside_a_scan_folder(tmp_path, out, how, what):
+def test_out_overlapping_a_scan_folder_names_both(tmp_path, out, how):
     fakes.write_tiny_scan(tmp_path / "in" / "scanA")
     cfg = load_batch_config(write(tmp_path, f"scans: [in/scanA]\nout: {out}\n"))
-    with pytest.raises(BatchConfigError) as info:
+    with pytest.raises(OutputTargetError) as info:
         cfg.check_out()
-    assert str(info.value) == (f"{tmp_path / 'batch.yaml'}:2: out: the output root {tmp_path / out} {how} the "
-                               f"{what} {tmp_path / 'in' / 'scanA'} of scan 'scanA'; the results would overwrite "
-                               "it: choose an output root apart from every input")
+    assert str(info.value) == (f"{tmp_path / 'batch.yaml'}:2: out: {tmp_path / out}: {how} "
+                               f"{tmp_path / 'in' / 'scanA'}; nothing was written")
+
+
+def test_inputs_are_every_file_a_scan_reads(tmp_path):
+    from tests.batch.test_mesh_entries import write_patch
+
+    fakes.write_tiny_scan(tmp_path / "scan")
+    write_patch(tmp_path / "m" / "patch.obj")
+    cfg = load_batch_config(write(tmp_path, "scans: [scan, m/patch.obj]\nout: out\n"))
+    assert cfg.inputs() == [tmp_path / "scan", tmp_path / "scan" / "scan.yaml", tmp_path / "scan" / "range.exr",
+                            tmp_path / "scan" / "texture.png", tmp_path / "m" / "patch.obj"]
 
 
 def test_a_file_the_sidecar_names_outside_the_folder(tmp_path):
@@ -76,8 +72,7 @@ def test_a_file_the_sidecar_names_outside_the_folder(tmp_path):
     (scan / "texture.png").rename(tmp_path / "shared" / "texture.png")
     (scan / "scan.yaml").write_text((scan / "scan.yaml").read_text().replace("texture.png", "../shared/texture.png"))
     cfg = load_batch_config(write(tmp_path, "scans: [scan]\nout: shared\nallow_outside_paths: true\n"))
-    with pytest.raises(BatchConfigError, match="out: the output root .*shared holds the texture .*shared/texture.png "
-                                               "of scan 'scan'"):
+    with pytest.raises(OutputTargetError, match=r"out: .*shared.*: holds the input .*shared/texture\.png"):
         cfg.check_out()
 
 
@@ -86,14 +81,14 @@ def test_a_mesh_file_inside_out(tmp_path):
 
     write_patch(tmp_path / "m" / "patch.obj")
     cfg = load_batch_config(write(tmp_path, "scans: [m/patch.obj]\nout: m\n"))
-    with pytest.raises(BatchConfigError, match=r"holds the mesh .*m/patch\.obj of scan 'patch'"):
+    with pytest.raises(OutputTargetError, match=r"holds the input .*m/patch\.obj"):
         cfg.check_out()
 
 
 def test_out_option_overlapping_is_named_as_the_option(tmp_path):
     fakes.write_tiny_scan(tmp_path / "in" / "scanA")
     cfg = load_batch_config(write(tmp_path, "scans: [in/scanA]\nout: elsewhere\n"), out=tmp_path / "in")
-    with pytest.raises(BatchConfigError, match=r"batch\.yaml: --out: the output root .* holds the scan folder"):
+    with pytest.raises(OutputTargetError, match=r"^--out .*in: holds the input"):
         cfg.check_out()
 
 
@@ -101,8 +96,10 @@ def test_run_batch_refuses_too(tmp_path):
     fakes.write_tiny_scan(tmp_path / "in" / "scanA")
     cfg = load_batch_config(write(tmp_path, "scans: [in/scanA]\nout: out\n"))
     cfg = dataclasses.replace(cfg, out=tmp_path / "in")
-    with pytest.raises(BatchError, match="holds the scan folder"):
+    before = snapshot(tmp_path / "in")
+    with pytest.raises(BatchError, match="holds the input"):
         run_batch(cfg, log_to_stderr=False)
+    assert snapshot(tmp_path / "in") == before
 
 
 def test_outside_paths_need_the_batch_key(tmp_path):

@@ -19,7 +19,8 @@ from pathlib import Path
 
 import pytest
 
-from flatscan.batch import main_run, run_batch
+from flatscan.batch import run_batch
+from flatscan.cli.run import main_run
 from flatscan.batch.config import load_batch_config
 from flatscan.batch.runner import CONFIG_YAML, RUN_JSON, file_sha256
 from flatscan.cli import main as cli_main
@@ -383,6 +384,7 @@ def test_stale_temporary_folders_are_removed(tmp_path):
     out = tmp_path / "out"
     (out / ".tmp-a.k1llz9x_").mkdir(parents=True)
     (out / ".tmp-a.k1llz9x_" / "half.png").write_bytes(b"x")
+    (out / "flatscan.log").write_text("interrupted\n")  # what a killed run leaves beside its temporary folders
     run(cfg, process=fakes.fixed_metrics)
     assert_no_partial_folders(out)
     assert "removed the temporary folder .tmp-a.k1llz9x_" in (out / "flatscan.log").read_text()

@@ -39,13 +39,13 @@ from pathlib import Path
 from typing import Any
 
 from flatscan.batch.entries import ENTRY_KEYS, RESERVED_NAMES, abspath, bad_path_chars, resolve_jobs
-from flatscan.batch.overlap import output_overlaps
-from flatscan.batch.sources import ScanJob
+from flatscan.batch.sources import ScanJob, is_mesh, scan_inputs
 from flatscan.config.loader import MarkedDict, load_yaml
 from flatscan.config.schema import (
     ConfigError, Problem, Problems, as_bool, as_choice, as_int, as_str, check_keys, describe, line_of,
 )
 from flatscan.config.settings import SETTINGS_KEYS, Settings, parse_settings
+from flatscan.outputs.files import check_output_target
 
 __all__ = [
     "BatchConfig", "BatchConfigError", "BatchError", "ExecutorConfig", "ScanJob", "load_batch_config",
@@ -99,22 +99,32 @@ class BatchConfig:
     defaults: Settings
     out_line: int = 0  # line of `out:` in the config; 0 when given by --out
 
-    def check_out(self) -> None:
-        """Refuse an output root that overlaps an input (:mod:`flatscan.batch.overlap`).
+    def inputs(self) -> list[Path]:
+        """Every path the batch reads: scan folders, sidecar files, range, texture and mesh files, images."""
+        found: list[Path] = []
+        for job in self.scans:
+            if not is_mesh(job.source):
+                found.append(job.folder)
+                sidecar = Path(job.source.path)
+                if sidecar.is_file():  # not an inline sidecar
+                    found.append(sidecar)
+            found += [Path(p) for p in scan_inputs(job).values()]
+        return list(dict.fromkeys(found))
 
-        ``flatscan run`` and ``flatscan validate`` call it; a reader of the
-        config that writes elsewhere (``flatscan compare``) need not.
+    def check_out(self) -> Path:
+        """Refuse an output root flatscan must not write (one check: :func:`~flatscan.outputs.files.check_output_target`).
+
+        ``flatscan run`` and ``flatscan validate`` (and :func:`~flatscan.batch.run_batch`)
+        refuse an output root that is, lies inside or holds any input, an
+        existing file, or a folder of other things than a batch's results.
 
         Raises
         ------
-        BatchConfigError
-            One problem per scan whose inputs the output root is, lies in or holds.
+        OutputTargetError
+            A ValueError naming the output root and the input (or what is there).
         """
-        found = output_overlaps(self.out, list(self.scans))
-        if found:
-            key = "out" if self.out_line else "--out"
-            raise BatchConfigError(str(self.path), [(str(self.path), Problem(key, msg, self.out_line))
-                                                    for msg in found])
+        what = f"{self.path}:{self.out_line}: out:" if self.out_line else "--out"
+        return check_output_target(self.out, self.inputs(), kind="batch", what=what)
 
 
 class BatchError(RuntimeError):

@@ -193,11 +193,11 @@ def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None
     """
     from tqdm import tqdm
 
-    from flatscan.batch.config import BatchConfigError
+    from flatscan.outputs.files import OutputTargetError
 
     try:
-        config.check_out()
-    except BatchConfigError as exc:
+        config.check_out()  # never write where an input is, nor over a user's folder
+    except OutputTargetError as exc:
         raise BatchError(str(exc)) from None
     t0, started, out = time.perf_counter(), now(), config.out
     try:

@@ -85,8 +85,15 @@ scans:
   #   refine: smacof
 
 # --- out (required unless --out is given) --------------------------------------------------------
-# Output root, relative to this file; `flatscan run --out DIR` overrides it.
+# Output root, relative to this file; `flatscan run --out DIR` overrides it. It may not be, lie
+# inside or hold any input (a scan folder, a file a sidecar names, a mesh file): `validate` and
+# `run` refuse it, naming both. A glob's matches inside it are never scans.
 out: ../out/reference
+
+# --- allow_outside_paths (default: false) ----------------------------------------------------------
+# Whether a sidecar may name files outside its scan folder (`../`, absolute paths, symbolic links
+# leaving it); refused by default. The files read are recorded in each scan's run.json.
+allow_outside_paths: false
 
 # --- executor (default: processes) -------------------------------------------------------------
 # A name or a mapping:

@@ -157,6 +157,8 @@ def test_settings_dump_is_the_yaml_layout():
     ("metrics: {pair_samples: 5}", "metrics.pair_samples: expected an integer >= 10, got 5"),
     ("metrics: {seed: -1}", "metrics.seed: expected an integer >= 0, got -1"),
     ("chessboard: {image: ''}", "chessboard.image: expected a non-empty string, got ''"),
+    ("quality: {collapse_ratio: 0}", "quality.collapse_ratio: expected a positive number, got 0"),
+    ("quality: {max_foldover: 0.1}", "quality.max_foldover: unknown key (did you mean `max_foldover_fraction`?)"),
 ])
 def test_settings_messages(tmp_path, text, message):
     p = tmp_path / "s.yaml"

@@ -157,6 +157,17 @@ def _finish(config: BatchConfig, rows: dict, interrupted: bool, strict: bool, st
     return result
 
 
+def _announce(config: BatchConfig, tasks: list[Task], rows: dict) -> None:
+    """The log's first line, then the scans already decided (skipped, or failed reading inputs)."""
+    ex = config.executor
+    workers = "" if ex.type == "serial" else (
+        f", {ex.address}" if ex.address else f", {min(ex.n_workers, max(1, len(tasks)))} workers")
+    log.info("flatscan run %s: %d scans (%d to run), executor %s%s, out %s", config.path, len(config.scans),
+             len(tasks), ex.type, workers, config.out)
+    for rec in rows.values():
+        log_record(rec)
+
+
 def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None = None,
               process: Callable | None = None, log_to_stderr: bool = True, strict: bool = False) -> BatchResult:
     """Run every scan of a validated batch config.
@@ -209,18 +220,12 @@ def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None
     logs.start(out, log_to_stderr)
     bar = None
     try:
-        ex = config.executor
         for p in remove_stale(out):
             log.info("removed the temporary folder %s left by an interrupted run", p.name)
         prepared = _prepare(config, force, process)
         tasks = [p for p in prepared if isinstance(p, Task)]
         rows: dict[str, dict] = {p["scan"]: p for p in prepared if isinstance(p, dict)}
-        workers = "" if ex.type == "serial" else (
-            f", {ex.address}" if ex.address else f", {min(ex.n_workers, max(1, len(tasks)))} workers")
-        log.info("flatscan run %s: %d scans (%d to run), executor %s%s, out %s", config.path, len(config.scans),
-                 len(tasks), ex.type, workers, out)
-        for rec in rows.values():
-            log_record(rec)
+        _announce(config, tasks, rows)
         show = sys.stderr.isatty() if progress is None else progress
         bar = tqdm(total=len(config.scans), initial=len(rows), unit="scan", desc="flatscan", disable=not show,
                    file=sys.stderr, dynamic_ncols=True)

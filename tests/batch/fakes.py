@@ -114,3 +114,14 @@ def quality_by_name(sidecar, out_dir, settings):
     if sidecar.name.startswith("fold"):
         return {**m, "quality": "warning", "quality_reasons": ["foldovers 12.0 % > 1 %", "2 boundary loops"]}
     return {**m, "quality": "ok", "quality_reasons": []}
+
+
+def timed(sidecar, out_dir, settings):
+    """fixed_metrics, noting when each scan started and ended in ``$FLATSCAN_TEST_TIMES/<name>``."""
+    import time
+
+    t0 = time.time()
+    time.sleep(0.3)
+    m = fixed_metrics(sidecar, out_dir, settings)
+    (Path(os.environ["FLATSCAN_TEST_TIMES"]) / sidecar.name).write_text(f"{t0} {time.time()}")
+    return m

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from flatscan.config.schema import Problems, describe
 from flatscan.config.tree import parse_tree, tree_keys, tree_to_dict
-from flatscan.formats.units import UNITS  # the one units table
+from flatscan.core.units import UNITS  # the one units table
 
 __all__ = ["MESH_OPTION_KEYS", "UNITS", "MeshOptions", "mesh_options_to_dict", "parse_mesh_options",
            "parse_mesh_tree"]

@@ -108,7 +108,8 @@ def test_outside_paths_need_the_batch_key(tmp_path):
     (scan / "texture.png").rename(tmp_path / "texture.png")
     with pytest.raises(BatchConfigError, match=r"scan\.yaml:2: texture: \.\./texture\.png leaves the scan folder"):
         load_batch_config(write(tmp_path, "scans: [scan]\nout: out\n"))
-    with pytest.raises(BatchConfigError, match=r"batch\.yaml:3: allow_outside_paths: expected true or false, got 'yes'"):
+    with pytest.raises(BatchConfigError,
+                       match=r"batch\.yaml:3: allow_outside_paths: expected true or false, got 'yes'"):
         load_batch_config(write(tmp_path, "scans: [scan]\nout: out\nallow_outside_paths: 'yes'\n"))
     cfg = load_batch_config(write(tmp_path, "scans: [scan]\nout: out\nallow_outside_paths: true\n"))
     assert cfg.scans[0].source.texture.resolve() == tmp_path / "texture.png"

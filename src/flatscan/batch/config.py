@@ -112,9 +112,10 @@ class BatchConfig:
         return list(dict.fromkeys(found))
 
     def check_out(self) -> Path:
-        """Refuse an output root flatscan must not write (one check: :func:`~flatscan.outputs.files.check_output_target`).
+        """Refuse an output root flatscan must not write; the resolved root otherwise.
 
-        ``flatscan run`` and ``flatscan validate`` (and :func:`~flatscan.batch.run_batch`)
+        The one check of every output (:func:`~flatscan.outputs.files.check_output_target`),
+        given :meth:`inputs`. ``flatscan run`` and ``flatscan validate`` (and :func:`~flatscan.batch.run_batch`)
         refuse an output root that is, lies inside or holds any input, an
         existing file, or a folder of other things than a batch's results.
 

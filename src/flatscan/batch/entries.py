@@ -178,7 +178,8 @@ def _switches_camera_model(base: Any, over: Any) -> bool:
 
 
 def _sidecar(i: int, item: dict | None, target: Path, config_src: str, col,
-             problems: Problems, ln: int, multi: bool, allow_outside: bool = False) -> tuple[Path, ScanSource | None, bool]:
+             problems: Problems, ln: int, multi: bool,
+             allow_outside: bool = False) -> tuple[Path, ScanSource | None, bool]:
     """Validate the sidecar of one matched path; problems go to the file they are in."""
     inline = item is not None and "sidecar" in item
     pp = f"scans[{i}]" if item is None else f"scans[{i}].path"

@@ -1,4 +1,8 @@
-"""Batch runs over tiny synthetic scans: faults stay local, resume, --force, interrupts, Dask."""
+"""Batch runs over tiny synthetic scans: faults stay local, resume, --force, interrupts, Dask.
+
+The tests that start worker processes, Dask clusters or send signals are marked ``slow``
+(``pytest -m "not slow"`` leaves them out; ``.ci/run`` runs them all).
+"""
 
 from __future__ import annotations
 
@@ -15,7 +19,8 @@ from pathlib import Path
 
 import pytest
 
-from flatscan.batch import main_run, run_batch
+from flatscan.batch import run_batch
+from flatscan.cli.run import main_run
 from flatscan.batch.config import load_batch_config
 from flatscan.batch.runner import CONFIG_YAML, RUN_JSON, file_sha256
 from flatscan.cli import main as cli_main
@@ -77,6 +82,7 @@ def mixed_batch(tmp_path_factory):
 
 # --- faults stay local; outputs you can trust -------------------------------------------------------------
 
+@pytest.mark.slow
 def test_corrupt_and_empty_scans_fail_alone(mixed_batch):
     tmp_path, cfg, res = mixed_batch
     out = tmp_path / "out"
@@ -105,7 +111,7 @@ def test_corrupt_and_empty_scans_fail_alone(mixed_batch):
     # the resolved config and the input hashes sit beside the results
     a = out / "a"
     saved = load_yaml(a / CONFIG_YAML)
-    sc = parse_sidecar(saved["sidecar"], a / CONFIG_YAML)
+    sc = parse_sidecar(saved["sidecar"], a / CONFIG_YAML, allow_outside_paths=True)  # absolute, as recorded
     assert sc.range == tmp_path / "scans" / "a" / "range.exr" and sc.camera.dx == fakes.PITCH
     assert saved["settings"]["landmarks"] == {"grid": [6, 6]}
     runj = json.loads((a / RUN_JSON).read_text())
@@ -188,9 +194,12 @@ def test_validate_checks_inputs_without_computing(tmp_path, capsys):
         "range: none.exr\ntexture: t.png\ncamera: {pixel_pitch: [1, 1]}\n")
     (tmp_path / "scans" / "c").mkdir()
     fakes.write_tiny_scan(tmp_path / "scans" / "c")
-    (tmp_path / "scans" / "c" / "scan.yaml").write_text("range: range.exr\ntexture: texture.png\nchannel: D\n"
+    (tmp_path / "scans" / "c" / "scan.yaml").write_text("range: range.exr\ntexture: texture.png\n"
                                                         "roi: {rows: [0, 50], cols: [0, 10]}\n")
     (tmp_path / "scans" / "c" / "texture.png").write_bytes(b"not a png")
+    fakes.write_tiny_scan(tmp_path / "scans" / "d")
+    (tmp_path / "scans" / "d" / "scan.yaml").write_text("range: range.exr\nchannel: D\n"
+                                                        "camera: {pixel_pitch: [1, 1]}\n")
     assert cli_main(["validate", str(cfg)]) == 1
     lines = capsys.readouterr().out.replace(str(tmp_path) + "/", "").splitlines()
     assert lines[1].split()[:2] == ["ok", "a"]
@@ -200,12 +209,12 @@ def test_validate_checks_inputs_without_computing(tmp_path, capsys):
     assert problems == [
         "scans/b/none.exr: file not found",
         "scans/b/t.png: file not found",
-        "scans/c/range.exr: missing channel D (the file has Z)",
         "scans/c/scan.yaml: `camera:` is needed to back-project the depth image range.exr "
         "(pinhole {fx, fy, cx, cy} or {pixel_pitch: [dx, dy]})",
         "scans/c/texture.png: not a readable image (corrupt or unsupported format)",
         "scans/c/scan.yaml: roi rows 0:50, cols 0:10 lies outside the 40x40 range grid of range.exr",
-        "scans/corrupt/range.exr: not a readable OpenEXR file (corrupt or wrong format)"]
+        "scans/corrupt/range.exr: not a readable OpenEXR file (corrupt or wrong format)",
+        "scans/d/range.exr: missing channel D (the file has Z)"]
     assert not (tmp_path / "out").exists()  # nothing computed, nothing written
     (tmp_path / "scans" / "b" / "scan.yaml").unlink()
     assert cli_main(["validate", str(cfg)]) == 2
@@ -230,6 +239,7 @@ def test_validate_reference_config(capsys):
 
 # --- killed workers and interrupts ---------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_a_killed_worker_fails_only_its_scan(tmp_path):
     cfg = make_batch(tmp_path, good=("a", "crash", "d"), executor="{type: processes, workers: 2}")
     out = tmp_path / "out"
@@ -250,14 +260,15 @@ def test_a_killed_worker_fails_only_its_scan(tmp_path):
 
 def test_worker_thread_pools_share_the_cores():
     from flatscan.batch.config import default_workers
-    from flatscan.batch.runner import worker_threads
+    from flatscan.batch.executors.processes import worker_threads
 
     assert worker_threads(1) == default_workers()
     assert worker_threads(10 ** 6) == 1
 
 
 def test_worker_exit_codes_are_reported():
-    from flatscan.batch.runner import Task, _died
+    from flatscan.batch.executors.processes import _died
+    from flatscan.batch.task import Task
 
     t = Task(name="s", sidecar=None, settings=None, out="", key="k", inputs={}, config={}, batch_config="")
     assert _died(t, 3)["error"] == "the worker process running this scan died (exit code 3); no output was kept"
@@ -275,6 +286,7 @@ def _wait_for(cond, timeout=60.0):
         time.sleep(0.05)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("executor, group", [("processes", True), ("processes", False), ("serial", True)],
                          ids=["ctrl-c-to-the-group", "sigint-to-flatscan", "serial-ctrl-c"])
 def test_sigint_leaves_no_partial_folder_and_the_next_run_completes(tmp_path, executor, group):
@@ -352,6 +364,7 @@ def test_inline_sidecar_describes_a_folder_without_scan_yaml(tmp_path):
     assert not (folder / "scan.yaml").exists()  # nothing written into the capture
 
 
+@pytest.mark.slow
 def test_existing_dask_cluster_by_address(tmp_path):
     if importlib.util.find_spec("distributed") is None:
         pytest.skip("dask[distributed] is not installed (pip install 'flatscan[dask]')")
@@ -371,6 +384,7 @@ def test_stale_temporary_folders_are_removed(tmp_path):
     out = tmp_path / "out"
     (out / ".tmp-a.k1llz9x_").mkdir(parents=True)
     (out / ".tmp-a.k1llz9x_" / "half.png").write_bytes(b"x")
+    (out / "flatscan.log").write_text("interrupted\n")  # what a killed run leaves beside its temporary folders
     run(cfg, process=fakes.fixed_metrics)
     assert_no_partial_folders(out)
     assert "removed the temporary folder .tmp-a.k1llz9x_" in (out / "flatscan.log").read_text()
@@ -393,6 +407,7 @@ def test_a_second_run_on_the_same_output_root_is_refused(tmp_path):
 
 # --- Dask ------------------------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_same_summary_as_processes(mixed_batch):
     if importlib.util.find_spec("distributed") is None:
         pytest.skip("dask[distributed] is not installed (pip install 'flatscan[dask]')")
@@ -428,6 +443,7 @@ def test_main_run_reports_a_batch_error(tmp_path, capsys):
     assert "cannot use the output root" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_task_the_worker_cannot_load_fails_cleanly(tmp_path):
     import tests.batch.fakes as module
 
@@ -443,3 +459,24 @@ def test_a_task_the_worker_cannot_load_fails_cleanly(tmp_path):
     assert (row["status"], row["stage"]) == ("failed", "worker")
     assert row["error"].startswith("the worker process could not load the scan's task (AttributeError: Can't get "
                                    "attribute 'defined_only_here' on <module 'tests.batch.fakes'")
+
+
+def test_validate_checks_each_header_against_its_sidecar(tmp_path, capsys):
+    """8-bit depth, RGB depth and integer depth without depth_scale are found from the headers (issue 13, item 8)."""
+    import numpy as np
+
+    from flatscan.formats.images import write_png
+
+    cfg = make_batch(tmp_path, good=("a",))
+    for name, img, extra in (("u8", np.ones((8, 8), np.uint8), "depth_scale: 0.001\n"),
+                             ("rgb", np.ones((8, 8, 3), np.uint16), "depth_scale: 0.001\n"),
+                             ("noscale", np.ones((8, 8), np.uint16), "")):
+        folder = tmp_path / "scans" / name
+        folder.mkdir()
+        write_png(folder / "d.png", img)
+        (folder / "scan.yaml").write_text("range: d.png\ncamera: {fx: 5, fy: 5, cx: 4, cy: 4}\n" + extra)
+    assert cli_main(["validate", str(cfg)]) == 1
+    out = capsys.readouterr().out.replace(str(tmp_path) + "/", "")
+    failed = {ln.split()[1] for ln in out.splitlines() if ln.strip().startswith("FAILED")}
+    assert failed == {"u8", "rgb", "noscale"}
+    assert "scans/noscale/d.png" in out and "depth_scale" in out

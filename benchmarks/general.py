@@ -27,7 +27,7 @@ sys.path.insert(0, str(REPO))
 
 
 def run_general(settings, landmarks, out):
-    from flatscan.general import process_mesh_file
+    from flatscan.run import process_mesh_file
 
     t = time.perf_counter()
     s = process_mesh_file(FACE / "realsense_face3_sf2_deep_input.obj", out, settings,
@@ -86,8 +86,9 @@ def main(argv=None):
         return
     import numpy as np
 
-    from flatscan.general import flatten_general
+    from flatscan.core.flatten import flatten
     from flatscan.core.geodesic import GeodesicSolver
+    from flatscan.core.surface import Surface
     from flatscan.core.metrics import pair_sample, stress1_pairs
     from tests.general.surfaces import cylinder_patch
 
@@ -98,7 +99,7 @@ def main(argv=None):
     print(f"irregular cylinder patch R 50 mm, 120 deg x 80 mm, {len(V)} vertices (exact Stress-1 = 0):")
     for k in (25, 100, 400, 625):
         t = time.perf_counter()
-        flat = flatten_general(V, F, n_landmarks=k, solver=solver)
+        flat = flatten(Surface(name='cylinder', V=V, F=F), solver=solver, n_landmarks=k)
         sec = time.perf_counter() - t
         print(f"  k={k:4d}  Stress-1 vs exact {stress1_pairs(delta, flat.ST, i, j):.2e}  covering radius "
               f"{flat.landmarks.radius[-1] * 1e3:.2f} mm  {sec:.2f} s")

@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 
 from flatscan.sources.range import read_capture
 from flatscan.formats.images import read_image
-from flatscan.pipeline import process_scan
+from flatscan.run import process_scan
 
 HERE = Path(__file__).resolve().parent
 SCAN = HERE.parent / "scans" / "face"

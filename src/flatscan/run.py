@@ -334,5 +334,11 @@ def process_mesh_file(path, out_dir, settings: Settings = Settings(), *, mesh_op
 
 
 def process_source(source, out_dir, settings: Settings = Settings(), *, progress=None) -> dict:
-    """Flatten a batch scan: a :class:`MeshSource` or a range capture (sidecar / folder); see :func:`flatten_scan`."""
-    return flatten_scan(source, out_dir, settings, progress=progress)
+    """Flatten a batch scan: a :class:`MeshSource` or a range capture (sidecar / folder); see :func:`flatten_scan`.
+
+    A range capture goes through the module's :func:`process_scan` (looked up at call time, so a
+    test hook that replaces ``flatscan.run.process_scan`` sees every range scan of a batch).
+    """
+    if isinstance(source, MeshSource):
+        return flatten_scan(source, out_dir, settings, progress=progress)
+    return process_scan(source, out_dir, settings, progress=progress)

@@ -55,9 +55,9 @@ def write_empty_scan(folder: Path) -> Path:
 
 
 def real(sidecar, out_dir, settings):
-    import flatscan.pipeline
+    import flatscan.run
 
-    return flatscan.pipeline.process_scan(sidecar, out_dir, settings)
+    return flatscan.run.process_scan(sidecar, out_dir, settings)
 
 
 def kill_crash_scans(sidecar, out_dir, settings):
@@ -93,7 +93,7 @@ if os.environ.get("FLATSCAN_TEST_SLOW"):
     import pathlib
     import time
 
-    import flatscan.pipeline as _pipeline
+    import flatscan.run as _pipeline
 
     _real = _pipeline.process_scan
 

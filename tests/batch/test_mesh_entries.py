@@ -9,7 +9,7 @@ import pytest
 
 from flatscan.batch.config import BatchConfigError, load_batch_config
 from flatscan.batch.runner import run_batch
-from flatscan.general import MeshSource
+from flatscan.sources.mesh.surface import MeshSource
 
 
 def write_patch(path):

@@ -13,7 +13,7 @@ import pytest
 
 from flatscan.cli import main
 from flatscan.config.settings import settings_from
-from flatscan.pipeline import process_scan
+from flatscan.run import process_scan
 from flatscan.report.html import collect_scans, write_report
 from flatscan.synthetic import cylinder, face, write_scan_folder
 

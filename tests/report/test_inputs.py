@@ -8,9 +8,9 @@ import re
 import numpy as np
 
 from flatscan.config.settings import settings_from
-from flatscan.general import process_mesh_file
+from flatscan.run import process_mesh_file
 from flatscan.outputs.metrics import Metrics
-from flatscan.pipeline import process_scan
+from flatscan.run import process_scan
 from flatscan.report.html import write_report
 from flatscan.synthetic import face, write_scan_folder
 from tests.core.mesh.surfaces import plane_patch

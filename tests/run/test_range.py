@@ -8,7 +8,6 @@ import json
 import numpy as np
 import pytest
 
-from flatscan.config.settings import settings_from
 from flatscan.errors import ScanError
 from flatscan.formats.images import read_color, read_exr_channels
 from flatscan.core.mesh import triangulate_grid

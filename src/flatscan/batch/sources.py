@@ -17,8 +17,7 @@ from typing import Any, Union
 
 from flatscan.config.mesh_options import mesh_options_to_dict
 from flatscan.config.settings import Settings
-# The mesh-file source type; the one place batch imports it from (it moves to sources/mesh/).
-from flatscan.general import MeshSource
+from flatscan.sources.mesh.surface import MeshSource
 from flatscan.sources.range.sidecar import Orthographic, Pinhole, Sidecar
 
 __all__ = ["RangeScan", "MeshFile", "ScanSource", "ScanJob", "is_mesh", "source_to_dict", "sidecar_to_dict",

@@ -37,9 +37,9 @@ def process_function() -> Callable:
     The one call site of the pipeline in the batch (resolved at call time, so
     tests and plugins may replace it).
     """
-    import flatscan.general
+    import flatscan.run
 
-    return flatscan.general.process_source
+    return flatscan.run.process_source
 
 
 @dataclass(frozen=True)

@@ -98,13 +98,11 @@ def run(args) -> int:
     t0 = time.perf_counter()
     try:
         with Progress(args.scan) as progress, atomic_output_dir(out) as tmp:
-            if mesh:
-                from flatscan.general import process_mesh_file
+            from flatscan.run import process_mesh_file, process_scan
 
+            if mesh:
                 summary = process_mesh_file(args.scan, tmp, settings, progress=progress, mesh_options=opts)
             else:
-                from flatscan.pipeline import process_scan
-
                 summary = process_scan(args.scan, tmp, settings, progress=progress)
             progress.close()
             write_marker(tmp, "scan", command="flatten", input=str(args.scan.resolve()),

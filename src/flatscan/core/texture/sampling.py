@@ -7,7 +7,12 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from flatscan.core.texture.raster import Raster
 
 __all__ = ["flat_texture", "sample_image"]
 

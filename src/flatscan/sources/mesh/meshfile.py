@@ -1,6 +1,6 @@
 """Triangle meshes from OBJ and PLY files, with their texture or vertex colours.
 
-The general-mesh pipeline (:mod:`flatscan.general`, the paper's Section VI and
+The general-mesh pipeline (:mod:`flatscan.run` with :mod:`flatscan.sources.mesh`, the paper's Section VI and
 Fig. 12) flattens any disk-like mesh, so the reader must hand over the file's
 vertices *exactly* as stored: one row of ``V`` per ``v`` line (OBJ) or vertex
 element (PLY), in file order, never merged or reordered, unreferenced ones

@@ -172,3 +172,26 @@ def test_obj_notes_what_it_ignores(tmp_path):
                        "vertex colours ignored: only some v lines have them",
                        "texture coordinates ignored: 1 of 2 faces have none")
     assert m.UV is None and m.colors is None and m.F.shape == (2, 3)
+
+
+def test_unwelded_obj_suggests_welding(tmp_path):
+    """Issue 13 item 10: a triangle soup is named as such, not reported later as 'only 3 vertices'."""
+    from flatscan.sources.mesh.meshfile import read_mesh
+
+    lines, k = [], 0
+    for r in range(3):
+        for c in range(3):
+            for tri in (((c, r), (c + 1, r), (c + 1, r + 1)), ((c, r), (c + 1, r + 1), (c, r + 1))):
+                lines += [f"v {x} {y} 0" for x, y in tri] + [f"f {k + 1} {k + 2} {k + 3}"]
+                k += 3
+    p = tmp_path / "soup.obj"
+    p.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ValueError) as info:
+        read_mesh(p)
+    assert str(info.value) == (
+        f"{p}: the mesh is not welded: its 18 triangles share no vertex (each has its own 3 corners; 16 distinct "
+        "positions among 54 corners), so it falls apart into single triangles; weld coincident vertices first "
+        "(e.g. trimesh's merge_vertices, or MeshLab's Merge Close Vertices) and save the mesh again")
+    # two separate triangles that touch nowhere are not a soup: read as they are
+    p.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 5 5 0\nv 6 5 0\nv 5 6 0\nf 1 2 3\nf 4 5 6\n")
+    assert read_mesh(p).n_triangles == 2

@@ -13,7 +13,7 @@ def _raw(path):
     return cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
 
 
-def _sidecar(tmp_path, text):
+def _sidecar(tmp_path, text):  # absolute paths into ../shared/scans, read with allow_outside_paths
     (tmp_path / "scan.yaml").write_text(text)
     return tmp_path
 
@@ -35,7 +35,7 @@ def test_tum_frame_5000_per_metre(shared_scans, tmp_path):
     scan = _sidecar(tmp_path, f"range: {src / 'TUM_depth.png'}\ndepth_scale: 0.0002\n"
                               f"texture: {src / 'TUM_color.png'}\n"
                               "camera: {fx: 525, fy: 525, cx: 319.5, cy: 239.5}\n")
-    cap = read_capture(scan)
+    cap = read_capture(scan, allow_outside_paths=True)  # the shared captures lie elsewhere
     raw = _raw(src / "TUM_depth.png")
     assert raw.dtype == np.uint16 and cap.shape == (480, 640)
     mesh = _check(cap, raw, 0.0002)
@@ -48,7 +48,7 @@ def test_openni_tiff_frame_mm(shared_scans, tmp_path):
     scan = _sidecar(tmp_path, f"range: {src / (stem + '_depth.tiff')}\ndepth_scale: 0.001\n"
                               f"texture: {src / (stem + '_rgb.tiff')}\n"
                               "camera: {fx: 525, fy: 525, cx: 320, cy: 240}\n")
-    cap = read_capture(scan)
+    cap = read_capture(scan, allow_outside_paths=True)  # the shared captures lie elsewhere
     raw = _raw(src / (stem + "_depth.tiff"))
     _check(cap, raw, 0.001)
     assert 0.85 < cap.mask.mean() < 0.9  # SOURCE.md: ~88 % valid
@@ -60,7 +60,7 @@ def test_biwi_face_depth_mm(shared_scans, tmp_path):
     fx, fy, cx, cy = map(float, (src / "intrinsics.txt").read_text().split())
     scan = _sidecar(tmp_path, f"range: {src / 'depth' / 'frame_00000.png'}\ndepth_scale: 0.001\n"
                               f"camera: {{fx: {fx}, fy: {fy}, cx: {cx}, cy: {cy}}}\n")
-    cap = read_capture(scan)
+    cap = read_capture(scan, allow_outside_paths=True)  # the shared captures lie elsewhere
     raw = _raw(src / "depth" / "frame_00000.png")
     mesh = _check(cap, raw, 0.001)
     assert 0.15 < cap.mask.mean() < 0.21  # ~18 % valid: only the person

@@ -177,6 +177,7 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None) -> MeshFil
             raise FileNotFoundError(f"texture: {override}: file not found")
     raw = _read_obj(path) if suffix == ".obj" else _read_ply(path)
     V, F, polygon, UV, F_uv, colors, tex_names, notes = raw
+    _refuse_unwelded(path, V, F)
     notes = list(notes)
     tex_path = None
     if override is not None:
@@ -208,6 +209,21 @@ def excerpt(text: str, limit: int = 120) -> str:
     """At most ``limit`` characters of ``text`` on one line (errors never echo a whole file)."""
     text = " ".join(str(text).split())
     return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def _refuse_unwelded(path: Path, V: np.ndarray, F: np.ndarray) -> None:
+    """A "triangle soup" (no two triangles share a vertex, corners coincide) would fall apart into
+    single triangles; say so and suggest welding instead of reporting a 3-vertex component."""
+    if len(F) < 2 or np.bincount(F.ravel()).max() > 1:
+        return
+    used = V[np.unique(F.ravel())]
+    distinct = len(np.unique(used, axis=0))
+    if distinct < len(used):
+        raise ValueError(
+            f"{path}: the mesh is not welded: its {len(F)} triangles share no vertex (each has its own "
+            f"3 corners; {distinct} distinct positions among {len(used)} corners), so it falls apart into "
+            "single triangles; weld coincident vertices first (e.g. trimesh's merge_vertices, or MeshLab's "
+            "Merge Close Vertices) and save the mesh again")
 
 
 # --- OBJ -----------------------------------------------------------------------------------------

@@ -250,7 +250,8 @@ def read_sidecar(scan: str | Path, *, allow_outside_paths: bool = False) -> Side
     Raises
     ------
     ValueError
-        ``YamlError`` or ``ConfigError`` naming the file, the line and the key.
+        ``YamlError`` or ``ConfigError`` naming the file, the line and the key;
+        a sidecar that is not a regular file or links out of its folder.
     """
     scan = Path(scan)
     path = scan / SIDECAR_NAME if scan.is_dir() else scan
@@ -259,5 +260,9 @@ def read_sidecar(scan: str | Path, *, allow_outside_paths: bool = False) -> Side
             raise FileNotFoundError(f"{scan}: scan folder not found")
         raise FileNotFoundError(f"{path}: sidecar not found (a scan folder needs a {SIDECAR_NAME})")
     require_regular_file(path)
+    real, root = os.path.realpath(path), os.path.realpath(path.parent)
+    if not allow_outside_paths and os.path.commonpath([real, root]) != root:
+        raise ValueError(f"{path}: the sidecar is a link to a file outside its scan folder; "
+                         "set `allow_outside_paths: true` in the batch config to read it")
     raw = load_yaml(path)
     return parse_sidecar(raw, path, allow_outside_paths=allow_outside_paths)

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["ImageHeader", "ImageTooLarge", "DEFAULT_MAX_PIXELS", "image_header", "exr_header",
-           "require_regular_file", "check_size"]
+           "require_regular_file", "check_size", "excerpt"]
 
 DEFAULT_MAX_PIXELS = 100_000_000
 
@@ -89,6 +89,12 @@ def require_regular_file(path: str | Path) -> Path:
                 else "a device or socket")
         raise ValueError(f"{path}: not a regular file ({kind}); only regular files are read")
     return path
+
+
+def excerpt(text: str, limit: int = 120) -> str:
+    """At most ``limit`` characters of ``text`` on one line (errors never echo a whole file)."""
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def check_size(path: Path, height: int, width: int, max_pixels: int | None) -> None:

@@ -23,7 +23,7 @@ import numpy as np
 
 from flatscan.core.texture.raster import sample_image
 from flatscan.formats.images import read_color
-from flatscan.sources.mesh.meshfile import read_obj_tables
+from flatscan.formats.objread import read_obj_tables
 from flatscan.sources.range.rangedata import RangeData
 
 __all__ = ["read_obj_grid", "parse_obj", "vt_grid", "check_obj_grid"]
@@ -36,7 +36,7 @@ def parse_obj(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vertices, texture coordinates and each vertex's ``vt`` index of an OBJ.
 
     The file is parsed by the mesh reader's OBJ parser
-    (:func:`flatscan.sources.mesh.meshfile.read_obj_tables`).
+    (:func:`flatscan.formats.objread.read_obj_tables`).
 
     Returns
     -------

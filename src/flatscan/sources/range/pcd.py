@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from flatscan.formats.headers import check_size
-from flatscan.sources.mesh.meshfile import excerpt
+from flatscan.formats.headers import excerpt
 from flatscan.sources.range.rangedata import RangeData
 
 __all__ = ["read_organized_pcd", "unpack_rgb", "check_organized_pcd"]

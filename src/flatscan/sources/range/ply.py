@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from flatscan.formats.headers import check_size
-from flatscan.sources.mesh.meshfile import load_ply
+from flatscan.formats.ply import load_ply
 from flatscan.sources.range.rangedata import RangeData
 
 __all__ = ["read_range_grid_ply", "range_grid_points", "check_range_grid_ply"]

@@ -27,8 +27,7 @@ from flatscan.config.schema import (
     Problems, as_bool, as_choice, as_int, as_number, as_number_list, as_str, check_keys,
     join, line_of,
 )
-from flatscan.formats.headers import DEFAULT_MAX_PIXELS, require_regular_file
-from flatscan.sources.mesh.meshfile import excerpt
+from flatscan.formats.headers import DEFAULT_MAX_PIXELS, excerpt, require_regular_file
 from flatscan.sources.range.sidecar_keys import EXTRA_KEYS, SidecarExtras
 
 __all__ = ["Sidecar", "Pinhole", "Orthographic", "InvalidRules", "Roi", "read_sidecar",

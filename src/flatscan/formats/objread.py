@@ -1,0 +1,227 @@
+"""Wavefront OBJ reading: the one OBJ parser of the mesh and grid-OBJ front ends.
+
+A small strict parser (see :mod:`flatscan.sources.mesh.meshfile` for why not
+trimesh): ``v`` (optionally ``v x y z r g b`` vertex colours), ``vt`` and
+``f`` with ``v``, ``v/vt``, ``v//vn``, ``v/vt/vn`` corners and negative
+(relative) indices, ``mtllib``/``usemtl`` and the materials' ``map_Kd``;
+normals, groups, smoothing groups, lines and points are ignored. Vertices are
+kept exactly as stored, in file order. Polygons are split into triangle fans
+``(p0, p_i, p_i+1)``, keeping the file's winding.
+"""
+
+from __future__ import annotations
+
+import shlex
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["read_obj_tables", "fan_triangles"]
+
+_OBJ_IGNORED = {"vn", "vp", "o", "g", "s", "l", "p", "mg", "cstype", "deg", "bmat", "step", "curv", "curv2",
+                "surf", "parm", "trim", "hole", "scrv", "sp", "end", "con", "lod", "bevel", "c_interp",
+                "d_interp", "shadow_obj", "trace_obj", "ctech", "stech", "maplib", "usemap"}
+
+
+def _floats(path: Path, ln: int, parts: list[str], k: int, what: str) -> list[float]:
+    try:
+        return [float(x) for x in parts[:k]]
+    except ValueError:
+        raise ValueError(f"{path}:{ln}: malformed {what} line (expected {k} numbers)") from None
+
+
+def _obj_index(path: Path, ln: int, token: str, count: int, what: str) -> int:
+    try:
+        i = int(token)
+    except ValueError:
+        raise ValueError(f"{path}:{ln}: malformed face corner {token!r}") from None
+    if i > 0:
+        j = i - 1
+    elif i < 0:
+        j = count + i
+    else:
+        raise ValueError(f"{path}:{ln}: {what} index 0 (OBJ indices start at 1)")
+    if not 0 <= j < count:
+        raise ValueError(f"{path}:{ln}: {what} index {i} out of range (the file has {count} so far)")
+    return j
+
+
+def read_obj_tables(path: Path):
+    """The OBJ parser shared by the mesh reader and the grid-OBJ range reader.
+
+    Returns
+    -------
+    V : ndarray, shape (n, 3), float64
+    F : ndarray, shape (m, 3), int64
+        Triangle fans of the faces, file winding.
+    polygon : ndarray, shape (m,), int64
+    UV : ndarray, shape (k, 2), float64, or None
+    F_uv : ndarray, shape (m, 3), int64, or None
+    colors : ndarray, shape (n, 3), float64, or None
+    texture_names : list of str
+        ``map_Kd`` files of the materials the faces use.
+    notes : list of str
+    """
+    return _read_obj(path)
+
+
+class _Lines:
+    """What the ``v``, ``vt``, ``f``, ``mtllib`` and ``usemtl`` lines of an OBJ hold, as lists."""
+
+    def __init__(self):
+        self.verts, self.cols, self.tcs = [], [], []
+        self.poly_v, self.poly_t, self.poly_mtl = [], [], []
+        self.mtllibs, self.ignored, self.material = [], {}, None
+
+    def face(self, path: Path, ln: int, corners: list[str]) -> None:
+        if len(corners) < 3:
+            raise ValueError(f"{path}:{ln}: a face needs at least 3 corners, got {len(corners)}")
+        vi, ti = [], []
+        for c in corners:
+            sub = c.split("/")
+            vi.append(_obj_index(path, ln, sub[0], len(self.verts), "vertex"))
+            if len(sub) > 1 and sub[1]:
+                ti.append(_obj_index(path, ln, sub[1], len(self.tcs), "texture coordinate"))
+        if ti and len(ti) != len(vi):
+            raise ValueError(f"{path}:{ln}: some corners of the face have texture coordinates and some not")
+        self.poly_v.append(vi)
+        self.poly_t.append(ti or None)
+        self.poly_mtl.append(self.material)
+
+    def line(self, path: Path, ln: int, line: str) -> None:
+        parts = line.split()
+        key = parts[0]
+        if key == "v":
+            if len(parts) < 4:
+                raise ValueError(f"{path}:{ln}: malformed v line (expected x y z)")
+            self.verts.append(_floats(path, ln, parts[1:], 3, "v"))
+            self.cols.append(_floats(path, ln, parts[4:], 3, "v colour") if len(parts) >= 7 else None)
+        elif key == "vt":
+            if len(parts) < 2:
+                raise ValueError(f"{path}:{ln}: malformed vt line (expected u [v])")
+            uv = _floats(path, ln, parts[1:], min(2, len(parts) - 1), "vt")
+            self.tcs.append(uv if len(uv) == 2 else [uv[0], 0.0])
+        elif key == "f":
+            self.face(path, ln, parts[1:])
+        elif key == "mtllib":
+            self.mtllibs.extend(_split_names(line[len("mtllib"):].strip()))
+        elif key == "usemtl":
+            self.material = line[len("usemtl"):].strip() or None
+        else:  # normals, groups, curves ... (unknown keywords are noted)
+            self.ignored[key] = self.ignored.get(key, 0) + 1
+
+
+def _colors(cols: list, notes: list[str]) -> np.ndarray | None:
+    have_c = [c is not None for c in cols]
+    if all(have_c):
+        colors = np.asarray(cols, dtype=np.float64)
+        if colors.max(initial=0.0) > 1.0:
+            colors = colors / 255.0
+        return np.clip(colors, 0.0, 1.0)
+    if any(have_c):
+        notes.append("vertex colours ignored: only some v lines have them")
+    return None
+
+
+def _texture_names(path: Path, obj: _Lines, notes: list[str]) -> list[str]:
+    """Texture files of the materials the faces use."""
+    used = sorted({m for m in obj.poly_mtl if m is not None})
+    maps = _read_mtl_maps(path, obj.mtllibs, notes)
+    if None in obj.poly_mtl and len(maps) == 1:
+        # Faces before any usemtl have no material by the letter of the format, but some
+        # exporters (Matlab's Write Wobj) put the only usemtl after the faces.
+        only = next(iter(maps))
+        if only not in used:
+            notes.append(f"faces without usemtl given the only material {only!r}")
+            used.append(only)
+    names = []
+    for m in used:
+        if m in maps and maps[m] not in names:
+            names.append(maps[m])
+    return names
+
+
+def _read_obj(path: Path):
+    obj = _Lines()
+    with open(path, encoding="utf-8", errors="replace") as fh:
+        for ln, raw in enumerate(fh, 1):
+            line = raw.split("#", 1)[0].strip()
+            if line:
+                obj.line(path, ln, line)
+    if not obj.verts:
+        raise ValueError(f"{path}: no vertices (v lines)")
+    if not obj.poly_v:
+        raise ValueError(f"{path}: no faces (f lines)")
+    notes = [f"{obj.ignored[k]} '{k}' elements ignored (not triangles)" for k in ("l", "p") if k in obj.ignored]
+    unknown = sorted(k for k in obj.ignored if k not in _OBJ_IGNORED)
+    if unknown:
+        notes.append(f"unknown OBJ keywords ignored: {', '.join(unknown)}")
+    V = np.asarray(obj.verts, dtype=np.float64)
+    colors = _colors(obj.cols, notes)
+    F, polygon = fan_triangles(obj.poly_v)
+    UV = F_uv = None
+    with_t = [t is not None for t in obj.poly_t]
+    if all(with_t) and obj.tcs:
+        UV = np.asarray(obj.tcs, dtype=np.float64)
+        F_uv, _ = fan_triangles(obj.poly_t)
+    elif any(with_t):
+        notes.append(f"texture coordinates ignored: {with_t.count(False)} of {len(with_t)} faces have none")
+    names = _texture_names(path, obj, notes)
+    if UV is None and names:
+        notes.append(f"texture {', '.join(names)} ignored: the faces have no texture coordinates")
+        names = []
+    return V, F, polygon, UV, F_uv, colors, names, notes
+
+
+def _split_names(rest: str) -> list[str]:
+    try:
+        return shlex.split(rest)
+    except ValueError:
+        return rest.split()
+
+
+def _read_mtl_maps(path: Path, mtllibs: list[str], notes: list[str]) -> dict[str, str]:
+    """``{material: map_Kd file name}`` from the OBJ's material libraries."""
+    maps: dict[str, str] = {}
+    for lib in mtllibs:
+        p = path.parent / lib
+        if not p.is_file():
+            notes.append(f"material library {lib} not found")
+            continue
+        current = None
+        with open(p, encoding="utf-8", errors="replace") as fh:
+            for raw in fh:
+                line = raw.split("#", 1)[0].strip()
+                if not line:
+                    continue
+                key, _, rest = line.partition(" ")
+                rest = rest.strip()
+                if key == "newmtl":
+                    current = rest
+                elif key == "map_Kd" and current is not None and rest:
+                    maps[current] = _map_file(path.parent, rest)
+    return maps
+
+
+def _map_file(folder: Path, rest: str) -> str:
+    """The file name of a ``map_Kd`` statement (options such as ``-s 1 1 1`` skipped)."""
+    if (folder / rest).is_file():
+        return rest
+    tokens = rest.split()
+    return tokens[-1] if tokens else rest
+
+
+def fan_triangles(polys) -> tuple[np.ndarray, np.ndarray]:
+    """Triangle fans ``(p0, p_i, p_i+1)`` of polygons; with the polygon of each triangle."""
+    sizes = np.fromiter((len(p) for p in polys), dtype=np.int64, count=len(polys))
+    if (sizes == 3).all():
+        return np.asarray(polys, dtype=np.int64).reshape(-1, 3), np.arange(len(polys), dtype=np.int64)
+    flat = np.fromiter((i for p in polys for i in p), dtype=np.int64, count=int(sizes.sum()))
+    start = np.zeros(len(polys), np.int64)
+    np.cumsum(sizes[:-1], out=start[1:])
+    n_tri = sizes - 2
+    polygon = np.repeat(np.arange(len(polys), dtype=np.int64), n_tri)
+    k = np.arange(int(n_tri.sum())) - np.repeat(np.cumsum(n_tri) - n_tri, n_tri)  # 0 .. n_tri-1 per polygon
+    s = start[polygon]
+    F = np.stack([flat[s], flat[s + k + 1], flat[s + k + 2]], axis=1)
+    return F, polygon

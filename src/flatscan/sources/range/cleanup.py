@@ -9,6 +9,19 @@ steps (Kinect v1: millimetre-scale terraces) that make geodesic distances
 longer than those on the true surface. All functions are plain array
 operations: depth ``(H, W) float64`` in metres and a validity ``mask
 (H, W) bool`` on the (row, col) grid, row 0 at the top.
+
+Why hand-written where scikit-image has a function (``benchmarks/cleanup.py``,
+holes cut where the Biwi face's depth is known): :func:`harmonic_fill` fills
+the sensor depth (the pipeline fills before it smooths) as well as
+``skimage.restoration.inpaint_biharmonic`` or slightly better (RMS error 1.20
+against 1.28 mm in 13-pixel holes, 1.18 against 1.22 mm in 29-pixel ones) in
+less than half the time, and needs one ring of valid pixels where the
+biharmonic stencil needs two (an enclosed hole beside the silhouette would
+take in background values); biharmonic wins only on already-smoothed depth.
+:func:`remove_islands` removes the same pixels as
+``skimage.morphology.remove_small_objects`` in the same time and counts the
+islands too; ``remove_small_holes`` also fills invalid regions that touch the
+border (the outside of the surface), which :func:`enclosed_holes` must not.
 """
 
 from __future__ import annotations

@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 import OpenEXR
 
-from flatscan.formats.headers import exr_header, image_header, require_regular_file
+from flatscan.formats.headers import ImageTooLarge, exr_header, image_header, require_regular_file
 
 __all__ = [
     "read_exr_channels", "exr_channel_names", "write_exr", "read_image", "read_color",
@@ -31,11 +31,7 @@ __all__ = [
 
 def exr_channel_names(path: str | Path, *, max_pixels: int | None = None) -> list[str]:
     """Channel names of an EXR file, read from the header only (see :func:`~flatscan.formats.headers.exr_header`)."""
-    return sorted(_exr_checked(Path(path), max_pixels).channels)
-
-
-def _exr_checked(path: Path, max_pixels):
-    return exr_header(path, max_pixels=max_pixels)
+    return sorted(exr_header(path, max_pixels=max_pixels).channels)
 
 
 def read_exr_channels(path: str | Path, names: list[str] | None = None, *,
@@ -59,7 +55,7 @@ def read_exr_channels(path: str | Path, names: list[str] | None = None, *,
     before any pixel is decoded.
     """
     path = Path(path)
-    _exr_checked(path, max_pixels)
+    exr_header(path, max_pixels=max_pixels)
     try:
         with OpenEXR.File(str(path), separate_channels=True) as f:
             channels = f.channels()
@@ -140,10 +136,10 @@ def read_image(path: str | Path, *, max_pixels: int | None = None) -> np.ndarray
     path = require_regular_file(path)
     try:
         image_header(path, max_pixels=max_pixels)
-    except ValueError as exc:
-        if "declares" in str(exc):
-            raise
-        # Pillow does not know every variant OpenCV reads: let the decoder decide
+    except ImageTooLarge:
+        raise
+    except ValueError:
+        pass  # Pillow does not know every variant OpenCV reads: let the decoder decide
     data = np.fromfile(str(path), dtype=np.uint8)
     img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
     if img is None:

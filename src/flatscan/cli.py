@@ -65,7 +65,7 @@ def _extra_commands():
     import importlib.util
 
     out = []
-    for name in ("flatscan.pipeline", "flatscan.batch", "flatscan.compare"):
+    for name in ("flatscan.pipeline", "flatscan.batch", "flatscan.compare", "flatscan.sequence"):
         if importlib.util.find_spec(name) is not None:
             out.append(importlib.import_module(name).register_cli)
     return out

@@ -78,11 +78,12 @@ class Residual:
         """``d`` bilinearly at (s, t) points, shape (..., 2); 0 outside the canvas."""
         from flatscan.texture import st_to_pixel
 
-        rc = st_to_pixel(st, self.bounds, self.size).astype(np.float32)
-        flat = rc.reshape(-1, 1, 2)
-        out = cv2.remap(self.d, flat[..., 1], flat[..., 0], cv2.INTER_LINEAR,
-                        borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-        return out.reshape(st.shape).astype(np.float64)
+        from scipy.ndimage import map_coordinates
+
+        st = np.asarray(st, np.float64)
+        rc = st_to_pixel(st, self.bounds, self.size).reshape(-1, 2).T
+        out = [map_coordinates(self.d[..., k], rc, order=1, mode="constant", cval=0.0) for k in range(2)]
+        return np.stack(out, -1).reshape(st.shape)
 
 
 @dataclass(frozen=True, eq=False)
@@ -273,23 +274,32 @@ def align_rigid(ref_rgba: np.ndarray, rgba: np.ndarray, *, levels: int | None = 
         r, c = np.nonzero(m)
         return np.array([c.mean(), r.mean()])
 
-    best = None
-    starts = [c + k for c in angle_candidates(T, Tm, I, Im) for k in (0.0, 180.0)] + [0.0]
-    for a in starts:  # the spectrum's 180-degree ambiguity, and no rotation at all
-        W = _rot_about(a, centroid(Tm), centroid(Im))
-        g, m = _warp_gray(If, Im, W, T.shape)
-        score = masked_ecc(Tf, g, Tm & m)
-        if best is None or score > best[0]:
-            best = (score, a, W)
-    _, a_init, W = best
     if levels is None:
         levels = max(1, int(np.floor(np.log2(min(T.shape) / 40.0))) + 1)
+    best = None
+    # Every start runs ECC coarse to fine and the best correlation wins: a start's own
+    # correlation is too weak a test on skin (the 180-degree twin can score higher).
+    starts = [c + k for c in angle_candidates(T, Tm, I, Im) for k in (0.0, 180.0)] + [0.0]
+    for a in starts:  # the spectrum's 180-degree ambiguity, and no rotation at all
+        W, converged = _ecc_pyramid(Tf, If, Tm, Im, _rot_about(a, centroid(Tm), centroid(Im)), levels, max_iter, eps)
+        g, m = _warp_gray(If, Im, W, T.shape)
+        score = masked_ecc(Tf, g, Tm & m)
+        if best is None or (np.isfinite(score) and not score <= best[0]):
+            best = (score, a, W, converged)
+    ecc_after, a_init, W, converged = best
+    angle = float(np.degrees(np.arctan2(W[0, 1], W[0, 0])))
+    return RigidFit(warp=W, angle_deg=angle, initial_angle_deg=float((a_init + 180) % 360 - 180),
+                    ecc_before=ecc_before, ecc_after=ecc_after, converged=converged)
+
+
+def _ecc_pyramid(Tf, If, Tm, Im, W, levels, max_iter, eps):
+    """ECC (MOTION_EUCLIDEAN, both masks) from ``W`` over a pyramid of ``levels`` halvings."""
     converged = True
     for k in reversed(range(levels)):
         f = 0.5 ** k
         S = np.diag([f, f, 1.0])
         S[:2, 2] = 0.5 * f - 0.5  # pixel centres: x_coarse = (x + 0.5) f - 0.5
-        size = (max(1, round(T.shape[1] * f)), max(1, round(T.shape[0] * f)))
+        size = (max(1, round(Tf.shape[1] * f)), max(1, round(Tf.shape[0] * f)))
         rs = lambda x, interp=cv2.INTER_AREA: cv2.resize(x, size, interpolation=interp) if k else x  # noqa: E731
         Wk = (S @ np.vstack([W, [0, 0, 1]]) @ np.linalg.inv(S))[:2].astype(np.float32)
         Tmk = (rs(Tm.astype(np.uint8) * 255, cv2.INTER_NEAREST) > 127).astype(np.uint8) * 255
@@ -300,11 +310,7 @@ def align_rigid(ref_rgba: np.ndarray, rgba: np.ndarray, *, levels: int | None = 
             converged = k > 0 and converged
             continue
         W = (np.linalg.inv(S) @ np.vstack([Wk.astype(np.float64), [0, 0, 1]]) @ S)[:2]
-    g, m = _warp_gray(If, Im, W, T.shape)
-    ecc_after = masked_ecc(Tf, g, Tm & m)
-    angle = float(np.degrees(np.arctan2(W[0, 1], W[0, 0])))
-    return RigidFit(warp=W, angle_deg=angle, initial_angle_deg=float((a_init + 180) % 360 - 180),
-                    ecc_before=ecc_before, ecc_after=ecc_after, converged=converged)
+    return W, converged
 
 
 def rigid_from_warp(W: np.ndarray, bounds, size) -> RigidST:

@@ -1,0 +1,204 @@
+"""The sequence config (YAML) and the frames of a sequence folder.
+
+.. code-block:: yaml
+
+    sequence: captures/frame_*          # a folder (its scan sub-folders), a glob of scan folders
+                                        # (in name order), or a list of frames:
+    #  - path: ../shared/scans/biwi-kinect-face   # a scan folder ...
+    #    name: biwi-face-0                        # ... its name (default: the folder's)
+    #    sidecar: {range: depth/frame_00000.png, ...}   # ... an inline sidecar (else its scan.yaml)
+    reference: 0                        # index or name of the reference frame (default the first)
+    out: ../out/sequence                # OUT (``--out`` overrides)
+    defaults: {landmarks: {grid: 25}}   # pipeline settings for every frame (as a batch's defaults)
+    align: {residual: true, residual_sigma: 4.0, residual_max_px: 3.0, min_ecc: 0.5, fps: 5}
+
+Relative paths are relative to the config file. Problems are reported all
+together as ``file:line: key: message``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import glob
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from flatscan.config.loader import load_yaml
+from flatscan.config.schema import (
+    Problems, as_bool, as_number, as_str, check_keys, describe, line_of,
+)
+from flatscan.config.settings import SETTINGS_KEYS, Settings, parse_settings
+from flatscan.io.sidecar import SIDECAR_NAME, parse_sidecar
+
+__all__ = ["SequenceConfig", "load_sequence_config", "parse_sequence_config", "frames_in_folder", "ALIGN_DEFAULTS"]
+
+ALIGN_DEFAULTS = {"residual": True, "residual_sigma": 4.0, "residual_max_px": 3.0, "min_ecc": 0.5, "fps": 5.0}
+
+
+@dataclass(frozen=True)
+class SequenceConfig:
+    """A validated sequence config: frames (sidecars or scan folders) in order and the run's options."""
+
+    path: Path
+    frames: list
+    reference: int | str = 0
+    out: Path | None = None
+    settings: Settings = field(default_factory=Settings)
+    align: dict = field(default_factory=lambda: dict(ALIGN_DEFAULTS))
+
+
+def frames_in_folder(folder: str | Path) -> list[Path]:
+    """The scan sub-folders (holding ``scan.yaml``) of a sequence folder, in name order.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``folder`` does not exist.
+    ValueError
+        If it holds no scan sub-folder (a single scan folder names the cause).
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{folder}: sequence folder not found")
+    subs = sorted((p for p in folder.iterdir() if p.is_dir() and (p / SIDECAR_NAME).is_file()), key=lambda p: p.name)
+    if not subs:
+        hint = (" (it is one scan: a sequence folder holds one scan folder per frame)"
+                if (folder / SIDECAR_NAME).is_file() else "")
+        raise ValueError(f"{folder}: no scan sub-folders with a {SIDECAR_NAME}{hint}")
+    return subs
+
+
+def _frames_from_string(value: str, base: Path, problems: Problems, line: int) -> list:
+    p = base / value
+    if p.is_dir() and not (p / SIDECAR_NAME).is_file():
+        try:
+            return frames_in_folder(p)
+        except ValueError as exc:
+            problems.add("sequence", str(exc), line)
+            return []
+    hits = sorted((Path(x) for x in glob.glob(str(p))), key=lambda q: (str(q.parent), q.name))
+    scans = [h for h in hits if h.is_dir() and (h / SIDECAR_NAME).is_file()]
+    if not scans:
+        problems.add("sequence", f"{value!r} matches no scan folder (a folder with {SIDECAR_NAME})", line)
+    return scans
+
+
+def _frame_entry(i: int, item: Any, base: Path, source: str, problems: Problems, line: int):
+    path = f"sequence[{i}]"
+    if isinstance(item, str):
+        item = {"path": item}
+    if not check_keys(item, ["path", "name", "sidecar"], path, problems, required=["path"], line=line):
+        return None
+    folder_s = as_str(item["path"], f"{path}.path", problems, line_of(item, "path"))
+    if folder_s is None:
+        return None
+    folder = base / folder_s
+    name = as_str(item["name"], f"{path}.name", problems, line_of(item, "name")) if "name" in item else None
+    if "sidecar" not in item:
+        if not (folder / SIDECAR_NAME).is_file():
+            problems.add(f"{path}.path", f"{folder} has no {SIDECAR_NAME} (add one, or give an inline `sidecar:`)",
+                         line_of(item, "path"))
+            return None
+        return folder if name is None else _named(folder, name)
+    if not folder.is_dir():
+        problems.add(f"{path}.path", f"with an inline `sidecar:`, `path` must be a folder; {folder} is not one",
+                     line_of(item, "path"))
+        return None
+    raw = item["sidecar"]
+    if not isinstance(raw, dict):
+        problems.add(f"{path}.sidecar", f"expected a mapping of sidecar keys, got {describe(raw)}",
+                     line_of(item, "sidecar"))
+        return None
+    local = Problems(source)
+    sc = parse_sidecar(raw, folder / f"{SIDECAR_NAME} (inline in {Path(source).name})", problems=local)
+    for p in local.items:
+        problems.add(f"{path}.sidecar.{p.path}" if p.path else f"{path}.sidecar", p.message,
+                     p.line or line_of(item, "sidecar"))
+    if sc is None:
+        return None
+    return dataclasses.replace(sc, name=name) if name else sc
+
+
+@dataclass(frozen=True)
+class _Named:
+    """A scan folder run under another name (``name:`` of a list entry without an inline sidecar)."""
+
+    path: Path
+    name: str
+
+    def __fspath__(self) -> str:
+        return str(self.path)
+
+
+def _named(folder: Path, name: str):
+    from flatscan.io.sidecar import read_sidecar
+
+    try:
+        return dataclasses.replace(read_sidecar(folder), name=name)
+    except (ValueError, OSError):
+        return _Named(folder, name)  # its error is reported when the frame is flattened
+
+
+def _align(raw: Any, problems: Problems, line: int) -> dict:
+    out = dict(ALIGN_DEFAULTS)
+    if raw is None or not check_keys(raw, list(ALIGN_DEFAULTS), "align", problems, line=line):
+        return out
+    if "residual" in raw:
+        v = as_bool(raw["residual"], "align.residual", problems, line_of(raw, "residual"))
+        out["residual"] = out["residual"] if v is None else v
+    for key, kw in (("residual_sigma", {"positive": True}), ("residual_max_px", {"positive": True}),
+                    ("min_ecc", {"minimum": 0.0, "maximum": 1.0}), ("fps", {"positive": True})):
+        if key in raw:
+            v = as_number(raw[key], f"align.{key}", problems, line_of(raw, key), **kw)
+            out[key] = out[key] if v is None else v
+    return out
+
+
+def parse_sequence_config(raw: Any, path: str | Path, *, out: str | Path | None = None) -> SequenceConfig:
+    """Validate a parsed sequence config (see the module docstring).
+
+    Raises
+    ------
+    flatscan.config.schema.ConfigError
+        Listing every problem as ``file:line: key: message``.
+    """
+    path = Path(path)
+    base = path.parent
+    problems = Problems(str(path))
+    if not check_keys(raw, ["sequence", "reference", "out", "defaults", "align"], "", problems,
+                      required=["sequence"]) or "sequence" not in raw:
+        problems.raise_if_any()
+    seq, ln = raw["sequence"], line_of(raw, "sequence")
+    frames = []
+    if isinstance(seq, str):
+        frames = _frames_from_string(seq, base, problems, ln)
+    elif isinstance(seq, list) and seq:
+        frames = [_frame_entry(i, it, base, str(path), problems, line_of(seq, i) or ln) for i, it in enumerate(seq)]
+    else:
+        problems.add("sequence", f"expected a folder, a glob or a list of frames, got {describe(seq)}", ln)
+    ref = raw.get("reference", 0)
+    if isinstance(ref, bool) or not isinstance(ref, (int, str)):
+        problems.add("reference", f"expected a frame index or name, got {describe(ref)}", line_of(raw, "reference"))
+        ref = 0
+    settings = Settings()
+    if raw.get("defaults") is not None:
+        d = raw["defaults"]
+        if check_keys(d, SETTINGS_KEYS, "defaults", problems, line=line_of(raw, "defaults")):
+            settings = parse_settings(d, problems, prefix="defaults", base_dir=base)
+    align = _align(raw.get("align"), problems, line_of(raw, "align"))
+    out_dir = Path(out) if out is not None else None
+    if out_dir is None and raw.get("out") is not None:
+        o = as_str(raw["out"], "out", problems, line_of(raw, "out"))
+        out_dir = base / o if o else None
+    problems.raise_if_any()
+    return SequenceConfig(path=path, frames=[f for f in frames if f is not None], reference=ref, out=out_dir,
+                          settings=settings, align=align)
+
+
+def load_sequence_config(path: str | Path, *, out: str | Path | None = None) -> SequenceConfig:
+    """Read and validate a sequence config file (:func:`parse_sequence_config`)."""
+    raw = load_yaml(path)
+    if raw is None:
+        raw = {}
+    return parse_sequence_config(raw, path, out=out)

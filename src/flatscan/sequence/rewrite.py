@@ -1,0 +1,179 @@
+"""Rewrite one flattened frame's outputs in the reference's (s, t) plane, atomically.
+
+A frame folder written by :func:`flatscan.pipeline.process_scan` holds its
+flattening in its own plane. Given the frame's motion into the reference
+plane (:class:`~flatscan.sequence.align.RigidST`, optionally with a
+:class:`~flatscan.sequence.align.Residual`) and the common canvas, this
+rewrites every file that holds (s, t):
+
+* ``flat_texture.png`` (and ``flat_chessboard.png``): resampled onto the
+  common canvas (one bilinear resampling of the frame's own texture);
+* ``st_map.exr``: S, T of every capture pixel mapped into the common plane;
+* ``mesh.obj`` / ``mesh_chessboard.obj``: ``vt`` recomputed for the common
+  canvas (the same surface point keeps its texel);
+* ``landmarks.json``: ``st`` of each landmark;
+* ``metrics.json``: ``texture`` describes the common canvas; a ``sequence``
+  section keeps the frame's own bounds and the motion;
+* ``residual_st.exr`` (new, when the dense residual is used): its (ds, dt)
+  field on the common canvas, so that :func:`read_residual` and
+  :func:`~flatscan.sequence.align.reference_to_frame` undo the motion.
+
+The chessboard overlay on the capture is unchanged: it is the same board,
+now drawn rotated in the common plane.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from flatscan.sequence.align import Residual, RigidST, frame_to_reference, resample_rgba
+
+__all__ = ["rewrite_frame", "read_rgba", "rewrite_obj_texcoords", "read_residual", "RESIDUAL_EXR"]
+
+#: The dense residual of a frame (channels DS, DT: metres on the common canvas of ``metrics.json``'s texture).
+RESIDUAL_EXR = "residual_st.exr"
+
+
+def read_rgba(path: str | Path) -> np.ndarray:
+    """A PNG as RGBA uint8 (opaque when it has no alpha)."""
+    from flatscan.io.images import read_image
+
+    img = read_image(path)
+    if img.ndim == 2:
+        img = cv2.cvtColor(img, cv2.COLOR_GRAY2BGRA)
+    elif img.shape[2] == 3:
+        img = cv2.cvtColor(img, cv2.COLOR_BGR2BGRA)
+    if img.dtype != np.uint8:
+        img = np.round(img.astype(np.float64) / 257.0).astype(np.uint8)
+    return cv2.cvtColor(img, cv2.COLOR_BGRA2RGBA)
+
+
+def rewrite_obj_texcoords(path: Path, own_bounds, new_bounds, to_ref) -> int:
+    """Replace the ``vt`` lines of an OBJ: own-canvas texcoords -> (s, t) -> ``to_ref`` -> new canvas.
+
+    Returns the number of ``vt`` lines rewritten.
+    """
+    from flatscan.io.outputs import write_text
+    from flatscan.texture import texcoords
+
+    lines = path.read_text(encoding="utf-8").split("\n")
+    idx = [i for i, ln in enumerate(lines) if ln.startswith("vt ")]
+    if not idx:
+        return 0
+    vt = np.array([lines[i].split()[1:3] for i in idx], np.float64)
+    s0, t0, s1, t1 = own_bounds
+    st = np.stack([s0 + vt[:, 0] * (s1 - s0), t0 + (1.0 - vt[:, 1]) * (t1 - t0)], axis=1)
+    new = texcoords(to_ref(st), new_bounds)
+    for i, (u, v) in zip(idx, new):
+        lines[i] = f"vt {u:.7f} {v:.7f}"
+    write_text(path, "\n".join(lines))
+    return len(idx)
+
+
+def read_residual(folder: str | Path) -> Residual | None:
+    """The residual of a rewritten frame folder, or None when it has none."""
+    from flatscan.io.images import read_exr_channels
+
+    folder = Path(folder)
+    if not (folder / RESIDUAL_EXR).is_file():
+        return None
+    tex = json.loads((folder / "metrics.json").read_text(encoding="utf-8"))["texture"]
+    ch = read_exr_channels(folder / RESIDUAL_EXR, ["DS", "DT"])
+    d = np.stack([ch["DS"], ch["DT"]], -1).astype(np.float32)
+    return Residual(d=d, bounds=tuple(tex["bounds_st_m"]), size=tuple(tex["size"]))
+
+
+def _rewrite_st_map(path: Path, to_ref) -> None:
+    from flatscan.io.images import read_exr_channels, write_exr
+
+    ch = read_exr_channels(path, ["S", "T"])
+    st = np.stack([ch["S"], ch["T"]], axis=-1)
+    out = np.full_like(st, np.nan)
+    ok = np.isfinite(st).all(axis=-1)
+    out[ok] = to_ref(st[ok])
+    write_exr(path, {"S": out[..., 0], "T": out[..., 1]})
+
+
+def _rewrite_json(path: Path, edit) -> None:
+    from flatscan.io.outputs import write_json
+
+    data = json.loads(path.read_text(encoding="utf-8"))
+    edit(data)
+    write_json(path, data)
+
+
+def rewrite_frame(folder: str | Path, *, rigid: RigidST, residual: Residual | None, own_bounds, canvas_bounds,
+                  canvas_size, aligned_rgba: np.ndarray, own_st: np.ndarray, info: dict) -> list[str]:
+    """Rewrite a frame folder in the common plane (see the module docstring); atomic.
+
+    Parameters
+    ----------
+    folder : path
+        The frame's output folder (replaced as a whole, or left untouched on error).
+    rigid, residual
+        The frame's motion into the reference plane.
+    own_bounds : (s0, t0, s1, t1)
+        The bounds of the frame's own flat texture (its ``metrics.json``).
+    canvas_bounds, canvas_size
+        The common canvas.
+    aligned_rgba : ndarray, shape (h, w, 4), uint8
+        The frame's flat texture resampled onto the canvas.
+    own_st : ndarray, shape (h, w, 2), float64
+        For each canvas pixel, the (s, t) in the frame's own plane it was sampled at.
+    info : dict
+        Written as ``metrics.json``'s ``sequence`` section (with the own bounds added).
+
+    Returns
+    -------
+    list of str
+        The files rewritten.
+    """
+    from flatscan.io.images import write_png
+    from flatscan.io.outputs import atomic_output_dir
+
+    folder = Path(folder)
+    to_ref = lambda st: frame_to_reference(st, rigid, residual)  # noqa: E731
+    done = []
+    with atomic_output_dir(folder) as tmp:
+        for p in folder.iterdir():
+            (shutil.copytree if p.is_dir() else shutil.copy2)(p, tmp / p.name)
+        write_png(tmp / "flat_texture.png", aligned_rgba)
+        done.append("flat_texture.png")
+        if (tmp / "flat_chessboard.png").is_file():
+            board = read_rgba(tmp / "flat_chessboard.png")
+            write_png(tmp / "flat_chessboard.png", resample_rgba(board, own_bounds, own_st))
+            done.append("flat_chessboard.png")
+        if residual is not None:  # kept so the motion can be undone: own = reference_to_frame(st, rigid, residual)
+            from flatscan.io.images import write_exr
+
+            write_exr(tmp / RESIDUAL_EXR, {"DS": residual.d[..., 0], "DT": residual.d[..., 1]})
+            done.append(RESIDUAL_EXR)
+        if (tmp / "st_map.exr").is_file():
+            _rewrite_st_map(tmp / "st_map.exr", to_ref)
+            done.append("st_map.exr")
+        for name in ("mesh.obj", "mesh_chessboard.obj"):
+            if (tmp / name).is_file() and rewrite_obj_texcoords(tmp / name, own_bounds, canvas_bounds, to_ref):
+                done.append(name)
+        if (tmp / "landmarks.json").is_file():
+            def lm(d):
+                st = np.array([x["st"] for x in d["landmarks"]], np.float64).reshape(-1, 2)
+                for x, y in zip(d["landmarks"], to_ref(st)):
+                    x["st"] = [float(y[0]), float(y[1])]
+                d["frames"] = d.get("frames", "") + " (st in the sequence reference's plane)"
+            _rewrite_json(tmp / "landmarks.json", lm)
+            done.append("landmarks.json")
+        if (tmp / "metrics.json").is_file():
+            def met(d):
+                tex = d.setdefault("texture", {})
+                seq = dict(info, own_bounds_st_m=list(own_bounds), own_size=tex.get("size"))
+                tex["bounds_st_m"] = list(canvas_bounds)
+                tex["size"] = list(canvas_size)
+                d["sequence"] = seq
+            _rewrite_json(tmp / "metrics.json", met)
+            done.append("metrics.json")
+    return done

@@ -124,14 +124,14 @@ def test_config_problems_name_file_line_and_key(tmp_path):
 def test_config_list_with_inline_sidecars(tmp_path):
     folders = _frames(tmp_path / "cap", [(0, 0, 0, 0, 0, 0), (0, 0, 6, 0, 0, 0)])
     cfg = tmp_path / "seq.yaml"
-    cfg.write_text(textwrap.dedent(f"""\
+    cfg.write_text(textwrap.dedent("""\
         sequence:
           - path: cap/frame_000
             name: first
           - path: cap/frame_001
             name: second
-            sidecar: {{range: range.exr, texture: texture.png, camera: {{fx: 260, fy: 260, cx: 44.5, cy: 49.5}},
-                       depth_scal: 1}}
+            sidecar: {range: range.exr, texture: texture.png, camera: {fx: 260, fy: 260, cx: 44.5, cy: 49.5},
+                       depth_scal: 1}
         reference: second
         out: result
         """))

@@ -78,9 +78,9 @@ def test_aligned_maps_agree_to_a_texel(posed):
 
 
 def test_rewritten_files_are_consistent(posed):
-    frames, out, result = posed
+    _, out, result = posed
     canvas = result["canvas"]
-    for k, row in enumerate(result["rows"]):
+    for row in result["rows"]:
         folder = out / row["frame"]
         tex = json.loads((folder / "metrics.json").read_text())["texture"]
         assert tex["bounds_st_m"] == pytest.approx(canvas["bounds_st_m"]) and tex["size"] == canvas["size"]
@@ -112,7 +112,7 @@ def test_rewritten_files_are_consistent(posed):
 
 
 def test_sequence_outputs(posed):
-    frames, out, result = posed
+    _, out, result = posed
     seq = out / "sequence"
     for name in ("mean.png", "median.png", "count.png", "count_map.png", "contact_sheet.png", "aligned.mp4",
                  "alignment.csv", "sequence.json", "index.html"):

@@ -272,7 +272,7 @@ def _align_all(out: Path, names, ref, rows, opts, min_ecc, fps, say) -> dict:
         if not ok:
             rows[i]["error"] = f"ECC correlation {recs[i]['ecc_after']:.3f} after alignment is below {min_ecc:g}"
     rs, cs = _crop_box([r["aligned"] for r in recs.values()])
-    s0, t0, s1, t1 = bounds
+    s0, t0, s1, _ = bounds
     p = (s1 - s0) / size[1]
     cb = (s0 + cs.start * p, t0 + rs.start * p, s0 + cs.stop * p, t0 + rs.stop * p)
     csize = (rs.stop - rs.start, cs.stop - cs.start)

@@ -1,6 +1,6 @@
 """The real Biwi Kinect frames 0 and 2 (../shared/scans/biwi-kinect-face) as a sequence.
 
-Through ``configs/biwi-sequence.yaml`` (inline sidecars with the calibrated
+Through ``configs/sequence/biwi.yaml`` (inline sidecars with the calibrated
 colour camera, as in ``configs/real.yaml``). Skipped when the shared scans
 are absent.
 """
@@ -24,7 +24,7 @@ def biwi(tmp_path_factory):
 
     if not (SHARED_SCANS / "biwi-kinect-face").is_dir():
         pytest.skip("../shared/scans/biwi-kinect-face is not present")
-    cfg = load_sequence_config(REPO / "configs" / "biwi-sequence.yaml")
+    cfg = load_sequence_config(REPO / "configs" / "sequence" / "biwi.yaml")
     assert [f.range.resolve() for f in cfg.frames] == [
         (SHARED_SCANS / "biwi-kinect-face" / "depth" / f"frame_0000{k}.png").resolve() for k in (0, 2)]
     out = tmp_path_factory.mktemp("biwi") / "out"

@@ -1,11 +1,11 @@
 # The two Biwi Kinect frames (../shared/scans/biwi-kinect-face) as a capture sequence, described by
 # inline sidecars exactly as in configs/real.yaml (depth camera + calibrated colour camera).
 #
-#   flatscan sequence configs/biwi-sequence.yaml          # outputs in ../out/biwi-sequence/
+#   flatscan sequence configs/sequence/biwi.yaml          # outputs in out/biwi-sequence/
 #
 # The frames share every sidecar key but the two file names.
 sequence:
-  - path: ../../shared/scans/biwi-kinect-face
+  - path: ../../../shared/scans/biwi-kinect-face
     name: biwi-face-0
     sidecar:
       range: depth/frame_00000.png
@@ -29,7 +29,7 @@ sequence:
         min_island: 200
         fill_holes: {max_area: 30}
         smooth: {sigma: 1.0, depth_sigma: 0.01}
-  - path: ../../shared/scans/biwi-kinect-face
+  - path: ../../../shared/scans/biwi-kinect-face
     name: biwi-face-2
     sidecar:
       range: depth/frame_00002.png
@@ -54,7 +54,7 @@ sequence:
         fill_holes: {max_area: 30}
         smooth: {sigma: 1.0, depth_sigma: 0.01}
 reference: biwi-face-0
-out: ../out/biwi-sequence
+out: ../../out/biwi-sequence
 defaults:
   chessboard: {square: 0.01}
   outputs: [all]

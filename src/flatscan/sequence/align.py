@@ -185,7 +185,7 @@ def _warp_gray(gray, mask, W, shape):
 
 def _ecc_level(T, I, Tm, Im, W, max_iter, eps):
     crit = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, max_iter, eps)
-    if hasattr(cv2, "findTransformECCWithMask"):  # OpenCV >= 4.13: both masks
+    if hasattr(cv2, "findTransformECCWithMask"):  # recent OpenCV (the 5.x wheel here): both masks
         _, W = cv2.findTransformECCWithMask(T, I, Tm, Im, W, cv2.MOTION_EUCLIDEAN, crit, 5)
     else:
         _, W = cv2.findTransformECC(T, I, W, cv2.MOTION_EUCLIDEAN, crit, Im, 5)

@@ -68,7 +68,7 @@ class StageClock:
 
     def start(self, stage: str, *, report: bool = True) -> None:
         self.stage = stage
-        if report and self.progress:
+        if report and self.progress is not None:
             self.progress(stage)
         self._t = time.perf_counter()
 
@@ -140,7 +140,10 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
         :func:`flatscan.outputs.files.atomic_output_dir`).
     settings : Settings
     progress : callable, optional, keyword-only
-        Called with each stage's name (:data:`STAGES`) as it starts.
+        Called with each stage's name (:data:`STAGES`) as it starts. When it
+        has an ``advance(done, total)`` method (as
+        :class:`flatscan.cli.progress.Progress`), the geodesic stage reports
+        the landmarks solved so far through it.
 
     Returns
     -------
@@ -168,7 +171,8 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
         clock.stop("geodesic_setup")
         clock.start("flatten", report=False)
         n_lm = min(record.options.landmarks, surface.n_vertices) if isinstance(record, MeshInput) else None
-        flat = flatten(surface, settings, solver, level=level, n_landmarks=n_lm)
+        flat = flatten(surface, settings, solver, level=level, n_landmarks=n_lm,
+                       advance=getattr(progress, "advance", None))
         clock.seconds.update(flat.seconds)
 
         clock.start("metrics")

@@ -156,3 +156,14 @@ def test_flatten_validates():
         flatten(grid_surface(mesh), dataclasses.replace(SMALL, refine="yes"))
     with pytest.raises(ValueError, match=r"^level: a coarse level needs a surface with a pixel grid$"):
         flatten(Surface("m", mesh.V, mesh.F), SMALL, level=object())
+
+
+def test_the_geodesic_stage_reports_its_sources_and_chunking_changes_nothing():
+    # 9 x 9 = 81 landmarks: two chunks of 64 sources; the callback sees 64 then 81
+    surface = grid_surface(plane_mesh(H=25, W=31))
+    calls = []
+    plain = flatten(surface, SMALL, level=None)
+    followed = flatten(surface, SMALL, level=None, advance=lambda n, total: calls.append((n, total)))
+    assert calls == [(64, 81), (81, 81)]
+    np.testing.assert_array_equal(followed.D, plain.D)
+    np.testing.assert_array_equal(followed.ST, plain.ST)

@@ -97,3 +97,11 @@ def test_validation():
         flatten_general(V, F, n_landmarks=10**6)
     with pytest.raises(ValueError, match=r"^F: expected an integer array, got dtype float64"):
         flatten_general(V, F.astype(float))
+
+
+def test_farthest_point_landmarks_report_each_source():
+    V, F, _ = plane_patch()
+    calls = []
+    flat = flatten(Surface("mesh", V, F), Settings(), n_landmarks=12, advance=lambda n, t: calls.append((n, t)))
+    assert calls == [(i, 12) for i in range(1, 13)]
+    np.testing.assert_array_equal(flat.D, flatten(Surface("mesh", V, F), Settings(), n_landmarks=12).D)

@@ -43,6 +43,26 @@ def test_a_range_folder_and_a_range_source_give_the_same_summary(tmp_path):
             "texture", "outputs", "total"} <= set(m["seconds"])
 
 
+class Recorder(list):
+    """A progress object with the stage calls and the geodesic stage's source counts."""
+
+    def __call__(self, name):
+        self.append(name)
+
+    def advance(self, n, total):
+        self.append((self[-1], n, total))
+
+
+def test_the_geodesic_stage_counts_its_landmarks_through_progress_advance(tmp_path):
+    scan = small_scan(tmp_path, N=30)
+    rec = Recorder()
+    (tmp_path / "a").mkdir()
+    summary = flatten_scan(scan, tmp_path / "a", FAST, progress=rec)
+    counts = [c for c in rec if isinstance(c, tuple)]
+    assert [c for c in rec if isinstance(c, str)] == list(STAGES)
+    assert counts == [("geodesic", 36, 36)] and summary["n_landmarks"] == 36  # 6 x 6: one chunk
+
+
 def test_a_mesh_file_by_path_or_by_source(ply, tmp_path):
     (tmp_path / "a").mkdir()
     (tmp_path / "b").mkdir()

@@ -33,11 +33,12 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from flatscan.core.geodesic import make_solver
+from flatscan.core.geodesic import distances_in_chunks, make_solver
 from flatscan.core.geometry import signed_areas
 from flatscan.core.interpolate import bilinear_st, landmark_st
 from flatscan.core.interpolate.multires import upsample_st
@@ -190,14 +191,14 @@ def _smacof(cs, X0: np.ndarray, settings: Settings):
     return smacof(cs.D, X0, max_iter=settings.smacof.max_iter, tol=settings.smacof.tol)
 
 
-def _flatten_level(mesh, settings: Settings, solver, lm=None) -> Flattening:
+def _flatten_level(mesh, settings: Settings, solver, lm=None, advance=None) -> Flattening:
     """Stages 1-3 on a grid mesh the geodesics run on (landmarks selected there unless given)."""
     sec = {}
     t0 = time.perf_counter()
     if lm is None:
         lm = select_landmarks(mesh, grid=settings.landmarks.grid)
     solver = solver or make_solver(settings.geodesic.method, mesh.V, mesh.F)
-    D = solver.distances(lm.vertex)
+    D = distances_in_chunks(solver, lm.vertex, advance)
     sec["geodesic"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -220,16 +221,17 @@ def _flatten_level(mesh, settings: Settings, solver, lm=None) -> Flattening:
                       orientation=Orientation("grid", centre, T), interpolation=settings.interpolation, seconds=sec)
 
 
-def _flatten_grid(surface: Surface, settings: Settings, solver, level: CoarseLevel | None) -> Flattening:
+def _flatten_grid(surface: Surface, settings: Settings, solver, level: CoarseLevel | None,
+                  advance=None) -> Flattening:
     """Grid surfaces: sub-grid landmarks, on the surface or on a coarse level of it."""
     mesh = surface.grid_mesh()
     if level is None:
-        return _flatten_level(mesh, settings, solver)
+        return _flatten_level(mesh, settings, solver, advance=advance)
     t0 = time.perf_counter()
     lm_sel = select_landmarks(mesh, grid=settings.landmarks.grid)
     lm_level = landmarks_on_level(lm_sel, level)
     t_select = time.perf_counter() - t0
-    coarse = _flatten_level(level.mesh, settings, solver, lm_level)
+    coarse = _flatten_level(level.mesh, settings, solver, lm_level, advance)
     coarse.seconds["geodesic"] += t_select
     lm = landmarks_on_fine(coarse.landmarks, level)
     t0 = time.perf_counter()
@@ -253,7 +255,8 @@ def _flatten_grid(surface: Surface, settings: Settings, solver, level: CoarseLev
                       coarse=coarse)
 
 
-def _flatten_points(surface: Surface, settings: Settings, solver, n_landmarks: int | None) -> Flattening:
+def _flatten_points(surface: Surface, settings: Settings, solver, n_landmarks: int | None,
+                    advance=None) -> Flattening:
     """Surfaces without a grid: farthest-point landmarks, landmark MDS, orient_general."""
     V, F = surface.V, surface.F
     # default: as many as the grid setting's nodes, at most every vertex
@@ -261,7 +264,7 @@ def _flatten_points(surface: Surface, settings: Settings, solver, n_landmarks: i
     sec = {}
     t0 = time.perf_counter()
     solver = solver or make_solver(settings.geodesic.method, V, F)
-    lm = farthest_points(V, F, count=k, start=surface.start_vertex, solver=solver)
+    lm = farthest_points(V, F, count=k, start=surface.start_vertex, solver=solver, advance=advance)
     sec["geodesic"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -317,7 +320,7 @@ def _check_refine(refine: str) -> None:
 
 
 def flatten(surface: Surface, settings: Settings = Settings(), solver=None, *, level=_AUTO,
-            n_landmarks: int | None = None) -> Flattening:
+            n_landmarks: int | None = None, advance: Callable[[int, int], None] | None = None) -> Flattening:
     """Flatten a surface: the paper's method end to end (Sections II, IV, VI; module docstring).
 
     Parameters
@@ -342,6 +345,11 @@ def flatten(surface: Surface, settings: Settings = Settings(), solver=None, *, l
         Without a grid: number of farthest-point landmarks (default: as many
         as the grid setting's nodes, ``prod(settings.landmarks.grid)``, at
         most ``n``; given: ``3 <= n_landmarks <= n``).
+    advance : callable, optional, keyword-only
+        Follows the geodesic stage: called as ``advance(done, total)`` with
+        the landmarks whose distances are solved so far (increasing, the
+        last call has ``done == total``, the number of landmarks), from the
+        calling thread. The distances are the same with or without it.
 
     Returns
     -------
@@ -388,9 +396,9 @@ def flatten(surface: Surface, settings: Settings = Settings(), solver=None, *, l
         raise ValueError(f"solver: built for {solver.n_vertices} vertices, but the geodesics run on "
                          f"{where} with {n_target}")
     if surface.grid is None:
-        flat = _flatten_points(surface, settings, solver, n_landmarks)
+        flat = _flatten_points(surface, settings, solver, n_landmarks, advance)
     else:
-        flat = _flatten_grid(surface, settings, solver, level)
+        flat = _flatten_grid(surface, settings, solver, level, advance)
     flat = refine_map(surface, flat, settings)
     pos = float(np.mean(signed_areas(flat.ST, surface.F) > 0))
     return dataclasses.replace(flat, seconds={**flat.seconds, **sec}, positive_fraction=pos)

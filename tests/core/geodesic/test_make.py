@@ -50,3 +50,17 @@ def test_make_solver_validates():
         make_solver("astar", m.V, m.F)
     with pytest.raises(ValueError, match=r"^sources: vertex indices must lie in \[0, 16\), got min 0 and max 16$"):
         make_solver("dijkstra", m.V, m.F).distances([0, 16])
+
+
+@pytest.mark.parametrize("method", ["fmm", "dijkstra"])
+def test_distances_in_chunks_are_the_one_call_distances(method):
+    from flatscan.core.geodesic import distances_in_chunks
+
+    m = plane(N=10)
+    solver = make_solver(method, m.V, m.F)
+    src = np.arange(0, 100, 7)
+    seen = []
+    D = distances_in_chunks(solver, src, lambda n, total: seen.append((n, total)), chunk=4)
+    np.testing.assert_array_equal(D, solver.distances(src))
+    assert seen == [(4, 15), (8, 15), (12, 15), (15, 15)]
+    np.testing.assert_array_equal(distances_in_chunks(solver, src), D)  # no callback: one call

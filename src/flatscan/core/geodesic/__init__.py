@@ -8,8 +8,9 @@ picks one by ``settings.geodesic.method``; both answer ``distances(sources)``.
 """
 
 from flatscan.core.geodesic.dijkstra import dijkstra_distances
-from flatscan.core.geodesic.make import GEODESIC_METHODS, DijkstraSolver, make_solver
+from flatscan.core.geodesic.make import (GEODESIC_METHODS, SOURCE_CHUNK, DijkstraSolver, distances_in_chunks,
+                                         make_solver)
 from flatscan.core.geodesic.solver import GeodesicSolver, geodesic_distances
 
-__all__ = ["GEODESIC_METHODS", "DijkstraSolver", "GeodesicSolver", "dijkstra_distances", "geodesic_distances",
-           "make_solver"]
+__all__ = ["GEODESIC_METHODS", "SOURCE_CHUNK", "DijkstraSolver", "GeodesicSolver", "dijkstra_distances",
+           "distances_in_chunks", "geodesic_distances", "make_solver"]

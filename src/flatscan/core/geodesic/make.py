@@ -8,6 +8,8 @@ tests the method name itself.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
@@ -15,7 +17,7 @@ from flatscan.core.geodesic._checks import check_mesh, check_reachable, check_so
 from flatscan.core.geodesic.dijkstra import edge_graph
 from flatscan.core.geodesic.solver import GeodesicSolver
 
-__all__ = ["GEODESIC_METHODS", "DijkstraSolver", "make_solver"]
+__all__ = ["GEODESIC_METHODS", "SOURCE_CHUNK", "DijkstraSolver", "distances_in_chunks", "make_solver"]
 
 #: Method names accepted by :func:`make_solver` (``settings.geodesic.method``).
 GEODESIC_METHODS = ("fmm", "dijkstra")
@@ -117,3 +119,28 @@ def make_solver(method: str, V, F) -> GeodesicSolver | DijkstraSolver:
     if method == "dijkstra":
         return DijkstraSolver(V, F)
     raise ValueError(f"method: expected one of {', '.join(map(repr, GEODESIC_METHODS))}, got {method!r}")
+
+
+# Sources per solver call when the caller follows the geodesic stage (each row is independent,
+# so chunking changes no distance; 64 keeps every thread of a call busy).
+SOURCE_CHUNK = 64
+
+
+def distances_in_chunks(solver, sources: np.ndarray, advance: Callable[[int, int], None] | None = None,
+                        *, chunk: int = SOURCE_CHUNK) -> np.ndarray:
+    """(L, n) distances from ``sources``, asked in chunks of ``chunk`` when ``advance`` is given.
+
+    ``advance(done, L)`` is called after each chunk, from this thread, with
+    the number of sources solved so far (the last call has ``done == L``).
+    Every row is computed independently, so the result is the same as one
+    ``solver.distances(sources)`` call.
+    """
+    sources = np.asarray(sources)
+    if advance is None:
+        return solver.distances(sources)
+    L = len(sources)
+    parts = []
+    for a in range(0, L, chunk):
+        parts.append(solver.distances(sources[a:a + chunk]))
+        advance(min(a + chunk, L), L)
+    return np.concatenate(parts, axis=0) if parts else solver.distances(sources)

@@ -64,7 +64,8 @@ def _start_vertex(V: np.ndarray, used: np.ndarray) -> int:
     return int(np.argmin(d))
 
 
-def farthest_points(V, F, *, count: int = 625, start: int | None = None, solver=None) -> FarthestPoints:
+def farthest_points(V, F, *, count: int = 625, start: int | None = None, solver=None,
+                    advance=None) -> FarthestPoints:
     """Choose ``count`` landmarks by geodesic farthest-point sampling.
 
     The first landmark is the vertex geodesically farthest from ``start``
@@ -87,6 +88,9 @@ def farthest_points(V, F, *, count: int = 625, start: int | None = None, solver=
     solver : object with ``distances(sources, *, workers=...)``, optional
         A :class:`flatscan.core.geodesic.GeodesicSolver` already built on
         ``(V, F)``; one is built when omitted.
+    advance : callable, optional, keyword-only
+        Called as ``advance(i, count)`` after the distances of the ``i``-th
+        landmark are known (``i = 1 .. count``), from the calling thread.
 
     Returns
     -------
@@ -126,6 +130,8 @@ def farthest_points(V, F, *, count: int = 625, start: int | None = None, solver=
     nearest = np.zeros(n, np.int64)
     vertex[0] = int(np.argmax(d0))
     D[0] = _row(solver, int(vertex[0]))
+    if advance is not None:
+        advance(1, count)
     mind = D[0].copy()
     radius[0] = mind.max()
     for i in range(1, count):
@@ -137,6 +143,8 @@ def farthest_points(V, F, *, count: int = 625, start: int | None = None, solver=
         np.minimum(mind, D[i], out=mind)
         mind[v] = 0.0  # exact, whatever the solver's round-off at its source
         radius[i] = mind.max()
+        if advance is not None:
+            advance(i + 1, count)
     return FarthestPoints(vertex=vertex, D=D, radius=radius, start=int(start), nearest=nearest)
 
 

@@ -255,7 +255,8 @@ def _grid_sections(surface: Surface, flat: Flattening, settings: Settings) -> di
     capture = M.CaptureInfo(grid=tuple(c["grid"]), valid_pixels=c["valid_pixels"],
                             depth_range_m=tuple(c["depth_range_m"]), footprint_median_m=c["footprint_median_m"],
                             range_kind=c["range_kind"], texture_kind=c["texture_kind"],
-                            texture_coverage=c["texture_coverage"])
+                            texture_coverage=c["texture_coverage"], invalid_counts=c.get("invalid_counts"),
+                            resolved_paths=c.get("resolved_paths"))
     return dict(
         landmarks=M.LandmarkInfo(count=lm.k, kind="grid", grid=tuple(lm.grid_shape),
                                  missing_nodes=int((lm.node_vertex < 0).sum())),

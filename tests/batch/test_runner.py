@@ -117,6 +117,8 @@ def test_corrupt_and_empty_scans_fail_alone(mixed_batch):
     runj = json.loads((a / RUN_JSON).read_text())
     assert runj["inputs"]["range"]["sha256"] == file_sha256(tmp_path / "scans" / "a" / "range.exr")
     assert runj["inputs"]["texture"]["sha256"] == file_sha256(tmp_path / "scans" / "a" / "texture.png")
+    assert runj["resolved_paths"] == {"range": os.path.realpath(tmp_path / "scans" / "a" / "range.exr"),
+                                      "texture": os.path.realpath(tmp_path / "scans" / "a" / "texture.png")}
     assert {o["path"] for o in runj["outputs"]} >= {"flat_texture.png", "st_map.exr", "metrics.json"}
 
 

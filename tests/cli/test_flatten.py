@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -201,3 +202,20 @@ def test_progress_off_a_terminal_is_one_line_per_stage_with_seconds(cyl, tmp_pat
     assert all(ln.endswith(" s") and float(ln.split()[-2]) >= 0 for ln in lines)
     run = json.loads((tmp_path / "o" / "run.json").read_text())
     assert list(run["stages"]) == stages
+    assert run["resolved_paths"] == {"range": os.path.realpath(cyl / "range.exr"),
+                                     "texture": os.path.realpath(cyl / "texture.png")}
+
+
+def test_a_range_file_outside_the_scan_folder_is_refused_with_the_command_lines_advice(cyl, tmp_path, capsys):
+    (tmp_path / "elsewhere").mkdir()
+    os.replace(cyl / "range.exr", tmp_path / "elsewhere" / "range.exr")
+    sidecar = cyl / "scan.yaml"
+    sidecar.write_text(sidecar.read_text().replace("range: range.exr", "range: ../elsewhere/range.exr"))
+    before = tree(tmp_path)
+    assert main(["flatten", str(cyl), "--out", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err
+    assert "range: ../elsewhere/range.exr leaves the scan folder" in err
+    assert ("copy the file into the scan folder, or run the scan from a batch config with "
+            "`allow_outside_paths: true` (the command line has no such flag)") in err
+    assert "set `allow_outside_paths: true` in the batch config" not in err and "Traceback" not in err
+    assert tree(tmp_path) == before

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import pytest
 
@@ -38,6 +39,9 @@ def test_a_range_folder_and_a_range_source_give_the_same_summary(tmp_path):
     assert drop(a) == drop(b)
     m = json.loads((tmp_path / "a" / "metrics.json").read_text())
     assert {"depth_jump_triangles", "filters"} <= set(m["cleaning"]) and m["grid"]["capture"]["grid"] == [30, 30]
+    assert m["grid"]["capture"]["invalid_counts"] == {"non_finite": 0, "zero": 0}  # the sidecar's default rules
+    assert m["grid"]["capture"]["resolved_paths"] == {"range": os.path.realpath(scan / "range.exr"),
+                                                      "texture": os.path.realpath(scan / "texture.png")}
     assert m["stress1"]["landmark_pairs_best_scale"] <= m["stress1"]["landmark_pairs"]
     assert {"read", "mesh", "coarse_mesh", "geodesic_setup", "geodesic", "mds", "interpolate", "metrics",
             "texture", "outputs", "total"} <= set(m["seconds"])

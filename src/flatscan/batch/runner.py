@@ -86,7 +86,8 @@ def _prepare(config: BatchConfig, force: bool, process: Callable | None) -> list
             continue
         out.append(Task(name=job.name, sidecar=job.source, settings=job.settings, out=str(config.out), key=key,
                         inputs=inputs, config={"scan": job.name, "sidecar": sc_dict, "settings": st_dict},
-                        batch_config=str(config.path), process=process))
+                        batch_config=str(config.path), process=process,
+                        resolved_paths={role: os.path.realpath(p) for role, p in scan_inputs(job).items()}))
     return out
 
 

@@ -55,6 +55,7 @@ class Task:
     config: dict
     batch_config: str
     process: Callable | None = None
+    resolved_paths: dict | None = None  # {role: the input file with its links followed}, for run.json
 
 
 def now() -> str:
@@ -104,7 +105,7 @@ def run_task(task: Task) -> dict:
                     "scan": task.name, "status": "ok", "key": task.key, "flatscan": __version__,
                     "batch_config": task.batch_config, "started": started, "finished": now(),
                     "seconds": seconds, "host": socket.gethostname(), "pid": os.getpid(),
-                    "inputs": task.inputs, "outputs": outputs, "metrics": metrics,
+                    "inputs": task.inputs, "resolved_paths": task.resolved_paths or {}, "outputs": outputs, "metrics": metrics,
                     "warnings": _warning_lines(caught)})
         except ScanError as exc:
             return record(task.name, "failed", stage=exc.stage, error=str(exc.cause),

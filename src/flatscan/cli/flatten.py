@@ -7,6 +7,7 @@ The flags live here: each overrides one setting of the ``--config`` YAML
 from __future__ import annotations
 
 import dataclasses
+import os
 import time
 from pathlib import Path
 
@@ -77,6 +78,17 @@ def scan_inputs(scan: Path) -> list[Path]:
     return inputs + [p for p in (sc.path, sc.range, sc.texture) if p is not None]
 
 
+def _resolved_paths(args, mesh: bool) -> dict:
+    """``{role: path}`` of the files the run read, links followed (``run.json``'s ``resolved_paths``)."""
+    if mesh:
+        tex = {} if args.texture is None else {"texture": os.path.realpath(args.texture)}
+        return {"mesh": os.path.realpath(args.scan), **tex}
+    from flatscan.sources.range import read_sidecar
+
+    sc = read_sidecar(args.scan)  # read once already by the run: it cannot fail here
+    return {k: os.path.realpath(p) for k, p in (("range", sc.range), ("texture", sc.texture)) if p is not None}
+
+
 def run(args) -> int:
     mesh = _is_mesh(args.scan)
     if not mesh and (args.texture is not None or args.units is not None or args.cut_plane is not None):
@@ -106,7 +118,8 @@ def run(args) -> int:
                 summary = process_scan(args.scan, tmp, settings, progress=progress)
             progress.close()
             write_marker(tmp, "scan", command="flatten", input=str(args.scan.resolve()),
-                         inputs=[str(Path(p).resolve()) for p in inputs], settings=settings_to_dict(settings),
+                         inputs=[str(Path(p).resolve()) for p in inputs],
+                         resolved_paths=_resolved_paths(args, mesh), settings=settings_to_dict(settings),
                          seconds=time.perf_counter() - t0, stages=progress.seconds, summary=summary)
     except ScanError as exc:
         error("flatten", explain(exc, out))

@@ -200,6 +200,8 @@ class CaptureInfo:
     range_kind: str | None = None
     texture_kind: str | None = None
     texture_coverage: dict | None = None
+    invalid_counts: dict | None = None  # pixels each ``invalid:`` rule dropped, by rule name
+    resolved_paths: dict | None = None  # the range (and texture) files as resolved (links followed)
 
 
 @dataclass(frozen=True)

@@ -7,9 +7,11 @@ import warnings
 
 import numpy as np
 import pytest
+import yaml
 
 from flatscan.config.schema import ConfigError
 from flatscan.sources.range import check_capture_headers, read_capture, read_sidecar
+from flatscan.sources.range.sidecar import parse_sidecar
 from tests.conftest import plane_depth
 
 PINHOLE = "camera: {fx: 500, fy: 500, cx: 20, cy: 15}\n"
@@ -85,7 +87,8 @@ def test_sidecar_linked_out_of_the_folder_is_not_echoed(tmp_path):
     with pytest.raises(ValueError) as info:
         read_sidecar(scan)
     assert str(info.value) == (f"{scan / 'scan.yaml'}: the sidecar is a link to a file outside its scan folder; "
-                               "set `allow_outside_paths: true` in the batch config to read it")
+                               "copy the file into the scan folder, or run the scan from a batch config with "
+                               "`allow_outside_paths: true` (the command line has no such flag)")
     # allowed, or a plain file of text: the message quotes a short excerpt, never the whole file
     for target in (scan, secret):
         with pytest.raises(ConfigError) as info:
@@ -115,12 +118,17 @@ def test_range_and_texture_must_stay_in_the_scan_folder(tmp_path, where):
         rng, tex = "r.exr", "t.png"
     (scan / "scan.yaml").write_text(f"range: {rng}\ntexture: {tex}\n" + PINHOLE)
     with pytest.raises(ConfigError) as info:
-        read_sidecar(scan)
+        read_sidecar(scan)  # a folder read on its own (flatten, inspect): no batch switch to name
+    hint = ("copy the file into the scan folder, or run the scan from a batch config with "
+            "`allow_outside_paths: true` (the command line has no such flag)")
     assert str(info.value) == (
         f"{scan / 'scan.yaml'}:1: range: {rng} leaves the scan folder {scan} (it resolves to "
-        f"{outside / 'range.exr'}); set `allow_outside_paths: true` in the batch config to read it\n"
+        f"{outside / 'range.exr'}); {hint}\n"
         f"{scan / 'scan.yaml'}:2: texture: {tex} leaves the scan folder {scan} (it resolves to "
-        f"{outside / 'tex.png'}); set `allow_outside_paths: true` in the batch config to read it")
+        f"{outside / 'tex.png'}); {hint}")
+    with pytest.raises(ConfigError) as info:  # read for a batch config: its switch is named
+        parse_sidecar(yaml.safe_load((scan / "scan.yaml").read_text()), scan / "scan.yaml")
+    assert str(info.value).count("; set `allow_outside_paths: true` in the batch config to read it") == 2
     cap = read_capture(scan, allow_outside_paths=True)
     assert cap.mask.all()
     assert cap.meta["resolved_paths"] == {"range": str(outside / "range.exr"), "texture": str(outside / "tex.png")}

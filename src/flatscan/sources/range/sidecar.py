@@ -30,7 +30,7 @@ from flatscan.config.schema import (
 from flatscan.formats.headers import DEFAULT_MAX_PIXELS, excerpt, require_regular_file
 from flatscan.sources.range.sidecar_keys import EXTRA_KEYS, SidecarExtras
 
-__all__ = ["Sidecar", "Pinhole", "Orthographic", "InvalidRules", "Roi", "read_sidecar",
+__all__ = ["OUTSIDE_HINT_BATCH", "OUTSIDE_HINT_FOLDER", "Sidecar", "Pinhole", "Orthographic", "InvalidRules", "Roi", "read_sidecar",
            "parse_sidecar", "SIDECAR_NAME"]
 
 SIDECAR_NAME = "scan.yaml"
@@ -156,19 +156,26 @@ def _roi(raw, path, problems, line=0):
     return Roi(*out)
 
 
-def _inside(base: Path, rel: str, key: str, problems: Problems, line: int, allow: bool) -> Path:
+# What the refusal of a path outside the scan folder tells the user to do, by who reads the sidecar:
+# a batch config has the switch; a scan folder read on its own (flatten, inspect, compare) has none.
+OUTSIDE_HINT_BATCH = "set `allow_outside_paths: true` in the batch config to read it"
+OUTSIDE_HINT_FOLDER = ("copy the file into the scan folder, or run the scan from a batch config with "
+                       "`allow_outside_paths: true` (the command line has no such flag)")
+
+
+def _inside(base: Path, rel: str, key: str, problems: Problems, line: int, allow: bool,
+            hint: str = OUTSIDE_HINT_BATCH) -> Path:
     """``base / rel``; a problem when it leaves ``base`` (``../``, absolute, symlink) and ``allow`` is off."""
     p = base / rel
     if not allow:
         real, root = os.path.realpath(p), os.path.realpath(base)
         if os.path.commonpath([real, root]) != root:
-            problems.add(key, f"{rel} leaves the scan folder {base} (it resolves to {real}); "
-                              "set `allow_outside_paths: true` in the batch config to read it", line)
+            problems.add(key, f"{rel} leaves the scan folder {base} (it resolves to {real}); {hint}", line)
     return p
 
 
 def parse_sidecar(raw: Any, path: Path, *, problems: Problems | None = None,
-                  allow_outside_paths: bool = False) -> Sidecar | None:
+                  allow_outside_paths: bool = False, outside_hint: str = OUTSIDE_HINT_BATCH) -> Sidecar | None:
     """Validate a parsed sidecar mapping into a :class:`Sidecar`.
 
     Parameters
@@ -181,6 +188,9 @@ def parse_sidecar(raw: Any, path: Path, *, problems: Problems | None = None,
         Collector to add to; when omitted, problems raise a ``ConfigError``.
     allow_outside_paths : bool, keyword-only
         Accept ``range:``/``texture:`` paths that leave the scan folder.
+    outside_hint : str, keyword-only
+        What the refusal of such a path advises (default: the batch
+        config's switch, :data:`OUTSIDE_HINT_BATCH`).
 
     Returns
     -------
@@ -222,7 +232,7 @@ def parse_sidecar(raw: Any, path: Path, *, problems: Problems | None = None,
     roi = _roi(raw["roi"], "roi", problems, line_of(raw, "roi")) if raw.get("roi") is not None else None
     extra = {key: validator(raw[key], key, problems, line_of(raw, key))
              for key, validator in EXTRA_KEYS.items() if raw.get(key) is not None}
-    paths = {k: _inside(base, v, k, problems, line_of(raw, k), allow_outside_paths)
+    paths = {k: _inside(base, v, k, problems, line_of(raw, k), allow_outside_paths, outside_hint)
              for k, v in (("range", rng), ("texture", tex)) if v}
     if problems:
         if own:
@@ -262,6 +272,6 @@ def read_sidecar(scan: str | Path, *, allow_outside_paths: bool = False) -> Side
     real, root = os.path.realpath(path), os.path.realpath(path.parent)
     if not allow_outside_paths and os.path.commonpath([real, root]) != root:
         raise ValueError(f"{path}: the sidecar is a link to a file outside its scan folder; "
-                         "set `allow_outside_paths: true` in the batch config to read it")
+                         f"{OUTSIDE_HINT_FOLDER}")
     raw = load_yaml(path)
-    return parse_sidecar(raw, path, allow_outside_paths=allow_outside_paths)
+    return parse_sidecar(raw, path, allow_outside_paths=allow_outside_paths, outside_hint=OUTSIDE_HINT_FOLDER)

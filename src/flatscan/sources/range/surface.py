@@ -57,7 +57,8 @@ def capture_info(cap: Capture) -> dict:
             "depth_range_m": [float(np.nanmin(cap.depth)), float(np.nanmax(cap.depth))],
             "footprint_median_m": float(np.nanmedian(cap.footprint)),
             "range_kind": cap.meta.get("range_kind"), "texture_kind": cap.meta.get("texture_kind", "image"),
-            "cleanup": cap.meta.get("cleanup"), "texture_coverage": cap.meta.get("texture_coverage")}
+            "cleanup": cap.meta.get("cleanup"), "texture_coverage": cap.meta.get("texture_coverage"),
+            "invalid_counts": cap.meta.get("invalid_counts"), "resolved_paths": cap.meta.get("resolved_paths")}
 
 
 def surface_from_capture(cap: Capture, *, jump_factor: float = 5.0) -> Surface:

@@ -19,6 +19,13 @@ class ScanError(Exception):
         Pipeline stage that failed (``"read"``, ``"mesh"``, ``"geodesic"`` ...).
     cause : str or BaseException
         What went wrong; a message naming the file and the problem.
+
+    Examples
+    --------
+    >>> from flatscan import ScanError
+    >>> exc = ScanError("face", "read", FileNotFoundError("face/range.exr: file not found"))
+    >>> str(exc), exc.stage
+    ('face: read: face/range.exr: file not found', 'read')
     """
 
     def __init__(self, scan: str, stage: str, cause: str | BaseException):

@@ -35,16 +35,16 @@ import numpy as np
 from flatscan.config.mesh_options import mesh_options_to_dict, parse_mesh_options
 from flatscan.config.settings import settings_to_dict
 from flatscan.core.flatten import Flattening, flatten, geodesic_level
-from flatscan.core.geodesic import make_solver
-from flatscan.core.metrics import sample_pairs_stress
-from flatscan.core.settings import Settings
-from flatscan.core.surface import Surface
-from flatscan.core.texture.stage import TextureImages, texture_stage
+from flatscan.core import make_solver
+from flatscan.core import sample_pairs_stress
+from flatscan.core import Settings
+from flatscan.core import Surface
+from flatscan.core import TextureImages, texture_stage
 from flatscan.errors import ScanError
 from flatscan.outputs import metrics as M
-from flatscan.sources.mesh import MeshInput, MeshSource, read_mesh_source, surface_from_mesh_file
-from flatscan.sources.range import Sidecar
-from flatscan.sources.range.surface import RangeSource, read_range, surface_from_capture
+from flatscan.sources import MeshInput, MeshSource, read_mesh_source, surface_from_mesh_file
+from flatscan.sources import Sidecar
+from flatscan.sources import RangeSource, read_range, surface_from_capture
 
 __all__ = ["STAGES", "MeshSource", "RangeSource", "StageClock", "flatten_scan", "process_mesh_file",
            "process_scan", "process_source"]
@@ -84,7 +84,7 @@ class StageClock:
 
 def _typed(source):
     """A :class:`RangeSource` or :class:`MeshSource` for any accepted ``source``."""
-    from flatscan.sources.mesh.meshfile import MESH_SUFFIXES
+    from flatscan.sources import MESH_SUFFIXES
 
     if isinstance(source, (RangeSource, MeshSource)):
         return source
@@ -154,6 +154,25 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
     ------
     ScanError
         Naming the scan, the stage that failed and why.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from flatscan import ScanError, flatten_scan, settings_from, synthetic
+    >>> tmp = Path(tempfile.mkdtemp())
+    >>> scan = synthetic.write_scan_folder(synthetic.sinsin(16), tmp / "sinsin")
+    >>> (tmp / "out").mkdir()
+    >>> fast = settings_from({"landmarks": {"grid": [4, 4]}, "outputs": ["metrics", "landmarks"]})
+    >>> flatten_scan(scan, tmp / "out", fast)["geodesic_step"]
+    1
+    >>> sorted(p.name for p in (tmp / "out").iterdir())
+    ['landmarks.json', 'metrics.json']
+    >>> try:
+    ...     flatten_scan(tmp / "missing", tmp / "out", fast)
+    ... except ScanError as exc:
+    ...     print(exc.stage, "--", exc.cause)
+    read -- ...missing: scan folder not found
     """
     out_dir = Path(out_dir)
     clock = StageClock(progress)
@@ -184,7 +203,7 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
         metrics = _metrics(surface, record, flat, tex, sections, settings, clock.seconds)
 
         clock.start("outputs")
-        from flatscan.outputs.writer import write_metrics, write_outputs
+        from flatscan.outputs import write_metrics, write_outputs
 
         write_outputs(out_dir, _output_data(surface, record, flat, tex), settings)
         clock.stop()
@@ -202,7 +221,7 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
 
 def _measure(surface: Surface, flat: Flattening, solver, settings: Settings) -> dict:
     """The ``mds``, ``stress1``, ``distortion`` and ``quality`` sections (stage metrics)."""
-    from flatscan.outputs.sections import measure, mds_section, stress_section
+    from flatscan.outputs import measure, mds_section, stress_section
 
     mds = mds_section(flat.scaling, flat.refined, settings.refine)
     distortion, quality = measure(surface.V, surface.F, flat.ST, spectrum_share=mds.spectrum_share,
@@ -219,7 +238,7 @@ def _measure(surface: Surface, flat: Flattening, solver, settings: Settings) -> 
 def _metrics(surface: Surface, record, flat: Flattening, tex: TextureImages, sections: dict, settings: Settings,
              seconds: dict) -> dict:
     """Every section of :class:`flatscan.outputs.metrics.Metrics` but the final seconds."""
-    from flatscan.outputs.sections import summary_section
+    from flatscan.outputs import summary_section
 
     grid = surface.grid is not None
     q = sections["quality"]
@@ -284,8 +303,8 @@ def _mesh_sections(surface: Surface, record: MeshInput, flat: Flattening) -> dic
 
 def _output_data(surface: Surface, record, flat: Flattening, tex: TextureImages):
     """The :class:`~flatscan.outputs.data.OutputData` of a flattened scan (the writer's one input)."""
-    from flatscan.core.texture import texcoords
-    from flatscan.outputs.data import OutputData, fig5_pairs, grid_landmarks_document, point_landmarks_document
+    from flatscan.core import texcoords
+    from flatscan.outputs import OutputData, fig5_pairs, grid_landmarks_document, point_landmarks_document
 
     VT = texcoords(flat.ST, tex.bounds)
     lm = flat.landmarks
@@ -316,7 +335,23 @@ def _output_data(surface: Surface, record, flat: Flattening, tex: TextureImages)
 
 def process_scan(sidecar, out_dir, settings: Settings = Settings(), *,
                  progress: Callable[[str], None] | None = None) -> dict:
-    """Flatten one range capture (its :class:`Sidecar`, scan folder or ``scan.yaml``); see :func:`flatten_scan`."""
+    """Flatten one range capture (its :class:`Sidecar`, scan folder or ``scan.yaml``); see :func:`flatten_scan`.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from flatscan import process_scan, settings_from, synthetic
+    >>> tmp = Path(tempfile.mkdtemp())
+    >>> scan = synthetic.write_scan_folder(synthetic.cylinder(20), tmp / "cyl")  # range.exr, texture.png, scan.yaml
+    >>> (tmp / "out").mkdir()
+    >>> fast = settings_from({"landmarks": {"grid": [5, 5]}, "outputs": ["metrics"]})
+    >>> summary = process_scan(scan, tmp / "out", fast)
+    >>> summary["n_vertices"], summary["n_landmarks"], summary["input"]
+    (400, 25, 'range')
+    >>> sorted(p.name for p in (tmp / "out").iterdir())
+    ['metrics.json']
+    """
     src = sidecar if isinstance(sidecar, RangeSource) else RangeSource(sidecar if isinstance(sidecar, Sidecar)
                                                                         else Path(sidecar))
     return flatten_scan(src, out_dir, settings, progress=progress)
@@ -328,6 +363,21 @@ def process_mesh_file(path, out_dir, settings: Settings = Settings(), *, mesh_op
 
     ``name`` is the scan's name in the summary and in errors (default: the
     file name). See :func:`flatten_scan`.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from flatscan import process_mesh_file, settings_from, synthetic
+    >>> from flatscan.sources.mesh.meshfile import write_ply
+    >>> tmp = Path(tempfile.mkdtemp())
+    >>> cap = synthetic.mesh_sphere_cap(h=0.02)  # a jittered Delaunay mesh of a 50-degree cap
+    >>> write_ply(tmp / "cap.ply", cap.V, cap.F[:, [0, 2, 1]])  # the file's winding: the package's reversed
+    >>> (tmp / "out").mkdir()
+    >>> summary = process_mesh_file(tmp / "cap.ply", tmp / "out", settings_from({"outputs": ["metrics"]}),
+    ...                             mesh_options={"landmarks": 12})
+    >>> summary["input"], summary["n_landmarks"], summary["n_vertices"] == len(cap.V)
+    ('mesh', 12, True)
     """
     path = Path(path)
     name = str(name) if name is not None else path.name

@@ -55,3 +55,10 @@ def test_compare_landmarks_zero_is_refused(cyl, tmp_path, capsys):
     assert main(["compare", str(cyl), "--out", str(tmp_path / "o"), "--landmarks", "0"]) == 2
     assert "--landmarks: expected an integer from 2 to 200" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_the_command_lines_method_names_are_the_comparisons():
+    from flatscan.cli.compare import METHOD_NAMES
+    from flatscan.compare.run import METHODS
+
+    assert METHOD_NAMES == METHODS

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from flatscan import synthetic
 from flatscan.core.flatten import flatten
 from flatscan.core.settings import Settings
 from flatscan.core.surface import Surface
 from flatscan.core.geodesic import GeodesicSolver
 from flatscan.core.metrics import pair_sample, sample_pairs_stress, stress1_pairs
 from flatscan.core.texture import signed_areas
-from tests.core.mesh.surfaces import cylinder_patch, plane_patch, sphere_cap
 
 
 def flatten_general(V, F, *, n_landmarks=625, refine="none", solver=None, start=None, align_to=None):
@@ -22,13 +22,15 @@ def flatten_general(V, F, *, n_landmarks=625, refine="none", solver=None, start=
 
 @pytest.fixture(scope="module")
 def cylinder():
-    V, F, P = cylinder_patch()
+    surf = synthetic.mesh_cylinder()
+    V, F, P = surf.V, surf.F, surf.params
     return V, F, P, GeodesicSolver(V, F)
 
 
 @pytest.fixture(scope="module")
 def cap():
-    V, F, P = sphere_cap()
+    surf = synthetic.mesh_sphere_cap()
+    V, F, P = surf.V, surf.F, surf.params
     return V, F, P, GeodesicSolver(V, F)
 
 
@@ -80,7 +82,8 @@ def test_smacof_lowers_the_landmark_stress_on_the_cap(cap):
 
 
 def test_never_mirrored_relative_to_the_faces():
-    V, F, P = plane_patch()
+    surf = synthetic.mesh_plane()
+    V, F = surf.V, surf.F
     a = flatten_general(V, F, n_landmarks=30)
     b = flatten_general(V, F[:, ::-1], n_landmarks=30)  # the opposite winding
     assert a.positive_fraction == 1.0 and b.positive_fraction == 1.0
@@ -90,7 +93,8 @@ def test_never_mirrored_relative_to_the_faces():
 
 
 def test_validation():
-    V, F, _ = plane_patch(h=0.01)
+    surf = synthetic.mesh_plane(h=0.01)
+    V, F = surf.V, surf.F
     with pytest.raises(ValueError, match=r"^refine: expected 'none' or 'smacof', got 'yes'$"):
         flatten_general(V, F, refine="yes")
     with pytest.raises(ValueError, match=r"^count: expected an integer in \[3, \d+\]"):
@@ -100,7 +104,8 @@ def test_validation():
 
 
 def test_farthest_point_landmarks_report_each_source():
-    V, F, _ = plane_patch()
+    surf = synthetic.mesh_plane()
+    V, F = surf.V, surf.F
     calls = []
     flat = flatten(Surface("mesh", V, F), Settings(), n_landmarks=12, advance=lambda n, t: calls.append((n, t)))
     assert calls == [(i, 12) for i in range(1, 13)]

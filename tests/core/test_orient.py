@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from flatscan import synthetic
 from flatscan.core.orient import orient_general
-from tests.core.mesh.surfaces import plane_patch
 
 
 def _area_centre(V, F, P):
@@ -18,7 +18,8 @@ def _area_centre(V, F, P):
 
 
 def test_orientation_follows_x_whatever_the_input_rotation():
-    V, F, P = plane_patch()
+    surf = synthetic.mesh_plane()
+    V, F, P = surf.V, surf.F, surf.params
     ST = P @ np.array([[0.6, 0.8], [-0.8, 0.6]]) + [3.0, -2.0]  # rotated and moved
     c, T = orient_general(ST, V, F)
     out = (ST - c) @ T

@@ -7,13 +7,13 @@ import re
 
 import numpy as np
 
+from flatscan import synthetic
 from flatscan.config.settings import settings_from
 from flatscan.run import process_mesh_file
 from flatscan.outputs.metrics import Metrics
 from flatscan.run import process_scan
 from flatscan.report.html import write_report
 from flatscan.synthetic import face, write_scan_folder
-from tests.core.mesh.surfaces import plane_patch
 
 SMALL = settings_from({"landmarks": {"grid": [8, 8]}, "metrics": {"pair_samples": 1000}})
 
@@ -57,7 +57,8 @@ def write_obj(path, V, F):
 
 
 def test_report_of_a_mesh_file_shows_its_counts_and_its_own_cleanup(tmp_path):
-    V, F, _ = plane_patch()  # x in [0, 0.06], y in [0, 0.04], z = 0, package winding
+    surf = synthetic.mesh_plane()  # x in [0, 0.06], y in [0, 0.04], z = 0, package winding
+    V, F = surf.V, surf.F
     F = F[:, [0, 2, 1]]  # the file's winding
     far = np.array([[1.0, 1.0, 0.0], [1.01, 1.0, 0.0], [1.0, 1.01, 0.0]])  # a second component
     V2 = np.vstack([V, far])

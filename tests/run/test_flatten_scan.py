@@ -7,11 +7,11 @@ import os
 
 import pytest
 
+from flatscan import synthetic
 from flatscan.config.settings import settings_from
 from flatscan.errors import ScanError
 from flatscan.run import STAGES, MeshSource, RangeSource, flatten_scan, process_source
 from flatscan.sources.mesh.meshfile import write_ply
-from tests.core.mesh.surfaces import cylinder_patch
 from tests.run.test_range import SMALL, small_scan
 
 FAST = settings_from({"landmarks": {"grid": [6, 6]}, "metrics": {"pair_samples": 500},
@@ -20,7 +20,8 @@ FAST = settings_from({"landmarks": {"grid": [6, 6]}, "metrics": {"pair_samples":
 
 @pytest.fixture(scope="module")
 def ply(tmp_path_factory):
-    V, F, _ = cylinder_patch(h=0.01)
+    surf = synthetic.mesh_cylinder(h=0.01)
+    V, F = surf.V, surf.F
     path = tmp_path_factory.mktemp("ply") / "cyl.ply"
     write_ply(path, V, F[:, [0, 2, 1]])  # the file's winding: the package's reversed
     return path

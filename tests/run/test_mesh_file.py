@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from flatscan import synthetic
 from flatscan.config.settings import settings_from
 from flatscan.errors import ScanError
 from flatscan.config.mesh_options import MeshOptions, parse_mesh_options
@@ -15,7 +16,6 @@ from flatscan.run import process_mesh_file
 from flatscan.formats.images import read_color, read_image, write_png
 from flatscan.sources.mesh.meshfile import read_mesh, uv_to_pixel, write_ply
 from flatscan.core.texture import sample_image
-from tests.core.mesh.surfaces import cylinder_patch, plane_patch
 
 FAST = settings_from({"metrics": {"pair_samples": 2000}})
 FACE = Path(__file__).resolve().parents[2].parent / "shared" / "scans" / "realsense-face-mesh"
@@ -40,7 +40,8 @@ def write_textured_obj(folder: Path, V, F_file, UV, texture) -> Path:
 
 @pytest.fixture(scope="module")
 def textured_cylinder(tmp_path_factory):
-    V, F, P = cylinder_patch(h=0.005)
+    surf = synthetic.mesh_cylinder(h=0.005)
+    V, F, P = surf.V, surf.F, surf.params
     # UV (v up): the unrolled parameters (a, y) swapped, u = y and v = a, scaled into [0.1, 0.9],
     # so the file's faces (reversed package winding) are counter-clockwise in UV as in any
     # texture that is not mirrored on the surface.
@@ -104,7 +105,8 @@ def test_uv_orientation_lines_the_flat_texture_up_with_the_mesh_texture(textured
 
 
 def test_ply_with_vertex_colours(tmp_path):
-    V, F, P = plane_patch(h=0.005)
+    surf = synthetic.mesh_plane(h=0.005)
+    V, F, P = surf.V, surf.F, surf.params
     colors = np.stack([P[:, 0] / P[:, 0].max(), P[:, 1] / P[:, 1].max(), np.full(len(P), 0.25)], axis=1)
     from plyfile import PlyData, PlyElement
 
@@ -218,7 +220,8 @@ def test_texture_seams_are_sampled_per_corner(tmp_path):
     # Two UV charts: triangles left of x = 0.03 use the texture's left half, the others the right
     # half, which holds the same picture. A vertex on the seam has two UVs; sampling per corner
     # gives a seamless flat texture (per vertex it would smear across the whole texture).
-    V, F, P = plane_patch(width=0.06, height=0.04, h=0.004)
+    surf = synthetic.mesh_plane(width=0.06, height=0.04, h=0.004)
+    V, F, P = surf.V, surf.F, surf.params
     left = V[F].mean(axis=1)[:, 0] < 0.03
     base = np.stack([P[:, 0] / 0.06 * 0.5, P[:, 1] / 0.04], axis=1) * 0.98 + 0.01  # u in [0, 0.5]
     UV = np.vstack([base, base + [0.5, 0.0]])  # vt i: left chart, vt n + i: right chart
@@ -244,7 +247,8 @@ def test_texture_seams_are_sampled_per_corner(tmp_path):
 
 
 def test_shading_start_vertex_and_option_errors(tmp_path):
-    V, F, _ = plane_patch(h=0.006)
+    surf = synthetic.mesh_plane(h=0.006)
+    V, F = surf.V, surf.F
     write_ply(tmp_path / "p.ply", np.vstack([V, [[1.0, 1.0, 1.0]]]), F[:, [0, 2, 1]])  # + an unreferenced vertex
     out = tmp_path / "out"
     out.mkdir()

@@ -45,7 +45,7 @@ from flatscan.config.schema import (
     ConfigError, Problem, Problems, as_bool, as_choice, as_int, as_str, check_keys, describe, line_of,
 )
 from flatscan.config.settings import SETTINGS_KEYS, Settings, parse_settings
-from flatscan.outputs.files import check_output_target
+from flatscan.outputs import check_output_target
 
 __all__ = [
     "BatchConfig", "BatchConfigError", "BatchError", "ExecutorConfig", "ScanJob", "load_batch_config",
@@ -60,7 +60,7 @@ _ADDRESS = re.compile(r"^(?:[a-z][a-z0-9+.-]*://\S+|[^\s/:]+:\d+)$")
 
 def default_workers() -> int:
     """Cores this process may use (the default number of workers)."""
-    from flatscan.core._threads import available_cores
+    from flatscan.core import available_cores
 
     return available_cores()
 

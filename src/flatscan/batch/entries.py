@@ -22,10 +22,10 @@ from flatscan.config.mesh_options import MESH_OPTION_KEYS, parse_mesh_tree
 from flatscan.config.schema import Problem, Problems, as_str, check_keys, describe, line_of
 from flatscan.config.settings import SETTINGS_KEYS, Settings, merge_mappings, parse_settings
 from flatscan.batch.sources import MeshFile, ScanJob, ScanSource
-from flatscan.sources.mesh.meshfile import MESH_SUFFIXES
+from flatscan.sources import MESH_SUFFIXES
 from flatscan.sources.range import sidecar_keys
 from flatscan.sources.range.sidecar import KEYS as SIDECAR_KEYS
-from flatscan.sources.range.sidecar import SIDECAR_NAME, parse_sidecar
+from flatscan.sources import SIDECAR_NAME, parse_sidecar
 
 __all__ = ["ENTRY_KEYS", "RESERVED_NAMES", "resolve_jobs", "abspath", "bad_path_chars"]
 

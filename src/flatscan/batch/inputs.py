@@ -16,7 +16,7 @@ from pathlib import Path
 from flatscan.batch.config import BatchConfig
 from flatscan.batch.sources import ScanJob, is_mesh, scan_inputs
 from flatscan.formats.headers import image_header
-from flatscan.sources.range import check_capture_headers
+from flatscan.sources import check_capture_headers
 
 __all__ = ["check_inputs", "check_scan_inputs"]
 

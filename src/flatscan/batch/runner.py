@@ -32,7 +32,7 @@ from flatscan.batch.sources import scan_inputs, sidecar_to_dict, source_to_dict
 from flatscan.batch.summary import STATUSES, SUMMARY_COLUMNS, BatchLog, BatchResult, log, log_record, write_summary
 from flatscan.batch.task import Task, now, record, run_task
 from flatscan.config.settings import settings_to_dict
-from flatscan.outputs.files import remove_stale
+from flatscan.outputs import remove_stale
 
 __all__ = ["BatchResult", "BatchError", "Task", "run_batch", "run_task", "scan_inputs", "scan_key",
            "sidecar_to_dict", "file_sha256", "quality_warning", "STATUSES", "SUMMARY_COLUMNS", "RUN_JSON",
@@ -205,7 +205,7 @@ def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None
     """
     from tqdm import tqdm
 
-    from flatscan.outputs.files import OutputTargetError
+    from flatscan.outputs import OutputTargetError
 
     try:
         config.check_out()  # never write where an input is, nor over a user's folder

@@ -17,8 +17,8 @@ from typing import Any, Union
 
 from flatscan.config.mesh_options import mesh_options_to_dict
 from flatscan.config.settings import Settings
-from flatscan.sources.mesh.surface import MeshSource
-from flatscan.sources.range.sidecar import Orthographic, Pinhole, Sidecar
+from flatscan.sources import MeshSource
+from flatscan.sources import Orthographic, Pinhole, Sidecar
 
 __all__ = ["RangeScan", "MeshFile", "ScanSource", "ScanJob", "is_mesh", "source_to_dict", "sidecar_to_dict",
            "scan_inputs", "plain"]

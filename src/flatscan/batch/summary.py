@@ -19,7 +19,7 @@ from pathlib import Path
 from flatscan.batch.config import BatchConfig
 from flatscan.batch.sources import plain
 from flatscan.batch.task import now
-from flatscan.outputs.files import write_json, write_text
+from flatscan.outputs import write_json, write_text
 
 __all__ = ["STATUSES", "SUMMARY_COLUMNS", "BatchResult", "BatchLog", "log", "log_record", "write_summary"]
 

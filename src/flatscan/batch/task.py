@@ -26,7 +26,7 @@ from flatscan.batch.resume import CONFIG_YAML, RUN_JSON
 from flatscan.batch.sources import ScanSource, plain
 from flatscan.config.settings import Settings
 from flatscan.errors import ScanError
-from flatscan.outputs.files import TMP_PREFIX, atomic_output_dir, write_json, write_text
+from flatscan.outputs import TMP_PREFIX, atomic_output_dir, write_json, write_text
 
 __all__ = ["Task", "run_task", "record", "now", "remove_tmp", "process_function"]
 

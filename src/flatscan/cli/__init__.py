@@ -42,7 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``flatscan ARGV``; return the exit code."""
-    from flatscan.outputs.files import OutputTargetError
+    from flatscan.outputs import OutputTargetError
 
     parser = build_parser()
     args = parser.parse_args(argv)

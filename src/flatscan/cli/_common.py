@@ -41,7 +41,7 @@ def landmark_count(value: int | None, *, mesh: bool, flag: str = "--landmarks") 
 
 def checked_out(out: Path, inputs: Iterable[Path], *, kind: str, what: str = "--out") -> Path:
     """``out`` resolved, or a :class:`CommandError` (exit 2) saying why flatscan may not write there."""
-    from flatscan.outputs.files import OutputTargetError, check_output_target
+    from flatscan.outputs import OutputTargetError, check_output_target
 
     try:
         return check_output_target(out, inputs, kind=kind, what=what)
@@ -59,7 +59,7 @@ _HINTS = (
 
 def explain(exc: BaseException, out: Path | None = None) -> str:
     """The message for a failure: a full disk said plainly, library hints in the CLI's words."""
-    from flatscan.outputs.files import disk_full_message
+    from flatscan.outputs import disk_full_message
 
     if out is not None:
         full = disk_full_message(exc, out)

@@ -8,7 +8,12 @@ from pathlib import Path
 
 from flatscan.cli._common import CommandError, checked_out, landmark_count
 
-__all__ = ["register", "run"]
+__all__ = ["METHOD_NAMES", "register", "run"]
+
+# flatscan.compare.run.METHODS, spelled out so that `flatscan --help` does not load numba
+# (tests/cli/test_compare.py checks that the two agree).
+METHOD_NAMES = ("classical+landmark", "classical+landmark+smacof", "classical+bilinear",
+                "classical+bilinear+smacof", "tutte-circle", "tutte-convex", "lscm", "arap")
 
 
 def _need_libigl(methods) -> None:
@@ -52,7 +57,7 @@ def _scan_and_settings(args):
 def run(args) -> int:
     from flatscan.compare import METHODS, compare_scan, comparison_rows, format_table
     from flatscan.config.settings import LandmarkSettings, settings_to_dict
-    from flatscan.outputs.files import atomic_output_dir, write_marker
+    from flatscan.outputs import atomic_output_dir, write_marker
 
     n = landmark_count(args.landmarks, mesh=False)
     methods = tuple(args.methods) if args.methods else METHODS
@@ -73,8 +78,7 @@ def run(args) -> int:
 
 
 def register(sub) -> None:
-    from flatscan.compare.run import METHODS
-
+    METHODS = METHOD_NAMES
     p = sub.add_parser(
         "compare", help="flatten one scan by flatscan and by baseline methods; table and figure",
         description=(

@@ -20,7 +20,7 @@ _SUMMARY_KEYS = ("n_vertices", "geodesic_step", "n_landmarks", "stress1_landmark
 
 
 def _is_mesh(path: Path) -> bool:
-    from flatscan.sources.mesh.meshfile import MESH_SUFFIXES
+    from flatscan.sources import MESH_SUFFIXES
 
     return path.is_file() and path.suffix.lower() in MESH_SUFFIXES
 
@@ -70,7 +70,7 @@ def scan_inputs(scan: Path) -> list[Path]:
     """The files a scan folder's run reads: the folder, its scan.yaml, range and texture (when readable)."""
     inputs = [scan]
     try:
-        from flatscan.sources.range import read_sidecar
+        from flatscan.sources import read_sidecar
 
         sc = read_sidecar(scan)
     except Exception:  # noqa: BLE001 -- an unreadable sidecar is the run's error to report, with its stage
@@ -83,7 +83,7 @@ def _resolved_paths(args, mesh: bool) -> dict:
     if mesh:
         tex = {} if args.texture is None else {"texture": os.path.realpath(args.texture)}
         return {"mesh": os.path.realpath(args.scan), **tex}
-    from flatscan.sources.range import read_sidecar
+    from flatscan.sources import read_sidecar
 
     sc = read_sidecar(args.scan)  # read once already by the run: it cannot fail here
     return {k: os.path.realpath(p) for k, p in (("range", sc.range), ("texture", sc.texture)) if p is not None}
@@ -104,7 +104,7 @@ def run(args) -> int:
 
     from flatscan.config.settings import settings_to_dict
     from flatscan.errors import ScanError
-    from flatscan.outputs.files import atomic_output_dir, write_marker
+    from flatscan.outputs import atomic_output_dir, write_marker
     from flatscan.cli.progress import Progress
 
     t0 = time.perf_counter()
@@ -133,7 +133,7 @@ def run(args) -> int:
 
 
 def register(sub) -> None:
-    from flatscan.core.settings import Settings
+    from flatscan.core import Settings
 
     d = Settings()
     p = sub.add_parser(

@@ -10,8 +10,8 @@ __all__ = ["register", "run"]
 def run(args) -> int:
     import numpy as np
 
-    from flatscan.core.mesh import triangulate_grid
-    from flatscan.sources.range import read_capture
+    from flatscan.core import triangulate_grid
+    from flatscan.sources import read_capture
 
     cap = read_capture(args.scan)
     mesh = triangulate_grid(cap.points, cap.mask, footprint=cap.footprint, jump_factor=args.jump_factor)

@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from flatscan.core.geometry import check_mesh, signed_areas, surface_area
+from flatscan.core import check_mesh, signed_areas, surface_area
 
 __all__ = ["BASELINES", "fit_to_surface", "flatten_arap", "flatten_lscm", "flatten_tutte", "require_igl"]
 

@@ -99,8 +99,8 @@ def plot_comparison(
     -------
     Path
     """
-    from flatscan.core.geometry import flipped_triangles, signed_areas
-    from flatscan.core.texture import chessboard, overlay
+    from flatscan.core import flipped_triangles, signed_areas
+    from flatscan.core import chessboard, overlay
 
     results = list(results)
     if not results:

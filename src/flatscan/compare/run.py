@@ -30,10 +30,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from flatscan.core.flatten import flatten, geodesic_level
-from flatscan.core.geodesic import make_solver
-from flatscan.core.mesh import GridMesh
-from flatscan.core.settings import Settings
-from flatscan.core.surface import Grid, Surface
+from flatscan.core import make_solver
+from flatscan.core import GridMesh
+from flatscan.core import Settings
+from flatscan.core import Grid, Surface
 
 __all__ = ["COLUMNS", "FLATSCAN_METHODS", "METHODS", "Comparison", "MethodResult", "compare_methods",
            "comparison_rows", "format_table"]
@@ -158,13 +158,13 @@ def _check_methods(methods) -> tuple[str, ...]:
 
 def _collapsed(ST: np.ndarray, F: np.ndarray) -> int:
     """Triangles whose flat area is below 1e-9 of the median (zero to rounding)."""
-    from flatscan.core.geometry import collapsed_triangles, signed_areas
+    from flatscan.core import collapsed_triangles, signed_areas
 
     return int(collapsed_triangles(signed_areas(ST, F)).sum())
 
 
 def _measure(mesh: Surface, ST, landmark_vertex, D_landmarks, pairs, seconds) -> dict:
-    from flatscan.core.metrics import distortion_summary, stress1, stress1_pairs
+    from flatscan.core import distortion_summary, stress1, stress1_pairs
 
     i, j, delta = pairs
     row = distortion_summary(mesh.V, mesh.F, ST)
@@ -206,7 +206,7 @@ def compare_methods(mesh, settings: Settings = Settings(), *, methods=METHODS) -
         libigl is missing.
     """
     from flatscan.compare.baselines import BASELINES, require_igl
-    from flatscan.core.metrics import pair_sample
+    from flatscan.core import pair_sample
 
     methods = _check_methods(methods)
     surface = _surface(mesh)

@@ -47,9 +47,9 @@ def compare_scan(scan, out_dir, settings: Settings = Settings(), *, methods=METH
     -------
     Comparison
     """
-    from flatscan.outputs.files import write_json, write_text
-    from flatscan.sources.range import Sidecar, read_sidecar
-    from flatscan.sources.range.surface import read_range, surface_from_capture
+    from flatscan.outputs import write_json, write_text
+    from flatscan.sources import Sidecar, read_sidecar
+    from flatscan.sources import read_range, surface_from_capture
 
     out_dir = Path(out_dir)
     sc = scan if isinstance(scan, Sidecar) else read_sidecar(scan)

@@ -28,7 +28,7 @@ from typing import Any
 
 from flatscan.config.schema import Problems, check_keys
 from flatscan.config.tree import parse_tree, tree_keys, tree_to_dict
-from flatscan.core.settings import (
+from flatscan.core import (
     MIN_LEVEL_VERTICES, OUTPUTS, ChessboardSettings, LandmarkSettings, MeshSettings, QualitySettings, Settings,
     TextureSettings,
 )
@@ -108,6 +108,16 @@ def settings_from(mapping: dict, *, base: Settings | None = None, base_dir: Path
     ------
     ConfigError
         Listing every problem (``key.path: message``).
+
+    Examples
+    --------
+    >>> from flatscan import settings_from
+    >>> settings_from({"landmarks": {"grid": 8}, "refine": "smacof"}).landmarks.grid
+    (8, 8)
+    >>> settings_from({"landmark": {"grid": 8}})
+    Traceback (most recent call last):
+    ...
+    flatscan.config.schema.ConfigError: <settings>: landmark: unknown key (did you mean `landmarks`?)
     """
     problems = Problems("<settings>")
     if check_keys(mapping, SETTINGS_KEYS, "", problems):

@@ -117,6 +117,22 @@ class Flattening:
         The flattening of ``level.mesh`` (lattice frame); None without a level.
     positive_fraction : float
         Fraction of triangles with positive signed (s, t) area.
+
+    Examples
+    --------
+    A 10 x 10 plane flattens onto itself (an isometry of the flat plane):
+
+    >>> import numpy as np
+    >>> from flatscan import Grid, Settings, Surface, flatten, settings_from
+    >>> from flatscan.core.mesh import triangulate_grid
+    >>> r, c = np.mgrid[0:10, 0:10] * 0.01
+    >>> m = triangulate_grid(np.stack([c, r, np.ones_like(r)], -1), np.ones((10, 10), bool))
+    >>> flat = flatten(Surface("plane", m.V, m.F, grid=Grid(m.vertex_pixel, m.pixel_vertex)),
+    ...                settings_from({"landmarks": {"grid": [4, 4]}}))
+    >>> flat.ST.shape, flat.X.shape, flat.D.shape, flat.interpolation
+    ((100, 2), (16, 2), (16, 100), 'landmark')
+    >>> bool(np.allclose(np.ptp(flat.ST, axis=0), 0.09, atol=1e-3)), flat.positive_fraction
+    (True, 1.0)
     """
 
     ST: np.ndarray

@@ -94,7 +94,15 @@ class QualitySettings:
 
 @dataclass(frozen=True)
 class Settings:
-    """Options of every pipeline stage, one field per top-level YAML key."""
+    """Options of every pipeline stage, one field per top-level YAML key.
+
+    Examples
+    --------
+    >>> from flatscan import Settings
+    >>> s = Settings()
+    >>> s.landmarks.grid, s.geodesic.method, s.interpolation
+    ((25, 25), 'fmm', 'landmark')
+    """
 
     mesh: MeshSettings = field(default_factory=MeshSettings)
     landmarks: LandmarkSettings = field(default_factory=LandmarkSettings)

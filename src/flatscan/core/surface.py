@@ -48,6 +48,17 @@ class Grid:
     jump_factor : float
         The depth-jump rule the grid was triangulated with (a coarse level
         is triangulated by the same rule).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flatscan import Grid
+    >>> from flatscan.core.mesh import triangulate_grid
+    >>> r, c = np.mgrid[0:3, 0:4] * 0.01
+    >>> m = triangulate_grid(np.stack([c, r, np.ones_like(r)], -1), np.ones((3, 4), bool))
+    >>> g = Grid(m.vertex_pixel, m.pixel_vertex)
+    >>> g.shape, g.n_vertices
+    ((3, 4), 12)
     """
 
     vertex_pixel: np.ndarray
@@ -211,6 +222,17 @@ class Surface:
     source : dict
         JSON-ready description of the input (the ``capture`` or ``input``
         section of ``metrics.json``).
+
+    Examples
+    --------
+    A unit square of two triangles (no grid: flattened like a mesh file):
+
+    >>> import numpy as np
+    >>> from flatscan import Surface
+    >>> V = np.array([[0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1.0]])
+    >>> s = Surface("square", V, np.array([[0, 1, 2], [0, 2, 3]]))
+    >>> s.n_vertices, s.n_triangles, s.grid is None
+    (4, 2, True)
     """
 
     name: str

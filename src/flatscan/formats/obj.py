@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flatscan.core._threads import compute_threads
+from flatscan.core import compute_threads
 from numba import njit
 
 from flatscan.formats.images import atomic_path

@@ -2,6 +2,6 @@
 
 from __future__ import annotations
 
-from flatscan.core.units import UNITS, metres_per_unit
+from flatscan.core import UNITS, metres_per_unit
 
 __all__ = ["UNITS", "metres_per_unit"]

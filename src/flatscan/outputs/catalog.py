@@ -31,7 +31,7 @@ from typing import Callable
 
 import numpy as np
 
-from flatscan.core.settings import OUTPUTS
+from flatscan.core import OUTPUTS
 from flatscan.outputs.data import OutputData
 
 __all__ = ["CATALOG", "Entry", "FIGURES", "MATERIAL", "entry", "files_for", "selected"]

@@ -22,7 +22,6 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterable
 
-from flatscan.formats.images import atomic_path
 
 __all__ = ["atomic_output_dir", "remove_stale", "write_json", "write_text", "write_marker", "read_marker",
            "check_output_target", "disk_full_message", "list_outputs", "foreign_files", "OutputTargetError", "RUN_JSON", "TMP_PREFIX",
@@ -367,6 +366,8 @@ def write_json(path: str | Path, data: Any) -> None:
 
 
 def write_text(path: str | Path, text: str) -> None:
+    from flatscan.formats.images import atomic_path  # here: OpenCV loads with the first write, not with --help
+
     with atomic_path(path) as tmp:
         Path(tmp).write_text(text, encoding="utf-8")
 

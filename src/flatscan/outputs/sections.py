@@ -50,7 +50,7 @@ def stress_section(D_landmarks: np.ndarray, X: np.ndarray, pairs, ST_pairs: np.n
     on : str
         Where the pairs were sampled (``"mesh"`` or ``"geodesic level"``).
     """
-    from flatscan.core.metrics import stress1
+    from flatscan.core import stress1
 
     return Stress1(landmark_pairs=stress1(D_landmarks, X), vertex_pairs=pairs.stress,
                    vertex_pairs_count=int(len(pairs.i)), seed=int(seed),
@@ -77,7 +77,7 @@ def measure(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, spectrum_share, set
     -------
     (Distortion, Quality)
     """
-    from flatscan.core.metrics import distortion_summary, triangle_distortion
+    from flatscan.core import distortion_summary, triangle_distortion
 
     tri = triangle_distortion(V, F, ST)
     dist = flag_stretch(distortion_summary(V, F, ST), tri, settings.collapse_ratio)

@@ -25,8 +25,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import quote
 
-from flatscan.outputs.catalog import FIGURES
-from flatscan.outputs.metrics import Metrics, MetricsSchemaError
+from flatscan.outputs import FIGURES
+from flatscan.outputs import Metrics, MetricsSchemaError
 from flatscan.report.rows import metric_rows, summary_cells, SUMMARY_COLUMNS
 
 __all__ = ["REPORT_NAME", "ScanEntry", "collect_scans", "render_report", "write_report"]
@@ -317,7 +317,7 @@ def write_report(out_root: str | Path, scans=None, *, title: str | None = None) 
     FileNotFoundError
         When ``out_root`` is not a folder.
     """
-    from flatscan.outputs.files import write_text
+    from flatscan.outputs import write_text
 
     root = Path(out_root)
     entries = collect_scans(root, scans)

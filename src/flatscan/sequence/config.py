@@ -29,7 +29,7 @@ from flatscan.config.schema import (
     Problems, as_bool, as_number, as_str, check_keys, describe, line_of,
 )
 from flatscan.config.settings import SETTINGS_KEYS, Settings, parse_settings
-from flatscan.sources.range.sidecar import SIDECAR_NAME, parse_sidecar
+from flatscan.sources import SIDECAR_NAME, parse_sidecar
 
 __all__ = ["SequenceConfig", "load_sequence_config", "parse_sequence_config", "frames_in_folder", "ALIGN_DEFAULTS"]
 
@@ -132,7 +132,7 @@ class _Named:
 
 
 def _named(folder: Path, name: str):
-    from flatscan.sources.range.sidecar import read_sidecar
+    from flatscan.sources import read_sidecar
 
     try:
         return dataclasses.replace(read_sidecar(folder), name=name)

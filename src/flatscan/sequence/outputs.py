@@ -147,7 +147,7 @@ def _fmt(v) -> str:
 
 def write_alignment_csv(path: str | Path, rows: list[dict]) -> Path:
     """``alignment.csv``: one row per frame with :data:`CSV_COLUMNS` (missing values empty)."""
-    from flatscan.outputs.files import write_text
+    from flatscan.outputs import write_text
     import io
 
     buf = io.StringIO()

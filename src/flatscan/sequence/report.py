@@ -95,7 +95,7 @@ def sequence_fragment(meta: dict, *, prefix: str = "") -> str:
 
 def write_sequence_page(folder: str | Path, meta: dict) -> Path:
     """Write ``folder/index.html``: the sequence section as a self-contained page."""
-    from flatscan.outputs.files import write_text
+    from flatscan.outputs import write_text
 
     path = Path(folder) / PAGE_NAME
     title = f"flatscan sequence: {meta['reference']} and {len(meta['frames']) - 1} more"

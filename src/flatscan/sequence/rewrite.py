@@ -58,8 +58,8 @@ def rewrite_obj_texcoords(path: Path, own_bounds, new_bounds, to_ref) -> int:
 
     Returns the number of ``vt`` lines rewritten.
     """
-    from flatscan.outputs.files import write_text
-    from flatscan.core.texture import texcoords
+    from flatscan.outputs import write_text
+    from flatscan.core import texcoords
 
     lines = path.read_text(encoding="utf-8").split("\n")
     idx = [i for i, ln in enumerate(lines) if ln.startswith("vt ")]
@@ -100,7 +100,7 @@ def _rewrite_st_map(path: Path, to_ref) -> None:
 
 
 def _rewrite_json(path: Path, edit) -> None:
-    from flatscan.outputs.files import write_json
+    from flatscan.outputs import write_json
 
     data = json.loads(path.read_text(encoding="utf-8"))
     edit(data)
@@ -134,7 +134,7 @@ def rewrite_frame(folder: str | Path, *, rigid: RigidST, residual: Residual | No
         The files rewritten.
     """
     from flatscan.formats.images import write_png
-    from flatscan.outputs.files import atomic_output_dir
+    from flatscan.outputs import atomic_output_dir
 
     folder = Path(folder)
     to_ref = lambda st: frame_to_reference(st, rigid, residual)  # noqa: E731

@@ -93,7 +93,7 @@ def _frame_names(frames) -> list[str]:
 def _flatten(frame, name: str, out: Path, settings: Settings) -> tuple[dict | None, str]:
     """Flatten one frame into ``out/name`` atomically; (summary, '') or (None, error)."""
     from flatscan.errors import ScanError
-    from flatscan.outputs.files import atomic_output_dir
+    from flatscan.outputs import atomic_output_dir
     from flatscan.run import process_scan
 
     try:

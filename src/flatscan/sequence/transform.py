@@ -55,7 +55,7 @@ class Residual:
 
     def at(self, st: np.ndarray) -> np.ndarray:
         """``d`` bilinearly at (s, t) points, shape (..., 2); 0 outside the canvas."""
-        from flatscan.core.texture import st_to_pixel
+        from flatscan.core import st_to_pixel
 
         from scipy.ndimage import map_coordinates
 
@@ -110,7 +110,7 @@ def frame_to_reference(st: np.ndarray, rigid: RigidST, residual: Residual | None
 
 def canvas_centers(bounds, size) -> np.ndarray:
     """(s, t) of the canvas pixel centres, shape (h, w, 2) (:func:`flatscan.core.texture.pixel_centers`)."""
-    from flatscan.core.texture import pixel_centers
+    from flatscan.core import pixel_centers
 
     return pixel_centers(bounds, size)
 
@@ -135,7 +135,7 @@ def resample_rgba(rgba: np.ndarray, src_bounds, dst_st: np.ndarray, *, nearest: 
     -------
     ndarray, shape (H, W, 4), uint8
     """
-    from flatscan.core.texture import st_to_pixel
+    from flatscan.core import st_to_pixel
 
     rgba = np.asarray(rgba)
     rc = st_to_pixel(np.nan_to_num(dst_st, nan=-1e9), src_bounds, rgba.shape[:2]).astype(np.float32)

@@ -23,7 +23,7 @@ def write_sequence_dir(folder: Path, names: list[str], ref: int, rows: list[dict
                        fps: float, min_ecc: float) -> list[str]:
     """Write the sequence folder; returns the files written (relative names)."""
     from flatscan.formats.images import write_png
-    from flatscan.outputs.files import atomic_output_dir, write_json
+    from flatscan.outputs import atomic_output_dir, write_json
     from flatscan.sequence.report import write_sequence_page
 
     order = sorted(recs)

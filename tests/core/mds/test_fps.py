@@ -5,14 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from flatscan import synthetic
 from flatscan.core.geodesic import GeodesicSolver
 from flatscan.core.mds.fps import farthest_points
-from tests.core.mesh.surfaces import cylinder_patch, sphere_cap
 
 
 @pytest.fixture(scope="module")
 def cap():
-    V, F, _ = sphere_cap(h=0.006)
+    surf = synthetic.mesh_sphere_cap(h=0.006)
+    V, F = surf.V, surf.F
     return V, F, GeodesicSolver(V, F)
 
 
@@ -61,7 +62,8 @@ def test_first_landmark_is_on_the_boundary_and_farthest_from_the_centre(cap):
 
 
 def test_independent_of_the_vertex_order():
-    V, F, _ = cylinder_patch(h=0.008)
+    surf = synthetic.mesh_cylinder(h=0.008)
+    V, F = surf.V, surf.F
     a = farthest_points(V, F, count=20)
     perm = np.random.default_rng(3).permutation(len(V))
     inv = np.argsort(perm)
@@ -71,7 +73,8 @@ def test_independent_of_the_vertex_order():
 
 
 def test_validation():
-    V, F, _ = cylinder_patch(h=0.01)
+    surf = synthetic.mesh_cylinder(h=0.01)
+    V, F = surf.V, surf.F
     n = len(V)
     with pytest.raises(ValueError, match=rf"count: expected an integer in \[3, {n}\] \(the number of vertices\), got 2"):
         farthest_points(V, F, count=2)

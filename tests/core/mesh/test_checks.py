@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
+from flatscan import synthetic
 from flatscan.core.mesh.checks import clean_mesh
-from tests.core.mesh.surfaces import plane_patch
 
 
 @pytest.fixture(scope="module")
 def plane():
-    return plane_patch(width=0.05, height=0.04, h=0.008)[:2]
+    surf = synthetic.mesh_plane(width=0.05, height=0.04, h=0.008)
+    return surf.V, surf.F
 
 
 def sphere(n=42, centre=(0.0, 0.0, 0.0)):
@@ -102,7 +103,8 @@ def test_nonmanifold_edge_is_an_error_or_removed(plane):
 
 def test_several_components_keep_the_largest(plane):
     V, F = plane
-    small_V, small_F = plane_patch(width=0.02, height=0.02, h=0.008, seed=1)[:2]
+    surf = synthetic.mesh_plane(width=0.02, height=0.02, h=0.008, seed=1)
+    small_V, small_F = surf.V, surf.F
     n, k = len(V), len(small_V)
     V2 = np.vstack([small_V + [1.0, 0.0, 0.0], V])
     F2 = np.vstack([small_F, F + k])

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from flatscan import synthetic
 from flatscan.core.geometry import signed_areas
 from flatscan.sources.mesh import MeshSource, surface_from_mesh_file
 from flatscan.sources.mesh.meshfile import MeshFile
-from tests.core.mesh.surfaces import plane_patch
 
 
 def mesh_file(V, F_file, *, UV=None, texture=None, colors=None):
@@ -19,7 +19,8 @@ def mesh_file(V, F_file, *, UV=None, texture=None, colors=None):
 
 
 def test_units_winding_and_maps():
-    V, F, P = plane_patch()  # F in the package winding over the plane's (x, y)
+    surf = synthetic.mesh_plane()  # F in the package winding over the plane's (x, y)
+    V, F = surf.V, surf.F
     extra = np.vstack([V, [[9.0, 9.0, 9.0]]])  # an unreferenced vertex, dropped by the clean-up
     s, rec = surface_from_mesh_file(mesh_file(extra * 1000, F[:, [0, 2, 1]]), {"units": "mm"}, name="plane")
     assert s.name == "plane" and s.grid is None and s.n_vertices == len(V)
@@ -33,7 +34,8 @@ def test_units_winding_and_maps():
 
 
 def test_texture_corners_colours_orientation_and_start():
-    V, F, P = plane_patch()
+    surf = synthetic.mesh_plane()
+    V, F, P = surf.V, surf.F, surf.params
     UV = (P - P.min(0)) / np.ptp(P, 0).max()
     tex = np.zeros((8, 8, 3), np.float32)
     s, _ = surface_from_mesh_file(mesh_file(V, F[:, [0, 2, 1]], UV=UV, texture=tex),
@@ -45,7 +47,8 @@ def test_texture_corners_colours_orientation_and_start():
 
 
 def test_front_end_errors():
-    V, F, _ = plane_patch()
+    surf = synthetic.mesh_plane()
+    V, F = surf.V, surf.F
     with pytest.raises(ValueError, match=r"^orientation: 'uv' needs texture coordinates, and the mesh has none$"):
         surface_from_mesh_file(mesh_file(V, F), {"orientation": "uv"})
     with pytest.raises(ValueError, match=r"^start_vertex: file vertex 99999 is not in the kept component$"):

@@ -170,6 +170,19 @@ class GeodesicSolver:
     exact on developable patches) and the Kimmel-Sethian treatment of obtuse
     angles. The first call of the compiled kernels in a fresh environment
     compiles them (a few seconds) and caches them on disk.
+
+    Examples
+    --------
+    On a flat grid fast marching is exact along the grid lines:
+
+    >>> import numpy as np
+    >>> from flatscan import GeodesicSolver
+    >>> from flatscan.core.mesh import triangulate_grid
+    >>> r, c = np.mgrid[0:5, 0:5] * 0.01
+    >>> m = triangulate_grid(np.stack([c, r, np.ones_like(r)], -1), np.ones((5, 5), bool))
+    >>> D = GeodesicSolver(m.V, m.F).distances([0])
+    >>> D.shape, round(float(D[0, m.pixel_vertex[0, 4]]), 6)
+    ((1, 25), 0.04)
     """
 
     def __init__(self, V, F):

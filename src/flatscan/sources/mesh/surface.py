@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from flatscan.config.mesh_options import MeshOptions, parse_mesh_options
-from flatscan.core.mesh.checks import CleanMesh, clean_mesh
-from flatscan.core.surface import Cleaning, Colors, Surface
+from flatscan.core import CleanMesh, clean_mesh
+from flatscan.core import Cleaning, Colors, Surface
 from flatscan.sources.mesh.meshfile import MeshFile, read_mesh, uv_to_pixel
 
 __all__ = ["MeshInput", "MeshSource", "read_mesh_source", "surface_from_mesh_file"]

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flatscan.core.texture.raster import sample_image
+from flatscan.core import sample_image
 from flatscan.formats.images import read_color
 from flatscan.formats.objread import read_obj_tables
 from flatscan.sources.range.rangedata import RangeData

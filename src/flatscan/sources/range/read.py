@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flatscan.core.mesh.triangulate import grid_footprint
+from flatscan.core import grid_footprint
 from flatscan.formats.images import read_color
 from flatscan.sources.range.backproject import backproject
 from flatscan.sources.range.capture import Capture

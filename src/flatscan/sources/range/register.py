@@ -23,7 +23,7 @@ import numpy as np
 from flatscan.sources.range.capture import Capture
 from flatscan.formats.images import read_color
 from flatscan.sources.range.sidecar_keys import TextureCamera
-from flatscan.core.texture.raster import sample_image
+from flatscan.core import sample_image
 
 __all__ = ["RegisteredTexture", "project_points", "register_texture", "texture_camera_hook",
            "texture_coverage"]

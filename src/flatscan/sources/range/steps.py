@@ -16,7 +16,7 @@ import dataclasses
 
 import numpy as np
 
-from flatscan.core.mesh.triangulate import grid_footprint
+from flatscan.core import grid_footprint
 from flatscan.sources.range import cleanup as _cl
 from flatscan.sources.range import sidecar_keys
 from flatscan.sources.range.backproject import backproject

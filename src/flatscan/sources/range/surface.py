@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from flatscan.core.mesh import triangulate_grid
-from flatscan.core.surface import Cleaning, Colors, Grid, Surface
+from flatscan.core import triangulate_grid
+from flatscan.core import Cleaning, Colors, Grid, Surface
 from flatscan.sources.range.capture import Capture
 from flatscan.sources.range.read import capture_from_sidecar
 from flatscan.sources.range.sidecar import Sidecar, read_sidecar

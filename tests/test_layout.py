@@ -1,0 +1,83 @@
+"""The shape of the tree (issue 12): small modules, short functions, tests mirroring the source folders."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SRC = ROOT / "src" / "flatscan"
+TESTS = ROOT / "tests"
+MAX_MODULE_LINES = 420  # "no module over ~400 lines", numba kernels aside
+MAX_FUNCTION_LINES = 90  # "no function over ~80 lines", numba kernels aside
+# Waiting for another branch: remove each entry when that branch is merged.
+PENDING = {
+    # rewritten by the hinged-pieces branch (core/mesh/manifold.py): edge-connected components there
+    "flatscan/core/mesh/triangulate.py::triangulate_grid",
+}
+
+
+def _numba(node) -> bool:
+    """Decorated by numba (``@njit``, ``@numba.njit(...)``, ``@jit``, ``@vectorize`` ...)."""
+    for d in node.decorator_list:
+        d = d.func if isinstance(d, ast.Call) else d
+        name = d.attr if isinstance(d, ast.Attribute) else getattr(d, "id", "")
+        base = getattr(d.value, "id", "") if isinstance(d, ast.Attribute) else ""
+        if name in {"njit", "jit", "vectorize", "guvectorize", "stencil", "cfunc"} or base == "numba":
+            return True
+    return False
+
+
+def _functions(tree):
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            yield node
+
+
+def _sources():
+    return sorted(SRC.rglob("*.py"))
+
+
+def _rel(p: Path) -> str:
+    return p.relative_to(SRC.parent).as_posix()
+
+
+def test_no_module_is_over_the_limit_numba_kernels_aside():
+    over = []
+    for p in _sources():
+        text = p.read_text()
+        kernel_lines = sum(f.end_lineno - f.lineno + 1 + len(f.decorator_list)
+                           for f in _functions(ast.parse(text)) if _numba(f))
+        n = len(text.splitlines()) - kernel_lines
+        if n > MAX_MODULE_LINES:
+            over.append(f"{_rel(p)}: {n} lines")
+    assert not over, over
+
+
+def test_no_function_is_over_the_limit_numba_kernels_aside():
+    over = []
+    for p in _sources():
+        for f in _functions(ast.parse(p.read_text())):
+            n = f.end_lineno - f.lineno + 1
+            if n > MAX_FUNCTION_LINES and not _numba(f) and f"{_rel(p)}::{f.name}" not in PENDING:
+                over.append(f"{_rel(p)}::{f.name}: {n} lines")
+    assert not over, over
+
+
+def test_the_pending_exceptions_still_exist():
+    # an entry whose function is gone or short again must be removed from PENDING
+    for entry in PENDING:
+        path, name = entry.split("::")
+        funcs = {f.name: f for f in _functions(ast.parse((SRC.parent / path).read_text()))}
+        assert name in funcs and funcs[name].end_lineno - funcs[name].lineno + 1 > MAX_FUNCTION_LINES, entry
+
+
+def test_test_folders_mirror_the_source_folders():
+    strays = []
+    for d in sorted(TESTS.rglob("*")):
+        if not d.is_dir() or d.name == "__pycache__" or d.name.startswith("."):
+            continue
+        rel = d.relative_to(TESTS)
+        if not (SRC / rel).is_dir():
+            strays.append(rel.as_posix())
+    assert not strays, f"test folders with no source folder: {strays}"

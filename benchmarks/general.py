@@ -89,10 +89,11 @@ def main(argv=None):
     from flatscan.core.flatten import flatten
     from flatscan.core.geodesic import GeodesicSolver
     from flatscan.core.surface import Surface
+    from flatscan import synthetic
     from flatscan.core.metrics import pair_sample, stress1_pairs
-    from tests.general.surfaces import cylinder_patch
 
-    V, F, P = cylinder_patch(h=0.002)
+    cyl = synthetic.mesh_cylinder(h=0.002)
+    V, F, P = cyl.V, cyl.F, cyl.params
     solver = GeodesicSolver(V, F)
     i, j = pair_sample(len(V), count=50000, seed=0)
     delta = np.linalg.norm(P[i] - P[j], axis=1)

@@ -37,14 +37,44 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import _surfaces  # noqa: E402
-
-from flatscan.core.geodesic import GeodesicSolver, dijkstra_distances  # noqa: E402
-from flatscan.core.geodesic import _fmm  # noqa: E402
+from flatscan import synthetic
+from flatscan.core.geodesic import GeodesicSolver, dijkstra_distances
+from flatscan.core.geodesic import _fmm
 
 CACHE = Path(__file__).resolve().parent / ".cache"
+
+# ---------------------------------------------------------------- the surfaces (N x N grids)
+
+
+def _tilted_plane(N: int, extent: float = 0.3):
+    """A plane tilted 30 degrees about the x axis; geodesic distance = Euclidean distance."""
+    c, s = np.cos(np.pi / 6), np.sin(np.pi / 6)
+    return synthetic.grid_plane(N, N, pitch=extent / (N - 1), rotation=np.array([[1, 0, 0], [0, c, -s], [0, s, c]]))
+
+
+def _cylinder(N: int, radius: float = 0.1, angle: float = 0.9 * np.pi, height: float = 0.3):
+    """``angle`` radians of a cylinder (axis along y); distance = distance in the unrolled plane."""
+    return synthetic.grid_cylinder(N, N, radius=radius, ds=radius * angle / (N - 1), dt=height / (N - 1),
+                                   s0=-radius * angle / 2)
+
+
+# name -> N -> synthetic.AnalyticSurface (``mesh``, ``V``, ``F``, ``distance`` exact or None)
+SURFACES = {
+    "sinsin": lambda N: synthetic.grid_sinsin(N, extent=0.3, amplitude=1.0),  # the paper's Fig. 11
+    "face": synthetic.grid_face,  # a face-like relief, 0.20 m x 0.25 m
+    "plane": _tilted_plane,
+    "cylinder": _cylinder,
+    "sphere_cap": lambda N: synthetic.grid_sphere_cap(N, N, radius=0.15, sampling="disc", half_angle=np.pi / 3),
+}
+
+
+def landmarks(mesh, k: int = 25) -> np.ndarray:
+    """Vertex indices of the ``k x k`` landmark sub-grid (rows/cols ``round(linspace(0, N - 1, k))``)."""
+    H, W = mesh.shape
+    r = np.round(np.linspace(0, H - 1, k)).astype(int)
+    c = np.round(np.linspace(0, W - 1, k)).astype(int)
+    idx = mesh.pixel_vertex[np.ix_(r, c)].ravel()
+    return idx[idx >= 0]
 
 # ---------------------------------------------------------------- exact cache
 
@@ -109,7 +139,7 @@ def rel_errors(D, E):
 
 
 def run_case(surf, args, exact_n):
-    lm = _surfaces.landmarks(surf.mesh)
+    lm = landmarks(surf.mesh)
     n = surf.mesh.n_vertices
     t0 = time.perf_counter()
     solver = GeodesicSolver(surf.V, surf.F)
@@ -128,8 +158,8 @@ def run_case(surf, args, exact_n):
         Dd[b] = dijkstra_distances(surf.V, surf.F, lm[b])[:, lm]
         t_dij += time.perf_counter() - t0
     row = dict(surface=surf.name, N=surf.mesh.shape[0], n=n, L=len(lm), build=t_build, fmm=t_fmm, dij=t_dij)
-    if surf.exact is not None:
-        E = surf.exact(lm, lm)
+    if surf.distance is not None:
+        E = surf.distance(lm, lm)
         row["ref"] = "analytic"
         row["err"] = rel_errors(D, E)
         row["err_dij"] = rel_errors(Dd, E)
@@ -210,12 +240,12 @@ def main(argv=None):
     base = {}
     for name in ("sinsin", "face"):
         for N in args.sizes:
-            surf = _surfaces.SURFACES[name](N)
+            surf = SURFACES[name](N)
             exact_n = args.exact_side if N <= args.exact_max_n else 0
             print_row(run_case(surf, args, exact_n), base)
     for name in ("plane", "cylinder", "sphere_cap"):
         for N in args.analytic_sizes:
-            print_row(run_case(_surfaces.SURFACES[name](N), args, 0), base)
+            print_row(run_case(SURFACES[name](N), args, 0), base)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src" / "flatscan"
 TESTS = ROOT / "tests"
 MAX_MODULE_LINES = 420  # "no module over ~400 lines", numba kernels aside
-MAX_FUNCTION_LINES = 90  # "no function over ~80 lines", numba kernels aside
+MAX_FUNCTION_LINES = 80  # "no function over ~80 lines", numba kernels aside; code lines, the docstring aside
 # Waiting for another branch: remove each entry when that branch is merged.
 PENDING = {
     # rewritten by the hinged-pieces branch (core/mesh/manifold.py): edge-connected components there
@@ -32,6 +32,15 @@ def _functions(tree):
     for node in ast.walk(tree):
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
             yield node
+
+
+def _code_lines(f) -> int:
+    """Lines of a function without its docstring (an Examples section is documentation, not logic)."""
+    n = f.end_lineno - f.lineno + 1
+    first = f.body[0]
+    if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) and isinstance(first.value.value, str):
+        n -= first.end_lineno - first.lineno + 1
+    return n
 
 
 def _sources():
@@ -58,7 +67,7 @@ def test_no_function_is_over_the_limit_numba_kernels_aside():
     over = []
     for p in _sources():
         for f in _functions(ast.parse(p.read_text())):
-            n = f.end_lineno - f.lineno + 1
+            n = _code_lines(f)
             if n > MAX_FUNCTION_LINES and not _numba(f) and f"{_rel(p)}::{f.name}" not in PENDING:
                 over.append(f"{_rel(p)}::{f.name}: {n} lines")
     assert not over, over
@@ -69,7 +78,7 @@ def test_the_pending_exceptions_still_exist():
     for entry in PENDING:
         path, name = entry.split("::")
         funcs = {f.name: f for f in _functions(ast.parse((SRC.parent / path).read_text()))}
-        assert name in funcs and funcs[name].end_lineno - funcs[name].lineno + 1 > MAX_FUNCTION_LINES, entry
+        assert name in funcs and _code_lines(funcs[name]) > MAX_FUNCTION_LINES, entry
 
 
 def test_test_folders_mirror_the_source_folders():

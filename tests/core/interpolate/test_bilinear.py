@@ -7,16 +7,17 @@ import re
 import numpy as np
 import pytest
 
+from flatscan import synthetic
 from flatscan.core.interpolate import bilinear_st
 from flatscan.core.mds import Landmarks, classical_scaling, orient, select_landmarks
-from tests.core.mds.surfaces import cylinder, plane, rigid_error, signed_areas
+from tests.core.grid import TILTED, rigid_error, signed_areas
 
 
 def _rect_hole_plane():
     """41 x 61 plane, 5 x 7 sub-grid (spacing 10 px) with a hole removing nodes (1..2, 3..4)."""
     mask = np.ones((41, 61), bool)
     mask[4:27, 24:47] = False
-    S = plane(41, 61, mask=mask)
+    S = synthetic.grid_plane(41, 61, mask=mask, **TILTED)
     lm = select_landmarks(S.mesh, grid=(5, 7))
     return S, lm
 
@@ -53,7 +54,7 @@ def test_affine_map_is_reproduced_exactly_with_missing_nodes():
 
 
 def test_affine_map_with_snapped_off_node_landmarks():
-    S = plane(41, 57)
+    S = synthetic.grid_plane(41, 57, **TILTED)
     lm = select_landmarks(S.mesh, grid=(25, 25))  # spacings 40/24, 56/24: landmarks off their nodes
     nominal = lm.node_pixel[lm.node[:, 0], lm.node[:, 1]]
     assert np.abs(lm.pixel - nominal).max() > 0.3
@@ -63,14 +64,14 @@ def test_affine_map_with_snapped_off_node_landmarks():
 
 
 def test_landmarks_map_onto_their_flat_positions():
-    S = plane(41, 57)
+    S = synthetic.grid_plane(41, 57, **TILTED)
     lm = select_landmarks(S.mesh, grid=(25, 25))
     X = np.random.default_rng(2).normal(size=(lm.k, 2))  # any positions, not an affine map
     np.testing.assert_allclose(bilinear_st(lm.pixel, lm, X), X, rtol=0, atol=1e-12)
 
 
 def test_bilinear_inside_a_cell():
-    S = plane(11, 11)
+    S = synthetic.grid_plane(11, 11, **TILTED)
     lm = select_landmarks(S.mesh, grid=(2, 2))  # one cell, corners (0,0) (0,10) (10,0) (10,10)
     X = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [3.0, 2.0]])  # row-major: 00, 01, 10, 11
     ST = bilinear_st(np.array([[5.0, 5.0], [0.0, 5.0], [2.0, 8.0]]), lm, X)
@@ -80,7 +81,7 @@ def test_bilinear_inside_a_cell():
 
 @pytest.mark.parametrize("grid", [(25, 25), (5, 6)])
 def test_plane_flattening_is_the_plane(grid):
-    S = plane(41, 51)
+    S = synthetic.grid_plane(41, 51, **TILTED)
     lm = select_landmarks(S.mesh, grid=grid)
     cs = classical_scaling(S.D(lm.vertex, lm.vertex))
     X = orient(cs.X, lm.uv)
@@ -100,7 +101,7 @@ def test_plane_with_missing_nodes_is_still_the_plane():
 
 
 def test_cylinder_unrolls():
-    S = cylinder(31, 61, radius=0.4)
+    S = synthetic.grid_cylinder(31, 61, radius=0.4, ds=0.01, dt=0.01)
     lm = select_landmarks(S.mesh, grid=(7, 13))
     X = orient(classical_scaling(S.D(lm.vertex, lm.vertex)).X, lm.uv)
     ST = bilinear_st(S.mesh.vertex_pixel, lm, X)
@@ -160,7 +161,7 @@ def test_three_corner_cell_is_barycentric():
 
 
 def test_bilinear_validation_messages():
-    S = plane(11, 11)
+    S = synthetic.grid_plane(11, 11, **TILTED)
     lm = select_landmarks(S.mesh, grid=(2, 2))
     X = np.zeros((4, 2))
     with pytest.raises(ValueError, match=re.escape("landmarks: expected a Landmarks, got dict")):

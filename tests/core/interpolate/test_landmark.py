@@ -7,9 +7,10 @@ import re
 import numpy as np
 import pytest
 
+from flatscan import synthetic
 from flatscan.core.interpolate import landmark_st
 from flatscan.core.mds import classical_scaling, orient, select_landmarks, smacof
-from tests.core.mds.surfaces import cylinder, plane, rigid_error, signed_areas, sphere_cap
+from tests.core.grid import TILTED, rigid_error, signed_areas
 
 
 def _flatten(S, grid):
@@ -21,7 +22,7 @@ def _flatten(S, grid):
 
 @pytest.mark.parametrize("grid", [(25, 25), (5, 5)])
 def test_plane_flattening_is_the_plane(grid):
-    S = plane(41, 51)
+    S = synthetic.grid_plane(41, 51, **TILTED)
     lm, D_all, cs = _flatten(S, grid)
     ST = landmark_st(D_all, cs, X=orient(cs.X, lm.uv))
     extent = np.ptp(S.flat, axis=0).max()
@@ -34,9 +35,9 @@ def test_plane_flattening_is_the_plane(grid):
 
 
 def test_plane_with_a_hole():
-    from tests.core.mds.surfaces import disk_mask
+    from tests.core.grid import disk_mask
 
-    S = plane(41, 51, mask=disk_mask(41, 51, (20, 20), 7))
+    S = synthetic.grid_plane(41, 51, mask=disk_mask(41, 51, (20, 20), 7), **TILTED)
     lm, D_all, cs = _flatten(S, (5, 6))
     assert (lm.node_vertex == -1).any()
     ST = landmark_st(D_all, cs, X=orient(cs.X, lm.uv))
@@ -44,7 +45,7 @@ def test_plane_with_a_hole():
 
 
 def test_cylinder_unrolls():
-    S = cylinder(31, 61, radius=0.4)
+    S = synthetic.grid_cylinder(31, 61, radius=0.4, ds=0.01, dt=0.01)
     lm, D_all, cs = _flatten(S, (7, 13))
     ST = landmark_st(D_all, cs, X=orient(cs.X, lm.uv))
     assert rigid_error(ST, S.flat) < 1e-12
@@ -52,14 +53,14 @@ def test_cylinder_unrolls():
 
 
 def test_landmarks_land_on_the_classical_positions():
-    S = sphere_cap()
+    S = synthetic.grid_sphere_cap(41, 41, radius=0.3, pitch=0.01, extent=0.8)
     lm, D_all, cs = _flatten(S, (11, 11))
     ST = landmark_st(D_all, cs)
     np.testing.assert_allclose(ST[lm.vertex], cs.X, atol=1e-13)
 
 
 def test_landmarks_land_on_oriented_and_refined_positions():
-    S = sphere_cap()
+    S = synthetic.grid_sphere_cap(41, 41, radius=0.3, pitch=0.01, extent=0.8)
     lm, D_all, cs = _flatten(S, (11, 11))
     X_or = orient(cs.X, lm.uv)
     ST_or = landmark_st(D_all, cs, X=X_or)
@@ -79,7 +80,7 @@ def test_landmarks_land_on_oriented_and_refined_positions():
 
 
 def test_vertex_option_makes_asymmetric_distances_land_exactly():
-    S = sphere_cap()
+    S = synthetic.grid_sphere_cap(41, 41, radius=0.3, pitch=0.01, extent=0.8)
     lm, D_all, _ = _flatten(S, (9, 9))
     noisy = D_all * (1 + np.random.default_rng(0).uniform(0, 1e-4, D_all.shape))
     cs = classical_scaling(noisy[:, lm.vertex])

@@ -7,8 +7,9 @@ import re
 import numpy as np
 import pytest
 
+from flatscan import synthetic
 from flatscan.core.mds import classical_scaling, orient, select_landmarks, stress1
-from tests.core.mds.surfaces import cylinder, plane, rigid_error, signed_areas, sphere_cap
+from tests.core.grid import TILTED, rigid_error, signed_areas
 
 
 def _points(k=40, seed=0):
@@ -59,7 +60,7 @@ def test_landmark_transform_reproduces_the_landmarks():
 
 
 def test_plane_flattening_is_the_plane_and_oriented():
-    S = plane(41, 51)
+    S = synthetic.grid_plane(41, 51, **TILTED)
     lm = select_landmarks(S.mesh, grid=(9, 11))
     cs = classical_scaling(S.D(lm.vertex, lm.vertex))
     X = orient(cs.X, lm.uv)
@@ -71,7 +72,7 @@ def test_plane_flattening_is_the_plane_and_oriented():
 
 
 def test_cylinder_unrolls_to_the_rectangle():
-    S = cylinder(31, 61, radius=0.4)
+    S = synthetic.grid_cylinder(31, 61, radius=0.4, ds=0.01, dt=0.01)
     lm = select_landmarks(S.mesh, grid=(7, 13))
     D = S.D(lm.vertex, lm.vertex)
     cs = classical_scaling(D)
@@ -87,7 +88,7 @@ def test_cylinder_unrolls_to_the_rectangle():
 
 
 def test_sphere_cap_is_not_developable():
-    S = sphere_cap()
+    S = synthetic.grid_sphere_cap(41, 41, radius=0.3, pitch=0.01, extent=0.8)
     lm = select_landmarks(S.mesh, grid=(15, 15))
     D = S.D(lm.vertex, lm.vertex)
     cs = classical_scaling(D)
@@ -105,7 +106,8 @@ def _rot(a):
 @pytest.mark.parametrize("mirror", [False, True])
 @pytest.mark.parametrize("angle", [0.0, 0.7, 2.5, -2.0])
 def test_orient_undoes_rotation_reflection_and_shift(angle, mirror):
-    S = sphere_cap()  # a curved surface: X is not an exact rigid copy of uv
+    # a curved surface: X is not an exact rigid copy of uv
+    S = synthetic.grid_sphere_cap(41, 41, radius=0.3, pitch=0.01, extent=0.8)
     lm = select_landmarks(S.mesh, grid=(9, 9))
     X = classical_scaling(S.D(lm.vertex, lm.vertex)).X
     ref = orient(X, lm.uv)
@@ -120,7 +122,7 @@ def test_orient_undoes_rotation_reflection_and_shift(angle, mirror):
 
 
 def test_orient_keeps_triangles_counter_clockwise():
-    S = plane(21, 21)
+    S = synthetic.grid_plane(21, 21, **TILTED)
     lm = select_landmarks(S.mesh, grid=(21, 21))  # every vertex is a landmark: the mesh's F applies
     order = np.argsort(lm.vertex)
     X = classical_scaling(S.D(lm.vertex, lm.vertex)).X

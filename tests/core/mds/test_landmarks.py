@@ -7,9 +7,10 @@ import re
 import numpy as np
 import pytest
 
+from flatscan import synthetic
 from flatscan.core.mds import Landmarks, select_landmarks
 from flatscan.core.mesh import triangulate_grid
-from tests.core.mds.surfaces import disk_mask, plane
+from tests.core.grid import TILTED, disk_mask
 
 
 def _check_consistent(lm: Landmarks, mesh):
@@ -27,7 +28,7 @@ def _check_consistent(lm: Landmarks, mesh):
 
 
 def test_full_grid_nodes_on_both_ends_of_the_box():
-    S = plane(41, 61)
+    S = synthetic.grid_plane(41, 61, **TILTED)
     lm = select_landmarks(S.mesh, grid=(5, 7))
     _check_consistent(lm, S.mesh)
     assert lm.grid_shape == (5, 7) and lm.k == 35
@@ -42,7 +43,7 @@ def test_box_is_the_kept_components_bounding_box():
     mask = np.zeros((40, 50), bool)
     mask[5:31, 12:45] = True
     mask[0:3, 0:3] = True  # a small second component, dropped by the triangulation
-    S = plane(40, 50, mask=mask)
+    S = synthetic.grid_plane(40, 50, mask=mask, **TILTED)
     lm = select_landmarks(S.mesh, grid=(3, 3))
     np.testing.assert_array_equal(lm.node_pixel[:, 0, 0], [5, 17.5, 30])
     np.testing.assert_array_equal(lm.node_pixel[0, :, 1], [12, 28, 44])
@@ -50,7 +51,7 @@ def test_box_is_the_kept_components_bounding_box():
 
 
 def test_non_integer_spacing_snaps_to_the_nearest_vertex():
-    S = plane(41, 57)  # spacings 40/24 and 56/24 px: never an exact half-pixel tie
+    S = synthetic.grid_plane(41, 57, **TILTED)  # spacings 40/24 and 56/24 px: never an exact half-pixel tie
     lm = select_landmarks(S.mesh, grid=(25, 25))
     _check_consistent(lm, S.mesh)
     assert lm.k == 625
@@ -60,7 +61,7 @@ def test_non_integer_spacing_snaps_to_the_nearest_vertex():
 
 def test_hole_makes_nodes_missing():
     H, W = 41, 61
-    S = plane(H, W, mask=disk_mask(H, W, (20, 30), 7.5))
+    S = synthetic.grid_plane(H, W, mask=disk_mask(H, W, (20, 30), 7.5), **TILTED)
     lm = select_landmarks(S.mesh, grid=(5, 7))
     _check_consistent(lm, S.mesh)
     # the centre node (20, 30) is in the hole; its nearest vertex is 8 px away > 5 = half a spacing
@@ -72,7 +73,7 @@ def test_hole_makes_nodes_missing():
 
 def test_node_near_a_small_hole_snaps_to_the_hole_border():
     H, W = 41, 61
-    S = plane(H, W, mask=disk_mask(H, W, (20, 30), 3.5))
+    S = synthetic.grid_plane(H, W, mask=disk_mask(H, W, (20, 30), 3.5), **TILTED)
     lm = select_landmarks(S.mesh, grid=(5, 7))
     _check_consistent(lm, S.mesh)
     v = lm.node_vertex[2, 3]
@@ -83,7 +84,7 @@ def test_node_near_a_small_hole_snaps_to_the_hole_border():
 def test_outside_the_surface_nodes_are_missing():
     H, W = 41, 41
     r, c = np.mgrid[0:H, 0:W]
-    S = plane(H, W, mask=(r - 20) ** 2 + (c - 20) ** 2 <= 20**2)
+    S = synthetic.grid_plane(H, W, mask=(r - 20) ** 2 + (c - 20) ** 2 <= 20**2, **TILTED)
     lm = select_landmarks(S.mesh, grid=(5, 5))
     _check_consistent(lm, S.mesh)
     # the four corners of the box are 8.3 px from the disk, farther than half a spacing (5 px)
@@ -94,7 +95,7 @@ def test_outside_the_surface_nodes_are_missing():
 
 
 def test_denser_than_pixels_stays_distinct():
-    S = plane(6, 6)
+    S = synthetic.grid_plane(6, 6, **TILTED)
     lm = select_landmarks(S.mesh, grid=(12, 12))
     _check_consistent(lm, S.mesh)
     assert 3 <= lm.k <= 36
@@ -104,7 +105,7 @@ def test_denser_than_pixels_stays_distinct():
 
 @pytest.mark.parametrize("grid", [(1, 25), (25, 1), (2,), (2, 3, 4), ("a", 3), (2.5, 3), 5])
 def test_grid_validation(grid):
-    S = plane(10, 10)
+    S = synthetic.grid_plane(10, 10, **TILTED)
     with pytest.raises(ValueError, match=re.escape(f"grid: expected two integers >= 2 (rows, cols), got {grid!r}")):
         select_landmarks(S.mesh, grid=grid)
 

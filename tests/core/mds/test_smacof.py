@@ -7,12 +7,13 @@ import re
 import numpy as np
 import pytest
 
+from flatscan import synthetic
 from flatscan.core.mds import classical_scaling, select_landmarks, smacof, stress1
-from tests.core.mds.surfaces import plane, sphere_cap
+from tests.core.grid import TILTED
 
 
 def _cap(grid=(13, 13)):
-    S = sphere_cap()
+    S = synthetic.grid_sphere_cap(41, 41, radius=0.3, pitch=0.01, extent=0.8)
     lm = select_landmarks(S.mesh, grid=grid)
     return S.D(lm.vertex, lm.vertex)
 
@@ -60,7 +61,7 @@ def test_smacof_decreases_from_a_poor_start():
 
 
 def test_smacof_leaves_an_exact_flattening_alone():
-    S = plane(21, 21)
+    S = synthetic.grid_plane(21, 21, **TILTED)
     lm = select_landmarks(S.mesh, grid=(6, 6))
     D = S.D(lm.vertex, lm.vertex)
     X0 = classical_scaling(D).X

@@ -12,7 +12,7 @@ from flatscan.config.settings import settings_from
 from flatscan.errors import ScanError
 from flatscan.run import STAGES, MeshSource, RangeSource, flatten_scan, process_source
 from flatscan.sources.mesh.meshfile import write_ply
-from tests.run.test_range import SMALL, small_scan
+from tests.test_run_range import SMALL, small_scan
 
 FAST = settings_from({"landmarks": {"grid": [6, 6]}, "metrics": {"pair_samples": 500},
                       "outputs": ["metrics", "landmarks"]})

@@ -39,6 +39,7 @@ def run_general(settings, landmarks, out):
 
 def run_grid(settings, out):
     from flatscan.run import process_scan
+    from flatscan.sources import read_sidecar
 
     scan = Path(tempfile.mkdtemp(prefix="facegrid-"))
     for name in ("realsense_face3_sf2_deep_input.obj", "realsense_face3_sf2_deep.png"):
@@ -46,7 +47,8 @@ def run_grid(settings, out):
     (scan / "scan.yaml").write_text("range: realsense_face3_sf2_deep_input.obj\ndepth_scale: 0.001\n"
                                     "texture: realsense_face3_sf2_deep.png\n")
     t = time.perf_counter()
-    s = process_scan(scan, out, settings)
+    # the folder links to the capture: allowed here as a batch config's allow_outside_paths would
+    s = process_scan(read_sidecar(scan, allow_outside_paths=True), out, settings)
     m = json.loads((out / "metrics.json").read_text())
     return s, m, time.perf_counter() - t
 

@@ -27,7 +27,8 @@ from flatscan.synthetic.analytic import (AnalyticSurface, disk_points, grid_cyli
                                          grid_sinsin, grid_sphere_cap, mesh_cylinder, mesh_plane, mesh_sphere_cap,
                                          rectangle_points)
 from flatscan.synthetic.scans import SyntheticScan, cylinder, face, face_height, sinsin, write_scan_folder
-from flatscan.synthetic.sequences import SequenceFrame, face_sequence, write_sequence_folder
+# _skin_texture: tests/sequence/test_align.py imports it from here
+from flatscan.synthetic.sequences import SequenceFrame, _skin_texture, face_sequence, write_sequence_folder  # noqa: F401
 
 __all__ = ["SyntheticScan", "cylinder", "sinsin", "face", "face_height", "write_scan_folder",
            "AnalyticSurface", "grid_plane", "grid_cylinder", "grid_sphere_cap", "grid_sinsin", "grid_face",

@@ -113,3 +113,86 @@ def test_grid_footprint_ignores_the_far_side_of_a_jump():
 def test_validation_messages(kwargs, message):
     with pytest.raises(ValueError, match=re.escape(message)):
         triangulate_grid(**kwargs)
+
+
+# --------------------------------------------------------------------------
+# The compiled triangulation gives exactly the results of the first, numpy
+# version, kept here as the reference.
+
+
+def _reference_triangulate(points, mask, footprint, jump_factor, keep):
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    mask = mask & np.isfinite(points).all(axis=-1)
+    H, W = mask.shape
+    idx = np.arange(H * W).reshape(H, W)
+    a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
+    c, d = idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
+    m = mask.ravel()
+    cell_ok = m[a] & m[b] & m[c] & m[d]
+    a, b, c, d = a[cell_ok], b[cell_ok], c[cell_ok], d[cell_ok]
+    P = points.reshape(-1, 3)
+    split_ad = np.linalg.norm(P[a] - P[d], axis=1) <= np.linalg.norm(P[b] - P[c], axis=1)
+    t1 = np.where(split_ad[:, None], np.stack([a, d, c], 1), np.stack([a, b, c], 1))
+    t2 = np.where(split_ad[:, None], np.stack([a, b, d], 1), np.stack([b, d, c], 1))
+    T = np.concatenate([t1, t2])
+    n_before = len(T)
+    if np.isfinite(jump_factor) and len(T):
+        fp = footprint.ravel()
+        rows, cols = T // W, T % W
+        keep_tri = np.ones(len(T), bool)
+        for i, j in ((0, 1), (1, 2), (2, 0)):
+            length = np.linalg.norm(P[T[:, i]] - P[T[:, j]], axis=1)
+            grid_len = np.hypot(rows[:, i] - rows[:, j], cols[:, i] - cols[:, j])
+            scale = np.fmax(fp[T[:, i]], fp[T[:, j]])
+            with np.errstate(invalid="ignore"):
+                keep_tri &= ~(length > jump_factor * scale * grid_len)
+        T = T[keep_tri]
+    used = np.unique(T)
+    local = np.full(H * W, -1, np.int64)
+    local[used] = np.arange(len(used))
+    TL = local[T]
+    e = np.concatenate([TL[:, [0, 1]], TL[:, [1, 2]]])
+    g = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(len(used), len(used)))
+    ncomp, labels = connected_components(g, directed=False)
+    sizes = np.bincount(labels, minlength=ncomp)
+    order = np.argsort(-sizes, kind="stable")
+    if keep == "largest":
+        keep_v = labels == order[0]
+        used, TL = used[keep_v], TL[keep_v[TL[:, 0]]]
+        TL = (np.cumsum(keep_v) - 1)[TL]
+    pixel_vertex = np.full((H, W), -1, np.int64)
+    pixel_vertex.ravel()[used] = np.arange(len(used))
+    vertex_pixel = np.stack([used // W, used % W], axis=1).astype(np.int64)
+    return P[used], TL.astype(np.int64), vertex_pixel, pixel_vertex, tuple(sizes[order]), n_before - len(T)
+
+
+def _random_capture(seed, H, W):
+    rng = np.random.default_rng(seed)
+    r, c = np.mgrid[0:H, 0:W].astype(np.float64)
+    z = 1.0 + 0.05 * np.sin(r / 3.0) * np.cos(c / 4.0) + 0.002 * rng.standard_normal((H, W))
+    z[rng.random((H, W)) < 0.03] += 0.3  # flying pixels: depth jumps
+    P = np.stack([c * 0.002 * z, r * 0.002 * z, z], -1)
+    mask = rng.random((H, W)) > 0.08
+    mask[H // 3:H // 2, :] &= rng.random(W) > 0.5  # a ragged band splitting components
+    P[rng.random((H, W)) < 0.01] = np.nan
+    fp = 0.002 * z
+    fp[rng.random((H, W)) < 0.05] = np.nan  # missing footprints never cut
+    return P, mask, fp
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("keep", ["largest", "all"])
+def test_same_mesh_as_the_reference_implementation(seed, keep):
+    H, W = (17 + 7 * seed, 23 + 5 * seed)
+    P, mask, fp = _random_capture(seed, H, W)
+    jump = [5.0, 2.0, np.inf][seed % 3]
+    mesh = triangulate_grid(P, mask, footprint=fp, jump_factor=jump, keep=keep)
+    V, F, vp, pv, sizes, cut = _reference_triangulate(P, mask, fp, jump, keep)
+    assert mesh.V.tobytes() == V.tobytes() and mesh.V.shape == V.shape
+    assert mesh.F.dtype == F.dtype and np.array_equal(mesh.F, F)
+    assert np.array_equal(mesh.vertex_pixel, vp) and np.array_equal(mesh.pixel_vertex, pv)
+    assert mesh.component_sizes == sizes and mesh.cut_triangles == cut
+    if seed == 0:
+        assert len(sizes) > 1 and cut > 0  # the case exercises components and cuts

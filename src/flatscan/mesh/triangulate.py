@@ -11,10 +11,173 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
+from numba import njit
 
 __all__ = ["GridMesh", "triangulate_grid"]
+
+
+# Grid length of a diagonal edge, as np.hypot gives it (the jump rule's factor).
+_SQRT2 = float(np.hypot(1.0, 1.0))
+
+
+@njit(cache=True, nogil=True)
+def _dist(P, i, j):
+    # the operation order of np.linalg.norm(P[i] - P[j]): ((dx^2 + dy^2) + dz^2)
+    dx = P[i, 0] - P[j, 0]
+    dy = P[i, 1] - P[j, 1]
+    dz = P[i, 2] - P[j, 2]
+    return np.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@njit(cache=True, nogil=True)
+def _cut(P, fp, i, j, length, jump, grid_len):
+    """Depth-jump rule for edge (i, j) of the given length: longer than
+    jump * max footprint * grid length; a missing footprint (NaN) never cuts
+    (``np.fmax`` picks the other one)."""
+    fi = fp[i]
+    fj = fp[j]
+    if np.isnan(fi):
+        scale = fj
+    elif np.isnan(fj):
+        scale = fi
+    else:
+        scale = max(fi, fj)
+    return length > jump * scale * grid_len
+
+
+@njit(cache=True, nogil=True)
+def _grid_triangles(P, mask, fp, H, W, jump, use_jump, sqrt2):
+    """Two triangles per valid 2x2 cell, cut triangles dropped.
+
+    Returns ``(T, n_before)``: ``T`` (k, 3) int64 pixel indices in the order
+    first triangles of all valid cells (row-major), then second triangles;
+    ``n_before`` the count before the depth-jump rule. A pixel is valid when
+    ``mask`` is set and its point is finite.
+    """
+    n = H * W
+    m = np.empty(n, np.bool_)
+    for i in range(n):
+        m[i] = mask[i] and np.isfinite(P[i, 0]) and np.isfinite(P[i, 1]) and np.isfinite(P[i, 2])
+    ncell = 0
+    for r in range(H - 1):
+        for c in range(W - 1):
+            a = r * W + c
+            if m[a] and m[a + 1] and m[a + W] and m[a + W + 1]:
+                ncell += 1
+    T = np.empty((2 * ncell, 3), np.int64)
+    T2 = np.empty((ncell, 3), np.int64)  # second triangles, appended after the first ones
+    k1 = 0
+    k2 = 0
+    for r in range(H - 1):
+        for c in range(W - 1):
+            a = r * W + c
+            b = a + 1
+            cc = a + W
+            d = a + W + 1
+            if not (m[a] and m[b] and m[cc] and m[d]):
+                continue
+            ad = _dist(P, a, d)
+            bc = _dist(P, b, cc)
+            # Counter-clockwise in (u, v) = (col, row): a(0,0) b(1,0) c(0,1) d(1,1).
+            if ad <= bc:
+                i1, j1, l1, i2, j2, l2 = a, d, cc, a, b, d
+                diag = ad
+            else:
+                i1, j1, l1, i2, j2, l2 = a, b, cc, b, d, cc
+                diag = bc
+            keep1 = True
+            keep2 = True
+            if use_jump:
+                cut_ab = _cut(P, fp, a, b, _dist(P, a, b), jump, 1.0)
+                cut_cd = _cut(P, fp, cc, d, _dist(P, cc, d), jump, 1.0)
+                cut_ac = _cut(P, fp, a, cc, _dist(P, a, cc), jump, 1.0)
+                cut_bd = _cut(P, fp, b, d, _dist(P, b, d), jump, 1.0)
+                if ad <= bc:
+                    cut_diag = _cut(P, fp, a, d, diag, jump, sqrt2)
+                    keep1 = not (cut_diag or cut_cd or cut_ac)  # a d c
+                    keep2 = not (cut_ab or cut_bd or cut_diag)  # a b d
+                else:
+                    cut_diag = _cut(P, fp, b, cc, diag, jump, sqrt2)
+                    keep1 = not (cut_ab or cut_diag or cut_ac)  # a b c
+                    keep2 = not (cut_bd or cut_cd or cut_diag)  # b d c
+            if keep1:
+                T[k1, 0], T[k1, 1], T[k1, 2] = i1, j1, l1
+                k1 += 1
+            if keep2:
+                T2[k2, 0], T2[k2, 1], T2[k2, 2] = i2, j2, l2
+                k2 += 1
+    T[k1:k1 + k2] = T2[:k2]
+    return T[:k1 + k2], 2 * ncell
+
+
+@njit(cache=True, nogil=True)
+def _vertex_ids(T, n):
+    """Pixels used by ``T`` (sorted) and each pixel's rank among them (-1 if unused)."""
+    local = np.full(n, -1, np.int64)
+    for t in range(T.shape[0]):
+        for q in range(3):
+            local[T[t, q]] = 0
+    k = 0
+    for i in range(n):
+        if local[i] == 0:
+            local[i] = k
+            k += 1
+    used = np.empty(k, np.int64)
+    for i in range(n):
+        if local[i] >= 0:
+            used[local[i]] = i
+    return used, local
+
+
+@njit(cache=True, nogil=True)
+def _find(parent, v):
+    while parent[v] != v:
+        parent[v] = parent[parent[v]]
+        v = parent[v]
+    return v
+
+
+@njit(cache=True, nogil=True)
+def _component_labels(T, local, n):
+    """Component label of each local vertex, numbered by lowest vertex first."""
+    parent = np.arange(n)
+    for t in range(T.shape[0]):
+        r0 = _find(parent, local[T[t, 0]])
+        for q in range(1, 3):
+            rq = _find(parent, local[T[t, q]])
+            if rq != r0:
+                if rq < r0:
+                    parent[r0] = rq
+                    r0 = rq
+                else:
+                    parent[rq] = r0
+    label = np.full(n, -1, np.int64)
+    out = np.empty(n, np.int64)
+    nxt = 0
+    for v in range(n):
+        root = _find(parent, v)
+        if label[root] < 0:
+            label[root] = nxt
+            nxt += 1
+        out[v] = label[root]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _final_faces(T, local, keep_v, remap):
+    """Triangles of the kept vertices, in kept-vertex indices, order preserved."""
+    cnt = 0
+    for t in range(T.shape[0]):
+        if keep_v[local[T[t, 0]]]:
+            cnt += 1
+    F = np.empty((cnt, 3), np.int64)
+    k = 0
+    for t in range(T.shape[0]):
+        if keep_v[local[T[t, 0]]]:
+            for q in range(3):
+                F[k, q] = remap[local[T[t, q]]]
+            k += 1
+    return F
 
 
 @dataclass(frozen=True, eq=False)
@@ -156,72 +319,41 @@ def triangulate_grid(
         raise ValueError(f"jump_factor: expected a positive number, got {jump_factor!r}")
     if keep not in ("largest", "all"):
         raise ValueError(f"keep: expected 'largest' or 'all', got {keep!r}")
-    mask = mask & np.isfinite(points).all(axis=-1)
     H, W = mask.shape
     if footprint is None:
-        footprint = grid_footprint(points, mask)
+        footprint = grid_footprint(points, mask & np.isfinite(points).all(axis=-1))
     footprint = np.asarray(footprint, dtype=np.float64)
     if footprint.shape != mask.shape:
         raise ValueError(f"footprint: expected shape {mask.shape}, got {footprint.shape}")
 
-    idx = np.arange(H * W).reshape(H, W)
-    # cell corners: a=(r,c) b=(r,c+1) c=(r+1,c) d=(r+1,c+1)
-    a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
-    c, d = idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
-    m = mask.ravel()
-    cell_ok = m[a] & m[b] & m[c] & m[d]
-    a, b, c, d = a[cell_ok], b[cell_ok], c[cell_ok], d[cell_ok]
     P = points.reshape(-1, 3)
-    ad = np.linalg.norm(P[a] - P[d], axis=1)
-    bc = np.linalg.norm(P[b] - P[c], axis=1)
-    split_ad = ad <= bc
-    # Counter-clockwise in (u, v) = (col, row): a(0,0) b(1,0) c(0,1) d(1,1).
-    t1 = np.where(split_ad[:, None], np.stack([a, d, c], 1), np.stack([a, b, c], 1))
-    t2 = np.where(split_ad[:, None], np.stack([a, b, d], 1), np.stack([b, d, c], 1))
-    T = np.concatenate([t1, t2])
-    n_before = len(T)
-
-    if np.isfinite(jump_factor) and len(T):
-        fp = footprint.ravel()
-        rows, cols = T // W, T % W
-        keep_tri = np.ones(len(T), bool)
-        for i, j in ((0, 1), (1, 2), (2, 0)):
-            length = np.linalg.norm(P[T[:, i]] - P[T[:, j]], axis=1)
-            grid_len = np.hypot(rows[:, i] - rows[:, j], cols[:, i] - cols[:, j])
-            scale = np.fmax(fp[T[:, i]], fp[T[:, j]])
-            # A missing footprint (NaN) never cuts.
-            with np.errstate(invalid="ignore"):
-                bad = length > jump_factor * scale * grid_len
-            keep_tri &= ~bad
-        T = T[keep_tri]
+    use_jump = bool(np.isfinite(jump_factor))
+    T, n_before = _grid_triangles(P, np.ascontiguousarray(mask).ravel(), np.ascontiguousarray(footprint).ravel(), H, W,
+                                  float(jump_factor), use_jump, _SQRT2)
     cut = n_before - len(T)
     if len(T) == 0:
         raise ValueError("no triangle survives: the mask has no 2x2 block of valid, connected pixels")
 
-    # Connected components through shared triangle vertices.
-    used = np.unique(T)
-    local = np.full(H * W, -1, np.int64)
-    local[used] = np.arange(len(used))
-    TL = local[T]
-    e = np.concatenate([TL[:, [0, 1]], TL[:, [1, 2]]])
-    g = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(len(used), len(used)))
-    ncomp, labels = connected_components(g, directed=False)
+    # Connected components through shared triangle vertices; labels in the
+    # order of their lowest vertex, as scipy's connected_components numbers them.
+    used, local = _vertex_ids(T, H * W)
+    labels = _component_labels(T, local, len(used))
+    ncomp = int(labels.max()) + 1
     sizes = np.bincount(labels, minlength=ncomp)
     order = np.argsort(-sizes, kind="stable")
-    if keep == "largest":
-        keep_v = labels == order[0]
-        keep_t = keep_v[TL[:, 0]]
-        used, TL = used[keep_v], TL[keep_t]
-        remap = np.cumsum(keep_v) - 1
-        TL = remap[TL]
+    keep_v = labels == order[0] if keep == "largest" else np.ones(len(used), bool)
+    remap = np.cumsum(keep_v) - 1
+    F = _final_faces(T, local, keep_v, remap)
+    used = used[keep_v]
+    del T, local
 
     pixel_vertex = np.full((H, W), -1, np.int64)
     pixel_vertex.ravel()[used] = np.arange(len(used))
     vertex_pixel = np.stack([used // W, used % W], axis=1).astype(np.int64)
-    V = P[used].copy()
+    V = P[used]
     return GridMesh(
         V=V,
-        F=TL.astype(np.int64),
+        F=F,
         vertex_pixel=vertex_pixel,
         pixel_vertex=pixel_vertex,
         component_sizes=tuple(int(s) for s in sizes[order]),

@@ -143,7 +143,7 @@ def run_case(surf, args, exact_n):
     if args.compare_parallel:
         src = lm
         out = np.empty((len(src), n))
-        ind = (solver._indptr, solver._tgt, solver._oth, solver._geo)
+        ind = solver.tables
         _fmm.march_parallel(src[:2], out[:2], 2, *ind)
         t0 = time.perf_counter()
         _fmm.march_parallel(src, out, os.cpu_count() or 1, *ind)

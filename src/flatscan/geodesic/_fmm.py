@@ -18,9 +18,12 @@ on disk and the threads of a ``ThreadPoolExecutor`` can run them concurrently.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from llvmlite import ir
+from numba import njit, prange, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
-__all__ = ["build_stencils", "march_rows", "march_parallel", "MAX_UNFOLD"]
+__all__ = ["build_stencils", "march_rows", "march_parallel", "MAX_UNFOLD", "REC_WORDS"]
 
 #: Maximum number of triangles unfolded to split one obtuse corner.
 MAX_UNFOLD = 32
@@ -350,9 +353,37 @@ def _two_point(L, d_c, h_c, ta, tb):
 
 _DONE = -2
 
+#: float64 words per update entry of the sweep's record table (see :func:`march_rows`).
+REC_WORDS = 9
+
+
+@intrinsic
+def _prefetch(typingctx, arr, idx):
+    """Hint the CPU to fetch the cache line of ``arr[idx]`` (1-D) into L2.
+
+    No effect on results; an address past the end is harmless (prefetches do
+    not fault).
+    """
+    sig = types.void(arr, idx)
+
+    def codegen(context, builder, signature, args):
+        aryty = signature.args[0]
+        ary = context.make_array(aryty)(context, builder, args[0])
+        ptr = cgutils.get_item_pointer(context, builder, aryty, ary, [args[1]], wraparound=False,
+                                       boundscheck=False)
+        i8p = ir.IntType(8).as_pointer()
+        i32 = ir.IntType(32)
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
+                                            "llvm.prefetch.p0")
+        # read, locality 2 (L2: the front's records stay there until they are popped), data cache
+        builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(2), i32(1)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
 
 @njit(cache=True, nogil=True)
-def march_rows(sources, out, lo, hi, indptr, tgt, oth, geo):
+def march_rows(sources, out, lo, hi, indptr, rec, reci):
     """Fast marching from ``sources[lo:hi]`` into ``out[lo:hi]``.
 
     Parameters
@@ -365,18 +396,28 @@ def march_rows(sources, out, lo, hi, indptr, tgt, oth, geo):
         Row range.
     indptr : (n + 1,) int64
         CSR offsets of the update entries by support vertex X.
-    tgt : (P,) int32
-        Target vertex C of each entry (a neighbour of X, possibly through an
-        unfolded virtual edge).
-    oth : (P, 2) int32
-        Second support vertex O of up to two triangles (real or unfolded)
+    rec : (P, REC_WORDS) float64, C-contiguous
+        One record per entry, a vertex's entries contiguous (one stream of
+        memory per vertex, prefetched as a block): words 0-1 hold int32s (see
+        ``reci``), word 2 ``|XC|``, words 3-5 and 6-8 ``(L, d_c, h_c)`` of
+        the two slots: the triangle ``X, O, C`` laid with X at the origin, O
+        at ``(L, 0)`` and C at ``(d_c, -h_c)``, metres.
+    reci : (P, 2 * REC_WORDS) int32
+        ``rec`` viewed as int32: column 0 the target C (a neighbour of X,
+        possibly through an unfolded virtual edge), columns 1 and 2 the
+        second support vertex O of up to two triangles (real or unfolded)
         with edge XC, ``-1`` for an unused slot.
-    geo : (P, 7) float64
-        ``|XC|`` then ``(L, d_c, h_c)`` for each slot: the triangle
-        ``X, O, C`` laid with X at the origin, O at ``(L, 0)`` and C at
-        ``(d_c, -h_c)``, metres.
+
+    Notes
+    -----
+    The records of a vertex are read once per source, when it is accepted,
+    at a place in memory the hardware cannot predict; on meshes larger than
+    the caches that latency dominated (per-source time grew 1.5-3x faster
+    than n log n). They are prefetched when the vertex joins the front
+    (first tentative value), hundreds of accepts before they are needed.
     """
     n = out.shape[1]
+    flat = rec.reshape(-1)
     hk = np.empty(n, np.float64)
     hv = np.empty(n, np.int32)
     pos = np.empty(n, np.int32)
@@ -392,31 +433,37 @@ def march_rows(sources, out, lo, hi, indptr, tgt, oth, geo):
             pos[x] = _DONE
             tx = T[x]
             for e in range(indptr[x], indptr[x + 1]):
-                c = tgt[e]
-                if pos[c] == _DONE:
+                c = reci[e, 0]
+                pc = pos[c]
+                if pc == _DONE:
                     continue
-                best = tx + geo[e, 0]
-                o = oth[e, 0]
+                best = tx + rec[e, 2]
+                o = reci[e, 1]
                 if o >= 0 and pos[o] == _DONE:
-                    t2 = _two_point(geo[e, 1], geo[e, 2], geo[e, 3], tx, T[o])
+                    t2 = _two_point(rec[e, 3], rec[e, 4], rec[e, 5], tx, T[o])
                     # monotone: tx is the largest accepted value (popped last)
                     if t2 < best and t2 >= tx:
                         best = t2
-                o = oth[e, 1]
+                o = reci[e, 2]
                 if o >= 0 and pos[o] == _DONE:
-                    t2 = _two_point(geo[e, 4], geo[e, 5], geo[e, 6], tx, T[o])
+                    t2 = _two_point(rec[e, 6], rec[e, 7], rec[e, 8], tx, T[o])
                     if t2 < best and t2 >= tx:
                         best = t2
                 if best < T[c]:
+                    if pc == -1:  # c joins the front: fetch its records ahead of its accept
+                        end = REC_WORDS * indptr[c + 1]
+                        for q in range(REC_WORDS * indptr[c], end, 8):
+                            _prefetch(flat, q)
+                        _prefetch(flat, end - 1)
                     T[c] = best
                     size = _heap_push(hk, hv, pos, size, c, best)
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def march_parallel(sources, out, n_chunks, indptr, tgt, oth, geo):
+def march_parallel(sources, out, n_chunks, indptr, rec, reci):
     """:func:`march_rows` over ``n_chunks`` contiguous chunks in a prange."""
     L = sources.shape[0]
     for j in prange(n_chunks):
         lo = (L * j) // n_chunks
         hi = (L * (j + 1)) // n_chunks
-        march_rows(sources, out, lo, hi, indptr, tgt, oth, geo)
+        march_rows(sources, out, lo, hi, indptr, rec, reci)

@@ -42,12 +42,18 @@ keeps its obtuse stencil (and the monotonicity test guards it).
 *Sweep.* A 4-ary min-heap with decrease-key in numba arrays; the stencils
 are stored as a CSR list keyed by support vertex (two triangles sharing the
 edge ``XC`` packed per entry), so accepting a vertex ``X`` visits exactly the
-updates in which ``X`` takes part. Sources run in parallel on a
-``ThreadPoolExecutor`` over chunks of sources calling the ``nogil`` kernel,
-each worker holding O(n) scratch and writing its distance maps straight into
-its rows of the ``(L, n)`` output; a numba ``prange`` variant measured the
-same on 2 cores, and the pool balances better when other processes share the
-machine.
+updates in which ``X`` takes part. Each entry is one 72-byte record (target,
+support vertices and geometry together), and a vertex's records are
+prefetched into the cache when it joins the front, long before it is
+accepted: on meshes larger than the caches the sweep was otherwise bound by
+the latency of fetching them (per-source time grew 1.5-3x faster than
+``n log n`` from 10,000 to 160,000 vertices; with the prefetch it grows as
+``n log n``). Sources run in parallel on a ``ThreadPoolExecutor`` over
+chunks of sources calling the ``nogil`` kernel, each worker holding O(n)
+scratch, reading the per-mesh tables shared read-only, and writing its
+distance maps straight into its rows of the ``(L, n)`` output; a numba
+``prange`` variant measured the same on 2 cores, and the pool balances
+better when other processes share the machine.
 
 *Limitation.* Behind a boundary or hole corner ``P`` the true wave is
 ``T_P + |x - P|``, a circle about ``P`` with an offset, which a zero-offset
@@ -127,19 +133,22 @@ def _update_entries(sc, sa, sb, sg, n):
     first = slot == 0
     entry = np.cumsum(first) - 1
     P = int(first.sum())
-    tgt = C[first].astype(np.int32)
-    oth = np.full((P, 2), -1, np.int32)
-    oth[entry, slot] = O
-    geo = np.zeros((P, 7), np.float64)
-    geo[:, 0] = edge[first]
-    geo[entry, 1 + 3 * slot] = slot_geo[:, 0]
-    geo[entry, 2 + 3 * slot] = slot_geo[:, 1]
-    geo[entry, 3 + 3 * slot] = slot_geo[:, 2]
+    # One record of REC_WORDS float64 per entry (layout: _fmm.march_rows); the
+    # int32 fields live in words 0-1, written through an int32 view.
+    rec = np.zeros((P, _fmm.REC_WORDS), np.float64)
+    reci = rec.view(np.int32)
+    reci[:, 0] = C[first]
+    reci[:, 1:3] = -1
+    reci[entry, 1 + slot] = O
+    rec[:, 2] = edge[first]
+    rec[entry, 3 + 3 * slot] = slot_geo[:, 0]
+    rec[entry, 4 + 3 * slot] = slot_geo[:, 1]
+    rec[entry, 5 + 3 * slot] = slot_geo[:, 2]
     # Edge-only stencils (degenerate triangles) carry no triangle geometry.
-    oth[entry[O < 0], slot[O < 0]] = -1
+    reci[entry[O < 0], 1 + slot[O < 0]] = -1
     indptr = np.zeros(n + 1, np.int64)
     np.cumsum(np.bincount(X[first], minlength=n), out=indptr[1:])
-    return indptr, tgt, oth, geo
+    return indptr, rec
 
 
 class GeodesicSolver:
@@ -177,11 +186,19 @@ class GeodesicSolver:
         n = V.shape[0]
         opp = _opposite_triangles(F, n)
         sc, sa, sb, sg, n_obtuse, n_split = _fmm.build_stencils(V, F, opp, _fmm.MAX_UNFOLD)
-        self._indptr, self._tgt, self._oth, self._geo = _update_entries(sc, sa, sb, sg, n)
+        self._indptr, self._rec = _update_entries(sc, sa, sb, sg, n)
         self._n = n
         self._m = F.shape[0]
         self._n_obtuse = int(n_obtuse)
         self._n_split = int(n_split)
+
+    @property
+    def tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(indptr, rec, reci)``: the read-only per-mesh tables of :func:`flatscan.geodesic._fmm.march_rows`.
+
+        Shared by all threads (nothing per source is stored in them).
+        """
+        return self._indptr, self._rec, self._rec.view(np.int32)
 
     @property
     def n_vertices(self) -> int:
@@ -241,7 +258,7 @@ class GeodesicSolver:
         return D
 
     def _march(self, src: np.ndarray, D: np.ndarray, workers: int) -> None:
-        args = (self._indptr, self._tgt, self._oth, self._geo)
+        args = self.tables
         L = len(src)
         n_chunks = min(L, 4 * workers) if workers > 1 else 1
         if n_chunks <= 1:

@@ -4,11 +4,15 @@ For each surface and grid size N (N x N vertices) the 625 landmarks of the
 25 x 25 (u, v) sub-grid are used as sources, as in the paper (Section IV).
 Printed per row:
 
-* seconds for all 625 sources to all vertices, flatscan and Dijkstra, run in
-  the same process on the same mesh, and their ratio (timed in interleaved
-  batches of sources so that both see the same load from other processes);
+* seconds for all 625 sources to all vertices, flatscan on all threads, flatscan
+  on one thread and Dijkstra (scipy, one thread), run in the same process on
+  the same mesh, and the ratios flatscan / Dijkstra (timed in interleaved
+  batches of sources so that all see the same load from other processes; the
+  one-thread ratio is the per-core comparison, which the load of other
+  processes on a shared machine skews less);
 * per-source time and its growth relative to n log n (1.00 = grows exactly
-  as n log n from the smallest N; below 1 is better);
+  as n log n from the smallest N; below 1 is better), on all threads and on
+  one thread;
 * mean and max relative error of landmark-to-landmark distances against the
   exact reference: exact polyhedral geodesics (``pygeodesic``, the MMP
   algorithm) from a few landmarks on sin x sin y and the face, cached in
@@ -119,15 +123,21 @@ def run_case(surf, args, exact_n):
     # from other processes on the machine; each total covers all sources.
     D = np.empty((len(lm), len(lm)))
     Dd = np.empty((len(lm), len(lm)))
-    t_fmm = t_dij = 0.0
+    t_fmm = t_one = t_dij = 0.0
     for b in np.array_split(np.arange(len(lm)), args.batches):
         t0 = time.perf_counter()
         D[b] = solver.distances(lm[b], workers=args.workers)[:, lm]
         t_fmm += time.perf_counter() - t0
+        if not args.no_single:
+            t0 = time.perf_counter()
+            D1 = solver.distances(lm[b], workers=1)[:, lm]
+            t_one += time.perf_counter() - t0
+            assert np.array_equal(D1, D[b])  # threads change nothing
         t0 = time.perf_counter()
         Dd[b] = dijkstra_distances(surf.V, surf.F, lm[b])[:, lm]
         t_dij += time.perf_counter() - t0
-    row = dict(surface=surf.name, N=surf.mesh.shape[0], n=n, L=len(lm), build=t_build, fmm=t_fmm, dij=t_dij)
+    row = dict(surface=surf.name, N=surf.mesh.shape[0], n=n, L=len(lm), build=t_build, fmm=t_fmm, dij=t_dij,
+               one=t_one if not args.no_single else np.nan)
     if surf.exact is not None:
         E = surf.exact(lm, lm)
         row["ref"] = "analytic"
@@ -143,31 +153,35 @@ def run_case(surf, args, exact_n):
     if args.compare_parallel:
         src = lm
         out = np.empty((len(src), n))
+        reached = np.empty(len(src), np.int64)
         ind = solver.tables
-        _fmm.march_parallel(src[:2], out[:2], 2, *ind)
+        _fmm.march_parallel(src[:2], out[:2], reached[:2], 2, *ind)
         t0 = time.perf_counter()
-        _fmm.march_parallel(src, out, os.cpu_count() or 1, *ind)
+        _fmm.march_parallel(src, out, reached, os.cpu_count() or 1, *ind)
         row["prange"] = time.perf_counter() - t0
     return row
 
 
 HEADER = (
-    f"{'surface':<11}{'N':>5}{'n':>8}{'build s':>8}{'fmm s':>8}{'dijk s':>8}{'ratio':>7}"
-    f"{'ms/src':>8}{'growth':>8}  {'fmm err mean/max %':>19}  {'dijk err mean/max %':>20}  ref"
+    f"{'surface':<11}{'N':>5}{'n':>8}{'build s':>8}{'fmm s':>8}{'1-thr s':>8}{'dijk s':>8}{'ratio':>7}{'1-thr':>7}"
+    f"{'ms/src':>8}{'growth':>8}{'1-thr':>7}  {'fmm err mean/max %':>19}  {'dijk err mean/max %':>20}  ref"
 )
 
 
 def print_row(row, base):
     per = 1e3 * row["fmm"] / row["L"]
+    per1 = 1e3 * row["one"] / row["L"]
     nlogn = row["n"] * np.log(row["n"])
     if row["surface"] not in base:
-        base[row["surface"]] = per / nlogn
-    growth = per / nlogn / base[row["surface"]]
+        base[row["surface"]] = (per / nlogn, per1 / nlogn)
+    growth = per / nlogn / base[row["surface"]][0]
+    growth1 = per1 / nlogn / base[row["surface"]][1]
     err = "{:8.4f} / {:7.4f}".format(*row["err"]) if "err" in row else f"{'-':>19}"
     errd = "{:8.3f} / {:8.3f}".format(*row["err_dij"]) if "err_dij" in row else f"{'-':>20}"
     line = (
-        f"{row['surface']:<11}{row['N']:>5}{row['n']:>8}{row['build']:>8.2f}{row['fmm']:>8.2f}{row['dij']:>8.2f}"
-        f"{row['fmm'] / row['dij']:>7.2f}{per:>8.2f}{growth:>8.2f}  {err:>19}  {errd:>20}  {row['ref']}"
+        f"{row['surface']:<11}{row['N']:>5}{row['n']:>8}{row['build']:>8.2f}{row['fmm']:>8.2f}{row['one']:>8.2f}"
+        f"{row['dij']:>8.2f}{row['fmm'] / row['dij']:>7.2f}{row['one'] / row['dij']:>7.2f}{per:>8.2f}{growth:>8.2f}"
+        f"{growth1:>7.2f}  {err:>19}  {errd:>20}  {row['ref']}"
     )
     if "prange" in row:
         line += f"  (prange {row['prange']:.2f} s)"
@@ -199,13 +213,16 @@ def main(argv=None):
     p.add_argument("--rebuild-exact", action="store_true", help="recompute the cached exact references")
     p.add_argument("--batches", type=int, default=5, help="interleaved timing batches of sources")
     p.add_argument("--workers", type=int, default=None, help="flatscan threads (default: all cores)")
+    p.add_argument("--no-single", action="store_true", help="skip the single-thread fast marching timing")
     p.add_argument("--compare-parallel", action="store_true", help="also time the numba prange variant")
     p.add_argument("--compile-time", action="store_true", help="measure the first-call compile time and exit")
     args = p.parse_args(argv)
     if args.compile_time:
         compile_time()
         return
-    print(f"cores: {os.cpu_count()}, sources: 25 x 25 landmark sub-grid")
+    print(f"cores: {os.cpu_count()}, sources: 25 x 25 landmark sub-grid; load average {_load()} at start")
+    print("ratio: fast marching on all threads / scipy Dijkstra (one thread); 1-thr: fast marching on one "
+          "thread, the same comparison per core (less sensitive to other processes' load)")
     print(HEADER)
     base = {}
     for name in ("sinsin", "face"):
@@ -216,6 +233,11 @@ def main(argv=None):
     for name in ("plane", "cylinder", "sphere_cap"):
         for N in args.analytic_sizes:
             print_row(run_case(_surfaces.SURFACES[name](N), args, 0), base)
+    print(f"load average {_load()} at the end")
+
+
+def _load() -> str:
+    return " ".join(f"{x:.1f}" for x in os.getloadavg())
 
 
 if __name__ == "__main__":

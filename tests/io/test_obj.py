@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
-from flatscan.io.obj import obj_body, write_textured_obj
+from flatscan.io.obj import obj_body, write_obj_materials, write_textured_obj
 
 
 def reference(V, F, VT):
@@ -84,3 +86,50 @@ def test_file_layout(tmp_path):
 def test_vt_shape_checked(tmp_path):
     with pytest.raises(ValueError, match=r"VT: expected shape \(3, 2\), got \(2, 2\)"):
         write_textured_obj(tmp_path / "m.obj", np.zeros((3, 3)), np.zeros((1, 3), int), np.zeros((2, 2)), "t.png")
+
+
+def _mesh():
+    V = np.array([[0.0, 0.0, 1.0], [0.001, 0.0, 1.0], [0.0, 0.001, 1.25], [0.001, 0.001, 1.5]])
+    F = np.array([[0, 2, 1], [1, 2, 3]])
+    VT = np.array([[0.0, 1.0], [1.0, 1.0], [0.0, 0.0], [1.0, 0.0]])
+    return V, F, VT
+
+
+def test_one_obj_with_two_materials_writes_the_geometry_once(tmp_path):
+    V, F, VT = _mesh()
+    files = write_obj_materials(tmp_path / "mesh.obj", V, F, VT,
+                                [("flatscan", "flat_texture.png"), ("chessboard", "flat_chessboard.png")])
+    assert files == [tmp_path / "mesh.obj", tmp_path / "mesh.mtl"]
+    write_textured_obj(tmp_path / "single.obj", V, F, VT, "flat_texture.png")
+    single = (tmp_path / "single.obj").read_text().replace("single.mtl", "mesh.mtl")
+    # the single-texture file plus one usemtl line naming the second material (no faces of its own)
+    assert (tmp_path / "mesh.obj").read_text() == single + "usemtl chessboard\n"
+    mtl = (tmp_path / "mesh.mtl").read_text()
+    assert mtl == (tmp_path / "single.mtl").read_text() + (
+        "newmtl chessboard\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nd 1\nillum 1\nmap_Kd flat_chessboard.png\n")
+    lines = (tmp_path / "mesh.obj").read_text().splitlines()
+    assert sum(ln.startswith("v ") for ln in lines) == 4 and sum(ln.startswith("f ") for ln in lines) == 2
+
+
+def test_separate_mtl_files_define_the_same_material_name(tmp_path):
+    V, F, VT = _mesh()
+    files = write_obj_materials(tmp_path / "mesh.obj", V, F, VT,
+                                [("flatscan", "flat_texture.png"), ("chessboard", "flat_chessboard.png")],
+                                separate_mtl=True)
+    assert files == [tmp_path / "mesh.obj", tmp_path / "mesh.mtl", tmp_path / "mesh_chessboard.mtl"]
+    write_textured_obj(tmp_path / "single.obj", V, F, VT, "flat_texture.png")
+    assert (tmp_path / "mesh.obj").read_text() == (tmp_path / "single.obj").read_text().replace("single.mtl", "mesh.mtl")
+    assert (tmp_path / "mesh.mtl").read_text() == (tmp_path / "single.mtl").read_text()
+    board = (tmp_path / "mesh_chessboard.mtl").read_text()
+    assert board.startswith("newmtl flatscan\n") and board.endswith("map_Kd flat_chessboard.png\n")
+
+
+@pytest.mark.parametrize("textures, message", [
+    ([], "textures: expected at least one (material, texture) pair"),
+    ([("a", "x.png"), ("a", "y.png")], "textures: material names must be distinct words, got ['a', 'a']"),
+    ([("two words", "x.png")], "textures: material names must be distinct words, got ['two words']"),
+])
+def test_materials_validated(tmp_path, textures, message):
+    V, F, VT = _mesh()
+    with pytest.raises(ValueError, match=re.escape(message)):
+        write_obj_materials(tmp_path / "m.obj", V, F, VT, textures)

@@ -383,7 +383,7 @@ def _prefetch(typingctx, arr, idx):
 
 
 @njit(cache=True, nogil=True)
-def march_rows(sources, out, lo, hi, indptr, rec, reci):
+def march_rows(sources, out, reached, lo, hi, indptr, rec, reci):
     """Fast marching from ``sources[lo:hi]`` into ``out[lo:hi]``.
 
     Parameters
@@ -392,6 +392,9 @@ def march_rows(sources, out, lo, hi, indptr, rec, reci):
         Source vertex indices.
     out : (L, n) float64
         Output; rows ``lo:hi`` are overwritten.
+    reached : (L,) int64
+        Output: vertices reached from each source (``n`` when all are), so
+        that no pass over ``out`` is needed to find unreachable ones.
     lo, hi : int
         Row range.
     indptr : (n + 1,) int64
@@ -428,9 +431,11 @@ def march_rows(sources, out, lo, hi, indptr, rec, reci):
         s = sources[row]
         T[s] = 0.0
         size = _heap_push(hk, hv, pos, 0, s, 0.0)
+        count = 0
         while size > 0:
             x, size = _heap_pop(hk, hv, pos, size)
             pos[x] = _DONE
+            count += 1
             tx = T[x]
             for e in range(indptr[x], indptr[x + 1]):
                 c = reci[e, 0]
@@ -457,13 +462,14 @@ def march_rows(sources, out, lo, hi, indptr, rec, reci):
                         _prefetch(flat, end - 1)
                     T[c] = best
                     size = _heap_push(hk, hv, pos, size, c, best)
+        reached[row] = count
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def march_parallel(sources, out, n_chunks, indptr, rec, reci):
+def march_parallel(sources, out, reached, n_chunks, indptr, rec, reci):
     """:func:`march_rows` over ``n_chunks`` contiguous chunks in a prange."""
     L = sources.shape[0]
     for j in prange(n_chunks):
         lo = (L * j) // n_chunks
         hi = (L * (j + 1)) // n_chunks
-        march_rows(sources, out, lo, hi, indptr, rec, reci)
+        march_rows(sources, out, reached, lo, hi, indptr, rec, reci)

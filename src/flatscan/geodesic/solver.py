@@ -253,20 +253,22 @@ class GeodesicSolver:
         if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
             raise ValueError(f"workers: expected a positive integer, got {workers!r}")
         D = np.empty((len(src), self._n), np.float64)
-        self._march(src, D, int(workers))
-        check_reachable(D, allow_unreachable)
+        reached = np.empty(len(src), np.int64)
+        self._march(src, D, reached, int(workers))
+        if (reached < self._n).any():  # the full check only when some vertex was not reached
+            check_reachable(D, allow_unreachable)
         return D
 
-    def _march(self, src: np.ndarray, D: np.ndarray, workers: int) -> None:
+    def _march(self, src: np.ndarray, D: np.ndarray, reached: np.ndarray, workers: int) -> None:
         args = self.tables
         L = len(src)
         n_chunks = min(L, 4 * workers) if workers > 1 else 1
         if n_chunks <= 1:
-            _fmm.march_rows(src, D, 0, L, *args)
+            _fmm.march_rows(src, D, reached, 0, L, *args)
             return
         bounds = [(L * j // n_chunks, L * (j + 1) // n_chunks) for j in range(n_chunks)]
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            futures = [pool.submit(_fmm.march_rows, src, D, lo, hi, *args) for lo, hi in bounds]
+            futures = [pool.submit(_fmm.march_rows, src, D, reached, lo, hi, *args) for lo, hi in bounds]
             for f in futures:
                 f.result()
 

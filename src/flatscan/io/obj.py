@@ -35,7 +35,7 @@ from numba import njit
 from flatscan.io.images import atomic_path
 from flatscan.io.outputs import write_text
 
-__all__ = ["obj_body", "write_textured_obj"]
+__all__ = ["obj_body", "write_textured_obj", "write_obj_materials"]
 
 # Rows formatted per chunk (bounds the temporary buffers to tens of MB).
 _CHUNK = 1 << 17
@@ -253,6 +253,28 @@ def obj_body(V: np.ndarray, F: np.ndarray, VT: np.ndarray) -> tuple[bytes, bytes
     return b"".join(parts[:n_vert]), b"".join(parts[n_vert:])
 
 
+def _mtl_text(material: str, texture: str) -> str:
+    return f"newmtl {material}\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nd 1\nillum 1\nmap_Kd {texture}\n"
+
+
+def _checked(V, F, VT):
+    V, F, VT = np.asarray(V, float), np.asarray(F, np.int64), np.asarray(VT, float)
+    if VT.shape != (len(V), 2):
+        raise ValueError(f"VT: expected shape ({len(V)}, 2), got {VT.shape}")
+    return V, F, VT
+
+
+def _write_obj(path: Path, n: int, m: int, mtllib: str, body: tuple[bytes, bytes], material: str,
+               tail: str = "") -> None:
+    head = f"# flatscan textured mesh: {n} vertices, {m} triangles\nmtllib {mtllib}\no scan\n"
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        fh.write(head.encode())
+        fh.write(body[0])
+        fh.write(f"usemtl {material}\ns off\n".encode())
+        fh.write(body[1])
+        fh.write(tail.encode())
+
+
 def write_textured_obj(path: str | Path, V: np.ndarray, F: np.ndarray, VT: np.ndarray, texture: str,
                        *, material: str = "flatscan", body: tuple[bytes, bytes] | None = None) -> None:
     """Write ``path`` (.obj) and its ``.mtl`` beside it, atomically.
@@ -276,16 +298,82 @@ def write_textured_obj(path: str | Path, V: np.ndarray, F: np.ndarray, VT: np.nd
         of one mesh without formatting it again.
     """
     path = Path(path)
-    V, F, VT = np.asarray(V, float), np.asarray(F, np.int64), np.asarray(VT, float)
-    if VT.shape != (len(V), 2):
-        raise ValueError(f"VT: expected shape ({len(V)}, 2), got {VT.shape}")
+    V, F, VT = _checked(V, F, VT)
     if body is None:
         body = obj_body(V, F, VT)
     mtl = path.with_suffix(".mtl")
-    write_text(mtl, f"newmtl {material}\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nd 1\nillum 1\nmap_Kd {texture}\n")
-    head = f"# flatscan textured mesh: {len(V)} vertices, {len(F)} triangles\nmtllib {mtl.name}\no scan\n"
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        fh.write(head.encode())
-        fh.write(body[0])
-        fh.write(f"usemtl {material}\ns off\n".encode())
-        fh.write(body[1])
+    write_text(mtl, _mtl_text(material, texture))
+    _write_obj(path, len(V), len(F), mtl.name, body, material)
+
+
+def write_obj_materials(path: str | Path, V: np.ndarray, F: np.ndarray, VT: np.ndarray,
+                        textures: list[tuple[str, str]], *, separate_mtl: bool = False,
+                        body: tuple[bytes, bytes] | None = None) -> list[Path]:
+    """One OBJ of the mesh with several textures to choose from; the geometry is written once.
+
+    Two layouts, both read by Blender and MeshLab:
+
+    * ``separate_mtl=False`` (default): ``<stem>.mtl`` defines every material
+      (``newmtl`` per ``(material, texture)``). The faces use the first; each
+      other material is named by a ``usemtl`` line after the last face, with no
+      faces of its own: Blender's importer makes a material slot of every
+      ``usemtl`` name (select all faces and *Assign* the other slot to switch),
+      other readers skip a material without faces.
+    * ``separate_mtl=True``: ``<stem>.mtl`` holds the first material and
+      ``<stem>_<material>.mtl`` each other one, all under the first material's
+      *name*: the OBJ is unchanged and shows another texture when its
+      ``mtllib`` line (or the ``<stem>.mtl`` file) is swapped for another MTL.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.obj`` file; the MTL files are written beside it.
+    V : ndarray, shape (n, 3), float64
+        Vertex positions, x/y/z metres (scanner frame).
+    F : ndarray, shape (m, 3), int
+        Triangles; written as given.
+    VT : ndarray, shape (n, 2), float64
+        Texture coordinates in [0, 1], ``v = 0`` at the bottom image row;
+        vertex ``i`` uses ``vt`` ``i`` (all textures share them).
+    textures : list of (str, str)
+        ``(material, texture file)`` pairs, the texture relative to the OBJ's
+        folder; the first is the one the faces use.
+    separate_mtl : bool, keyword-only
+        One MTL per texture instead of one MTL with every material.
+    body : (bytes, bytes), optional, keyword-only
+        :func:`obj_body` of the same ``V, F, VT``.
+
+    Returns
+    -------
+    list of Path
+        The files written: the OBJ, then the MTL file(s).
+
+    Raises
+    ------
+    ValueError
+        If ``VT`` has the wrong shape, ``textures`` is empty, or a material
+        name is empty, contains white space or repeats.
+    """
+    path = Path(path)
+    V, F, VT = _checked(V, F, VT)
+    textures = [(str(m), str(t)) for m, t in textures]
+    names = [m for m, _ in textures]
+    if not textures:
+        raise ValueError("textures: expected at least one (material, texture) pair")
+    if any(not m or m.split() != [m] for m in names) or len(set(names)) != len(names):
+        raise ValueError(f"textures: material names must be distinct words, got {names}")
+    if body is None:
+        body = obj_body(V, F, VT)
+    first = names[0]
+    mtl = path.with_suffix(".mtl")
+    if separate_mtl:
+        mtls = [mtl] + [path.with_name(f"{path.stem}_{m}.mtl") for m in names[1:]]
+        for file, (_, texture) in zip(mtls, textures):
+            write_text(file, _mtl_text(first, texture))
+        tail = ""
+    else:
+        mtls = [mtl]
+        write_text(mtl, "".join(_mtl_text(m, t) for m, t in textures))
+        tail = "".join(f"usemtl {m}\n" for m in names[1:])
+    _write_obj(path, len(V), len(F), mtl.name, body, first, tail)
+    return [path] + mtls

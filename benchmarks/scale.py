@@ -1,6 +1,6 @@
 """Megapixel captures: seconds per stage, peak memory and accuracy of the multi-resolution path.
 
-``python benchmarks/scale.py [--repeat N] [--sizes 320x240,640x480,1280x1024,2048x1536]``
+``python benchmarks/scale.py [--repeat N] [--sizes 320x240,640x480,1280x1024,2048x1536] [--refine smacof]``
 
 For each size a synthetic face-like capture (:func:`flatscan.synthetic.face`)
 is written as a scan folder, then ``process_scan`` runs it end to end (read
@@ -9,7 +9,9 @@ default settings, in a *fresh subprocess* per run, so that the peak resident
 memory (``resource.getrusage(RUSAGE_SELF).ru_maxrss`` of that process, Python
 and imports included) belongs to that run alone. The best of ``--repeat``
 runs is printed (other processes share the machine; the peak memory printed
-is the largest of the runs).
+is the largest of the runs), with the peak resident memory of each reported
+stage (sampled every 2 ms from ``/proc/self/statm`` in a thread of the run),
+the run-to-run spread of the wall time, and the size of every output file.
 
 Accuracy: at 640x480 the default (multi-resolution) solution is compared with
 a full-resolution solution (``geodesic.max_vertices`` disabled; 625 fast
@@ -46,7 +48,57 @@ FULL_RES = ["read", "mesh", "coarse_mesh", "interpolate", "metrics", "texture", 
 SIZES = "320x240,640x480,1280x1024,2048x1536"
 
 
-def _child(scan: str, out: str, full: bool) -> None:
+class _RssSampler:
+    """Peak resident memory per reported stage, sampled from ``/proc/self/statm`` every ``dt`` seconds.
+
+    The pipeline reports a stage when it starts (``progress``); a stage's peak
+    is the largest sample from its start to the next stage's start (stages it
+    does not report, e.g. ``coarse_mesh`` inside ``mesh``, count in the one
+    before). The numba kernels and numpy release the GIL, so the sampling
+    thread runs during them.
+    """
+
+    def __init__(self, dt: float = 0.002):
+        import threading
+
+        self.dt = dt
+        self.page = os.sysconf("SC_PAGE_SIZE")
+        self.stage = "start"
+        self.peak: dict[str, float] = {}
+        self.start_rss: dict[str, float] = {}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def rss_mb(self) -> float:
+        with open("/proc/self/statm") as fh:
+            return int(fh.read().split()[1]) * self.page / 2**20
+
+    def _sample(self) -> None:
+        r = self.rss_mb()
+        if r > self.peak.get(self.stage, 0.0):
+            self.peak[self.stage] = r
+
+    def _run(self) -> None:
+        while not self._stop.wait(self.dt):
+            self._sample()
+
+    def progress(self, stage: str) -> None:
+        self._sample()  # the previous stage's last sample
+        self.stage = stage
+        self.start_rss[stage] = self.rss_mb()
+        self._sample()
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._sample()
+        self._stop.set()
+        self._thread.join()
+
+
+def _child(scan: str, out: str, full: bool, refine: str) -> None:
     """Run one case in this (fresh) process and print its figures as JSON."""
     import dataclasses
     import resource
@@ -54,23 +106,26 @@ def _child(scan: str, out: str, full: bool) -> None:
     from flatscan.config.settings import Settings
     from flatscan.pipeline import process_scan
 
-    settings = Settings()
+    settings = dataclasses.replace(Settings(), refine=refine)
     if full:
         settings = dataclasses.replace(settings, geodesic_max_vertices=None)
-    t0 = time.perf_counter()
-    process_scan(scan, out, settings)
-    wall = time.perf_counter() - t0
+    with _RssSampler() as rss:
+        t0 = time.perf_counter()
+        process_scan(scan, out, settings, progress=rss.progress)
+        wall = time.perf_counter() - t0
     m = json.loads((Path(out) / "metrics.json").read_text())
+    sizes = {f.name: f.stat().st_size for f in sorted(Path(out).iterdir()) if f.is_file()}
     print(json.dumps({"seconds": m["seconds"], "wall": wall, "level": m.get("geodesic_level"),
+                      "stage_peak_mb": rss.peak, "stage_start_mb": rss.start_rss, "file_bytes": sizes,
                       "vertices": m["summary"]["n_vertices"], "stress1_pairs": m["summary"]["stress1_pairs"],
                       "stress1_landmarks": m["summary"]["stress1_landmarks"],
                       "texture": m["summary"]["flat_texture_size"],
                       "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}))
 
 
-def _run(scan: Path, out: Path, full: bool = False) -> dict:
+def _run(scan: Path, out: Path, full: bool = False, refine: str = "none") -> dict:
     out.mkdir(parents=True, exist_ok=True)
-    cmd = [sys.executable, __file__, "--child", str(scan), str(out)] + (["--full"] if full else [])
+    cmd = [sys.executable, __file__, "--child", str(scan), str(out), "--refine", refine] + (["--full"] if full else [])
     res = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if res.returncode != 0:
         raise SystemExit(f"case {scan.name} failed:\n{res.stderr}")
@@ -107,6 +162,27 @@ def _compare(scan: Path, out_full: Path, out_multi: Path) -> dict:
             "pixels": int(ok.sum()), "stress_full": s_full, "stress_multi": s_multi}
 
 
+STAGE_ORDER = ["read", "mesh", "geodesic", "metrics", "texture", "outputs"]
+
+
+def _print_memory_and_files(rows: list) -> None:
+    """Per-stage peak RSS (largest over the runs), wall spread, and the size of every output file."""
+    print(f"\npeak resident MB per reported stage (mesh includes coarse_mesh; geodesic includes mds and "
+          f"interpolate), wall seconds and run-to-run spread (max - min) / min")
+    print(f"{'capture':>10s} " + " ".join(f"{k:>9s}" for k in STAGE_ORDER) + f" {'wall s':>8s} {'spread':>7s}")
+    for r in rows:
+        w, h = r["size"]
+        pk = r["stage_peak_mb"]
+        print(f"{w:>4d}x{h:<5d} " + " ".join(f"{pk.get(k, 0.0):9.0f}" for k in STAGE_ORDER)
+              + f" {r['wall']:8.2f} {100 * r['spread']:6.1f}%")
+    names = sorted({k for r in rows for k in r["file_bytes"]})
+    print("\noutput files, MB (PNG compression and EXR compression as written by flatscan.io.images)")
+    print(f"{'file':>24s} " + " ".join(f"{'%dx%d' % r['size']:>10s}" for r in rows))
+    for name in names:
+        print(f"{name:>24s} " + " ".join(f"{r['file_bytes'].get(name, 0) / 1e6:10.2f}" for r in rows))
+    print(f"{'total':>24s} " + " ".join(f"{sum(r['file_bytes'].values()) / 1e6:10.2f}" for r in rows))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=2, help="runs per case (fresh process each); the best is printed")
@@ -114,16 +190,18 @@ def main() -> None:
     ap.add_argument("--no-compare", action="store_true", help="skip the full-resolution comparison at 640x480")
     ap.add_argument("--child", nargs=2, metavar=("SCAN", "OUT"), help=argparse.SUPPRESS)
     ap.add_argument("--full", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--refine", default="none", help="the refine setting (none: the paper's method)")
     args = ap.parse_args()
     if args.child:
-        _child(args.child[0], args.child[1], args.full)
+        _child(args.child[0], args.child[1], args.full, args.refine)
         return
 
     from flatscan import synthetic
 
     sizes = [tuple(int(x) for x in s.split("x")) for s in args.sizes.split(",")]
     print(f"{os.cpu_count()} cores; load average {os.getloadavg()[0]:.1f} at start; best of {args.repeat} "
-          "fresh-process runs per case; default settings (25x25 landmarks, geodesic.max_vertices 60000)")
+          f"fresh-process runs per case; default settings (25x25 landmarks, geodesic.max_vertices 60000), "
+          f"refine {args.refine}")
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
         warm = synthetic.write_scan_folder(synthetic.face(40), tmp / "warm")
@@ -131,9 +209,11 @@ def main() -> None:
         rows = []
         for w, h in sizes:
             scan = synthetic.write_scan_folder(synthetic.face(h, w), tmp / f"face{w}x{h}")
-            runs = [_run(scan, tmp / f"out{w}x{h}-{k}") for k in range(args.repeat)]
+            runs = [_run(scan, tmp / f"out{w}x{h}-{k}", refine=args.refine) for k in range(args.repeat)]
             best = min(runs, key=lambda r: r["seconds"]["total"])
             best["maxrss_mb"] = max(r["maxrss_mb"] for r in runs)
+            best["spread"] = (max(r["wall"] for r in runs) - min(r["wall"] for r in runs)) / min(r["wall"] for r in runs)
+            best["stage_peak_mb"] = {k: max(r["stage_peak_mb"].get(k, 0.0) for r in runs) for k in best["stage_peak_mb"]}
             best["size"] = (w, h)
             best["out"] = tmp / f"out{w}x{h}-{runs.index(best)}"
             best["scan"] = scan
@@ -148,6 +228,8 @@ def main() -> None:
             s = r["seconds"]
             print(f"{w:>4d}x{h:<5d} {r['vertices']:9d} {lv:>12s} "
                   + " ".join(f"{s.get(k, 0.0):9.2f}" for k in ORDER) + f" {r['maxrss_mb']:8.0f}")
+
+        _print_memory_and_files(rows)
 
         print("\ngrowth with pixels (stages at full resolution: " + ", ".join(FULL_RES) + ")")
         prev = None
@@ -164,7 +246,7 @@ def main() -> None:
 
         case = next((r for r in rows if r["size"] == (640, 480)), None)
         if case is not None and not args.no_compare:
-            full = _run(case["scan"], tmp / "out640x480-full", full=True)
+            full = _run(case["scan"], tmp / "out640x480-full", full=True, refine=args.refine)
             cmp = _compare(case["scan"], tmp / "out640x480-full", case["out"])
             rel = abs(cmp["stress_multi"] - cmp["stress_full"]) / cmp["stress_full"]
             print(f"\n640x480 against the full-resolution solution (geodesics from 625 sources over all "
@@ -176,6 +258,7 @@ def main() -> None:
                   f"multi-resolution {cmp['stress_multi']:.5f}, relative difference {100 * rel:.2f} %")
             print(f"  landmark Stress-1: full {full['stress1_landmarks']:.5f}, "
                   f"multi-resolution {case['stress1_landmarks']:.5f}")
+    print(f"\nload average {os.getloadavg()[0]:.1f} at the end")
 
 
 if __name__ == "__main__":

@@ -106,20 +106,39 @@ def _umask() -> int:
     return mask
 
 
-def write_exr(path: str | Path, channels: dict[str, np.ndarray], *, half: bool = False) -> None:
-    """Write 2D float channels to an EXR file atomically (ZIP compression).
+# EXR compressions by name. "none" is the default, chosen for speed: on a 1280x1024
+# float32 (s, t) map (half of it NaN) ZIP took 130 ms to write and PIZ 400 ms,
+# uncompressed 11-24 ms, for 4.7 / 4.4 MB against 10.5 MB (RLE and ZIPS gained
+# nothing or little; PXR24 is lossy). ``benchmarks/scale.py`` prints the sizes.
+EXR_COMPRESSIONS = {
+    "none": OpenEXR.NO_COMPRESSION,
+    "zip": OpenEXR.ZIP_COMPRESSION,
+    "zips": OpenEXR.ZIPS_COMPRESSION,
+    "piz": OpenEXR.PIZ_COMPRESSION,
+    "rle": OpenEXR.RLE_COMPRESSION,
+}
+
+
+def write_exr(path: str | Path, channels: dict[str, np.ndarray], *, half: bool = False,
+              compression: str = "none") -> None:
+    """Write 2D float channels to a scanline EXR file atomically.
 
     Parameters
     ----------
     channels : dict of str to ndarray, shape (H, W)
         Stored as float32 (or float16 with ``half=True``).
+    compression : {"none", "zip", "zips", "piz", "rle"}, keyword-only
+        Lossless compression; the default writes fastest (see
+        ``EXR_COMPRESSIONS``).
     """
+    if compression not in EXR_COMPRESSIONS:
+        raise ValueError(f"compression: expected one of {', '.join(EXR_COMPRESSIONS)}, got {compression!r}")
     dtype = np.float16 if half else np.float32
     data = {k: np.ascontiguousarray(v, dtype=dtype) for k, v in channels.items()}
     shapes = {v.shape for v in data.values()}
     if len(shapes) != 1 or len(next(iter(shapes))) != 2:
         raise ValueError(f"channels: expected 2D arrays of one shape, got {sorted(shapes)}")
-    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    header = {"compression": EXR_COMPRESSIONS[compression], "type": OpenEXR.scanlineimage}
     with atomic_path(path) as tmp:
         with OpenEXR.File(header, data) as f:
             f.write(str(tmp))
@@ -189,7 +208,11 @@ def write_png(path: str | Path, image: np.ndarray) -> None:
         image = cv2.cvtColor(image, cv2.COLOR_RGBA2BGRA)
     elif image.ndim != 2:
         raise ValueError(f"image: expected shape (H, W), (H, W, 3) or (H, W, 4), got {image.shape}")
-    ok, buf = cv2.imencode(".png", image)
+    # zlib's run-length strategy (OpenCV's default, named so that a change of
+    # default cannot slow it down): 19 ms for a 1280x1024 RGBA texture against
+    # 48 ms at level 1 and 400 ms at level 9 with the default strategy, for
+    # 0.19 / 0.19 / 0.13 MB.
+    ok, buf = cv2.imencode(".png", image, [cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE])
     if not ok:
         raise ValueError(f"{path}: PNG encoding failed")
     with atomic_path(path) as tmp:

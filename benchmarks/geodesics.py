@@ -188,20 +188,38 @@ def print_row(row, base):
     print(line, flush=True)
 
 
-def compile_time():
-    """Time the first call in a fresh process with an empty numba cache."""
-    code = (
-        "import time; t0 = time.perf_counter();"
+_COMPILE_CASES = {
+    "geodesic (stencils + march)": (
         "import numpy as np; from flatscan.geodesic import GeodesicSolver;"
-        "V = np.array([[0,0,0],[1,0,0],[0,1,0],[1,1,0.]]); F = np.array([[0,1,2],[1,3,2]]);"
-        "t1 = time.perf_counter(); GeodesicSolver(V, F).distances([0, 1]);"
-        "print(f'{time.perf_counter() - t1:.1f}')"
-    )
+        "V = np.array([[0,0,0],[1,0,0],[0,1,0],[1,1,0.]]); F = np.array([[0,1,2],[1,3,2]])",
+        "GeodesicSolver(V, F).distances([0, 1])"),
+    "triangulate_grid": (
+        "import numpy as np; from flatscan.mesh import triangulate_grid;"
+        "P = np.random.rand(5, 5, 3); m = np.ones((5, 5), bool)",
+        "triangulate_grid(P, m)"),
+    "OBJ body": (
+        "import numpy as np; from flatscan.io.obj import obj_body;"
+        "V = np.random.rand(4, 3); F = np.array([[0, 1, 2]]); VT = np.random.rand(4, 2)",
+        "obj_body(V, F, VT)"),
+}
+
+
+def compile_time():
+    """Time the first call in a fresh process with an empty numba cache, then with the cache."""
+    code = ("import time; {setup}; t1 = time.perf_counter(); {call}; print(f'{{time.perf_counter() - t1:.2f}}')")
     with tempfile.TemporaryDirectory() as d:
         env = dict(os.environ, NUMBA_CACHE_DIR=d)
-        cold = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
-        warm = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
-    print(f"first call with an empty numba cache: {cold.stdout.strip()} s; with the cache: {warm.stdout.strip()} s")
+        total = [0.0, 0.0]
+        for name, (setup, call) in _COMPILE_CASES.items():
+            c = code.format(setup=setup, call=call)
+            cold = subprocess.run([sys.executable, "-c", c], env=env, capture_output=True, text=True, check=True)
+            warm = subprocess.run([sys.executable, "-c", c], env=env, capture_output=True, text=True, check=True)
+            total[0] += float(cold.stdout)
+            total[1] += float(warm.stdout)
+            print(f"{name:<28s} first call with an empty numba cache: {cold.stdout.strip():>5s} s; "
+                  f"with the cache: {warm.stdout.strip():>5s} s (fresh process each, load {_load()})")
+        print(f"{'total':<28s} {total[0]:.1f} s to compile, {total[1]:.1f} s to load from the cache "
+              "(each process pays numba's own start-up once)")
 
 
 def main(argv=None):

@@ -106,27 +106,10 @@ def _grid_triangles(P, mask, fp, H, W, jump, use_jump, sqrt2):
             if keep2:
                 T2[k2, 0], T2[k2, 1], T2[k2, 2] = i2, j2, l2
                 k2 += 1
-    T[k1:k1 + k2] = T2[:k2]
-    return T[:k1 + k2], 2 * ncell
-
-
-@njit(cache=True, nogil=True)
-def _vertex_ids(T, n):
-    """Pixels used by ``T`` (sorted) and each pixel's rank among them (-1 if unused)."""
-    local = np.full(n, -1, np.int64)
-    for t in range(T.shape[0]):
+    for t in range(k2):
         for q in range(3):
-            local[T[t, q]] = 0
-    k = 0
-    for i in range(n):
-        if local[i] == 0:
-            local[i] = k
-            k += 1
-    used = np.empty(k, np.int64)
-    for i in range(n):
-        if local[i] >= 0:
-            used[local[i]] = i
-    return used, local
+            T[k1 + t, q] = T2[t, q]
+    return T[:k1 + k2], 2 * ncell
 
 
 @njit(cache=True, nogil=True)
@@ -138,8 +121,28 @@ def _find(parent, v):
 
 
 @njit(cache=True, nogil=True)
-def _component_labels(T, local, n):
-    """Component label of each local vertex, numbered by lowest vertex first."""
+def _components(T, npix):
+    """Vertices of ``T`` and their connected components through shared triangles.
+
+    Returns ``used`` (the pixels used by ``T``, sorted), ``local`` (each
+    pixel's rank in ``used``, -1 if unused), ``labels`` (component of each
+    used vertex, numbered in the order of their lowest vertex, as scipy's
+    ``connected_components`` numbers them) and ``sizes`` (vertices per label).
+    """
+    local = np.full(npix, -1, np.int64)
+    for t in range(T.shape[0]):
+        for q in range(3):
+            local[T[t, q]] = 0
+    n = 0
+    for i in range(npix):
+        if local[i] == 0:
+            local[i] = n
+            n += 1
+    used = np.empty(n, np.int64)
+    for i in range(npix):
+        if local[i] >= 0:
+            used[local[i]] = i
+    # union-find, the root of a set is its lowest vertex
     parent = np.arange(n)
     for t in range(T.shape[0]):
         r0 = _find(parent, local[T[t, 0]])
@@ -151,34 +154,44 @@ def _component_labels(T, local, n):
                     r0 = rq
                 else:
                     parent[rq] = r0
-    label = np.full(n, -1, np.int64)
-    out = np.empty(n, np.int64)
-    nxt = 0
+    root_label = np.full(n, -1, np.int64)
+    labels = np.empty(n, np.int64)
+    ncomp = 0
     for v in range(n):
         root = _find(parent, v)
-        if label[root] < 0:
-            label[root] = nxt
-            nxt += 1
-        out[v] = label[root]
-    return out
+        if root_label[root] < 0:
+            root_label[root] = ncomp
+            ncomp += 1
+        labels[v] = root_label[root]
+    sizes = np.zeros(ncomp, np.int64)
+    for v in range(n):
+        sizes[labels[v]] += 1
+    return used, local, labels, sizes
 
 
 @njit(cache=True, nogil=True)
-def _final_faces(T, local, keep_v, remap):
-    """Triangles of the kept vertices, in kept-vertex indices, order preserved."""
+def _final_faces(T, local, labels, keep):
+    """Triangles of component ``keep`` (every one if -1) in its own vertex
+    numbering (kept vertices in pixel order), triangle order preserved."""
+    n = labels.shape[0]
+    remap = np.full(n, -1, np.int64)
+    k = 0
+    for v in range(n):
+        if keep < 0 or labels[v] == keep:
+            remap[v] = k
+            k += 1
     cnt = 0
     for t in range(T.shape[0]):
-        if keep_v[local[T[t, 0]]]:
+        if remap[local[T[t, 0]]] >= 0:
             cnt += 1
     F = np.empty((cnt, 3), np.int64)
     k = 0
     for t in range(T.shape[0]):
-        if keep_v[local[T[t, 0]]]:
+        if remap[local[T[t, 0]]] >= 0:
             for q in range(3):
                 F[k, q] = remap[local[T[t, q]]]
             k += 1
     return F
-
 
 @dataclass(frozen=True, eq=False)
 class GridMesh:
@@ -336,15 +349,12 @@ def triangulate_grid(
 
     # Connected components through shared triangle vertices; labels in the
     # order of their lowest vertex, as scipy's connected_components numbers them.
-    used, local = _vertex_ids(T, H * W)
-    labels = _component_labels(T, local, len(used))
-    ncomp = int(labels.max()) + 1
-    sizes = np.bincount(labels, minlength=ncomp)
+    used, local, labels, sizes = _components(T, H * W)
     order = np.argsort(-sizes, kind="stable")
-    keep_v = labels == order[0] if keep == "largest" else np.ones(len(used), bool)
-    remap = np.cumsum(keep_v) - 1
-    F = _final_faces(T, local, keep_v, remap)
-    used = used[keep_v]
+    keep_label = int(order[0]) if keep == "largest" else -1
+    F = _final_faces(T, local, labels, keep_label)
+    if keep_label >= 0:
+        used = used[labels == keep_label]
     del T, local
 
     pixel_vertex = np.full((H, W), -1, np.int64)

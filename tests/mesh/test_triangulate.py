@@ -196,3 +196,39 @@ def test_same_mesh_as_the_reference_implementation(seed, keep):
     assert mesh.component_sizes == sizes and mesh.cut_triangles == cut
     if seed == 0:
         assert len(sizes) > 1 and cut > 0  # the case exercises components and cuts
+
+
+def _reference_footprint(points, mask):
+    import warnings
+
+    H, W = mask.shape
+    best = np.full((H, W), np.inf)
+    for axis in (0, 1):
+        a = [slice(None)] * 2
+        b = [slice(None)] * 2
+        a[axis] = slice(0, -1)
+        b[axis] = slice(1, None)
+        a, b = tuple(a), tuple(b)
+        with np.errstate(invalid="ignore"):
+            d = np.where(mask[a] & mask[b], np.linalg.norm(points[a] - points[b], axis=-1), np.inf)
+        best[a] = np.minimum(best[a], d)
+        best[b] = np.minimum(best[b], d)
+    best[~np.isfinite(best)] = np.nan
+    best[~mask] = np.nan
+    win = np.lib.stride_tricks.sliding_window_view(np.pad(best, 2, constant_values=np.nan), (5, 5))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        med = np.nanmedian(win.reshape(H, W, 25), axis=-1)
+    med[~mask] = np.nan
+    return med
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_grid_footprint_same_as_the_reference_implementation(seed):
+    P, mask, _ = _random_capture(seed, 19 + 3 * seed, 26)
+    P[0, 0] = np.nan
+    mask[0, 0] = True  # a valid-flagged NaN point poisons its neighbours' minimum, as in numpy
+    fp = grid_footprint(P, mask)
+    ref = _reference_footprint(P, mask)
+    assert fp.tobytes() == ref.tobytes()
+    assert np.isnan(fp).any() and np.isfinite(fp).any()

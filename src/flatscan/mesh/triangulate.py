@@ -193,6 +193,63 @@ def _final_faces(T, local, labels, keep):
             k += 1
     return F
 
+@njit(cache=True, nogil=True)
+def _nan_min(a, b):
+    # np.minimum: NaN propagates
+    if np.isnan(a) or np.isnan(b):
+        return np.nan
+    return min(a, b)
+
+
+@njit(cache=True, nogil=True)
+def _footprint_kernel(points, mask):
+    """:func:`grid_footprint` (the shortest valid 4-neighbour distance, then a
+    5x5 NaN-ignoring median), with the arithmetic of its numpy version: the
+    median of an even count is the mean of the two middle values."""
+    H, W = mask.shape
+    best = np.full((H, W), np.inf)
+    for r in range(H):
+        for c in range(W):
+            for dr, dc in ((1, 0), (0, 1)):
+                r2 = r + dr
+                c2 = c + dc
+                if r2 >= H or c2 >= W or not (mask[r, c] and mask[r2, c2]):
+                    continue
+                dx = points[r, c, 0] - points[r2, c2, 0]
+                dy = points[r, c, 1] - points[r2, c2, 1]
+                dz = points[r, c, 2] - points[r2, c2, 2]
+                d = np.sqrt(dx * dx + dy * dy + dz * dz)
+                best[r, c] = _nan_min(best[r, c], d)
+                best[r2, c2] = _nan_min(best[r2, c2], d)
+    for r in range(H):
+        for c in range(W):
+            if not (mask[r, c] and np.isfinite(best[r, c])):
+                best[r, c] = np.nan
+    med = np.full((H, W), np.nan)
+    win = np.empty(25)
+    for r in range(H):
+        for c in range(W):
+            if not mask[r, c]:
+                continue
+            k = 0
+            for i in range(max(r - 2, 0), min(r + 3, H)):
+                for j in range(max(c - 2, 0), min(c + 3, W)):
+                    v = best[i, j]
+                    if not np.isnan(v):
+                        # insertion sort as the values arrive
+                        q = k
+                        while q > 0 and win[q - 1] > v:
+                            win[q] = win[q - 1]
+                            q -= 1
+                        win[q] = v
+                        k += 1
+            if k > 0:
+                h = k // 2
+                lo = h if k % 2 == 1 else h - 1
+                med[r, c] = (win[lo] + win[h]) / 2.0
+    return med
+
+
 @dataclass(frozen=True, eq=False)
 class GridMesh:
     """A triangle mesh built on a range-image grid.
@@ -256,31 +313,9 @@ def grid_footprint(points: np.ndarray, mask: np.ndarray) -> np.ndarray:
     ndarray, shape (H, W), float64
         Metres per pixel, NaN where no estimate exists.
     """
-    H, W = mask.shape
-    best = np.full((H, W), np.inf)
-    for axis in (0, 1):
-        a = [slice(None)] * 2
-        b = [slice(None)] * 2
-        a[axis] = slice(0, -1)
-        b[axis] = slice(1, None)
-        a, b = tuple(a), tuple(b)
-        ok = mask[a] & mask[b]
-        d = np.linalg.norm(points[a] - points[b], axis=-1)
-        d = np.where(ok, d, np.inf)
-        best[a] = np.minimum(best[a], d)
-        best[b] = np.minimum(best[b], d)
-    best[~np.isfinite(best)] = np.nan
-    best[~mask] = np.nan
-    padded = np.pad(best, 2, constant_values=np.nan)
-    win = np.lib.stride_tricks.sliding_window_view(padded, (5, 5))
-    with np.errstate(all="ignore"):
-        import warnings
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            med = np.nanmedian(win.reshape(H, W, 25), axis=-1)
-    med[~mask] = np.nan
-    return med
+    points = np.asarray(points, dtype=np.float64)
+    mask = np.asarray(mask, dtype=bool)
+    return _footprint_kernel(points, mask)
 
 
 def triangulate_grid(

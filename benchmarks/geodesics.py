@@ -11,8 +11,10 @@ Printed per row:
   one-thread ratio is the per-core comparison, which the load of other
   processes on a shared machine skews less);
 * per-source time and its growth relative to n log n (1.00 = grows exactly
-  as n log n from the smallest N; below 1 is better), on all threads and on
-  one thread;
+  as n log n from the smallest N; below 1 is better), wall time on all
+  threads and CPU time (``time.thread_time``) on one thread; the CPU-time
+  ratio and growth do not count the time the thread waits for a core, so
+  they hold on a machine other processes load;
 * mean and max relative error of landmark-to-landmark distances against the
   exact reference: exact polyhedral geodesics (``pygeodesic``, the MMP
   algorithm) from a few landmarks on sin x sin y and the face, cached in
@@ -123,21 +125,24 @@ def run_case(surf, args, exact_n):
     # from other processes on the machine; each total covers all sources.
     D = np.empty((len(lm), len(lm)))
     Dd = np.empty((len(lm), len(lm)))
-    t_fmm = t_one = t_dij = 0.0
+    t_fmm = t_one = t_dij = c_one = c_dij = 0.0
     for b in np.array_split(np.arange(len(lm)), args.batches):
         t0 = time.perf_counter()
         D[b] = solver.distances(lm[b], workers=args.workers)[:, lm]
         t_fmm += time.perf_counter() - t0
         if not args.no_single:
-            t0 = time.perf_counter()
-            D1 = solver.distances(lm[b], workers=1)[:, lm]
+            t0, c0 = time.perf_counter(), time.thread_time()
+            D1 = solver.distances(lm[b], workers=1)[:, lm]  # runs in this thread
             t_one += time.perf_counter() - t0
+            c_one += time.thread_time() - c0
             assert np.array_equal(D1, D[b])  # threads change nothing
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         Dd[b] = dijkstra_distances(surf.V, surf.F, lm[b])[:, lm]
         t_dij += time.perf_counter() - t0
+        c_dij += time.thread_time() - c0
     row = dict(surface=surf.name, N=surf.mesh.shape[0], n=n, L=len(lm), build=t_build, fmm=t_fmm, dij=t_dij,
-               one=t_one if not args.no_single else np.nan)
+               one=t_one if not args.no_single else np.nan, cpu_one=c_one if not args.no_single else np.nan,
+               cpu_dij=c_dij)
     if surf.exact is not None:
         E = surf.exact(lm, lm)
         row["ref"] = "analytic"
@@ -163,25 +168,26 @@ def run_case(surf, args, exact_n):
 
 
 HEADER = (
-    f"{'surface':<11}{'N':>5}{'n':>8}{'build s':>8}{'fmm s':>8}{'1-thr s':>8}{'dijk s':>8}{'ratio':>7}{'1-thr':>7}"
-    f"{'ms/src':>8}{'growth':>8}{'1-thr':>7}  {'fmm err mean/max %':>19}  {'dijk err mean/max %':>20}  ref"
+    f"{'surface':<11}{'N':>5}{'n':>8}{'build s':>8}{'fmm s':>7}{'1-thr':>7}{'dijk s':>7}{'ratio':>6}{'1-thr':>6}"
+    f"{'cpu':>6}{'ms/src':>7}{'growth':>7}{'cpu':>6}  {'fmm err mean/max %':>19}  {'dijk err mean/max %':>20}  ref"
 )
 
 
 def print_row(row, base):
     per = 1e3 * row["fmm"] / row["L"]
-    per1 = 1e3 * row["one"] / row["L"]
+    cpu = row["cpu_one"] / row["L"]
     nlogn = row["n"] * np.log(row["n"])
     if row["surface"] not in base:
-        base[row["surface"]] = (per / nlogn, per1 / nlogn)
+        base[row["surface"]] = (per / nlogn, cpu / nlogn)
     growth = per / nlogn / base[row["surface"]][0]
-    growth1 = per1 / nlogn / base[row["surface"]][1]
+    growth_cpu = cpu / nlogn / base[row["surface"]][1]
     err = "{:8.4f} / {:7.4f}".format(*row["err"]) if "err" in row else f"{'-':>19}"
     errd = "{:8.3f} / {:8.3f}".format(*row["err_dij"]) if "err_dij" in row else f"{'-':>20}"
     line = (
-        f"{row['surface']:<11}{row['N']:>5}{row['n']:>8}{row['build']:>8.2f}{row['fmm']:>8.2f}{row['one']:>8.2f}"
-        f"{row['dij']:>8.2f}{row['fmm'] / row['dij']:>7.2f}{row['one'] / row['dij']:>7.2f}{per:>8.2f}{growth:>8.2f}"
-        f"{growth1:>7.2f}  {err:>19}  {errd:>20}  {row['ref']}"
+        f"{row['surface']:<11}{row['N']:>5}{row['n']:>8}{row['build']:>8.2f}{row['fmm']:>7.2f}{row['one']:>7.2f}"
+        f"{row['dij']:>7.2f}{row['fmm'] / row['dij']:>6.2f}{row['one'] / row['dij']:>6.2f}"
+        f"{row['cpu_one'] / row['cpu_dij']:>6.2f}{per:>7.2f}{growth:>7.2f}{growth_cpu:>6.2f}"
+        f"  {err:>19}  {errd:>20}  {row['ref']}"
     )
     if "prange" in row:
         line += f"  (prange {row['prange']:.2f} s)"
@@ -239,8 +245,9 @@ def main(argv=None):
         compile_time()
         return
     print(f"cores: {os.cpu_count()}, sources: 25 x 25 landmark sub-grid; load average {_load()} at start")
-    print("ratio: fast marching on all threads / scipy Dijkstra (one thread); 1-thr: fast marching on one "
-          "thread, the same comparison per core (less sensitive to other processes' load)")
+    print("ratio: fast marching on all threads / scipy Dijkstra (one thread), wall; 1-thr: fast marching on one "
+          "thread / Dijkstra, wall; cpu: the same in CPU seconds of the thread (insensitive to time lost to other "
+          "processes); growth: per-source time / n log n against the smallest N, wall on all threads and CPU on one")
     print(HEADER)
     base = {}
     for name in ("sinsin", "face"):

@@ -176,34 +176,49 @@ def _texcoord_kernel(neg, r):
 @njit(cache=True, nogil=True)
 def _face_kernel(F1):
     n = F1.shape[0]
-    buf = np.empty(n * 125 + 1, np.uint8)
+    # 1 + 3 * (1 + 2 * 19 + 1) + 1 bytes at most per line (int64 has 19 digits)
+    buf = np.empty(n * 122 + 1, np.uint8)
+    dig = np.empty(20, np.uint8)
     pos = 0
     for i in range(n):
         buf[pos] = 102  # 'f'
         pos += 1
         for k in range(3):
             x = F1[i, k]
-            w = _ndigits(x)
+            w = 0
+            while True:  # digits once, least significant first; written twice ("a/a")
+                dig[w] = 48 + x % 10
+                x //= 10
+                w += 1
+                if x == 0:
+                    break
             buf[pos] = 32
-            pos = _put_digits(buf, pos + 1, x, w)
-            buf[pos] = 47  # '/'
-            pos = _put_digits(buf, pos + 1, x, w)
+            for q in range(w):
+                buf[pos + 1 + q] = dig[w - 1 - q]
+            buf[pos + 1 + w] = 47  # '/'
+            for q in range(w):
+                buf[pos + 2 + w + q] = dig[w - 1 - q]
+            pos += 2 + 2 * w
         buf[pos] = 10
         pos += 1
     return buf[:pos]
 
 
-def _vertex_lines(V: np.ndarray) -> bytes:
+# The line builders return uint8 arrays; b"".join in obj_body reads them
+# without a copy into bytes first.
+
+
+def _vertex_lines(V: np.ndarray) -> np.ndarray:
     r, e = _sig7(V)
-    return _vertex_kernel(np.signbit(V), r, e).tobytes()
+    return _vertex_kernel(np.signbit(V), r, e)
 
 
-def _texcoord_lines(VT: np.ndarray) -> bytes:
-    return _texcoord_kernel(np.signbit(VT), _fixed7(VT)).tobytes()
+def _texcoord_lines(VT: np.ndarray) -> np.ndarray:
+    return _texcoord_kernel(np.signbit(VT), _fixed7(VT))
 
 
-def _face_lines(F1: np.ndarray) -> bytes:
-    return _face_kernel(np.ascontiguousarray(F1, dtype=np.int64)).tobytes()
+def _face_lines(F1: np.ndarray) -> np.ndarray:
+    return _face_kernel(np.ascontiguousarray(F1, dtype=np.int64))
 
 
 def _python_lines(fmt: str, A: np.ndarray) -> bytes:

@@ -246,6 +246,12 @@ def obj_body(V: np.ndarray, F: np.ndarray, VT: np.ndarray) -> tuple[bytes, bytes
         OBJ files of the same mesh with different materials
         (:func:`write_textured_obj`'s ``body``).
     """
+    vert, faces = _body_parts(V, F, VT)
+    return b"".join(vert), b"".join(faces)
+
+
+def _body_parts(V: np.ndarray, F: np.ndarray, VT: np.ndarray) -> tuple[list, list]:
+    """:func:`obj_body` as two lists of byte buffers (uint8 arrays or bytes), not joined."""
     V, F, VT = np.asarray(V, float), np.asarray(F, np.int64), np.asarray(VT, float)
     jobs = []
     aV = np.abs(V)
@@ -265,7 +271,7 @@ def obj_body(V: np.ndarray, F: np.ndarray, VT: np.ndarray) -> tuple[bytes, bytes
             parts = list(pool.map(lambda job: job[0](job[1]), jobs))
     else:
         parts = [fn(A) for fn, A in jobs]
-    return b"".join(parts[:n_vert]), b"".join(parts[n_vert:])
+    return parts[:n_vert], parts[n_vert:]
 
 
 def _mtl_text(material: str, texture: str) -> str:
@@ -279,14 +285,17 @@ def _checked(V, F, VT):
     return V, F, VT
 
 
-def _write_obj(path: Path, n: int, m: int, mtllib: str, body: tuple[bytes, bytes], material: str,
-               tail: str = "") -> None:
+def _write_obj(path: Path, n: int, m: int, mtllib: str, body, material: str, tail: str = "") -> None:
+    """``body``: (vertex block, face block), each bytes or a list of byte buffers."""
     head = f"# flatscan textured mesh: {n} vertices, {m} triangles\nmtllib {mtllib}\no scan\n"
+    vert, faces = ([b] if isinstance(b, (bytes, bytearray, memoryview)) else b for b in body)
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         fh.write(head.encode())
-        fh.write(body[0])
+        for part in vert:
+            fh.write(part)
         fh.write(f"usemtl {material}\ns off\n".encode())
-        fh.write(body[1])
+        for part in faces:
+            fh.write(part)
         fh.write(tail.encode())
 
 
@@ -315,7 +324,7 @@ def write_textured_obj(path: str | Path, V: np.ndarray, F: np.ndarray, VT: np.nd
     path = Path(path)
     V, F, VT = _checked(V, F, VT)
     if body is None:
-        body = obj_body(V, F, VT)
+        body = _body_parts(V, F, VT)  # written block by block, never joined
     mtl = path.with_suffix(".mtl")
     write_text(mtl, _mtl_text(material, texture))
     _write_obj(path, len(V), len(F), mtl.name, body, material)
@@ -378,7 +387,7 @@ def write_obj_materials(path: str | Path, V: np.ndarray, F: np.ndarray, VT: np.n
     if any(not m or m.split() != [m] for m in names) or len(set(names)) != len(names):
         raise ValueError(f"textures: material names must be distinct words, got {names}")
     if body is None:
-        body = obj_body(V, F, VT)
+        body = _body_parts(V, F, VT)  # written block by block, never joined
     first = names[0]
     mtl = path.with_suffix(".mtl")
     if separate_mtl:

@@ -203,6 +203,10 @@ _COMPILE_CASES = {
         "import numpy as np; from flatscan.mesh import triangulate_grid;"
         "P = np.random.rand(5, 5, 3); m = np.ones((5, 5), bool)",
         "triangulate_grid(P, m)"),
+    "texture scan conversion": (
+        "import numpy as np; from flatscan.texture._kernels import scan_convert;"
+        "XY = np.array([[0., 0.], [3., 0.], [0., 3.]]); F = np.array([[0, 1, 2]]); A = np.ones((3, 1))",
+        "scan_convert(XY, F, A, np.zeros(1, bool), 4, 4, 1e-9)"),
     "OBJ body": (
         "import numpy as np; from flatscan.io.obj import obj_body;"
         "V = np.random.rand(4, 3); F = np.array([[0, 1, 2]]); VT = np.random.rand(4, 2)",

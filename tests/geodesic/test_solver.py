@@ -290,3 +290,63 @@ def test_source_validation(sources, message):
 def test_workers_validation(workers):
     with pytest.raises(ValueError, match=r"^workers: expected a positive integer, got "):
         GeodesicSolver(V_OK, F_OK).distances([0], workers=workers)
+
+
+# ------------------------------------------------------------------ update records
+
+
+def _reference_records(sc, sa, sb, sg, n):
+    """The first, numpy regrouping of the stencils into the sweep's records (kept as the reference)."""
+    from flatscan.geodesic import _fmm
+
+    two = sb >= 0
+    X = np.concatenate([sa, sb[two]])
+    C = np.concatenate([sc, sc[two]])
+    O = np.concatenate([sb, sa[two]])
+    ax, ay, bx, by = np.concatenate([sg, sg[two][:, [2, 3, 0, 1]]]).T
+    ex, ey = bx - ax, by - ay
+    L = np.hypot(ex, ey)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ux, uy = ex / L, ey / L
+    slot_geo = np.stack([L, -(ux * ax + uy * ay), np.abs(ux * ay - uy * ax)], axis=1)
+    edge = np.hypot(ax, ay)
+    order = np.lexsort((C, X))
+    X, C, O, slot_geo, edge = X[order], C[order], O[order], slot_geo[order], edge[order]
+    new_group = np.ones(len(X), bool)
+    new_group[1:] = (X[1:] != X[:-1]) | (C[1:] != C[:-1])
+    slot = (np.arange(len(X)) - np.maximum.accumulate(np.where(new_group, np.arange(len(X)), 0))) % 2
+    first = slot == 0
+    entry = np.cumsum(first) - 1
+    rec = np.zeros((int(first.sum()), _fmm.REC_WORDS))
+    reci = rec.view(np.int32)
+    reci[:, 0] = C[first]
+    reci[:, 1:3] = -1
+    reci[entry, 1 + slot] = O
+    rec[:, 2] = edge[first]
+    for q in range(3):
+        rec[entry, 3 + q + 3 * slot] = slot_geo[:, q]
+    indptr = np.zeros(n + 1, np.int64)
+    np.cumsum(np.bincount(X[first], minlength=n), out=indptr[1:])
+    return indptr, rec
+
+
+@pytest.mark.parametrize("case", ["sheared", "degenerate", "sinsin"])
+def test_update_records_same_as_the_reference_implementation(case):
+    from flatscan.geodesic import _fmm
+    from flatscan.geodesic.solver import _opposite_triangles
+
+    if case == "sheared":
+        V, F, _ = sheared_mesh()
+    elif case == "degenerate":
+        V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0], [0.5, 0, 0]], float)
+        F = np.array([[0, 4, 2], [4, 1, 2], [1, 3, 2], [0, 4, 1]])
+    else:
+        v, u = np.mgrid[0:15, 0:17] / 4.0
+        V, F, _ = grid_mesh(np.stack([u, v, np.sin(u) * np.sin(v)], -1))
+    st = _fmm.build_stencils(V, F, _opposite_triangles(F, len(V)), _fmm.MAX_UNFOLD)
+    if case == "degenerate":
+        assert (st[2] < 0).any()  # edge-only stencils present
+    indptr, rec = _fmm.build_records(*st[:4], len(V), _fmm.REC_WORDS)
+    ref_indptr, ref_rec = _reference_records(*st[:4], len(V))
+    assert np.array_equal(indptr, ref_indptr)
+    assert rec.shape == ref_rec.shape and rec.tobytes() == ref_rec.tobytes()

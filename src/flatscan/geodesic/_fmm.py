@@ -23,7 +23,7 @@ from numba import njit, prange, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-__all__ = ["build_stencils", "march_rows", "march_parallel", "MAX_UNFOLD", "REC_WORDS"]
+__all__ = ["build_stencils", "build_records", "march_rows", "march_parallel", "MAX_UNFOLD", "REC_WORDS"]
 
 #: Maximum number of triangles unfolded to split one obtuse corner.
 MAX_UNFOLD = 32
@@ -250,6 +250,126 @@ def build_stencils(V, F, opp, max_unfold):
                 sg[k_out, 3] = by
                 k_out += 1
     return sc[:k_out], sa[:k_out], sb[:k_out], sg[:k_out], n_obtuse, n_split
+
+
+@njit(cache=True, nogil=True)
+def build_records(sc, sa, sb, sg, n, rec_words):
+    """Regroup the stencils as update entries keyed by support vertex.
+
+    A stencil ``(C; A, B)`` is used when A or B is accepted, so it is listed
+    under both (items: every stencil under ``A``, then those with a ``B``
+    under ``B``, in stencil order). Items are ordered by ``(X, C)``, stably
+    (a counting sort by X, then an insertion sort by C inside each X), and
+    items with the same ``(X, C)`` are packed two triangles per entry.
+
+    Returns
+    -------
+    indptr : (n + 1,) int64
+        CSR offsets of the entries by support vertex X.
+    rec : (P, rec_words) float64
+        The records of :func:`march_rows` (int32 fields in words 0-1).
+    """
+    k = sc.shape[0]
+    n_two = 0
+    for i in range(k):
+        if sb[i] >= 0:
+            n_two += 1
+    K = k + n_two
+    X = np.empty(K, np.int64)
+    item = np.empty(K, np.int64)  # stencil index, + k for the swapped (listed under B) copy
+    j = k
+    for i in range(k):
+        X[i] = sa[i]
+        item[i] = i
+        if sb[i] >= 0:
+            X[j] = sb[i]
+            item[j] = i + k
+            j += 1
+    # stable counting sort by X
+    start = np.zeros(n + 1, np.int64)
+    for i in range(K):
+        start[X[i] + 1] += 1
+    for v in range(n):
+        start[v + 1] += start[v]
+    fill = start[:-1].copy()
+    order = np.empty(K, np.int64)
+    for i in range(K):
+        order[fill[X[i]]] = i
+        fill[X[i]] += 1
+    # stable insertion sort by C inside each X
+    for v in range(n):
+        for q in range(start[v] + 1, start[v + 1]):
+            it = order[q]
+            cv = sc[item[it] % k]
+            r = q
+            while r > start[v] and sc[item[order[r - 1]] % k] > cv:
+                order[r] = order[r - 1]
+                r -= 1
+            order[r] = it
+    # entries: a new one at every other item of a (X, C) group
+    P = 0
+    prev_x = -1
+    prev_c = -1
+    rank = 0
+    for q in range(K):
+        it = order[q]
+        c = sc[item[it] % k]
+        if X[it] != prev_x or c != prev_c:
+            rank = 0
+            prev_x = X[it]
+            prev_c = c
+        if rank % 2 == 0:
+            P += 1
+        rank += 1
+    flat = np.zeros(P * rec_words, np.float64)
+    flati = flat.view(np.int32)
+    indptr = np.zeros(n + 1, np.int64)
+    e = -1
+    prev_x = -1
+    prev_c = -1
+    rank = 0
+    for q in range(K):
+        it = order[q]
+        st = item[it] % k
+        swapped = item[it] >= k
+        x = X[it]
+        c = sc[st]
+        if x != prev_x or c != prev_c:
+            rank = 0
+            prev_x = x
+            prev_c = c
+        slot = rank % 2
+        rank += 1
+        if swapped:
+            o = sa[st]
+            ax, ay, bx, by = sg[st, 2], sg[st, 3], sg[st, 0], sg[st, 1]
+        else:
+            o = sb[st]
+            ax, ay, bx, by = sg[st, 0], sg[st, 1], sg[st, 2], sg[st, 3]
+        # Triangle X, O, C with X at the origin and O on +x; C = (d_c, -h_c).
+        ex = bx - ax
+        ey = by - ay
+        L = np.hypot(ex, ey)
+        ux = ex / L if L != 0.0 else np.nan
+        uy = ey / L if L != 0.0 else np.nan
+        base = 0
+        if slot == 0:
+            e += 1
+            indptr[x + 1] += 1
+            base = e * rec_words
+            flati[2 * base] = c
+            flati[2 * base + 1] = -1
+            flati[2 * base + 2] = -1
+            flat[base + 2] = np.hypot(ax, ay)
+        base = e * rec_words
+        # an edge-only stencil (degenerate triangle, o = -1) keeps its slot empty
+        flati[2 * base + 1 + slot] = o
+        flat[base + 3 + 3 * slot] = L
+        flat[base + 4 + 3 * slot] = -(ux * ax + uy * ay)
+        flat[base + 5 + 3 * slot] = abs(ux * ay - uy * ax)
+    for v in range(n):
+        indptr[v + 1] += indptr[v]
+    return indptr, flat.reshape(P, rec_words)
 
 
 # --------------------------------------------------------------------------

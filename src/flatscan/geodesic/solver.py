@@ -99,58 +99,6 @@ def _opposite_triangles(F: np.ndarray, n: int) -> np.ndarray:
     return opp.reshape(m, 3)
 
 
-def _update_entries(sc, sa, sb, sg, n):
-    """Regroup the stencils as entries keyed by support vertex for the sweep.
-
-    A stencil ``(C; A, B)`` is used when A or B is accepted, so it is listed
-    under both. Entries with the same support vertex X and target C share the
-    edge update ``T_X + |XC|`` and are packed two triangles per entry (see
-    :func:`flatscan.geodesic._fmm.march_rows` for the layout).
-    """
-    two = sb >= 0
-    X = np.concatenate([sa, sb[two]])
-    C = np.concatenate([sc, sc[two]])
-    O = np.concatenate([sb, sa[two]])
-    g = np.concatenate([sg, sg[two][:, [2, 3, 0, 1]]])
-    ax, ay, bx, by = g.T
-    # Triangle X, O, C with X at the origin and O on +x; C = (d_c, -h_c).
-    ex, ey = bx - ax, by - ay
-    L = np.hypot(ex, ey)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ux, uy = ex / L, ey / L
-    d_c = -(ux * ax + uy * ay)
-    h_c = np.abs(ux * ay - uy * ax)
-    edge = np.hypot(ax, ay)
-    order = np.lexsort((C, X))
-    X, C, O = X[order], C[order], O[order]
-    slot_geo = np.stack([L, d_c, h_c], axis=1)[order]
-    edge = edge[order]
-    new_group = np.ones(len(X), bool)
-    new_group[1:] = (X[1:] != X[:-1]) | (C[1:] != C[:-1])
-    group_start = np.maximum.accumulate(np.where(new_group, np.arange(len(X)), 0))
-    rank = np.arange(len(X)) - group_start
-    slot = rank % 2
-    first = slot == 0
-    entry = np.cumsum(first) - 1
-    P = int(first.sum())
-    # One record of REC_WORDS float64 per entry (layout: _fmm.march_rows); the
-    # int32 fields live in words 0-1, written through an int32 view.
-    rec = np.zeros((P, _fmm.REC_WORDS), np.float64)
-    reci = rec.view(np.int32)
-    reci[:, 0] = C[first]
-    reci[:, 1:3] = -1
-    reci[entry, 1 + slot] = O
-    rec[:, 2] = edge[first]
-    rec[entry, 3 + 3 * slot] = slot_geo[:, 0]
-    rec[entry, 4 + 3 * slot] = slot_geo[:, 1]
-    rec[entry, 5 + 3 * slot] = slot_geo[:, 2]
-    # Edge-only stencils (degenerate triangles) carry no triangle geometry.
-    reci[entry[O < 0], 1 + slot[O < 0]] = -1
-    indptr = np.zeros(n + 1, np.int64)
-    np.cumsum(np.bincount(X[first], minlength=n), out=indptr[1:])
-    return indptr, rec
-
-
 class GeodesicSolver:
     """Fast-marching geodesic distances on one triangle mesh.
 
@@ -186,7 +134,7 @@ class GeodesicSolver:
         n = V.shape[0]
         opp = _opposite_triangles(F, n)
         sc, sa, sb, sg, n_obtuse, n_split = _fmm.build_stencils(V, F, opp, _fmm.MAX_UNFOLD)
-        self._indptr, self._rec = _update_entries(sc, sa, sb, sg, n)
+        self._indptr, self._rec = _fmm.build_records(sc, sa, sb, sg, n, _fmm.REC_WORDS)
         self._n = n
         self._m = F.shape[0]
         self._n_obtuse = int(n_obtuse)

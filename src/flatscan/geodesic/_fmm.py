@@ -6,9 +6,11 @@ Two groups of kernels:
   corner into one or two *update stencils* -- the corner's vertex ``C`` at the
   origin of a 2D frame and two vertices ``A``, ``B`` at their (possibly
   unfolded) positions in that frame. Obtuse corners are split by the
-  Kimmel-Sethian unfolding.
+  Kimmel-Sethian unfolding. :func:`build_records` regroups them by support
+  vertex into the sweep's 72-byte update records.
 * solve time: :func:`march_rows` runs the fast marching from a range of
-  sources, writing each distance map straight into its row of the output;
+  sources, writing each distance map straight into its row of the output
+  (records prefetched as their vertex joins the front);
   :func:`march_parallel` runs chunks of sources on all numba threads.
 
 All kernels are ``njit(cache=True, nogil=True)`` so the compiled code is cached

@@ -4,11 +4,17 @@ For each surface and grid size N (N x N vertices) the 625 landmarks of the
 25 x 25 (u, v) sub-grid are used as sources, as in the paper (Section IV).
 Printed per row:
 
-* seconds for all 625 sources to all vertices, flatscan and Dijkstra, run in
-  the same process on the same mesh, and their ratio (timed in interleaved
-  batches of sources so that both see the same load from other processes);
+* seconds for all 625 sources to all vertices, flatscan on all threads, flatscan
+  on one thread and Dijkstra (scipy, one thread), run in the same process on
+  the same mesh, and the ratios flatscan / Dijkstra (timed in interleaved
+  batches of sources so that all see the same load from other processes; the
+  one-thread ratio is the per-core comparison, which the load of other
+  processes on a shared machine skews less);
 * per-source time and its growth relative to n log n (1.00 = grows exactly
-  as n log n from the smallest N; below 1 is better);
+  as n log n from the smallest N; below 1 is better), wall time on all
+  threads and CPU time (``time.thread_time``) on one thread; the CPU-time
+  ratio and growth do not count the time the thread waits for a core, so
+  they hold on a machine other processes load;
 * mean and max relative error of landmark-to-landmark distances against the
   exact reference: exact polyhedral geodesics (``pygeodesic``, the MMP
   algorithm) from a few landmarks on sin x sin y and the face, cached in
@@ -119,15 +125,24 @@ def run_case(surf, args, exact_n):
     # from other processes on the machine; each total covers all sources.
     D = np.empty((len(lm), len(lm)))
     Dd = np.empty((len(lm), len(lm)))
-    t_fmm = t_dij = 0.0
+    t_fmm = t_one = t_dij = c_one = c_dij = 0.0
     for b in np.array_split(np.arange(len(lm)), args.batches):
         t0 = time.perf_counter()
         D[b] = solver.distances(lm[b], workers=args.workers)[:, lm]
         t_fmm += time.perf_counter() - t0
-        t0 = time.perf_counter()
+        if not args.no_single:
+            t0, c0 = time.perf_counter(), time.thread_time()
+            D1 = solver.distances(lm[b], workers=1)[:, lm]  # runs in this thread
+            t_one += time.perf_counter() - t0
+            c_one += time.thread_time() - c0
+            assert np.array_equal(D1, D[b])  # threads change nothing
+        t0, c0 = time.perf_counter(), time.thread_time()
         Dd[b] = dijkstra_distances(surf.V, surf.F, lm[b])[:, lm]
         t_dij += time.perf_counter() - t0
-    row = dict(surface=surf.name, N=surf.mesh.shape[0], n=n, L=len(lm), build=t_build, fmm=t_fmm, dij=t_dij)
+        c_dij += time.thread_time() - c0
+    row = dict(surface=surf.name, N=surf.mesh.shape[0], n=n, L=len(lm), build=t_build, fmm=t_fmm, dij=t_dij,
+               one=t_one if not args.no_single else np.nan, cpu_one=c_one if not args.no_single else np.nan,
+               cpu_dij=c_dij)
     if surf.exact is not None:
         E = surf.exact(lm, lm)
         row["ref"] = "analytic"
@@ -143,51 +158,78 @@ def run_case(surf, args, exact_n):
     if args.compare_parallel:
         src = lm
         out = np.empty((len(src), n))
-        ind = (solver._indptr, solver._tgt, solver._oth, solver._geo)
-        _fmm.march_parallel(src[:2], out[:2], 2, *ind)
+        reached = np.empty(len(src), np.int64)
+        ind = solver.tables
+        _fmm.march_parallel(src[:2], out[:2], reached[:2], 2, *ind)
         t0 = time.perf_counter()
-        _fmm.march_parallel(src, out, os.cpu_count() or 1, *ind)
+        _fmm.march_parallel(src, out, reached, os.cpu_count() or 1, *ind)
         row["prange"] = time.perf_counter() - t0
     return row
 
 
 HEADER = (
-    f"{'surface':<11}{'N':>5}{'n':>8}{'build s':>8}{'fmm s':>8}{'dijk s':>8}{'ratio':>7}"
-    f"{'ms/src':>8}{'growth':>8}  {'fmm err mean/max %':>19}  {'dijk err mean/max %':>20}  ref"
+    f"{'surface':<11}{'N':>5}{'n':>8}{'build s':>8}{'fmm s':>7}{'1-thr':>7}{'dijk s':>7}{'ratio':>6}{'1-thr':>6}"
+    f"{'cpu':>6}{'ms/src':>7}{'growth':>7}{'cpu':>6}  {'fmm err mean/max %':>19}  {'dijk err mean/max %':>20}  ref"
 )
 
 
 def print_row(row, base):
     per = 1e3 * row["fmm"] / row["L"]
+    cpu = row["cpu_one"] / row["L"]
     nlogn = row["n"] * np.log(row["n"])
     if row["surface"] not in base:
-        base[row["surface"]] = per / nlogn
-    growth = per / nlogn / base[row["surface"]]
+        base[row["surface"]] = (per / nlogn, cpu / nlogn)
+    growth = per / nlogn / base[row["surface"]][0]
+    growth_cpu = cpu / nlogn / base[row["surface"]][1]
     err = "{:8.4f} / {:7.4f}".format(*row["err"]) if "err" in row else f"{'-':>19}"
     errd = "{:8.3f} / {:8.3f}".format(*row["err_dij"]) if "err_dij" in row else f"{'-':>20}"
     line = (
-        f"{row['surface']:<11}{row['N']:>5}{row['n']:>8}{row['build']:>8.2f}{row['fmm']:>8.2f}{row['dij']:>8.2f}"
-        f"{row['fmm'] / row['dij']:>7.2f}{per:>8.2f}{growth:>8.2f}  {err:>19}  {errd:>20}  {row['ref']}"
+        f"{row['surface']:<11}{row['N']:>5}{row['n']:>8}{row['build']:>8.2f}{row['fmm']:>7.2f}{row['one']:>7.2f}"
+        f"{row['dij']:>7.2f}{row['fmm'] / row['dij']:>6.2f}{row['one'] / row['dij']:>6.2f}"
+        f"{row['cpu_one'] / row['cpu_dij']:>6.2f}{per:>7.2f}{growth:>7.2f}{growth_cpu:>6.2f}"
+        f"  {err:>19}  {errd:>20}  {row['ref']}"
     )
     if "prange" in row:
         line += f"  (prange {row['prange']:.2f} s)"
     print(line, flush=True)
 
 
-def compile_time():
-    """Time the first call in a fresh process with an empty numba cache."""
-    code = (
-        "import time; t0 = time.perf_counter();"
+_COMPILE_CASES = {
+    "geodesic (stencils + march)": (
         "import numpy as np; from flatscan.core.geodesic import GeodesicSolver;"
-        "V = np.array([[0,0,0],[1,0,0],[0,1,0],[1,1,0.]]); F = np.array([[0,1,2],[1,3,2]]);"
-        "t1 = time.perf_counter(); GeodesicSolver(V, F).distances([0, 1]);"
-        "print(f'{time.perf_counter() - t1:.1f}')"
-    )
+        "V = np.array([[0,0,0],[1,0,0],[0,1,0],[1,1,0.]]); F = np.array([[0,1,2],[1,3,2]])",
+        "GeodesicSolver(V, F).distances([0, 1])"),
+    "triangulate_grid": (
+        "import numpy as np; from flatscan.core.mesh import triangulate_grid;"
+        "P = np.random.rand(5, 5, 3); m = np.ones((5, 5), bool)",
+        "triangulate_grid(P, m)"),
+    "texture scan conversion": (
+        "import numpy as np; from flatscan.core.texture._kernels import scan_convert;"
+        "XY = np.array([[0., 0.], [3., 0.], [0., 3.]]); F = np.array([[0, 1, 2]]); A = np.ones((3, 1))",
+        "scan_convert(XY, F, A, np.zeros(1, bool), 4, 4, 1e-9)"),
+    "OBJ body": (
+        "import numpy as np; from flatscan.formats.obj import obj_body;"
+        "V = np.random.rand(4, 3); F = np.array([[0, 1, 2]]); VT = np.random.rand(4, 2)",
+        "obj_body(V, F, VT)"),
+}
+
+
+def compile_time():
+    """Time the first call in a fresh process with an empty numba cache, then with the cache."""
+    code = ("import time; {setup}; t1 = time.perf_counter(); {call}; print(f'{{time.perf_counter() - t1:.2f}}')")
     with tempfile.TemporaryDirectory() as d:
         env = dict(os.environ, NUMBA_CACHE_DIR=d)
-        cold = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
-        warm = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
-    print(f"first call with an empty numba cache: {cold.stdout.strip()} s; with the cache: {warm.stdout.strip()} s")
+        total = [0.0, 0.0]
+        for name, (setup, call) in _COMPILE_CASES.items():
+            c = code.format(setup=setup, call=call)
+            cold = subprocess.run([sys.executable, "-c", c], env=env, capture_output=True, text=True, check=True)
+            warm = subprocess.run([sys.executable, "-c", c], env=env, capture_output=True, text=True, check=True)
+            total[0] += float(cold.stdout)
+            total[1] += float(warm.stdout)
+            print(f"{name:<28s} first call with an empty numba cache: {cold.stdout.strip():>5s} s; "
+                  f"with the cache: {warm.stdout.strip():>5s} s (fresh process each, load {_load()})")
+        print(f"{'total':<28s} {total[0]:.1f} s to compile, {total[1]:.1f} s to load from the cache "
+              "(each process pays numba's own start-up once)")
 
 
 def main(argv=None):
@@ -199,13 +241,17 @@ def main(argv=None):
     p.add_argument("--rebuild-exact", action="store_true", help="recompute the cached exact references")
     p.add_argument("--batches", type=int, default=5, help="interleaved timing batches of sources")
     p.add_argument("--workers", type=int, default=None, help="flatscan threads (default: all cores)")
+    p.add_argument("--no-single", action="store_true", help="skip the single-thread fast marching timing")
     p.add_argument("--compare-parallel", action="store_true", help="also time the numba prange variant")
     p.add_argument("--compile-time", action="store_true", help="measure the first-call compile time and exit")
     args = p.parse_args(argv)
     if args.compile_time:
         compile_time()
         return
-    print(f"cores: {os.cpu_count()}, sources: 25 x 25 landmark sub-grid")
+    print(f"cores: {os.cpu_count()}, sources: 25 x 25 landmark sub-grid; load average {_load()} at start")
+    print("ratio: fast marching on all threads / scipy Dijkstra (one thread), wall; 1-thr: fast marching on one "
+          "thread / Dijkstra, wall; cpu: the same in CPU seconds of the thread (insensitive to time lost to other "
+          "processes); growth: per-source time / n log n against the smallest N, wall on all threads and CPU on one")
     print(HEADER)
     base = {}
     for name in ("sinsin", "face"):
@@ -216,6 +262,11 @@ def main(argv=None):
     for name in ("plane", "cylinder", "sphere_cap"):
         for N in args.analytic_sizes:
             print_row(run_case(_surfaces.SURFACES[name](N), args, 0), base)
+    print(f"load average {_load()} at the end")
+
+
+def _load() -> str:
+    return " ".join(f"{x:.1f}" for x in os.getloadavg())
 
 
 if __name__ == "__main__":

@@ -6,9 +6,11 @@ Two groups of kernels:
   corner into one or two *update stencils* -- the corner's vertex ``C`` at the
   origin of a 2D frame and two vertices ``A``, ``B`` at their (possibly
   unfolded) positions in that frame. Obtuse corners are split by the
-  Kimmel-Sethian unfolding.
+  Kimmel-Sethian unfolding. :func:`build_records` regroups them by support
+  vertex into the sweep's 72-byte update records.
 * solve time: :func:`march_rows` runs the fast marching from a range of
-  sources, writing each distance map straight into its row of the output;
+  sources, writing each distance map straight into its row of the output
+  (records prefetched as their vertex joins the front);
   :func:`march_parallel` runs chunks of sources on all numba threads.
 
 All kernels are ``njit(cache=True, nogil=True)`` so the compiled code is cached
@@ -18,9 +20,13 @@ on disk and the threads of a ``ThreadPoolExecutor`` can run them concurrently.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from llvmlite import ir
+from llvmlite.binding import llvm_version_info
+from numba import njit, prange, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
-__all__ = ["build_stencils", "march_rows", "march_parallel", "MAX_UNFOLD"]
+__all__ = ["build_stencils", "build_records", "march_rows", "march_parallel", "MAX_UNFOLD", "REC_WORDS"]
 
 #: Maximum number of triangles unfolded to split one obtuse corner.
 MAX_UNFOLD = 32
@@ -249,6 +255,126 @@ def build_stencils(V, F, opp, max_unfold):
     return sc[:k_out], sa[:k_out], sb[:k_out], sg[:k_out], n_obtuse, n_split
 
 
+@njit(cache=True, nogil=True)
+def build_records(sc, sa, sb, sg, n, rec_words):
+    """Regroup the stencils as update entries keyed by support vertex.
+
+    A stencil ``(C; A, B)`` is used when A or B is accepted, so it is listed
+    under both (items: every stencil under ``A``, then those with a ``B``
+    under ``B``, in stencil order). Items are ordered by ``(X, C)``, stably
+    (a counting sort by X, then an insertion sort by C inside each X), and
+    items with the same ``(X, C)`` are packed two triangles per entry.
+
+    Returns
+    -------
+    indptr : (n + 1,) int64
+        CSR offsets of the entries by support vertex X.
+    rec : (P, rec_words) float64
+        The records of :func:`march_rows` (int32 fields in words 0-1).
+    """
+    k = sc.shape[0]
+    n_two = 0
+    for i in range(k):
+        if sb[i] >= 0:
+            n_two += 1
+    K = k + n_two
+    X = np.empty(K, np.int64)
+    item = np.empty(K, np.int64)  # stencil index, + k for the swapped (listed under B) copy
+    j = k
+    for i in range(k):
+        X[i] = sa[i]
+        item[i] = i
+        if sb[i] >= 0:
+            X[j] = sb[i]
+            item[j] = i + k
+            j += 1
+    # stable counting sort by X
+    start = np.zeros(n + 1, np.int64)
+    for i in range(K):
+        start[X[i] + 1] += 1
+    for v in range(n):
+        start[v + 1] += start[v]
+    fill = start[:-1].copy()
+    order = np.empty(K, np.int64)
+    for i in range(K):
+        order[fill[X[i]]] = i
+        fill[X[i]] += 1
+    # stable insertion sort by C inside each X
+    for v in range(n):
+        for q in range(start[v] + 1, start[v + 1]):
+            it = order[q]
+            cv = sc[item[it] % k]
+            r = q
+            while r > start[v] and sc[item[order[r - 1]] % k] > cv:
+                order[r] = order[r - 1]
+                r -= 1
+            order[r] = it
+    # entries: a new one at every other item of a (X, C) group
+    P = 0
+    prev_x = -1
+    prev_c = -1
+    rank = 0
+    for q in range(K):
+        it = order[q]
+        c = sc[item[it] % k]
+        if X[it] != prev_x or c != prev_c:
+            rank = 0
+            prev_x = X[it]
+            prev_c = c
+        if rank % 2 == 0:
+            P += 1
+        rank += 1
+    flat = np.zeros(P * rec_words, np.float64)
+    flati = flat.view(np.int32)
+    indptr = np.zeros(n + 1, np.int64)
+    e = -1
+    prev_x = -1
+    prev_c = -1
+    rank = 0
+    for q in range(K):
+        it = order[q]
+        st = item[it] % k
+        swapped = item[it] >= k
+        x = X[it]
+        c = sc[st]
+        if x != prev_x or c != prev_c:
+            rank = 0
+            prev_x = x
+            prev_c = c
+        slot = rank % 2
+        rank += 1
+        if swapped:
+            o = sa[st]
+            ax, ay, bx, by = sg[st, 2], sg[st, 3], sg[st, 0], sg[st, 1]
+        else:
+            o = sb[st]
+            ax, ay, bx, by = sg[st, 0], sg[st, 1], sg[st, 2], sg[st, 3]
+        # Triangle X, O, C with X at the origin and O on +x; C = (d_c, -h_c).
+        ex = bx - ax
+        ey = by - ay
+        L = np.hypot(ex, ey)
+        ux = ex / L if L != 0.0 else np.nan
+        uy = ey / L if L != 0.0 else np.nan
+        base = 0
+        if slot == 0:
+            e += 1
+            indptr[x + 1] += 1
+            base = e * rec_words
+            flati[2 * base] = c
+            flati[2 * base + 1] = -1
+            flati[2 * base + 2] = -1
+            flat[base + 2] = np.hypot(ax, ay)
+        base = e * rec_words
+        # an edge-only stencil (degenerate triangle, o = -1) keeps its slot empty
+        flati[2 * base + 1 + slot] = o
+        flat[base + 3 + 3 * slot] = L
+        flat[base + 4 + 3 * slot] = -(ux * ax + uy * ay)
+        flat[base + 5 + 3 * slot] = abs(ux * ay - uy * ax)
+    for v in range(n):
+        indptr[v + 1] += indptr[v]
+    return indptr, flat.reshape(P, rec_words)
+
+
 # --------------------------------------------------------------------------
 # Solve time
 # --------------------------------------------------------------------------
@@ -287,7 +413,12 @@ def _heap_push(hk, hv, pos, size, v, key):
 
 @njit(cache=True, nogil=True)
 def _heap_pop(hk, hv, pos, size):
-    """Remove the minimum; returns ``(vertex, new size)``."""
+    """Remove the minimum; returns ``(vertex, new size)``.
+
+    The smallest of four children is found by a branch-free tournament
+    (first minimum on ties, as a scan would pick): about 8 % faster than the
+    scan's data-dependent branches.
+    """
     v = hv[0]
     pos[v] = -1
     size -= 1
@@ -297,16 +428,27 @@ def _heap_pop(hk, hv, pos, size):
         i = 0
         while True:
             c0 = 4 * i + 1
-            if c0 >= size:
+            if c0 + 3 < size:
+                k0 = hk[c0]
+                k1 = hk[c0 + 1]
+                k2 = hk[c0 + 2]
+                k3 = hk[c0 + 3]
+                a = c0 if k0 <= k1 else c0 + 1
+                ka = min(k0, k1)
+                b = c0 + 2 if k2 <= k3 else c0 + 3
+                kb = min(k2, k3)
+                m = a if ka <= kb else b
+                km = min(ka, kb)
+            elif c0 < size:
+                m = c0
+                km = hk[c0]
+                for ch in range(c0 + 1, size):
+                    kc = hk[ch]
+                    if kc < km:
+                        km = kc
+                        m = ch
+            else:
                 break
-            m = c0
-            km = hk[c0]
-            end = min(c0 + 4, size)
-            for ch in range(c0 + 1, end):
-                kc = hk[ch]
-                if kc < km:
-                    km = kc
-                    m = ch
             if km >= key:
                 break
             hk[i] = km
@@ -350,9 +492,42 @@ def _two_point(L, d_c, h_c, ta, tb):
 
 _DONE = -2
 
+#: float64 words per update entry of the sweep's record table (see :func:`march_rows`).
+REC_WORDS = 9
+
+
+# The intrinsic's name mangles the pointer type: "p0i8" with typed pointers
+# (LLVM before 17), "p0" with opaque ones.
+_PREFETCH_NAME = "llvm.prefetch.p0" if llvm_version_info >= (17,) else "llvm.prefetch.p0i8"
+
+
+@intrinsic
+def _prefetch(typingctx, arr, idx):
+    """Hint the CPU to fetch the cache line of ``arr[idx]`` (1-D) into L2.
+
+    No effect on results; an address past the end is harmless (prefetches do
+    not fault).
+    """
+    sig = types.void(arr, idx)
+
+    def codegen(context, builder, signature, args):
+        aryty = signature.args[0]
+        ary = context.make_array(aryty)(context, builder, args[0])
+        ptr = cgutils.get_item_pointer(context, builder, aryty, ary, [args[1]], wraparound=False,
+                                       boundscheck=False)
+        i8p = ir.IntType(8).as_pointer()
+        i32 = ir.IntType(32)
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
+                                            _PREFETCH_NAME)
+        # read, locality 2 (L2: the front's records stay there until they are popped), data cache
+        builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(2), i32(1)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
 
 @njit(cache=True, nogil=True)
-def march_rows(sources, out, lo, hi, indptr, tgt, oth, geo):
+def march_rows(sources, out, reached, lo, hi, indptr, rec, reci):
     """Fast marching from ``sources[lo:hi]`` into ``out[lo:hi]``.
 
     Parameters
@@ -361,22 +536,35 @@ def march_rows(sources, out, lo, hi, indptr, tgt, oth, geo):
         Source vertex indices.
     out : (L, n) float64
         Output; rows ``lo:hi`` are overwritten.
+    reached : (L,) int64
+        Output: vertices reached from each source (``n`` when all are), so
+        that no pass over ``out`` is needed to find unreachable ones.
     lo, hi : int
         Row range.
     indptr : (n + 1,) int64
         CSR offsets of the update entries by support vertex X.
-    tgt : (P,) int32
-        Target vertex C of each entry (a neighbour of X, possibly through an
-        unfolded virtual edge).
-    oth : (P, 2) int32
-        Second support vertex O of up to two triangles (real or unfolded)
+    rec : (P, REC_WORDS) float64, C-contiguous
+        One record per entry, a vertex's entries contiguous (one stream of
+        memory per vertex, prefetched as a block): words 0-1 hold int32s (see
+        ``reci``), word 2 ``|XC|``, words 3-5 and 6-8 ``(L, d_c, h_c)`` of
+        the two slots: the triangle ``X, O, C`` laid with X at the origin, O
+        at ``(L, 0)`` and C at ``(d_c, -h_c)``, metres.
+    reci : (P, 2 * REC_WORDS) int32
+        ``rec`` viewed as int32: column 0 the target C (a neighbour of X,
+        possibly through an unfolded virtual edge), columns 1 and 2 the
+        second support vertex O of up to two triangles (real or unfolded)
         with edge XC, ``-1`` for an unused slot.
-    geo : (P, 7) float64
-        ``|XC|`` then ``(L, d_c, h_c)`` for each slot: the triangle
-        ``X, O, C`` laid with X at the origin, O at ``(L, 0)`` and C at
-        ``(d_c, -h_c)``, metres.
+
+    Notes
+    -----
+    The records of a vertex are read once per source, when it is accepted,
+    at a place in memory the hardware cannot predict; on meshes larger than
+    the caches that latency dominated (per-source time grew 1.5-3x faster
+    than n log n). They are prefetched when the vertex joins the front
+    (first tentative value), hundreds of accepts before they are needed.
     """
     n = out.shape[1]
+    flat = rec.reshape(-1)
     hk = np.empty(n, np.float64)
     hv = np.empty(n, np.int32)
     pos = np.empty(n, np.int32)
@@ -387,36 +575,45 @@ def march_rows(sources, out, lo, hi, indptr, tgt, oth, geo):
         s = sources[row]
         T[s] = 0.0
         size = _heap_push(hk, hv, pos, 0, s, 0.0)
+        count = 0
         while size > 0:
             x, size = _heap_pop(hk, hv, pos, size)
             pos[x] = _DONE
+            count += 1
             tx = T[x]
             for e in range(indptr[x], indptr[x + 1]):
-                c = tgt[e]
-                if pos[c] == _DONE:
+                c = reci[e, 0]
+                pc = pos[c]
+                if pc == _DONE:
                     continue
-                best = tx + geo[e, 0]
-                o = oth[e, 0]
+                best = tx + rec[e, 2]
+                o = reci[e, 1]
                 if o >= 0 and pos[o] == _DONE:
-                    t2 = _two_point(geo[e, 1], geo[e, 2], geo[e, 3], tx, T[o])
+                    t2 = _two_point(rec[e, 3], rec[e, 4], rec[e, 5], tx, T[o])
                     # monotone: tx is the largest accepted value (popped last)
                     if t2 < best and t2 >= tx:
                         best = t2
-                o = oth[e, 1]
+                o = reci[e, 2]
                 if o >= 0 and pos[o] == _DONE:
-                    t2 = _two_point(geo[e, 4], geo[e, 5], geo[e, 6], tx, T[o])
+                    t2 = _two_point(rec[e, 6], rec[e, 7], rec[e, 8], tx, T[o])
                     if t2 < best and t2 >= tx:
                         best = t2
                 if best < T[c]:
+                    if pc == -1:  # c joins the front: fetch its records ahead of its accept
+                        end = REC_WORDS * indptr[c + 1]
+                        for q in range(REC_WORDS * indptr[c], end, 8):
+                            _prefetch(flat, q)
+                        _prefetch(flat, end - 1)
                     T[c] = best
                     size = _heap_push(hk, hv, pos, size, c, best)
+        reached[row] = count
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def march_parallel(sources, out, n_chunks, indptr, tgt, oth, geo):
+def march_parallel(sources, out, reached, n_chunks, indptr, rec, reci):
     """:func:`march_rows` over ``n_chunks`` contiguous chunks in a prange."""
     L = sources.shape[0]
     for j in prange(n_chunks):
         lo = (L * j) // n_chunks
         hi = (L * (j + 1)) // n_chunks
-        march_rows(sources, out, lo, hi, indptr, tgt, oth, geo)
+        march_rows(sources, out, reached, lo, hi, indptr, rec, reci)

@@ -34,7 +34,7 @@ from numba import njit
 
 from flatscan.formats.images import atomic_path
 
-__all__ = ["mtl_text", "obj_body", "write_textured_obj"]
+__all__ = ["mtl_text", "obj_body", "write_textured_obj", "write_obj_materials"]
 
 # Rows formatted per chunk (bounds the temporary buffers to tens of MB).
 _CHUNK = 1 << 17
@@ -175,34 +175,49 @@ def _texcoord_kernel(neg, r):
 @njit(cache=True, nogil=True)
 def _face_kernel(F1):
     n = F1.shape[0]
-    buf = np.empty(n * 125 + 1, np.uint8)
+    # 1 + 3 * (1 + 2 * 19 + 1) + 1 bytes at most per line (int64 has 19 digits)
+    buf = np.empty(n * 122 + 1, np.uint8)
+    dig = np.empty(20, np.uint8)
     pos = 0
     for i in range(n):
         buf[pos] = 102  # 'f'
         pos += 1
         for k in range(3):
             x = F1[i, k]
-            w = _ndigits(x)
+            w = 0
+            while True:  # digits once, least significant first; written twice ("a/a")
+                dig[w] = 48 + x % 10
+                x //= 10
+                w += 1
+                if x == 0:
+                    break
             buf[pos] = 32
-            pos = _put_digits(buf, pos + 1, x, w)
-            buf[pos] = 47  # '/'
-            pos = _put_digits(buf, pos + 1, x, w)
+            for q in range(w):
+                buf[pos + 1 + q] = dig[w - 1 - q]
+            buf[pos + 1 + w] = 47  # '/'
+            for q in range(w):
+                buf[pos + 2 + w + q] = dig[w - 1 - q]
+            pos += 2 + 2 * w
         buf[pos] = 10
         pos += 1
     return buf[:pos]
 
 
-def _vertex_lines(V: np.ndarray) -> bytes:
+# The line builders return uint8 arrays; b"".join in obj_body reads them
+# without a copy into bytes first.
+
+
+def _vertex_lines(V: np.ndarray) -> np.ndarray:
     r, e = _sig7(V)
-    return _vertex_kernel(np.signbit(V), r, e).tobytes()
+    return _vertex_kernel(np.signbit(V), r, e)
 
 
-def _texcoord_lines(VT: np.ndarray) -> bytes:
-    return _texcoord_kernel(np.signbit(VT), _fixed7(VT)).tobytes()
+def _texcoord_lines(VT: np.ndarray) -> np.ndarray:
+    return _texcoord_kernel(np.signbit(VT), _fixed7(VT))
 
 
-def _face_lines(F1: np.ndarray) -> bytes:
-    return _face_kernel(np.ascontiguousarray(F1, dtype=np.int64)).tobytes()
+def _face_lines(F1: np.ndarray) -> np.ndarray:
+    return _face_kernel(np.ascontiguousarray(F1, dtype=np.int64))
 
 
 def _python_lines(fmt: str, A: np.ndarray) -> bytes:
@@ -230,6 +245,12 @@ def obj_body(V: np.ndarray, F: np.ndarray, VT: np.ndarray) -> tuple[bytes, bytes
         OBJ files of the same mesh with different materials
         (:func:`write_textured_obj`'s ``body``).
     """
+    vert, faces = _body_parts(V, F, VT)
+    return b"".join(vert), b"".join(faces)
+
+
+def _body_parts(V: np.ndarray, F: np.ndarray, VT: np.ndarray) -> tuple[list, list]:
+    """:func:`obj_body` as two lists of byte buffers (uint8 arrays or bytes), not joined."""
     V, F, VT = np.asarray(V, float), np.asarray(F, np.int64), np.asarray(VT, float)
     jobs = []
     aV = np.abs(V)
@@ -249,12 +270,39 @@ def obj_body(V: np.ndarray, F: np.ndarray, VT: np.ndarray) -> tuple[bytes, bytes
             parts = list(pool.map(lambda job: job[0](job[1]), jobs))
     else:
         parts = [fn(A) for fn, A in jobs]
-    return b"".join(parts[:n_vert]), b"".join(parts[n_vert:])
+    return parts[:n_vert], parts[n_vert:]
 
 
 def mtl_text(material: str, texture: str) -> str:
     """The MTL text of one unlit material textured with ``texture`` (a file name beside the MTL)."""
     return f"newmtl {material}\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nd 1\nillum 1\nmap_Kd {texture}\n"
+
+
+def write_text(path: Path, text: str) -> None:
+    """``text`` into ``path`` atomically (UTF-8)."""
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text(text, encoding="utf-8")
+
+
+def _checked(V, F, VT):
+    V, F, VT = np.asarray(V, float), np.asarray(F, np.int64), np.asarray(VT, float)
+    if VT.shape != (len(V), 2):
+        raise ValueError(f"VT: expected shape ({len(V)}, 2), got {VT.shape}")
+    return V, F, VT
+
+
+def _write_obj(path: Path, n: int, m: int, mtllib: str, body, material: str, tail: str = "") -> None:
+    """``body``: (vertex block, face block), each bytes or a list of byte buffers."""
+    head = f"# flatscan textured mesh: {n} vertices, {m} triangles\nmtllib {mtllib}\no scan\n"
+    vert, faces = ([b] if isinstance(b, (bytes, bytearray, memoryview)) else b for b in body)
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        fh.write(head.encode())
+        for part in vert:
+            fh.write(part)
+        fh.write(f"usemtl {material}\ns off\n".encode())
+        for part in faces:
+            fh.write(part)
+        fh.write(tail.encode())
 
 
 def write_textured_obj(path: str | Path, V: np.ndarray, F: np.ndarray, VT: np.ndarray, texture: str,
@@ -280,17 +328,82 @@ def write_textured_obj(path: str | Path, V: np.ndarray, F: np.ndarray, VT: np.nd
         of one mesh without formatting it again.
     """
     path = Path(path)
-    V, F, VT = np.asarray(V, float), np.asarray(F, np.int64), np.asarray(VT, float)
-    if VT.shape != (len(V), 2):
-        raise ValueError(f"VT: expected shape ({len(V)}, 2), got {VT.shape}")
+    V, F, VT = _checked(V, F, VT)
     if body is None:
-        body = obj_body(V, F, VT)
+        body = _body_parts(V, F, VT)  # written block by block, never joined
     mtl = path.with_suffix(".mtl")
-    with atomic_path(mtl) as tmp:
-        Path(tmp).write_text(mtl_text(material, texture), encoding="utf-8")
-    head = f"# flatscan textured mesh: {len(V)} vertices, {len(F)} triangles\nmtllib {mtl.name}\no scan\n"
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        fh.write(head.encode())
-        fh.write(body[0])
-        fh.write(f"usemtl {material}\ns off\n".encode())
-        fh.write(body[1])
+    write_text(mtl, mtl_text(material, texture))
+    _write_obj(path, len(V), len(F), mtl.name, body, material)
+
+
+def write_obj_materials(path: str | Path, V: np.ndarray, F: np.ndarray, VT: np.ndarray,
+                        textures: list[tuple[str, str]], *, separate_mtl: bool = False,
+                        body: tuple[bytes, bytes] | None = None) -> list[Path]:
+    """One OBJ of the mesh with several textures to choose from; the geometry is written once.
+
+    Two layouts, both read by Blender and MeshLab:
+
+    * ``separate_mtl=False`` (default): ``<stem>.mtl`` defines every material
+      (``newmtl`` per ``(material, texture)``). The faces use the first; each
+      other material is named by a ``usemtl`` line after the last face, with no
+      faces of its own: Blender's importer makes a material slot of every
+      ``usemtl`` name (select all faces and *Assign* the other slot to switch),
+      other readers skip a material without faces.
+    * ``separate_mtl=True``: ``<stem>.mtl`` holds the first material and
+      ``<stem>_<material>.mtl`` each other one, all under the first material's
+      *name*: the OBJ is unchanged and shows another texture when its
+      ``mtllib`` line (or the ``<stem>.mtl`` file) is swapped for another MTL.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.obj`` file; the MTL files are written beside it.
+    V : ndarray, shape (n, 3), float64
+        Vertex positions, x/y/z metres (scanner frame).
+    F : ndarray, shape (m, 3), int
+        Triangles; written as given.
+    VT : ndarray, shape (n, 2), float64
+        Texture coordinates in [0, 1], ``v = 0`` at the bottom image row;
+        vertex ``i`` uses ``vt`` ``i`` (all textures share them).
+    textures : list of (str, str)
+        ``(material, texture file)`` pairs, the texture relative to the OBJ's
+        folder; the first is the one the faces use.
+    separate_mtl : bool, keyword-only
+        One MTL per texture instead of one MTL with every material.
+    body : (bytes, bytes), optional, keyword-only
+        :func:`obj_body` of the same ``V, F, VT``.
+
+    Returns
+    -------
+    list of Path
+        The files written: the OBJ, then the MTL file(s).
+
+    Raises
+    ------
+    ValueError
+        If ``VT`` has the wrong shape, ``textures`` is empty, or a material
+        name is empty, contains white space or repeats.
+    """
+    path = Path(path)
+    V, F, VT = _checked(V, F, VT)
+    textures = [(str(m), str(t)) for m, t in textures]
+    names = [m for m, _ in textures]
+    if not textures:
+        raise ValueError("textures: expected at least one (material, texture) pair")
+    if any(not m or m.split() != [m] for m in names) or len(set(names)) != len(names):
+        raise ValueError(f"textures: material names must be distinct words, got {names}")
+    if body is None:
+        body = _body_parts(V, F, VT)  # written block by block, never joined
+    first = names[0]
+    mtl = path.with_suffix(".mtl")
+    if separate_mtl:
+        mtls = [mtl] + [path.with_name(f"{path.stem}_{m}.mtl") for m in names[1:]]
+        for file, (_, texture) in zip(mtls, textures):
+            write_text(file, mtl_text(first, texture))
+        tail = ""
+    else:
+        mtls = [mtl]
+        write_text(mtl, "".join(mtl_text(m, t) for m, t in textures))
+        tail = "".join(f"usemtl {m}\n" for m in names[1:])
+    _write_obj(path, len(V), len(F), mtl.name, body, first, tail)
+    return [path] + mtls

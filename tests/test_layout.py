@@ -10,11 +10,6 @@ SRC = ROOT / "src" / "flatscan"
 TESTS = ROOT / "tests"
 MAX_MODULE_LINES = 420  # "no module over ~400 lines", numba kernels aside
 MAX_FUNCTION_LINES = 80  # "no function over ~80 lines", numba kernels aside; code lines, the docstring aside
-# Waiting for another branch: remove each entry when that branch is merged.
-PENDING = {
-    # rewritten by the hinged-pieces branch (core/mesh/manifold.py): edge-connected components there
-    "flatscan/core/mesh/triangulate.py::triangulate_grid",
-}
 
 
 def _numba(node) -> bool:
@@ -68,17 +63,9 @@ def test_no_function_is_over_the_limit_numba_kernels_aside():
     for p in _sources():
         for f in _functions(ast.parse(p.read_text())):
             n = _code_lines(f)
-            if n > MAX_FUNCTION_LINES and not _numba(f) and f"{_rel(p)}::{f.name}" not in PENDING:
+            if n > MAX_FUNCTION_LINES and not _numba(f):
                 over.append(f"{_rel(p)}::{f.name}: {n} lines")
     assert not over, over
-
-
-def test_the_pending_exceptions_still_exist():
-    # an entry whose function is gone or short again must be removed from PENDING
-    for entry in PENDING:
-        path, name = entry.split("::")
-        funcs = {f.name: f for f in _functions(ast.parse((SRC.parent / path).read_text()))}
-        assert name in funcs and _code_lines(funcs[name]) > MAX_FUNCTION_LINES, entry
 
 
 def test_test_folders_mirror_the_source_folders():

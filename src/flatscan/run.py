@@ -186,6 +186,7 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
         name = surface.name
         clock.start("geodesic")
         geo = surface if level is None else level.mesh  # the mesh the geodesics run on
+        _check_budget(geo.n_vertices, record, settings)
         solver = make_solver(settings.geodesic.method, geo.V, geo.F)
         clock.stop("geodesic_setup")
         clock.start("flatten", report=False)
@@ -217,6 +218,22 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
         raise
     except Exception as exc:  # noqa: BLE001 -- any failure of one scan is reported, not raised raw
         raise ScanError(name, clock.stage, exc) from exc
+
+
+def _check_budget(n_geo: int, record, settings: Settings) -> None:
+    """Refuse, before any fast marching, a landmark set whose distances cannot fit in memory."""
+    from flatscan.core.budget import available_bytes, budget_problem, flattening_bytes
+
+    if isinstance(record, MeshInput):
+        k, what = record.options.landmarks, f"mesh_options.landmarks {record.options.landmarks}"
+    else:
+        rows, cols = settings.landmarks.grid
+        k, what = rows * cols, f"landmarks.grid [{rows}, {cols}]"
+    k = min(k, n_geo)
+    msg = budget_problem(flattening_bytes(n_geo, k), available_bytes(),
+                         f"{what} ({k} landmarks x {n_geo} vertices of geodesic distances)")
+    if msg:
+        raise ValueError(msg + "; use fewer landmarks")
 
 
 def _measure(surface: Surface, flat: Flattening, solver, settings: Settings) -> dict:

@@ -11,12 +11,13 @@ import pytest
 from flatscan import synthetic
 from flatscan.cli import main
 from flatscan.config.schema import ConfigError
-from flatscan.config.settings import Settings
+from flatscan.config.settings import LandmarkSettings, Settings
+from flatscan.outputs.files import read_marker
 from flatscan.sequence.config import frames_in_folder, load_sequence_config
 from flatscan.sequence.rewrite import read_rgba
 from flatscan.sequence.run import SequenceError, flatten_sequence, resolve_reference
 
-FAST = dataclasses.replace(Settings(), outputs=("flat_texture", "st_map", "metrics"), landmark_grid=(12, 12))
+FAST = dataclasses.replace(Settings(), outputs=("flat_texture", "st_map", "metrics"), landmarks=LandmarkSettings(grid=(12, 12)))
 
 
 def _frames(root, poses, rows=100, cols=90, **kw):
@@ -58,17 +59,72 @@ def test_no_frames_and_repeated_names(tmp_path):
 
 def test_a_frame_that_fails_to_flatten(tmp_path, capsys):
     folders = _frames(tmp_path / "seq", [(0, 0, 0, 0, 0, 0), (0, 0, 8, 0, 0, 0), (0, 0, -8, 0, 0, 0)])
+    argv = ["sequence", str(tmp_path / "seq"), "--out", str(tmp_path / "out"), "--no-residual"]
+    assert main(argv) == 0  # the first run, all frames ok: the rerun below replaces its results
+    assert read_marker(tmp_path / "out")["kind"] == "sequence"
+    assert read_marker(tmp_path / "out" / "frame_001")["kind"] == "scan"
     (folders[1] / "range.exr").write_bytes(b"not an exr")
-    (tmp_path / "out" / "frame_001").mkdir(parents=True)  # a stale result of an earlier run goes
-    rc = main(["sequence", str(tmp_path / "seq"), "--out", str(tmp_path / "out"), "--no-residual"])
+    capsys.readouterr()
+    rc = main(argv)
     out = capsys.readouterr().out
     assert rc == 1
     rows = (tmp_path / "out" / "sequence" / "alignment.csv").read_text().splitlines()
     assert rows[2].startswith("frame_001,failed,no,")
     assert "read: " in rows[2] and "range.exr" in rows[2]
     assert rows[1].startswith("frame_000,reference,yes,") and rows[3].startswith("frame_002,ok,yes,")
-    assert not (tmp_path / "out" / "frame_001").exists()
+    assert not (tmp_path / "out" / "frame_001").exists()  # flatscan's stale result of the first run went
     assert "frame_001                failed" in out
+    assert main(argv) == 1  # and once more: the root's marker lists what the rerun wrote
+
+
+def test_only_what_flatscan_wrote_is_replaced(tmp_path, capsys):
+    _frames(tmp_path / "seq", [(0, 0, 0, 0, 0, 0), (0, 0, 8, 0, 0, 0)])
+    out = tmp_path / "out"
+    argv = ["sequence", str(tmp_path / "seq"), "--out", str(out), "--no-residual"]
+    assert main(argv) == 0
+    assert {o["path"] for o in read_marker(out / "frame_001")["outputs"]} >= {"st_map.exr", "flat_texture.png",
+                                                                             "metrics.json"}
+    before = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
+    for extra in (out / "notes.txt", out / "frame_001" / "mine.txt", out / "sequence" / "mine.png"):
+        extra.write_text("mine")
+        capsys.readouterr()
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert "flatscan did not write" in err and extra.relative_to(out).as_posix() in err, err
+        assert extra.read_text() == "mine"
+        assert {p: p.stat().st_mtime_ns for p in before} == before  # nothing touched
+        extra.unlink()
+    assert main(argv) == 0
+
+
+def test_refused_output_places(tmp_path, capsys):
+    _frames(tmp_path / "seq", [(0, 0, 0, 0, 0, 0)])
+    (tmp_path / "file").write_text("x")
+    (tmp_path / "theirs").mkdir()
+    (tmp_path / "theirs" / "a.txt").write_text("a")
+    for out, msg in ((tmp_path / "file", "is an existing file"), (tmp_path / "theirs", "flatscan did not write"),
+                     (tmp_path / "seq", "is the input"), (tmp_path / "seq" / "frame_000" / "o", "lies inside"),
+                     (tmp_path, "holds the input")):
+        assert main(["sequence", str(tmp_path / "seq"), "--out", str(out)]) == 2
+        assert msg in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "seq", "theirs"]
+    assert sorted(p.name for p in (tmp_path / "seq" / "frame_000").iterdir()) == ["range.exr", "scan.yaml",
+                                                                                 "texture.png"]
+
+
+def test_a_user_folder_named_like_a_frame_is_never_removed(tmp_path):
+    from flatscan.sequence.run import _flatten
+
+    bad = _frames(tmp_path / "seq", [(0, 0, 0, 0, 0, 0)])[0]
+    (bad / "range.exr").write_bytes(b"")
+    for content in ({"mine.txt": "mine"}, {"run.json": "{}", "mine.txt": "mine"}):
+        user = tmp_path / "out" / "frame_000"
+        user.mkdir(parents=True, exist_ok=True)
+        for k, v in content.items():
+            (user / k).write_text(v)
+        summary, err = _flatten(bad, "frame_000", tmp_path / "out", FAST)
+        assert summary is None and err
+        assert all((user / k).read_text() == v for k, v in content.items())
 
 
 def test_the_reference_failing_stops_the_run(tmp_path):

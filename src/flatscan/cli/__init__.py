@@ -4,6 +4,7 @@
 * :mod:`flatscan.cli.flatten` -- ``flatscan flatten SCAN --out OUT`` (a scan folder or a mesh file);
 * :mod:`flatscan.cli.run` / :mod:`flatscan.cli.validate` -- batch configs;
 * :mod:`flatscan.cli.compare` -- flatscan against baseline parameterisations;
+* :mod:`flatscan.cli.sequence` -- ``flatscan sequence CONFIG_OR_FOLDER --out OUT`` (capture sequences);
 * :mod:`flatscan.cli.report` -- ``report.html`` over an output folder;
 * :mod:`flatscan.cli._common` -- exit codes, errors, flag and output-place checks;
 * :mod:`flatscan.cli.progress` -- the progress object a run reports its stages to.
@@ -23,7 +24,7 @@ from flatscan.cli._common import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_USAGE, Comm
 __all__ = ["main", "build_parser", "COMMANDS"]
 
 #: The commands, in the order ``flatscan --help`` lists them: module names under :mod:`flatscan.cli`.
-COMMANDS = ("inspect", "flatten", "run", "validate", "compare", "report")
+COMMANDS = ("inspect", "flatten", "run", "validate", "compare", "sequence", "report")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -30,7 +30,7 @@ __all__ = ["atomic_output_dir", "remove_stale", "write_json", "write_text", "wri
 
 TMP_PREFIX = ".tmp-"
 RUN_JSON = "run.json"
-KINDS = ("scan", "batch", "compare")
+KINDS = ("scan", "batch", "compare", "sequence")
 # What a batch writes into its output root beside the scans' folders: a root without a marker
 # (written before roots had one) is recognised as flatscan's when it holds only these.
 BATCH_ROOT_FILES = frozenset({"summary.csv", "summary.json", "flatscan.log", "report.html", ".flatscan.lock",
@@ -51,8 +51,9 @@ def write_marker(folder: str | Path, kind: str, **fields: Any) -> Path:
     ----------
     folder : path
         The (temporary) output folder.
-    kind : {"scan", "batch", "compare"}
-        What the folder holds: one scan's outputs, a batch root, a comparison.
+    kind : {"scan", "batch", "compare", "sequence"}
+        What the folder holds: one scan's outputs, a batch root, a comparison,
+        a capture sequence's root (``OUT/<frame>/`` and ``OUT/sequence/``).
     **fields
         Further JSON-serialisable entries (inputs, settings, seconds ...).
 
@@ -167,11 +168,25 @@ def _refuse_existing(out: Path, kind: str, label: str) -> None:
         raise OutputTargetError(
             f"{label}: holds a flatscan {marker['kind']} output ({RUN_JSON}), not a {kind} output; "
             f"name another folder; nothing was written")
-    _refuse_foreign(out, marker, label, "nothing was written")
+    _refuse_foreign(out, marker, label, "nothing was written", nested=kind == "sequence")
 
 
-def _refuse_foreign(out: Path, marker: dict, label: str, tail: str) -> None:
+def _nested_ok(root: Path, rel: str) -> bool:
+    """``rel`` lies in a left-over ``.tmp-`` folder or a sub-folder of ``root`` that flatscan wrote whole."""
+    top = rel.split("/", 1)[0]
+    sub = root / top
+    if "/" not in rel or sub.is_symlink() or not sub.is_dir():
+        return False
+    if top.startswith(TMP_PREFIX):
+        return True
+    marker = read_marker(sub)
+    return marker is not None and not foreign_files(sub, marker)
+
+
+def _refuse_foreign(out: Path, marker: dict, label: str, tail: str, *, nested: bool = False) -> None:
     extra = foreign_files(out, marker)
+    if nested:  # a sequence root grows marked frame folders as it runs (an interrupted run's included)
+        extra = [rel for rel in extra if not _nested_ok(out, rel)]
     if extra:
         shown = ", ".join(extra[:4]) + (f" and {len(extra) - 4} more" if len(extra) > 4 else "")
         raise OutputTargetError(
@@ -195,9 +210,11 @@ def check_output_target(out: str | Path, inputs: Iterable[str | Path] = (), *, k
     inputs : iterable of paths
         Everything the run reads: scan folders, sidecar-referenced range and
         texture files, mesh files, texture images.
-    kind : {"scan", "batch", "compare"}
+    kind : {"scan", "batch", "compare", "sequence"}
         The output being written. A scan or compare output replaces ``out``
-        as a whole; a batch writes ``out/<scan>/`` folders and summary files.
+        as a whole; a batch writes ``out/<scan>/`` folders and summary files;
+        a sequence writes ``out/<frame>/`` and ``out/sequence/`` folders (each
+        marked) and its root's ``run.json``.
     what : str
         How the message names ``out`` (``"--out"``, ``"config.yaml:3: out:"`` ...).
 

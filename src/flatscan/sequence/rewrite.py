@@ -176,4 +176,15 @@ def rewrite_frame(folder: str | Path, *, rigid: RigidST, residual: Residual | No
                 d["sequence"] = seq
             _rewrite_json(tmp / "metrics.json", met)
             done.append("metrics.json")
+        _refresh_marker(tmp)
     return done
+
+
+def _refresh_marker(folder: Path) -> None:
+    """Rewrite the frame's ``run.json`` so that it lists every file, the rewritten and the new ones."""
+    from flatscan.outputs.files import RUN_JSON, read_marker, write_marker
+
+    old = read_marker(folder) or {}
+    (folder / RUN_JSON).unlink(missing_ok=True)
+    keep = {k: v for k, v in old.items() if k not in ("flatscan", "kind", "outputs")}
+    write_marker(folder, "scan", **dict(keep, rewritten="in the sequence reference's (s, t) plane"))

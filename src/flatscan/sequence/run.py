@@ -14,7 +14,8 @@ Documented results
   :data:`MIN_ECC`): the frame is rewritten with its best estimate but left
   out of the mean and median; ``align_failed`` -- too little overlap to align
   (left in its own plane); ``failed`` -- it could not be flattened (its
-  error is in the table, its folder is removed). The other frames go on.
+  error is in the table; its folder of an earlier run is removed when
+  flatscan wrote it, never otherwise). The other frames go on.
 * The reference failing to flatten stops the run (:class:`SequenceError`):
   there is no plane to bring the others into.
 * Frames of different grid sizes (or cameras) are fine: the alignment is in
@@ -40,7 +41,7 @@ from flatscan.config.settings import Settings
 from flatscan.sequence import align as al
 from flatscan.sequence.rewrite import read_rgba, rewrite_frame
 
-__all__ = ["flatten_sequence", "resolve_reference", "SequenceError", "MIN_ECC", "SEQUENCE_DIR", "NEEDED_OUTPUTS"]
+__all__ = ["flatten_sequence", "frame_inputs", "frame_names", "resolve_reference", "SequenceError", "MIN_ECC", "SEQUENCE_DIR", "NEEDED_OUTPUTS"]
 
 #: A frame whose ECC correlation with the reference after alignment is below this is ``low_ecc``.
 #: Aligned synthetic frames reach > 0.9 and the real Kinect frames ~0.8; an unrelated texture ~0.
@@ -75,7 +76,8 @@ def resolve_reference(reference: int | str, names: list[str]) -> int:
     raise SequenceError(f"reference: expected a frame index or name, got {reference!r}")
 
 
-def _frame_names(frames) -> list[str]:
+def frame_names(frames) -> list[str]:
+    """The frames' names (a sidecar's ``name``, a folder's name), checked unique and not ``sequence``."""
     names = []
     for fr in frames:
         name = getattr(fr, "name", None) if not isinstance(fr, (str, Path)) else Path(fr).name
@@ -90,21 +92,60 @@ def _frame_names(frames) -> list[str]:
     return names
 
 
+def frame_inputs(frames) -> list[Path]:
+    """Everything the frames read: each scan folder, its ``scan.yaml``, range and texture files."""
+    from flatscan.sources.range.sidecar import read_sidecar
+
+    inputs = []
+    for fr in frames:
+        if isinstance(fr, (str, Path)) or hasattr(fr, "__fspath__"):
+            inputs.append(Path(fr))
+            try:
+                fr = read_sidecar(Path(fr))
+            except (ValueError, OSError):  # an unreadable sidecar is the frame's error to report
+                continue
+        inputs += [Path(p) for p in (getattr(fr, "path", None), getattr(fr, "range", None),
+                                     getattr(fr, "texture", None)) if p is not None]
+    return inputs
+
+
+def _remove_own(folder: Path) -> None:
+    """Remove ``folder`` only when flatscan wrote it (its marker, nothing added) or it is empty."""
+    from flatscan.outputs.files import foreign_files, read_marker
+
+    if folder.is_symlink() or not folder.is_dir():
+        return
+    if not any(folder.iterdir()):
+        folder.rmdir()
+        return
+    marker = read_marker(folder)
+    if marker is not None and not foreign_files(folder, marker):
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 def _flatten(frame, name: str, out: Path, settings: Settings) -> tuple[dict | None, str]:
-    """Flatten one frame into ``out/name`` atomically; (summary, '') or (None, error)."""
+    """Flatten one frame into ``out/name`` atomically (with flatscan's marker); (summary, '') or (None, error)."""
     from flatscan.errors import ScanError
-    from flatscan.outputs.files import atomic_output_dir
+    from flatscan.outputs.files import atomic_output_dir, write_marker
     from flatscan.run import process_scan
 
     try:
         with atomic_output_dir(out / name) as tmp:
-            return process_scan(frame, tmp, settings), ""
+            summary = process_scan(frame, tmp, settings)
+            write_marker(tmp, "scan", command="sequence", frame=name, input=str(getattr(frame, "path", frame)))
+            return summary, ""
     except ScanError as exc:
         err = f"{exc.stage}: {exc.cause}"
     except (ValueError, OSError) as exc:
         err = f"{type(exc).__name__}: {exc}"
-    shutil.rmtree(out / name, ignore_errors=True)  # no stale result from an earlier run
+    _remove_own(out / name)  # no stale result of an earlier run; never a folder flatscan did not write
     return None, err
+
+
+def _mark_root(out: Path, names: list[str], ref: int, status: str) -> None:
+    from flatscan.outputs.files import write_marker
+
+    write_marker(out, "sequence", command="sequence", status=status, frames=names, reference=names[ref])
 
 
 def _own_texture(folder: Path) -> tuple[np.ndarray, tuple]:
@@ -217,10 +258,13 @@ def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(
         raise SequenceError(f"min_ecc: expected a number in [0, 1], got {min_ecc!r}")
     if not fps > 0:
         raise SequenceError(f"fps: expected a positive number, got {fps!r}")
-    names = _frame_names(frames)
+    names = frame_names(frames)
     ref = resolve_reference(reference, names)
-    out = Path(out_dir)
+    from flatscan.outputs.files import check_output_target
+
+    out = check_output_target(out_dir, frame_inputs(frames), kind="sequence", what="out_dir")
     out.mkdir(parents=True, exist_ok=True)
+    _mark_root(out, names, ref, "running")  # a run stopped half-way may be rerun into the same folder
     say = progress or (lambda msg: None)
     opts = dict(residual=residual, residual_sigma=residual_sigma, residual_max_px=residual_max_px)
 
@@ -241,7 +285,9 @@ def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(
 
             p = json.loads((out / names[i] / "metrics.json").read_text())["texture"]["pixel_size_m"]
             settings = dataclasses.replace(settings, texture=dataclasses.replace(settings.texture, pixel_size=p))
-    return _align_all(out, names, ref, rows, opts, min_ecc, fps, say)
+    result = _align_all(out, names, ref, rows, opts, min_ecc, fps, say)
+    _mark_root(out, names, ref, "done")  # lists every file below OUT: a rerun may replace them, none else
+    return result
 
 
 def _align_all(out: Path, names, ref, rows, opts, min_ecc, fps, say) -> dict:
@@ -249,7 +295,7 @@ def _align_all(out: Path, names, ref, rows, opts, min_ecc, fps, say) -> dict:
 
     own = {i: _own_texture(out / names[i]) for i, r in enumerate(rows) if r["status"] != "failed"}
     for i in own:
-        grid = json.loads((out / names[i] / "metrics.json").read_text())["capture"]["grid"]
+        grid = json.loads((out / names[i] / "metrics.json").read_text())["grid"]["capture"]["grid"]
         rows[i]["grid"] = "x".join(map(str, grid))
     ref_img, ref_bounds = own[ref]
     bounds, size = _work_canvas(ref_bounds, ref_img.shape[:2], [b for _, b in own.values()])

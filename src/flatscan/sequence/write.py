@@ -5,7 +5,7 @@ plane), ``mean.png`` / ``median.png`` (per texel over the frames in the
 mean: the reference and the ``ok`` ones), ``count.png`` (uint8: how many of
 those frames cover each texel) with ``count_map.png`` (the same as a colour
 map), ``contact_sheet.png``, ``aligned.mp4``, ``alignment.csv``,
-``sequence.json`` and ``index.html``.
+``sequence.json``, ``index.html`` and flatscan's ``run.json`` marker.
 """
 
 from __future__ import annotations
@@ -56,4 +56,7 @@ def write_sequence_dir(folder: Path, names: list[str], ref: int, rows: list[dict
                     "alignment.csv", "sequence.json"]
         write_sequence_page(tmp, meta)
         written.append("index.html")
+        from flatscan.outputs.files import write_marker
+
+        write_marker(tmp, "sequence", command="sequence", part="sequence outputs", reference=names[ref])
     return written

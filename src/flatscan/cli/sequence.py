@@ -1,0 +1,96 @@
+"""``flatscan sequence CONFIG_OR_FOLDER --out OUT``: every frame of a capture sequence in one (s, t) plane.
+
+A folder's scan sub-folders are the frames (name order); a YAML is a sequence
+config (:mod:`flatscan.sequence.config`). Exit codes: 0 every frame aligned
+into the mean; 1 some frame failed or is left out of the mean; 2 bad config,
+input or output place (the reference failed, no frames, ``--out`` refused:
+nothing was touched); 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from flatscan.cli._common import EXIT_FAILED, EXIT_OK, EXIT_USAGE, CommandError, checked_out
+
+__all__ = ["register", "run", "load"]
+
+
+def load(source: Path, out: Path | None, config: Path | None):
+    """The :class:`~flatscan.sequence.config.SequenceConfig` of a folder or a YAML (CommandError, exit 2)."""
+    from flatscan.config.loader import YamlError
+    from flatscan.config.schema import ConfigError
+    from flatscan.config.settings import Settings, load_settings
+    from flatscan.sequence.config import ALIGN_DEFAULTS, SequenceConfig, frames_in_folder, load_sequence_config
+
+    try:
+        if source.is_dir():
+            settings = load_settings(config) if config else Settings()
+            return SequenceConfig(path=source, frames=frames_in_folder(source), out=out, settings=settings,
+                                  align=dict(ALIGN_DEFAULTS))
+        if config:
+            raise CommandError("--config: a sequence YAML gives its settings under `defaults:`")
+        return load_sequence_config(source, out=out)
+    except (ConfigError, YamlError, ValueError, FileNotFoundError) as exc:
+        raise CommandError(str(exc), EXIT_USAGE) from None
+
+
+def _table(result: dict, out) -> None:
+    rows = result["rows"]
+    print(f"sequence of {len(rows)} frame(s), reference {result['reference']} -> {out}")
+    print(f"  {'frame':24s} {'status':12s} {'angle':>8s} {'ECC before':>10s} {'ECC after':>10s}")
+    f = lambda v, spec: format(v, spec) if isinstance(v, float) else ""  # noqa: E731
+    for r in rows:
+        a, b, e = r.get("angle_deg"), r.get("ecc_before"), r.get("ecc_after")
+        print(f"  {r['frame']:24s} {r['status']:12s} {f(a, '8.2f'):>8s} {f(b, '10.3f'):>10s} {f(e, '10.3f'):>10s}"
+              + (f"  {r['error']}" if r.get("error") else ""))
+
+
+def run(args) -> int:
+    from flatscan.sequence.run import SequenceError, flatten_sequence, frame_inputs, resolve_reference, frame_names
+
+    cfg = load(args.source, args.out, args.config)
+    if cfg.out is None:
+        raise CommandError("--out: give an output folder (or `out:` in the config)")
+    align = dict(cfg.align)
+    if args.no_residual:
+        align["residual"] = False
+    if args.min_ecc is not None:
+        if not 0.0 <= args.min_ecc <= 1.0:
+            raise CommandError(f"--min-ecc: expected a number in [0, 1], got {args.min_ecc:g}")
+        align["min_ecc"] = args.min_ecc
+    ref = cfg.reference
+    if args.reference is not None:
+        ref = int(args.reference) if args.reference.lstrip("-").isdigit() else args.reference
+    try:
+        resolve_reference(ref, frame_names(cfg.frames))  # a wrong reference before the output place is looked at
+        out = checked_out(cfg.out, [args.source, *frame_inputs(cfg.frames)], kind="sequence")
+        result = flatten_sequence(cfg.frames, out, cfg.settings, reference=ref,
+                                  progress=lambda m: print(m, file=sys.stderr), **align)
+    except SequenceError as exc:
+        raise CommandError(str(exc), EXIT_USAGE) from None
+    _table(result, cfg.out)
+    return EXIT_OK if all(r["in_mean"] for r in result["rows"]) else EXIT_FAILED
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "sequence", help="flatten every frame of a capture sequence into one common (s, t) plane",
+        description=(
+            "Flatten each frame of a capture sequence, align every flat texture rigidly (log-polar phase "
+            "correlation + ECC, optionally a small DIS optical-flow residual) to the reference frame's, rewrite "
+            "each frame's st_map.exr, flat texture and mesh UVs in that plane, and write OUT/<frame>/ and "
+            "OUT/sequence/ (aligned textures, mean, median, count, contact sheet, MP4, alignment.csv, index.html). "
+            "CONFIG_OR_FOLDER: a folder whose scan sub-folders are the frames (name order), or a sequence YAML "
+            "(sequence:, reference:, out:, defaults:, align:). OUT must be new, empty or a sequence output "
+            "flatscan wrote (its run.json); it may not be, lie inside or hold an input. Exit 0 every frame in "
+            "the mean, 1 some frame failed or left out, 2 bad config, input or OUT (nothing touched)."))
+    p.add_argument("source", metavar="CONFIG_OR_FOLDER", type=Path, help="sequence folder or sequence YAML")
+    p.add_argument("--out", type=Path, help="output folder OUT (a YAML's `out:` otherwise)")
+    p.add_argument("--reference", help="reference frame: index (0 = first) or name")
+    p.add_argument("--config", type=Path, help="folder form: settings YAML (the keys of a batch's defaults)")
+    p.add_argument("--no-residual", action="store_true", help="rigid alignment only (no dense residual)")
+    p.add_argument("--min-ecc", type=float, metavar="R",
+                   help="leave frames below this ECC correlation after alignment out of the mean (default 0.5)")
+    p.set_defaults(func=run)

@@ -15,9 +15,9 @@ def test_help_lists_commands(capsys):
         main(["--help"])
     assert info.value.code == 0
     out = capsys.readouterr().out
-    for cmd in ("inspect", "flatten", "run", "validate", "compare", "report"):
+    for cmd in ("inspect", "flatten", "run", "validate", "compare", "sequence", "report"):
         assert cmd in out
-    assert COMMANDS == ("inspect", "flatten", "run", "validate", "compare", "report")
+    assert COMMANDS == ("inspect", "flatten", "run", "validate", "compare", "sequence", "report")
 
 
 def test_no_command_prints_help_and_exits_2(capsys):

@@ -82,6 +82,11 @@ def test_only_what_flatscan_wrote_is_replaced(tmp_path, capsys):
     out = tmp_path / "out"
     argv = ["sequence", str(tmp_path / "seq"), "--out", str(out), "--no-residual"]
     assert main(argv) == 0
+    page = (out / "report.html").read_text()
+    assert "<h2>Sequence</h2>" in page and '<tr class="ok"><td>frame_001</td><td>ok</td><td>yes</td>' in page  # alignment table
+    for src in ("sequence/contact_sheet.png", "sequence/mean.png", "sequence/median.png", "sequence/alignment.csv",
+                "frame_000/flat_texture.png"):
+        assert f'"{src}"' in page and (out / src).is_file()
     assert {o["path"] for o in read_marker(out / "frame_001")["outputs"]} >= {"st_map.exr", "flat_texture.png",
                                                                              "metrics.json"}
     before = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}

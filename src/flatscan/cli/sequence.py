@@ -71,6 +71,9 @@ def run(args) -> int:
     except SequenceError as exc:
         raise CommandError(str(exc), EXIT_USAGE) from None
     _table(result, cfg.out)
+    from flatscan.report.html import write_report
+
+    print(f"wrote {write_report(out)}")
     return EXIT_OK if all(r["in_mean"] for r in result["rows"]) else EXIT_FAILED
 
 
@@ -81,7 +84,7 @@ def register(sub) -> None:
             "Flatten each frame of a capture sequence, align every flat texture rigidly (log-polar phase "
             "correlation + ECC, optionally a small DIS optical-flow residual) to the reference frame's, rewrite "
             "each frame's st_map.exr, flat texture and mesh UVs in that plane, and write OUT/<frame>/ and "
-            "OUT/sequence/ (aligned textures, mean, median, count, contact sheet, MP4, alignment.csv, index.html). "
+            "OUT/sequence/ (aligned textures, mean, median, count, contact sheet, MP4, alignment.csv, index.html) and OUT/report.html. "
             "CONFIG_OR_FOLDER: a folder whose scan sub-folders are the frames (name order), or a sequence YAML "
             "(sequence:, reference:, out:, defaults:, align:). OUT must be new, empty or a sequence output "
             "flatscan wrote (its run.json); it may not be, lie inside or hold an input. Exit 0 every frame in "

@@ -5,7 +5,10 @@ mapped back onto the capture (Section V), the geodesic against flat
 distance scatter (the paper's Fig. 5), the distortion map and the metrics
 table read from the scan's ``metrics.json`` (and, when ``flatscan compare``
 wrote one into the folder, its ``compare.png`` and ``compare.csv``), plus
-a summary table across scans that links to each scan's section and folder.
+a summary table across scans that links to each scan's section and folder,
+and for every capture sequence (``OUT/sequence/`` of ``flatscan sequence``,
+``OUT/<name>/sequence/`` of a batch's sequence entry) its contact sheet, mean,
+median, coverage and alignment table (:func:`flatscan.sequence.report.sequence_fragment`).
 Failed scans are listed with their error.
 
 The page is self-contained: no server, no network, no absolute paths --
@@ -201,6 +204,7 @@ th, td { border: 1px solid #ccc; padding: 0.2em 0.5em; text-align: right; }
 th:first-child, td:first-child { text-align: left; }
 tr.failed td { background: #fde8e8; } tr.warning td { background: #fff4d6; }
 .error { color: #a00; white-space: pre-wrap; text-align: left; }
+tr.align_failed td { background: #fde8e8; } tr.low_ecc td { background: #fff4d6; }
 .figures { display: grid; grid-template-columns: repeat(auto-fill, minmax(300px, 1fr)); gap: 1em;
            align-items: start; }
 figure { margin: 0; } figure.wide { grid-column: 1 / -1; }
@@ -262,6 +266,27 @@ def _section(root: Path, e: ScanEntry, anchor: str) -> str:
     return "".join(out)
 
 
+def sequence_sections(root: Path) -> str:
+    """The sequence sections: ``root/sequence/`` of ``flatscan sequence``, ``root/<name>/sequence/`` of a batch."""
+    from flatscan.sequence.report import sequence_fragment
+    from flatscan.sequence.run import SEQUENCE_DIR
+
+    found = [root / SEQUENCE_DIR] + sorted(p / SEQUENCE_DIR for p in root.iterdir()
+                                           if p.is_dir() and not p.name.startswith("."))
+    out = []
+    for folder in found:
+        try:
+            meta = _read_json(folder / "sequence.json")
+        except (OSError, ValueError):
+            continue
+        if not isinstance(meta, dict) or "canvas" not in meta:
+            continue
+        rel = _relative(root, folder)
+        name = "Sequence" if folder.parent == root else f"Sequence {folder.parent.name}"
+        out.append(sequence_fragment(meta, prefix=f"{rel}/", title=name) + "\n")
+    return "".join(out)
+
+
 def render_report(out_root: str | Path, entries: list[ScanEntry], *, title: str | None = None) -> str:
     """The HTML text of the report over ``entries`` (links relative to ``out_root``)."""
     root = Path(out_root)
@@ -282,7 +307,7 @@ def render_report(out_root: str | Path, entries: list[ScanEntry], *, title: str 
                     f"{cells}{err}</tr>")
     summary = (f"<table><tr><th>scan</th><th>status</th>{head}<th>error</th></tr>\n" + "\n".join(rows)
                + "</table>\n") if entries else "<p>No scans found.</p>\n"
-    sections = "".join(_section(root, e, a) for e, a in zip(entries, anchors))
+    sections = "".join(_section(root, e, a) for e, a in zip(entries, anchors)) + sequence_sections(root)
     return (
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
         f"<title>{html.escape(title)}</title>\n<style>{_CSS}</style>\n<script>{_SCRIPT}</script>\n</head>\n"

@@ -54,7 +54,7 @@ def _cell(key: str, v) -> str:
     return f"<td>{html.escape(str(v))}</td>"
 
 
-def sequence_fragment(meta: dict, *, prefix: str = "") -> str:
+def sequence_fragment(meta: dict, *, prefix: str = "", title: str = "Sequence") -> str:
     """The sequence section as an HTML fragment.
 
     Parameters
@@ -63,6 +63,8 @@ def sequence_fragment(meta: dict, *, prefix: str = "") -> str:
         The content of ``sequence.json`` (:func:`flatscan.sequence.write.write_sequence_dir`).
     prefix : str, keyword-only
         Path from the page to the sequence folder, POSIX style, ending in ``/`` (or empty).
+    title : str, keyword-only
+        The section's heading.
 
     Returns
     -------
@@ -90,7 +92,7 @@ def sequence_fragment(meta: dict, *, prefix: str = "") -> str:
         rows.append(f'<tr class="{cls}">' + "".join(_cell(k, r.get(k)) for k, _ in _COLUMNS) + "</tr>")
     table = ("<table><tr>" + "".join(f"<th>{html.escape(t)}</th>" for _, t in _COLUMNS) + "</tr>"
              + "".join(rows) + "</table>")
-    return f'<section class="sequence"><h2>Sequence</h2>{head}<div class="figures">{fig_html}</div>{video}{table}</section>'
+    return f'<section class="sequence"><h2>{html.escape(title)}</h2>{head}<div class="figures">{fig_html}</div>{video}{table}</section>'
 
 
 def write_sequence_page(folder: str | Path, meta: dict) -> Path:

@@ -17,6 +17,8 @@ documented key by key in ``configs/reference.yaml``:
         sidecar:                 # inline sidecar: the folder needs no scan.yaml
           range: TUM_depth.png   # paths relative to `path`
           depth_scale: 0.0002
+      - sequence: ../captures/turn/frame_*   # a capture sequence: its frames in one (s, t) plane,
+        reference: 0             # into OUT/<name>/ (name: default the last folder, here `turn`)
     out: ../out/batch            # output root, relative to this file (`--out` overrides)
     executor: processes          # processes | serial | dask, or a mapping {type, workers, address}
     allow_outside_paths: false   # sidecars may name files outside their scan folder (default: refused)
@@ -98,6 +100,7 @@ class BatchConfig:
     executor: ExecutorConfig
     defaults: Settings
     out_line: int = 0  # line of `out:` in the config; 0 when given by --out
+    sequences: tuple = ()  # SequenceJob of each `sequence:` entry (flatscan.sequence.config)
 
     def inputs(self) -> list[Path]:
         """Every path the batch reads: scan folders, sidecar files, range, texture and mesh files, images."""
@@ -109,6 +112,11 @@ class BatchConfig:
                 if sidecar.is_file():  # not an inline sidecar
                     found.append(sidecar)
             found += [Path(p) for p in scan_inputs(job).values()]
+        if self.sequences:
+            from flatscan.sequence.run import frame_inputs
+
+            for seq in self.sequences:
+                found += frame_inputs(seq.frames)
         return list(dict.fromkeys(found))
 
     def check_out(self) -> Path:
@@ -237,6 +245,26 @@ def _out(raw: Any, out: str | Path | None, problems: Problems, base_dir: Path, l
     return abspath(base_dir / os.path.expanduser(value))
 
 
+def _sequences(scans: Any, base_dir: Path, src: str, problems: Problems, defaults: Settings, jobs) -> list:
+    """The ``sequence:`` entries of ``scans:``; their names may not repeat a scan's or each other's."""
+    from flatscan.batch.entries import _check_name
+    from flatscan.sequence.config import parse_sequence_jobs
+
+    seqs = parse_sequence_jobs(scans, base_dir, src, problems, defaults)
+    taken = {j.name.casefold(): f"scan {j.name!r} (scans[{j.entry}])" for j in jobs}
+    kept = []
+    for q in seqs:
+        bad = _check_name(q.name)
+        if bad is None and q.name.casefold() in taken:
+            bad = f"is already taken by {taken[q.name.casefold()]}"
+        if bad:
+            problems.add(f"scans[{q.entry}].name", f"sequence name {q.name!r} {bad}", q.line)
+            continue
+        taken[q.name.casefold()] = f"the sequence scans[{q.entry}]"
+        kept.append(q)
+    return kept
+
+
 def parse_batch_config(raw: Any, path: str | Path, *, out: str | Path | None = None) -> BatchConfig:
     """Validate a parsed batch config into a :class:`BatchConfig`.
 
@@ -294,19 +322,20 @@ def parse_batch_config(raw: Any, path: str | Path, *, out: str | Path | None = N
     defaults = _defaults(raw.get("defaults"), problems, base_dir, line_of(raw, "defaults"))
     out_root = _out(raw.get("out"), out, problems, base_dir, line_of(raw, "out"), "out" in raw)
 
-    jobs = []
+    jobs, seqs = [], []
     if "scans" in raw:
         allow = raw.get("allow_outside_paths", False)
         if as_bool(allow, "allow_outside_paths", problems, line_of(raw, "allow_outside_paths")) is None:
             allow = False
         jobs = resolve_jobs(raw["scans"], line_of(raw, "scans"), base_dir=base_dir, out_root=out_root,
                             defaults=defaults, src=src, col=col, problems=problems, allow_outside=allow)
+        seqs = _sequences(raw["scans"], base_dir, src, problems, defaults, jobs)
     col.take(src, problems)
     # the config's problems first, in line order; then each sidecar's, as found
     col.items.sort(key=lambda sp: (0, sp[1].line) if sp[0] == src else (1, 0))
     col.raise_if_any()
     return BatchConfig(path=path, scans=tuple(jobs), out=out_root, executor=executor, defaults=defaults,
-                       out_line=line_of(raw, "out") if out is None else 0)
+                       out_line=line_of(raw, "out") if out is None else 0, sequences=tuple(seqs))
 
 
 def load_batch_config(path: str | Path, *, out: str | Path | None = None) -> BatchConfig:

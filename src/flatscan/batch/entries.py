@@ -117,6 +117,8 @@ def _scan_entries(raw: Any, problems: Problems, line: int):
             problems.add(p, f"expected a scan folder (string) or a mapping with `path:`, got {describe(item)}",
                          ln)
             continue
+        if "sequence" in item:  # a capture sequence: flatscan.sequence.config.parse_sequence_jobs
+            continue
         ok = check_keys(item, ENTRY_KEYS, p, problems, required=["path"], line=ln)
         if not ok or "path" not in item:
             continue

@@ -8,6 +8,8 @@ The jobs are wired here; each job lives in its own module:
   temporary folder renamed into place only when every output, ``config.yaml``
   and ``run.json`` are written; a failing scan leaves no folder;
 * :mod:`~flatscan.batch.executors`: serial, processes or dask, one interface;
+* :mod:`~flatscan.batch.sequences`: the ``sequence:`` entries, after the scans,
+  each into ``OUT/<name>/`` (:func:`flatscan.sequence.run.flatten_sequence`);
 * :mod:`~flatscan.batch.summary`: ``OUT/summary.csv``, ``OUT/summary.json``,
   ``OUT/flatscan.log`` and the progress bar.
 
@@ -27,6 +29,7 @@ from typing import Callable
 
 from flatscan.batch.config import BatchConfig, BatchError
 from flatscan.batch.executors import make_executor
+from flatscan.batch.sequences import run_sequences
 from flatscan.batch.resume import CONFIG_YAML, RUN_JSON, file_sha256, input_hashes, scan_key, up_to_date
 from flatscan.batch.sources import scan_inputs, sidecar_to_dict, source_to_dict
 from flatscan.batch.summary import STATUSES, SUMMARY_COLUMNS, BatchLog, BatchResult, log, log_record, write_summary
@@ -237,7 +240,11 @@ def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None
             bar.update(1)
 
         interrupted = _run_tasks(config, tasks, done) if tasks else False
-        return _finish(config, rows, interrupted, strict, started, t0)
+        seqs = [] if interrupted or not config.sequences else run_sequences(config)
+        result = _finish(config, rows, interrupted, strict, started, t0)
+        if result.exit_code == 0 and any(q["status"] != "ok" for q in seqs):
+            result = dataclasses.replace(result, exit_code=1)  # a sequence failed or left a frame out
+        return result
     finally:
         if bar is not None:
             bar.close()

@@ -17,23 +17,35 @@ from flatscan.cli._common import EXIT_FAILED, EXIT_OK, EXIT_USAGE, CommandError,
 __all__ = ["register", "run", "load"]
 
 
-def load(source: Path, out: Path | None, config: Path | None):
-    """The :class:`~flatscan.sequence.config.SequenceConfig` of a folder or a YAML (CommandError, exit 2)."""
-    from flatscan.config.loader import YamlError
+def load(source: Path, out: Path | None, config: Path | None) -> list:
+    """``[(name or None, SequenceConfig)]`` of a folder, a sequence YAML or a batch config's ``sequence:`` entries.
+
+    Problems raise :class:`CommandError` (exit 2).
+    """
+    from flatscan.config.loader import YamlError, load_yaml
     from flatscan.config.schema import ConfigError
     from flatscan.config.settings import Settings, load_settings
-    from flatscan.sequence.config import ALIGN_DEFAULTS, SequenceConfig, frames_in_folder, load_sequence_config
+    from flatscan.sequence.config import ALIGN_DEFAULTS, SequenceConfig, frames_in_folder, parse_sequence_config
 
     try:
         if source.is_dir():
             settings = load_settings(config) if config else Settings()
-            return SequenceConfig(path=source, frames=frames_in_folder(source), out=out, settings=settings,
-                                  align=dict(ALIGN_DEFAULTS))
+            return [(None, SequenceConfig(path=source, frames=frames_in_folder(source), out=out, settings=settings,
+                                          align=dict(ALIGN_DEFAULTS)))]
         if config:
             raise CommandError("--config: a sequence YAML gives its settings under `defaults:`")
-        return load_sequence_config(source, out=out)
+        raw = load_yaml(source)
+        if not (isinstance(raw, dict) and "scans" in raw and "sequence" not in raw):
+            return [(None, parse_sequence_config({} if raw is None else raw, source, out=out))]
+        from flatscan.batch.config import parse_batch_config
+
+        batch = parse_batch_config(raw, source, out=out)
     except (ConfigError, YamlError, ValueError, FileNotFoundError) as exc:
         raise CommandError(str(exc), EXIT_USAGE) from None
+    if not batch.sequences:
+        raise CommandError(f"{source}: a batch config without `sequence:` entries (run it with flatscan run)")
+    return [(q.name, SequenceConfig(path=source, frames=list(q.frames), reference=q.reference, out=batch.out / q.name,
+                                    settings=q.settings, align=dict(q.align))) for q in batch.sequences]
 
 
 def _table(result: dict, out) -> None:
@@ -47,12 +59,9 @@ def _table(result: dict, out) -> None:
               + (f"  {r['error']}" if r.get("error") else ""))
 
 
-def run(args) -> int:
-    from flatscan.sequence.run import SequenceError, flatten_sequence, frame_inputs, resolve_reference, frame_names
+def _one(cfg, args, source: Path, kind: str, what: str) -> int:
+    from flatscan.sequence.run import SequenceError, flatten_sequence, frame_inputs, frame_names, resolve_reference
 
-    cfg = load(args.source, args.out, args.config)
-    if cfg.out is None:
-        raise CommandError("--out: give an output folder (or `out:` in the config)")
     align = dict(cfg.align)
     if args.no_residual:
         align["residual"] = False
@@ -65,8 +74,8 @@ def run(args) -> int:
         ref = int(args.reference) if args.reference.lstrip("-").isdigit() else args.reference
     try:
         resolve_reference(ref, frame_names(cfg.frames))  # a wrong reference before the output place is looked at
-        out = checked_out(cfg.out, [args.source, *frame_inputs(cfg.frames)], kind="sequence")
-        result = flatten_sequence(cfg.frames, out, cfg.settings, reference=ref,
+        out = checked_out(cfg.out, [source, *frame_inputs(cfg.frames)], kind=kind, what=what)
+        result = flatten_sequence(cfg.frames, cfg.out, cfg.settings, reference=ref,
                                   progress=lambda m: print(m, file=sys.stderr), **align)
     except SequenceError as exc:
         raise CommandError(str(exc), EXIT_USAGE) from None
@@ -75,6 +84,28 @@ def run(args) -> int:
 
     print(f"wrote {write_report(out)}")
     return EXIT_OK if all(r["in_mean"] for r in result["rows"]) else EXIT_FAILED
+
+
+def run(args) -> int:
+    entries = load(args.source, args.out, args.config)
+    if entries[0][1].out is None:
+        raise CommandError("--out: give an output folder (or `out:` in the config)")
+    if entries[0][0] is None:
+        return _one(entries[0][1], args, args.source, "sequence", "--out")
+    # a batch config's sequence entries: each OUT/<name>/ checked and written as a sequence output
+    root = entries[0][1].out.parent
+    checked_out(root, [args.source, *[p for _, c in entries for p in _inputs(c)]], kind="batch")
+    codes = [_one(cfg, args, args.source, "sequence", f"{args.source}: sequence {name!r}: out") for name, cfg in entries]
+    from flatscan.report.html import write_report
+
+    print(f"wrote {write_report(root)}")
+    return max(codes)
+
+
+def _inputs(cfg) -> list:
+    from flatscan.sequence.run import frame_inputs
+
+    return frame_inputs(cfg.frames)
 
 
 def register(sub) -> None:
@@ -86,10 +117,11 @@ def register(sub) -> None:
             "each frame's st_map.exr, flat texture and mesh UVs in that plane, and write OUT/<frame>/ and "
             "OUT/sequence/ (aligned textures, mean, median, count, contact sheet, MP4, alignment.csv, index.html) and OUT/report.html. "
             "CONFIG_OR_FOLDER: a folder whose scan sub-folders are the frames (name order), or a sequence YAML "
-            "(sequence:, reference:, out:, defaults:, align:). OUT must be new, empty or a sequence output "
+            "(sequence:, reference:, out:, defaults:, align:), or a batch config whose `scans:` hold `sequence:` entries "
+            "(each into OUT/<name>/; the scans themselves are `flatscan run`'s). OUT must be new, empty or a sequence output "
             "flatscan wrote (its run.json); it may not be, lie inside or hold an input. Exit 0 every frame in "
             "the mean, 1 some frame failed or left out, 2 bad config, input or OUT (nothing touched)."))
-    p.add_argument("source", metavar="CONFIG_OR_FOLDER", type=Path, help="sequence folder or sequence YAML")
+    p.add_argument("source", metavar="CONFIG_OR_FOLDER", type=Path, help="sequence folder, sequence YAML or batch config with sequence: entries")
     p.add_argument("--out", type=Path, help="output folder OUT (a YAML's `out:` otherwise)")
     p.add_argument("--reference", help="reference frame: index (0 = first) or name")
     p.add_argument("--config", type=Path, help="folder form: settings YAML (the keys of a batch's defaults)")

@@ -44,11 +44,14 @@ def _main_validate(args) -> int:
     where = "" if ex.type == "serial" else (f" at {ex.address}" if ex.address else f", {ex.n_workers} workers")
     print(f"{cfg.path}: {len(cfg.scans)} scan{'s' if len(cfg.scans) != 1 else ''}, executor {ex.type}{where}, "
           f"out {cfg.out}")
-    width = max((len(j.name) for j in cfg.scans), default=4)
+    width = max([len(j.name) for j in cfg.scans] + [len(q.name) for q in cfg.sequences], default=4)
     for job in cfg.scans:
         print(_job_line(job, "FAILED" if job.name in bad else "ok", width))
         for p in bad.get(job.name, ()):
             print(f"           {p}")
+    for q in cfg.sequences:
+        print(f"  ok     {q.name:{width}s}  sequence of {len(q.frames)} frame(s), reference {q.reference!r} "
+              f"-> {cfg.out / q.name}")
     if bad:
         print(f"flatscan validate: {len(bad)} scan{'s' if len(bad) != 1 else ''} with inputs that do not open",
               file=sys.stderr)

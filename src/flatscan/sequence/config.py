@@ -12,6 +12,18 @@
     defaults: {landmarks: {grid: 25}}   # pipeline settings for every frame (as a batch's defaults)
     align: {residual: true, residual_sigma: 4.0, residual_max_px: 3.0, min_ecc: 0.5, fps: 5}
 
+The same keys make a batch entry (:func:`parse_sequence_jobs`): a mapping
+with ``sequence:`` in a batch config's ``scans:`` list, with ``name:``
+(default: the last folder of ``sequence:`` before any glob), ``reference:``,
+``align:`` and any settings key over the batch's ``defaults:``; it runs into
+``OUT/<name>/``.
+
+.. code-block:: yaml
+
+    scans:
+      - ../scans/*/
+      - {sequence: ../captures/turn/frame_*, name: turn, reference: 2, align: {residual: false}}
+
 Relative paths are relative to the config file. Problems are reported all
 together as ``file:line: key: message``.
 """
@@ -31,7 +43,8 @@ from flatscan.config.schema import (
 from flatscan.config.settings import SETTINGS_KEYS, Settings, parse_settings
 from flatscan.sources.range.sidecar import SIDECAR_NAME, parse_sidecar
 
-__all__ = ["SequenceConfig", "load_sequence_config", "parse_sequence_config", "frames_in_folder", "ALIGN_DEFAULTS"]
+__all__ = ["SequenceConfig", "SequenceJob", "load_sequence_config", "parse_sequence_config", "parse_sequence_entry",
+           "parse_sequence_jobs", "frames_in_folder", "ALIGN_DEFAULTS", "SEQUENCE_ENTRY_KEYS"]
 
 ALIGN_DEFAULTS = {"residual": True, "residual_sigma": 4.0, "residual_max_px": 3.0, "min_ecc": 0.5, "fps": 5.0}
 
@@ -155,6 +168,98 @@ def _align(raw: Any, problems: Problems, line: int) -> dict:
     return out
 
 
+def _check_reference(ref, frames, problems: Problems, line: int) -> None:
+    from flatscan.sequence.run import SequenceError, frame_names, resolve_reference
+
+    try:
+        resolve_reference(ref, frame_names(frames))
+    except SequenceError as exc:
+        path, _, msg = str(exc).partition(": ")
+        problems.add("reference" if path == "reference" else "sequence", msg, line)
+
+
+def parse_sequence_entry(raw: Any, base: Path, source: str, problems: Problems, *, prefix: str = "") -> tuple:
+    """``(frames, reference, align)`` of a mapping's ``sequence:``, ``reference:`` and ``align:`` keys.
+
+    The one parser of a sequence, in a sequence config (``prefix=""``) and in
+    a batch's ``scans:`` entry (``prefix="scans[3]."``); problems are added
+    to ``problems`` as ``prefix + key``.
+    """
+    local = Problems(source)
+    seq, ln = raw["sequence"], line_of(raw, "sequence")
+    frames = []
+    if isinstance(seq, str):
+        frames = _frames_from_string(seq, base, local, ln)
+    elif isinstance(seq, list) and seq:
+        frames = [_frame_entry(i, it, base, source, local, line_of(seq, i) or ln) for i, it in enumerate(seq)]
+    else:
+        local.add("sequence", f"expected a folder, a glob or a list of frames, got {describe(seq)}", ln)
+    frames = [f for f in frames if f is not None]
+    ref = raw.get("reference", 0)
+    if isinstance(ref, bool) or not isinstance(ref, (int, str)):
+        local.add("reference", f"expected a frame index or name, got {describe(ref)}", line_of(raw, "reference"))
+        ref = 0
+    elif frames and not local.items:
+        _check_reference(ref, frames, local, line_of(raw, "reference") or ln)
+    align = _align(raw.get("align"), local, line_of(raw, "align"))
+    for p in local.items:
+        problems.add(prefix + p.path if p.path else prefix.rstrip("."), p.message, p.line)
+    return frames, ref, align
+
+
+@dataclass(frozen=True)
+class SequenceJob:
+    """A batch's sequence entry: its frames run into ``OUT/<name>/`` (:func:`flatscan.sequence.run.flatten_sequence`)."""
+
+    name: str
+    frames: tuple
+    reference: int | str
+    settings: Settings
+    align: dict
+    entry: int = 0
+    line: int = 0
+
+
+#: Keys of a batch's sequence entry (besides the settings keys, which override the batch's `defaults:`).
+SEQUENCE_ENTRY_KEYS = ["sequence", "name", "reference", "align"]
+
+
+def _default_name(seq: Any) -> str | None:
+    """A ``sequence:`` string's name: its last folder before any glob (``captures/frame_*`` -> ``captures``)."""
+    if not isinstance(seq, str) or not seq:
+        return None
+    parts = Path(seq).parts
+    stop = next((k for k, x in enumerate(parts) if any(c in x for c in "*?[")), len(parts))
+    name = parts[stop - 1] if stop else None
+    return None if name in (None, ".", "..", "/") else name
+
+
+def parse_sequence_jobs(scans: Any, base: Path, source: str, problems: Problems, defaults: Settings) -> list:
+    """The sequence entries of a batch's ``scans:`` list (mappings with a ``sequence:`` key), in order.
+
+    Every other entry is the batch's (:func:`flatscan.batch.entries.resolve_jobs`).
+    """
+    jobs = []
+    if not isinstance(scans, list):
+        return jobs
+    for i, item in enumerate(scans):
+        if not (isinstance(item, dict) and "sequence" in item):
+            continue
+        p, ln = f"scans[{i}]", getattr(item, "line", 0) or line_of(scans, i)
+        if not check_keys(item, SEQUENCE_ENTRY_KEYS + list(SETTINGS_KEYS), p, problems, line=ln):
+            continue
+        name = (as_str(item["name"], f"{p}.name", problems, line_of(item, "name")) if "name" in item
+                else _default_name(item["sequence"]))
+        if name is None and "name" not in item:
+            problems.add(f"{p}.name", "required: the output folder OUT/<name>/ (no folder name in `sequence:` to default to)", ln)
+        settings = parse_settings(item, problems, prefix=p, base_dir=base, base=defaults)
+        frames, ref, align = parse_sequence_entry(item, base, source, problems, prefix=f"{p}.")
+        if name is not None:
+            jobs.append(SequenceJob(name=name, frames=tuple(frames), reference=ref, settings=settings, align=align,
+                                    entry=i, line=ln))
+    return jobs
+
+
 def parse_sequence_config(raw: Any, path: str | Path, *, out: str | Path | None = None) -> SequenceConfig:
     """Validate a parsed sequence config (see the module docstring).
 
@@ -169,31 +274,18 @@ def parse_sequence_config(raw: Any, path: str | Path, *, out: str | Path | None 
     if not check_keys(raw, ["sequence", "reference", "out", "defaults", "align"], "", problems,
                       required=["sequence"]) or "sequence" not in raw:
         problems.raise_if_any()
-    seq, ln = raw["sequence"], line_of(raw, "sequence")
-    frames = []
-    if isinstance(seq, str):
-        frames = _frames_from_string(seq, base, problems, ln)
-    elif isinstance(seq, list) and seq:
-        frames = [_frame_entry(i, it, base, str(path), problems, line_of(seq, i) or ln) for i, it in enumerate(seq)]
-    else:
-        problems.add("sequence", f"expected a folder, a glob or a list of frames, got {describe(seq)}", ln)
-    ref = raw.get("reference", 0)
-    if isinstance(ref, bool) or not isinstance(ref, (int, str)):
-        problems.add("reference", f"expected a frame index or name, got {describe(ref)}", line_of(raw, "reference"))
-        ref = 0
+    frames, ref, align = parse_sequence_entry(raw, base, str(path), problems)
     settings = Settings()
     if raw.get("defaults") is not None:
         d = raw["defaults"]
         if check_keys(d, SETTINGS_KEYS, "defaults", problems, line=line_of(raw, "defaults")):
             settings = parse_settings(d, problems, prefix="defaults", base_dir=base)
-    align = _align(raw.get("align"), problems, line_of(raw, "align"))
     out_dir = Path(out) if out is not None else None
     if out_dir is None and raw.get("out") is not None:
         o = as_str(raw["out"], "out", problems, line_of(raw, "out"))
         out_dir = base / o if o else None
     problems.raise_if_any()
-    return SequenceConfig(path=path, frames=[f for f in frames if f is not None], reference=ref, out=out_dir,
-                          settings=settings, align=align)
+    return SequenceConfig(path=path, frames=frames, reference=ref, out=out_dir, settings=settings, align=align)
 
 
 def load_sequence_config(path: str | Path, *, out: str | Path | None = None) -> SequenceConfig:

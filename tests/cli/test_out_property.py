@@ -2,7 +2,7 @@
 
 The places tried are existing files, input folders and files, their parents and children, a folder of
 someone else's, a symlink to the input, the current folder, a flatscan output (its files are flatscan's
-and may be replaced) and fresh paths; the commands are ``flatten``, ``compare`` and ``run``.
+and may be replaced) and fresh paths; the commands are ``flatten``, ``compare``, ``run`` and ``sequence``.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from tests.cli.conftest import FAST, tree
 PLACES = ("data/cyl", "data/cyl/range.exr", "data/cyl/scan.yaml", "data/cyl/notes.txt", "data/cyl/sub",
           "data/cyl/notes.txt/x", "link/sub", "data", ".", "data/other.txt", "data/theirs", "data/theirs/inner", "link",
           "prev", "prev/flat_texture.png", "fresh", "fresh/deeper/still")
-COMMANDS = ("flatten", "compare", "run")
+COMMANDS = ("flatten", "compare", "run", "sequence")
 
 
 def _setup(root: Path) -> None:
@@ -45,6 +45,8 @@ def _argv(command: str, out: str) -> list[str]:
         return ["flatten", "data/cyl", "--out", out, "--landmarks", "3", "--config", "fast.yaml"]
     if command == "compare":
         return ["compare", "data/cyl", "--out", out, "--landmarks", "3", "--methods", "classical+landmark"]
+    if command == "sequence":  # `data` is a sequence of one frame (cyl)
+        return ["sequence", "data", "--out", out, "--config", "fast.yaml", "--no-residual"]
     return ["run", "batch.yaml", "--out", out]
 
 

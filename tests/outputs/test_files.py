@@ -25,7 +25,7 @@ def test_marker_round_trip_lists_the_outputs(tmp_path):
     assert foreign_files(tmp_path, m) == []
     (tmp_path / "mine.txt").write_text("y")
     assert foreign_files(tmp_path, m) == ["mine.txt"]
-    with pytest.raises(ValueError, match="kind: expected one of scan, batch, compare, got 'movie'"):
+    with pytest.raises(ValueError, match="kind: expected one of scan, batch, compare, sequence, got 'movie'"):
         write_marker(tmp_path, "movie")
 
 

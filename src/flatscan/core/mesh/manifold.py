@@ -29,13 +29,13 @@ of the outer one).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-__all__ = ["ManifoldMesh", "boundary_loops", "manifold_mesh"]
+__all__ = ["ManifoldMesh", "boundary_loops", "keep_manifold_component", "manifold_mesh", "resolve_pinches"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,6 +63,15 @@ class ManifoldMesh:
     dropped_triangles : int
         All input triangles not kept (bad, non-manifold edge, other
         components, dropped fans).
+    component_sizes : tuple of int
+        Vertex counts of the edge-connected components of the valid input
+        triangles (first pass), largest first.
+    nonmanifold_vertices : int
+        Input vertices whose valid triangles form more than one fan (pinch
+        or bow-tie vertices, hinges between pieces included); none is left.
+    hinged_pieces, hinged_triangles : int
+        Edge-connected pieces of the input (and their triangles) that were
+        dropped although they shared a vertex with the kept piece.
     """
 
     F: np.ndarray
@@ -73,6 +82,10 @@ class ManifoldMesh:
     split_vertices: int
     dropped_fan_triangles: int
     dropped_triangles: int
+    component_sizes: tuple[int, ...] = ()
+    nonmanifold_vertices: int = 0
+    hinged_pieces: int = 0
+    hinged_triangles: int = 0
 
     @property
     def n_vertices(self) -> int:
@@ -102,12 +115,15 @@ def _half_edges(F: np.ndarray, n: int):
     return a, b, eid, count
 
 
-def _manifold_pairs(F: np.ndarray, n: int):
-    """Pairs of half-edges (h1, h2) of the interior manifold edges (two triangles, opposite directions)."""
+def _manifold_pairs(F: np.ndarray, n: int, consistent: bool = True):
+    """Pairs of half-edges (h1, h2) of the interior manifold edges (two triangles; opposite directions
+    unless ``consistent`` is False)."""
     a, b, eid, count = _half_edges(F, n)
     two = np.flatnonzero(count[eid] == 2)
     order = two[np.argsort(eid[two], kind="stable")]
     h1, h2 = order[0::2], order[1::2]
+    if not consistent:
+        return h1, h2, a, b
     ok = (a[h1] == b[h2]) & (b[h1] == a[h2])
     return h1[ok], h2[ok], a, b
 
@@ -129,27 +145,44 @@ def _drop_bad(F: np.ndarray, n: int) -> np.ndarray:
     return keep
 
 
-def _largest_component(F: np.ndarray, n: int) -> tuple[np.ndarray, int]:
-    """Keep mask of the largest edge-connected component, and the number of components."""
+def _edge_components(F: np.ndarray, n: int, consistent: bool = True) -> tuple[int, np.ndarray]:
+    """Edge-connected component label of every triangle."""
     m = len(F)
-    h1, h2, _, _ = _manifold_pairs(F, n)
+    h1, h2, _, _ = _manifold_pairs(F, n, consistent)
     A = coo_matrix((np.ones(len(h1), np.int8), (h1 // 3, h2 // 3)), shape=(m, m))
     nc, label = connected_components(A, directed=False)
+    return int(nc), label
+
+
+def _largest_component(F: np.ndarray, n: int, consistent: bool = True,
+                       need_boundary: bool = False) -> tuple[np.ndarray | None, int]:
+    """Keep mask of the largest edge-connected component (by triangles; ties: lowest triangle index),
+    among those with a boundary edge when ``need_boundary`` (None if there is none), and the count."""
+    m = len(F)
+    nc, label = _edge_components(F, n, consistent)
     sizes = np.bincount(label, minlength=nc)
     first = np.full(nc, m, np.int64)
     np.minimum.at(first, label, np.arange(m))
-    best = np.lexsort((first, -sizes))[0]
-    return label == best, int(nc)
+    order = np.lexsort((first, -sizes))
+    if need_boundary:
+        _, _, eid, count = _half_edges(F, n)
+        open_ = np.zeros(nc, bool)
+        open_[label[np.flatnonzero(count[eid] == 1) // 3]] = True
+        order = order[open_[order]]
+        if len(order) == 0:
+            return None, nc
+    return label == order[0], nc
 
 
-def _fans(F: np.ndarray, n: int) -> np.ndarray:
+def _fans(F: np.ndarray, n: int, consistent: bool = True) -> np.ndarray:
     """Fan label of every corner (3 m,): corners of one vertex joined across its interior edges."""
     m = len(F)
-    h1, h2, a, b = _manifold_pairs(F, n)
+    h1, h2, a, b = _manifold_pairs(F, n, consistent)
     # Half-edge h = 3 t + c runs F[t, c] -> F[t, c + 1]; its twin runs back. Corner ids are 3 t + c.
     nxt = lambda h: (h // 3) * 3 + (h % 3 + 1) % 3  # noqa: E731 -- corner of b in h's triangle
+    same = a[h2] == a[h1]  # h2 runs a -> b too (inconsistent winding, consistent=False only)
     src = np.concatenate([h1, nxt(h1)])  # corner of a in t1, corner of b in t1
-    dst = np.concatenate([nxt(h2), h2])  # corner of a in t2 (h2 runs b -> a), corner of b in t2
+    dst = np.concatenate([np.where(same, h2, nxt(h2)), np.where(same, nxt(h2), h2)])  # the same in t2
     A = coo_matrix((np.ones(len(src), np.int8), (src, dst)), shape=(3 * m, 3 * m))
     _, label = connected_components(A, directed=False)
     return label
@@ -187,12 +220,78 @@ def manifold_mesh(F, n, *, pinch: str = "split") -> ManifoldMesh:
     face = np.flatnonzero(_drop_bad(F, n)) if len(F) else np.zeros(0, np.int64)
     if len(face) == 0:
         raise ValueError("F: no valid triangle (each repeats a vertex or lies on a non-manifold edge)")
+    return resolve_pinches(F, n, face, pinch=pinch)
+
+
+def _pinch_count(F: np.ndarray, n: int, consistent: bool) -> int:
+    """Vertices whose triangles form more than one fan."""
+    label = _fans(F, n, consistent)
+    _, first = np.unique(label, return_index=True)
+    return int((np.bincount(F.reshape(-1)[first], minlength=n) > 1).sum())
+
+
+def _has_boundary(F: np.ndarray, n: int) -> bool:
+    _, _, eid, count = _half_edges(F, n)
+    return bool((count == 1).any())
+
+
+def _component_sizes(F: np.ndarray, n: int, label: np.ndarray) -> tuple[int, ...]:
+    """Vertex counts of the components ``label`` of the triangles, largest first."""
+    if not len(label) or label.max() == 0:
+        return (int(len(np.unique(F))),)
+    key = np.unique(np.repeat(label.astype(np.int64), 3) * n + F.reshape(-1))
+    return tuple(sorted((int(c) for c in np.bincount(key // n)), reverse=True))
+
+
+def resolve_pinches(F, n: int, face, *, pinch: str = "drop", consistent: bool = True,
+                    need_boundary: bool = False) -> ManifoldMesh | None:
+    """Steps 2 and 3 of :func:`manifold_mesh` on the triangles ``face`` of ``F`` (already free of bad ones).
+
+    Parameters
+    ----------
+    F : ndarray, shape (m, 3), int64
+        Triangles as indices into ``n`` vertices.
+    n : int
+    face : ndarray, shape (k,), int64
+        The triangles to use (indices into ``F``): none repeats a vertex or
+        another triangle, no edge has more than two of them.
+    pinch : {"split", "drop"}, keyword-only
+    consistent : bool, keyword-only
+        Two triangles are adjacent only when they traverse their shared
+        edge in opposite directions (True, as in :func:`manifold_mesh`), or
+        whenever they share an edge used by no other (False: meshes files
+        whose winding may be inconsistent).
+    need_boundary : bool, keyword-only
+        Keep the largest component that has a boundary edge (a closed one
+        cannot be flattened).
+
+    Returns
+    -------
+    ManifoldMesh or None
+        None when ``need_boundary`` and every component is closed.
+    """
+    face = np.asarray(face, np.int64)
+    F0 = F[face]
+    _, label0 = _edge_components(F0, n, consistent)
+    sizes0 = _component_sizes(F0, n, label0)
+    n_pinch = _pinch_count(F0, n, consistent)
+    if len(sizes0) == 1 and n_pinch == 0 and (not need_boundary or _has_boundary(F0, n)):
+        # Already one manifold piece (the common case): identity maps.
+        used = np.unique(F0)
+        vertex_new = np.full(n, -1, np.int64)
+        vertex_new[used] = np.arange(len(used))
+        return ManifoldMesh(F=vertex_new[F0], vertex_old=used, vertex_new=vertex_new, face_old=face,
+                            n_components=1, split_vertices=0, dropped_fan_triangles=0,
+                            dropped_triangles=int(len(F) - len(face)), component_sizes=sizes0)
+    start = face
     dropped_fans = 0
     while True:
-        keep, nc = _largest_component(F[face], n)
+        keep, nc = _largest_component(F[face], n, consistent, need_boundary)
+        if keep is None:
+            return None
         face = face[keep]
         Fk = F[face]
-        label = _fans(Fk, n)
+        label = _fans(Fk, n, consistent)
         corner_vertex = Fk.reshape(-1)
         # One fan id per (vertex, fan); the fans of a vertex ordered by their first corner.
         uniq_fan, first_corner = np.unique(label, return_index=True)
@@ -210,6 +309,14 @@ def manifold_mesh(F, n, *, pinch: str = "split") -> ManifoldMesh:
         drop_tri = bad_fan[label].reshape(-1, 3).any(axis=1)
         dropped_fans += int(drop_tri.sum())
         face = face[~drop_tri]
+    # Hinged pieces: first-pass components not kept that share a vertex with the kept piece.
+    pos = np.searchsorted(start, face)
+    kept_label = np.unique(label0[pos])
+    on_kept = np.zeros(n, bool)
+    on_kept[Fk.reshape(-1)] = True
+    other = ~np.isin(label0, kept_label)
+    touch = np.unique(label0[other & on_kept[F0].any(axis=1)])
+    hinged_tri = int(np.isin(label0, touch).sum())
     order = np.lexsort((first_corner, fan_vertex))
     new_of_fan = np.empty(label.max() + 1, np.int64)
     new_of_fan[uniq_fan[order]] = np.arange(len(order))
@@ -220,7 +327,9 @@ def manifold_mesh(F, n, *, pinch: str = "split") -> ManifoldMesh:
     vertex_new[vertex_old[firsts]] = np.flatnonzero(firsts)
     return ManifoldMesh(F=F_new, vertex_old=vertex_old, vertex_new=vertex_new, face_old=face,
                         n_components=nc, split_vertices=int((n_fans > 1).sum()),
-                        dropped_fan_triangles=dropped_fans, dropped_triangles=int(len(F) - len(face)))
+                        dropped_fan_triangles=dropped_fans, dropped_triangles=int(len(F) - len(face)),
+                        component_sizes=sizes0,
+                        nonmanifold_vertices=n_pinch, hinged_pieces=int(len(touch)), hinged_triangles=hinged_tri)
 
 
 def boundary_loops(F) -> list[np.ndarray]:
@@ -273,3 +382,44 @@ def boundary_loops(F) -> list[np.ndarray]:
         loops.append(np.asarray(loop, np.int64))
     loops.sort(key=lambda lp: (-len(lp), int(lp.min())))
     return loops
+
+
+def keep_manifold_component(mesh):
+    """The largest edge-connected manifold piece of a grid mesh, its pixel maps kept consistent.
+
+    Pieces of a range-image triangulation that touch the rest at one pixel
+    only (diagonal pixels, a bow tie) are one piece for a vertex test but
+    collapse to a point in a flattening (issue 13 item 3). The largest
+    edge-connected component is kept and the smaller fans at a pinch vertex
+    dropped (``pinch="drop"``: a pixel stays one vertex, so
+    ``pixel_vertex`` remains a map), repeated until none is left.
+
+    Parameters
+    ----------
+    mesh : flatscan.core.mesh.GridMesh
+        Counter-clockwise in ``(u, v)``, as :func:`flatscan.core.mesh.triangulate_grid`
+        builds it (its winding is consistent, no edge has more than two triangles).
+
+    Returns
+    -------
+    GridMesh
+        Kept vertices in the input's order (raster order of their pixels);
+        ``component_sizes`` the vertex counts of the edge-connected
+        components, largest first; ``nonmanifold_vertices``,
+        ``hinged_pieces``, ``hinged_triangles`` and ``fan_triangles`` what
+        was resolved. The input itself when it is already one manifold
+        piece.
+    """
+    n = mesh.n_vertices
+    mm = resolve_pinches(mesh.F, n, np.arange(mesh.n_triangles), pinch="drop")
+    if mm.nonmanifold_vertices == 0 and len(mm.component_sizes) == 1:
+        return replace(mesh, component_sizes=mm.component_sizes)
+    H, W = mesh.shape
+    vo = mm.vertex_old
+    pixel_vertex = np.full((H, W), -1, np.int64)
+    vp = mesh.vertex_pixel[vo]
+    pixel_vertex[vp[:, 0], vp[:, 1]] = np.arange(len(vo))
+    return replace(mesh, V=mesh.V[vo], F=mm.F, vertex_pixel=vp, pixel_vertex=pixel_vertex,
+                   component_sizes=mm.component_sizes, nonmanifold_vertices=mm.nonmanifold_vertices,
+                   hinged_pieces=mm.hinged_pieces, hinged_triangles=mm.hinged_triangles,
+                   fan_triangles=mm.dropped_fan_triangles)

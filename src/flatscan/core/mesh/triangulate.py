@@ -3,7 +3,8 @@
 Each 2x2 cell of valid pixels becomes two triangles split along the shorter
 3D diagonal; cells with an invalid corner are dropped; triangles spanning a
 depth jump (flying pixels at silhouettes) are dropped; only the largest
-connected component is kept.
+edge-connected component is kept, with no pinch vertex
+(:func:`flatscan.core.mesh.manifold.keep_manifold_component`).
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
+
+from flatscan.core.mesh.manifold import keep_manifold_component
 
 __all__ = ["GridMesh", "triangulate_grid"]
 
@@ -34,10 +37,16 @@ class GridMesh:
     pixel_vertex : ndarray, shape (H, W), int64
         Vertex index of each pixel, ``-1`` where the pixel is not a vertex.
     component_sizes : tuple of int
-        Vertex counts of all connected components before only the largest
-        was kept, largest first.
+        Vertex counts of all edge-connected components before only the
+        largest was kept, largest first (with ``keep="all"``: of the
+        components through shared vertices).
     cut_triangles : int
         Triangles dropped by the depth-jump rule.
+    nonmanifold_vertices, hinged_pieces, hinged_triangles, fan_triangles : int
+        What :func:`flatscan.core.mesh.manifold.keep_manifold_component`
+        resolved: pinch vertices found, pieces touching the kept one at a
+        vertex only (and their triangles) dropped, triangles of the smaller
+        fans at a pinch vertex dropped.
     """
 
     V: np.ndarray
@@ -46,6 +55,10 @@ class GridMesh:
     pixel_vertex: np.ndarray
     component_sizes: tuple[int, ...]
     cut_triangles: int
+    nonmanifold_vertices: int = 0
+    hinged_pieces: int = 0
+    hinged_triangles: int = 0
+    fan_triangles: int = 0
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -134,7 +147,8 @@ def triangulate_grid(
         pixels, times the edge's grid length (1 along rows/columns, sqrt(2)
         along a diagonal). ``inf`` disables the rule.
     keep : {"largest", "all"}, keyword-only
-        Keep only the largest connected component (default) or all of them.
+        Keep only the largest edge-connected component, pinch vertices
+        resolved (default), or every triangle.
 
     Returns
     -------
@@ -208,18 +222,12 @@ def triangulate_grid(
     ncomp, labels = connected_components(g, directed=False)
     sizes = np.bincount(labels, minlength=ncomp)
     order = np.argsort(-sizes, kind="stable")
-    if keep == "largest":
-        keep_v = labels == order[0]
-        keep_t = keep_v[TL[:, 0]]
-        used, TL = used[keep_v], TL[keep_t]
-        remap = np.cumsum(keep_v) - 1
-        TL = remap[TL]
 
     pixel_vertex = np.full((H, W), -1, np.int64)
     pixel_vertex.ravel()[used] = np.arange(len(used))
     vertex_pixel = np.stack([used // W, used % W], axis=1).astype(np.int64)
     V = P[used].copy()
-    return GridMesh(
+    mesh = GridMesh(
         V=V,
         F=TL.astype(np.int64),
         vertex_pixel=vertex_pixel,
@@ -227,3 +235,5 @@ def triangulate_grid(
         component_sizes=tuple(int(s) for s in sizes[order]),
         cut_triangles=int(cut),
     )
+    # Components across edges, not vertices: a piece hinged at one pixel collapses when flattened.
+    return keep_manifold_component(mesh) if keep == "largest" else mesh

@@ -229,14 +229,16 @@ def _metrics(surface: Surface, record, flat: Flattening, tex: TextureImages, sec
                            components=1 + len(cl.dropped_component_sizes),
                            dropped_component_sizes=tuple(int(c) for c in cl.dropped_component_sizes[:49]),
                            boundary_loops=details.get("boundary_loops", q.boundary_loops),
-                           nonmanifold_vertices=details.get("nonmanifold_vertices"))
+                           nonmanifold_vertices=details.get("nonmanifold_vertices", 0))
     cleaning = M.Cleaning(dropped_components=len(cl.dropped_component_sizes),
                           depth_jump_triangles=cl.depth_jump_triangles,
                           filters=cl.details.get("filters") if grid else None,
                           cut_plane_triangles=cl.cut_plane_triangles, nonmanifold_edges=details.get("nonmanifold_edges"),
                           nonmanifold_triangles=cl.nonmanifold_triangles, degenerate_triangles=cl.degenerate_triangles,
                           duplicate_triangles=cl.duplicate_triangles, unreferenced_vertices=cl.unreferenced_vertices,
-                          inconsistent_edges=details.get("inconsistent_edges"))
+                          inconsistent_edges=details.get("inconsistent_edges"),
+                          nonmanifold_vertices=cl.nonmanifold_vertices, hinged_pieces=cl.hinged_pieces,
+                          hinged_triangles=cl.hinged_triangles, fan_triangles=cl.fan_triangles)
     texture = M.TextureInfo(source=tex.source, pixel_size_m=tex.pixel, size=tuple(tex.raster.size),
                             bounds_st_m=tuple(tex.bounds), foldover_triangles=int(tex.raster.n_foldovers))
     out = dict(summary=summary, surface=surf, cleaning=cleaning, texture=texture,

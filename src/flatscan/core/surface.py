@@ -164,6 +164,10 @@ class Cleaning:
         largest first.
     cut_plane_triangles, nonmanifold_triangles, degenerate_triangles, duplicate_triangles, unreferenced_vertices : int or None
         Mesh files (:class:`flatscan.core.mesh.checks.MeshReport`).
+    nonmanifold_vertices, hinged_pieces, hinged_triangles, fan_triangles : int or None
+        Both inputs: vertices where several triangle fans met, resolved by
+        dropping the pieces hinged there (and their triangles) and the
+        smaller fans (:mod:`flatscan.core.mesh.manifold`).
     messages : tuple of str
         One line per finding.
     details : dict
@@ -178,6 +182,10 @@ class Cleaning:
     degenerate_triangles: int | None = None
     duplicate_triangles: int | None = None
     unreferenced_vertices: int | None = None
+    nonmanifold_vertices: int | None = None
+    hinged_pieces: int | None = None
+    hinged_triangles: int | None = None
+    fan_triangles: int | None = None
     messages: tuple[str, ...] = ()
     details: dict = field(default_factory=dict)
 

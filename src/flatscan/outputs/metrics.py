@@ -80,7 +80,9 @@ class Cleaning:
     Range captures: ``depth_jump_triangles`` (triangles cut at depth jumps)
     and ``filters`` (the sidecar's ``cleanup:`` filters with their counts).
     Mesh files: the rest (from :class:`flatscan.core.mesh.checks.MeshReport`).
-    Both: ``dropped_components``.
+    Both: ``dropped_components`` and the non-manifold vertices resolved
+    (``nonmanifold_vertices``, ``hinged_pieces``, ``hinged_triangles``,
+    ``fan_triangles``: :mod:`flatscan.core.mesh.manifold`).
     """
 
     dropped_components: int = 0
@@ -93,6 +95,10 @@ class Cleaning:
     duplicate_triangles: int | None = None
     unreferenced_vertices: int | None = None
     inconsistent_edges: int | None = None
+    nonmanifold_vertices: int | None = None  # both: vertices where triangle fans met, resolved
+    hinged_pieces: int | None = None  # both: pieces that shared only a vertex with the kept one, dropped
+    hinged_triangles: int | None = None  # their triangles
+    fan_triangles: int | None = None  # both: triangles of the smaller fans at a pinch vertex, dropped
 
 
 @dataclass(frozen=True)

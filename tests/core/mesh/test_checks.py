@@ -143,7 +143,7 @@ def test_closed_components_are_skipped_for_a_smaller_open_one(plane):
         clean_mesh(np.vstack([S, S2]), np.vstack([SF, SF2 + len(S)]))
 
 
-def test_holes_inconsistent_winding_and_bow_ties_are_reported(plane):
+def test_holes_inconsistent_winding_and_bow_ties_are_reported_or_resolved(plane):
     V, F = plane
     centre = V.mean(axis=0)
     tri_c = V[F].mean(axis=1)
@@ -160,7 +160,12 @@ def test_holes_inconsistent_winding_and_bow_ties_are_reported(plane):
 
     bow = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]], float)
     c = clean_mesh(bow, np.array([[0, 1, 2], [0, 3, 4]]))
-    assert c.report.messages == ("1 non-manifold vertices (triangle fans touching at one vertex)",)
+    assert c.report.messages == (
+        "2 components: kept the largest with a boundary, 3 of 5 vertices; dropped component sizes [3]",
+        "1 non-manifold vertices (triangle fans touching at one vertex) resolved: 1 hinged pieces (1 triangles) "
+        "and 0 triangles of smaller fans dropped")
+    assert (c.report.nonmanifold_vertices_resolved, c.report.hinged_pieces, c.report.hinged_triangles) == (1, 1, 1)
+    assert c.report.nonmanifold_vertices == 0 and (c.face_old == [0]).all()
 
 
 def test_validation(plane):

@@ -11,8 +11,12 @@ may also carry defects that break the fast marching or the flat texture:
 * **duplicate triangles** (the same three vertices again): dropped;
 * **non-manifold edges** (shared by more than two triangles): an error, or
   with ``nonmanifold="remove"`` every triangle on such an edge is dropped;
-* **several components**: the largest one *with a boundary* is kept (by
-  vertex count; ties go to the one holding the lowest vertex index);
+* **several components** (joined across edges: pieces that share only a
+  vertex are separate): the largest one *with a boundary* is kept (by
+  triangle count; ties go to the one holding the lowest triangle index);
+* **non-manifold vertices** (several triangle fans at one vertex, a bow
+  tie): the smaller fans are dropped, as on the range path
+  (:func:`flatscan.core.mesh.manifold.resolve_pinches`, ``pinch="drop"``);
 * **closed surface** (no boundary edge): an error, unless ``cut_plane``
   removes the triangles on one side of a plane to open it.
 
@@ -33,6 +37,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from flatscan.core.geometry import check_mesh, face_areas
+from flatscan.core.mesh.manifold import _component_sizes, _edge_components, resolve_pinches
 
 __all__ = ["CleanMesh", "MeshReport", "clean_mesh"]
 
@@ -61,7 +66,17 @@ class MeshReport:
     nonmanifold_triangles : int
         Triangles removed because they lie on such an edge.
     component_sizes : tuple of int
-        Vertex counts of the connected components, largest first.
+        Vertex counts of the edge-connected components, largest first.
+    nonmanifold_vertices_resolved : int
+        Vertices whose triangles formed more than one fan (pieces hinged at
+        one vertex, bow ties), resolved by dropping the hinged pieces and
+        the smaller fans (:func:`flatscan.core.mesh.manifold.resolve_pinches`).
+    hinged_pieces, hinged_triangles : int
+        Edge-connected pieces sharing only vertices with the kept one that
+        were dropped, and their triangles.
+    fan_triangles : int
+        Triangles of the smaller fans at a pinch vertex of the kept piece
+        that were dropped.
     kept_vertices, kept_triangles : int
         Size of the kept component.
     boundary_edges, boundary_loops : int
@@ -73,7 +88,8 @@ class MeshReport:
     genus : int
         ``(2 - chi - loops) / 2`` (0 for a disk with holes).
     nonmanifold_vertices : int
-        Kept vertices whose triangles form more than one fan (bow ties).
+        Kept vertices whose triangles form more than one fan (bow ties):
+        none after the clean-up (a check).
     inconsistent_edges : int
         Interior edges whose two triangles traverse them in the same
         direction (the winding is not consistent there).
@@ -90,6 +106,10 @@ class MeshReport:
     nonmanifold_edges: int
     nonmanifold_triangles: int
     component_sizes: tuple[int, ...]
+    nonmanifold_vertices_resolved: int
+    hinged_pieces: int
+    hinged_triangles: int
+    fan_triangles: int
     kept_vertices: int
     kept_triangles: int
     boundary_edges: int
@@ -172,12 +192,6 @@ def _edge_groups(F: np.ndarray, n: int):
     return uniq, inv, counts
 
 
-def _components(F: np.ndarray, n: int) -> tuple[int, np.ndarray]:
-    a, b, _, _ = _edges(F)
-    A = coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(n, n))
-    return connected_components(A, directed=False)
-
-
 def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None) -> CleanMesh:
     """Check a triangle mesh and keep its largest disk-like component.
 
@@ -222,7 +236,7 @@ def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None) -> CleanMesh
     n_unref = int(n - np.count_nonzero(np.bincount(F.ravel(), minlength=n)))
     F, face, n_cut = _cut(V, F, face, plane, msgs)
     F, face, n_nm_edges, n_nm_tri = _nonmanifold_edges(F, face, n, nonmanifold, msgs)
-    F, face, vertex_old, sizes = _keep_component(F, face, n, msgs)
+    F, face, vertex_old, sizes, pinch = _keep_component(F, face, n, msgs)
     vertex_new = np.full(n, -1, np.int64)
     vertex_new[vertex_old] = np.arange(len(vertex_old))
     Fk = vertex_new[F]
@@ -234,7 +248,7 @@ def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None) -> CleanMesh
         n_vertices=n, n_triangles=m0, unreferenced_vertices=n_unref, degenerate_triangles=n_bad,
         duplicate_triangles=n_dup, cut_triangles=n_cut, nonmanifold_edges=n_nm_edges,
         nonmanifold_triangles=n_nm_tri, component_sizes=sizes, kept_vertices=len(Vk), kept_triangles=len(Fk),
-        messages=tuple(msgs), **topo)
+        messages=tuple(msgs), **pinch, **topo)
     return CleanMesh(V=Vk, F=Fk, vertex_old=vertex_old.astype(np.int64), vertex_new=vertex_new,
                      face_old=face.astype(np.int64), report=report)
 
@@ -306,39 +320,37 @@ def _nonmanifold_edges(F, face, n, nonmanifold, msgs):
 
 
 def _keep_component(F, face, n, msgs):
-    """The largest component (through shared vertices) with a boundary; its input vertex ids."""
-    n_comp, label = _components(F, n)
+    """The largest edge-connected component with a boundary, no pinch vertex left; its input vertex ids."""
+    mm = resolve_pinches(F, n, np.arange(len(F)), pinch="drop", consistent=False, need_boundary=True)
     live = np.zeros(n, bool)
     live[F.ravel()] = True
-    tri_label = label[F[:, 0]]
-    uniq, inv, counts = _edge_groups(F, n)
-    boundary_edge = counts == 1
-    lo = uniq // n
-    has_boundary = np.zeros(n_comp, bool)
-    has_boundary[label[lo[boundary_edge]]] = True
-    sizes = np.bincount(label[live], minlength=n_comp)
-    comps = np.flatnonzero(sizes > 0)
-    first_vertex = np.full(n_comp, n, np.int64)
-    np.minimum.at(first_vertex, label[live], np.flatnonzero(live))
-    order = comps[np.lexsort((first_vertex[comps], -sizes[comps]))]
-    open_comps = [c for c in order if has_boundary[c]]
-    if not open_comps:
-        chi = int(live.sum()) - len(uniq) + len(F)
-        what = "the mesh is a closed surface" if len(order) == 1 else f"all {len(order)} components are closed surfaces"
+    if mm is None:
+        n_comp = len(_component_sizes_of(F, n))
+        chi = int(live.sum()) - len(_edge_groups(F, n)[0]) + len(F)
+        what = "the mesh is a closed surface" if n_comp == 1 else f"all {n_comp} components are closed surfaces"
         raise ValueError(
             f"F: {what} (no boundary edge; Euler characteristic {chi}); it cannot be flattened without a cut: "
             "pass cut_plane=(normal, offset) to cut it open")
-    kept = open_comps[0]
-    if len(order) > 1:
-        dropped = [int(sizes[c]) for c in order if c != kept]
+    sizes, kept = mm.component_sizes, mm.kept_component
+    if len(sizes) > 1:
+        dropped = [s for i, s in enumerate(sizes) if i != kept]
         shown = ", ".join(str(s) for s in dropped[:10]) + (", ..." if len(dropped) > 10 else "")
-        head = "" if kept == order[0] else (f" (the largest, {int(sizes[order[0]])} vertices, is closed)")
-        msgs.append(f"{len(order)} components: kept the largest with a boundary{head}, "
-                    f"{int(sizes[kept])} of {int(live.sum())} vertices; dropped component sizes [{shown}]")
-    tri_keep = tri_label == kept
-    vertex_old = np.flatnonzero(label == kept)
-    vertex_old = vertex_old[live[vertex_old]]
-    return F[tri_keep], face[tri_keep], vertex_old, tuple(int(sizes[c]) for c in order)
+        head = "" if kept == 0 else f" (the largest, {sizes[0]} vertices, is closed)"
+        msgs.append(f"{len(sizes)} components: kept the largest with a boundary{head}, "
+                    f"{sizes[kept]} of {int(live.sum())} vertices; dropped component sizes [{shown}]")
+    if mm.nonmanifold_vertices:
+        msgs.append(f"{mm.nonmanifold_vertices} non-manifold vertices (triangle fans touching at one vertex) "
+                    f"resolved: {mm.hinged_pieces} hinged pieces ({mm.hinged_triangles} triangles) and "
+                    f"{mm.dropped_fan_triangles} triangles of smaller fans dropped")
+    pinch = dict(nonmanifold_vertices_resolved=mm.nonmanifold_vertices, hinged_pieces=mm.hinged_pieces,
+                 hinged_triangles=mm.hinged_triangles, fan_triangles=mm.dropped_fan_triangles)
+    return F[mm.face_old], face[mm.face_old], mm.vertex_old, sizes, pinch
+
+
+def _component_sizes_of(F, n) -> tuple[int, ...]:
+    """Vertex counts of the edge-connected components (any winding)."""
+    _, label = _edge_components(F, n, consistent=False)
+    return _component_sizes(F, n, label)[0]
 
 
 def _topology(Fk, nk, msgs) -> dict:

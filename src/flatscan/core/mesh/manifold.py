@@ -72,6 +72,9 @@ class ManifoldMesh:
     hinged_pieces, hinged_triangles : int
         Edge-connected pieces of the input (and their triangles) that were
         dropped although they shared a vertex with the kept piece.
+    kept_component : int
+        Index in ``component_sizes`` of the component the kept piece is
+        taken from.
     """
 
     F: np.ndarray
@@ -86,6 +89,7 @@ class ManifoldMesh:
     nonmanifold_vertices: int = 0
     hinged_pieces: int = 0
     hinged_triangles: int = 0
+    kept_component: int = 0
 
     @property
     def n_vertices(self) -> int:
@@ -235,12 +239,17 @@ def _has_boundary(F: np.ndarray, n: int) -> bool:
     return bool((count == 1).any())
 
 
-def _component_sizes(F: np.ndarray, n: int, label: np.ndarray) -> tuple[int, ...]:
-    """Vertex counts of the components ``label`` of the triangles, largest first."""
+def _component_sizes(F: np.ndarray, n: int, label: np.ndarray) -> tuple[tuple[int, ...], np.ndarray]:
+    """Vertex counts of the components ``label`` of the triangles, largest first (ties: lowest label),
+    and the rank of each label in that order."""
     if not len(label) or label.max() == 0:
-        return (int(len(np.unique(F))),)
+        return (int(len(np.unique(F))),), np.zeros(1, np.int64)
     key = np.unique(np.repeat(label.astype(np.int64), 3) * n + F.reshape(-1))
-    return tuple(sorted((int(c) for c in np.bincount(key // n)), reverse=True))
+    counts = np.bincount(key // n)
+    order = np.argsort(-counts, kind="stable")
+    rank = np.empty(len(order), np.int64)
+    rank[order] = np.arange(len(order))
+    return tuple(int(c) for c in counts[order]), rank
 
 
 def resolve_pinches(F, n: int, face, *, pinch: str = "drop", consistent: bool = True,
@@ -273,7 +282,7 @@ def resolve_pinches(F, n: int, face, *, pinch: str = "drop", consistent: bool = 
     face = np.asarray(face, np.int64)
     F0 = F[face]
     _, label0 = _edge_components(F0, n, consistent)
-    sizes0 = _component_sizes(F0, n, label0)
+    sizes0, rank0 = _component_sizes(F0, n, label0)
     n_pinch = _pinch_count(F0, n, consistent)
     if len(sizes0) == 1 and n_pinch == 0 and (not need_boundary or _has_boundary(F0, n)):
         # Already one manifold piece (the common case): identity maps.
@@ -317,6 +326,7 @@ def resolve_pinches(F, n: int, face, *, pinch: str = "drop", consistent: bool = 
     other = ~np.isin(label0, kept_label)
     touch = np.unique(label0[other & on_kept[F0].any(axis=1)])
     hinged_tri = int(np.isin(label0, touch).sum())
+    kept_rank = int(rank0[kept_label[0]])
     order = np.lexsort((first_corner, fan_vertex))
     new_of_fan = np.empty(label.max() + 1, np.int64)
     new_of_fan[uniq_fan[order]] = np.arange(len(order))
@@ -329,7 +339,8 @@ def resolve_pinches(F, n: int, face, *, pinch: str = "drop", consistent: bool = 
                         n_components=nc, split_vertices=int((n_fans > 1).sum()),
                         dropped_fan_triangles=dropped_fans, dropped_triangles=int(len(F) - len(face)),
                         component_sizes=sizes0,
-                        nonmanifold_vertices=n_pinch, hinged_pieces=int(len(touch)), hinged_triangles=hinged_tri)
+                        nonmanifold_vertices=n_pinch, hinged_pieces=int(len(touch)), hinged_triangles=hinged_tri,
+                        kept_component=kept_rank)
 
 
 def boundary_loops(F) -> list[np.ndarray]:

@@ -110,6 +110,8 @@ def _cleaning(clean: CleanMesh) -> Cleaning:
     return Cleaning(dropped_component_sizes=tuple(rep.component_sizes[1:]), cut_plane_triangles=rep.cut_triangles,
                     nonmanifold_triangles=rep.nonmanifold_triangles, degenerate_triangles=rep.degenerate_triangles,
                     duplicate_triangles=rep.duplicate_triangles, unreferenced_vertices=rep.unreferenced_vertices,
+                    nonmanifold_vertices=rep.nonmanifold_vertices_resolved, hinged_pieces=rep.hinged_pieces,
+                    hinged_triangles=rep.hinged_triangles, fan_triangles=rep.fan_triangles,
                     messages=rep.messages, details=rep.to_dict())
 
 

@@ -3,7 +3,7 @@
 sidecar -> capture (:func:`flatscan.sources.range.capture_from_sidecar`: the
 readers, the sidecar's clean-up filters) -> grid mesh
 (:func:`flatscan.core.mesh.triangulate_grid`: cut at depth jumps, largest
-component kept) -> :class:`Surface` with its pixel :class:`Grid` and the
+edge-connected component kept, no pinch vertex) -> :class:`Surface` with its pixel :class:`Grid` and the
 capture's texture as its colours (registered to the grid, so every vertex's
 texture position is its own pixel).
 """
@@ -95,7 +95,13 @@ def surface_from_capture(cap: Capture, *, jump_factor: float = 5.0) -> Surface:
         msgs.append(f"{mesh.cut_triangles} triangles cut at depth jumps")
     if dropped:
         msgs.append(f"{len(mesh.component_sizes)} components: kept the largest, {mesh.n_vertices} vertices")
+    if mesh.nonmanifold_vertices:
+        msgs.append(f"{mesh.nonmanifold_vertices} non-manifold vertices (triangle fans touching at one pixel) "
+                    f"resolved: {mesh.hinged_pieces} hinged pieces ({mesh.hinged_triangles} triangles) and "
+                    f"{mesh.fan_triangles} triangles of smaller fans dropped")
     cleaning = Cleaning(depth_jump_triangles=int(mesh.cut_triangles), dropped_component_sizes=dropped,
+                        nonmanifold_vertices=mesh.nonmanifold_vertices, hinged_pieces=mesh.hinged_pieces,
+                        hinged_triangles=mesh.hinged_triangles, fan_triangles=mesh.fan_triangles,
                         messages=tuple(msgs), details={"filters": cap.meta.get("cleanup")})
     grid = Grid(mesh.vertex_pixel, mesh.pixel_vertex, footprint=cap.footprint, jump_factor=jump_factor)
     return Surface(name=cap.name, V=mesh.V, F=mesh.F, colors=colors, grid=grid, cleaning=cleaning,

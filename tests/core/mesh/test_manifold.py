@@ -143,3 +143,25 @@ def test_validation():
         manifold_mesh(np.array([[0, 1, 2]]), 3, pinch="merge")
     with pytest.raises(ValueError, match="F: no valid triangle"):
         manifold_mesh(np.array([[0, 0, 1]]), 3)
+
+
+def test_the_grid_resolution_agrees_with_the_general_one():
+    # random masks full of hinges and pinches: the linear-pass grid version keeps what manifold_mesh keeps
+    from flatscan.core.mesh import triangulate_grid
+
+    rng = np.random.default_rng(7)
+    for _ in range(30):
+        mask = rng.random((14, 17)) < 0.8
+        r, c = np.mgrid[0:14, 0:17].astype(float)
+        P = np.stack([c, r, np.ones_like(r)], -1)
+        every = triangulate_grid(P, mask, keep="all", jump_factor=np.inf)
+        mesh = triangulate_grid(P, mask, jump_factor=np.inf)
+        mm = manifold_mesh(every.F, every.n_vertices, pinch="drop")
+        kept = {tuple(sorted(map(tuple, every.vertex_pixel[t]))) for t in every.F[mm.face_old]}
+        got = {tuple(sorted(map(tuple, mesh.vertex_pixel[t]))) for t in mesh.F}
+        assert got == kept
+        assert (mesh.nonmanifold_vertices, mesh.hinged_pieces, mesh.hinged_triangles, mesh.fan_triangles) == (
+            mm.nonmanifold_vertices, mm.hinged_pieces, mm.hinged_triangles, mm.dropped_fan_triangles)
+        assert mesh.component_sizes == mm.component_sizes
+        assert fans_per_vertex(mesh.F) == []
+        np.testing.assert_array_equal(mesh.pixel_vertex[tuple(mesh.vertex_pixel.T)], np.arange(mesh.n_vertices))

@@ -1,7 +1,10 @@
 """Stage 2: meshes -- grid triangulation, decimated geodesic levels, clean-up and checks.
 
 * :func:`triangulate_grid` -- a range-image grid into triangles (cut at depth jumps,
-  largest component kept), a :class:`GridMesh` with pixel <-> vertex maps;
+  largest edge-connected component kept, no pinch vertex), a :class:`GridMesh` with
+  pixel <-> vertex maps;
+* :mod:`flatscan.core.mesh.manifold` -- edge-connected components, pinch vertices
+  split or their smaller fans dropped, boundary loops (both inputs);
 * :func:`coarse_level` -- every k-th pixel of a large capture, for the geodesics;
 * :mod:`flatscan.sources.range.cleanup` -- depth clean-up filters on the grid;
 * :func:`clean_mesh` -- checks and cleaning of general triangle meshes.

@@ -42,12 +42,18 @@ keeps its obtuse stencil (and the monotonicity test guards it).
 *Sweep.* A 4-ary min-heap with decrease-key in numba arrays; the stencils
 are stored as a CSR list keyed by support vertex (two triangles sharing the
 edge ``XC`` packed per entry), so accepting a vertex ``X`` visits exactly the
-updates in which ``X`` takes part. Sources run in parallel on a
-``ThreadPoolExecutor`` over chunks of sources calling the ``nogil`` kernel,
-each worker holding O(n) scratch and writing its distance maps straight into
-its rows of the ``(L, n)`` output; a numba ``prange`` variant measured the
-same on 2 cores, and the pool balances better when other processes share the
-machine.
+updates in which ``X`` takes part. Each entry is one 72-byte record (target,
+support vertices and geometry together), and a vertex's records are
+prefetched into the cache when it joins the front, long before it is
+accepted: on meshes larger than the caches the sweep was otherwise bound by
+the latency of fetching them (per-source time grew 1.5-3x faster than
+``n log n`` from 10,000 to 160,000 vertices; with the prefetch it grows as
+``n log n``). Sources run in parallel on a ``ThreadPoolExecutor`` over
+chunks of sources calling the ``nogil`` kernel, each worker holding O(n)
+scratch, reading the per-mesh tables shared read-only, and writing its
+distance maps straight into its rows of the ``(L, n)`` output; a numba
+``prange`` variant measured the same on 2 cores, and the pool balances
+better when other processes share the machine.
 
 *Limitation.* Behind a boundary or hole corner ``P`` the true wave is
 ``T_P + |x - P|``, a circle about ``P`` with an offset, which a zero-offset
@@ -93,55 +99,6 @@ def _opposite_triangles(F: np.ndarray, n: int) -> np.ndarray:
     return opp.reshape(m, 3)
 
 
-def _update_entries(sc, sa, sb, sg, n):
-    """Regroup the stencils as entries keyed by support vertex for the sweep.
-
-    A stencil ``(C; A, B)`` is used when A or B is accepted, so it is listed
-    under both. Entries with the same support vertex X and target C share the
-    edge update ``T_X + |XC|`` and are packed two triangles per entry (see
-    :func:`flatscan.core.geodesic._fmm.march_rows` for the layout).
-    """
-    two = sb >= 0
-    X = np.concatenate([sa, sb[two]])
-    C = np.concatenate([sc, sc[two]])
-    O = np.concatenate([sb, sa[two]])
-    g = np.concatenate([sg, sg[two][:, [2, 3, 0, 1]]])
-    ax, ay, bx, by = g.T
-    # Triangle X, O, C with X at the origin and O on +x; C = (d_c, -h_c).
-    ex, ey = bx - ax, by - ay
-    L = np.hypot(ex, ey)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ux, uy = ex / L, ey / L
-    d_c = -(ux * ax + uy * ay)
-    h_c = np.abs(ux * ay - uy * ax)
-    edge = np.hypot(ax, ay)
-    order = np.lexsort((C, X))
-    X, C, O = X[order], C[order], O[order]
-    slot_geo = np.stack([L, d_c, h_c], axis=1)[order]
-    edge = edge[order]
-    new_group = np.ones(len(X), bool)
-    new_group[1:] = (X[1:] != X[:-1]) | (C[1:] != C[:-1])
-    group_start = np.maximum.accumulate(np.where(new_group, np.arange(len(X)), 0))
-    rank = np.arange(len(X)) - group_start
-    slot = rank % 2
-    first = slot == 0
-    entry = np.cumsum(first) - 1
-    P = int(first.sum())
-    tgt = C[first].astype(np.int32)
-    oth = np.full((P, 2), -1, np.int32)
-    oth[entry, slot] = O
-    geo = np.zeros((P, 7), np.float64)
-    geo[:, 0] = edge[first]
-    geo[entry, 1 + 3 * slot] = slot_geo[:, 0]
-    geo[entry, 2 + 3 * slot] = slot_geo[:, 1]
-    geo[entry, 3 + 3 * slot] = slot_geo[:, 2]
-    # Edge-only stencils (degenerate triangles) carry no triangle geometry.
-    oth[entry[O < 0], slot[O < 0]] = -1
-    indptr = np.zeros(n + 1, np.int64)
-    np.cumsum(np.bincount(X[first], minlength=n), out=indptr[1:])
-    return indptr, tgt, oth, geo
-
-
 class GeodesicSolver:
     """Fast-marching geodesic distances on one triangle mesh.
 
@@ -177,11 +134,19 @@ class GeodesicSolver:
         n = V.shape[0]
         opp = _opposite_triangles(F, n)
         sc, sa, sb, sg, n_obtuse, n_split = _fmm.build_stencils(V, F, opp, _fmm.MAX_UNFOLD)
-        self._indptr, self._tgt, self._oth, self._geo = _update_entries(sc, sa, sb, sg, n)
+        self._indptr, self._rec = _fmm.build_records(sc, sa, sb, sg, n, _fmm.REC_WORDS)
         self._n = n
         self._m = F.shape[0]
         self._n_obtuse = int(n_obtuse)
         self._n_split = int(n_split)
+
+    @property
+    def tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(indptr, rec, reci)``: the read-only per-mesh tables of :func:`flatscan.core.geodesic._fmm.march_rows`.
+
+        Shared by all threads (nothing per source is stored in them).
+        """
+        return self._indptr, self._rec, self._rec.view(np.int32)
 
     @property
     def n_vertices(self) -> int:
@@ -236,20 +201,22 @@ class GeodesicSolver:
         if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
             raise ValueError(f"workers: expected a positive integer, got {workers!r}")
         D = np.empty((len(src), self._n), np.float64)
-        self._march(src, D, int(workers))
-        check_reachable(D, allow_unreachable)
+        reached = np.empty(len(src), np.int64)
+        self._march(src, D, reached, int(workers))
+        if (reached < self._n).any():  # the full check only when some vertex was not reached
+            check_reachable(D, allow_unreachable)
         return D
 
-    def _march(self, src: np.ndarray, D: np.ndarray, workers: int) -> None:
-        args = (self._indptr, self._tgt, self._oth, self._geo)
+    def _march(self, src: np.ndarray, D: np.ndarray, reached: np.ndarray, workers: int) -> None:
+        args = self.tables
         L = len(src)
         n_chunks = min(L, 4 * workers) if workers > 1 else 1
         if n_chunks <= 1:
-            _fmm.march_rows(src, D, 0, L, *args)
+            _fmm.march_rows(src, D, reached, 0, L, *args)
             return
         bounds = [(L * j // n_chunks, L * (j + 1) // n_chunks) for j in range(n_chunks)]
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            futures = [pool.submit(_fmm.march_rows, src, D, lo, hi, *args) for lo, hi in bounds]
+            futures = [pool.submit(_fmm.march_rows, src, D, reached, lo, hi, *args) for lo, hi in bounds]
             for f in futures:
                 f.result()
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from flatscan.core.mesh import triangulate_grid
+from flatscan.core.mesh.manifold import manifold_mesh
 from flatscan.core.mesh.triangulate import grid_footprint
 
 
@@ -189,7 +190,12 @@ def test_same_mesh_as_the_reference_implementation(seed, keep):
     P, mask, fp = _random_capture(seed, H, W)
     jump = [5.0, 2.0, np.inf][seed % 3]
     mesh = triangulate_grid(P, mask, footprint=fp, jump_factor=jump, keep=keep)
-    V, F, vp, pv, sizes, cut = _reference_triangulate(P, mask, fp, jump, keep)
+    V, F, vp, pv, sizes, cut = _reference_triangulate(P, mask, fp, jump, "all")
+    if keep == "largest":  # the largest edge-connected piece, pinches dropped: as the general manifold_mesh does
+        mm = manifold_mesh(F, len(V), pinch="drop")
+        V, F, vp, sizes = V[mm.vertex_old], mm.F, vp[mm.vertex_old], mm.component_sizes
+        pv = np.full(pv.shape, -1, np.int64)
+        pv[tuple(vp.T)] = np.arange(len(V))
     assert mesh.V.tobytes() == V.tobytes() and mesh.V.shape == V.shape
     assert mesh.F.dtype == F.dtype and np.array_equal(mesh.F, F)
     assert np.array_equal(mesh.vertex_pixel, vp) and np.array_equal(mesh.pixel_vertex, pv)

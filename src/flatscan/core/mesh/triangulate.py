@@ -3,14 +3,17 @@
 Each 2x2 cell of valid pixels becomes two triangles split along the shorter
 3D diagonal; cells with an invalid corner are dropped; triangles spanning a
 depth jump (flying pixels at silhouettes) are dropped; only the largest
-connected component is kept.
+edge-connected component is kept, with no pinch vertex
+(:func:`flatscan.core.mesh.manifold.keep_manifold_component`).
 
 The cells, the depth-jump rule, the components (union-find) and the pixel
 footprint estimate run in compiled kernels (numba), a few passes over the
 grid: a 1280x1024 capture triangulates in about 0.1 s with the triangle
 arrays as the only large temporaries (the numpy version took 2-7 s and
 389 MB, its footprint estimate 19 s and 1.2 GB). The results are those of the
-numpy version, bit for bit (the tests keep it as the reference).
+numpy version, bit for bit (the tests keep it as the reference). The
+edge-connected component and its pinch vertices are found afterwards, in
+linear passes over the triangles (no sort unless there is a pinch).
 """
 
 from __future__ import annotations
@@ -19,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+
+from flatscan.core.mesh.manifold import keep_manifold_component
 
 __all__ = ["GridMesh", "triangulate_grid"]
 
@@ -274,10 +279,16 @@ class GridMesh:
     pixel_vertex : ndarray, shape (H, W), int64
         Vertex index of each pixel, ``-1`` where the pixel is not a vertex.
     component_sizes : tuple of int
-        Vertex counts of all connected components before only the largest
-        was kept, largest first.
+        Vertex counts of all edge-connected components before only the
+        largest was kept, largest first (with ``keep="all"``: of the
+        components through shared vertices).
     cut_triangles : int
         Triangles dropped by the depth-jump rule.
+    nonmanifold_vertices, hinged_pieces, hinged_triangles, fan_triangles : int
+        What :func:`flatscan.core.mesh.manifold.keep_manifold_component`
+        resolved: pinch vertices found, pieces touching the kept one at a
+        vertex only (and their triangles) dropped, triangles of the smaller
+        fans at a pinch vertex dropped.
     """
 
     V: np.ndarray
@@ -286,6 +297,10 @@ class GridMesh:
     pixel_vertex: np.ndarray
     component_sizes: tuple[int, ...]
     cut_triangles: int
+    nonmanifold_vertices: int = 0
+    hinged_pieces: int = 0
+    hinged_triangles: int = 0
+    fan_triangles: int = 0
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -352,7 +367,8 @@ def triangulate_grid(
         pixels, times the edge's grid length (1 along rows/columns, sqrt(2)
         along a diagonal). ``inf`` disables the rule.
     keep : {"largest", "all"}, keyword-only
-        Keep only the largest connected component (default) or all of them.
+        Keep only the largest edge-connected component, pinch vertices
+        resolved (default), or every triangle.
 
     Returns
     -------
@@ -393,17 +409,15 @@ def triangulate_grid(
     # order of their lowest vertex, as scipy's connected_components numbers them.
     used, local, labels, sizes = _components(T, H * W)
     order = np.argsort(-sizes, kind="stable")
-    keep_label = int(order[0]) if keep == "largest" else -1
-    F = _final_faces(T, local, labels, keep_label)
-    if keep_label >= 0:
-        used = used[labels == keep_label]
+    # Every piece: the largest one is chosen across edges, not vertices, at the end.
+    F = _final_faces(T, local, labels, -1)
     del T, local
 
     pixel_vertex = np.full((H, W), -1, np.int64)
     pixel_vertex.ravel()[used] = np.arange(len(used))
     vertex_pixel = np.stack([used // W, used % W], axis=1).astype(np.int64)
     V = P[used]
-    return GridMesh(
+    mesh = GridMesh(
         V=V,
         F=F,
         vertex_pixel=vertex_pixel,
@@ -411,3 +425,5 @@ def triangulate_grid(
         component_sizes=tuple(int(s) for s in sizes[order]),
         cut_triangles=int(cut),
     )
+    # Components across edges, not vertices: a piece hinged at one pixel collapses when flattened.
+    return keep_manifold_component(mesh) if keep == "largest" else mesh

@@ -1,18 +1,20 @@
 """Pinch vertices and edge-connected pieces of a grid mesh in linear passes (no sort in the common case).
 
 The grid version of :func:`flatscan.core.mesh.manifold.resolve_pinches` with
-``pinch="drop"``, used by :func:`flatscan.core.mesh.manifold.keep_manifold_component`:
+``pinch="drop"``, used by :func:`keep_manifold_component`:
 on a 1280x1024 capture the general version sorts 8 million half-edges several
 times (tens of seconds); here edges get dense ids from their pixels.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-__all__ = ["grid_resolve"]
+__all__ = ["grid_resolve", "keep_manifold_component"]
 
 
 def _grid_edge_keys(mesh) -> np.ndarray:
@@ -138,3 +140,45 @@ def grid_resolve(mesh):
     return dict(alive=alive, component_sizes=tuple(int(c) for c in sizes[order]),
                 nonmanifold_vertices=int(len(pinch0)), hinged_pieces=len(hinged),
                 hinged_triangles=int(sum(tri0[h] for h in hinged)), fan_triangles=fan_dropped)
+
+
+def keep_manifold_component(mesh):
+    """The largest edge-connected manifold piece of a grid mesh, its pixel maps kept consistent.
+
+    Pieces of a range-image triangulation that touch the rest at one pixel
+    only (diagonal pixels, a bow tie) are one piece for a vertex test but
+    collapse to a point in a flattening (issue 13 item 3). The largest
+    edge-connected component is kept and the smaller fans at a pinch vertex
+    dropped (``pinch="drop"``: a pixel stays one vertex, so
+    ``pixel_vertex`` remains a map), repeated until none is left.
+
+    Parameters
+    ----------
+    mesh : flatscan.core.mesh.GridMesh
+        Counter-clockwise in ``(u, v)``, as :func:`flatscan.core.mesh.triangulate_grid`
+        builds it (its winding is consistent, no edge has more than two triangles).
+
+    Returns
+    -------
+    GridMesh
+        Kept vertices in the input's order (raster order of their pixels);
+        ``component_sizes`` the vertex counts of the edge-connected
+        components, largest first; ``nonmanifold_vertices``,
+        ``hinged_pieces``, ``hinged_triangles`` and ``fan_triangles`` what
+        was resolved. The input itself when it is already one manifold
+        piece.
+    """
+    r = grid_resolve(mesh)
+    if r is None:  # one piece through edges, no pinch
+        return replace(mesh, component_sizes=(mesh.n_vertices,)) if len(mesh.component_sizes) != 1 else mesh
+    alive = r.pop("alive")
+    Fk = mesh.F[alive]
+    used = np.zeros(mesh.n_vertices, bool)
+    used[Fk.reshape(-1)] = True
+    vo = np.flatnonzero(used)
+    new = np.cumsum(used) - 1
+    H, W = mesh.shape
+    pixel_vertex = np.full((H, W), -1, np.int64)
+    vp = mesh.vertex_pixel[vo]
+    pixel_vertex[vp[:, 0], vp[:, 1]] = np.arange(len(vo))
+    return replace(mesh, V=mesh.V[vo], F=new[Fk], vertex_pixel=vp, pixel_vertex=pixel_vertex, **r)

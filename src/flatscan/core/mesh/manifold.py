@@ -29,15 +29,14 @@ of the outer one).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from flatscan.core.mesh.gridpinch import grid_resolve
 
-__all__ = ["ManifoldMesh", "boundary_loops", "keep_manifold_component", "manifold_mesh", "resolve_pinches"]
+__all__ = ["ManifoldMesh", "boundary_loops", "manifold_mesh", "resolve_pinches"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -395,45 +394,3 @@ def boundary_loops(F) -> list[np.ndarray]:
         loops.append(np.asarray(loop, np.int64))
     loops.sort(key=lambda lp: (-len(lp), int(lp.min())))
     return loops
-
-
-def keep_manifold_component(mesh):
-    """The largest edge-connected manifold piece of a grid mesh, its pixel maps kept consistent.
-
-    Pieces of a range-image triangulation that touch the rest at one pixel
-    only (diagonal pixels, a bow tie) are one piece for a vertex test but
-    collapse to a point in a flattening (issue 13 item 3). The largest
-    edge-connected component is kept and the smaller fans at a pinch vertex
-    dropped (``pinch="drop"``: a pixel stays one vertex, so
-    ``pixel_vertex`` remains a map), repeated until none is left.
-
-    Parameters
-    ----------
-    mesh : flatscan.core.mesh.GridMesh
-        Counter-clockwise in ``(u, v)``, as :func:`flatscan.core.mesh.triangulate_grid`
-        builds it (its winding is consistent, no edge has more than two triangles).
-
-    Returns
-    -------
-    GridMesh
-        Kept vertices in the input's order (raster order of their pixels);
-        ``component_sizes`` the vertex counts of the edge-connected
-        components, largest first; ``nonmanifold_vertices``,
-        ``hinged_pieces``, ``hinged_triangles`` and ``fan_triangles`` what
-        was resolved. The input itself when it is already one manifold
-        piece.
-    """
-    r = grid_resolve(mesh)
-    if r is None:  # one piece through edges, no pinch
-        return replace(mesh, component_sizes=(mesh.n_vertices,)) if len(mesh.component_sizes) != 1 else mesh
-    alive = r.pop("alive")
-    Fk = mesh.F[alive]
-    used = np.zeros(mesh.n_vertices, bool)
-    used[Fk.reshape(-1)] = True
-    vo = np.flatnonzero(used)
-    new = np.cumsum(used) - 1
-    H, W = mesh.shape
-    pixel_vertex = np.full((H, W), -1, np.int64)
-    vp = mesh.vertex_pixel[vo]
-    pixel_vertex[vp[:, 0], vp[:, 1]] = np.arange(len(vo))
-    return replace(mesh, V=mesh.V[vo], F=new[Fk], vertex_pixel=vp, pixel_vertex=pixel_vertex, **r)

@@ -4,7 +4,7 @@ Each 2x2 cell of valid pixels becomes two triangles split along the shorter
 3D diagonal; cells with an invalid corner are dropped; triangles spanning a
 depth jump (flying pixels at silhouettes) are dropped; only the largest
 edge-connected component is kept, with no pinch vertex
-(:func:`flatscan.core.mesh.manifold.keep_manifold_component`).
+(:func:`flatscan.core.mesh.gridpinch.keep_manifold_component`).
 
 The cells, the depth-jump rule, the components (union-find) and the pixel
 footprint estimate run in compiled kernels (numba), a few passes over the
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from flatscan.core.mesh.manifold import keep_manifold_component
+from flatscan.core.mesh.gridpinch import keep_manifold_component
 
 __all__ = ["GridMesh", "triangulate_grid"]
 
@@ -285,7 +285,7 @@ class GridMesh:
     cut_triangles : int
         Triangles dropped by the depth-jump rule.
     nonmanifold_vertices, hinged_pieces, hinged_triangles, fan_triangles : int
-        What :func:`flatscan.core.mesh.manifold.keep_manifold_component`
+        What :func:`flatscan.core.mesh.gridpinch.keep_manifold_component`
         resolved: pinch vertices found, pieces touching the kept one at a
         vertex only (and their triangles) dropped, triangles of the smaller
         fans at a pinch vertex dropped.

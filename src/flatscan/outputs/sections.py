@@ -77,10 +77,10 @@ def measure(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, spectrum_share, set
     -------
     (Distortion, Quality)
     """
-    from flatscan.core.metrics import distortion_summary, triangle_distortion
+    from flatscan.core.metrics import summarize_distortion, triangle_distortion
 
-    tri = triangle_distortion(V, F, ST)
-    dist = flag_stretch(distortion_summary(V, F, ST), tri, settings.collapse_ratio)
+    tri = triangle_distortion(V, F, ST)  # once: the summary and the flags both read it
+    dist = flag_stretch(summarize_distortion(tri), tri, settings.collapse_ratio)
     q = assess(V, F, foldovers=dist.foldovers, collapsed_area_fraction=dist.collapsed_area_fraction,
                spectrum_share=spectrum_share, settings=settings)
     return dist, q

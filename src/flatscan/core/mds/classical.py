@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import eigh, eigvalsh
+from threadpoolctl import threadpool_limits
 
 __all__ = ["ClassicalScaling", "check_distances", "classical_scaling"]
 
@@ -155,8 +156,11 @@ def classical_scaling(D, *, dim: int = 2) -> ClassicalScaling:
         raise ValueError(f"D: expected more than dim={dim} points, got {k}")
     M = S * S
     B, mean_sq = _double_centre(M)
-    spectrum = eigvalsh(B)[::-1]
-    w, Q = eigh(B, subset_by_index=[k - dim, k - 1])
+    # One BLAS thread: a k x k problem (k ~ 625) takes ~0.03 s on one core, but OpenBLAS's own
+    # threads, started for it on a busy machine, spin and wait for seconds (5 s measured, issue 15).
+    with threadpool_limits(limits=1, user_api="blas"):
+        spectrum = eigvalsh(B)[::-1]
+        w, Q = eigh(B, subset_by_index=[k - dim, k - 1])
     w, Q = w[::-1], Q[:, ::-1]
     scale = max(abs(spectrum[0]), abs(spectrum[-1]), np.finfo(float).tiny)
     if not (w[-1] > 1e3 * k * np.finfo(float).eps * scale):

@@ -33,7 +33,8 @@ flattening has positive areas everywhere; see
 """
 
 from flatscan.core.metrics.distortion import (
-    TriangleDistortion, distortion_summary, log_area_ratio, triangle_distortion, triangle_values_to_pixels,
+    TriangleDistortion, distortion_summary, log_area_ratio, summarize_distortion, triangle_distortion,
+    triangle_values_to_pixels,
 )
 from flatscan.core.metrics.stress import (
     STRESS_SCALES, PairStress, check_weights, pair_sample, sample_pairs_stress, stress1, stress1_pairs,
@@ -50,6 +51,7 @@ __all__ = [
     "sample_pairs_stress",
     "stress1",
     "stress1_pairs",
+    "summarize_distortion",
     "triangle_distortion",
     "triangle_values_to_pixels",
 ]

@@ -38,12 +38,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flatscan.core.geometry import (
-    check_faces, check_flat, check_mesh, cross_rows, face_areas, face_normals, flipped_triangles, signed_areas,
-)
+from flatscan.core.geometry import check_faces, check_flat, check_mesh, flipped_triangles
+from flatscan.core.metrics import _kernels
 
-__all__ = ["TriangleDistortion", "distortion_summary", "log_area_ratio", "triangle_distortion",
-           "triangle_values_to_pixels"]
+__all__ = ["TriangleDistortion", "distortion_summary", "log_area_ratio", "summarize_distortion",
+           "triangle_distortion", "triangle_values_to_pixels"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -105,46 +104,6 @@ def _check_mesh(V, F, ST) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return V, F, check_flat(ST, len(V))
 
 
-def _corner_angles(e01: np.ndarray, e02: np.ndarray, double_area: np.ndarray) -> np.ndarray:
-    """Angles (radians) at the 3 corners of triangles with edges ``e01, e02 (m, d)``.
-
-    ``double_area`` (m,) is twice the unsigned area, which equals
-    ``|a x b|`` for the two edges at every corner, so each angle is
-    ``atan2(2 A, a . b)`` (accurate for small and obtuse angles alike).
-    """
-    e12 = e02 - e01
-    dot = lambda a, b: np.einsum("ij,ij->i", a, b)
-    out = np.empty((len(e01), 3))
-    out[:, 0] = np.arctan2(double_area, dot(e01, e02))
-    out[:, 1] = np.arctan2(double_area, -dot(e01, e12))
-    out[:, 2] = np.arctan2(double_area, dot(e02, e12))
-    return out
-
-
-def _singular_values(e1, e2, n, A3, f1, f2, c: float) -> tuple[np.ndarray, np.ndarray]:
-    """Singular values ``sigma1 >= sigma2`` of each triangle's Jacobian surface -> plane (scaled by ``c``).
-
-    ``e1, e2`` (m, 3) are the 3D edges from corner 0, ``n`` (m, 3) their
-    cross product, ``A3`` (m,) the areas, ``f1, f2`` (m, 2) the flat edges.
-    """
-    # Local orthonormal frame of each 3D triangle: x along e1, y in-plane.
-    l1 = np.linalg.norm(e1, axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ex = e1 / l1[:, None]
-        ey = cross_rows(n / (2 * A3)[:, None], ex)
-        q2x = np.einsum("ij,ij->i", e2, ex)
-        q2y = np.einsum("ij,ij->i", e2, ey)  # = 2 A3 / l1 > 0
-        # J [q1 q2] = [f1 f2] with q1 = (l1, 0), q2 = (q2x, q2y).
-        j11 = c * f1[:, 0] / l1
-        j21 = c * f1[:, 1] / l1
-        j12 = (c * f2[:, 0] - j11 * q2x) / q2y
-        j22 = (c * f2[:, 1] - j21 * q2x) / q2y
-    # Stable closed-form singular values of a 2x2 matrix.
-    plus = np.hypot(j11 + j22, j12 - j21)
-    minus = np.hypot(j11 - j22, j12 + j21)
-    return 0.5 * (plus + minus), 0.5 * np.abs(plus - minus)  # plus and minus swap roles when det J < 0
-
-
 def triangle_distortion(
     V: np.ndarray,
     F: np.ndarray,
@@ -186,17 +145,11 @@ def triangle_distortion(
     V, F, ST = _check_mesh(V, F, ST)
     if orientation not in ("uv", "majority"):
         raise ValueError(f"orientation: expected 'uv' or 'majority', got {orientation!r}")
-    P = V[F]  # (m, 3, 3)
-    Q = ST[F]  # (m, 3, 2)
-    if not (np.isfinite(P).all() and np.isfinite(Q).all()):
+    V, ST, F = (np.ascontiguousarray(x) for x in (V, ST, F))
+    m = len(F)
+    A3, signed = np.empty(m), np.empty(m)
+    if not _kernels.areas(V, ST, F, A3, signed):
         raise ValueError("V, ST: vertices used by F must have finite coordinates")
-    e1 = P[:, 1] - P[:, 0]
-    e2 = P[:, 2] - P[:, 0]
-    n = face_normals(V, F)
-    A3 = 0.5 * np.linalg.norm(n, axis=1)
-    f1 = Q[:, 1] - Q[:, 0]
-    f2 = Q[:, 2] - Q[:, 0]
-    signed = 0.5 * (f1[:, 0] * f2[:, 1] - f1[:, 1] * f2[:, 0])
     valid = A3 > 0
     if not valid.any():
         raise ValueError("V: every triangle has zero surface area")
@@ -205,25 +158,15 @@ def triangle_distortion(
         raise ValueError("ST: the flattening has zero total area")
     c = float(np.sqrt(A3[valid].sum() / total_flat)) if normalize else 1.0
 
-    s1, s2 = _singular_values(e1, e2, n, A3, f1, f2, c)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        l2 = np.sqrt(0.5 * (1.0 / s1**2 + 1.0 / s2**2))
-        linf = 1.0 / s2
-        conformal = s1 / s2
-        area_flat = c * c * np.abs(signed)
-        ratio = area_flat / A3
-    angle_diff = np.degrees(_corner_angles(f1, f2, 2 * np.abs(signed)) - _corner_angles(e1, e2, 2 * A3))
+    s1, s2, l2, linf, conformal, area_flat, ratio = (np.empty(m) for _ in range(7))
+    angle_diff = np.empty((m, 3))
+    _kernels.distortion_pass(V, ST, F, A3, signed, c, s1, s2, l2, linf, conformal, area_flat, ratio, angle_diff)
 
     if orientation == "uv" or signed[valid].sum() >= 0:
         flipped = flipped_triangles(signed)
     else:
         flipped = flipped_triangles(-signed)
     flipped &= valid
-    nan = ~valid
-    for arr in (s1, s2, l2, linf, conformal, area_flat, ratio):
-        arr[nan] = np.nan
-    angle_diff[nan] = np.nan
-    A3 = A3.copy()
     return TriangleDistortion(
         sigma1=s1,
         sigma2=s2,
@@ -279,7 +222,11 @@ def distortion_summary(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, orientat
         ``n_triangles``, ``n_degenerate``
             Triangles in ``F``, and those skipped for zero surface area.
     """
-    d = triangle_distortion(V, F, ST, orientation=orientation)
+    return summarize_distortion(triangle_distortion(V, F, ST, orientation=orientation))
+
+
+def summarize_distortion(d: TriangleDistortion) -> dict:
+    """The numbers of :func:`distortion_summary` from an already computed :func:`triangle_distortion`."""
     ok = d.valid
     A = d.area_surface[ok]
     with np.errstate(divide="ignore"):
@@ -322,8 +269,13 @@ def log_area_ratio(V: np.ndarray, F: np.ndarray, ST: np.ndarray) -> np.ndarray:
     ndarray, shape (m,), float64
         NaN for triangles of zero surface area.
     """
-    A3 = face_areas(V, F)
-    A2 = np.abs(signed_areas(ST, F))
+    V, F = np.asarray(V, np.float64), check_faces(F, len(V))
+    if V.ndim != 2 or V.shape[1] != 3:
+        raise ValueError(f"V: expected an array of shape (n, 3), got shape {V.shape}")
+    ST = check_flat(ST, len(V))
+    A3, A2 = np.empty(len(F)), np.empty(len(F))
+    _kernels.areas(np.ascontiguousarray(V), np.ascontiguousarray(ST), F, A3, A2)  # non-finite areas stay NaN
+    np.abs(A2, out=A2)
     ok = A3 > 0
     scale2 = A3[ok].sum() / A2[ok].sum()
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -371,11 +323,10 @@ def triangle_values_to_pixels(
         raise ValueError(f"vertex_pixel: pixels must lie inside shape {(H, W)}")
     ok = np.isfinite(values)
     n = len(vp)
-    tot = np.zeros(n)
-    cnt = np.zeros(n)
-    for k in range(3):
-        np.add.at(tot, F[ok, k], values[ok])
-        np.add.at(cnt, F[ok, k], 1.0)
+    # Corner k of every triangle, k = 0, 1, 2 in turn: bincount sums in that order (as np.add.at did).
+    corners = F[ok].T.ravel()
+    tot = np.bincount(corners, weights=np.tile(values[ok], 3), minlength=n)
+    cnt = np.bincount(corners, minlength=n).astype(np.float64)
     out = np.full((H, W), np.nan)
     has = cnt > 0
     out[vp[has, 0], vp[has, 1]] = tot[has] / cnt[has]

@@ -204,9 +204,10 @@ def _measure(surface: Surface, flat: Flattening, solver, settings: Settings) -> 
     distortion, quality = measure(surface.V, surface.F, flat.ST, spectrum_share=mds.spectrum_share,
                                   settings=settings.quality)
     st_geo = flat.ST if flat.level is None else flat.ST[flat.level.fine_vertex]
+    lm_geo = flat.landmarks if flat.coarse is None else flat.coarse.landmarks  # flat.D's rows: sources from them
     pairs = sample_pairs_stress(lambda src: solver.distances(src, allow_unreachable=True), st_geo,
                                 count=settings.metrics.pair_samples, n_sources=int(min(len(st_geo) - 1, 64)),
-                                seed=settings.metrics.seed)
+                                seed=settings.metrics.seed, known=(lm_geo.vertex, flat.D))
     stress = stress_section(flat.D_landmarks, flat.X, pairs, st_geo, seed=settings.metrics.seed,
                             on="mesh" if flat.level is None else "geodesic level")
     return dict(mds=mds, stress1=stress, distortion=distortion, quality=quality)

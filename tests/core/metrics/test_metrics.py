@@ -245,6 +245,36 @@ def test_stress1_pairs_and_sampled_stress():
     assert doubled.stress == pytest.approx(0.2)
 
 
+def test_pair_sample_draws_its_sources_from_the_candidates():
+    cand = np.array([7, 3, 150, 42, 99, 3])
+    i, j = pair_sample(200, count=300, seed=5, n_sources=4, candidates=cand)
+    assert set(np.unique(i).tolist()) <= {3, 7, 42, 99, 150} and len(np.unique(i)) == 4
+    assert (i != j).all() and (j >= 0).all() and (j < 200).all()
+    i2, j2 = pair_sample(200, count=300, seed=5, n_sources=4, candidates=cand)
+    assert np.array_equal(i, i2) and np.array_equal(j, j2)  # fixed by the seed
+    i3, _ = pair_sample(200, count=300, seed=5, n_sources=64, candidates=cand)
+    assert len(np.unique(i3)) == 5  # at most every candidate
+    with pytest.raises(ValueError, match=r"^candidates: expected at least one vertex id in \[0, 200\)$"):
+        pair_sample(200, count=3, n_sources=2, candidates=[5, 200])
+
+
+def test_sampled_stress_reads_known_rows_without_solving():
+    rng = np.random.default_rng(6)
+    ST = rng.uniform(size=(150, 2))
+    lm = np.array([4, 90, 17, 33, 120, 61])
+    rows = 1.1 * np.linalg.norm(ST[lm][:, None] - ST[None], axis=-1)
+
+    def never(src):
+        raise AssertionError("no geodesic may be computed")
+
+    res = sample_pairs_stress(never, ST, count=400, n_sources=4, seed=2, known=(lm, rows))
+    assert set(res.i.tolist()) <= set(lm.tolist()) and len(np.unique(res.i)) == 4
+    assert np.allclose(res.delta, 1.1 * np.linalg.norm(ST[res.i] - ST[res.j], axis=1))
+    assert res.stress == pytest.approx(0.1 / 1.1)
+    with pytest.raises(ValueError, match=r"^known: expected vertices \(k,\) and rows \(k, 150\), got shapes \(6,\) and \(6, 149\)$"):
+        sample_pairs_stress(never, ST, count=5, known=(lm, rows[:, 1:]))
+
+
 def test_triangle_values_to_pixels_averages_around_vertices():
     m = grid(H=3, W=3)
     values = np.arange(len(m.F), dtype=float)

@@ -114,7 +114,8 @@ def stress1(D: np.ndarray, X: np.ndarray, *, weights=None, scale: str = "metric"
     return _stress(delta, d, scale, None if W is None else W[i, j])
 
 
-def pair_sample(n: int, *, count: int, seed: int = 0, n_sources: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+def pair_sample(n: int, *, count: int, seed: int = 0, n_sources: int | None = None,
+                candidates: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """A fixed random sample of distinct vertex pairs.
 
     Parameters
@@ -130,6 +131,10 @@ def pair_sample(n: int, *, count: int, seed: int = 0, n_sources: int | None = No
         Draw the first vertex of every pair from only this many distinct
         random vertices, so the geodesic distances of all pairs need just
         ``n_sources`` single-source solves (``np.unique(i)``).
+    candidates : ndarray, shape (k,), int64, optional, keyword-only
+        With ``n_sources``: draw the sources from these distinct vertex ids
+        only (e.g. the landmarks, whose distance rows exist already), at
+        most ``k`` of them; the second vertex of a pair is still any vertex.
 
     Returns
     -------
@@ -155,8 +160,15 @@ def pair_sample(n: int, *, count: int, seed: int = 0, n_sources: int | None = No
         i = k - j * (j - 1) // 2
         return i, j
     n_sources = _check_int(n_sources, "n_sources", 1)
-    n_sources = min(n_sources, n)
-    src = np.sort(rng.choice(n, size=n_sources, replace=False)).astype(np.int64)
+    if candidates is None:
+        n_sources = min(n_sources, n)
+        src = np.sort(rng.choice(n, size=n_sources, replace=False)).astype(np.int64)
+    else:
+        pool = np.unique(np.asarray(candidates, dtype=np.int64))
+        if pool.size == 0 or pool[0] < 0 or pool[-1] >= n:
+            raise ValueError(f"candidates: expected at least one vertex id in [0, {n})")
+        n_sources = min(n_sources, len(pool))
+        src = np.sort(rng.choice(pool, size=n_sources, replace=False)).astype(np.int64)
     # Pairs (src[a], v) with v != src[a]; numbered a * (n - 1) + b.
     total = n_sources * (n - 1)
     if count >= total:
@@ -171,6 +183,21 @@ def pair_sample(n: int, *, count: int, seed: int = 0, n_sources: int | None = No
     _, first = np.unique(key, return_index=True)
     first = np.sort(first)
     return i[first], j[first]
+
+
+def _from_known(known, n: int, count: int, n_sources: int, seed: int):
+    """Pairs whose sources are among ``known``'s vertices, and those sources' rows of ``known``."""
+    vertices, rows = known
+    vertices = np.asarray(vertices, dtype=np.int64)
+    rows = np.asarray(rows, dtype=np.float64)
+    if vertices.ndim != 1 or rows.shape != (len(vertices), n):
+        raise ValueError(f"known: expected vertices (k,) and rows (k, {n}), got shapes {vertices.shape} "
+                         f"and {rows.shape}")
+    i, j = pair_sample(n, count=count, seed=seed, n_sources=n_sources, candidates=vertices)
+    src, row = np.unique(i, return_inverse=True)
+    first = np.full(n, -1, np.int64)
+    first[vertices[::-1]] = np.arange(len(vertices))[::-1]  # the first row of each vertex
+    return i, j, src, row, rows[first[src]]
 
 
 def _check_int(x, name: str, lo: int) -> int:
@@ -257,13 +284,17 @@ def sample_pairs_stress(
     count: int = 10_000,
     n_sources: int = 32,
     seed: int = 0,
+    known: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> PairStress:
     """Stress-1 of the flattening over a fixed random sample of all vertex pairs.
 
     Pairs come from :func:`pair_sample` with ``n_sources`` source vertices,
-    so ``distances_from`` is called once with those sources. Pairs whose
-    distance comes back infinite or NaN (unreachable) are left out and
-    counted in ``PairStress.dropped``.
+    so ``distances_from`` is called once with those sources. With
+    ``known`` the sources are drawn from the vertices whose distance rows
+    are given (the landmarks: their rows are the flattening's own geodesics),
+    so no geodesic is computed here at all; the sample stays fixed by
+    ``seed``. Pairs whose distance comes back infinite or NaN (unreachable)
+    are left out and counted in ``PairStress.dropped``.
 
     Parameters
     ----------
@@ -275,6 +306,12 @@ def sample_pairs_stress(
         Flat positions, metres.
     count, n_sources, seed : int, keyword-only
         As in :func:`pair_sample`.
+    known : (vertices, rows), optional, keyword-only
+        ``vertices`` (k,) int64 and ``rows`` (k, n) float64, the geodesic
+        distances from each of those vertices to every vertex (e.g.
+        ``Flattening.D`` and the landmark vertices); the sources are drawn
+        among ``vertices`` (``pair_sample(candidates=vertices)``) and their
+        rows are read from ``rows`` instead of calling ``distances_from``.
 
     Returns
     -------
@@ -283,9 +320,12 @@ def sample_pairs_stress(
     ST = np.asarray(ST, dtype=np.float64)
     if ST.ndim != 2 or ST.shape[1] != 2:
         raise ValueError(f"ST: expected shape (n, 2), got {ST.shape}")
-    i, j = pair_sample(len(ST), count=count, seed=seed, n_sources=n_sources)
-    src, row = np.unique(i, return_inverse=True)
-    D = np.asarray(distances_from(src), dtype=np.float64)
+    if known is None:
+        i, j = pair_sample(len(ST), count=count, seed=seed, n_sources=n_sources)
+        src, row = np.unique(i, return_inverse=True)
+        D = np.asarray(distances_from(src), dtype=np.float64)
+    else:
+        i, j, src, row, D = _from_known(known, len(ST), count, n_sources, seed)
     if D.shape != (len(src), len(ST)):
         raise ValueError(f"distances_from: expected a ({len(src)}, {len(ST)}) array, got shape {D.shape}")
     delta = D[row, j]

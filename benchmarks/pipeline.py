@@ -1,59 +1,87 @@
-"""End-to-end timing of the pipeline: ``python benchmarks/pipeline.py``.
+"""End-to-end timing of ``flatscan flatten`` as a user runs it: ``python benchmarks/pipeline.py [--repeat N]``.
 
-Runs ``process_scan`` (read -> outputs written) on the 200x200 face sample,
-the 200x200 sin-sin sample (40,000 vertices, the paper's setting: 25x25
-landmarks) and on a synthetic 640x480 face-like capture, and prints per-stage seconds. The first run in a
-process includes no numba compilation: a warm-up on a tiny scan runs first
-(the compiled kernels are cached on disk anyway).
+Each case runs the whole CLI process, ``python -m flatscan.cli flatten SCAN
+--out OUT [--refine R]``, in a subprocess: interpreter start-up, imports,
+loading the cached numba kernels, every output written. The numba cache is
+warmed first by one run on a tiny scan (on an empty cache that run compiles;
+its seconds are printed). The best of ``--repeat`` runs is printed with the
+process's wall, user and system seconds (``os.wait4``) and peak resident
+memory, and the stage seconds of that run read from its ``metrics.json``
+(``metrics`` is its own line there). Cases: the 200x200 sin-sin sample
+(40,000 vertices, the paper's setting: 25x25 landmarks), the 200x200 face
+sample, and a synthetic 640x480 face-like capture; each at ``refine: none``
+(the paper's method) and at ``refine: smacof``.
+
+The machine is shared: the load average is printed at the start and the end,
+and CPU seconds (user + system) are steadier than wall seconds under load.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-from flatscan import synthetic
-from flatscan.config.settings import Settings, settings_from
-from flatscan.run import process_scan
-
 REPO = Path(__file__).resolve().parents[1]
 ORDER = ["read", "mesh", "geodesic_setup", "geodesic", "mds", "interpolate", "metrics", "texture", "outputs", "total"]
+TARGET_S = 2.0  # issue 15: a 40,000-vertex scan end to end, the whole process
 
 
-def run(scan_dir: Path, settings: Settings, tmp: Path) -> dict:
-    out = Path(tempfile.mkdtemp(dir=tmp))
-    import json
-
-    process_scan(scan_dir, out, settings)
-    return json.loads((out / "metrics.json").read_text())
+def flatten_process(scan: Path, out: Path, refine: str = "none") -> dict:
+    """Run ``flatscan flatten`` in a fresh process; its wall/CPU seconds, peak RSS and stage seconds."""
+    cmd = [sys.executable, "-m", "flatscan.cli", "flatten", str(scan), "--out", str(out), "--refine", refine]
+    with tempfile.TemporaryFile() as err:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err)
+        _, status, usage = os.wait4(proc.pid, 0)  # the child's own CPU seconds and peak RSS
+        wall = time.perf_counter() - t0
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        if proc.returncode != 0:
+            err.seek(0)
+            raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}):\n{err.read().decode(errors='replace')}")
+    m = json.loads((out / "metrics.json").read_text())
+    return {"wall": wall, "user": usage.ru_utime, "sys": usage.ru_stime, "maxrss_mb": usage.ru_maxrss / 1024.0,
+            "seconds": m["seconds"], "vertices": m["summary"]["n_vertices"]}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=3, help="runs per case; the best is printed")
+    ap.add_argument("--repeat", type=int, default=3, help="runs per case (fresh process each); the best is printed")
+    ap.add_argument("--refine", default="none,smacof", help="comma-separated refine settings to run")
     args = ap.parse_args()
-    settings = Settings()
+    from flatscan import synthetic
+
+    print(f"{os.cpu_count()} cores; load average {os.getloadavg()[0]:.1f} at start; best of {args.repeat} "
+          f"`python -m flatscan.cli flatten` processes per case (default settings)")
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
         warm = synthetic.write_scan_folder(synthetic.face(40), tmp / "warm")
-        t0 = time.perf_counter()
-        run(warm, settings_from({"landmarks": {"grid": [5, 5]}}), tmp)
-        print(f"warm-up (loads cached kernels, compiles on a cold cache): {time.perf_counter() - t0:.2f} s")
-        cases = [("face sample 200x200", REPO / "scans" / "face"),
-                 ("sinsin sample 200x200", REPO / "scans" / "sinsin"),
+        w = flatten_process(warm, tmp / "warm-out")
+        print(f"warm-up process on a 40-row scan (loads the cached kernels; compiles them on a cold cache): "
+              f"{w['wall']:.2f} s wall")
+        cases = [("sinsin sample 200x200", REPO / "scans" / "sinsin"),
+                 ("face sample 200x200", REPO / "scans" / "face"),
                  ("face 640x480", synthetic.write_scan_folder(synthetic.face(480, 640), tmp / "face640"))]
-        print(f"{'case':22s} {'vertices':>9s} " + " ".join(f"{k:>10s}" for k in ORDER))
+        print(f"\n{'case':22s} {'refine':>7s} {'vertices':>9s} {'wall s':>7s} {'cpu s':>6s} {'sys s':>6s} "
+              f"{'peak MB':>8s} | stage seconds of that run: " + " ".join(f"{k[:9]:>9s}" for k in ORDER))
         for name, scan in cases:
-            best = None
-            for _ in range(args.repeat):
-                m = run(scan, settings, tmp)
-                if best is None or m["seconds"]["total"] < best["seconds"]["total"]:
-                    best = m
-            s = best["seconds"]
-            print(f"{name:22s} {best['summary']['n_vertices']:9d} "
-                  + " ".join(f"{s.get(k, float('nan')):10.3f}" for k in ORDER))
+            for refine in args.refine.split(","):
+                runs = [flatten_process(scan, tmp / f"out-{k}", refine) for k in range(args.repeat)]
+                best = min(runs, key=lambda r: r["wall"])
+                s = best["seconds"]
+                print(f"{name:22s} {refine:>7s} {best['vertices']:9d} {best['wall']:7.2f} "
+                      f"{best['user'] + best['sys']:6.2f} {best['sys']:6.2f} {best['maxrss_mb']:8.0f} | "
+                      + " ".join(f"{s.get(k, float('nan')):9.3f}" for k in ORDER[:-1])
+                      + f" {s.get('total', float('nan')):9.3f}")
+                print(f"{'':22s} {'':>7s} {'':>9s} wall of the {len(runs)} runs: "
+                      + ", ".join(f"{r['wall']:.2f}" for r in runs)
+                      + (f"  (target: under {TARGET_S:.0f} s for the 40,000-vertex scan)" if "sinsin" in name else ""))
+    print(f"\nload average {os.getloadavg()[0]:.1f} at the end")
 
 
 if __name__ == "__main__":

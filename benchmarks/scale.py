@@ -115,12 +115,13 @@ def _child(scan: str, out: str, full: bool, refine: str) -> None:
         wall = time.perf_counter() - t0
     m = json.loads((Path(out) / "metrics.json").read_text())
     sizes = {f.name: f.stat().st_size for f in sorted(Path(out).iterdir()) if f.is_file()}
-    print(json.dumps({"seconds": m["seconds"], "wall": wall, "level": m.get("geodesic_level"),
+    print(json.dumps({"seconds": m["seconds"], "wall": wall, "level": (m.get("grid") or {}).get("geodesic_level"),
                       "stage_peak_mb": rss.peak, "stage_start_mb": rss.start_rss, "file_bytes": sizes,
                       "vertices": m["summary"]["n_vertices"], "stress1_pairs": m["summary"]["stress1_pairs"],
                       "stress1_landmarks": m["summary"]["stress1_landmarks"],
                       "texture": m["summary"]["flat_texture_size"],
-                      "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}))
+                      "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+                      "cpu": (lambda u: u.ru_utime + u.ru_stime)(resource.getrusage(resource.RUSAGE_SELF))}))
 
 
 def _run(scan: Path, out: Path, full: bool = False, refine: str = "none") -> dict:
@@ -183,6 +184,21 @@ def _print_memory_and_files(rows: list) -> None:
     print(f"{'total':>24s} " + " ".join(f"{sum(r['file_bytes'].values()) / 1e6:10.2f}" for r in rows))
 
 
+def _print_targets(rows: list) -> None:
+    """Issue 15's targets at 1280x1024 against this run (wall of process_scan, peak RSS of the process)."""
+    r = next((r for r in rows if r["size"] == (1280, 1024)), None)
+    if r is None:
+        return
+    fr = sum(r["seconds"].get(k, 0.0) for k in FULL_RES)
+    mp = 1280 * 1024 / 1e6
+    print("\ntargets at 1280x1024 (issue 15): measured -> target")
+    for what, val, lim, unit in (("wall (best run)", r["wall"], 5.0, "s"), ("peak RSS", r["maxrss_mb"], 1024.0, "MB"),
+                                 ("full-res stages per MP", fr / mp, 1.5, "s/MP"),
+                                 ("run-to-run spread", 100 * r["spread"], 15.0, "%")):
+        print(f"  {what:24s} {val:8.2f} {unit:4s} -> under {lim:g} {unit}: {'met' if val < lim else 'NOT met'}")
+    print(f"  process CPU seconds (user + system, imports included) of the best run: {r['cpu']:.2f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=2, help="runs per case (fresh process each); the best is printed")
@@ -230,6 +246,7 @@ def main() -> None:
                   + " ".join(f"{s.get(k, 0.0):9.2f}" for k in ORDER) + f" {r['maxrss_mb']:8.0f}")
 
         _print_memory_and_files(rows)
+        _print_targets(rows)
 
         print("\ngrowth with pixels (stages at full resolution: " + ", ".join(FULL_RES) + ")")
         prev = None

@@ -25,6 +25,7 @@ note, and the L2 norm over the other triangles.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from flatscan.outputs.metrics import Distortion, Quality
 
@@ -46,39 +47,104 @@ def collapsed_triangles(tri, collapse_ratio: float) -> np.ndarray:
 
 
 class _Edges:
-    """The undirected edges of ``F`` from one sort of integer keys, shared by the checks.
+    """The undirected edges of ``F`` in one linear pass, shared by the checks.
 
-    Each directed edge ``(a, b)`` becomes ``(lo * n + hi) * 2 + (a > b)``: sorted, equal
-    ``key >> 1`` are one undirected edge, and two equal keys are two triangles running the
-    edge the same way. ``lo, hi, count`` (u,) are the undirected edges and their triangle
-    counts; ``first`` (u,) where each starts among the sorted keys; ``same`` (number of
-    two-triangle edges,) whether their two triangles run them the same way.
+    Each directed edge ``(a, b)`` has the key ``(lo * n + hi) * 2 + (a > b)``; undirected edges
+    are listed in key order (by ``lo``, then ``hi``). ``lo, hi, count`` (u,) are the undirected
+    edges and their triangle counts; ``same`` (number of two-triangle edges,) whether their two
+    triangles run them the same way, ``face_a, face_b`` those two triangles (the one whose key
+    sorts first -- stably, by triangle -- in ``face_a``).
     """
 
     def __init__(self, F: np.ndarray, n: int):
         self.F, self.n = F, max(int(n), 1)
-        E0 = F.ravel()
-        E1 = F[:, [1, 2, 0]].ravel()
-        lo, hi = np.minimum(E0, E1), np.maximum(E0, E1)
-        keys = np.sort((lo * np.int64(self.n) + hi) * 2 + (E0 > E1))
-        und = keys >> 1
-        start = np.ones(len(keys), bool)
-        start[1:] = und[1:] != und[:-1]
-        self.first = np.flatnonzero(start)
-        self.count = np.diff(np.append(self.first, len(keys)))
-        self.lo, self.hi = np.divmod(und[self.first], np.int64(self.n))
-        s = self.first[self.count == 2]
-        self.same = keys[s] == keys[s + 1]
+        F = np.ascontiguousarray(F, dtype=np.int64)
+        lo, hi, count, same, fa, fb, ok = _edge_kernel(F, np.int64(self.n), 64)
+        if not ok:  # a vertex with more than 64 edges (a fan): sort all the keys instead
+            lo, hi, count, same, fa, fb = _edges_by_sort(F, self.n)
+        self.lo, self.hi, self.count, self.same = lo, hi, count, same
+        self.face_a, self.face_b = fa, fb
 
     def shared_faces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(a, b, same)``: the two triangles of every two-triangle edge, and whether they agree in direction."""
-        E0 = self.F.ravel()
-        E1 = self.F[:, [1, 2, 0]].ravel()
-        lo, hi = np.minimum(E0, E1), np.maximum(E0, E1)
-        order = np.argsort((lo * np.int64(self.n) + hi) * 2 + (E0 > E1), kind="stable")
-        face = order // 3  # row-major ravel: directed edge 3 f + k belongs to triangle f
-        s = self.first[self.count == 2]
-        return face[s], face[s + 1], self.same
+        return self.face_a, self.face_b, self.same
+
+
+def _edges_by_sort(F: np.ndarray, n: int):
+    """:func:`_edge_kernel`'s results by one stable sort of every directed-edge key (any vertex degree)."""
+    E0 = F.ravel()
+    E1 = F[:, [1, 2, 0]].ravel()
+    lo, hi = np.minimum(E0, E1), np.maximum(E0, E1)
+    keys = (lo * np.int64(n) + hi) * 2 + (E0 > E1)
+    order = np.argsort(keys, kind="stable")
+    keys = keys[order]
+    und = keys >> 1
+    start = np.ones(len(keys), bool)
+    start[1:] = und[1:] != und[:-1]
+    first = np.flatnonzero(start)
+    count = np.diff(np.append(first, len(keys)))
+    lo, hi = np.divmod(und[first], np.int64(n))
+    s = first[count == 2]
+    face = order // 3  # row-major ravel: directed edge 3 f + k belongs to triangle f
+    return lo, hi, count, keys[s] == keys[s + 1], face[s], face[s + 1]
+
+
+@njit(cache=True, nogil=True)
+def _edge_kernel(F, n, max_bucket):
+    """Undirected edges of ``F`` in key order: a counting sort by ``lo``, then each vertex's few edges.
+
+    Returns ``lo, hi, count, same, face_a, face_b, ok``; ``ok`` False (and
+    empty arrays) when a vertex has more than ``max_bucket`` edges.
+    """
+    m = F.shape[0]
+    start = np.zeros(n + 1, np.int64)
+    for f in range(m):
+        for k in range(3):
+            start[min(F[f, k], F[f, (k + 1) % 3]) + 1] += 1
+    e0 = np.zeros(0, np.int64)
+    for v in range(n):
+        if start[v + 1] > max_bucket:
+            return e0, e0, e0, np.zeros(0, np.bool_), e0, e0, False
+        start[v + 1] += start[v]
+    key = np.empty(3 * m, np.int64)  # hi * 2 + (a > b), bucketed by lo
+    face = np.empty(3 * m, np.int64)
+    pos = start[:n].copy()
+    for f in range(m):  # in triangle order, so each bucket starts stable
+        for k in range(3):
+            a, b = F[f, k], F[f, (k + 1) % 3]
+            lo = min(a, b)
+            key[pos[lo]] = max(a, b) * 2 + (1 if a > b else 0)
+            face[pos[lo]] = f
+            pos[lo] += 1
+    lo_out = np.empty(3 * m, np.int64)
+    hi_out = np.empty(3 * m, np.int64)
+    cnt = np.empty(3 * m, np.int64)
+    same = np.empty(3 * m, np.bool_)
+    fa = np.empty(3 * m, np.int64)
+    fb = np.empty(3 * m, np.int64)
+    u = 0
+    p = 0
+    for v in range(n):
+        s, t = start[v], start[v + 1]
+        for x in range(s + 1, t):  # stable insertion sort of the bucket by key
+            kx, fx = key[x], face[x]
+            y = x - 1
+            while y >= s and key[y] > kx:
+                key[y + 1], face[y + 1] = key[y], face[y]
+                y -= 1
+            key[y + 1], face[y + 1] = kx, fx
+        x = s
+        while x < t:
+            y = x + 1
+            while y < t and key[y] >> 1 == key[x] >> 1:
+                y += 1
+            lo_out[u], hi_out[u], cnt[u] = v, key[x] >> 1, y - x
+            if y - x == 2:
+                same[p], fa[p], fb[p] = key[x] == key[x + 1], face[x], face[x + 1]
+                p += 1
+            u += 1
+            x = y
+    return lo_out[:u].copy(), hi_out[:u].copy(), cnt[:u].copy(), same[:p].copy(), fa[:p].copy(), fb[:p].copy(), True
 
 
 def boundary_loop_lengths(V: np.ndarray, F: np.ndarray, *, _edges: _Edges | None = None) -> np.ndarray:

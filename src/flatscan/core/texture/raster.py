@@ -38,8 +38,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flatscan.core.geometry import check_faces, check_flat, face_areas, flipped_triangles, signed_areas
+from flatscan.core.geometry import check_faces, check_flat, flipped_triangles, signed_areas
+from flatscan.core.metrics._kernels import areas as _areas
 from flatscan.core.texture._kernels import scan_convert
+from flatscan.core.texture._kernels import signed_areas as _signed_areas
 from flatscan.core.texture.sampling import flat_texture, sample_image  # re-exported
 
 __all__ = [
@@ -310,8 +312,9 @@ def auto_resolution(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, scale: floa
     F = _check_faces(F, len(V))
     if not (np.isfinite(scale) and scale > 0):
         raise ValueError(f"scale: expected a positive number, got {scale!r}")
-    A3 = face_areas(V, F)
-    A2 = np.abs(signed_areas(ST, F))
+    A3, A2 = np.empty(len(F)), np.empty(len(F))
+    _areas(np.ascontiguousarray(V), np.ascontiguousarray(ST), np.ascontiguousarray(F), A3, A2)
+    np.abs(A2, out=A2)
     good = np.isfinite(A3) & np.isfinite(A2) & (A3 > 0)
     if not good.any():
         raise ValueError("F: no triangle with a positive, finite surface area")
@@ -375,7 +378,7 @@ def rasterize(ST: np.ndarray, F: np.ndarray, attrs: np.ndarray, *, bounds, size)
     b, (h, w) = _check_bounds_size(bounds, size)
     rc = st_to_pixel(ST, b, (h, w))
     XY = np.ascontiguousarray(rc[:, ::-1])  # (x, y) = (col, row)
-    area = signed_areas(ST, F)
+    area = _signed_areas(np.ascontiguousarray(ST), np.ascontiguousarray(F))
     with np.errstate(invalid="ignore"):
         flipped = flipped_triangles(area)
     values, owner = scan_convert(XY, np.ascontiguousarray(F), np.ascontiguousarray(attrs), flipped, h, w, _EPS)

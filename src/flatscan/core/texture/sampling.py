@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numba import njit
 
 if TYPE_CHECKING:
     from flatscan.core.texture.raster import Raster
@@ -57,37 +58,57 @@ def sample_image(image: np.ndarray, rowcol: np.ndarray, *, mask: np.ndarray | No
         if mask.shape != (H, W):
             raise ValueError(f"mask: expected shape {(H, W)}, got {mask.shape}")
         mask = mask.astype(bool)
-    img = image.reshape(H, W, -1).astype(np.float64, copy=False)
+    img = np.ascontiguousarray(image.reshape(H, W, -1), dtype=np.float64)
     lead = rowcol.shape[:-1]
-    rc = rowcol.reshape(-1, 2)
-    r, c = rc[:, 0], rc[:, 1]
-    with np.errstate(invalid="ignore"):
-        ok = (r >= -0.5) & (r <= H - 0.5) & (c >= -0.5) & (c <= W - 0.5)
-    r = np.clip(np.where(ok, r, 0.0), 0, H - 1)
-    c = np.clip(np.where(ok, c, 0.0), 0, W - 1)
-    r0 = np.minimum(np.floor(r).astype(np.int64), max(H - 2, 0))
-    c0 = np.minimum(np.floor(c).astype(np.int64), max(W - 2, 0))
-    r1 = np.minimum(r0 + 1, H - 1)
-    c1 = np.minimum(c0 + 1, W - 1)
-    fr, fc = r - r0, c - c0
-    corners = ((r0, c0, (1 - fr) * (1 - fc)), (r0, c1, (1 - fr) * fc), (r1, c0, fr * (1 - fc)), (r1, c1, fr * fc))
-    out = np.zeros((len(rc), img.shape[2]))
-    if mask is None:
-        for rr, cc, wgt in corners:
-            out += wgt[:, None] * img[rr, cc]
-    else:
-        den = np.zeros(len(rc))
-        for rr, cc, wgt in corners:
-            wm = np.where(mask[rr, cc], wgt, 0.0)
-            # where() keeps NaN/garbage of masked pixels out of the sum.
-            out += np.where(wm[:, None] > 0, wm[:, None] * img[rr, cc], 0.0)
-            den += wm
-        ok &= den > 0
-        out /= np.where(den > 0, den, 1.0)[:, None]
-    out[~ok] = np.nan
+    rc = np.ascontiguousarray(rowcol.reshape(-1, 2))
+    no_mask = np.zeros((1, 1), np.bool_)
+    out = _bilinear(img, rc, no_mask if mask is None else np.ascontiguousarray(mask), mask is not None)
     if image.ndim == 2:
         return out[:, 0].reshape(lead)
     return out.reshape(lead + (img.shape[2],))
+
+
+@njit(cache=True, nogil=True)
+def _bilinear(img, rc, mask, masked):
+    """:func:`sample_image`'s loop: ``(p, C)`` float64, the four corners summed in a fixed order.
+
+    Out of range (beyond half a pixel) or NaN positions, and masked positions
+    without a valid neighbour of positive weight, give NaN.
+    """
+    H, W, C = img.shape
+    out = np.empty((rc.shape[0], C))
+    for p in range(rc.shape[0]):
+        r, c = rc[p, 0], rc[p, 1]
+        ok = r >= -0.5 and r <= H - 0.5 and c >= -0.5 and c <= W - 0.5
+        if not ok:
+            out[p, :] = np.nan
+            continue
+        r = min(max(r, 0.0), H - 1.0)
+        c = min(max(c, 0.0), W - 1.0)
+        r0 = min(int(np.floor(r)), max(H - 2, 0))
+        c0 = min(int(np.floor(c)), max(W - 2, 0))
+        r1, c1 = min(r0 + 1, H - 1), min(c0 + 1, W - 1)
+        fr, fc = r - r0, c - c0
+        rr = (r0, r0, r1, r1)
+        cc = (c0, c1, c0, c1)
+        ww = ((1 - fr) * (1 - fc), (1 - fr) * fc, fr * (1 - fc), fr * fc)
+        for k in range(C):
+            out[p, k] = 0.0
+        if not masked:
+            for q in range(4):
+                for k in range(C):
+                    out[p, k] += ww[q] * img[rr[q], cc[q], k]
+            continue
+        den = 0.0
+        for q in range(4):
+            wm = ww[q] if mask[rr[q], cc[q]] else 0.0
+            if wm > 0:  # NaN or garbage of masked pixels stays out of the sum
+                for k in range(C):
+                    out[p, k] += wm * img[rr[q], cc[q], k]
+            den += wm
+        for k in range(C):
+            out[p, k] = out[p, k] / den if den > 0 else np.nan
+    return out
 
 
 def flat_texture(

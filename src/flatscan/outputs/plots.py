@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib import colormaps
+from matplotlib.cm import ScalarMappable
+from matplotlib.colors import Normalize
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
@@ -160,9 +162,13 @@ def plot_distortion_map(
     H, W = values.shape
     fig = Figure(figsize=(7.0, max(2.0, min(7.0 * H / W, 12.0))))
     ax = fig.add_subplot()
+    # Both layers coloured here, as RGBA bytes, then drawn nearest-neighbour: the same pixels as
+    # imshow(values, cmap) (which resamples, then colours) for less work on megapixel maps.
     if background is not None:
-        ax.imshow(background, cmap="gray", vmin=0.0, vmax=1.0, interpolation="nearest")
-    im = ax.imshow(np.ma.masked_invalid(values), cmap=cm, vmin=vmin, vmax=vmax, interpolation="nearest")
+        ax.imshow(colormaps["gray"](Normalize(0.0, 1.0)(background), bytes=True), interpolation="nearest")
+    norm = Normalize(vmin=vmin, vmax=vmax)
+    ax.imshow(cm(norm(np.ma.masked_invalid(values)), bytes=True), interpolation="nearest")
+    im = ScalarMappable(norm=norm, cmap=cm)  # the colour bar's scale
     ax.set_axis_off()
     ax.set_title(title or label)
     cb = fig.colorbar(im, ax=ax, shrink=0.8)

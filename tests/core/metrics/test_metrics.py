@@ -338,3 +338,43 @@ def test_a_triangle_collapsed_in_the_plane_has_infinite_stretch():
     assert d.sigma2[1] == 0 and np.isinf(d.stretch_linf[1]) and not d.flipped[1]
     s = distortion_summary(V, F, ST)
     assert np.isinf(s["stretch_linf"]) and np.isinf(s["area_distortion_p95"]) and s["foldovers"] == 0
+
+
+def _numpy_distortion(V, F, ST):
+    """The per-triangle measures written with whole-array numpy (the formulas the kernel follows)."""
+    P, Q = V[F], ST[F]
+    e1, e2 = P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]
+    f1, f2 = Q[:, 1] - Q[:, 0], Q[:, 2] - Q[:, 0]
+    n = np.cross(e1, e2)
+    A3 = 0.5 * np.linalg.norm(n, axis=1)
+    signed = 0.5 * (f1[:, 0] * f2[:, 1] - f1[:, 1] * f2[:, 0])
+    c = np.sqrt(A3.sum() / np.abs(signed).sum())
+    l1 = np.linalg.norm(e1, axis=1)
+    ex = e1 / l1[:, None]
+    ey = np.cross(n / (2 * A3)[:, None], ex)
+    q2x, q2y = (e2 * ex).sum(1), (e2 * ey).sum(1)
+    J = np.empty((len(F), 2, 2))
+    J[:, :, 0] = c * f1 / l1[:, None]
+    J[:, :, 1] = (c * f2 - J[:, :, 0] * q2x[:, None]) / q2y[:, None]
+    sv = np.linalg.svd(J, compute_uv=False)
+
+    def angles(a, b, two_area):
+        d = b - a
+        return np.stack([np.arctan2(two_area, (a * b).sum(1)), np.arctan2(two_area, -(a * d).sum(1)),
+                         np.arctan2(two_area, (b * d).sum(1))], 1)
+
+    ang = np.degrees(angles(f1, f2, 2 * np.abs(signed)) - angles(e1, e2, 2 * A3))
+    return sv[:, 0], sv[:, 1], c * c * np.abs(signed) / A3, ang
+
+
+def test_triangle_distortion_agrees_with_whole_array_numpy():
+    rng = np.random.default_rng(11)
+    m = grid(H=20, W=25)
+    V = m.V + rng.normal(scale=3e-4, size=m.V.shape)  # a bumpy, irregular surface
+    ST = m.V[:, :2] @ ROT2.T + rng.normal(scale=2e-4, size=(len(m.V), 2))
+    d = triangle_distortion(V, m.F, ST)
+    s1, s2, ratio, ang = _numpy_distortion(V, m.F, ST)
+    assert np.allclose(d.sigma1, s1, rtol=1e-12, atol=0) and np.allclose(d.sigma2, s2, rtol=1e-10, atol=0)
+    assert np.allclose(d.area_ratio, ratio, rtol=1e-12, atol=0)
+    assert np.allclose(d.angle_diff, ang, rtol=0, atol=1e-11)
+    assert np.allclose(d.stretch_linf, 1 / s2, rtol=1e-10) and np.allclose(d.conformal, s1 / s2, rtol=1e-10)

@@ -12,6 +12,9 @@ runs is printed (other processes share the machine; the peak memory printed
 is the largest of the runs), with the peak resident memory of each reported
 stage (sampled every 2 ms from ``/proc/self/statm`` in a thread of the run),
 the run-to-run spread of the wall time, and the size of every output file.
+At 1280x1024 issue 15's targets are printed against the run (under 5 s wall,
+under 1 GB peak, full-resolution stages under 1.5 s per megapixel, spread
+under 15 %), with the process's CPU seconds (steadier on a shared machine).
 
 Accuracy: at 640x480 the default (multi-resolution) solution is compared with
 a full-resolution solution (``geodesic.max_vertices`` disabled; 625 fast

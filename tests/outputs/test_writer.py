@@ -102,23 +102,3 @@ def test_output_data_validation():
         data(V=np.zeros((4, 2)))
     with pytest.raises(ValueError, match=r"^fig5_geodesic: expected shape \(p,\), got \(3, 1\)$"):
         data(fig5_geodesic=np.zeros((3, 1)))
-
-
-@pytest.mark.parametrize("threads", ["1", "2"])
-def test_figures_in_a_second_thread_write_the_same_files_and_raise_their_errors(tmp_path, monkeypatch, threads):
-    monkeypatch.setattr("flatscan.core._threads.available_cores", lambda: 2)
-    monkeypatch.setenv("NUMBA_NUM_THREADS", threads)  # 1: everything in the calling thread
-    written = write_outputs(tmp_path, data(), Settings())
-    assert written == ["flat_texture.png", "flat_chessboard.png", "mesh.obj", "mesh.mtl", "mesh_chessboard.mtl",
-                       "landmarks.json", "geodesic_vs_flat.png", "distortion.png"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(written)
-    bad = tmp_path / "bad"
-    bad.mkdir()
-
-    def boom(*args, **kw):
-        raise RuntimeError("figure failed")
-
-    monkeypatch.setattr("flatscan.outputs.plots.plot_distortion_map", boom)
-    with pytest.raises(RuntimeError, match="^figure failed$"):
-        write_outputs(bad, data(), Settings())
-    assert (bad / "mesh.obj").exists()  # the other writers ran

@@ -136,10 +136,6 @@ class Entry:
         show it.
     description : str
         One line for the README and ``--help``.
-    figure : bool
-        A matplotlib figure: Python-bound work that
-        :func:`flatscan.outputs.writer.write_outputs` may run in a second
-        thread while the other writers sit in GIL-free encoders.
     """
 
     name: str
@@ -149,7 +145,6 @@ class Entry:
     implies: tuple[str, ...] = ()
     caption: str | None = None
     description: str = ""
-    figure: bool = False
 
 
 #: Every output, in the order of ``OUTPUTS`` (which is also the order they are written in).
@@ -173,9 +168,9 @@ CATALOG: tuple[Entry, ...] = (
           description="every figure of the run (schema in flatscan.outputs.metrics)"),
     Entry("geodesic_vs_flat", ("geodesic_vs_flat.png",), _geodesic_vs_flat,
           caption="Geodesic vs flat distance (Fig. 5)",
-          description="geodesic against flat distance of the landmark pairs (the paper's Fig. 5)", figure=True),
+          description="geodesic against flat distance of the landmark pairs (the paper's Fig. 5)"),
     Entry("distortion", ("distortion.png",), _distortion, caption="Area distortion",
-          description="|log(flat area / surface area)| per pixel", figure=True),
+          description="|log(flat area / surface area)| per pixel"),
 )
 
 if tuple(e.name for e in CATALOG) != tuple(OUTPUTS):  # one list of names: core.settings.OUTPUTS

@@ -7,10 +7,8 @@
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from flatscan.core._threads import compute_threads
 from flatscan.outputs.catalog import selected
 from flatscan.outputs.data import OutputData
 
@@ -49,24 +47,12 @@ def write_outputs(out_dir, data: OutputData, settings) -> list[str]:
     if not isinstance(data, OutputData):
         raise TypeError(f"data: expected an OutputData, got {type(data).__name__}")
     out = Path(out_dir)
-    todo = [e for e in selected(settings.outputs) if all(getattr(data, need) is not None for need in e.needs)]
-    figures = [e for e in todo if e.figure]
-    if not figures or compute_threads() < 2:
-        return [f for e in todo for f in e.writer(out, data)]
-    # The figures (matplotlib: its import and drawing hold the GIL) in a second thread, while the
-    # other writers spend their time in GIL-free PNG/EXR encoders, numba OBJ formatting and I/O.
-    files: dict[str, list[str]] = {}
-    with ThreadPoolExecutor(max_workers=1) as pool:
-        job = pool.submit(lambda: {e.name: e.writer(out, data) for e in figures})
-        try:
-            for e in todo:
-                if not e.figure:
-                    files[e.name] = e.writer(out, data)
-        except BaseException:
-            job.exception()  # wait for the figures; the first error is the one raised
-            raise
-        files.update(job.result())  # re-raises a figure's error
-    return [f for e in todo for f in files[e.name]]
+    written: list[str] = []
+    for e in selected(settings.outputs):
+        if any(getattr(data, need) is None for need in e.needs):
+            continue
+        written += e.writer(out, data)
+    return written
 
 
 def write_metrics(out_dir, metrics, settings) -> list[str]:

@@ -1,0 +1,413 @@
+"""Injective stress refinement: a fold-free flat map that keeps flatscan's objective.
+
+The landmark-MDS map (:func:`flatscan.interpolate.landmark_st`) has the
+lowest geodesic stress of the flattenings we measured, but near a boundary
+every landmark's geodesic arrives from the same side, the map is nearly
+rank-1 there and triangles fold. :func:`refine_injective` minimises
+
+    E(X) = sum_{l, i} (|x_i - x_{v_l}| - D_{l i})^2 / sum D^2
+           + mu * sum_t A_t (|J_t|^2 + |J_t^-1|^2 - 4) / sum_t A_t
+
+over the flat positions ``X``: the first term is Kruskal's raw stress (the
+square of Stress-1) over the landmark -> vertex geodesic distances the
+pipeline already has (Section IV's objective, here over every vertex); the
+second is the symmetric Dirichlet energy of the per-triangle Jacobians
+``J_t`` (surface -> plane), zero for an isometry and infinite when a
+triangle collapses. The boundary is free. The minimisation starts from a
+fold-free map (the given one if it has no flipped triangle, else a Tutte
+embedding, :mod:`flatscan.refine.start`) and every step is cut below the
+first time any triangle's signed area would reach zero (Smith and Schaefer,
+"Bijective parameterization with free boundaries", SIGGRAPH 2015), so every
+iterate, the result included, is locally injective.
+
+The minimiser is L-BFGS preconditioned by a fixed sparse matrix (the
+stress term's diagonal plus the barrier's Hessian at an isometry, a
+cotangent Laplacian), factorised once by SuperLU; energy, gradient and step
+bound are numba kernels (:mod:`flatscan.refine._kernels`).
+
+Stress is measured over all landmark rows when there are at most
+``max_landmarks``; otherwise over that many of them, chosen by farthest-point
+sampling on their own geodesic distances (deterministic, from ``seed``).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import splu
+
+from flatscan.refine import _kernels as K
+from flatscan.refine.manifold import boundary_loops
+from flatscan.refine.start import signed_areas_of, tutte_start
+
+__all__ = ["InjectiveResult", "refine_injective"]
+
+_MEMORY = 8  # L-BFGS pairs kept
+_STEP_FRACTION = 0.8  # of the distance to the first zero area
+_ARMIJO = 1e-4
+
+
+@dataclass(frozen=True, eq=False)
+class InjectiveResult:
+    """Output of :func:`refine_injective`.
+
+    Attributes
+    ----------
+    ST : ndarray, shape (n, 2), float64
+        Flat positions ``(s, t)``, metres. Locally injective (every signed
+        area positive) when ``fold_free``.
+    iterations : int
+        Optimisation steps taken (untangling included).
+    energy : ndarray, shape (iterations - untangle_iterations + 1,), float64
+        Total energy ``E`` at the fold-free start and after every later step.
+    stress_initial, stress_final : float
+        Stress-1 over the refinement's landmark -> vertex pairs (no
+        rescaling) of ``ST0`` and of ``ST``.
+    min_area : ndarray, shape (len(energy),), float64
+        Smallest signed triangle area (m^2) of every iterate from the
+        fold-free start on; all positive when ``fold_free``.
+    seconds : float
+    start : str
+        ``"given"`` (``ST0`` was fold-free), ``"untangled"`` (``ST0`` with
+        its folds removed), ``"tutte"`` or ``"none"`` (no fold-free start
+        was found).
+    untangle_iterations : int
+        Steps spent removing the folds of ``ST0``.
+    converged : bool
+        The relative energy decrease fell below ``tol``.
+    fold_free : bool
+        No triangle of ``ST`` is flipped or collapsed.
+    reason : str
+        Why the refinement stopped, or why no fold-free map was reached.
+    """
+
+    ST: np.ndarray
+    iterations: int
+    energy: np.ndarray
+    stress_initial: float
+    stress_final: float
+    min_area: np.ndarray
+    seconds: float
+    start: str
+    untangle_iterations: int
+    converged: bool
+    fold_free: bool
+    reason: str
+
+
+def _check(V, F, ST0, D, landmark_vertex):
+    V = np.ascontiguousarray(V, dtype=np.float64)
+    if V.ndim != 2 or V.shape[1] != 3 or not np.isfinite(V).all():
+        raise ValueError(f"V: expected finite coordinates of shape (n, 3), got shape {V.shape}")
+    n = len(V)
+    F = np.asarray(F)
+    if F.ndim != 2 or F.shape[1] != 3 or len(F) == 0 or not np.issubdtype(F.dtype, np.integer):
+        raise ValueError(f"F: expected an integer array of shape (m, 3), m >= 1, got {F.dtype} {F.shape}")
+    F = np.ascontiguousarray(F, dtype=np.int64)
+    if F.min() < 0 or F.max() >= n:
+        raise ValueError(f"F: vertex indices must lie in [0, {n}), got [{F.min()}, {F.max()}]")
+    ST0 = np.ascontiguousarray(ST0, dtype=np.float64)
+    if ST0.shape != (n, 2) or not np.isfinite(ST0).all():
+        raise ValueError(f"ST0: expected finite values of shape ({n}, 2), got shape {ST0.shape}")
+    D = np.asarray(D, dtype=np.float64)
+    if D.ndim != 2 or D.shape[1] != n or D.shape[0] < 3:
+        raise ValueError(f"D: expected shape (k, {n}) with k >= 3, got {D.shape}")
+    if not np.isfinite(D).all() or (D < 0).any():
+        raise ValueError("D: expected finite, non-negative distances")
+    lv = np.asarray(landmark_vertex)
+    if lv.shape != (len(D),) or not np.issubdtype(lv.dtype, np.integer):
+        raise ValueError(f"landmark_vertex: expected an integer array of shape ({len(D)},), got {lv.dtype} {lv.shape}")
+    if lv.min() < 0 or lv.max() >= n:
+        raise ValueError(f"landmark_vertex: ids must lie in [0, {n}), got [{lv.min()}, {lv.max()}]")
+    return V, F, ST0, D, lv.astype(np.int64)
+
+
+def _rest(V: np.ndarray, F: np.ndarray):
+    """Per triangle: R (m, 2, 2) with J = [x1 - x0, x2 - x0] R, and the surface area A (m,)."""
+    e1 = V[F[:, 1]] - V[F[:, 0]]
+    e2 = V[F[:, 2]] - V[F[:, 0]]
+    l1 = np.linalg.norm(e1, axis=1)
+    nrm = np.cross(e1, e2)
+    A2 = np.linalg.norm(nrm, axis=1)
+    ex = e1 / l1[:, None]
+    ey = np.cross(nrm / A2[:, None], ex)
+    q = np.einsum("ij,ij->i", e2, ex)
+    h = np.einsum("ij,ij->i", e2, ey)  # = A2 / l1 > 0: the rest triangle is counter-clockwise
+    # Rest edge matrix P = [[l1, q], [0, h]]; R = P^-1.
+    R = np.zeros((len(F), 2, 2))
+    R[:, 0, 0] = 1.0 / l1
+    R[:, 0, 1] = -q / (l1 * h)
+    R[:, 1, 1] = 1.0 / h
+    return R, 0.5 * A2
+
+
+def _landmark_subset(D: np.ndarray, lv: np.ndarray, count: int, seed: int) -> np.ndarray:
+    """Rows of ``D`` to use: all, or ``count`` by farthest-point sampling on their mutual distances."""
+    k = len(lv)
+    if k <= count:
+        return np.arange(k)
+    Dl = 0.5 * (D[:, lv] + D[:, lv].T)
+    rows = [int(np.random.default_rng(seed).integers(k))]
+    near = Dl[rows[0]].copy()
+    for _ in range(count - 1):
+        r = int(np.argmax(near))
+        rows.append(r)
+        near = np.minimum(near, Dl[r])
+    return np.sort(np.asarray(rows, np.int64))
+
+
+def _preconditioner(F, R, Aw, lv, n, w):
+    """Factorised ``M = 2 w diag(pair counts) + 4 L_barrier`` (an SPD stand-in for the Hessian)."""
+    g = np.empty((len(F), 3, 2))
+    g[:, 1] = R[:, 0]
+    g[:, 2] = R[:, 1]
+    g[:, 0] = -R[:, 0] - R[:, 1]
+    vals = 4.0 * Aw[:, None, None] * np.einsum("tik,tjk->tij", g, g)
+    rows = np.repeat(F, 3, axis=1).ravel()
+    cols = np.tile(F, (1, 3)).ravel()
+    L = sp.coo_matrix((vals.ravel(), (rows, cols)), shape=(n, n))
+    count = np.full(n, float(len(lv)))
+    np.add.at(count, lv, n - 2.0)
+    M = (L + sp.diags(2.0 * w * count)).tocsc()
+    return splu(M, permc_spec="COLAMD")
+
+
+class _Energy:
+    """E(X) and its gradient for fixed data; ``eps > 0`` regularises the barrier (untangling)."""
+
+    def __init__(self, F, R, Aw, lv, D, w):
+        self.F, self.R, self.Aw, self.lv, self.D, self.w = F, R, Aw, lv, D, w
+        self.T = np.empty((len(F), 3, 2))
+        self.eps = 0.0
+
+    def __call__(self, X):
+        b = K.barrier_energy(X, self.F, self.R, self.Aw, self.eps)
+        return np.inf if not np.isfinite(b) else b + K.stress_energy(X, self.lv, self.D, self.w)
+
+    def grad(self, X):
+        G = np.zeros_like(X)
+        b = K.barrier_grad(X, self.F, self.R, self.Aw, G, self.T, self.eps)
+        if not np.isfinite(b):
+            return np.inf, G
+        return b + K.stress_grad(X, self.lv, self.D, self.w, G), G
+
+
+def _lbfgs_direction(G, S, Y, lu):
+    """Two-loop recursion with ``H0 = gamma M^-1`` (``S, Y``: lists of (n, 2) arrays, oldest first)."""
+    if not S:
+        return -lu.solve(G)
+    Sa, Ya = np.stack(S), np.stack(Y)
+    rho = np.array([1.0 / K.dot(y, s) for s, y in zip(S, Y)])
+    alpha = np.empty(len(S))
+    q = K.two_loop_first(G, Sa, Ya, rho, alpha)
+    r = lu.solve(q)
+    My = lu.solve(Y[-1])
+    r *= K.dot(S[-1], Y[-1]) / K.dot(Y[-1], My)
+    return -K.two_loop_second(r, Sa, Ya, rho, alpha)
+
+
+def _line_search(X, E, G, P, energy: _Energy, F, bounded: bool):
+    """Backtracking Armijo step along ``P``, below the first zero area when ``bounded``."""
+    slope = K.dot(G, P)
+    t = min(1.0, _STEP_FRACTION * K.max_step(X, P, F)) if bounded else 1.0
+    Xn = X + t * P
+    En, Gn = energy.grad(Xn)
+    while not En <= E + _ARMIJO * t * slope and t > 1e-14:
+        t *= 0.5
+        Xn = X + t * P
+        En = energy(Xn)
+        Gn = None
+    if Gn is None and En < E:
+        En, Gn = energy.grad(Xn)
+    return Xn, En, Gn
+
+
+def _lbfgs(X, energy: _Energy, lu, F, max_iter, tol, *, bounded, stop=None):
+    """Preconditioned L-BFGS; with ``bounded`` every step stays below the first zero signed area.
+
+    Returns X, the energies, the min signed areas of the iterates, converged, reason.
+    """
+    E, G = energy.grad(X)
+    hist, amin = [E], [float(signed_areas_of(X, F).min())]
+    S, Y = [], []
+    reason, converged = f"max_iter ({max_iter}) reached", False
+    for _ in range(max_iter):
+        P = _lbfgs_direction(G, S, Y, lu)
+        if not K.dot(G, P) < 0:  # not a descent direction: restart from the preconditioned gradient
+            S, Y = [], []
+            P = -lu.solve(G)
+        Xn, En, Gn = _line_search(X, E, G, P, energy, F, bounded)
+        if not En < E:
+            reason, converged = "the line search made no progress", True
+            break
+        S.append(Xn - X)
+        Y.append(Gn - G)
+        if K.dot(S[-1], Y[-1]) <= 1e-16 * K.dot(S[-1], S[-1]):
+            S, Y = S[:-1], Y[:-1]
+        if len(S) > _MEMORY:
+            S, Y = S[1:], Y[1:]
+        rel = (E - En) / max(abs(E), 1e-300)
+        X, E, G = Xn, En, Gn
+        hist.append(E)
+        amin.append(float(signed_areas_of(X, F).min()))
+        if stop is not None and stop(X):
+            reason, converged = "stop condition met", True
+            break
+        if rel < tol:
+            reason, converged = f"relative energy decrease {rel:.2e} < tol {tol:g}", True
+            break
+    return X, np.asarray(hist), np.asarray(amin), converged, reason
+
+
+def _untangle(X, energy: _Energy, lu, F, R, max_iter):
+    """Remove the folds of ``X`` by minimising E with a regularised barrier, shrinking ``eps``.
+
+    The schedule of Garanzha et al. (2021): after each inner minimisation,
+    ``mu = (1 - sigma) chi(d_min, eps)`` with ``sigma`` the relative energy
+    decrease (at least 0.1), and ``eps = 2 sqrt(mu (mu - d_min))`` while
+    ``d_min < mu``. Returns the first fold-free iterate, or None, and the
+    iterations used.
+    """
+    used = 0
+    energy.eps = 1.0
+    ok = lambda Z: K.min_det(Z, F, R) > 0  # noqa: E731
+    try:
+        while used < max_iter:
+            E0 = energy(X)
+            X, hist, _, _, _ = _lbfgs(X, energy, lu, F, min(20, max_iter - used), 1e-3, bounded=False, stop=ok)
+            used += len(hist) - 1
+            dmin = K.min_det(X, F, R)
+            if dmin > 0:
+                return X, used
+            sigma = max(1.0 - hist[-1] / E0, 0.1)
+            chi = 0.5 * (dmin + np.sqrt(energy.eps ** 2 + dmin ** 2))
+            mu = (1.0 - sigma) * chi
+            energy.eps = 2.0 * np.sqrt(mu * (mu - dmin)) if dmin < mu else 1e-8
+        return None, used
+    finally:
+        energy.eps = 0.0
+
+
+def _stress1(X, lv, D):
+    return float(np.sqrt(K.stress_energy(np.ascontiguousarray(X), lv, D, 1.0 / float(np.sum(D * D)))))
+
+
+def _tutte(V, F):
+    """Tutte start, or (None, why not)."""
+    loops = boundary_loops(F)
+    if not loops:
+        return None, "the mesh is closed (no boundary loop): cut it open first"
+    n_edges = len(np.unique(np.sort(np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1), axis=0))
+    chi = len(V) - n_edges + len(F)
+    X = tutte_start(V, F, loops)
+    bad = int((signed_areas_of(X, F) <= 0).sum())
+    if bad:
+        what = "" if chi + len(loops) == 2 else (f" (Euler characteristic {chi} with {len(loops)} boundary loops: "
+                                                 "not a disk with holes)")
+        return None, f"the Tutte embedding folds {bad} triangles{what}"
+    return X, ""
+
+
+def _start(V, F, R, ST0, init, energy, lu, budget):
+    """A fold-free start: (X or None, its name, iterations spent, why none)."""
+    if init != "tutte":
+        if K.min_det(ST0, F, R) > 0:
+            return ST0.copy(), "given", 0, ""
+        X, used = _untangle(ST0.copy(), energy, lu, F, R, budget)
+        if X is not None:
+            return X, "untangled", used, ""
+        if init == "untangle":
+            return None, "none", used, f"untangling ST0 did not remove every fold in {used} iterations"
+    else:
+        used = 0
+    X, why = _tutte(V, F)
+    return X, ("tutte" if X is not None else "none"), used, why
+
+
+def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.05, max_iter: int = 300,
+                     tol: float = 1e-6, max_landmarks: int = 64, seed: int = 0,
+                     init: str = "auto") -> InjectiveResult:
+    """Fold-free refinement of a flattening (see the module docstring for the energy).
+
+    Parameters
+    ----------
+    V : array_like, shape (n, 3), float64
+        Vertex positions, x/y/z metres.
+    F : array_like, shape (m, 3), int
+        Triangles of a connected manifold mesh (:func:`flatscan.refine.manifold_mesh`),
+        counter-clockwise in the package's convention (positive signed area
+        in ``(s, t)`` for a faithful flattening; see
+        :func:`flatscan.texture.signed_areas`).
+    ST0 : array_like, shape (n, 2), float64
+        The flattening to refine, ``(s, t)`` metres (e.g. landmark MDS).
+    D : array_like, shape (k, n), float64
+        Geodesic distance from each landmark to every vertex, metres.
+    landmark_vertex : array_like, shape (k,), int
+        Vertex id of each landmark (row of ``D``).
+    mu : float, keyword-only
+        Weight of the symmetric Dirichlet barrier relative to the squared
+        Stress-1 (> 0).
+    max_iter : int, keyword-only
+        Maximum optimisation steps.
+    tol : float, keyword-only
+        Stop when one step lowers the energy by less than ``tol`` times it.
+    max_landmarks : int, keyword-only
+        At most this many landmark rows enter the stress (farthest-point
+        subset, see the module docstring).
+    seed : int, keyword-only
+        Seed of the farthest-point subset's first landmark.
+    init : {"auto", "untangle", "tutte"}, keyword-only
+        ``"auto"``: start from ``ST0`` when it is fold-free, else from ``ST0``
+        untangled (a regularised barrier, see :func:`_untangle`; at most
+        ``max_iter // 2`` steps), else from a Tutte embedding (holes
+        filled, :func:`flatscan.refine.start.tutte_start`). ``"untangle"``:
+        never Tutte. ``"tutte"``: always Tutte.
+
+    Returns
+    -------
+    InjectiveResult
+        With ``fold_free=False`` and ``ST = ST0`` when no fold-free start
+        exists (``reason`` says why); never a map with a new fold.
+
+    Raises
+    ------
+    ValueError
+        On bad arrays or options.
+    """
+    t0 = time.perf_counter()
+    V, F, ST0, D, lv = _check(V, F, ST0, D, landmark_vertex)
+    if not (isinstance(mu, (int, float)) and mu > 0 and np.isfinite(mu)):
+        raise ValueError(f"mu: expected a positive number, got {mu!r}")
+    for name, val, lo in (("max_iter", max_iter, 0), ("max_landmarks", max_landmarks, 3), ("seed", seed, 0)):
+        if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < lo:
+            raise ValueError(f"{name}: expected an integer >= {lo}, got {val!r}")
+    if not (isinstance(tol, (int, float)) and tol >= 0):
+        raise ValueError(f"tol: expected a non-negative number, got {tol!r}")
+    if init not in ("auto", "untangle", "tutte"):
+        raise ValueError(f"init: expected 'auto', 'untangle' or 'tutte', got {init!r}")
+    R, A = _rest(V, F)
+    if not (A > 0).all():
+        raise ValueError(f"V: {int((A <= 0).sum())} triangles have zero surface area")
+    rows = _landmark_subset(D, lv, int(max_landmarks), int(seed))
+    Ds, lvs = np.ascontiguousarray(D[rows]), np.ascontiguousarray(lv[rows])
+    s0 = _stress1(ST0, lvs, Ds)
+    w = 1.0 / float(np.sum(Ds * Ds))
+    Aw = float(mu) * A / A.sum()
+    energy = _Energy(F, R, Aw, lvs, Ds, w)
+    lu = _preconditioner(F, R, Aw, lvs, len(V), w)
+    X, start, used, why = _start(V, F, R, ST0, init, energy, lu, int(max_iter) // 2)
+    if X is None:
+        a0 = float(signed_areas_of(ST0, F).min())
+        return InjectiveResult(ST=ST0.copy(), iterations=used, energy=np.zeros(0), stress_initial=s0,
+                               stress_final=s0, min_area=np.array([a0]), seconds=time.perf_counter() - t0,
+                               start="none", untangle_iterations=used, converged=False, fold_free=False,
+                               reason=f"no fold-free start: {why}")
+    X, hist, amin, converged, reason = _lbfgs(X, energy, lu, F, int(max_iter) - used, float(tol), bounded=True)
+    fold_free = bool(amin[-1] > 0)
+    return InjectiveResult(ST=X, iterations=used + len(hist) - 1, energy=hist, stress_initial=s0,
+                           stress_final=_stress1(X, lvs, Ds), min_area=amin, seconds=time.perf_counter() - t0,
+                           start=start, untangle_iterations=used, converged=converged, fold_free=fold_free,
+                           reason=reason)

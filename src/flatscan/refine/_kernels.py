@@ -95,11 +95,13 @@ def _chi(det, eps):
 
 
 @njit(cache=True)
-def barrier_energy(X, F, R, Aw, eps):
+def barrier_energy(X, F, R, Aw, eps, alpha):
     """Barrier energy ``sum_t Aw_t (e(J_t) - 4)``.
 
-    ``eps = 0``: the symmetric Dirichlet energy ``e = |J|^2 (1 + 1 / det^2)``,
-    inf as soon as a det J <= 0. ``eps > 0`` (untangling): Garanzha et al.'s
+    ``eps = 0``: ``e = |J|^2 (alpha + 1 / det^2) - 2 alpha + 2``, inf as soon
+    as a det J <= 0: the symmetric Dirichlet energy ``|J|^2 + |J^-1|^2`` for
+    ``alpha = 1``; twice Sander's squared L2 stretch ``|J^-1|^2`` (plus 2)
+    for ``alpha = 0``. ``eps > 0`` (untangling): Garanzha et al.'s
     ("Foldover-free maps in 50 lines of code", 2021) ``e = (|J|^2 + det^2 + 1)
     / chi(det, eps)``, finite for any J, whose minimum is also the isometry
     (``e = 4``) and which does not reward collapsing a folded triangle.
@@ -118,7 +120,7 @@ def barrier_energy(X, F, R, Aw, eps):
             ch, _ = _chi(det, eps)
             fro = j00 * j00 + j01 * j01 + j10 * j10 + j11 * j11
             if eps == 0.0:
-                s += Aw[t] * (fro * (1.0 + 1.0 / (ch * ch)) - 4.0)
+                s += Aw[t] * (fro * (alpha + 1.0 / (ch * ch)) - 2.0 * alpha - 2.0)
             else:
                 s += Aw[t] * ((fro + det * det + 1.0) / ch - 4.0)
         part[c] = s
@@ -126,7 +128,7 @@ def barrier_energy(X, F, R, Aw, eps):
 
 
 @njit(cache=True)
-def _barrier_tri_grad(X, F, R, Aw, T, eps):
+def _barrier_tri_grad(X, F, R, Aw, T, eps, alpha):
     m = F.shape[0]
     part = np.zeros(_CHUNKS)
     size = (m + _CHUNKS - 1) // _CHUNKS
@@ -142,9 +144,9 @@ def _barrier_tri_grad(X, F, R, Aw, T, eps):
             fro = j00 * j00 + j01 * j01 + j10 * j10 + j11 * j11
             if eps == 0.0:
                 inv2 = 1.0 / (ch * ch)
-                s += Aw[t] * (fro * (1.0 + inv2) - 4.0)
-                # dE/dJ = p J - q cof(J): 2 J (1 + 1/det^2) - 2 |J|^2 / det^3 cof(J)
-                p = 2.0 * Aw[t] * (1.0 + inv2)
+                s += Aw[t] * (fro * (alpha + inv2) - 2.0 * alpha - 2.0)
+                # dE/dJ = p J - q cof(J): 2 J (alpha + 1/det^2) - 2 |J|^2 / det^3 cof(J)
+                p = 2.0 * Aw[t] * (alpha + inv2)
                 q = 2.0 * Aw[t] * fro * inv2 / ch
             else:
                 num = fro + det * det + 1.0
@@ -168,9 +170,9 @@ def _barrier_tri_grad(X, F, R, Aw, T, eps):
 
 
 @njit(cache=True)
-def barrier_grad(X, F, R, Aw, G, T, eps):
+def barrier_grad(X, F, R, Aw, G, T, eps, alpha):
     """Add the gradient of :func:`barrier_energy` to ``G``; ``T (m, 3, 2)`` is scratch; return the energy."""
-    s = _barrier_tri_grad(X, F, R, Aw, T, eps)
+    s = _barrier_tri_grad(X, F, R, Aw, T, eps, alpha)
     if not np.isfinite(s):
         return s
     for t in range(F.shape[0]):
@@ -269,3 +271,20 @@ def two_loop_second(r, S, Y, rho, alpha):
         b = rho[k] * dot(Y[k], r)
         r += (alpha[k] - b) * S[k]
     return r
+
+
+@njit(cache=True)
+def area_grad(X, F, w, G):
+    """``w * sum_t signed area_t``; adds its gradient to ``G`` (non-zero on boundary edges only)."""
+    s = 0.0
+    for t in range(F.shape[0]):
+        a, b, c = F[t, 0], F[t, 1], F[t, 2]
+        s += 0.5 * ((X[b, 0] - X[a, 0]) * (X[c, 1] - X[a, 1]) - (X[b, 1] - X[a, 1]) * (X[c, 0] - X[a, 0]))
+        # d(area)/dx_a = 1/2 (y_b - y_c, x_c - x_b), cyclically
+        G[a, 0] += 0.5 * w * (X[b, 1] - X[c, 1])
+        G[a, 1] += 0.5 * w * (X[c, 0] - X[b, 0])
+        G[b, 0] += 0.5 * w * (X[c, 1] - X[a, 1])
+        G[b, 1] += 0.5 * w * (X[a, 0] - X[c, 0])
+        G[c, 0] += 0.5 * w * (X[a, 1] - X[b, 1])
+        G[c, 1] += 0.5 * w * (X[b, 0] - X[a, 0])
+    return w * s

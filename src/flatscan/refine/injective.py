@@ -176,20 +176,49 @@ def _preconditioner(F, R, Aw, lv, n, w):
 
 
 class _Energy:
-    """E(X) and its gradient for fixed data; ``eps > 0`` regularises the barrier (untangling)."""
+    """E(X) and its gradient for fixed data.
 
-    def __init__(self, F, R, Aw, lv, D, w):
-        self.F, self.R, self.Aw, self.lv, self.D, self.w = F, R, Aw, lv, D, w
+    ``barrier="dirichlet"``: ``mu sum_t a_t (|J|^2 + |J^-1|^2 - 4)`` with
+    ``a_t = A_t / sum A``. ``"sander"``: ``mu (L2^2 - 1)`` with Sander's
+    squared L2 stretch after the best global scale, ``L2^2 = (sum_t a_t
+    |J^-1|^2 / 2) (flat area / surface area)`` -- scale-invariant, so the
+    stress alone sets the scale. ``eps > 0`` switches the barrier to the
+    regularised untangling energy (:func:`flatscan.refine._kernels.barrier_energy`).
+    """
+
+    def __init__(self, F, R, a, lv, D, w, mu, barrier):
+        self.F, self.R, self.a, self.lv, self.D, self.w = F, R, a, lv, D, w
+        self.mu, self.sander = mu, barrier == "sander"
         self.T = np.empty((len(F), 3, 2))
         self.eps = 0.0
+        self.area_scale = 1.0  # 1 / surface area (set by the caller)
+
+    def _barrier(self, X, G):
+        """Barrier energy; adds its gradient to ``G`` unless ``G`` is None."""
+        F, R, mu = self.F, self.R, self.mu
+        if self.eps > 0 or not self.sander:
+            aw = mu * self.a
+            if G is None:
+                return K.barrier_energy(X, F, R, aw, self.eps, 1.0)
+            return K.barrier_grad(X, F, R, aw, G, self.T, self.eps, 1.0)
+        half = 0.5 * self.a
+        G1 = np.zeros_like(X)
+        b1 = K.barrier_grad(X, F, R, half, G1, self.T, 0.0, 0.0) + 1.0  # sum a |J^-1|^2 / 2
+        if not np.isfinite(b1):
+            return np.inf
+        G2 = np.zeros_like(X)
+        b2 = K.area_grad(X, F, self.area_scale, G2)  # flat area / surface area
+        if G is not None:
+            G += mu * (b2 * G1 + b1 * G2)
+        return mu * (b1 * b2 - 1.0)
 
     def __call__(self, X):
-        b = K.barrier_energy(X, self.F, self.R, self.Aw, self.eps)
+        b = self._barrier(X, None)
         return np.inf if not np.isfinite(b) else b + K.stress_energy(X, self.lv, self.D, self.w)
 
     def grad(self, X):
         G = np.zeros_like(X)
-        b = K.barrier_grad(X, self.F, self.R, self.Aw, G, self.T, self.eps)
+        b = self._barrier(X, G)
         if not np.isfinite(b):
             return np.inf, G
         return b + K.stress_grad(X, self.lv, self.D, self.w, G), G
@@ -267,7 +296,7 @@ def _untangle(X, energy: _Energy, lu, F, R, max_iter):
 
     The schedule of Garanzha et al. (2021): after each inner minimisation,
     ``mu = (1 - sigma) chi(d_min, eps)`` with ``sigma`` the relative energy
-    decrease (at least 0.1), and ``eps = 2 sqrt(mu (mu - d_min))`` while
+    decrease (clamped to [0.1, 0.9]), and ``eps = 2 sqrt(mu (mu - d_min))`` while
     ``d_min < mu``. Returns the first fold-free iterate, or None, and the
     iterations used.
     """
@@ -282,7 +311,9 @@ def _untangle(X, energy: _Energy, lu, F, R, max_iter):
             dmin = K.min_det(X, F, R)
             if dmin > 0:
                 return X, used
-            sigma = max(1.0 - hist[-1] / E0, 0.1)
+            sigma = min(max(1.0 - hist[-1] / E0, 0.1), 0.9)  # E may be < 0 (the -4 offset): clamp
+            if not np.isfinite(dmin):
+                break
             chi = 0.5 * (dmin + np.sqrt(energy.eps ** 2 + dmin ** 2))
             mu = (1.0 - sigma) * chi
             energy.eps = 2.0 * np.sqrt(mu * (mu - dmin)) if dmin < mu else 1e-8
@@ -327,9 +358,9 @@ def _start(V, F, R, ST0, init, energy, lu, budget):
     return X, ("tutte" if X is not None else "none"), used, why
 
 
-def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.05, max_iter: int = 300,
+def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter: int = 300,
                      tol: float = 1e-6, max_landmarks: int = 64, seed: int = 0,
-                     init: str = "auto") -> InjectiveResult:
+                     init: str = "auto", barrier: str = "sander") -> InjectiveResult:
     """Fold-free refinement of a flattening (see the module docstring for the energy).
 
     Parameters
@@ -388,6 +419,8 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.05, max_ite
         raise ValueError(f"tol: expected a non-negative number, got {tol!r}")
     if init not in ("auto", "untangle", "tutte"):
         raise ValueError(f"init: expected 'auto', 'untangle' or 'tutte', got {init!r}")
+    if barrier not in ("dirichlet", "sander"):
+        raise ValueError(f"barrier: expected 'dirichlet' or 'sander', got {barrier!r}")
     R, A = _rest(V, F)
     if not (A > 0).all():
         raise ValueError(f"V: {int((A <= 0).sum())} triangles have zero surface area")
@@ -396,7 +429,8 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.05, max_ite
     s0 = _stress1(ST0, lvs, Ds)
     w = 1.0 / float(np.sum(Ds * Ds))
     Aw = float(mu) * A / A.sum()
-    energy = _Energy(F, R, Aw, lvs, Ds, w)
+    energy = _Energy(F, R, A / A.sum(), lvs, Ds, w, float(mu), barrier)
+    energy.area_scale = 1.0 / float(A.sum())
     lu = _preconditioner(F, R, Aw, lvs, len(V), w)
     X, start, used, why = _start(V, F, R, ST0, init, energy, lu, int(max_iter) // 2)
     if X is None:

@@ -77,7 +77,8 @@ def test_lscm_has_the_lowest_angle_distortion(which, cylinder_cmp, face_cmp):
 def test_tutte_has_the_largest_area_distortion(which, cylinder_cmp, face_cmp):
     _, cmp = cylinder_cmp if which == "cylinder" else face_cmp
     area = metric(cmp, "area_distortion_mean")
-    assert min(area[m] for m in TUTTE) > max(v for k, v in area.items() if k not in TUTTE)
+    # among the flattenings (the raw (u, v) grid is a projection: no flattening at all)
+    assert min(area[m] for m in TUTTE) > max(v for k, v in area.items() if k not in TUTTE + ("uv-grid",))
 
 
 def test_face_flatscan_beats_tutte_and_lscm_on_stress(face_cmp):

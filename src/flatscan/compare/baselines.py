@@ -17,7 +17,17 @@ solvers:
   two boundary vertices pinned (``igl.lscm``);
 * :func:`flatten_arap` -- as-rigid-as-possible parameterisation (Liu et al.
   2008), started from the harmonic circle map (``igl.arap_precomputation``
-  / ``igl.arap_solve``).
+  / ``igl.arap_solve``);
+* :func:`flatten_slim` -- scalable locally injective maps (Rabinovich et al.
+  2017) minimising the symmetric Dirichlet energy with a free boundary,
+  started from a Tutte embedding (``igl.slim_precompute`` / ``igl.slim_solve``);
+* :func:`flatten_uv_grid` -- the raw ``(u, v)`` pixel grid itself, the
+  texture a range scanner gives for free (no libigl).
+
+The boundary loop of the fixed-boundary maps is the mesh's *longest* loop
+(:func:`flatscan.refine.manifold.boundary_loops`; ``igl.boundary_loop``
+returns one loop, on real scans often a fragment of the outer one). Run
+them on a cleaned manifold mesh (:func:`flatscan.refine.manifold.manifold_mesh`).
 
 Every function takes ``V (n, 3)`` x/y/z metres and ``F (m, 3)``
 (counter-clockwise in ``(u, v)`` for a grid mesh) and returns
@@ -33,7 +43,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["BASELINES", "fit_to_surface", "flatten_arap", "flatten_lscm", "flatten_tutte", "require_igl"]
+__all__ = ["BASELINES", "fit_to_surface", "flatten_arap", "flatten_lscm", "flatten_slim", "flatten_tutte",
+           "flatten_uv_grid", "require_igl"]
 
 
 def require_igl():
@@ -134,7 +145,11 @@ def fit_to_surface(V, F, ST, *, uv=None) -> np.ndarray:
 
 
 def _boundary_loop(igl, F: np.ndarray) -> np.ndarray:
-    loop = np.asarray(igl.boundary_loop(F), dtype=np.int64)
+    """The longest boundary loop (``igl`` is unused: its ``boundary_loop`` may return a fragment)."""
+    from flatscan.refine.manifold import boundary_loops
+
+    loops = boundary_loops(F)
+    loop = loops[0] if loops else np.zeros(0, np.int64)
     if len(loop) < 3:
         raise ValueError("F: the mesh has no boundary loop (a closed surface cannot be flattened without a cut)")
     return loop
@@ -325,10 +340,83 @@ def flatten_arap(V, F, *, iterations: int = 50, uv=None) -> np.ndarray:
     return fit_to_surface(V, F, ST, uv=uv)
 
 
+def flatten_slim(V, F, *, max_iter: int = 50, tol: float = 1e-4, uv=None) -> np.ndarray:
+    """SLIM (libigl): symmetric Dirichlet energy, free boundary, locally injective.
+
+    Started from Tutte's embedding with the longest loop on a circle and the
+    holes filled (:func:`flatscan.refine.start.tutte_start`, fold-free on a
+    disk with holes); one ``igl.slim_solve`` iteration at a time until the
+    symmetric Dirichlet energy falls by less than ``tol`` (relative) in one
+    iteration, or ``max_iter`` iterations.
+
+    Parameters
+    ----------
+    V, F, uv
+        As in :func:`flatten_tutte`.
+    max_iter : int, keyword-only
+    tol : float, keyword-only
+
+    Returns
+    -------
+    ndarray, shape (n, 2), float64
+        ``(s, t)`` metres, fitted by :func:`fit_to_surface`.
+    """
+    from flatscan.refine import _kernels
+    from flatscan.refine.injective import rest_frames
+    from flatscan.refine.start import tutte_start
+
+    igl = require_igl()
+    V, F = _check_vf(V, F)
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+        raise ValueError(f"max_iter: expected an integer >= 1, got {max_iter!r}")
+    start = tutte_start(V, F)
+    R, A = rest_frames(V, F)
+    w = A / A.sum()
+    data = igl.slim_precompute(np.asfortranarray(V), np.asfortranarray(F.astype(np.int32)), np.asfortranarray(start),
+                               igl.MappingEnergyType.SYMMETRIC_DIRICHLET, np.zeros(0, np.int32), np.zeros((0, 2)), 0.0)
+    energy = np.inf
+    for _ in range(int(max_iter)):
+        ST = np.ascontiguousarray(igl.slim_solve(data, 1), dtype=np.float64)
+        e = _kernels.barrier_energy(ST, F, R, w, 0.0, 1.0)
+        if not np.isfinite(ST).all() or not energy - e > tol * abs(e):
+            break
+        energy = e
+    if ST.shape != (len(V), 2) or not np.isfinite(ST).all():
+        raise ValueError("F: SLIM failed on this mesh (is it connected and manifold?)")
+    return fit_to_surface(V, F, ST, uv=uv)
+
+
+def flatten_uv_grid(V, F, *, uv=None) -> np.ndarray:
+    """The range image's own ``(u, v)`` grid as the flat map, at the best global scale.
+
+    Parameters
+    ----------
+    V, F
+        As in :func:`flatten_tutte`.
+    uv : ndarray, shape (n, 2), float64, keyword-only
+        ``(u, v) = (col, row)`` of every vertex (required).
+
+    Returns
+    -------
+    ndarray, shape (n, 2), float64
+        ``uv`` scaled so its area equals the surface area (the least-squares
+        pixel footprint in the area sense), centred; s along u, t along v.
+    """
+    V, F = _check_vf(V, F)
+    if uv is None:
+        raise ValueError("uv: the uv-grid baseline needs the vertices' (u, v) grid positions")
+    uv = np.asarray(uv, dtype=np.float64)
+    if uv.shape != (len(V), 2):
+        raise ValueError(f"uv: expected shape ({len(V)}, 2), got {uv.shape}")
+    return fit_to_surface(V, F, uv)
+
+
 #: Baseline method names for :mod:`flatscan.compare` and their functions (all ``f(V, F, *, uv)``).
 BASELINES = {
     "tutte-circle": lambda V, F, *, uv=None: flatten_tutte(V, F, boundary="circle", uv=uv),
     "tutte-convex": lambda V, F, *, uv=None: flatten_tutte(V, F, boundary="convex", uv=uv),
     "lscm": flatten_lscm,
     "arap": flatten_arap,
+    "slim": flatten_slim,
+    "uv-grid": flatten_uv_grid,
 }

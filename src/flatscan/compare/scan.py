@@ -58,6 +58,7 @@ def compare_scan(scan, out_dir, settings: Settings = Settings(), *, methods=METH
     if mesh.n_vertices < 9:
         raise ValueError(f"{scan}: the kept component has only {mesh.n_vertices} vertices")
     cmp = compare_methods(mesh, settings, methods=methods)
+    mesh = cmp.mesh if cmp.mesh is not None else mesh  # the cleaned manifold mesh the methods ran on
     rows = comparison_rows(cmp)
     write_text(out_dir / "compare.csv", rows_to_csv(rows))
     write_json(out_dir / "compare.json", {
@@ -67,13 +68,15 @@ def compare_scan(scan, out_dir, settings: Settings = Settings(), *, methods=METH
         "vertex_pairs": int(len(cmp.pair_i)),
         "geodesic_seconds": cmp.geodesic_seconds,
         "notes": ("metrics after the best global scale; Stress-1 after the least-squares scale of the flat "
-                  "distances; flatscan's seconds include the shared geodesic distances"),
+                  "distances; flatscan's seconds include the shared geodesic distances; every method ran on "
+                  "the cleaned manifold mesh (largest edge-connected component, pinch fans dropped); only "
+                  "rows with status 'ok' may be ranked"),
         "methods": rows,
         "settings": settings_to_dict(settings),
     })
     if figure:
         from flatscan.compare.figure import plot_comparison
 
-        plot_comparison(cmp.results, F=mesh.F, vertex_pixel=mesh.vertex_pixel, texture=cap.texture,
+        plot_comparison([r for r in cmp.results if r.error is None], F=mesh.F, vertex_pixel=mesh.vertex_pixel, texture=cap.texture,
                         path=out_dir / "compare.png", square=settings.chessboard.square)
     return cmp

@@ -43,7 +43,7 @@ from flatscan.refine import _kernels as K
 from flatscan.refine.manifold import boundary_loops
 from flatscan.refine.start import signed_areas_of, tutte_start
 
-__all__ = ["InjectiveResult", "refine_injective"]
+__all__ = ["InjectiveResult", "landmark_subset", "refine_injective", "rest_frames"]
 
 _MEMORY = 8  # L-BFGS pairs kept
 _STEP_FRACTION = 0.8  # of the distance to the first zero area
@@ -125,8 +125,23 @@ def _check(V, F, ST0, D, landmark_vertex):
     return V, F, ST0, D, lv.astype(np.int64)
 
 
-def _rest(V: np.ndarray, F: np.ndarray):
-    """Per triangle: R (m, 2, 2) with J = [x1 - x0, x2 - x0] R, and the surface area A (m,)."""
+def rest_frames(V: np.ndarray, F: np.ndarray):
+    """Rest frames of the triangles of a surface.
+
+    Parameters
+    ----------
+    V : ndarray, shape (n, 3), float64
+    F : ndarray, shape (m, 3), int64
+
+    Returns
+    -------
+    R : ndarray, shape (m, 2, 2), float64
+        ``J = [x1 - x0, x2 - x0] R`` is the Jacobian (surface -> plane) of a
+        flat triangle ``x0, x1, x2`` in an orthonormal frame of the 3D
+        triangle, oriented so a faithful flattening has ``det J > 0``.
+    A : ndarray, shape (m,), float64
+        Surface areas, m^2.
+    """
     e1 = V[F[:, 1]] - V[F[:, 0]]
     e2 = V[F[:, 2]] - V[F[:, 0]]
     l1 = np.linalg.norm(e1, axis=1)
@@ -144,8 +159,25 @@ def _rest(V: np.ndarray, F: np.ndarray):
     return R, 0.5 * A2
 
 
-def _landmark_subset(D: np.ndarray, lv: np.ndarray, count: int, seed: int) -> np.ndarray:
-    """Rows of ``D`` to use: all, or ``count`` by farthest-point sampling on their mutual distances."""
+def landmark_subset(D: np.ndarray, lv: np.ndarray, count: int, seed: int = 0) -> np.ndarray:
+    """Rows of ``D`` the refinement's stress uses.
+
+    Parameters
+    ----------
+    D : ndarray, shape (k, n), float64
+        Landmark -> vertex geodesic distances.
+    lv : ndarray, shape (k,), int64
+        Vertex id of each landmark.
+    count : int
+    seed : int
+        Picks the first landmark.
+
+    Returns
+    -------
+    ndarray, shape (min(k, count),), int64
+        All rows when ``k <= count``, else ``count`` rows by farthest-point
+        sampling on the landmarks' mutual distances, sorted.
+    """
     k = len(lv)
     if k <= count:
         return np.arange(k)
@@ -421,10 +453,10 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
         raise ValueError(f"init: expected 'auto', 'untangle' or 'tutte', got {init!r}")
     if barrier not in ("dirichlet", "sander"):
         raise ValueError(f"barrier: expected 'dirichlet' or 'sander', got {barrier!r}")
-    R, A = _rest(V, F)
+    R, A = rest_frames(V, F)
     if not (A > 0).all():
         raise ValueError(f"V: {int((A <= 0).sum())} triangles have zero surface area")
-    rows = _landmark_subset(D, lv, int(max_landmarks), int(seed))
+    rows = landmark_subset(D, lv, int(max_landmarks), int(seed))
     Ds, lvs = np.ascontiguousarray(D[rows]), np.ascontiguousarray(lv[rows])
     s0 = _stress1(ST0, lvs, Ds)
     w = 1.0 / float(np.sum(Ds * Ds))

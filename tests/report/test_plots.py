@@ -81,3 +81,36 @@ def test_plot_validation(tmp_path):
     with pytest.raises(ValueError, match=r"^cmap: unknown colormap 'nope'$"):
         plot_distortion_map(np.ones((3, 3)), p, label="x", cmap="nope")
     assert not p.exists()
+
+
+def test_robust_range_ignores_a_few_percent_of_outliers():
+    from flatscan.report.plots import robust_range
+
+    rng = np.random.default_rng(0)
+    v = rng.uniform(0.0, 0.1, 10_000)
+    v[:500] = 6.0  # 5 % outliers: the 99th percentile alone would be 6
+    v[:3] = np.inf
+    lo, hi = robust_range(np.r_[v, np.nan])
+    assert lo == pytest.approx(0.0, abs=1e-3) and 0.09 < hi < 0.3
+    clean = rng.uniform(0.0, 0.1, 10_000)
+    assert robust_range(clean)[1] == pytest.approx(np.percentile(clean, 99))
+    assert robust_range(np.full(5, 2.0))[1] > 2.0 and robust_range(np.full(3, np.nan)) == (0.0, 1.0)
+
+
+def test_distortion_map_marks_clipped_values(tmp_path):
+    from flatscan.report.plots import CLIP_COLOR
+
+    H, W = 60, 80
+    values = np.tile(np.linspace(0, 0.1, W), (H, 1))
+    values[:20, :20] = 6.0  # outliers in the top-left corner
+    values[20:30, :20] = np.inf  # collapsed: marked too, not transparent
+    img = read_png(plot_distortion_map(values, tmp_path / "d.png", label="|log area ratio|"))
+    cyan = np.array(CLIP_COLOR[::-1]) * 255  # BGR
+    is_cyan = np.all(np.abs(img[..., :3].astype(float) - cyan) < 8, axis=-1)
+    rows, cols = np.nonzero(is_cyan)
+    h, w = img.shape[:2]
+    # the map fills roughly the figure's left 85 %: the outlier block sits in its top-left quarter
+    inside = (cols < 0.45 * w) & (rows < 0.6 * h)
+    assert inside.sum() > 0.3 * (20 * 30) * (700 / 80 * 0.8) ** 2 / 4
+    # and the unclipped part is drawn by the colormap over its whole range (not washed out to black)
+    assert img[..., :3].std() > 30

@@ -13,7 +13,48 @@ from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-__all__ = ["plot_distortion_map", "plot_geodesic_vs_flat"]
+__all__ = ["CLIP_COLOR", "plot_distortion_map", "plot_geodesic_vs_flat", "robust_range"]
+
+#: Colour of the values above the colour range (clipped) and of infinite values, RGB in [0, 1].
+CLIP_COLOR = (0.0, 1.0, 1.0)
+
+# Width of the robust range in scaled median absolute deviations above the median.
+_MAD_WIDTH = 6.0
+
+
+def robust_range(values: np.ndarray) -> tuple[float, float]:
+    """A colour range that a few (or a few percent of) outliers do not wash out.
+
+    ``vmin`` is the finite minimum; ``vmax`` the smaller of the 99th
+    percentile and ``median + 6 * 1.4826 * MAD`` (the median absolute
+    deviation, scaled to a normal sigma) of the finite values. A flat map
+    with folds has outliers over several percent of the pixels (a folded or
+    collapsed triangle covers a large flat area), which a percentile alone
+    does not reject.
+
+    Parameters
+    ----------
+    values : ndarray, float
+        Any shape; NaN and inf are ignored.
+
+    Returns
+    -------
+    vmin, vmax : float
+        ``vmax > vmin`` (``(0, 1)`` without finite values).
+    """
+    finite = np.asarray(values, dtype=np.float64)
+    finite = finite[np.isfinite(finite)]
+    if not finite.size:
+        return 0.0, 1.0
+    vmin = float(finite.min())
+    vmax = float(np.percentile(finite, 99))
+    med = float(np.median(finite))
+    mad = 1.4826 * float(np.median(np.abs(finite - med)))
+    if mad > 0:
+        vmax = min(vmax, med + _MAD_WIDTH * mad)
+    if not vmax > vmin:
+        vmax = vmin + (abs(vmin) * 1e-9 if vmin != 0 else 1.0)
+    return vmin, vmax
 
 
 def _save(fig: Figure, path, dpi: int) -> Path:
@@ -108,7 +149,10 @@ def plot_distortion_map(
     """A per-pixel distortion map in the scanner's view, with a colour bar.
 
     NaN pixels are transparent: the ``background`` (e.g. the capture's
-    texture, shown in grey) or the white page shows through.
+    texture, shown in grey) or the white page shows through. Values above
+    the colour range and infinite values (collapsed triangles) are *marked*
+    in :data:`CLIP_COLOR` (cyan), shown as the colour bar's arrow, and the
+    fraction of clipped pixels is given under the colour bar.
 
     Parameters
     ----------
@@ -122,8 +166,8 @@ def plot_distortion_map(
     background : ndarray, shape (H, W) or (H, W, 3), float, optional, keyword-only
         Image in [0, 1] drawn (in grey) under the map.
     vmin, vmax : float, optional, keyword-only
-        Colour range; by default the finite minimum and the 99th percentile
-        (so a few outliers do not wash the map out).
+        Colour range; by default :func:`robust_range` (so outliers do not
+        wash the map out).
     cmap : str, keyword-only
         A matplotlib colormap name.
     title : str, optional, keyword-only
@@ -146,16 +190,17 @@ def plot_distortion_map(
         if background.ndim == 3:
             background = background[..., :3].mean(axis=-1)
     try:
-        cm = colormaps[cmap].with_extremes(bad=(0.0, 0.0, 0.0, 0.0))
+        cm = colormaps[cmap].with_extremes(bad=(0.0, 0.0, 0.0, 0.0), over=CLIP_COLOR)
     except KeyError:
         raise ValueError(f"cmap: unknown colormap {cmap!r}") from None
-    finite = values[np.isfinite(values)]
-    if vmin is None:
-        vmin = float(finite.min()) if finite.size else 0.0
-    if vmax is None:
-        vmax = float(np.percentile(finite, 99)) if finite.size else 1.0
+    lo, hi = robust_range(values)
+    vmin = lo if vmin is None else float(vmin)
+    vmax = hi if vmax is None else float(vmax)
     if not vmax > vmin:
         vmax = vmin + 1e-12 if vmin != 0 else 1.0
+    shown = ~np.isnan(values)
+    over = shown & (values > vmax)  # +inf included
+    values = np.where(np.isposinf(values), vmax + abs(vmax) + 1.0, values)  # drawn as "over", not as NaN
 
     H, W = values.shape
     fig = Figure(figsize=(7.0, max(2.0, min(7.0 * H / W, 12.0))))
@@ -165,7 +210,8 @@ def plot_distortion_map(
     im = ax.imshow(np.ma.masked_invalid(values), cmap=cm, vmin=vmin, vmax=vmax, interpolation="nearest")
     ax.set_axis_off()
     ax.set_title(title or label)
-    cb = fig.colorbar(im, ax=ax, shrink=0.8)
-    cb.set_label(label)
+    cb = fig.colorbar(im, ax=ax, shrink=0.8, extend="max")
+    pct = 100.0 * over.sum() / max(int(shown.sum()), 1)
+    cb.set_label(f"{label}\n(above {vmax:.3g}, {pct:.1f}% of pixels: clipped, cyan)")
     fig.tight_layout()
     return _save(fig, path, dpi)

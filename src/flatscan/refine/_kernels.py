@@ -91,7 +91,11 @@ def _chi(det, eps):
     if eps == 0.0:
         return det, 1.0
     r = np.sqrt(eps * eps + det * det)
-    return 0.5 * (det + r), 0.5 * (1.0 + det / r)
+    if det >= 0.0:
+        return 0.5 * (det + r), 0.5 * (1.0 + det / r)
+    # det < 0: the same values without the cancellation of det + r
+    q = eps * eps / (r - det)
+    return 0.5 * q, 0.5 * q / r
 
 
 @njit(cache=True)
@@ -189,6 +193,8 @@ def max_step(X, P, F):
     Per triangle the signed area is a quadratic ``a t^2 + b t + c`` with
     ``c > 0``; its smallest positive root bounds the step (Smith and
     Schaefer, "Bijective parameterization with free boundaries", 2015).
+    Triangles with ``c <= 0`` (already flipped) do not bound it, so while
+    untangling no positive triangle ever flips.
     """
     m = F.shape[0]
     best = np.full(_CHUNKS, 1e30)
@@ -204,6 +210,8 @@ def max_step(X, P, F):
             a = p1 * q2 - q1 * p2
             b = u1 * q2 + p1 * v2 - v1 * p2 - q1 * u2
             c = u1 * v2 - v1 * u2
+            if not c > 0.0:
+                continue  # already flipped or collapsed: only positive triangles bound the step
             root = 1e30
             if abs(a) <= 1e-300 * (abs(b) + abs(c)) or a == 0.0:
                 if b < 0.0:

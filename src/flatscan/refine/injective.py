@@ -41,7 +41,7 @@ from scipy.sparse.linalg import splu
 
 from flatscan.refine import _kernels as K
 from flatscan.refine.manifold import boundary_loops
-from flatscan.refine.start import signed_areas_of, tutte_start
+from flatscan.refine.start import local_tutte_repair, signed_areas_of, tutte_start
 
 __all__ = ["InjectiveResult", "landmark_subset", "refine_injective", "rest_frames"]
 
@@ -72,8 +72,9 @@ class InjectiveResult:
     seconds : float
     start : str
         ``"given"`` (``ST0`` was fold-free), ``"untangled"`` (``ST0`` with
-        its folds removed), ``"tutte"`` or ``"none"`` (no fold-free start
-        was found).
+        its folds removed), ``"repaired"`` (the folds' neighbourhoods
+        re-placed by a local Tutte solve, :func:`flatscan.refine.start.local_tutte_repair`),
+        ``"tutte"`` or ``"none"`` (no fold-free start was found).
     untangle_iterations : int
         Steps spent removing the folds of ``ST0``.
     converged : bool
@@ -329,17 +330,21 @@ def _untangle(X, energy: _Energy, lu, F, R, max_iter):
     The schedule of Garanzha et al. (2021): after each inner minimisation,
     ``mu = (1 - sigma) chi(d_min, eps)`` with ``sigma`` the relative energy
     decrease (clamped to [0.1, 0.9]), and ``eps = 2 sqrt(mu (mu - d_min))`` while
-    ``d_min < mu``. Returns the first fold-free iterate, or None, and the
-    iterations used.
+    ``d_min < mu``. Steps are bounded so no positive triangle flips; it
+    gives up when three rounds in a row do not lower the number of folds.
+    Returns the first fold-free iterate, or None, and the iterations used.
     """
-    used = 0
+    used, stuck, best = 0, 0, np.inf
     energy.eps = 1.0
     ok = lambda Z: K.min_det(Z, F, R) > 0  # noqa: E731
     try:
-        while used < max_iter:
+        while used < max_iter and stuck < 3:
             E0 = energy(X)
-            X, hist, _, _, _ = _lbfgs(X, energy, lu, F, min(20, max_iter - used), 1e-3, bounded=False, stop=ok)
+            X, hist, _, _, _ = _lbfgs(X, energy, lu, F, min(20, max_iter - used), 1e-3, bounded=True, stop=ok)
             used += len(hist) - 1
+            n_bad = int((signed_areas_of(X, F) <= 0).sum())
+            stuck = stuck + 1 if n_bad >= best else 0
+            best = min(best, n_bad)
             dmin = K.min_det(X, F, R)
             if dmin > 0:
                 return X, used
@@ -374,18 +379,29 @@ def _tutte(V, F):
     return X, ""
 
 
+def _repaired(X, F, R):
+    """``X`` with its folds re-placed by local Tutte solves over growing rings, or None."""
+    for rings in (2, 4, 8):
+        Y = local_tutte_repair(X, F, rings)
+        if K.min_det(Y, F, R) > 0:
+            return Y
+    return None
+
+
 def _start(V, F, R, ST0, init, energy, lu, budget):
     """A fold-free start: (X or None, its name, iterations spent, why none)."""
+    used = 0
     if init != "tutte":
         if K.min_det(ST0, F, R) > 0:
             return ST0.copy(), "given", 0, ""
         X, used = _untangle(ST0.copy(), energy, lu, F, R, budget)
         if X is not None:
             return X, "untangled", used, ""
+        X = _repaired(ST0, F, R)
+        if X is not None:
+            return X, "repaired", used, ""
         if init == "untangle":
             return None, "none", used, f"untangling ST0 did not remove every fold in {used} iterations"
-    else:
-        used = 0
     X, why = _tutte(V, F)
     return X, ("tutte" if X is not None else "none"), used, why
 
@@ -425,8 +441,9 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
     init : {"auto", "untangle", "tutte"}, keyword-only
         ``"auto"``: start from ``ST0`` when it is fold-free, else from ``ST0``
         untangled (a regularised barrier, see :func:`_untangle`; at most
-        ``max_iter // 2`` steps), else from a Tutte embedding (holes
-        filled, :func:`flatscan.refine.start.tutte_start`). ``"untangle"``:
+        ``max_iter // 2`` steps), else from ``ST0`` repaired locally, else
+        from a Tutte embedding (holes filled,
+        :func:`flatscan.refine.start.tutte_start`). ``"untangle"``:
         never Tutte. ``"tutte"``: always Tutte.
 
     Returns

@@ -1,0 +1,207 @@
+"""Fold-free flattening quality: landmark MDS, + injective refinement, ARAP and SLIM on the same meshes.
+
+``python benchmarks/quality.py [--only NAME ...]`` builds each disk-like real
+capture of ``configs/real.yaml`` (Biwi frames 0 and 2, the RealSense face,
+the Stanford bunny range grid, the PrimeSense face; read from
+``../shared/scans``, skipped when absent) and the three synthetic samples in
+``scans/`` through their sidecars, cleans the mesh to its manifold part
+(:func:`flatscan.compare.run.manifold_grid_mesh`) and runs, in this process
+on that mesh:
+
+* ``landmark``: flatscan's landmark-MDS flattening (``refine: none``; its
+  seconds are the geodesics + classical scaling + landmark MDS);
+* ``landmark+injective``: the same, then :func:`flatscan.refine.refine_injective`
+  (seconds: the refinement alone);
+* ``arap`` and ``slim``: libigl, from :mod:`flatscan.compare.baselines`.
+
+Measures: Stress-1 against fast-marching geodesics over one fixed sample of
+20,000 vertex pairs from 64 sources (the same pairs for every method; after
+the least-squares scale of the flat distances, as in ``compare.csv``;
+``S1_m`` is the injective map's at its own metric scale), Sander's L2
+stretch after the best global scale, flipped and collapsed triangles (area
+below 1e-9 of the median), seconds, and the injective / SLIM time ratio.
+
+Then the analytic checks: the cylinder sample (Stress-1 of the refined map
+must stay <= 1e-6) and a cylinder patch triangulated by scipy's Delaunay
+from 6,000 random points (general-mesh path: farthest-point landmarks), with
+its largest distance from the exact unrolling after the best rigid motion,
+as a fraction of the patch's extent.
+
+Timings on a shared machine are noisy: read the ratio, measured in the same
+run, rather than the seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from flatscan import pipeline
+from flatscan.compare.baselines import flatten_arap, flatten_slim
+from flatscan.compare.run import _collapsed, manifold_grid_mesh
+from flatscan.config.settings import Settings
+from flatscan.geodesic import GeodesicSolver
+from flatscan.io import capture_from_sidecar, read_sidecar
+from flatscan.mesh import triangulate_grid
+from flatscan.refine import refine_injective
+from flatscan.report.metrics import distortion_summary, pair_sample, stress1_pairs
+
+REPO = Path(__file__).resolve().parents[1]
+REAL = ("biwi-face-0", "biwi-face-2", "realsense-face", "bunny-bun000", "primesense-person-face")
+SYNTHETIC = ("cylinder", "face", "sinsin")
+
+
+def real_sidecars() -> dict:
+    """Sidecars of configs/real.yaml, resolved against wherever ``shared/scans`` is (None when absent)."""
+    from flatscan.batch.config import parse_batch_config
+    from flatscan.config.loader import load_yaml
+
+    base = next((p for p in REPO.parents if (p / "shared" / "scans").is_dir()), None)
+    if base is None:
+        return {}
+    # The config names ../../shared/scans/... relative to configs/: parse it as if it sat beside shared/.
+    where = base / REPO.name / "configs" / "real.yaml"
+    cfg = parse_batch_config(load_yaml(REPO / "configs" / "real.yaml"), where, out=base / "unused")
+    return {j.name: (j.sidecar, j.settings) for j in cfg.scans if j.name in REAL}
+
+
+def build_mesh(sidecar, settings: Settings):
+    cap = capture_from_sidecar(sidecar)
+    mesh = triangulate_grid(cap.points, cap.mask, footprint=cap.footprint, jump_factor=settings.mesh.jump_factor)
+    return manifold_grid_mesh(mesh)
+
+
+def measure(V, F, ST, pairs) -> dict:
+    i, j, delta = pairs
+    d = distortion_summary(V, F, ST)
+    return {"S1": stress1_pairs(delta, ST, i, j, best_scale=True), "S1_m": stress1_pairs(delta, ST, i, j),
+            "L2": d["stretch_l2"], "flipped": d["foldovers"], "collapsed": _collapsed(ST, F)}
+
+
+def reference_pairs(V, F, seed: int = 0):
+    i, j = pair_sample(len(V), count=20000, seed=seed, n_sources=64)
+    src, row = np.unique(i, return_inverse=True)
+    delta = GeodesicSolver(V, F).distances(src, allow_unreachable=True)[row, j]
+    ok = np.isfinite(delta)
+    return i[ok], j[ok], delta[ok]
+
+
+def timed(f, *a, **kw):
+    t = time.perf_counter()
+    out = f(*a, **kw)
+    return out, time.perf_counter() - t
+
+
+def run_scan(name, sidecar, settings) -> list[dict]:
+    mesh = build_mesh(sidecar, settings)
+    V, F = mesh.V, mesh.F
+    pairs = reference_pairs(V, F)
+    flat = pipeline.flatten_mesh(mesh, settings)
+    t_land = sum(flat.seconds.values())
+    if flat.level is not None:
+        raise SystemExit(f"{name}: multi-resolution path; this benchmark needs the distances on the mesh")
+    res, t_inj = timed(refine_injective, V, F, flat.ST, flat.D, flat.landmarks.vertex, seed=settings.seed)
+    arap, t_arap = timed(flatten_arap, V, F)
+    slim, t_slim = timed(flatten_slim, V, F)
+    rows = []
+    for method, ST, sec, note in (
+            ("landmark", flat.ST, t_land, ""),
+            ("landmark+injective", res.ST, t_inj, f"{res.start}, {res.iterations} it"
+                                                    + ("" if res.fold_free else f", NOT fold-free: {res.reason}")),
+            ("arap", arap, t_arap, ""), ("slim", slim, t_slim, "")):
+        rows.append({"scan": name, "n": mesh.n_vertices, "method": method, **measure(V, F, ST, pairs),
+                     "sec": sec, "note": note})
+    rows[1]["ratio"] = t_inj / t_slim
+    return rows
+
+
+def print_rows(rows):
+    for r in rows:
+        ratio = f"{r['ratio']:.2f}" if "ratio" in r else ""
+        print(f"{r['scan']:24s} {r['n']:6d} {r['method']:20s} {r['S1']:8.4f} {r['S1_m']:8.4f} {r['L2']:10.4f} "
+              f"{r['flipped']:5d} {r['collapsed']:5d} {r['sec']:7.2f} {ratio:>6s}  {r['note']}", flush=True)
+
+
+def verdict(rows):
+    """Targets of issue 14 for one scan's rows: fold-free, Stress-1 < ARAP and SLIM, L2 <= SLIM, faster than SLIM."""
+    m = {r["method"]: r for r in rows}
+    inj, arap, slim = m["landmark+injective"], m["arap"], m["slim"]
+    checks = {"fold-free": inj["flipped"] == 0 and inj["collapsed"] == 0,
+              "S1<arap,slim": inj["S1"] < min(arap["S1"], slim["S1"]), "L2<=slim": inj["L2"] <= slim["L2"],
+              "faster than slim": inj["sec"] < slim["sec"]}
+    return "  ".join(f"{k}: {'yes' if v else 'NO'}" for k, v in checks.items())
+
+
+def cylinder_patch(n_points=6000, R=0.1, angle=np.radians(120), height=0.15, seed=0):
+    """Random points on the unrolled rectangle (corners included), Delaunay, rolled onto the cylinder."""
+    from scipy.spatial import Delaunay
+
+    rng = np.random.default_rng(seed)
+    w = R * angle
+    P = np.vstack([[[-w / 2, 0], [w / 2, 0], [w / 2, height], [-w / 2, height]],
+                   rng.uniform([-w / 2, 0], [w / 2, height], (n_points - 4, 2))])
+    F = Delaunay(P).simplices.astype(np.int64)
+    a, b, c = P[F[:, 0]], P[F[:, 1]], P[F[:, 2]]
+    cross = (b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0]
+    F[cross < 0] = F[cross < 0][:, [0, 2, 1]]
+    F = F[np.abs(cross) > 1e-14 * w * height]
+    V = np.stack([R * np.sin(P[:, 0] / R), P[:, 1], R * np.cos(P[:, 0] / R)], axis=1)
+    return V, F, P
+
+
+def rigid_error(ST, P) -> float:
+    """Largest distance of ``ST`` from ``P`` after the best rotation + translation, over P's extent."""
+    a, b = ST - ST.mean(0), P - P.mean(0)
+    U, _, Wt = np.linalg.svd(a.T @ b)
+    Rm = U @ np.diag([1.0, np.sign(np.linalg.det(U @ Wt))]) @ Wt
+    return float(np.linalg.norm(a @ Rm - b, axis=1).max() / np.ptp(P, axis=0).max())
+
+
+def run_delaunay_cylinder():
+    from flatscan.general import flatten_general
+
+    V, F, P = cylinder_patch()
+    flat, t_land = timed(flatten_general, V, F, n_landmarks=400)
+    res, t_inj = timed(refine_injective, V, F, flat.ST, flat.D, flat.landmarks.vertex)
+    for label, ST, sec in (("landmark", flat.ST, t_land), ("landmark+injective", res.ST, t_inj)):
+        d = distortion_summary(V, F, ST)
+        print(f"delaunay cylinder patch  {len(V):6d} {label:20s} flipped {d['foldovers']:3d}  collapsed "
+              f"{_collapsed(ST, F):3d}  off the exact unrolling {100 * rigid_error(ST, P):.3f} % of the extent  "
+              f"{sec:.2f} s")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", nargs="*", help="scan names to run (default: all)")
+    args = ap.parse_args(argv)
+    jobs = {n: (read_sidecar(REPO / "scans" / n), Settings()) for n in SYNTHETIC}
+    jobs.update(real_sidecars())
+    if len(jobs) == len(SYNTHETIC):
+        print("../shared/scans is not present: synthetic samples only")
+    names = [n for n in (*REAL, *SYNTHETIC) if n in jobs and (not args.only or n in args.only)]
+    # Compile the numba kernels outside the timings.
+    warm = build_mesh(*jobs["cylinder"])
+    wf = pipeline.flatten_mesh(warm, Settings(landmark_grid=(5, 5)))
+    refine_injective(warm.V, warm.F, wf.ST, wf.D, wf.landmarks.vertex, init="tutte", max_iter=3)
+    print(f"{'scan':24s} {'n':>6s} {'method':20s} {'S1':>8s} {'S1_m':>8s} {'L2':>10s} {'flip':>5s} {'coll':>5s} "
+          f"{'sec':>7s} {'inj/slim':>6s}")
+    verdicts = []
+    for name in names:
+        rows = run_scan(name, *jobs[name])
+        print_rows(rows)
+        verdicts.append(f"{name:24s} {verdict(rows)}")
+        if name == "cylinder":
+            print(f"cylinder: Stress-1 of the refined map {rows[1]['S1']:.2e} (wanted <= 1e-6)")
+    print("\n".join(["", "targets:"] + verdicts))
+    if not args.only or "delaunay" in args.only:
+        print()
+        run_delaunay_cylinder()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

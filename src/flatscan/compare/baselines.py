@@ -340,14 +340,15 @@ def flatten_arap(V, F, *, iterations: int = 50, uv=None) -> np.ndarray:
     return fit_to_surface(V, F, ST, uv=uv)
 
 
-def flatten_slim(V, F, *, max_iter: int = 50, tol: float = 1e-4, uv=None) -> np.ndarray:
+def flatten_slim(V, F, *, max_iter: int = 100, tol: float = 1e-5, uv=None) -> np.ndarray:
     """SLIM (libigl): symmetric Dirichlet energy, free boundary, locally injective.
 
     Started from Tutte's embedding with the longest loop on a circle and the
     holes filled (:func:`flatscan.refine.start.tutte_start`, fold-free on a
     disk with holes); one ``igl.slim_solve`` iteration at a time until the
-    symmetric Dirichlet energy falls by less than ``tol`` (relative) in one
-    iteration, or ``max_iter`` iterations.
+    area-weighted mean symmetric Dirichlet energy (4 for an isometry) falls
+    by less than ``tol`` times itself in one iteration, or ``max_iter``
+    iterations.
 
     Parameters
     ----------
@@ -377,7 +378,7 @@ def flatten_slim(V, F, *, max_iter: int = 50, tol: float = 1e-4, uv=None) -> np.
     energy = np.inf
     for _ in range(int(max_iter)):
         ST = np.ascontiguousarray(igl.slim_solve(data, 1), dtype=np.float64)
-        e = _kernels.barrier_energy(ST, F, R, w, 0.0, 1.0)
+        e = _kernels.barrier_energy(ST, F, R, w, 0.0, 1.0) + 4.0  # sum w = 1
         if not np.isfinite(ST).all() or not energy - e > tol * abs(e):
             break
         energy = e

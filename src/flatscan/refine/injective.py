@@ -41,7 +41,7 @@ from scipy.sparse.linalg import splu
 
 from flatscan.refine import _kernels as K
 from flatscan.refine.manifold import boundary_loops
-from flatscan.refine.start import local_tutte_repair, signed_areas_of, tutte_start
+from flatscan.refine.start import convex_outline, signed_areas_of, tutte_start
 
 __all__ = ["InjectiveResult", "landmark_subset", "refine_injective", "rest_frames"]
 
@@ -72,9 +72,8 @@ class InjectiveResult:
     seconds : float
     start : str
         ``"given"`` (``ST0`` was fold-free), ``"untangled"`` (``ST0`` with
-        its folds removed), ``"repaired"`` (the folds' neighbourhoods
-        re-placed by a local Tutte solve, :func:`flatscan.refine.start.local_tutte_repair`),
-        ``"tutte"`` or ``"none"`` (no fold-free start was found).
+        its folds removed), ``"tutte"`` (a Tutte/Floater embedding, see
+        :func:`_tutte`) or ``"none"`` (no fold-free start was found).
     untangle_iterations : int
         Steps spent removing the folds of ``ST0``.
     converged : bool
@@ -275,6 +274,7 @@ def _line_search(X, E, G, P, energy: _Energy, F, bounded: bool):
     """Backtracking Armijo step along ``P``, below the first zero area when ``bounded``."""
     slope = K.dot(G, P)
     t = min(1.0, _STEP_FRACTION * K.max_step(X, P, F)) if bounded else 1.0
+    limited = t < 1.0
     Xn = X + t * P
     En, Gn = energy.grad(Xn)
     while not En <= E + _ARMIJO * t * slope and t > 1e-14:
@@ -284,13 +284,15 @@ def _line_search(X, E, G, P, energy: _Energy, F, bounded: bool):
         Gn = None
     if Gn is None and En < E:
         En, Gn = energy.grad(Xn)
-    return Xn, En, Gn
+    return Xn, En, Gn, limited
 
 
-def _lbfgs(X, energy: _Energy, lu, F, max_iter, tol, *, bounded, stop=None):
+def _lbfgs(X, energy: _Energy, lu, F, max_iter, tol, *, bounded, stop=None, patient=False):
     """Preconditioned L-BFGS; with ``bounded`` every step stays below the first zero signed area.
 
-    Returns X, the energies, the min signed areas of the iterates, converged, reason.
+    With ``patient``, a step cut short by the area bound does not count for
+    the relative-energy stop (it says nothing about convergence). Returns
+    X, the energies, the min signed areas of the iterates, converged, reason.
     """
     E, G = energy.grad(X)
     hist, amin = [E], [float(signed_areas_of(X, F).min())]
@@ -301,7 +303,7 @@ def _lbfgs(X, energy: _Energy, lu, F, max_iter, tol, *, bounded, stop=None):
         if not K.dot(G, P) < 0:  # not a descent direction: restart from the preconditioned gradient
             S, Y = [], []
             P = -lu.solve(G)
-        Xn, En, Gn = _line_search(X, E, G, P, energy, F, bounded)
+        Xn, En, Gn, limited = _line_search(X, E, G, P, energy, F, bounded)
         if not En < E:
             reason, converged = "the line search made no progress", True
             break
@@ -318,7 +320,7 @@ def _lbfgs(X, energy: _Energy, lu, F, max_iter, tol, *, bounded, stop=None):
         if stop is not None and stop(X):
             reason, converged = "stop condition met", True
             break
-        if rel < tol:
+        if rel < tol and not (patient and limited):
             reason, converged = f"relative energy decrease {rel:.2e} < tol {tol:g}", True
             break
     return X, np.asarray(hist), np.asarray(amin), converged, reason
@@ -363,11 +365,22 @@ def _stress1(X, lv, D):
     return float(np.sqrt(K.stress_energy(np.ascontiguousarray(X), lv, D, 1.0 / float(np.sum(D * D)))))
 
 
-def _tutte(V, F):
-    """Tutte start, or (None, why not)."""
+def _tutte(V, F, ST0):
+    """A Tutte start, or (None, why not).
+
+    First Floater's shape-preserving map: the outer loop on the convex hull
+    of its ``ST0`` positions, mean value weights inside; if that folds
+    (collinear boundary triangles), Tutte's uniform map with the outer loop
+    on a circle, which cannot fold on a disk with holes.
+    """
     loops = boundary_loops(F)
     if not loops:
         return None, "the mesh is closed (no boundary loop): cut it open first"
+    outline = convex_outline(ST0[loops[0]]) if len(loops[0]) >= 3 else None
+    if outline is not None:
+        X = tutte_start(V, F, loops, outer_positions=outline, weights="mean-value")
+        if (signed_areas_of(X, F) > 0).all():
+            return X, ""
     n_edges = len(np.unique(np.sort(np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1), axis=0))
     chi = len(V) - n_edges + len(F)
     X = tutte_start(V, F, loops)
@@ -379,15 +392,6 @@ def _tutte(V, F):
     return X, ""
 
 
-def _repaired(X, F, R):
-    """``X`` with its folds re-placed by local Tutte solves over growing rings, or None."""
-    for rings in (2, 4, 8):
-        Y = local_tutte_repair(X, F, rings)
-        if K.min_det(Y, F, R) > 0:
-            return Y
-    return None
-
-
 def _start(V, F, R, ST0, init, energy, lu, budget):
     """A fold-free start: (X or None, its name, iterations spent, why none)."""
     used = 0
@@ -397,12 +401,9 @@ def _start(V, F, R, ST0, init, energy, lu, budget):
         X, used = _untangle(ST0.copy(), energy, lu, F, R, budget)
         if X is not None:
             return X, "untangled", used, ""
-        X = _repaired(ST0, F, R)
-        if X is not None:
-            return X, "repaired", used, ""
         if init == "untangle":
             return None, "none", used, f"untangling ST0 did not remove every fold in {used} iterations"
-    X, why = _tutte(V, F)
+    X, why = _tutte(V, F, ST0)
     return X, ("tutte" if X is not None else "none"), used, why
 
 
@@ -441,8 +442,9 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
     init : {"auto", "untangle", "tutte"}, keyword-only
         ``"auto"``: start from ``ST0`` when it is fold-free, else from ``ST0``
         untangled (a regularised barrier, see :func:`_untangle`; at most
-        ``max_iter // 2`` steps), else from ``ST0`` repaired locally, else
-        from a Tutte embedding (holes filled,
+        ``max_iter // 2`` steps), else from a Tutte embedding (holes
+        filled; Floater's map with the outer loop on the convex hull of its
+        ``ST0`` positions, else Tutte's with a circle,
         :func:`flatscan.refine.start.tutte_start`). ``"untangle"``:
         never Tutte. ``"tutte"``: always Tutte.
 
@@ -488,7 +490,8 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
                                stress_final=s0, min_area=np.array([a0]), seconds=time.perf_counter() - t0,
                                start="none", untangle_iterations=used, converged=False, fold_free=False,
                                reason=f"no fold-free start: {why}")
-    X, hist, amin, converged, reason = _lbfgs(X, energy, lu, F, int(max_iter) - used, float(tol), bounded=True)
+    X, hist, amin, converged, reason = _lbfgs(X, energy, lu, F, int(max_iter) - used, float(tol), bounded=True,
+                                             patient=True)
     fold_free = bool(amin[-1] > 0)
     return InjectiveResult(ST=X, iterations=used + len(hist) - 1, energy=hist, stress_initial=s0,
                            stress_final=_stress1(X, lvs, Ds), min_area=amin, seconds=time.perf_counter() - t0,

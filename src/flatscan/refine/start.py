@@ -27,7 +27,38 @@ def signed_areas_of(X: np.ndarray, F: np.ndarray) -> np.ndarray:
     return 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
 
 
-def tutte_start(V: np.ndarray, F: np.ndarray, loops: list[np.ndarray] | None = None) -> np.ndarray:
+def convex_outline(P: np.ndarray) -> np.ndarray | None:
+    """Positions for a boundary loop on the convex hull of its current positions ``P (k, 2)``.
+
+    The hull's corners keep their places and the loop vertices between two
+    corners are spread over the hull edge by their arc length along the
+    loop. Returns None when the hull's corners do not occur along the loop
+    in the loop's own (counter-clockwise) order.
+    """
+    from scipy.spatial import ConvexHull
+
+    hull = ConvexHull(P).vertices  # counter-clockwise
+    k = len(P)
+    rel = (hull - hull.min()) % k
+    start = int(hull[np.argmin(rel)])
+    hull = np.roll(hull, -int(np.argmin(rel)))
+    rel = (hull - start) % k
+    if not np.all(np.diff(rel) > 0):
+        return None
+    order = np.roll(np.arange(k), -start)
+    cl = np.r_[0.0, np.cumsum(np.linalg.norm(P[np.roll(order, -1)] - P[order], axis=1))]
+    ring = np.vstack([P[hull], P[hull[:1]]])
+    anchors = np.append(rel, k)
+    out = np.empty_like(P)
+    for a in range(len(hull)):
+        lo, hi = anchors[a], anchors[a + 1]
+        frac = (cl[lo:hi] - cl[lo]) / (cl[hi] - cl[lo])
+        out[order[lo:hi]] = ring[a] + frac[:, None] * (ring[a + 1] - ring[a])
+    return out
+
+
+def tutte_start(V: np.ndarray, F: np.ndarray, loops: list[np.ndarray] | None = None, *,
+                outer_positions: np.ndarray | None = None, weights: str = "uniform") -> np.ndarray:
     """Tutte embedding of a disk-like mesh (holes filled), scaled to the surface area.
 
     Parameters
@@ -39,12 +70,19 @@ def tutte_start(V: np.ndarray, F: np.ndarray, loops: list[np.ndarray] | None = N
         package's convention (positive signed area for a faithful map).
     loops : list of ndarray, optional
         Its boundary loops, longest first (:func:`boundary_loops`).
+    outer_positions : ndarray, shape (len(loops[0]), 2), optional, keyword-only
+        A convex polygon for the outer loop (e.g. :func:`convex_outline`);
+        default a circle, spaced by the loop's 3D edge lengths.
+    weights : {"uniform", "mean-value"}, keyword-only
+        Tutte's barycentric weights, or Floater's mean value weights of the
+        surface (:func:`mean_value_weights`; the fan vertex of a hole sits
+        at its loop's 3D centroid).
 
     Returns
     -------
     ndarray, shape (n, 2), float64
-        ``(s, t)`` with the outer loop counter-clockwise on a circle, scaled
-        so the flat area equals the surface area, centred at the origin.
+        ``(s, t)`` with the outer loop counter-clockwise, scaled so the
+        flat area equals the surface area, centred at the origin.
 
     Raises
     ------
@@ -59,23 +97,27 @@ def tutte_start(V: np.ndarray, F: np.ndarray, loops: list[np.ndarray] | None = N
     # Close every inner loop by a fan around a new vertex; the fan runs each boundary edge backwards.
     extra = []
     for j, lp in enumerate(loops[1:]):
-        c = n + j
-        extra.append(np.column_stack([np.roll(lp, -1), lp, np.full(len(lp), c)]))
+        extra.append(np.column_stack([np.roll(lp, -1), lp, np.full(len(lp), n + j)]))
     Fa = np.vstack([F] + extra) if extra else F
     na = n + len(loops) - 1
-    i = Fa[:, [0, 1, 2, 1, 2, 0]].ravel()
-    j = Fa[:, [1, 2, 0, 0, 1, 2]].ravel()
-    A = sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(na, na)).tocsr()
-    A.data[:] = 1.0  # an edge counts once, whichever triangles share it
-    deg = np.asarray(A.sum(axis=1)).ravel()
-    L = (sp.diags(deg) - A).tocsr()
-    seg = np.linalg.norm(V[np.roll(outer, -1)] - V[outer], axis=1)
-    arc = np.r_[0.0, np.cumsum(seg)[:-1]] / seg.sum()
+    if weights == "mean-value":
+        Va = np.vstack([V] + [V[lp].mean(axis=0, keepdims=True) for lp in loops[1:]])
+        A = mean_value_weights(Va, Fa)
+    else:
+        i = Fa[:, [0, 1, 2, 1, 2, 0]].ravel()
+        j = Fa[:, [1, 2, 0, 0, 1, 2]].ravel()
+        A = sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(na, na)).tocsr()
+        A.data[:] = 1.0  # an edge counts once, whichever triangles share it
+    L = (sp.diags(np.asarray(A.sum(axis=1)).ravel()) - A).tocsr()
     area3 = 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1).sum()
-    radius = np.sqrt(area3 / np.pi)
     X = np.zeros((na, 2))
-    X[outer, 0] = radius * np.cos(2 * np.pi * arc)
-    X[outer, 1] = radius * np.sin(2 * np.pi * arc)
+    if outer_positions is None:
+        seg = np.linalg.norm(V[np.roll(outer, -1)] - V[outer], axis=1)
+        arc = np.r_[0.0, np.cumsum(seg)[:-1]] / seg.sum()
+        radius = np.sqrt(area3 / np.pi)
+        X[outer] = radius * np.column_stack([np.cos(2 * np.pi * arc), np.sin(2 * np.pi * arc)])
+    else:
+        X[outer] = outer_positions
     fixed = np.zeros(na, bool)
     fixed[outer] = True
     free = np.flatnonzero(~fixed)

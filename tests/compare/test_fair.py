@@ -13,7 +13,6 @@ from flatscan.mesh import triangulate_grid
 from flatscan.refine import boundary_loops
 from flatscan.report.metrics import distortion_summary
 from flatscan.texture import signed_areas
-
 from tests.compare.test_baselines import cylinder_mesh, plane_mesh, uv_of
 
 SMALL = Settings(landmark_grid=(6, 6), pair_samples=1000)
@@ -68,8 +67,8 @@ def test_manifold_grid_mesh_drops_a_hinged_flap():
 
 @pytest.fixture(scope="module")
 def face_cmp(tmp_path_factory):
-    from tests.compare.test_run import capture_mesh
     from flatscan.synthetic import face
+    from tests.compare.test_run import capture_mesh
 
     mesh = capture_mesh(face(40), tmp_path_factory.mktemp("face") / "face")
     return compare_methods(mesh, SMALL, methods=["classical+landmark", INJECTIVE, "arap", "slim", "uv-grid"])

@@ -103,9 +103,9 @@ def test_validation(ear):
     mesh, flat = ear
     V, F, ST, D, lv = mesh.V, mesh.F, flat.ST, flat.D, flat.landmarks.vertex
     n = len(V)
-    with pytest.raises(ValueError, match=r"ST0: expected finite values of shape \(%d, 2\)" % n):
+    with pytest.raises(ValueError, match=rf"ST0: expected finite values of shape \({n}, 2\)"):
         refine_injective(V, F, ST[1:], D, lv)
-    with pytest.raises(ValueError, match=r"D: expected shape \(k, %d\) with k >= 3" % n):
+    with pytest.raises(ValueError, match=rf"D: expected shape \(k, {n}\) with k >= 3"):
         refine_injective(V, F, ST, D[:, 1:], lv)
     with pytest.raises(ValueError, match="landmark_vertex: expected an integer array of shape"):
         refine_injective(V, F, ST, D, lv[1:])

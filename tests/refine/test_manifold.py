@@ -123,7 +123,7 @@ def test_boundary_loops_longest_first_and_oriented():
     loops = boundary_loops(F)
     assert [len(lp) for lp in loops] == [16, 8]
     P = np.stack(np.divmod(np.arange(25), 5), 1)[:, ::-1].astype(float)  # (x, y) = (col, row)
-    area = lambda lp: 0.5 * np.sum(P[lp, 0] * np.roll(P[lp, 1], -1) - np.roll(P[lp, 0], -1) * P[lp, 1])  # noqa: E731
+    area = lambda lp: 0.5 * np.sum(P[lp, 0] * np.roll(P[lp, 1], -1) - np.roll(P[lp, 0], -1) * P[lp, 1])
     # triangles are counter-clockwise in (x, y): the outer loop too, the hole the other way
     assert area(loops[0]) == pytest.approx(16.0) and area(loops[1]) == pytest.approx(-4.0)
     assert set(loops[1]) == {6, 7, 8, 11, 13, 16, 17, 18}

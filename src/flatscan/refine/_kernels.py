@@ -228,8 +228,7 @@ def max_step(X, P, F):
                         root = r1
                     if r2 > 0.0 and r2 < root:
                         root = r2
-            if root < tmin:
-                tmin = root
+            tmin = min(tmin, root)
         best[ch] = tmin
     return best.min()
 
@@ -245,8 +244,7 @@ def min_det(X, F, R):
         for t in range(c * size, min(m, (c + 1) * size)):
             j00, j01, j10, j11 = _jac(X, F, R, t)
             d = j00 * j11 - j01 * j10
-            if d < b:
-                b = d
+            b = min(b, d)
         best[c] = b
     return best.min()
 

@@ -76,7 +76,7 @@ class ManifoldMesh:
 
     @property
     def n_vertices(self) -> int:
-        return int(len(self.vertex_old))
+        return len(self.vertex_old)
 
 
 def _check_faces(F, n) -> tuple[np.ndarray, int]:
@@ -145,9 +145,9 @@ def _largest_component(F: np.ndarray, n: int) -> tuple[np.ndarray, int]:
 def _fans(F: np.ndarray, n: int) -> np.ndarray:
     """Fan label of every corner (3 m,): corners of one vertex joined across its interior edges."""
     m = len(F)
-    h1, h2, a, b = _manifold_pairs(F, n)
+    h1, h2, _, _ = _manifold_pairs(F, n)
     # Half-edge h = 3 t + c runs F[t, c] -> F[t, c + 1]; its twin runs back. Corner ids are 3 t + c.
-    nxt = lambda h: (h // 3) * 3 + (h % 3 + 1) % 3  # noqa: E731 -- corner of b in h's triangle
+    nxt = lambda h: (h // 3) * 3 + (h % 3 + 1) % 3
     src = np.concatenate([h1, nxt(h1)])  # corner of a in t1, corner of b in t1
     dst = np.concatenate([nxt(h2), h2])  # corner of a in t2 (h2 runs b -> a), corner of b in t2
     A = coo_matrix((np.ones(len(src), np.int8), (src, dst)), shape=(3 * m, 3 * m))

@@ -18,7 +18,7 @@ from scipy.sparse.linalg import splu
 
 from flatscan.refine.manifold import boundary_loops
 
-__all__ = ["tutte_start", "signed_areas_of"]
+__all__ = ["signed_areas_of", "tutte_start"]
 
 
 def signed_areas_of(X: np.ndarray, F: np.ndarray) -> np.ndarray:

@@ -23,9 +23,10 @@ below 1e-9 of the median), seconds, and the injective / SLIM time ratio.
 
 Then the analytic checks: the cylinder sample (Stress-1 of the refined map
 must stay <= 1e-6) and a cylinder patch triangulated by scipy's Delaunay
-from 6,000 random points (general-mesh path: farthest-point landmarks), with
-its largest distance from the exact unrolling after the best rigid motion,
-as a fraction of the patch's extent.
+from 6,000 random points, rim included (general-mesh path: 625
+farthest-point landmarks; four seeds), with its largest distance from the
+exact unrolling after the best rigid motion, as a fraction of the patch's
+extent.
 
 Timings on a shared machine are noisy: read the ratio, measured in the same
 run, rather than the seconds.
@@ -136,14 +137,28 @@ def verdict(rows):
     return "  ".join(f"{k}: {'yes' if v else 'NO'}" for k, v in checks.items())
 
 
-def cylinder_patch(n_points=6000, R=0.1, angle=np.radians(120), height=0.15, seed=0):
-    """Random points on the unrolled rectangle (corners included), Delaunay, rolled onto the cylinder."""
+def cylinder_patch(n_points=6000, R=0.1, angle_deg=120.0, height=0.15, seed=0):
+    """Random points on the unrolled rectangle, Delaunay, rolled onto the cylinder.
+
+    The rim is sampled too (uniform random positions along each side, at the
+    interior's mean spacing; the corners included), so no triangle spans the
+    whole patch as a chord; the random interior points still make slivers
+    along the rim.
+    """
     from scipy.spatial import Delaunay
 
     rng = np.random.default_rng(seed)
-    w = R * angle
-    P = np.vstack([[[-w / 2, 0], [w / 2, 0], [w / 2, height], [-w / 2, height]],
-                   rng.uniform([-w / 2, 0], [w / 2, height], (n_points - 4, 2))])
+    w = R * np.radians(angle_deg)
+    h = np.sqrt(w * height / n_points)
+    sides = []
+    for a, b in (((-w / 2, 0), (w / 2, 0)), ((w / 2, 0), (w / 2, height)), ((w / 2, height), (-w / 2, height)),
+                 ((-w / 2, height), (-w / 2, 0))):
+        a, b = np.asarray(a), np.asarray(b)
+        f = np.sort(rng.uniform(0, 1, int(np.linalg.norm(b - a) / h)))
+        sides.append(a + f[:, None] * (b - a))
+    corners = np.array([[-w / 2, 0], [w / 2, 0], [w / 2, height], [-w / 2, height]])
+    rim = np.vstack([corners] + sides)
+    P = np.vstack([rim, rng.uniform([-w / 2, 0], [w / 2, height], (n_points - len(rim), 2))])
     F = Delaunay(P).simplices.astype(np.int64)
     a, b, c = P[F[:, 0]], P[F[:, 1]], P[F[:, 2]]
     cross = (b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0]
@@ -161,17 +176,18 @@ def rigid_error(ST, P) -> float:
     return float(np.linalg.norm(a @ Rm - b, axis=1).max() / np.ptp(P, axis=0).max())
 
 
-def run_delaunay_cylinder():
+def run_delaunay_cylinder(seeds=(0, 1, 2, 3)):
     from flatscan.general import flatten_general
 
-    V, F, P = cylinder_patch()
-    flat, t_land = timed(flatten_general, V, F, n_landmarks=400)
-    res, t_inj = timed(refine_injective, V, F, flat.ST, flat.D, flat.landmarks.vertex)
-    for label, ST, sec in (("landmark", flat.ST, t_land), ("landmark+injective", res.ST, t_inj)):
-        d = distortion_summary(V, F, ST)
-        print(f"delaunay cylinder patch  {len(V):6d} {label:20s} flipped {d['foldovers']:3d}  collapsed "
-              f"{_collapsed(ST, F):3d}  off the exact unrolling {100 * rigid_error(ST, P):.3f} % of the extent  "
-              f"{sec:.2f} s")
+    for seed in seeds:
+        V, F, P = cylinder_patch(seed=seed)
+        flat, t_land = timed(flatten_general, V, F)
+        res, t_inj = timed(refine_injective, V, F, flat.ST, flat.D, flat.landmarks.vertex)
+        for label, ST, sec in (("landmark", flat.ST, t_land), ("landmark+injective", res.ST, t_inj)):
+            d = distortion_summary(V, F, ST)
+            print(f"delaunay cylinder seed {seed} {len(V):6d} {label:20s} flipped {d['foldovers']:3d}  collapsed "
+                  f"{_collapsed(ST, F):3d}  off the exact unrolling {100 * rigid_error(ST, P):.3f} % of the extent  "
+                  f"{sec:.2f} s")
 
 
 def main(argv=None) -> int:

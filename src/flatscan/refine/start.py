@@ -18,7 +18,7 @@ from scipy.sparse.linalg import splu
 
 from flatscan.refine.manifold import boundary_loops
 
-__all__ = ["signed_areas_of", "tutte_start"]
+__all__ = ["convex_outline", "mean_value_weights", "signed_areas_of", "tutte_start"]
 
 
 def signed_areas_of(X: np.ndarray, F: np.ndarray) -> np.ndarray:
@@ -151,50 +151,3 @@ def mean_value_weights(V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
         cols += [j, k]
         vals += [t / lij, t / lik]
     return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)).tocsr()
-
-
-def local_tutte_repair(X: np.ndarray, F: np.ndarray, rings: int, V: np.ndarray | None = None) -> np.ndarray:
-    """Re-place the vertices near flipped triangles by a local convex-combination solve.
-
-    The vertices of flipped or collapsed triangles and ``rings`` rings of
-    neighbours around them become a convex combination of their neighbours
-    (mean value weights of the surface ``V`` when given, else uniform);
-    all other vertices stay fixed and act as the boundary of the local
-    problem. With a convex enough ring of fixed vertices around a fold this
-    removes it (Tutte's and Floater's theorems); the caller checks.
-
-    Parameters
-    ----------
-    X : ndarray, shape (n, 2), float64
-    F : ndarray, shape (m, 3), int64
-    rings : int
-    V : ndarray, shape (n, 3), float64, optional
-
-    Returns
-    -------
-    ndarray, shape (n, 2), float64
-        A repaired copy of ``X`` (``X`` itself when nothing is flipped, or
-        when the region would be the whole mesh).
-    """
-    n = len(X)
-    bad = signed_areas_of(X, F) <= 0
-    if not bad.any():
-        return X
-    i = F[:, [0, 1, 2, 1, 2, 0]].ravel()
-    j = F[:, [1, 2, 0, 0, 1, 2]].ravel()
-    A = sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n)).tocsr()
-    A.data[:] = 1.0
-    free = np.zeros(n, bool)
-    free[F[bad].ravel()] = True
-    for _ in range(int(rings)):
-        free |= (A @ free.astype(np.float64)) > 0
-    if free.all():
-        return X
-    if V is not None:
-        A = mean_value_weights(V, F)
-    L = (sp.diags(np.asarray(A.sum(axis=1)).ravel()) - A).tocsr()
-    fr, fx = np.flatnonzero(free), np.flatnonzero(~free)
-    out = X.copy()
-    lu = splu(L[fr][:, fr].tocsc())
-    out[fr] = lu.solve(np.ascontiguousarray(-(L[fr][:, fx] @ X[fx])))
-    return out

@@ -152,7 +152,7 @@ def test_flatten_validates():
     mesh = plane_mesh(6, 7)
     with pytest.raises(TypeError, match=r"^surface: expected a Surface, got GridMesh$"):
         flatten(mesh, SMALL)
-    with pytest.raises(ValueError, match=r"^refine: expected 'none' or 'smacof', got 'yes'$"):
+    with pytest.raises(ValueError, match=r"^refine: expected 'none', 'smacof' or 'injective', got 'yes'$"):
         flatten(grid_surface(mesh), dataclasses.replace(SMALL, refine="yes"))
     with pytest.raises(ValueError, match=r"^level: a coarse level needs a surface with a pixel grid$"):
         flatten(Surface("m", mesh.V, mesh.F), SMALL, level=object())

@@ -146,7 +146,8 @@ def register(sub) -> None:
                         "open a closed surface")
     p.add_argument("--config", type=Path, help="settings YAML (the keys of configs/reference.yaml's defaults)")
     p.add_argument("--interpolation", choices=["landmark", "bilinear"], help="override (u,v)->(s,t) method")
-    p.add_argument("--refine", choices=["none", "smacof"], help="override stress refinement")
+    p.add_argument("--refine", choices=["injective", "none", "smacof"],
+                   help="override the refinement: injective (fold-free, default), none (the paper), smacof")
     p.add_argument("--landmarks", type=int, metavar="N",
                    help="landmark sub-grid size N (N x N, 2..200); for mesh files the number of farthest-point "
                         "landmarks (>= 3)")

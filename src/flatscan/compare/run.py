@@ -9,16 +9,27 @@ any grid mesh and any of :data:`METHODS`:
   for the other vertices, each with and without SMACOF refinement
   (:func:`flatscan.core.flatten.flatten`); the landmark distances are
   computed once and shared by the four variants;
-* the libigl baselines of :mod:`flatscan.compare.baselines`.
+* ``classical+landmark+injective``: the landmark flattening made fold-free
+  by the core's ``refine: injective`` stage (:func:`flatscan.core.flatten.refine_map`,
+  :func:`flatscan.core.refine.refine_injective`; its seconds include the
+  landmark flattening's);
+* the baselines of :mod:`flatscan.compare.baselines` (libigl's Tutte, LSCM,
+  ARAP and SLIM, and the raw ``(u, v)`` grid).
 
-Every method is measured the same way, on the same mesh: the distortion
+Every method runs on the same cleaned manifold mesh
+(:func:`manifold_surface`: the largest edge-connected component, the
+smaller fans of pinch vertices dropped) and is measured the same way: the distortion
 summary of :func:`flatscan.core.metrics.distortion_summary` (after the best
 global scale), Kruskal's Stress-1 against the geodesic distances over the
 landmark pairs and over one fixed random sample of vertex pairs (the same
 pairs for every method), at the metric scale (the map's own metres, as in
 ``metrics.json``) and after the least-squares scale of the flat distances
 (``*_best_scale``: a method judged on its shape, not its size), the
-foldovers, the collapsed triangles, and the seconds it took.
+foldovers, the collapsed triangles, and the seconds it took. A method that
+fails gives a row with its error (NaN measures) and the others are kept;
+``status`` says whether a row can be ranked: ``ok``, ``flipped`` (folded
+triangles), ``collapsed`` (zero-area triangles), ``non-finite`` or
+``error: ...``.
 """
 
 from __future__ import annotations
@@ -29,14 +40,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flatscan.core.flatten import flatten, geodesic_level
+from flatscan.core.flatten import flatten, geodesic_level, refine_map
 from flatscan.core.geodesic import make_solver
+from flatscan.core.geometry import collapsed_triangles, flipped_triangles, signed_areas
 from flatscan.core.mesh import GridMesh
 from flatscan.core.settings import Settings
 from flatscan.core.surface import Grid, Surface
 
-__all__ = ["COLUMNS", "FLATSCAN_METHODS", "METHODS", "Comparison", "MethodResult", "compare_methods",
-           "comparison_rows", "format_table"]
+__all__ = ["COLUMNS", "FLATSCAN_METHODS", "INJECTIVE", "METHODS", "Comparison", "MethodResult", "compare_methods",
+           "comparison_rows", "format_table", "manifold_surface"]
 
 #: flatscan's variants: method name -> (interpolation, refine).
 FLATSCAN_METHODS = {
@@ -46,15 +58,18 @@ FLATSCAN_METHODS = {
     "classical+bilinear+smacof": ("bilinear", "smacof"),
 }
 
+#: The landmark flattening refined to a fold-free map (``refine: injective``).
+INJECTIVE = "classical+landmark+injective"
+
 #: Every method name, in table order.
-METHODS = tuple(FLATSCAN_METHODS) + ("tutte-circle", "tutte-convex", "lscm", "arap")
+METHODS = tuple(FLATSCAN_METHODS) + (INJECTIVE, "tutte-circle", "tutte-convex", "lscm", "arap", "slim", "uv-grid")
 
 #: Columns of ``compare.csv``, in order (after ``method``).
 COLUMNS = (
     "stretch_l2", "stretch_linf", "area_distortion_mean", "area_distortion_p95",
     "angle_distortion_mean_deg", "angle_distortion_p95_deg", "conformal_mean", "conformal_p95",
-    "stress1_landmarks", "stress1_landmarks_best_scale", "stress1_pairs", "stress1_pairs_best_scale", "foldovers", "collapsed", "scale", "n_triangles", "n_degenerate",
-    "seconds",
+    "stress1_landmarks", "stress1_landmarks_best_scale", "stress1_pairs", "stress1_pairs_best_scale",
+    "foldovers", "collapsed", "scale", "n_triangles", "n_degenerate", "seconds", "status",
 )
 
 
@@ -67,14 +82,23 @@ class MethodResult:
     name : str
         One of :data:`METHODS`.
     ST : ndarray, shape (n, 2), float64
-        ``(s, t)`` metres of every vertex, s along u, t along v, not mirrored.
+        ``(s, t)`` metres of every vertex, s along u, t along v, not mirrored
+        (NaN when the method failed).
     metrics : dict
-        The :data:`COLUMNS` (plain Python numbers).
+        The :data:`COLUMNS` (plain Python numbers; ``status`` a string).
+    error : str or None
+        Why the method failed.
     """
 
     name: str
     ST: np.ndarray
     metrics: dict
+    error: str | None = None
+
+    @property
+    def ranked(self) -> bool:
+        """True when the row may be ranked (finite, no flipped or collapsed triangle)."""
+        return self.metrics.get("status") == "ok"
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,6 +119,9 @@ class Comparison:
     geodesic_seconds : float
         Building the solver and the landmark distances (counted in every
         flatscan method's ``seconds``, as if it ran alone).
+    mesh : Surface or None
+        The cleaned manifold surface every method ran on (the ``ST`` rows
+        are its vertices).
     """
 
     results: tuple
@@ -103,6 +130,7 @@ class Comparison:
     pair_j: np.ndarray
     pair_delta: np.ndarray
     geodesic_seconds: float
+    mesh: Surface | None = None
 
     def __getitem__(self, name: str) -> MethodResult:
         for r in self.results:
@@ -157,15 +185,46 @@ def _check_methods(methods) -> tuple[str, ...]:
 
 
 def _collapsed(ST: np.ndarray, F: np.ndarray) -> int:
-    """Triangles whose flat area is below 1e-9 of the median (zero to rounding)."""
-    from flatscan.core.geometry import collapsed_triangles, signed_areas
-
+    """Triangles whose flat area is zero to rounding (:func:`flatscan.core.geometry.collapsed_triangles`)."""
     return int(collapsed_triangles(signed_areas(ST, F)).sum())
+
+
+def manifold_surface(surface: Surface) -> Surface:
+    """The cleaned manifold surface every method runs on.
+
+    The largest edge-connected component of ``surface``, the smaller fans of
+    every pinch (bow-tie) vertex dropped
+    (:func:`flatscan.core.mesh.manifold.manifold_mesh` with ``pinch="drop"``,
+    so each vertex keeps its own pixel). Returns ``surface`` itself when it
+    is already manifold and edge-connected.
+    """
+    from flatscan.core.mesh.manifold import manifold_mesh
+
+    mm = manifold_mesh(surface.F, surface.n_vertices, pinch="drop")
+    if mm.n_vertices == surface.n_vertices and len(mm.F) == len(surface.F):
+        return surface
+    g = surface.grid
+    pix = g.vertex_pixel[mm.vertex_old]
+    pv = np.full(g.pixel_vertex.shape, -1, np.int64)
+    pv[pix[:, 0], pix[:, 1]] = np.arange(mm.n_vertices)
+    grid = Grid(pix, pv, footprint=g.footprint, jump_factor=g.jump_factor)
+    return Surface(surface.name, surface.V[mm.vertex_old], mm.F, grid=grid, cleaning=surface.cleaning)
+
+
+def _status(ST: np.ndarray, F: np.ndarray) -> str:
+    if not np.isfinite(ST).all():
+        return "non-finite"
+    if _collapsed(ST, F):
+        return "collapsed"
+    return "flipped" if flipped_triangles(signed_areas(ST, F)).any() else "ok"
 
 
 def _measure(mesh: Surface, ST, landmark_vertex, D_landmarks, pairs, seconds) -> dict:
     from flatscan.core.metrics import distortion_summary, stress1, stress1_pairs
 
+    status = _status(ST, mesh.F)
+    if status == "non-finite":
+        return _failed_row(status, seconds, len(mesh.F))
     i, j, delta = pairs
     row = distortion_summary(mesh.V, mesh.F, ST)
     for scale, tail in (("metric", ""), ("best", "_best_scale")):
@@ -173,7 +232,33 @@ def _measure(mesh: Surface, ST, landmark_vertex, D_landmarks, pairs, seconds) ->
         row["stress1_pairs" + tail] = stress1_pairs(delta, ST, i, j, scale=scale)
     row["collapsed"] = _collapsed(ST, mesh.F)
     row["seconds"] = float(seconds)
+    row["status"] = status
     return {k: row[k] for k in COLUMNS}
+
+
+def _failed_row(status: str, seconds: float, n_triangles: int) -> dict:
+    row = {k: float("nan") for k in COLUMNS}
+    row.update(status=status, seconds=float(seconds), n_triangles=int(n_triangles))
+    return row
+
+
+def _injective(surface: Surface, ref, settings: Settings, full_solver):
+    """The landmark flattening ``ref`` refined by the core's ``refine: injective``, and its seconds."""
+    t = time.perf_counter()
+    flat = refine_map(surface, ref, dataclasses.replace(settings, refine="injective"), solver=full_solver)
+    if not flat.refinement.fold_free:
+        raise ValueError(f"refine_injective: {flat.refinement.reason}")
+    return flat.ST, time.perf_counter() - t
+
+
+class _FullSolver:
+    """``distances(sources)`` on the surface itself, by a solve function (for the refinement)."""
+
+    def __init__(self, solve, n_vertices: int):
+        self._solve, self.n_vertices = solve, int(n_vertices)
+
+    def distances(self, sources, **kw) -> np.ndarray:
+        return self._solve(np.asarray(sources, dtype=np.int64))
 
 
 def compare_methods(mesh, settings: Settings = Settings(), *, methods=METHODS) -> Comparison:
@@ -183,7 +268,8 @@ def compare_methods(mesh, settings: Settings = Settings(), *, methods=METHODS) -
     ----------
     mesh : Surface or GridMesh
         A connected grid surface with a boundary (a :class:`GridMesh` is
-        taken as a surface with its grid).
+        taken as a surface with its grid); every method runs on its cleaned
+        manifold part (:func:`manifold_surface`, ``Comparison.mesh``).
     settings : Settings
         flatscan's options (``landmarks.grid``, ``geodesic``, ``smacof``,
         and the multi-resolution limit: above it flatscan's geodesics run
@@ -198,6 +284,7 @@ def compare_methods(mesh, settings: Settings = Settings(), *, methods=METHODS) -
     Returns
     -------
     Comparison
+        A method that raised has a row with ``status = "error: ..."``.
 
     Raises
     ------
@@ -212,6 +299,7 @@ def compare_methods(mesh, settings: Settings = Settings(), *, methods=METHODS) -
     surface = _surface(mesh)
     if any(m in BASELINES for m in methods):
         require_igl()
+    surface = manifold_surface(surface)
 
     # flatscan's geodesics, as `flatscan flatten` runs them (on a coarser level for large meshes), once:
     # the landmark distances are shared by the four variants and are the reference of every method's
@@ -244,19 +332,28 @@ def compare_methods(mesh, settings: Settings = Settings(), *, methods=METHODS) -
     pairs = (i[ok], j[ok], delta[ok])
 
     uv = surface.grid.vertex_pixel[:, ::-1].astype(np.float64)
+    ref_seconds = ref.seconds["mds"] + ref.seconds["interpolate"]
     results = []
     for name in methods:
-        if name in FLATSCAN_METHODS:
-            flat = ref if name == "classical+landmark" else flatscan(name)
-            ST = flat.ST
-            seconds = geo_seconds + flat.seconds["mds"] + flat.seconds["interpolate"]
-        else:
-            t = time.perf_counter()
-            ST = BASELINES[name](surface.V, surface.F, uv=uv)
-            seconds = time.perf_counter() - t
-        results.append(MethodResult(name, ST, _measure(surface, ST, lm_vertex, D_landmarks, pairs, seconds)))
+        t = time.perf_counter()
+        try:
+            if name == INJECTIVE:
+                ST, sec = _injective(surface, ref, settings, _FullSolver(solve_full, n))
+                seconds = geo_seconds + ref_seconds + sec
+            elif name in FLATSCAN_METHODS:
+                flat = ref if name == "classical+landmark" else flatscan(name)
+                ST = flat.ST
+                seconds = geo_seconds + flat.seconds["mds"] + flat.seconds["interpolate"]
+            else:
+                ST = BASELINES[name](surface.V, surface.F, uv=uv)
+                seconds = time.perf_counter() - t
+            results.append(MethodResult(name, ST, _measure(surface, ST, lm_vertex, D_landmarks, pairs, seconds)))
+        except Exception as exc:  # noqa: BLE001 -- one failing method must not lose the others' rows
+            msg = f"{type(exc).__name__}: {exc}"
+            row = _failed_row(f"error: {msg}", time.perf_counter() - t, len(surface.F))
+            results.append(MethodResult(name, np.full((n, 2), np.nan), row, error=msg))
     return Comparison(results=tuple(results), landmark_vertex=lm_vertex, pair_i=pairs[0], pair_j=pairs[1],
-                      pair_delta=pairs[2], geodesic_seconds=geo_seconds)
+                      pair_delta=pairs[2], geodesic_seconds=geo_seconds, mesh=surface)
 
 
 def comparison_rows(comparison: Comparison) -> list[dict]:
@@ -269,6 +366,7 @@ _SHORT = {
     "angle_distortion_mean_deg": "angle", "angle_distortion_p95_deg": "angle95", "conformal_mean": "conf",
     "conformal_p95": "conf95", "stress1_landmarks": "S1_lm", "stress1_pairs": "S1_pairs",
     "stress1_pairs_best_scale": "S1_pairs_best", "foldovers": "folds", "collapsed": "collapsed", "seconds": "sec",
+    "status": "status",
 }
 
 
@@ -281,7 +379,9 @@ def format_table(rows: list[dict]) -> str:
         cells = [r["method"]]
         for c in cols:
             v = r[c]
-            if isinstance(v, int):
+            if isinstance(v, str):
+                cells.append(v if len(v) <= 40 else v[:37] + "...")
+            elif isinstance(v, int):
                 cells.append(str(v))
             elif not np.isfinite(v):
                 cells.append("inf" if v > 0 else "nan")

@@ -15,8 +15,11 @@ mesh files alike (and for ``flatscan compare`` and the benchmarks):
    grid landmarks (``interpolation: bilinear``, grid only) or landmark MDS
    from the vertex's own geodesic distances (``landmark``; always without a
    grid);
-4. the slot for a refinement of the whole map after interpolation
-   (:func:`refine_map`; ``refine: injective`` plugs in there);
+4. a refinement of the whole map after interpolation (:func:`refine_map`):
+   ``refine: injective`` (the default, beyond the paper) makes the map
+   locally injective, no flipped and no collapsed triangle
+   (:func:`flatscan.core.refine.refine_injective`); ``refine: none`` keeps
+   the paper's exact map;
 5. a deterministic orientation (:mod:`flatscan.core.orient`): s along u with
    a grid, s along x (or the mesh's texture layout) without.
 
@@ -26,7 +29,10 @@ level of the same grid (:func:`geodesic_level`; every k-th pixel) and every
 full-resolution vertex gets its (s, t) from that level: barycentric in the
 coarse triangles (``landmark``) or the bilinear patches evaluated at full
 resolution (``bilinear``). No ``(L, n)`` distance matrix exists at full
-resolution then.
+resolution then; ``refine: injective`` runs at full resolution, its stress
+over a subset of at most ``injective.max_landmarks`` landmarks whose
+distances are computed on the full surface (so the result is fold-free at
+full resolution).
 """
 
 from __future__ import annotations
@@ -50,9 +56,9 @@ from flatscan.core.surface import Surface
 
 __all__ = ["REFINE_METHODS", "Flattening", "Orientation", "flatten", "geodesic_level", "refine_map"]
 
-#: ``settings.refine`` values: SMACOF refines the landmarks before interpolation; the others
-#: (none yet but "none") would refine the whole map in :func:`refine_map`.
-REFINE_METHODS = ("none", "smacof")
+#: ``settings.refine`` values: SMACOF refines the landmarks before interpolation; ``injective``
+#: refines the whole map in :func:`refine_map`.
+REFINE_METHODS = ("none", "smacof", "injective")
 
 _AUTO = object()  # flatten(level=...) default: choose the level from the settings
 
@@ -116,6 +122,11 @@ class Flattening:
         The flattening of ``level.mesh`` (lattice frame); None without a level.
     positive_fraction : float
         Fraction of triangles with positive signed (s, t) area.
+    refinement : InjectiveResult or None
+        The map's refinement (``refine: injective``; its ``fold_free`` and
+        ``reason`` say whether the map is locally injective). ``ST`` and
+        ``X`` are then the refined map; ``orientation`` is still the rigid
+        map of the interpolated one.
     """
 
     ST: np.ndarray
@@ -130,6 +141,7 @@ class Flattening:
     level: CoarseLevel | None = None
     coarse: Flattening | None = None
     positive_fraction: float = float("nan")
+    refinement: object = None
 
     @property
     def D_landmarks(self) -> np.ndarray:
@@ -280,15 +292,18 @@ def _flatten_points(surface: Surface, settings: Settings, solver, n_landmarks: i
                       orientation=Orientation(rule, centre, T), interpolation="landmark", seconds=sec)
 
 
-def refine_map(surface: Surface, flat: Flattening, settings: Settings) -> Flattening:
-    """Stage 4: refine the whole (s, t) map after interpolation -- the slot for ``refine: injective``.
+def refine_map(surface: Surface, flat: Flattening, settings: Settings, solver=None) -> Flattening:
+    """Stage 4: refine the whole (s, t) map after interpolation (``refine: injective``).
 
     ``refine: none`` and ``refine: smacof`` (which refines the landmarks in
-    stage 2) leave the map as interpolated. A refinement of the map plugs in
-    here as ``ST = refine_x(surface.V, surface.F, flat.ST, flat.D,
-    flat.landmark_vertex, ...)`` (on the multi-resolution path ``flat.D``
-    holds distances to the vertices ``flat.level.fine_vertex``), returning a
-    map in the same frame, and records its seconds under ``"refine"``.
+    stage 2) leave the map as interpolated. ``refine: injective`` minimises
+    the landmark -> vertex stress plus a distortion barrier from a fold-free
+    start with a step bound (:func:`flatscan.core.refine.refine_injective`,
+    options ``settings.injective``), in the same frame, at full resolution:
+    on the multi-resolution path the distances of a farthest-point subset
+    of the landmarks are computed on the surface itself (``solver``, else
+    one made by ``settings.geodesic.method``). Its seconds go under
+    ``"refine"``.
 
     Parameters
     ----------
@@ -296,24 +311,50 @@ def refine_map(surface: Surface, flat: Flattening, settings: Settings) -> Flatte
     flat : Flattening
         Stages 1-3 and the orientation.
     settings : Settings
-        ``refine``.
+        ``refine``, ``injective``, ``geodesic.method``.
+    solver : optional
+        A solver on the surface itself (full resolution), for the
+        multi-resolution path; built when needed and omitted.
 
     Returns
     -------
     Flattening
+        With ``refinement`` set for ``refine: injective``; when no fold-free
+        map was reached, ``ST`` is the best map found and
+        ``refinement.fold_free`` is False (never hidden: the quality verdict
+        warns).
 
     Raises
     ------
     ValueError
         On an unknown ``settings.refine``.
     """
+    from flatscan.core.refine import refine_injective
+    from flatscan.core.refine.injective import landmark_subset
+
     _check_refine(settings.refine)
-    return flat
+    if settings.refine != "injective":
+        return flat
+    inj = settings.injective
+    t0 = time.perf_counter()
+    lv, D = flat.landmark_vertex, flat.D
+    if flat.level is not None or D.shape[1] != surface.n_vertices:
+        # the geodesics ran on a coarse level: the subset's distances on the surface itself
+        rows = landmark_subset(flat.D_landmarks, np.arange(len(lv)), inj.max_landmarks, inj.seed)
+        lv = lv[rows]
+        solver = solver or make_solver(settings.geodesic.method, surface.V, surface.F)
+        D = solver.distances(lv)
+    res = refine_injective(surface.V, surface.F, flat.ST, D, lv, mu=inj.mu, max_iter=inj.max_iter, tol=inj.tol,
+                           max_landmarks=inj.max_landmarks, seed=inj.seed)
+    sec = {**flat.seconds, "refine": time.perf_counter() - t0}
+    return dataclasses.replace(flat, ST=res.ST, X=res.ST[flat.landmark_vertex].copy(), seconds=sec,
+                               refinement=res)
 
 
 def _check_refine(refine: str) -> None:
     if refine not in REFINE_METHODS:
-        raise ValueError(f"refine: expected {' or '.join(map(repr, REFINE_METHODS))}, got {refine!r}")
+        names = list(map(repr, REFINE_METHODS))
+        raise ValueError(f"refine: expected {', '.join(names[:-1])} or {names[-1]}, got {refine!r}")
 
 
 def flatten(surface: Surface, settings: Settings = Settings(), solver=None, *, level=_AUTO,

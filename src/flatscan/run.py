@@ -198,11 +198,13 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
 
 def _measure(surface: Surface, flat: Flattening, solver, settings: Settings) -> dict:
     """The ``mds``, ``stress1``, ``distortion`` and ``quality`` sections (stage metrics)."""
-    from flatscan.outputs.sections import measure, mds_section, stress_section
+    from flatscan.outputs.sections import measure, mds_section, refinement_section, refinement_warning, stress_section
 
-    mds = mds_section(flat.scaling, flat.refined, settings.refine)
+    refinement = refinement_section(flat.refinement, surface.F, flat.seconds.get("refine"))
+    mds = mds_section(flat.scaling, flat.refined, settings.refine, refinement)
+    warning = refinement_warning(refinement)
     distortion, quality = measure(surface.V, surface.F, flat.ST, spectrum_share=mds.spectrum_share,
-                                  settings=settings.quality)
+                                  settings=settings.quality, extra_reasons=() if warning is None else (warning,))
     st_geo = flat.ST if flat.level is None else flat.ST[flat.level.fine_vertex]
     pairs = sample_pairs_stress(lambda src: solver.distances(src, allow_unreachable=True), st_geo,
                                 count=settings.metrics.pair_samples, n_sources=int(min(len(st_geo) - 1, 64)),

@@ -84,7 +84,7 @@ def test_plot_validation(tmp_path):
 
 
 def test_robust_range_ignores_a_few_percent_of_outliers():
-    from flatscan.report.plots import robust_range
+    from flatscan.outputs.plots import robust_range
 
     rng = np.random.default_rng(0)
     v = rng.uniform(0.0, 0.1, 10_000)
@@ -98,7 +98,7 @@ def test_robust_range_ignores_a_few_percent_of_outliers():
 
 
 def test_distortion_map_marks_clipped_values(tmp_path):
-    from flatscan.report.plots import CLIP_COLOR
+    from flatscan.outputs.plots import CLIP_COLOR
 
     H, W = 60, 80
     values = np.tile(np.linspace(0, 0.1, W), (H, 1))

@@ -329,7 +329,7 @@ def refine_map(surface: Surface, flat: Flattening, settings: Settings, solver=No
     ValueError
         On an unknown ``settings.refine``.
     """
-    from flatscan.core.refine import refine_injective
+    from flatscan.core.refine import InjectiveResult, refine_injective
     from flatscan.core.refine.injective import landmark_subset
 
     _check_refine(settings.refine)
@@ -344,8 +344,14 @@ def refine_map(surface: Surface, flat: Flattening, settings: Settings, solver=No
         lv = lv[rows]
         solver = solver or make_solver(settings.geodesic.method, surface.V, surface.F)
         D = solver.distances(lv)
-    res = refine_injective(surface.V, surface.F, flat.ST, D, lv, mu=inj.mu, max_iter=inj.max_iter, tol=inj.tol,
-                           max_landmarks=inj.max_landmarks, seed=inj.seed)
+    try:
+        res = refine_injective(surface.V, surface.F, flat.ST, D, lv, mu=inj.mu, max_iter=inj.max_iter, tol=inj.tol,
+                               max_landmarks=inj.max_landmarks, seed=inj.seed)
+    except ValueError as exc:  # e.g. zero-area surface triangles: keep the map, say why (a quality warning)
+        nan = float("nan")
+        res = InjectiveResult(ST=flat.ST, iterations=0, energy=np.zeros(0), stress_initial=nan, stress_final=nan,
+                              min_area=np.zeros(0), seconds=0.0, start="none", untangle_iterations=0,
+                              converged=False, fold_free=False, reason=f"not run: {exc}")
     sec = {**flat.seconds, "refine": time.perf_counter() - t0}
     return dataclasses.replace(flat, ST=res.ST, X=res.ST[flat.landmark_vertex].copy(), seconds=sec,
                                refinement=res)

@@ -23,7 +23,7 @@ from types import NoneType, UnionType
 import numpy as np
 
 __all__ = ["SCHEMA_VERSION", "Metrics", "Summary", "SurfaceCounts", "Cleaning", "LandmarkInfo", "Smacof",
-           "Mds", "Stress1", "Distortion", "TextureInfo", "Quality", "CaptureInfo", "GeodesicLevelInfo", "Grid",
+           "Refinement", "Mds", "Stress1", "Distortion", "TextureInfo", "Quality", "CaptureInfo", "GeodesicLevelInfo", "Grid",
            "MeshFile", "MetricsSchemaError"]
 
 #: Version of the layout below; version 1 is the unversioned dictionary of flatscan before the schema.
@@ -114,12 +114,31 @@ class Smacof:
 
 
 @dataclass(frozen=True)
+class Refinement:
+    """``refine: injective`` (:func:`flatscan.core.refine.refine_injective`): the map made fold-free."""
+
+    method: str  # "injective"
+    start: str  # "given", "untangled", "tutte" or "none" (no fold-free start found)
+    iterations: int  # untangling included
+    untangle_iterations: int
+    stress1_before: float | None  # over the refinement's landmark -> vertex pairs, metric scale
+    stress1_after: float | None
+    fold_free: bool  # no flipped and no collapsed triangle
+    folded_triangles: int  # flipped or collapsed triangles left (0 when fold_free)
+    converged: bool
+    reason: str  # why it stopped, or why no fold-free map was reached
+    landmarks: int  # landmark rows of the stress term
+    seconds: float | None = None
+
+
+@dataclass(frozen=True)
 class Mds:
     eigenvalues: tuple[float, ...]
     spectrum_share: float | None  # share of the two kept eigenvalues in the absolute spectrum
     negative_mass: float | None
     refine: str
     smacof: Smacof | None = None
+    refinement: Refinement | None = None
 
 
 @dataclass(frozen=True)

@@ -208,7 +208,7 @@ def flag_stretch(summary: dict, tri, collapse_ratio: float) -> Distortion:
 
 
 def assess(V: np.ndarray, F: np.ndarray, *, foldovers: int, collapsed_area_fraction: float,
-           spectrum_share: float | None, settings) -> Quality:
+           spectrum_share: float | None, settings, extra_reasons=()) -> Quality:
     """The verdict on a flattening: ``ok``, or ``warning`` with one reason per symptom.
 
     Parameters
@@ -225,6 +225,11 @@ def assess(V: np.ndarray, F: np.ndarray, *, foldovers: int, collapsed_area_fract
         Of the classical scaling (:class:`flatscan.core.mds.ClassicalScaling`).
     settings : QualitySettings
         The thresholds.
+    extra_reasons : sequence of str, keyword-only
+        Warnings of earlier stages, listed first: e.g. "refinement could not
+        remove N folded triangles: ..." when ``refine: injective`` did not
+        reach a fold-free map (a fold is never silent, whatever the
+        foldover threshold).
 
     Returns
     -------
@@ -237,7 +242,7 @@ def assess(V: np.ndarray, F: np.ndarray, *, foldovers: int, collapsed_area_fract
     inner = float(loops[1] / loops[0]) if len(loops) > 1 and loops[0] > 0 else None
     non_orient = is_non_orientable(F, _edges=edges)
     s = settings
-    reasons = []
+    reasons = [str(r) for r in extra_reasons]
     if fold > s.max_foldover_fraction:
         reasons.append(f"foldovers: {100 * fold:.1f} % of the triangles are flipped "
                        f"(limit {100 * s.max_foldover_fraction:g} %)")

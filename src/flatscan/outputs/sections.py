@@ -8,14 +8,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from flatscan.outputs.metrics import Distortion, Mds, Quality, Smacof, Stress1, Summary
+from flatscan.outputs.metrics import Distortion, Mds, Quality, Refinement, Smacof, Stress1, Summary
 from flatscan.outputs.quality import assess, flag_stretch
 
-__all__ = ["measure", "mds_section", "stress_section", "summary_section"]
+__all__ = ["measure", "mds_section", "refinement_section", "refinement_warning", "stress_section",
+           "summary_section"]
 
 
-def mds_section(scaling, refined, refine: str) -> Mds:
-    """The ``mds`` section: the spectrum of the classical scaling and the SMACOF refinement (if any).
+def mds_section(scaling, refined, refine: str, refinement: Refinement | None = None) -> Mds:
+    """The ``mds`` section: the spectrum of the classical scaling and the refinement (if any).
 
     Parameters
     ----------
@@ -24,11 +25,52 @@ def mds_section(scaling, refined, refine: str) -> Mds:
     refined : SmacofResult or None
     refine : str
         The ``refine`` setting.
+    refinement : Refinement or None
+        ``refine: injective`` (:func:`refinement_section`).
     """
     sm = None if refined is None else Smacof(stress1_before=refined.stress_before, stress1_after=refined.stress_after,
                                              iterations=int(refined.iterations), converged=bool(refined.converged))
     return Mds(eigenvalues=tuple(float(e) for e in np.asarray(scaling.eigenvalues).ravel()),
-               spectrum_share=scaling.share, negative_mass=scaling.negative_mass, refine=refine, smacof=sm)
+               spectrum_share=scaling.share, negative_mass=scaling.negative_mass, refine=refine, smacof=sm,
+               refinement=refinement)
+
+
+def refinement_section(result, F: np.ndarray, seconds: float | None = None) -> Refinement | None:
+    """The ``mds.refinement`` section of an :class:`~flatscan.core.refine.InjectiveResult` (None: no refinement).
+
+    Parameters
+    ----------
+    result : InjectiveResult or None
+    F : ndarray, shape (m, 3), int64
+        The triangles of the refined map (to count what is left folded).
+    seconds : float, optional
+        The whole refinement stage (full-resolution distances included).
+    """
+    from flatscan.core.geometry import collapsed_triangles, flipped_triangles, signed_areas
+
+    if result is None:
+        return None
+    area = signed_areas(result.ST, F)
+    folded = int((flipped_triangles(area) | collapsed_triangles(area)).sum())
+    return Refinement(method="injective", start=str(result.start), iterations=int(result.iterations),
+                      untangle_iterations=int(result.untangle_iterations),
+                      stress1_before=_finite(result.stress_initial), stress1_after=_finite(result.stress_final),
+                      fold_free=bool(result.fold_free), folded_triangles=0 if result.fold_free else folded,
+                      converged=bool(result.converged), reason=str(result.reason),
+                      landmarks=int(result.landmarks),
+                      seconds=None if seconds is None else float(seconds))
+
+
+def refinement_warning(refinement: Refinement | None) -> str | None:
+    """The quality reason of a refinement that did not reach a fold-free map (None when it did)."""
+    if refinement is None or refinement.fold_free:
+        return None
+    return f"refinement could not remove {refinement.folded_triangles} folded triangles: {refinement.reason}"
+
+
+def _finite(x) -> float | None:
+    x = float(x)
+    return x if np.isfinite(x) else None
 
 
 def stress_section(D_landmarks: np.ndarray, X: np.ndarray, pairs, ST_pairs: np.ndarray, *, seed: int,
@@ -59,7 +101,8 @@ def stress_section(D_landmarks: np.ndarray, X: np.ndarray, pairs, ST_pairs: np.n
                    vertex_pairs_on=on)
 
 
-def measure(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, spectrum_share, settings) -> tuple[Distortion, Quality]:
+def measure(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, spectrum_share, settings,
+            extra_reasons=()) -> tuple[Distortion, Quality]:
     """The ``distortion`` and ``quality`` sections of a flattening.
 
     Parameters
@@ -72,6 +115,9 @@ def measure(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, spectrum_share, set
     ST : ndarray, shape (n, 2), float64
     spectrum_share : float or None
     settings : QualitySettings
+    extra_reasons : sequence of str
+        Warnings of earlier stages (e.g. :func:`refinement_warning`), first
+        among the reasons.
 
     Returns
     -------
@@ -82,7 +128,7 @@ def measure(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, spectrum_share, set
     tri = triangle_distortion(V, F, ST)
     dist = flag_stretch(distortion_summary(V, F, ST), tri, settings.collapse_ratio)
     q = assess(V, F, foldovers=dist.foldovers, collapsed_area_fraction=dist.collapsed_area_fraction,
-               spectrum_share=spectrum_share, settings=settings)
+               spectrum_share=spectrum_share, settings=settings, extra_reasons=extra_reasons)
     return dist, q
 
 

@@ -77,6 +77,8 @@ class InjectiveResult:
         No triangle of ``ST`` is flipped or collapsed.
     reason : str
         Why the refinement stopped, or why no fold-free map was reached.
+    landmarks : int
+        Landmark rows of the stress term (at most ``max_landmarks``).
     """
 
     ST: np.ndarray
@@ -91,6 +93,7 @@ class InjectiveResult:
     converged: bool
     fold_free: bool
     reason: str
+    landmarks: int = 0
 
 
 def _check(V, F, ST0, D, landmark_vertex):
@@ -201,14 +204,17 @@ def _tutte(V, F, ST0):
     loops = boundary_loops(F)
     if not loops:
         return None, "the mesh is closed (no boundary loop): cut it open first"
-    outline = convex_outline(ST0[loops[0]]) if len(loops[0]) >= 3 else None
-    if outline is not None:
-        X = tutte_start(V, F, loops, outer_positions=outline, weights="mean-value")
-        if (signed_areas(X, F) > 0).all():
-            return X, ""
+    try:  # a singular system means some vertex is not tied to the outer loop: no embedding either way
+        outline = convex_outline(ST0[loops[0]]) if len(loops[0]) >= 3 else None
+        if outline is not None:
+            X = tutte_start(V, F, loops, outer_positions=outline, weights="mean-value")
+            if (signed_areas(X, F) > 0).all():
+                return X, ""
+        X = tutte_start(V, F, loops)
+    except RuntimeError as exc:
+        return None, f"the Tutte embedding failed ({exc}): is the mesh connected and manifold?"
     n_edges = len(np.unique(np.sort(np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1), axis=0))
     chi = len(V) - n_edges + len(F)
-    X = tutte_start(V, F, loops)
     bad = int((signed_areas(X, F) <= 0).sum())
     if bad:
         what = "" if chi + len(loops) == 2 else (f" (Euler characteristic {chi} with {len(loops)} boundary loops: "
@@ -314,11 +320,11 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
         return InjectiveResult(ST=ST0.copy(), iterations=used, energy=np.zeros(0), stress_initial=s0,
                                stress_final=s0, min_area=np.array([a0]), seconds=time.perf_counter() - t0,
                                start="none", untangle_iterations=used, converged=False, fold_free=False,
-                               reason=f"no fold-free start: {why}")
+                               reason=f"no fold-free start: {why}", landmarks=len(lvs))
     X, hist, amin, converged, reason = lbfgs(X, energy, lu, F, int(max_iter) - used, float(tol), bounded=True,
                                             patient=True)
     fold_free = bool(amin[-1] > 0)
     return InjectiveResult(ST=X, iterations=used + len(hist) - 1, energy=hist, stress_initial=s0,
                            stress_final=_stress1(X, lvs, Ds), min_area=amin, seconds=time.perf_counter() - t0,
                            start=start, untangle_iterations=used, converged=converged, fold_free=fold_free,
-                           reason=reason)
+                           reason=reason, landmarks=len(lvs))

@@ -140,9 +140,11 @@ def mean_value_weights(V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
         i, j, k = F[:, c], F[:, (c + 1) % 3], F[:, (c + 2) % 3]
         eij, eik = V[j] - V[i], V[k] - V[i]
         lij, lik = np.linalg.norm(eij, axis=1), np.linalg.norm(eik, axis=1)
-        cos = np.clip(np.einsum("ij,ij->i", eij, eik) / (lij * lik), -1.0, 1.0)
-        t = np.tan(0.5 * np.arccos(cos))  # the angle at i between ij and ik borders both edges
+        with np.errstate(invalid="ignore", divide="ignore"):  # a zero-length edge: weight 0 below
+            cos = np.clip(np.einsum("ij,ij->i", eij, eik) / (lij * lik), -1.0, 1.0)
+            t = np.tan(0.5 * np.arccos(cos))  # the angle at i between ij and ik borders both edges
+            wj, wk = t / lij, t / lik
         rows += [i, i]
         cols += [j, k]
-        vals += [t / lij, t / lik]
+        vals += [np.where(np.isfinite(wj), wj, 0.0), np.where(np.isfinite(wk), wk, 0.0)]
     return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)).tocsr()

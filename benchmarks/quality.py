@@ -5,13 +5,15 @@ capture of ``configs/real.yaml`` (Biwi frames 0 and 2, the RealSense face,
 the Stanford bunny range grid, the PrimeSense face; read from
 ``../shared/scans``, skipped when absent) and the three synthetic samples in
 ``scans/`` through their sidecars, cleans the mesh to its manifold part
-(:func:`flatscan.compare.run.manifold_grid_mesh`) and runs, in this process
+(:func:`flatscan.compare.run.manifold_surface`) and runs, in this process
 on that mesh:
 
 * ``landmark``: flatscan's landmark-MDS flattening (``refine: none``; its
   seconds are the geodesics + classical scaling + landmark MDS);
-* ``landmark+injective``: the same, then :func:`flatscan.refine.refine_injective`
-  (seconds: the refinement alone);
+* ``landmark+injective``: the same, then the core's ``refine: injective``
+  stage (:func:`flatscan.core.flatten.refine_map`, the default of
+  ``flatscan flatten`` / ``run``; seconds: the refinement alone, with the
+  full-resolution distances on the multi-resolution path);
 * ``arap`` and ``slim``: libigl, from :mod:`flatscan.compare.baselines`.
 
 Measures: Stress-1 against fast-marching geodesics over one fixed sample of
@@ -35,21 +37,22 @@ run, rather than the seconds.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from flatscan import pipeline
 from flatscan.compare.baselines import flatten_arap, flatten_slim
-from flatscan.compare.run import _collapsed, manifold_grid_mesh
-from flatscan.config.settings import Settings
-from flatscan.geodesic import GeodesicSolver
-from flatscan.io import capture_from_sidecar, read_sidecar
-from flatscan.mesh import triangulate_grid
-from flatscan.refine import refine_injective
-from flatscan.report.metrics import distortion_summary, pair_sample, stress1_pairs
+from flatscan.compare.run import _collapsed, manifold_surface
+from flatscan.core.flatten import flatten, refine_map
+from flatscan.core.geodesic import make_solver
+from flatscan.core.metrics import distortion_summary, pair_sample, stress1_pairs
+from flatscan.core.settings import LandmarkSettings, Settings
+from flatscan.core.surface import Surface
+from flatscan.sources.range import read_sidecar
+from flatscan.sources.range.surface import read_range, surface_from_capture
 
 REPO = Path(__file__).resolve().parents[1]
 REAL = ("biwi-face-0", "biwi-face-2", "realsense-face", "bunny-bun000", "primesense-person-face")
@@ -70,23 +73,22 @@ def real_sidecars() -> dict:
     return {j.name: (j.sidecar, j.settings) for j in cfg.scans if j.name in REAL}
 
 
-def build_mesh(sidecar, settings: Settings):
-    cap = capture_from_sidecar(sidecar)
-    mesh = triangulate_grid(cap.points, cap.mask, footprint=cap.footprint, jump_factor=settings.mesh.jump_factor)
-    return manifold_grid_mesh(mesh)
+def build_mesh(sidecar, settings: Settings) -> Surface:
+    surface = surface_from_capture(read_range(sidecar), jump_factor=settings.mesh.jump_factor)
+    return manifold_surface(surface)
 
 
 def measure(V, F, ST, pairs) -> dict:
     i, j, delta = pairs
     d = distortion_summary(V, F, ST)
-    return {"S1": stress1_pairs(delta, ST, i, j, best_scale=True), "S1_m": stress1_pairs(delta, ST, i, j),
+    return {"S1": stress1_pairs(delta, ST, i, j, scale="best"), "S1_m": stress1_pairs(delta, ST, i, j),
             "L2": d["stretch_l2"], "flipped": d["foldovers"], "collapsed": _collapsed(ST, F)}
 
 
 def reference_pairs(V, F, seed: int = 0):
     i, j = pair_sample(len(V), count=20000, seed=seed, n_sources=64)
     src, row = np.unique(i, return_inverse=True)
-    delta = GeodesicSolver(V, F).distances(src, allow_unreachable=True)[row, j]
+    delta = make_solver("fmm", V, F).distances(src, allow_unreachable=True)[row, j]
     ok = np.isfinite(delta)
     return i[ok], j[ok], delta[ok]
 
@@ -97,21 +99,26 @@ def timed(f, *a, **kw):
     return out, time.perf_counter() - t
 
 
+def landmark_and_injective(surface: Surface, settings: Settings):
+    """flatscan's landmark map (``refine: none``), its seconds, then the core's injective refinement of it."""
+    none = dataclasses.replace(settings, refine="none")
+    flat, t_land = timed(flatten, surface, none)
+    ref, t_inj = timed(refine_map, surface, flat, dataclasses.replace(settings, refine="injective"))
+    return flat, t_land, ref.refinement, t_inj
+
+
 def run_scan(name, sidecar, settings) -> list[dict]:
     mesh = build_mesh(sidecar, settings)
     V, F = mesh.V, mesh.F
     pairs = reference_pairs(V, F)
-    flat = pipeline.flatten_mesh(mesh, settings)
-    t_land = sum(flat.seconds.values())
-    if flat.level is not None:
-        raise SystemExit(f"{name}: multi-resolution path; this benchmark needs the distances on the mesh")
-    res, t_inj = timed(refine_injective, V, F, flat.ST, flat.D, flat.landmarks.vertex, seed=settings.seed)
+    flat, t_land, res, t_inj = landmark_and_injective(mesh, settings)
     arap, t_arap = timed(flatten_arap, V, F)
     slim, t_slim = timed(flatten_slim, V, F)
     rows = []
     for method, ST, sec, note in (
             ("landmark", flat.ST, t_land, ""),
             ("landmark+injective", res.ST, t_inj, f"{res.start}, {res.iterations} it"
+                                                    + ("" if flat.level is None else ", multi-resolution")
                                                     + ("" if res.fold_free else f", NOT fold-free: {res.reason}")),
             ("arap", arap, t_arap, ""), ("slim", slim, t_slim, "")):
         rows.append({"scan": name, "n": mesh.n_vertices, "method": method, **measure(V, F, ST, pairs),
@@ -177,12 +184,9 @@ def rigid_error(ST, P) -> float:
 
 
 def run_delaunay_cylinder(seeds=(0, 1, 2, 3)):
-    from flatscan.general import flatten_general
-
     for seed in seeds:
         V, F, P = cylinder_patch(seed=seed)
-        flat, t_land = timed(flatten_general, V, F)
-        res, t_inj = timed(refine_injective, V, F, flat.ST, flat.D, flat.landmarks.vertex)
+        flat, t_land, res, t_inj = landmark_and_injective(Surface("delaunay cylinder", V, F), Settings())
         for label, ST, sec in (("landmark", flat.ST, t_land), ("landmark+injective", res.ST, t_inj)):
             d = distortion_summary(V, F, ST)
             print(f"delaunay cylinder seed {seed} {len(V):6d} {label:20s} flipped {d['foldovers']:3d}  collapsed "
@@ -201,8 +205,7 @@ def main(argv=None) -> int:
     names = [n for n in (*REAL, *SYNTHETIC) if n in jobs and (not args.only or n in args.only)]
     # Compile the numba kernels outside the timings.
     warm = build_mesh(*jobs["cylinder"])
-    wf = pipeline.flatten_mesh(warm, Settings(landmark_grid=(5, 5)))
-    refine_injective(warm.V, warm.F, wf.ST, wf.D, wf.landmarks.vertex, init="tutte", max_iter=3)
+    flatten(warm, Settings(landmarks=LandmarkSettings(grid=(5, 5))))
     print(f"{'scan':24s} {'n':>6s} {'method':20s} {'S1':>8s} {'S1_m':>8s} {'L2':>10s} {'flip':>5s} {'coll':>5s} "
           f"{'sec':>7s} {'inj/slim':>6s}")
     verdicts = []

@@ -42,10 +42,10 @@ import tempfile
 import time
 from pathlib import Path
 
-ORDER = ["read", "mesh", "coarse_mesh", "geodesic_setup", "geodesic", "mds", "interpolate", "metrics", "texture",
+ORDER = ["read", "mesh", "coarse_mesh", "geodesic_setup", "geodesic", "mds", "interpolate", "refine", "metrics", "texture",
          "outputs", "total"]
 # Stages whose cost follows the full-resolution pixels (the rest runs on the geodesic level).
-FULL_RES = ["read", "mesh", "coarse_mesh", "interpolate", "metrics", "texture", "outputs"]
+FULL_RES = ["read", "mesh", "coarse_mesh", "interpolate", "refine", "metrics", "texture", "outputs"]
 SIZES = "320x240,640x480,1280x1024,2048x1536"
 
 
@@ -119,7 +119,8 @@ def _child(scan: str, out: str, full: bool, refine: str) -> None:
                       "stage_peak_mb": rss.peak, "stage_start_mb": rss.start_rss, "file_bytes": sizes,
                       "vertices": m["summary"]["n_vertices"], "stress1_pairs": m["summary"]["stress1_pairs"],
                       "stress1_landmarks": m["summary"]["stress1_landmarks"],
-                      "texture": m["summary"]["flat_texture_size"],
+                      "texture": m["summary"]["flat_texture_size"], "foldovers": m["summary"]["foldovers"],
+                      "refinement": m["mds"].get("refinement"),
                       "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}))
 
 
@@ -190,7 +191,8 @@ def main() -> None:
     ap.add_argument("--no-compare", action="store_true", help="skip the full-resolution comparison at 640x480")
     ap.add_argument("--child", nargs=2, metavar=("SCAN", "OUT"), help=argparse.SUPPRESS)
     ap.add_argument("--full", action="store_true", help=argparse.SUPPRESS)
-    ap.add_argument("--refine", default="none", help="the refine setting (none: the paper's method)")
+    ap.add_argument("--refine", default="none",
+                    help="the refine setting (none: the paper's method; injective: the default of flatscan run)")
     args = ap.parse_args()
     if args.child:
         _child(args.child[0], args.child[1], args.full, args.refine)
@@ -228,6 +230,10 @@ def main() -> None:
             s = r["seconds"]
             print(f"{w:>4d}x{h:<5d} {r['vertices']:9d} {lv:>12s} "
                   + " ".join(f"{s.get(k, 0.0):9.2f}" for k in ORDER) + f" {r['maxrss_mb']:8.0f}")
+            ref = r.get("refinement")
+            print(f"{'':>10s} foldovers {r['foldovers']}" + ("" if not ref else
+                  f"; refine: {ref['start']} start, {ref['iterations']} iterations, fold-free {ref['fold_free']}, "
+                  f"stress {ref['stress1_before']:.4f} -> {ref['stress1_after']:.4f} ({ref['landmarks']} landmarks)"))
 
         _print_memory_and_files(rows)
 

@@ -299,7 +299,8 @@ def refine_map(surface: Surface, flat: Flattening, settings: Settings, solver=No
     stage 2) leave the map as interpolated. ``refine: injective`` minimises
     the landmark -> vertex stress plus a distortion barrier from a fold-free
     start with a step bound (:func:`flatscan.core.refine.refine_injective`,
-    options ``settings.injective``), in the same frame, at full resolution:
+    options ``settings.injective``) on the surface's manifold part
+    (:func:`flatscan.core.refine.stage.refine_surface`), in the same frame, at full resolution:
     on the multi-resolution path the distances of a farthest-point subset
     of the landmarks are computed on the surface itself (``solver``, else
     one made by ``settings.geodesic.method``). Its seconds go under
@@ -329,8 +330,8 @@ def refine_map(surface: Surface, flat: Flattening, settings: Settings, solver=No
     ValueError
         On an unknown ``settings.refine``.
     """
-    from flatscan.core.refine import InjectiveResult, refine_injective
     from flatscan.core.refine.injective import landmark_subset
+    from flatscan.core.refine.stage import refine_surface
 
     _check_refine(settings.refine)
     if settings.refine != "injective":
@@ -344,14 +345,8 @@ def refine_map(surface: Surface, flat: Flattening, settings: Settings, solver=No
         lv = lv[rows]
         solver = solver or make_solver(settings.geodesic.method, surface.V, surface.F)
         D = solver.distances(lv)
-    try:
-        res = refine_injective(surface.V, surface.F, flat.ST, D, lv, mu=inj.mu, max_iter=inj.max_iter, tol=inj.tol,
-                               max_landmarks=inj.max_landmarks, seed=inj.seed)
-    except ValueError as exc:  # e.g. zero-area surface triangles: keep the map, say why (a quality warning)
-        nan = float("nan")
-        res = InjectiveResult(ST=flat.ST, iterations=0, energy=np.zeros(0), stress_initial=nan, stress_final=nan,
-                              min_area=np.zeros(0), seconds=0.0, start="none", untangle_iterations=0,
-                              converged=False, fold_free=False, reason=f"not run: {exc}")
+    res = refine_surface(surface.V, surface.F, flat.ST, D, lv, mu=inj.mu, max_iter=inj.max_iter, tol=inj.tol,
+                         max_landmarks=inj.max_landmarks, seed=inj.seed)
     sec = {**flat.seconds, "refine": time.perf_counter() - t0}
     return dataclasses.replace(flat, ST=res.ST, X=res.ST[flat.landmark_vertex].copy(), seconds=sec,
                                refinement=res)

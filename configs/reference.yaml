@@ -122,10 +122,23 @@ defaults:
     max_vertices: 60000               # above this many mesh vertices the geodesics and the landmark flattening
                                       # run on a coarser level of the grid (>= 100; 0 or null: never)
   interpolation: landmark             # landmark (landmark MDS) or bilinear (the paper's Section VI patches)
-  refine: none                        # none or smacof (stress majorization of the landmark layout)
+  refine: injective                   # injective (default): after interpolation, a locally injective map --
+                                      #   no flipped, no collapsed triangle -- minimising the landmark -> vertex
+                                      #   geodesic stress plus a distortion barrier from a fold-free start
+                                      #   (beyond the paper; on large captures at full resolution, with the
+                                      #   distances of max_landmarks landmarks computed there); a map it cannot
+                                      #   make fold-free (not a disk) gets a quality warning naming the folds.
+                                      # none: the paper's exact method (classical scaling + interpolation).
+                                      # smacof: stress majorization of the landmark layout (may fold).
   smacof:
     max_iter: 300                     # >= 1
     tol: 1.0e-6                       # > 0, relative stress change to stop at
+  injective:                          # options of refine: injective
+    mu: 0.4                           # > 0, weight of the distortion barrier (Sander's L2 stretch) vs the stress
+    max_iter: 300                     # >= 1, iterations (untangling a folded start included)
+    tol: 1.0e-6                       # > 0, relative energy change to stop at
+    max_landmarks: 64                 # >= 3, landmarks of the stress term (a farthest-point subset of them)
+    seed: 0                           # >= 0, seed of that subset
   texture:
     pixel_size: auto                  # metres per flat-texture pixel (> 0), or auto (~ one input pixel)
     scale: 1.0                        # multiplies the auto pixel size (> 0)

@@ -84,3 +84,14 @@ def test_the_input_decides_the_specific_section():
         dataclasses.replace(m, summary=dataclasses.replace(m.summary, input="cad"))
     with pytest.raises(ValueError, match="^mesh_file: a mesh file has a mesh_file section"):
         dataclasses.replace(m, mesh_file=None)
+
+
+def test_the_injective_refinement_round_trips():
+    m = example()
+    ref = M.Refinement(method="injective", start="untangled", iterations=40, untangle_iterations=2,
+                       stress1_before=0.04, stress1_after=0.03, fold_free=True, folded_triangles=0, converged=True,
+                       reason="relative energy decrease 5e-07 < tol 1e-06", landmarks=64, seconds=1.2)
+    m = dataclasses.replace(m, mds=dataclasses.replace(m.mds, refine="injective", smacof=None, refinement=ref))
+    doc = json.loads(json.dumps(m.to_dict()))
+    assert doc["mds"]["refinement"]["start"] == "untangled"
+    assert M.Metrics.from_dict(doc) == m

@@ -100,6 +100,29 @@ def test_verdict_reasons():
     assert assess(V, F, foldovers=0, collapsed_area_fraction=0, spectrum_share=None, settings=strict).verdict == "warning"
 
 
+
+def test_a_refinement_that_is_not_fold_free_is_a_warning_whatever_the_foldover_limit():
+    # A closed octahedron has no locally injective flat map: the refinement says so, the verdict warns.
+    from flatscan.core.refine import refine_injective
+    from flatscan.outputs.sections import refinement_section, refinement_warning
+
+    V = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], float)
+    F = np.array([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]])
+    ST0 = V[:, :2] + 0.01 * np.arange(12).reshape(6, 2)
+    D = np.linalg.norm(V[[0, 2, 4]][:, None] - V[None], axis=2)
+    ref = refinement_section(refine_injective(V, F, ST0, D, np.array([0, 2, 4]), max_iter=10), F, seconds=0.1)
+    assert not ref.fold_free and ref.start == "none" and ref.folded_triangles >= 1
+    why = refinement_warning(ref)
+    assert why == (f"refinement could not remove {ref.folded_triangles} folded triangles: no fold-free start: "
+                   "the mesh is closed (no boundary loop): cut it open first")
+    V2, F2 = grid_plane()
+    lenient = QualitySettings(max_foldover_fraction=1.0)
+    q = assess(V2, F2, foldovers=0, collapsed_area_fraction=0.0, spectrum_share=0.95, settings=lenient,
+               extra_reasons=(why,))
+    assert q.verdict == "warning" and q.reasons == (why,)
+    assert refinement_warning(None) is None
+
+
 def flagged(V, F, ST, ratio=1e-3):
     return flag_stretch(distortion_summary(V, F, ST), triangle_distortion(V, F, ST), ratio)
 

@@ -36,7 +36,11 @@ def test_process_scan_writes_every_output(tmp_path):
     m = json.loads((out / "metrics.json").read_text())
     assert m["summary"]["n_vertices"] == 2500 == summary["n_vertices"]
     assert 0 <= m["stress1"]["landmark_pairs"] < 0.01
-    assert set(m["seconds"]) >= {"read", "mesh", "geodesic", "mds", "interpolate", "texture", "outputs"}
+    assert set(m["seconds"]) >= {"read", "mesh", "geodesic", "mds", "interpolate", "refine", "texture", "outputs"}
+    ref = m["mds"]["refinement"]  # the default, refine: injective
+    assert m["mds"]["refine"] == "injective" and ref["method"] == "injective" and ref["fold_free"] is True
+    assert ref["folded_triangles"] == 0 == m["distortion"]["foldovers"] and ref["seconds"] == m["seconds"]["refine"]
+    assert ref["stress1_after"] <= ref["stress1_before"] + 1e-12 and m["quality"]["verdict"] == "ok"  # a cylinder: exact
     st = read_exr_channels(out / "st_map.exr")
     assert st["S"].shape == (50, 50) and np.isfinite(st["S"]).all()
     lm = json.loads((out / "landmarks.json").read_text())

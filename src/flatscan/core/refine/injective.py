@@ -140,20 +140,21 @@ def rest_frames(V: np.ndarray, F: np.ndarray):
     A : ndarray, shape (m,), float64
         Surface areas, m^2.
     """
-    e1 = V[F[:, 1]] - V[F[:, 0]]
-    e2 = V[F[:, 2]] - V[F[:, 0]]
-    l1 = np.linalg.norm(e1, axis=1)
-    nrm = np.cross(e1, e2)
-    A2 = np.linalg.norm(nrm, axis=1)
-    ex = e1 / l1[:, None]
-    ey = np.cross(nrm / A2[:, None], ex)
-    q = np.einsum("ij,ij->i", e2, ex)
-    h = np.einsum("ij,ij->i", e2, ey)  # = A2 / l1 > 0: the rest triangle is counter-clockwise
-    # Rest edge matrix P = [[l1, q], [0, h]]; R = P^-1.
-    R = np.zeros((len(F), 2, 2))
-    R[:, 0, 0] = 1.0 / l1
-    R[:, 0, 1] = -q / (l1 * h)
-    R[:, 1, 1] = 1.0 / h
+    with np.errstate(invalid="ignore", divide="ignore"):  # zero-area triangles: refused by the callers
+        e1 = V[F[:, 1]] - V[F[:, 0]]
+        e2 = V[F[:, 2]] - V[F[:, 0]]
+        l1 = np.linalg.norm(e1, axis=1)
+        nrm = np.cross(e1, e2)
+        A2 = np.linalg.norm(nrm, axis=1)
+        ex = e1 / l1[:, None]
+        ey = np.cross(nrm / A2[:, None], ex)
+        q = np.einsum("ij,ij->i", e2, ex)
+        h = np.einsum("ij,ij->i", e2, ey)  # = A2 / l1 > 0: the rest triangle is counter-clockwise
+        # Rest edge matrix P = [[l1, q], [0, h]]; R = P^-1.
+        R = np.zeros((len(F), 2, 2))
+        R[:, 0, 0] = 1.0 / l1
+        R[:, 0, 1] = -q / (l1 * h)
+        R[:, 1, 1] = 1.0 / h
     return R, 0.5 * A2
 
 

@@ -9,6 +9,11 @@ largest edge-connected component, the smaller fans of every pinch vertex
 dropped), leaves the other vertices where they were, and judges the result
 on the whole surface: ``fold_free`` is true only when no triangle of the
 surface is flipped or collapsed, and ``reason`` says what was left out.
+
+The refined map is moved back onto the interpolated one by the best rigid
+motion (rotation and translation, no reflection; the energy does not change):
+a Tutte start has its own frame, and the map keeps the pipeline's
+orientation (s along u) and its place beside the vertices left out.
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ from flatscan.core.geometry import collapsed_triangles, flipped_triangles, signe
 from flatscan.core.mesh.manifold import manifold_mesh
 from flatscan.core.refine.injective import InjectiveResult, refine_injective
 
-__all__ = ["refine_surface"]
+__all__ = ["align_rigid", "refine_surface"]
 
 
 def _failed(ST0: np.ndarray, why: str) -> InjectiveResult:
@@ -29,6 +34,14 @@ def _failed(ST0: np.ndarray, why: str) -> InjectiveResult:
     return InjectiveResult(ST=ST0, iterations=0, energy=np.zeros(0), stress_initial=nan, stress_final=nan,
                            min_area=np.zeros(0), seconds=0.0, start="none", untangle_iterations=0, converged=False,
                            fold_free=False, reason=why)
+
+
+def align_rigid(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """``X`` moved by the rotation and translation (no reflection) that bring it closest to ``Y`` (both (n, 2))."""
+    cx, cy = X.mean(axis=0), Y.mean(axis=0)
+    U, _, Wt = np.linalg.svd((X - cx).T @ (Y - cy))
+    R = U @ np.diag([1.0, np.sign(np.linalg.det(U @ Wt))]) @ Wt
+    return (X - cx) @ R + cy
 
 
 def refine_surface(V: np.ndarray, F: np.ndarray, ST0: np.ndarray, D: np.ndarray, landmark_vertex: np.ndarray,
@@ -74,10 +87,11 @@ def refine_surface(V: np.ndarray, F: np.ndarray, ST0: np.ndarray, D: np.ndarray,
                                **options)
     except ValueError as exc:
         return _failed(ST0, f"not run: {exc}")
+    moved = align_rigid(res.ST, sub_ST) if res.start not in ("none", "given") else res.ST
     if whole:
-        return res
+        return dataclasses.replace(res, ST=moved)
     ST = ST0.copy()
-    ST[mm.vertex_old] = res.ST
+    ST[mm.vertex_old] = moved
     area = signed_areas(ST, F)
     bad = int((flipped_triangles(area) | collapsed_triangles(area)).sum())
     reason = res.reason

@@ -152,7 +152,7 @@ def test_settings_dump_is_the_yaml_layout():
     ("texture: {pixel_size: big}", "texture.pixel_size: expected a positive number, got 'big'"),
     ("outputs: []", "outputs: expected a list of output names, got a list"),
     ("outputs: [mesh, meshes]", "outputs[1]: expected one of `all`, `flat_texture`"),
-    ("refine: smacf", "refine: expected one of `none`, `smacof`, got 'smacf' (did you mean `smacof`?)"),
+    ("refine: smacf", "refine: expected one of `none`, `smacof`, `injective`, got 'smacf' (did you mean `smacof`?)"),
     ("smacof: {tol: 0}", "smacof.tol: expected a positive number, got 0"),
     ("metrics: {pair_samples: 5}", "metrics.pair_samples: expected an integer >= 10, got 5"),
     ("metrics: {seed: -1}", "metrics.seed: expected an integer >= 0, got -1"),

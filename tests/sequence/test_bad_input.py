@@ -11,13 +11,12 @@ import pytest
 from flatscan import synthetic
 from flatscan.cli import main
 from flatscan.config.schema import ConfigError
-from flatscan.config.settings import LandmarkSettings, Settings
+from flatscan.config.settings import Settings
 from flatscan.sequence.config import frames_in_folder, load_sequence_config
 from flatscan.sequence.rewrite import read_rgba
 from flatscan.sequence.run import SequenceError, flatten_sequence, resolve_reference
 
-FAST = dataclasses.replace(Settings(), outputs=("flat_texture", "st_map", "metrics"),
-                           landmarks=LandmarkSettings(grid=(12, 12)))
+FAST = dataclasses.replace(Settings(), outputs=("flat_texture", "st_map", "metrics"), landmark_grid=(12, 12))
 
 
 def _frames(root, poses, rows=100, cols=90, **kw):

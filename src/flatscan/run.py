@@ -35,16 +35,16 @@ import numpy as np
 from flatscan.config.mesh_options import mesh_options_to_dict, parse_mesh_options
 from flatscan.config.settings import settings_to_dict
 from flatscan.core.flatten import Flattening, flatten, geodesic_level
-from flatscan.core.geodesic import make_solver
-from flatscan.core.metrics import sample_pairs_stress
-from flatscan.core.settings import Settings
-from flatscan.core.surface import Surface
-from flatscan.core.texture.stage import TextureImages, texture_stage
+from flatscan.core import make_solver
+from flatscan.core import sample_pairs_stress
+from flatscan.core import Settings
+from flatscan.core import Surface
+from flatscan.core import TextureImages, texture_stage
 from flatscan.errors import ScanError
 from flatscan.outputs import metrics as M
-from flatscan.sources.mesh import MeshInput, MeshSource, read_mesh_source, surface_from_mesh_file
-from flatscan.sources.range import Sidecar
-from flatscan.sources.range.surface import RangeSource, read_range, surface_from_capture
+from flatscan.sources import MeshInput, MeshSource, read_mesh_source, surface_from_mesh_file
+from flatscan.sources import Sidecar
+from flatscan.sources import RangeSource, read_range, surface_from_capture
 
 __all__ = ["STAGES", "MeshSource", "RangeSource", "StageClock", "flatten_scan", "process_mesh_file",
            "process_scan", "process_source"]
@@ -68,7 +68,7 @@ class StageClock:
 
     def start(self, stage: str, *, report: bool = True) -> None:
         self.stage = stage
-        if report and self.progress:
+        if report and self.progress is not None:
             self.progress(stage)
         self._t = time.perf_counter()
 
@@ -84,7 +84,7 @@ class StageClock:
 
 def _typed(source):
     """A :class:`RangeSource` or :class:`MeshSource` for any accepted ``source``."""
-    from flatscan.sources.mesh.meshfile import MESH_SUFFIXES
+    from flatscan.sources import MESH_SUFFIXES
 
     if isinstance(source, (RangeSource, MeshSource)):
         return source
@@ -140,7 +140,10 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
         :func:`flatscan.outputs.files.atomic_output_dir`).
     settings : Settings
     progress : callable, optional, keyword-only
-        Called with each stage's name (:data:`STAGES`) as it starts.
+        Called with each stage's name (:data:`STAGES`) as it starts. When it
+        has an ``advance(done, total)`` method (as
+        :class:`flatscan.cli.progress.Progress`), the geodesic stage reports
+        the landmarks solved so far through it.
 
     Returns
     -------
@@ -151,6 +154,25 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
     ------
     ScanError
         Naming the scan, the stage that failed and why.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from flatscan import ScanError, flatten_scan, settings_from, synthetic
+    >>> tmp = Path(tempfile.mkdtemp())
+    >>> scan = synthetic.write_scan_folder(synthetic.sinsin(16), tmp / "sinsin")
+    >>> (tmp / "out").mkdir()
+    >>> fast = settings_from({"landmarks": {"grid": [4, 4]}, "outputs": ["metrics", "landmarks"]})
+    >>> flatten_scan(scan, tmp / "out", fast)["geodesic_step"]
+    1
+    >>> sorted(p.name for p in (tmp / "out").iterdir())
+    ['landmarks.json', 'metrics.json']
+    >>> try:
+    ...     flatten_scan(tmp / "missing", tmp / "out", fast)
+    ... except ScanError as exc:
+    ...     print(exc.stage, "--", exc.cause)
+    read -- ...missing: scan folder not found
     """
     out_dir = Path(out_dir)
     clock = StageClock(progress)
@@ -164,11 +186,13 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
         name = surface.name
         clock.start("geodesic")
         geo = surface if level is None else level.mesh  # the mesh the geodesics run on
+        _check_budget(geo.n_vertices, record, settings)
         solver = make_solver(settings.geodesic.method, geo.V, geo.F)
         clock.stop("geodesic_setup")
         clock.start("flatten", report=False)
         n_lm = min(record.options.landmarks, surface.n_vertices) if isinstance(record, MeshInput) else None
-        flat = flatten(surface, settings, solver, level=level, n_landmarks=n_lm)
+        flat = flatten(surface, settings, solver, level=level, n_landmarks=n_lm,
+                       advance=getattr(progress, "advance", None))
         clock.seconds.update(flat.seconds)
 
         clock.start("metrics")
@@ -180,7 +204,7 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
         metrics = _metrics(surface, record, flat, tex, sections, settings, clock.seconds)
 
         clock.start("outputs")
-        from flatscan.outputs.writer import write_metrics, write_outputs
+        from flatscan.outputs import write_metrics, write_outputs
 
         write_outputs(out_dir, _output_data(surface, record, flat, tex), settings)
         clock.stop()
@@ -196,9 +220,25 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
         raise ScanError(name, clock.stage, exc) from exc
 
 
+def _check_budget(n_geo: int, record, settings: Settings) -> None:
+    """Refuse, before any fast marching, a landmark set whose distances cannot fit in memory."""
+    from flatscan.core.budget import available_bytes, budget_problem, flattening_bytes
+
+    if isinstance(record, MeshInput):
+        k, what = record.options.landmarks, f"mesh_options.landmarks {record.options.landmarks}"
+    else:
+        rows, cols = settings.landmarks.grid
+        k, what = rows * cols, f"landmarks.grid [{rows}, {cols}]"
+    k = min(k, n_geo)
+    msg = budget_problem(flattening_bytes(n_geo, k), available_bytes(),
+                         f"{what} ({k} landmarks x {n_geo} vertices of geodesic distances)")
+    if msg:
+        raise ValueError(msg + "; use fewer landmarks")
+
+
 def _measure(surface: Surface, flat: Flattening, solver, settings: Settings) -> dict:
     """The ``mds``, ``stress1``, ``distortion`` and ``quality`` sections (stage metrics)."""
-    from flatscan.outputs.sections import measure, mds_section, refinement_section, refinement_warning, stress_section
+    from flatscan.outputs import measure, mds_section, refinement_section, refinement_warning, stress_section
 
     refinement = refinement_section(flat.refinement, surface.F, flat.seconds.get("refine"))
     mds = mds_section(flat.scaling, flat.refined, settings.refine, refinement)
@@ -217,7 +257,7 @@ def _measure(surface: Surface, flat: Flattening, solver, settings: Settings) -> 
 def _metrics(surface: Surface, record, flat: Flattening, tex: TextureImages, sections: dict, settings: Settings,
              seconds: dict) -> dict:
     """Every section of :class:`flatscan.outputs.metrics.Metrics` but the final seconds."""
-    from flatscan.outputs.sections import summary_section
+    from flatscan.outputs import summary_section
 
     grid = surface.grid is not None
     q = sections["quality"]
@@ -253,7 +293,8 @@ def _grid_sections(surface: Surface, flat: Flattening, settings: Settings) -> di
     capture = M.CaptureInfo(grid=tuple(c["grid"]), valid_pixels=c["valid_pixels"],
                             depth_range_m=tuple(c["depth_range_m"]), footprint_median_m=c["footprint_median_m"],
                             range_kind=c["range_kind"], texture_kind=c["texture_kind"],
-                            texture_coverage=c["texture_coverage"])
+                            texture_coverage=c["texture_coverage"], invalid_counts=c.get("invalid_counts"),
+                            resolved_paths=c.get("resolved_paths"))
     return dict(
         landmarks=M.LandmarkInfo(count=lm.k, kind="grid", grid=tuple(lm.grid_shape),
                                  missing_nodes=int((lm.node_vertex < 0).sum())),
@@ -281,8 +322,8 @@ def _mesh_sections(surface: Surface, record: MeshInput, flat: Flattening) -> dic
 
 def _output_data(surface: Surface, record, flat: Flattening, tex: TextureImages):
     """The :class:`~flatscan.outputs.data.OutputData` of a flattened scan (the writer's one input)."""
-    from flatscan.core.texture import texcoords
-    from flatscan.outputs.data import OutputData, fig5_pairs, grid_landmarks_document, point_landmarks_document
+    from flatscan.core import texcoords
+    from flatscan.outputs import OutputData, fig5_pairs, grid_landmarks_document, point_landmarks_document
 
     VT = texcoords(flat.ST, tex.bounds)
     lm = flat.landmarks
@@ -313,7 +354,23 @@ def _output_data(surface: Surface, record, flat: Flattening, tex: TextureImages)
 
 def process_scan(sidecar, out_dir, settings: Settings = Settings(), *,
                  progress: Callable[[str], None] | None = None) -> dict:
-    """Flatten one range capture (its :class:`Sidecar`, scan folder or ``scan.yaml``); see :func:`flatten_scan`."""
+    """Flatten one range capture (its :class:`Sidecar`, scan folder or ``scan.yaml``); see :func:`flatten_scan`.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from flatscan import process_scan, settings_from, synthetic
+    >>> tmp = Path(tempfile.mkdtemp())
+    >>> scan = synthetic.write_scan_folder(synthetic.cylinder(20), tmp / "cyl")  # range.exr, texture.png, scan.yaml
+    >>> (tmp / "out").mkdir()
+    >>> fast = settings_from({"landmarks": {"grid": [5, 5]}, "outputs": ["metrics"]})
+    >>> summary = process_scan(scan, tmp / "out", fast)
+    >>> summary["n_vertices"], summary["n_landmarks"], summary["input"]
+    (400, 25, 'range')
+    >>> sorted(p.name for p in (tmp / "out").iterdir())
+    ['metrics.json']
+    """
     src = sidecar if isinstance(sidecar, RangeSource) else RangeSource(sidecar if isinstance(sidecar, Sidecar)
                                                                         else Path(sidecar))
     return flatten_scan(src, out_dir, settings, progress=progress)
@@ -325,6 +382,21 @@ def process_mesh_file(path, out_dir, settings: Settings = Settings(), *, mesh_op
 
     ``name`` is the scan's name in the summary and in errors (default: the
     file name). See :func:`flatten_scan`.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from flatscan import process_mesh_file, settings_from, synthetic
+    >>> from flatscan.sources.mesh.meshfile import write_ply
+    >>> tmp = Path(tempfile.mkdtemp())
+    >>> cap = synthetic.mesh_sphere_cap(h=0.02)  # a jittered Delaunay mesh of a 50-degree cap
+    >>> write_ply(tmp / "cap.ply", cap.V, cap.F[:, [0, 2, 1]])  # the file's winding: the package's reversed
+    >>> (tmp / "out").mkdir()
+    >>> summary = process_mesh_file(tmp / "cap.ply", tmp / "out", settings_from({"outputs": ["metrics"]}),
+    ...                             mesh_options={"landmarks": 12})
+    >>> summary["input"], summary["n_landmarks"], summary["n_vertices"] == len(cap.V)
+    ('mesh', 12, True)
     """
     path = Path(path)
     name = str(name) if name is not None else path.name

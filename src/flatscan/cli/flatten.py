@@ -7,6 +7,7 @@ The flags live here: each overrides one setting of the ``--config`` YAML
 from __future__ import annotations
 
 import dataclasses
+import os
 import time
 from pathlib import Path
 
@@ -19,7 +20,7 @@ _SUMMARY_KEYS = ("n_vertices", "geodesic_step", "n_landmarks", "stress1_landmark
 
 
 def _is_mesh(path: Path) -> bool:
-    from flatscan.sources.mesh.meshfile import MESH_SUFFIXES
+    from flatscan.sources import MESH_SUFFIXES
 
     return path.is_file() and path.suffix.lower() in MESH_SUFFIXES
 
@@ -69,12 +70,23 @@ def scan_inputs(scan: Path) -> list[Path]:
     """The files a scan folder's run reads: the folder, its scan.yaml, range and texture (when readable)."""
     inputs = [scan]
     try:
-        from flatscan.sources.range import read_sidecar
+        from flatscan.sources import read_sidecar
 
         sc = read_sidecar(scan)
     except Exception:  # noqa: BLE001 -- an unreadable sidecar is the run's error to report, with its stage
         return inputs
     return inputs + [p for p in (sc.path, sc.range, sc.texture) if p is not None]
+
+
+def _resolved_paths(args, mesh: bool) -> dict:
+    """``{role: path}`` of the files the run read, links followed (``run.json``'s ``resolved_paths``)."""
+    if mesh:
+        tex = {} if args.texture is None else {"texture": os.path.realpath(args.texture)}
+        return {"mesh": os.path.realpath(args.scan), **tex}
+    from flatscan.sources import read_sidecar
+
+    sc = read_sidecar(args.scan)  # read once already by the run: it cannot fail here
+    return {k: os.path.realpath(p) for k, p in (("range", sc.range), ("texture", sc.texture)) if p is not None}
 
 
 def run(args) -> int:
@@ -92,7 +104,7 @@ def run(args) -> int:
 
     from flatscan.config.settings import settings_to_dict
     from flatscan.errors import ScanError
-    from flatscan.outputs.files import atomic_output_dir, write_marker
+    from flatscan.outputs import atomic_output_dir, write_marker
     from flatscan.cli.progress import Progress
 
     t0 = time.perf_counter()
@@ -106,7 +118,8 @@ def run(args) -> int:
                 summary = process_scan(args.scan, tmp, settings, progress=progress)
             progress.close()
             write_marker(tmp, "scan", command="flatten", input=str(args.scan.resolve()),
-                         inputs=[str(Path(p).resolve()) for p in inputs], settings=settings_to_dict(settings),
+                         inputs=[str(Path(p).resolve()) for p in inputs],
+                         resolved_paths=_resolved_paths(args, mesh), settings=settings_to_dict(settings),
                          seconds=time.perf_counter() - t0, stages=progress.seconds, summary=summary)
     except ScanError as exc:
         error("flatten", explain(exc, out))
@@ -120,7 +133,7 @@ def run(args) -> int:
 
 
 def register(sub) -> None:
-    from flatscan.core.settings import Settings
+    from flatscan.core import Settings
 
     d = Settings()
     p = sub.add_parser(

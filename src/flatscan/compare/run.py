@@ -40,12 +40,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from flatscan.core import (Grid, GridMesh, Settings, Surface, collapsed_triangles, flipped_triangles,
+                           make_solver, signed_areas)
 from flatscan.core.flatten import flatten, geodesic_level, refine_map
-from flatscan.core.geodesic import make_solver
-from flatscan.core.geometry import collapsed_triangles, flipped_triangles, signed_areas
-from flatscan.core.mesh import GridMesh
-from flatscan.core.settings import Settings
-from flatscan.core.surface import Grid, Surface
 
 __all__ = ["COLUMNS", "FLATSCAN_METHODS", "INJECTIVE", "METHODS", "Comparison", "MethodResult", "compare_methods",
            "comparison_rows", "format_table", "manifold_surface"]
@@ -220,7 +217,7 @@ def _status(ST: np.ndarray, F: np.ndarray) -> str:
 
 
 def _measure(mesh: Surface, ST, landmark_vertex, D_landmarks, pairs, seconds) -> dict:
-    from flatscan.core.metrics import distortion_summary, stress1, stress1_pairs
+    from flatscan.core import distortion_summary, stress1, stress1_pairs
 
     status = _status(ST, mesh.F)
     if status == "non-finite":
@@ -293,7 +290,7 @@ def compare_methods(mesh, settings: Settings = Settings(), *, methods=METHODS) -
         libigl is missing.
     """
     from flatscan.compare.baselines import BASELINES, require_igl
-    from flatscan.core.metrics import pair_sample
+    from flatscan.core import pair_sample
 
     methods = _check_methods(methods)
     surface = _surface(mesh)

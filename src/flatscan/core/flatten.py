@@ -39,11 +39,12 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from flatscan.core.geodesic import make_solver
+from flatscan.core.geodesic import distances_in_chunks, make_solver
 from flatscan.core.geometry import signed_areas
 from flatscan.core.interpolate import bilinear_st, landmark_st
 from flatscan.core.interpolate.multires import upsample_st
@@ -51,14 +52,11 @@ from flatscan.core.mds import classical_scaling, farthest_points, select_landmar
 from flatscan.core.mds.landmarks import landmarks_on_fine, landmarks_on_level
 from flatscan.core.mesh.decimate import CoarseLevel, coarse_level
 from flatscan.core.orient import orient, orient_general
+from flatscan.core.refine.stage import REFINE_METHODS, check_refine, refine_map
 from flatscan.core.settings import Settings
 from flatscan.core.surface import Surface
 
 __all__ = ["REFINE_METHODS", "Flattening", "Orientation", "flatten", "geodesic_level", "refine_map"]
-
-#: ``settings.refine`` values: SMACOF refines the landmarks before interpolation; ``injective``
-#: refines the whole map in :func:`refine_map`.
-REFINE_METHODS = ("none", "smacof", "injective")
 
 _AUTO = object()  # flatten(level=...) default: choose the level from the settings
 
@@ -127,6 +125,22 @@ class Flattening:
         ``reason`` say whether the map is locally injective). ``ST`` and
         ``X`` are then the refined map; ``orientation`` is still the rigid
         map of the interpolated one.
+
+    Examples
+    --------
+    A 10 x 10 plane flattens onto itself (an isometry of the flat plane):
+
+    >>> import numpy as np
+    >>> from flatscan import Grid, Settings, Surface, flatten, settings_from
+    >>> from flatscan.core.mesh import triangulate_grid
+    >>> r, c = np.mgrid[0:10, 0:10] * 0.01
+    >>> m = triangulate_grid(np.stack([c, r, np.ones_like(r)], -1), np.ones((10, 10), bool))
+    >>> flat = flatten(Surface("plane", m.V, m.F, grid=Grid(m.vertex_pixel, m.pixel_vertex)),
+    ...                settings_from({"landmarks": {"grid": [4, 4]}}))
+    >>> flat.ST.shape, flat.X.shape, flat.D.shape, flat.interpolation
+    ((100, 2), (16, 2), (16, 100), 'landmark')
+    >>> bool(np.allclose(np.ptp(flat.ST, axis=0), 0.09, atol=1e-3)), flat.positive_fraction
+    (True, 1.0)
     """
 
     ST: np.ndarray
@@ -202,14 +216,14 @@ def _smacof(cs, X0: np.ndarray, settings: Settings):
     return smacof(cs.D, X0, max_iter=settings.smacof.max_iter, tol=settings.smacof.tol)
 
 
-def _flatten_level(mesh, settings: Settings, solver, lm=None) -> Flattening:
+def _flatten_level(mesh, settings: Settings, solver, lm=None, advance=None) -> Flattening:
     """Stages 1-3 on a grid mesh the geodesics run on (landmarks selected there unless given)."""
     sec = {}
     t0 = time.perf_counter()
     if lm is None:
         lm = select_landmarks(mesh, grid=settings.landmarks.grid)
     solver = solver or make_solver(settings.geodesic.method, mesh.V, mesh.F)
-    D = solver.distances(lm.vertex)
+    D = distances_in_chunks(solver, lm.vertex, advance)
     sec["geodesic"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -232,16 +246,17 @@ def _flatten_level(mesh, settings: Settings, solver, lm=None) -> Flattening:
                       orientation=Orientation("grid", centre, T), interpolation=settings.interpolation, seconds=sec)
 
 
-def _flatten_grid(surface: Surface, settings: Settings, solver, level: CoarseLevel | None) -> Flattening:
+def _flatten_grid(surface: Surface, settings: Settings, solver, level: CoarseLevel | None,
+                  advance=None) -> Flattening:
     """Grid surfaces: sub-grid landmarks, on the surface or on a coarse level of it."""
     mesh = surface.grid_mesh()
     if level is None:
-        return _flatten_level(mesh, settings, solver)
+        return _flatten_level(mesh, settings, solver, advance=advance)
     t0 = time.perf_counter()
     lm_sel = select_landmarks(mesh, grid=settings.landmarks.grid)
     lm_level = landmarks_on_level(lm_sel, level)
     t_select = time.perf_counter() - t0
-    coarse = _flatten_level(level.mesh, settings, solver, lm_level)
+    coarse = _flatten_level(level.mesh, settings, solver, lm_level, advance)
     coarse.seconds["geodesic"] += t_select
     lm = landmarks_on_fine(coarse.landmarks, level)
     t0 = time.perf_counter()
@@ -265,7 +280,8 @@ def _flatten_grid(surface: Surface, settings: Settings, solver, level: CoarseLev
                       coarse=coarse)
 
 
-def _flatten_points(surface: Surface, settings: Settings, solver, n_landmarks: int | None) -> Flattening:
+def _flatten_points(surface: Surface, settings: Settings, solver, n_landmarks: int | None,
+                    advance=None) -> Flattening:
     """Surfaces without a grid: farthest-point landmarks, landmark MDS, orient_general."""
     V, F = surface.V, surface.F
     # default: as many as the grid setting's nodes, at most every vertex
@@ -273,7 +289,7 @@ def _flatten_points(surface: Surface, settings: Settings, solver, n_landmarks: i
     sec = {}
     t0 = time.perf_counter()
     solver = solver or make_solver(settings.geodesic.method, V, F)
-    lm = farthest_points(V, F, count=k, start=surface.start_vertex, solver=solver)
+    lm = farthest_points(V, F, count=k, start=surface.start_vertex, solver=solver, advance=advance)
     sec["geodesic"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -292,74 +308,8 @@ def _flatten_points(surface: Surface, settings: Settings, solver, n_landmarks: i
                       orientation=Orientation(rule, centre, T), interpolation="landmark", seconds=sec)
 
 
-def refine_map(surface: Surface, flat: Flattening, settings: Settings, solver=None) -> Flattening:
-    """Stage 4: refine the whole (s, t) map after interpolation (``refine: injective``).
-
-    ``refine: none`` and ``refine: smacof`` (which refines the landmarks in
-    stage 2) leave the map as interpolated. ``refine: injective`` minimises
-    the landmark -> vertex stress plus a distortion barrier from a fold-free
-    start with a step bound (:func:`flatscan.core.refine.refine_injective`,
-    options ``settings.injective``) on the surface's manifold part
-    (:func:`flatscan.core.refine.stage.refine_surface`), in the same frame, at full resolution:
-    on the multi-resolution path the distances of a farthest-point subset
-    of the landmarks are computed on the surface itself (``solver``, else
-    one made by ``settings.geodesic.method``). Its seconds go under
-    ``"refine"``.
-
-    Parameters
-    ----------
-    surface : Surface
-    flat : Flattening
-        Stages 1-3 and the orientation.
-    settings : Settings
-        ``refine``, ``injective``, ``geodesic.method``.
-    solver : optional
-        A solver on the surface itself (full resolution), for the
-        multi-resolution path; built when needed and omitted.
-
-    Returns
-    -------
-    Flattening
-        With ``refinement`` set for ``refine: injective``; when no fold-free
-        map was reached, ``ST`` is the best map found and
-        ``refinement.fold_free`` is False (never hidden: the quality verdict
-        warns).
-
-    Raises
-    ------
-    ValueError
-        On an unknown ``settings.refine``.
-    """
-    from flatscan.core.refine.injective import landmark_subset
-    from flatscan.core.refine.stage import refine_surface
-
-    _check_refine(settings.refine)
-    if settings.refine != "injective":
-        return flat
-    inj = settings.injective
-    t0 = time.perf_counter()
-    lv, D = flat.landmark_vertex, flat.D
-    if flat.level is not None or D.shape[1] != surface.n_vertices:
-        # the geodesics ran on a coarse level: the subset's distances on the surface itself
-        rows = landmark_subset(flat.D_landmarks, np.arange(len(lv)), inj.max_landmarks, inj.seed)
-        lv = lv[rows]
-        solver = solver or make_solver(settings.geodesic.method, surface.V, surface.F)
-        D = solver.distances(lv)
-    res = refine_surface(surface.V, surface.F, flat.ST, D, lv, mu=inj.mu, max_iter=inj.max_iter, tol=inj.tol,
-                         max_landmarks=inj.max_landmarks, seed=inj.seed)
-    sec = {**flat.seconds, "refine": time.perf_counter() - t0}
-    return dataclasses.replace(flat, ST=res.ST, X=res.ST[flat.landmark_vertex].copy(), seconds=sec,
-                               refinement=res)
-
-
-def _check_refine(refine: str) -> None:
-    if refine not in REFINE_METHODS:
-        names = list(map(repr, REFINE_METHODS))
-        raise ValueError(f"refine: expected {', '.join(names[:-1])} or {names[-1]}, got {refine!r}")
-
-
 def flatten(surface: Surface, settings: Settings = Settings(), solver=None, *, level=_AUTO,
-            n_landmarks: int | None = None) -> Flattening:
+            n_landmarks: int | None = None, advance: Callable[[int, int], None] | None = None) -> Flattening:
     """Flatten a surface: the paper's method end to end (Sections II, IV, VI; module docstring).
 
     Parameters
@@ -384,6 +334,11 @@ def flatten(surface: Surface, settings: Settings = Settings(), solver=None, *, l
         Without a grid: number of farthest-point landmarks (default: as many
         as the grid setting's nodes, ``prod(settings.landmarks.grid)``, at
         most ``n``; given: ``3 <= n_landmarks <= n``).
+    advance : callable, optional, keyword-only
+        Follows the geodesic stage: called as ``advance(done, total)`` with
+        the landmarks whose distances are solved so far (increasing, the
+        last call has ``done == total``, the number of landmarks), from the
+        calling thread. The distances are the same with or without it.
 
     Returns
     -------
@@ -411,7 +366,7 @@ def flatten(surface: Surface, settings: Settings = Settings(), solver=None, *, l
     """
     if not isinstance(surface, Surface):
         raise TypeError(f"surface: expected a Surface, got {type(surface).__name__}")
-    _check_refine(settings.refine)
+    check_refine(settings.refine)
     sec = {}
     if surface.grid is None:
         if level is not _AUTO and level is not None:
@@ -430,9 +385,9 @@ def flatten(surface: Surface, settings: Settings = Settings(), solver=None, *, l
         raise ValueError(f"solver: built for {solver.n_vertices} vertices, but the geodesics run on "
                          f"{where} with {n_target}")
     if surface.grid is None:
-        flat = _flatten_points(surface, settings, solver, n_landmarks)
+        flat = _flatten_points(surface, settings, solver, n_landmarks, advance)
     else:
-        flat = _flatten_grid(surface, settings, solver, level)
+        flat = _flatten_grid(surface, settings, solver, level, advance)
     flat = refine_map(surface, flat, settings)
     pos = float(np.mean(signed_areas(flat.ST, surface.F) > 0))
     return dataclasses.replace(flat, seconds={**flat.seconds, **sec}, positive_fraction=pos)

@@ -5,7 +5,7 @@ plane), ``mean.png`` / ``median.png`` (per texel over the frames in the
 mean: the reference and the ``ok`` ones), ``count.png`` (uint8: how many of
 those frames cover each texel) with ``count_map.png`` (the same as a colour
 map), ``contact_sheet.png``, ``aligned.mp4``, ``alignment.csv``,
-``sequence.json`` and ``index.html``.
+``sequence.json``, ``index.html`` and flatscan's ``run.json`` marker.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ def write_sequence_dir(folder: Path, names: list[str], ref: int, rows: list[dict
                        fps: float, min_ecc: float) -> list[str]:
     """Write the sequence folder; returns the files written (relative names)."""
     from flatscan.formats.images import write_png
-    from flatscan.outputs.files import atomic_output_dir, write_json
+    from flatscan.outputs import atomic_output_dir, write_json
     from flatscan.sequence.report import write_sequence_page
 
     order = sorted(recs)
@@ -56,4 +56,7 @@ def write_sequence_dir(folder: Path, names: list[str], ref: int, rows: list[dict
                     "alignment.csv", "sequence.json"]
         write_sequence_page(tmp, meta)
         written.append("index.html")
+        from flatscan.outputs.files import write_marker
+
+        write_marker(tmp, "sequence", command="sequence", part="sequence outputs", reference=names[ref])
     return written

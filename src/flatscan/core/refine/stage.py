@@ -1,4 +1,4 @@
-"""``refine: injective`` on a pipeline surface: the manifold part refined, the rest reported.
+"""Stage 4 of the flattening, :func:`refine_map`; ``refine: injective`` on a pipeline surface.
 
 :func:`flatscan.core.refine.refine_injective` needs an edge-connected
 manifold mesh (its Tutte start and its boundary loops do). A surface from a
@@ -19,14 +19,19 @@ orientation (s along u) and its place beside the vertices left out.
 from __future__ import annotations
 
 import dataclasses
+import time
 
 import numpy as np
 
 from flatscan.core.geometry import collapsed_triangles, flipped_triangles, signed_areas
 from flatscan.core.mesh.manifold import manifold_mesh
-from flatscan.core.refine.injective import InjectiveResult, refine_injective
+from flatscan.core.refine.injective import InjectiveResult, landmark_subset, refine_injective
 
-__all__ = ["align_rigid", "refine_surface"]
+__all__ = ["REFINE_METHODS", "align_rigid", "check_refine", "injective_map", "refine_map", "refine_surface"]
+
+#: ``settings.refine`` values: SMACOF refines the landmarks before interpolation
+#: (:func:`flatscan.core.flatten.flatten`); ``injective`` refines the whole map in :func:`refine_map`.
+REFINE_METHODS = ("none", "smacof", "injective")
 
 
 def _failed(ST0: np.ndarray, why: str) -> InjectiveResult:
@@ -99,3 +104,78 @@ def refine_surface(V: np.ndarray, F: np.ndarray, ST0: np.ndarray, D: np.ndarray,
         reason += (f"; {mm.dropped_triangles} triangles outside the surface's manifold part (pieces hinged at "
                    "single vertices, or not edge-connected) were not refined")
     return dataclasses.replace(res, ST=ST, fold_free=bool(res.fold_free and bad == 0), reason=reason)
+
+
+def injective_map(surface, flat, settings, solver=None):
+    """``refine: injective`` of a :class:`~flatscan.core.flatten.Flattening`, at full resolution.
+
+    The stress runs over the landmark -> vertex distances of the
+    flattening; on the multi-resolution path (the geodesics ran on a coarse
+    level) over a farthest-point subset of ``settings.injective.max_landmarks``
+    landmarks whose distances are computed on the surface itself
+    (``solver``, else one made by ``settings.geodesic.method``), so the
+    result is fold-free at full resolution. Returns the flattening with
+    ``ST``, ``X`` (the landmarks' refined (s, t)), ``refinement`` and
+    ``seconds["refine"]`` replaced.
+    """
+    from flatscan.core.geodesic import make_solver
+
+    inj = settings.injective
+    t0 = time.perf_counter()
+    lv, D = flat.landmark_vertex, flat.D
+    if flat.level is not None or D.shape[1] != surface.n_vertices:
+        # the geodesics ran on a coarse level: the subset's distances on the surface itself
+        rows = landmark_subset(flat.D_landmarks, np.arange(len(lv)), inj.max_landmarks, inj.seed)
+        lv = lv[rows]
+        solver = solver or make_solver(settings.geodesic.method, surface.V, surface.F)
+        D = solver.distances(lv)
+    res = refine_surface(surface.V, surface.F, flat.ST, D, lv, mu=inj.mu, max_iter=inj.max_iter, tol=inj.tol,
+                         max_landmarks=inj.max_landmarks, seed=inj.seed)
+    sec = {**flat.seconds, "refine": time.perf_counter() - t0}
+    return dataclasses.replace(flat, ST=res.ST, X=res.ST[flat.landmark_vertex].copy(), seconds=sec,
+                               refinement=res)
+
+
+def refine_map(surface, flat, settings, solver=None):
+    """Stage 4: refine the whole (s, t) map after interpolation (``refine: injective``).
+
+    ``refine: none`` and ``refine: smacof`` (which refines the landmarks in
+    stage 2) leave the map as interpolated; ``refine: injective`` makes it
+    locally injective (:func:`flatscan.core.refine.stage.injective_map`:
+    options ``settings.injective``, at full resolution, the surface's
+    manifold part; its seconds under ``"refine"``).
+
+    Parameters
+    ----------
+    surface : Surface
+    flat : Flattening
+        Stages 1-3 of :func:`flatscan.core.flatten.flatten` and the orientation.
+    settings : Settings
+        ``refine``, ``injective``, ``geodesic.method``.
+    solver : optional
+        A solver on the surface itself (full resolution), for the
+        multi-resolution path; built when needed and omitted.
+
+    Returns
+    -------
+    Flattening
+        With ``refinement`` set for ``refine: injective`` (when no fold-free
+        map was reached ``refinement.fold_free`` is False: the quality
+        verdict warns).
+
+    Raises
+    ------
+    ValueError
+        On an unknown ``settings.refine``.
+    """
+    check_refine(settings.refine)
+    if settings.refine != "injective":
+        return flat
+    return injective_map(surface, flat, settings, solver)
+
+
+def check_refine(refine: str) -> None:
+    """ValueError unless ``refine`` is one of :data:`REFINE_METHODS`."""
+    if refine not in REFINE_METHODS:
+        names = list(map(repr, REFINE_METHODS))
+        raise ValueError(f"refine: expected {', '.join(names[:-1])} or {names[-1]}, got {refine!r}")

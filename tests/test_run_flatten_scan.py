@@ -3,15 +3,16 @@
 from __future__ import annotations
 
 import json
+import os
 
 import pytest
 
+from flatscan import synthetic
 from flatscan.config.settings import settings_from
 from flatscan.errors import ScanError
 from flatscan.run import STAGES, MeshSource, RangeSource, flatten_scan, process_source
 from flatscan.sources.mesh.meshfile import write_ply
-from tests.core.mesh.surfaces import cylinder_patch
-from tests.run.test_range import SMALL, small_scan
+from tests.test_run_range import SMALL, small_scan
 
 FAST = settings_from({"landmarks": {"grid": [6, 6]}, "metrics": {"pair_samples": 500},
                       "outputs": ["metrics", "landmarks"]})
@@ -19,7 +20,8 @@ FAST = settings_from({"landmarks": {"grid": [6, 6]}, "metrics": {"pair_samples":
 
 @pytest.fixture(scope="module")
 def ply(tmp_path_factory):
-    V, F, _ = cylinder_patch(h=0.01)
+    surf = synthetic.mesh_cylinder(h=0.01)
+    V, F = surf.V, surf.F
     path = tmp_path_factory.mktemp("ply") / "cyl.ply"
     write_ply(path, V, F[:, [0, 2, 1]])  # the file's winding: the package's reversed
     return path
@@ -38,9 +40,32 @@ def test_a_range_folder_and_a_range_source_give_the_same_summary(tmp_path):
     assert drop(a) == drop(b)
     m = json.loads((tmp_path / "a" / "metrics.json").read_text())
     assert {"depth_jump_triangles", "filters"} <= set(m["cleaning"]) and m["grid"]["capture"]["grid"] == [30, 30]
+    assert m["grid"]["capture"]["invalid_counts"] == {"non_finite": 0, "zero": 0}  # the sidecar's default rules
+    assert m["grid"]["capture"]["resolved_paths"] == {"range": os.path.realpath(scan / "range.exr"),
+                                                      "texture": os.path.realpath(scan / "texture.png")}
     assert m["stress1"]["landmark_pairs_best_scale"] <= m["stress1"]["landmark_pairs"]
     assert {"read", "mesh", "coarse_mesh", "geodesic_setup", "geodesic", "mds", "interpolate", "metrics",
             "texture", "outputs", "total"} <= set(m["seconds"])
+
+
+class Recorder(list):
+    """A progress object with the stage calls and the geodesic stage's source counts."""
+
+    def __call__(self, name):
+        self.append(name)
+
+    def advance(self, n, total):
+        self.append((self[-1], n, total))
+
+
+def test_the_geodesic_stage_counts_its_landmarks_through_progress_advance(tmp_path):
+    scan = small_scan(tmp_path, N=30)
+    rec = Recorder()
+    (tmp_path / "a").mkdir()
+    summary = flatten_scan(scan, tmp_path / "a", FAST, progress=rec)
+    counts = [c for c in rec if isinstance(c, tuple)]
+    assert [c for c in rec if isinstance(c, str)] == list(STAGES)
+    assert counts == [("geodesic", 36, 36)] and summary["n_landmarks"] == 36  # 6 x 6: one chunk
 
 
 def test_a_mesh_file_by_path_or_by_source(ply, tmp_path):

@@ -13,14 +13,15 @@ __all__ = ["METHOD_NAMES", "register", "run"]
 # flatscan.compare.run.METHODS, spelled out so that `flatscan --help` does not load numba
 # (tests/cli/test_compare.py checks that the two agree).
 METHOD_NAMES = ("classical+landmark", "classical+landmark+smacof", "classical+bilinear",
-                "classical+bilinear+smacof", "tutte-circle", "tutte-convex", "lscm", "arap")
+                "classical+bilinear+smacof", "classical+landmark+injective", "tutte-circle", "tutte-convex", "lscm",
+                "arap", "slim", "uv-grid")
 
 
 def _need_libigl(methods) -> None:
     """Refuse up front (exit 2) when a baseline is asked for and libigl is missing."""
-    from flatscan.compare.run import FLATSCAN_METHODS
+    from flatscan.compare.run import FLATSCAN_METHODS, INJECTIVE
 
-    baselines = [m for m in methods if m not in FLATSCAN_METHODS]
+    baselines = [m for m in methods if m not in FLATSCAN_METHODS and m != INJECTIVE]
     if not baselines:
         return
     try:

@@ -238,11 +238,13 @@ def _check_budget(n_geo: int, record, settings: Settings) -> None:
 
 def _measure(surface: Surface, flat: Flattening, solver, settings: Settings) -> dict:
     """The ``mds``, ``stress1``, ``distortion`` and ``quality`` sections (stage metrics)."""
-    from flatscan.outputs import measure, mds_section, stress_section
+    from flatscan.outputs import measure, mds_section, refinement_section, refinement_warning, stress_section
 
-    mds = mds_section(flat.scaling, flat.refined, settings.refine)
+    refinement = refinement_section(flat.refinement, surface.F, flat.seconds.get("refine"))
+    mds = mds_section(flat.scaling, flat.refined, settings.refine, refinement)
+    warning = refinement_warning(refinement)
     distortion, quality = measure(surface.V, surface.F, flat.ST, spectrum_share=mds.spectrum_share,
-                                  settings=settings.quality)
+                                  settings=settings.quality, extra_reasons=() if warning is None else (warning,))
     st_geo = flat.ST if flat.level is None else flat.ST[flat.level.fine_vertex]
     lm_geo = flat.landmarks if flat.coarse is None else flat.coarse.landmarks  # flat.D's rows: sources from them
     pairs = sample_pairs_stress(lambda src: solver.distances(src, allow_unreachable=True), st_geo,

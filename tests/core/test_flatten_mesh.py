@@ -95,7 +95,7 @@ def test_never_mirrored_relative_to_the_faces():
 def test_validation():
     surf = synthetic.mesh_plane(h=0.01)
     V, F = surf.V, surf.F
-    with pytest.raises(ValueError, match=r"^refine: expected 'none' or 'smacof', got 'yes'$"):
+    with pytest.raises(ValueError, match=r"^refine: expected 'none', 'smacof' or 'injective', got 'yes'$"):
         flatten_general(V, F, refine="yes")
     with pytest.raises(ValueError, match=r"^count: expected an integer in \[3, \d+\]"):
         flatten_general(V, F, n_landmarks=10**6)

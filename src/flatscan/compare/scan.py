@@ -59,6 +59,7 @@ def compare_scan(scan, out_dir, settings: Settings = Settings(), *, methods=METH
     except ValueError as exc:
         raise ValueError(f"{scan}: {exc}") from exc
     cmp = compare_methods(mesh, settings, methods=methods)
+    mesh = cmp.mesh if cmp.mesh is not None else mesh  # the cleaned manifold surface the methods ran on
     rows = comparison_rows(cmp)
     write_text(out_dir / "compare.csv", rows_to_csv(rows))
     write_json(out_dir / "compare.json", {
@@ -67,14 +68,17 @@ def compare_scan(scan, out_dir, settings: Settings = Settings(), *, methods=METH
         "landmarks": int(len(cmp.landmark_vertex)),
         "vertex_pairs": int(len(cmp.pair_i)),
         "geodesic_seconds": cmp.geodesic_seconds,
-        "notes": ("metrics after the best global scale; Stress-1 after the least-squares scale of the flat "
-                  "distances; flatscan's seconds include the shared geodesic distances"),
+        "notes": ("metrics after the best global scale; stress1_* at the metric scale (the map's own metres), "
+                  "stress1_*_best_scale after the least-squares scale of the flat distances; flatscan's seconds include the shared geodesic distances; every method ran on "
+                  "the cleaned manifold mesh (largest edge-connected component, pinch fans dropped); only "
+                  "rows with status 'ok' may be ranked"),
         "methods": rows,
         "settings": settings_to_dict(settings),
     })
     if figure:
         from flatscan.compare.figure import plot_comparison
 
-        plot_comparison(cmp.results, F=mesh.F, vertex_pixel=mesh.grid.vertex_pixel, texture=cap.texture,
+        plot_comparison([r for r in cmp.results if r.error is None], F=mesh.F,
+                        vertex_pixel=mesh.grid.vertex_pixel, texture=cap.texture,
                         path=out_dir / "compare.png", square=settings.chessboard.square)
     return cmp

@@ -11,8 +11,10 @@ The same mapping appears in ``flatscan flatten --config`` files, as the
                                          # above max_vertices the geodesics run on a coarser
                                          # level of the grid (0 or null: never)
     interpolation: landmark              # landmark (landmark MDS) or bilinear (the paper)
-    refine: none                         # none or smacof (stress majorization)
+    refine: injective                    # injective (fold-free map, default), none (the paper's
+                                         # exact method) or smacof (stress majorization)
     smacof: {max_iter: 300, tol: 1.0e-6}
+    injective: {mu: 0.4, max_iter: 300, tol: 1.0e-6, max_landmarks: 64, seed: 0}
     texture: {pixel_size: auto, scale: 1.0, max_size: 4096}
     chessboard: {square: 0.01, image: null}   # square side in metres, or a flat image
     metrics: {pair_samples: 20000, seed: 0}

@@ -15,8 +15,11 @@ mesh files alike (and for ``flatscan compare`` and the benchmarks):
    grid landmarks (``interpolation: bilinear``, grid only) or landmark MDS
    from the vertex's own geodesic distances (``landmark``; always without a
    grid);
-4. the slot for a refinement of the whole map after interpolation
-   (:func:`refine_map`; ``refine: injective`` plugs in there);
+4. a refinement of the whole map after interpolation (:func:`refine_map`):
+   ``refine: injective`` (the default, beyond the paper) makes the map
+   locally injective, no flipped and no collapsed triangle
+   (:func:`flatscan.core.refine.refine_injective`); ``refine: none`` keeps
+   the paper's exact map;
 5. a deterministic orientation (:mod:`flatscan.core.orient`): s along u with
    a grid, s along x (or the mesh's texture layout) without.
 
@@ -26,7 +29,10 @@ level of the same grid (:func:`geodesic_level`; every k-th pixel) and every
 full-resolution vertex gets its (s, t) from that level: barycentric in the
 coarse triangles (``landmark``) or the bilinear patches evaluated at full
 resolution (``bilinear``). No ``(L, n)`` distance matrix exists at full
-resolution then.
+resolution then; ``refine: injective`` runs at full resolution, its stress
+over a subset of at most ``injective.max_landmarks`` landmarks whose
+distances are computed on the full surface (so the result is fold-free at
+full resolution).
 """
 
 from __future__ import annotations
@@ -46,14 +52,11 @@ from flatscan.core.mds import classical_scaling, farthest_points, select_landmar
 from flatscan.core.mds.landmarks import landmarks_on_fine, landmarks_on_level
 from flatscan.core.mesh.decimate import CoarseLevel, coarse_level
 from flatscan.core.orient import orient, orient_general
+from flatscan.core.refine.stage import REFINE_METHODS, check_refine, refine_map
 from flatscan.core.settings import Settings
 from flatscan.core.surface import Surface
 
 __all__ = ["REFINE_METHODS", "Flattening", "Orientation", "flatten", "geodesic_level", "refine_map"]
-
-#: ``settings.refine`` values: SMACOF refines the landmarks before interpolation; the others
-#: (none yet but "none") would refine the whole map in :func:`refine_map`.
-REFINE_METHODS = ("none", "smacof")
 
 _AUTO = object()  # flatten(level=...) default: choose the level from the settings
 
@@ -117,6 +120,11 @@ class Flattening:
         The flattening of ``level.mesh`` (lattice frame); None without a level.
     positive_fraction : float
         Fraction of triangles with positive signed (s, t) area.
+    refinement : InjectiveResult or None
+        The map's refinement (``refine: injective``; its ``fold_free`` and
+        ``reason`` say whether the map is locally injective). ``ST`` and
+        ``X`` are then the refined map; ``orientation`` is still the rigid
+        map of the interpolated one.
 
     Examples
     --------
@@ -147,6 +155,7 @@ class Flattening:
     level: CoarseLevel | None = None
     coarse: Flattening | None = None
     positive_fraction: float = float("nan")
+    refinement: object = None
 
     @property
     def D_landmarks(self) -> np.ndarray:
@@ -299,42 +308,6 @@ def _flatten_points(surface: Surface, settings: Settings, solver, n_landmarks: i
                       orientation=Orientation(rule, centre, T), interpolation="landmark", seconds=sec)
 
 
-def refine_map(surface: Surface, flat: Flattening, settings: Settings) -> Flattening:
-    """Stage 4: refine the whole (s, t) map after interpolation -- the slot for ``refine: injective``.
-
-    ``refine: none`` and ``refine: smacof`` (which refines the landmarks in
-    stage 2) leave the map as interpolated. A refinement of the map plugs in
-    here as ``ST = refine_x(surface.V, surface.F, flat.ST, flat.D,
-    flat.landmark_vertex, ...)`` (on the multi-resolution path ``flat.D``
-    holds distances to the vertices ``flat.level.fine_vertex``), returning a
-    map in the same frame, and records its seconds under ``"refine"``.
-
-    Parameters
-    ----------
-    surface : Surface
-    flat : Flattening
-        Stages 1-3 and the orientation.
-    settings : Settings
-        ``refine``.
-
-    Returns
-    -------
-    Flattening
-
-    Raises
-    ------
-    ValueError
-        On an unknown ``settings.refine``.
-    """
-    _check_refine(settings.refine)
-    return flat
-
-
-def _check_refine(refine: str) -> None:
-    if refine not in REFINE_METHODS:
-        raise ValueError(f"refine: expected {' or '.join(map(repr, REFINE_METHODS))}, got {refine!r}")
-
-
 def flatten(surface: Surface, settings: Settings = Settings(), solver=None, *, level=_AUTO,
             n_landmarks: int | None = None, advance: Callable[[int, int], None] | None = None) -> Flattening:
     """Flatten a surface: the paper's method end to end (Sections II, IV, VI; module docstring).
@@ -393,7 +366,7 @@ def flatten(surface: Surface, settings: Settings = Settings(), solver=None, *, l
     """
     if not isinstance(surface, Surface):
         raise TypeError(f"surface: expected a Surface, got {type(surface).__name__}")
-    _check_refine(settings.refine)
+    check_refine(settings.refine)
     sec = {}
     if surface.grid is None:
         if level is not _AUTO and level is not None:

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 __all__ = ["Settings", "MeshSettings", "LandmarkSettings", "GeodesicSettings", "SmacofSettings",
-           "TextureSettings", "ChessboardSettings", "MetricsSettings", "QualitySettings", "OUTPUTS", "MIN_LEVEL_VERTICES"]
+           "InjectiveSettings", "TextureSettings", "ChessboardSettings", "MetricsSettings", "QualitySettings", "OUTPUTS", "MIN_LEVEL_VERTICES"]
 
 # Smallest non-zero ``geodesic.max_vertices`` accepted from YAML (a coarser level cannot hold a
 # landmark grid worth flattening).
@@ -74,6 +74,18 @@ class SmacofSettings:
 
 
 @dataclass(frozen=True)
+class InjectiveSettings:
+    """Options of ``refine: injective`` (:func:`flatscan.core.refine.refine_injective`)."""
+
+    mu: float = field(default=0.4, metadata={"positive": True})  # weight of the distortion barrier
+    max_iter: int = field(default=300, metadata={"min": 1})
+    tol: float = field(default=1e-6, metadata={"positive": True})  # relative energy change to stop at
+    # landmark rows of the stress term (farthest-point subset when there are more)
+    max_landmarks: int = field(default=64, metadata={"min": 3})
+    seed: int = field(default=0, metadata={"min": 0})  # seed of that subset
+
+
+@dataclass(frozen=True)
 class MetricsSettings:
     pair_samples: int = field(default=20000, metadata={"min": 10})  # vertex pairs of the Stress-1 sample
     seed: int = field(default=0, metadata={"min": 0})  # seed of that sample
@@ -108,8 +120,11 @@ class Settings:
     landmarks: LandmarkSettings = field(default_factory=LandmarkSettings)
     geodesic: GeodesicSettings = field(default_factory=GeodesicSettings)
     interpolation: str = field(default="landmark", metadata={"choices": ("landmark", "bilinear")})
-    refine: str = field(default="none", metadata={"choices": ("none", "smacof")})
+    # injective (default): a fold-free map after interpolation; none: the paper's exact method;
+    # smacof: stress majorization of the landmark layout
+    refine: str = field(default="injective", metadata={"choices": ("none", "smacof", "injective")})
     smacof: SmacofSettings = field(default_factory=SmacofSettings)
+    injective: InjectiveSettings = field(default_factory=InjectiveSettings)
     texture: TextureSettings = field(default_factory=TextureSettings)
     chessboard: ChessboardSettings = field(default_factory=ChessboardSettings)
     metrics: MetricsSettings = field(default_factory=MetricsSettings)

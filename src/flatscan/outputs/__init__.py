@@ -24,6 +24,8 @@ _EXPORTS = {
     "MetricsSchemaError": "flatscan.outputs.metrics",
     "mds_section": "flatscan.outputs.sections",
     "measure": "flatscan.outputs.sections",
+    "refinement_section": "flatscan.outputs.sections",
+    "refinement_warning": "flatscan.outputs.sections",
     "stress_section": "flatscan.outputs.sections",
     "summary_section": "flatscan.outputs.sections",
     "write_metrics": "flatscan.outputs.writer",

@@ -1,0 +1,11 @@
+"""Refinement of a flattening beyond the paper: a fold-free (locally injective) map.
+
+:func:`refine_injective` (:mod:`flatscan.core.refine.injective`) and the cleaned
+manifold mesh it runs on (:func:`manifold_mesh`, :func:`boundary_loops`;
+:mod:`flatscan.core.mesh.manifold`).
+"""
+
+from flatscan.core.refine.injective import InjectiveResult, refine_injective
+from flatscan.core.mesh.manifold import ManifoldMesh, boundary_loops, manifold_mesh
+
+__all__ = ["InjectiveResult", "ManifoldMesh", "boundary_loops", "manifold_mesh", "refine_injective"]

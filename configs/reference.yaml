@@ -139,6 +139,7 @@ defaults:
     tol: 1.0e-6                       # > 0, relative energy change to stop at
     max_landmarks: 64                 # >= 3, landmarks of the stress term (a farthest-point subset of them)
     seed: 0                           # >= 0, seed of that subset
+    max_vertices: 100000              # surfaces with more vertices are not refined (the verdict warns); null: no limit
   texture:
     pixel_size: auto                  # metres per flat-texture pixel (> 0), or auto (~ one input pixel)
     scale: 1.0                        # multiplies the auto pixel size (> 0)

@@ -6,7 +6,6 @@ import numpy as np
 
 from flatscan.core.flatten import flatten
 from flatscan.core.geometry import signed_areas
-from flatscan.core.mesh import triangulate_grid
 from flatscan.core.refine.stage import align_rigid, refine_surface
 from flatscan.core.settings import LandmarkSettings, Settings
 from tests.core.grid import grid_surface
@@ -81,3 +80,22 @@ def test_a_refinement_that_cannot_run_is_reported_not_raised():
     r = refine_surface(V, mesh.F, flat.ST, flat.D, flat.landmark_vertex)
     assert not r.fold_free and r.start == "none" and r.reason.startswith("not run: V: ")
     assert r.ST is flat.ST
+
+
+def test_a_surface_above_injective_max_vertices_is_not_refined_and_says_so():
+    import dataclasses
+
+    from flatscan.core.settings import InjectiveSettings
+
+    mesh = ear_and_hole()
+    base = Settings(landmarks=LandmarkSettings(grid=(6, 6)), refine="none")
+    plain = flatten(grid_surface(mesh), base)
+    capped = dataclasses.replace(base, refine="injective", injective=InjectiveSettings(max_vertices=mesh.n_vertices - 1))
+    flat = flatten(grid_surface(mesh), capped)
+    np.testing.assert_array_equal(flat.ST, plain.ST)  # the paper's map, untouched
+    assert not flat.refinement.fold_free
+    assert flat.refinement.reason == (
+        f"not run: the surface has {mesh.n_vertices} vertices, more than injective.max_vertices "
+        f"{mesh.n_vertices - 1} (raise it, or set it to null, to refine; refine: none for the paper's map)")
+    free = dataclasses.replace(capped, injective=InjectiveSettings(max_vertices=None))
+    assert flatten(grid_surface(mesh), free).refinement.fold_free

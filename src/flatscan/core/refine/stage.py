@@ -121,6 +121,10 @@ def injective_map(surface, flat, settings, solver=None):
     from flatscan.core.geodesic import make_solver
 
     inj = settings.injective
+    if inj.max_vertices is not None and surface.n_vertices > inj.max_vertices:
+        why = (f"not run: the surface has {surface.n_vertices} vertices, more than injective.max_vertices "
+               f"{inj.max_vertices} (raise it, or set it to null, to refine; refine: none for the paper's map)")
+        return dataclasses.replace(flat, refinement=_failed(flat.ST, why))
     t0 = time.perf_counter()
     lv, D = flat.landmark_vertex, flat.D
     if flat.level is not None or D.shape[1] != surface.n_vertices:

@@ -222,18 +222,13 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
 
 def _check_budget(n_geo: int, record, settings: Settings) -> None:
     """Refuse, before any fast marching, a landmark set whose distances cannot fit in memory."""
-    from flatscan.core.budget import available_bytes, budget_problem, flattening_bytes
+    from flatscan.core.budget import check_flattening_fits
 
     if isinstance(record, MeshInput):
         k, what = record.options.landmarks, f"mesh_options.landmarks {record.options.landmarks}"
     else:
-        rows, cols = settings.landmarks.grid
-        k, what = rows * cols, f"landmarks.grid [{rows}, {cols}]"
-    k = min(k, n_geo)
-    msg = budget_problem(flattening_bytes(n_geo, k), available_bytes(),
-                         f"{what} ({k} landmarks x {n_geo} vertices of geodesic distances)")
-    if msg:
-        raise ValueError(msg + "; use fewer landmarks")
+        k, what = int(np.prod(settings.landmarks.grid)), "landmarks.grid [{}, {}]".format(*settings.landmarks.grid)
+    check_flattening_fits(n_geo, k, what)
 
 
 def _measure(surface: Surface, flat: Flattening, solver, settings: Settings) -> dict:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["available_bytes", "budget_problem", "flattening_bytes"]
+__all__ = ["available_bytes", "budget_problem", "check_flattening_fits", "flattening_bytes"]
 
 _F64 = 8
 
@@ -63,3 +63,12 @@ def available_bytes() -> int | None:
         return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     except (ValueError, OSError, AttributeError):
         return None
+
+
+def check_flattening_fits(n_vertices: int, n_landmarks: int, what: str) -> None:
+    """Raise ValueError, naming ``what`` and the estimate, when the flattening cannot fit in memory."""
+    k = min(int(n_landmarks), int(n_vertices))
+    msg = budget_problem(flattening_bytes(n_vertices, k), available_bytes(),
+                         f"{what} ({k} landmarks x {n_vertices} vertices of geodesic distances)")
+    if msg:
+        raise ValueError(msg + "; use fewer landmarks")

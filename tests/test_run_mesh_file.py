@@ -18,7 +18,7 @@ from flatscan.sources.mesh.meshfile import read_mesh, uv_to_pixel, write_ply
 from flatscan.core.texture import sample_image
 
 FAST = settings_from({"metrics": {"pair_samples": 2000}})
-FACE = Path(__file__).resolve().parents[2].parent / "shared" / "scans" / "realsense-face-mesh"
+FACE = Path(__file__).resolve().parents[1].parent / "shared" / "scans" / "realsense-face-mesh"
 
 
 def gradient_texture(H=96, W=128):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from flatscan.cli import main
+from tests.cli.conftest import tree
 
 
 def test_report_over_a_flatten_output_and_reflatten_keeps_working(cyl, tmp_path, capsys):
@@ -14,3 +15,19 @@ def test_report_over_a_flatten_output_and_reflatten_keeps_working(cyl, tmp_path,
     # report.html is flatscan's: the folder may still be replaced by a new run
     assert main(["flatten", str(cyl), "--out", str(out), "--landmarks", "4"]) == 0
     assert not (out / "report.html").exists()
+
+
+def test_report_never_replaces_a_report_html_flatscan_did_not_write(cyl, tmp_path, fast_cfg, capsys):
+    out = tmp_path / "out"
+    assert main(["flatten", str(cyl), "--out", str(out), "--landmarks", "4", "--config", str(fast_cfg)]) == 0
+    mine = tmp_path / "site"
+    mine.mkdir()
+    (mine / "report.html").write_text("<html>my notes</html>")
+    before = tree(tmp_path)
+    assert main(["report", str(mine)]) == 2
+    err = capsys.readouterr().err
+    assert (f"flatscan report: error: {mine / 'report.html'}: exists in a folder that holds no flatscan results"
+            in err)
+    assert tree(tmp_path) == before
+    (out / "run.json").unlink()  # an output of an older flatscan: its metrics.json shows what it is
+    assert main(["report", str(out)]) == 0

@@ -2,14 +2,31 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
+from flatscan.cli._common import CommandError
+
 __all__ = ["register", "run"]
+
+
+def _holds_results(folder: Path) -> bool:
+    """A flatscan output: its run.json, a summary.json or metrics.json, or scan folders with metrics.json."""
+    from flatscan.outputs.files import read_marker
+
+    if read_marker(folder) is not None or (folder / "metrics.json").is_file() or (folder / "summary.json").is_file():
+        return True
+    return any((p / "metrics.json").is_file() for p in folder.iterdir() if p.is_dir())
 
 
 def run(args) -> int:
     from flatscan.report.html import write_report
 
+    folder = Path(args.out_dir)
+    page = folder / "report.html"
+    if os.path.lexists(page) and folder.is_dir() and not _holds_results(folder):
+        raise CommandError(f"{page}: exists in a folder that holds no flatscan results (no run.json, "
+                           f"metrics.json or summary.json); it is left as it is: name a flatscan output folder")
     path = write_report(args.out_dir)
     print(f"wrote {path}")
     return 0
@@ -22,6 +39,7 @@ def register(sub) -> None:
             "Write OUT_DIR/report.html: one static page (no server, relative links) with each scan's flat "
             "texture, chessboard overlay, geodesic-vs-flat scatter, distortion map and metrics, and a "
             "summary table. OUT_DIR is a scan's output folder (with metrics.json) or a batch root with "
-            "one such folder per scan (failed scans are listed from summary.json)."))
+            "one such folder per scan (failed scans are listed from summary.json). A report.html is "
+            "replaced only in a folder flatscan wrote."))
     r.add_argument("out_dir", type=Path, help="output folder of flatscan flatten or of a batch")
     r.set_defaults(func=run)

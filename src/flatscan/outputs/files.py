@@ -269,7 +269,8 @@ def disk_full_message(exc: BaseException, where: str | Path) -> str | None:
                 left = f"{free / 1e6:.1f} MB free"
             except OSError:
                 left = "free space unknown"
-            return (f"the disk is full: no space left on the device holding {where} ({left}); "
+            return (f"the disk is full: no space left on the device holding {where} ({left} once the partial "
+                    f"result was removed); "
                     f"free some space and run again (any previous result there is unchanged)")
         cause = getattr(e, "cause", None)
         e = e.__cause__ or e.__context__ or (cause if isinstance(cause, BaseException) else None)

@@ -136,6 +136,10 @@ class Entry:
         show it.
     description : str
         One line for the README and ``--help``.
+    beside : bool
+        Its writer spends its time in code that releases the GIL (numba
+        kernels, file writes): :func:`~flatscan.outputs.writer.write_outputs`
+        runs it in a thread beside the others (the figures hold the GIL).
     """
 
     name: str
@@ -145,6 +149,7 @@ class Entry:
     implies: tuple[str, ...] = ()
     caption: str | None = None
     description: str = ""
+    beside: bool = False
 
 
 #: Every output, in the order of ``OUTPUTS`` (which is also the order they are written in).
@@ -159,7 +164,7 @@ CATALOG: tuple[Entry, ...] = (
     Entry("st_map", ("st_map.exr",), _st_map, needs=("st_map",),
           description="(s, t) metres of every capture / texture pixel (channels S, T; NaN off the surface)"),
     Entry("mesh", ("mesh.obj", "mesh.mtl", "mesh_chessboard.mtl", "mesh.ply"), _mesh,
-          implies=("flat_texture", "flat_chessboard"),
+          implies=("flat_texture", "flat_chessboard"), beside=True,
           description="the kept mesh with UVs into flat_texture.png (mesh_chessboard.mtl: the chessboard "
                       "material; mesh.ply with s, t for mesh files)"),
     Entry("landmarks", ("landmarks.json",), _landmarks,

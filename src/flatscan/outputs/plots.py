@@ -62,7 +62,7 @@ def robust_range(values: np.ndarray) -> tuple[float, float]:
 def _save(fig: Figure, path, dpi: int) -> Path:
     path = Path(path)
     FigureCanvasAgg(fig)
-    fig.savefig(path, format="png", dpi=dpi)
+    fig.savefig(path, format="png", dpi=dpi, pil_kwargs={"compress_level": 3})  # 6: ~1.6x the time, 5 % smaller
     return path
 
 
@@ -121,7 +121,7 @@ def plot_geodesic_vs_flat(
     top = max(float(x.max()), float(y.max()), 1e-9) * 1.05
 
     fig = Figure(figsize=(6, 6))
-    ax = fig.add_subplot()
+    ax = fig.add_axes((0.12, 0.09, 0.84, 0.84))  # fixed margins: tight_layout would draw the figure twice
     ax.scatter(x, y, s=2, alpha=0.3, color="tab:blue", linewidths=0, rasterized=True, label=f"{ok.sum()} pairs, Stress-1 = {stress:.4f}")
     ax.plot([0, top], [0, top], color="tab:red", lw=1, label="diagonal (isometry)")
     ax.set_xlim(0, top)
@@ -132,7 +132,6 @@ def plot_geodesic_vs_flat(
     ax.set_title(title or "Geodesic vs flat distance")
     ax.legend(loc="upper left", markerscale=4)
     ax.grid(True, alpha=0.3)
-    fig.tight_layout()
     return _save(fig, path, dpi)
 
 
@@ -202,22 +201,28 @@ def plot_distortion_map(
         vmax = vmin + 1e-12 if vmin != 0 else 1.0
     shown = ~np.isnan(values)
     over = shown & (values > vmax)  # +inf included
-    values = np.where(np.isposinf(values), vmax + abs(vmax) + 1.0, values)  # drawn as "over", not as NaN
+    pct = 100.0 * over.sum() / max(int(shown.sum()), 1)
 
     H, W = values.shape
-    fig = Figure(figsize=(7.0, max(2.0, min(7.0 * H / W, 12.0))))
-    ax = fig.add_subplot()
+    fig_h = max(2.0, min(7.0 * H / W, 12.0))
+    fig = Figure(figsize=(7.0, fig_h))
+    # Fixed axes (no tight_layout: it draws the figure once more): the map on the left, the bar right.
+    ax = fig.add_axes((0.01, 0.02, 0.75, 0.96 - 0.45 / fig_h))
+    cax = fig.add_axes((0.78, 0.12, 0.03, 0.76 - 0.45 / fig_h))
+    # The map is drawn nearest-neighbour into fewer pixels than a megapixel capture has: take every
+    # k-th pixel first (what nearest resampling would pick), so colouring and resampling see ~k^2 less.
+    k = max(1, int(W / (0.75 * 7.0 * dpi)), int(H / (0.96 * fig_h * dpi)))
+    values = values[::k, ::k]
+    values = np.where(np.isposinf(values), vmax + abs(vmax) + 1.0, values)  # drawn as "over", not as NaN
     # Both layers coloured here, as RGBA bytes, then drawn nearest-neighbour: the same pixels as
     # imshow(values, cmap) (which resamples, then colours) for less work on megapixel maps.
     if background is not None:
-        ax.imshow(colormaps["gray"](Normalize(0.0, 1.0)(background), bytes=True), interpolation="nearest")
+        ax.imshow(colormaps["gray"](Normalize(0.0, 1.0)(background[::k, ::k]), bytes=True), interpolation="nearest")
     norm = Normalize(vmin=vmin, vmax=vmax)
     ax.imshow(cm(norm(np.ma.masked_invalid(values)), bytes=True), interpolation="nearest")
     im = ScalarMappable(norm=norm, cmap=cm)  # the colour bar's scale
     ax.set_axis_off()
     ax.set_title(title or label)
-    cb = fig.colorbar(im, ax=ax, shrink=0.8, extend="max")
-    pct = 100.0 * over.sum() / max(int(shown.sum()), 1)
+    cb = fig.colorbar(im, cax=cax, extend="max")
     cb.set_label(f"{label}\n(above {vmax:.3g}, {pct:.1f}% of pixels: clipped, cyan)")
-    fig.tight_layout()
     return _save(fig, path, dpi)

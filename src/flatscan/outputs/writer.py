@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from flatscan.outputs.catalog import selected
@@ -47,12 +48,18 @@ def write_outputs(out_dir, data: OutputData, settings) -> list[str]:
     if not isinstance(data, OutputData):
         raise TypeError(f"data: expected an OutputData, got {type(data).__name__}")
     out = Path(out_dir)
-    written: list[str] = []
-    for e in selected(settings.outputs):
-        if any(getattr(data, need) is None for need in e.needs):
-            continue
-        written += e.writer(out, data)
-    return written
+    todo = [e for e in selected(settings.outputs) if all(getattr(data, need) is not None for need in e.needs)]
+    files: dict[str, list[str]] = {}
+    # The entries that release the GIL (the OBJ) run in a thread while the figures draw; leaving the
+    # `with` waits for it, so nothing is still writing when an error propagates.
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        beside = {e.name: pool.submit(e.writer, out, data) for e in todo if e.beside}
+        for e in todo:
+            if not e.beside:
+                files[e.name] = e.writer(out, data)
+        for name, fut in beside.items():
+            files[name] = fut.result()
+    return [f for e in todo for f in files[e.name]]
 
 
 def write_metrics(out_dir, metrics, settings) -> list[str]:

@@ -2,15 +2,17 @@
 
 Each case runs the whole CLI process, ``python -m flatscan.cli flatten SCAN
 --out OUT [--refine R]``, in a subprocess: interpreter start-up, imports,
-loading the cached numba kernels, every output written. The numba cache is
-warmed first by one run on a tiny scan (on an empty cache that run compiles;
-its seconds are printed). The best of ``--repeat`` runs is printed with the
+loading the cached numba kernels, every output written. First, the same tiny
+scan runs twice with an empty numba cache of its own (``NUMBA_CACHE_DIR`` in a
+temporary folder): the first process compiles every kernel, the second loads
+them, and the difference is printed as the compile seconds of a fresh
+machine. Then one run on the tiny scan warms the user's own cache. The best of ``--repeat`` runs is printed with the
 process's wall, user and system seconds (``os.wait4``) and peak resident
 memory, and the stage seconds of that run read from its ``metrics.json``
 (``metrics`` is its own line there). Cases: the 200x200 sin-sin sample
 (40,000 vertices, the paper's setting: 25x25 landmarks), the 200x200 face
 sample, and a synthetic 640x480 face-like capture; each at ``refine: none``
-(the paper's method) and at ``refine: smacof``.
+(the paper's method) and at ``refine: injective`` (the default, fold-free).
 
 The machine is shared: the load average is printed at the start and the end,
 and CPU seconds (user + system) are steadier than wall seconds under load.
@@ -28,16 +30,16 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-ORDER = ["read", "mesh", "geodesic_setup", "geodesic", "mds", "interpolate", "metrics", "texture", "outputs", "total"]
+ORDER = ["read", "mesh", "geodesic_setup", "geodesic", "mds", "interpolate", "refine", "metrics", "texture", "outputs", "total"]
 TARGET_S = 2.0  # issue 15: a 40,000-vertex scan end to end, the whole process
 
 
-def flatten_process(scan: Path, out: Path, refine: str = "none") -> dict:
+def flatten_process(scan: Path, out: Path, refine: str = "none", env: dict | None = None) -> dict:
     """Run ``flatscan flatten`` in a fresh process; its wall/CPU seconds, peak RSS and stage seconds."""
     cmd = [sys.executable, "-m", "flatscan.cli", "flatten", str(scan), "--out", str(out), "--refine", refine]
     with tempfile.TemporaryFile() as err:
         t0 = time.perf_counter()
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err)
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, env=env)
         _, status, usage = os.wait4(proc.pid, 0)  # the child's own CPU seconds and peak RSS
         wall = time.perf_counter() - t0
         proc.returncode = os.waitstatus_to_exitcode(status)
@@ -52,7 +54,7 @@ def flatten_process(scan: Path, out: Path, refine: str = "none") -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs per case (fresh process each); the best is printed")
-    ap.add_argument("--refine", default="none,smacof", help="comma-separated refine settings to run")
+    ap.add_argument("--refine", default="none,injective", help="comma-separated refine settings to run")
     args = ap.parse_args()
     from flatscan import synthetic
 
@@ -61,21 +63,27 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
         warm = synthetic.write_scan_folder(synthetic.face(40), tmp / "warm")
-        w = flatten_process(warm, tmp / "warm-out")
-        print(f"warm-up process on a 40-row scan (loads the cached kernels; compiles them on a cold cache): "
-              f"{w['wall']:.2f} s wall")
+        cold_env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp / "numba-cache")}
+        cold = flatten_process(warm, tmp / "cold-out", "injective", env=cold_env)
+        cached = flatten_process(warm, tmp / "cached-out", "injective", env=cold_env)
+        print(f"fresh machine (empty numba cache), a 40-row scan at refine injective: first process "
+              f"{cold['wall']:.2f} s wall, second {cached['wall']:.2f} s: {cold['wall'] - cached['wall']:.1f} s "
+              f"compiling the kernels once")
+        w = flatten_process(warm, tmp / "warm-out", "injective")
+        print(f"warm-up process on the same scan with the user's cache: {w['wall']:.2f} s wall")
         cases = [("sinsin sample 200x200", REPO / "scans" / "sinsin"),
                  ("face sample 200x200", REPO / "scans" / "face"),
                  ("face 640x480", synthetic.write_scan_folder(synthetic.face(480, 640), tmp / "face640"))]
         print(f"\n{'case':22s} {'refine':>7s} {'vertices':>9s} {'wall s':>7s} {'cpu s':>6s} {'sys s':>6s} "
-              f"{'peak MB':>8s} | stage seconds of that run: " + " ".join(f"{k[:9]:>9s}" for k in ORDER))
+              f"{'peak MB':>8s} {'start':>6s} | stage seconds of that run: " + " ".join(f"{k[:9]:>9s}" for k in ORDER))
         for name, scan in cases:
             for refine in args.refine.split(","):
                 runs = [flatten_process(scan, tmp / f"out-{k}", refine) for k in range(args.repeat)]
                 best = min(runs, key=lambda r: r["wall"])
                 s = best["seconds"]
                 print(f"{name:22s} {refine:>7s} {best['vertices']:9d} {best['wall']:7.2f} "
-                      f"{best['user'] + best['sys']:6.2f} {best['sys']:6.2f} {best['maxrss_mb']:8.0f} | "
+                      f"{best['user'] + best['sys']:6.2f} {best['sys']:6.2f} {best['maxrss_mb']:8.0f} "
+                      f"{best['wall'] - s.get('total', float('nan')):6.2f} | "
                       + " ".join(f"{s.get(k, float('nan')):9.3f}" for k in ORDER[:-1])
                       + f" {s.get('total', float('nan')):9.3f}")
                 print(f"{'':22s} {'':>7s} {'':>9s} wall of the {len(runs)} runs: "

@@ -102,3 +102,44 @@ def test_output_data_validation():
         data(V=np.zeros((4, 2)))
     with pytest.raises(ValueError, match=r"^fig5_geodesic: expected shape \(p,\), got \(3, 1\)$"):
         data(fig5_geodesic=np.zeros((3, 1)))
+
+
+def test_the_obj_written_beside_the_figures_is_the_one_written_alone(tmp_path, monkeypatch):
+    import flatscan.outputs.writer as writer
+
+    assert [e.name for e in CATALOG if e.beside] == ["mesh"]
+    (tmp_path / "beside").mkdir()
+    write_outputs(tmp_path / "beside", data(), Settings())
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    write_outputs(alone, data(), dataclasses.replace(Settings(), outputs=("mesh",)))
+    for name in ("mesh.obj", "mesh.mtl", "mesh_chessboard.mtl"):
+        assert (tmp_path / "beside" / name).read_bytes() == (alone / name).read_bytes()
+
+    # An error of the thread's writer reaches the caller; an error of a figure waits for the thread,
+    # so nothing is still being written when it propagates.
+    def broken(out, d):
+        raise OSError(28, "No space left on device")
+
+    rows = [dataclasses.replace(e, writer=broken) if e.name == "mesh" else e for e in CATALOG]
+    monkeypatch.setattr(writer, "selected", lambda names: tuple(rows))
+    with pytest.raises(OSError, match="No space left on device"):
+        write_outputs(tmp_path / "beside", data(), Settings())
+
+    done = []
+
+    def slow_mesh(out, d):
+        import time
+
+        time.sleep(0.2)
+        done.append("mesh")
+        return []
+
+    def failing_figure(out, d):
+        raise ValueError("figure failed")
+
+    rows = [dataclasses.replace(e, writer=slow_mesh) if e.name == "mesh" else
+            dataclasses.replace(e, writer=failing_figure) if e.name == "distortion" else e for e in CATALOG]
+    with pytest.raises(ValueError, match="figure failed"):
+        write_outputs(tmp_path / "beside", data(), Settings())
+    assert done == ["mesh"]

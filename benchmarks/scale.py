@@ -1,6 +1,6 @@
 """Megapixel captures: seconds per stage, peak memory and accuracy of the multi-resolution path.
 
-``python benchmarks/scale.py [--repeat N] [--sizes 320x240,640x480,1280x1024,2048x1536] [--refine smacof]``
+``python benchmarks/scale.py [--repeat N] [--sizes 320x240,640x480,1280x1024,2048x1536] [--refine none,injective]``
 
 For each size a synthetic face-like capture (:func:`flatscan.synthetic.face`)
 is written as a scan folder, then ``process_scan`` runs it end to end (read
@@ -203,6 +203,73 @@ def _print_targets(rows: list) -> None:
     print(f"  process CPU seconds (user + system, imports included) of the best run: {r['cpu']:.2f}")
 
 
+def _measure_sizes(tmp: Path, sizes: list, refine: str, repeat: int) -> list:
+    """The best of ``repeat`` fresh-process runs of every size at ``refine``, with spread and peaks."""
+    from flatscan import synthetic
+
+    rows = []
+    for w, h in sizes:
+        scan = tmp / f"face{w}x{h}"
+        if not scan.exists():
+            synthetic.write_scan_folder(synthetic.face(h, w), scan)
+        runs = [_run(scan, tmp / f"out{w}x{h}-{refine}-{k}", refine=refine) for k in range(repeat)]
+        best = min(runs, key=lambda r: r["seconds"]["total"])
+        best["maxrss_mb"] = max(r["maxrss_mb"] for r in runs)
+        best["spread"] = (max(r["wall"] for r in runs) - min(r["wall"] for r in runs)) / min(r["wall"] for r in runs)
+        best["stage_peak_mb"] = {k: max(r["stage_peak_mb"].get(k, 0.0) for r in runs) for k in best["stage_peak_mb"]}
+        best["size"] = (w, h)
+        best["out"] = tmp / f"out{w}x{h}-{refine}-{runs.index(best)}"
+        best["scan"] = scan
+        rows.append(best)
+    return rows
+
+
+def _print_stages(rows: list, refine: str) -> None:
+    print(f"\nrefine {refine}:\n{'capture':>10s} {'vertices':>9s} {'level':>12s} "
+          + " ".join(f"{k[:9]:>9s}" for k in ORDER) + f" {'peak MB':>8s}")
+    for r in rows:
+        w, h = r["size"]
+        lvl = r["level"]
+        lv = f"{lvl['vertices']}/k={lvl['step']}" if lvl else "full"
+        s = r["seconds"]
+        print(f"{w:>4d}x{h:<5d} {r['vertices']:9d} {lv:>12s} "
+              + " ".join(f"{s.get(k, 0.0):9.2f}" for k in ORDER) + f" {r['maxrss_mb']:8.0f}")
+        ref = r.get("refinement")
+        print(f"{'':>10s} foldovers {r['foldovers']}" + ("" if not ref else
+              f"; refine: {ref['start']} start, {ref['iterations']} iterations, fold-free {ref['fold_free']}, "
+              f"stress {ref['stress1_before']:.4f} -> {ref['stress1_after']:.4f} ({ref['landmarks']} landmarks)"))
+
+
+def _print_growth(rows: list) -> None:
+    print("\ngrowth with pixels (stages at full resolution: " + ", ".join(FULL_RES) + ")")
+    prev = None
+    for r in rows:
+        w, h = r["size"]
+        mp = w * h / 1e6
+        fr = sum(r["seconds"].get(k, 0.0) for k in FULL_RES)
+        line = f"{w:>4d}x{h:<5d} {mp:5.2f} MP  full-res stages {fr:6.2f} s = {fr / mp:5.2f} s/MP"
+        if prev is not None:
+            slope = math.log(fr / prev[1]) / math.log(mp / prev[0])
+            line += f"  slope vs previous {slope:4.2f}"
+        print(line)
+        prev = (mp, fr)
+
+
+def _print_compare(tmp: Path, case: dict, refine: str) -> None:
+    full = _run(case["scan"], tmp / f"out640x480-full-{refine}", full=True, refine=refine)
+    cmp = _compare(case["scan"], tmp / f"out640x480-full-{refine}", case["out"])
+    rel = abs(cmp["stress_multi"] - cmp["stress_full"]) / cmp["stress_full"]
+    print(f"\n640x480 against the full-resolution solution (geodesics from 625 sources over all "
+          f"{full['vertices']} vertices: {full['seconds']['total']:.1f} s, peak {full['maxrss_mb']:.0f} MB)")
+    print(f"  mean (s,t) displacement {cmp['mean_disp'] * 1e3:.3f} mm = "
+          f"{100 * cmp['mean_disp'] / cmp['extent_m']:.3f} % of the flat extent "
+          f"({cmp['extent_m'] * 1e3:.1f} mm; max {100 * cmp['max_disp'] / cmp['extent_m']:.3f} %)")
+    print(f"  Stress-1 over 20000 full-res vertex pairs (full-res geodesics): full {cmp['stress_full']:.5f}, "
+          f"multi-resolution {cmp['stress_multi']:.5f}, relative difference {100 * rel:.2f} %")
+    print(f"  landmark Stress-1: full {full['stress1_landmarks']:.5f}, "
+          f"multi-resolution {case['stress1_landmarks']:.5f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=2, help="runs per case (fresh process each); the best is printed")
@@ -210,8 +277,9 @@ def main() -> None:
     ap.add_argument("--no-compare", action="store_true", help="skip the full-resolution comparison at 640x480")
     ap.add_argument("--child", nargs=2, metavar=("SCAN", "OUT"), help=argparse.SUPPRESS)
     ap.add_argument("--full", action="store_true", help=argparse.SUPPRESS)
-    ap.add_argument("--refine", default="none",
-                    help="the refine setting (none: the paper's method; injective: the default of flatscan run)")
+    ap.add_argument("--refine", default="none,injective",
+                    help="comma-separated refine settings (none: the paper's method, where issue 15's targets "
+                         "apply; injective: the default of flatscan run); one table each")
     args = ap.parse_args()
     if args.child:
         _child(args.child[0], args.child[1], args.full, args.refine)
@@ -226,64 +294,16 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
         warm = synthetic.write_scan_folder(synthetic.face(40), tmp / "warm")
-        _run(warm, tmp / "warm-out")  # numba kernels compiled / loaded into the cache
-        rows = []
-        for w, h in sizes:
-            scan = synthetic.write_scan_folder(synthetic.face(h, w), tmp / f"face{w}x{h}")
-            runs = [_run(scan, tmp / f"out{w}x{h}-{k}", refine=args.refine) for k in range(args.repeat)]
-            best = min(runs, key=lambda r: r["seconds"]["total"])
-            best["maxrss_mb"] = max(r["maxrss_mb"] for r in runs)
-            best["spread"] = (max(r["wall"] for r in runs) - min(r["wall"] for r in runs)) / min(r["wall"] for r in runs)
-            best["stage_peak_mb"] = {k: max(r["stage_peak_mb"].get(k, 0.0) for r in runs) for k in best["stage_peak_mb"]}
-            best["size"] = (w, h)
-            best["out"] = tmp / f"out{w}x{h}-{runs.index(best)}"
-            best["scan"] = scan
-            rows.append(best)
-
-        print(f"\n{'capture':>10s} {'vertices':>9s} {'level':>12s} " + " ".join(f"{k[:9]:>9s}" for k in ORDER)
-              + f" {'peak MB':>8s}")
-        for r in rows:
-            w, h = r["size"]
-            lvl = r["level"]
-            lv = f"{lvl['vertices']}/k={lvl['step']}" if lvl else "full"
-            s = r["seconds"]
-            print(f"{w:>4d}x{h:<5d} {r['vertices']:9d} {lv:>12s} "
-                  + " ".join(f"{s.get(k, 0.0):9.2f}" for k in ORDER) + f" {r['maxrss_mb']:8.0f}")
-            ref = r.get("refinement")
-            print(f"{'':>10s} foldovers {r['foldovers']}" + ("" if not ref else
-                  f"; refine: {ref['start']} start, {ref['iterations']} iterations, fold-free {ref['fold_free']}, "
-                  f"stress {ref['stress1_before']:.4f} -> {ref['stress1_after']:.4f} ({ref['landmarks']} landmarks)"))
-
-        _print_memory_and_files(rows)
-        _print_targets(rows)
-
-        print("\ngrowth with pixels (stages at full resolution: " + ", ".join(FULL_RES) + ")")
-        prev = None
-        for r in rows:
-            w, h = r["size"]
-            mp = w * h / 1e6
-            fr = sum(r["seconds"].get(k, 0.0) for k in FULL_RES)
-            line = f"{w:>4d}x{h:<5d} {mp:5.2f} MP  full-res stages {fr:6.2f} s = {fr / mp:5.2f} s/MP"
-            if prev is not None:
-                slope = math.log(fr / prev[1]) / math.log(mp / prev[0])
-                line += f"  slope vs previous {slope:4.2f}"
-            print(line)
-            prev = (mp, fr)
-
-        case = next((r for r in rows if r["size"] == (640, 480)), None)
-        if case is not None and not args.no_compare:
-            full = _run(case["scan"], tmp / "out640x480-full", full=True, refine=args.refine)
-            cmp = _compare(case["scan"], tmp / "out640x480-full", case["out"])
-            rel = abs(cmp["stress_multi"] - cmp["stress_full"]) / cmp["stress_full"]
-            print(f"\n640x480 against the full-resolution solution (geodesics from 625 sources over all "
-                  f"{full['vertices']} vertices: {full['seconds']['total']:.1f} s, peak {full['maxrss_mb']:.0f} MB)")
-            print(f"  mean (s,t) displacement {cmp['mean_disp'] * 1e3:.3f} mm = "
-                  f"{100 * cmp['mean_disp'] / cmp['extent_m']:.3f} % of the flat extent "
-                  f"({cmp['extent_m'] * 1e3:.1f} mm; max {100 * cmp['max_disp'] / cmp['extent_m']:.3f} %)")
-            print(f"  Stress-1 over 20000 full-res vertex pairs (full-res geodesics): full {cmp['stress_full']:.5f}, "
-                  f"multi-resolution {cmp['stress_multi']:.5f}, relative difference {100 * rel:.2f} %")
-            print(f"  landmark Stress-1: full {full['stress1_landmarks']:.5f}, "
-                  f"multi-resolution {case['stress1_landmarks']:.5f}")
+        for refine in args.refine.split(","):
+            _run(warm, tmp / f"warm-out-{refine}", refine=refine)  # numba kernels compiled / loaded into the cache
+            rows = _measure_sizes(tmp, sizes, refine, args.repeat)
+            _print_stages(rows, refine)
+            _print_memory_and_files(rows)
+            _print_targets(rows)
+            _print_growth(rows)
+            case = next((r for r in rows if r["size"] == (640, 480)), None)
+            if case is not None and not args.no_compare:
+                _print_compare(tmp, case, refine)
     print(f"\nload average {os.getloadavg()[0]:.1f} at the end")
 
 

@@ -173,7 +173,7 @@ def plot_distortion_map(
         A matplotlib colormap name.
     title : str, optional, keyword-only
     dpi : int, keyword-only
-        The figure is about 7 inches wide.
+        The figure is 7 inches wide.
 
     Returns
     -------
@@ -204,14 +204,16 @@ def plot_distortion_map(
     pct = 100.0 * over.sum() / max(int(shown.sum()), 1)
 
     H, W = values.shape
-    fig_h = max(2.0, min(7.0 * H / W, 12.0))
+    # Fixed axes in inches (no tight_layout: it draws the figure once more): the title on top, the
+    # map 6.8 inches wide (at most 9 tall) under it, the colour bar and its label below, across.
+    img_h = min(6.8 * H / W, 9.0)
+    fig_h = img_h + 1.9
     fig = Figure(figsize=(7.0, fig_h))
-    # Fixed axes (no tight_layout: it draws the figure once more): the map on the left, the bar right.
-    ax = fig.add_axes((0.01, 0.02, 0.75, 0.96 - 0.45 / fig_h))
-    cax = fig.add_axes((0.78, 0.12, 0.03, 0.76 - 0.45 / fig_h))
+    ax = fig.add_axes((0.1 / 7.0, 1.45 / fig_h, 6.8 / 7.0, img_h / fig_h))
+    cax = fig.add_axes((0.1, 1.05 / fig_h, 0.8, 0.16 / fig_h))
     # The map is drawn nearest-neighbour into fewer pixels than a megapixel capture has: take every
     # k-th pixel first (what nearest resampling would pick), so colouring and resampling see ~k^2 less.
-    k = max(1, int(W / (0.75 * 7.0 * dpi)), int(H / (0.96 * fig_h * dpi)))
+    k = max(1, round(W / (6.8 * dpi)), round(H / (img_h * dpi)))
     values = values[::k, ::k]
     values = np.where(np.isposinf(values), vmax + abs(vmax) + 1.0, values)  # drawn as "over", not as NaN
     # Both layers coloured here, as RGBA bytes, then drawn nearest-neighbour: the same pixels as
@@ -222,7 +224,7 @@ def plot_distortion_map(
     ax.imshow(cm(norm(np.ma.masked_invalid(values)), bytes=True), interpolation="nearest")
     im = ScalarMappable(norm=norm, cmap=cm)  # the colour bar's scale
     ax.set_axis_off()
-    ax.set_title(title or label)
-    cb = fig.colorbar(im, cax=cax, extend="max")
+    fig.suptitle(title or label, y=1.0 - 0.12 / fig_h, va="top", fontsize=11)
+    cb = fig.colorbar(im, cax=cax, orientation="horizontal", extend="max")
     cb.set_label(f"{label}\n(above {vmax:.3g}, {pct:.1f}% of pixels: clipped, cyan)")
     return _save(fig, path, dpi)

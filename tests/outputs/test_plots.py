@@ -114,3 +114,19 @@ def test_distortion_map_marks_clipped_values(tmp_path):
     assert inside.sum() > 0.3 * (20 * 30) * (700 / 80 * 0.8) ** 2 / 4
     # and the unclipped part is drawn by the colormap over its whole range (not washed out to black)
     assert img[..., :3].std() > 30
+
+
+def test_a_megapixel_map_is_drawn_at_the_figure_size_with_its_clipped_block(tmp_path):
+    from flatscan.outputs.plots import CLIP_COLOR
+
+    H, W = 1024, 1280
+    values = np.tile(np.linspace(0, 0.1, W), (H, 1))
+    values[:256, :320] = np.inf  # a collapsed quarter of the top-left corner: cyan, not transparent
+    img = read_png(plot_distortion_map(values, tmp_path / "d.png", label="x", vmax=0.2))
+    h, w = img.shape[:2]
+    assert w == 700 and h == round(100 * (6.8 * H / W + 1.9))
+    cyan = np.all(np.abs(img[..., :3].astype(float) - np.array(CLIP_COLOR[::-1]) * 255) < 8, axis=-1)
+    rows, cols = np.nonzero(cyan[: h - 190])  # above the colour bar (its arrow is cyan too)
+    # the block covers a quarter of the map's width and height, 680 x 544 pixels of the figure
+    assert 0.8 * 170 * 136 < cyan[: h - 190].sum() < 1.2 * 170 * 136
+    assert cols.max() < 10 + 175 and rows.min() >= 45

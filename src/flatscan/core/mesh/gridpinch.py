@@ -1,9 +1,14 @@
-"""Pinch vertices and edge-connected pieces of a grid mesh in linear passes (no sort in the common case).
+"""Pinch vertices and edge-connected pieces of a grid mesh in linear passes (no sort).
 
 The grid version of :func:`flatscan.core.mesh.manifold.resolve_pinches` with
 ``pinch="drop"``, used by :func:`keep_manifold_component`:
 on a 1280x1024 capture the general version sorts 8 million half-edges several
-times (tens of seconds); here edges get dense ids from their pixels.
+times (tens of seconds); here edges get dense ids from their pixels, and one
+compiled pass over the triangles (:func:`_edge_pass`) counts the triangles on
+every edge, joins the triangles across interior edges (union-find) and counts
+the boundary edges at every vertex (0.03 s at a megapixel; the numpy passes it
+replaces took 0.3 s, tests/core/mesh/test_gridpinch.py keeps them as the
+reference).
 """
 
 from __future__ import annotations
@@ -11,54 +16,116 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
+from numba import njit
 
 __all__ = ["grid_resolve", "keep_manifold_component"]
 
 
-def _grid_edge_keys(mesh) -> np.ndarray:
-    """Dense id of the edge under each half-edge (3 m,) of a grid mesh: ``4 * pixel + direction``.
+@njit(cache=True, nogil=True, inline="always")
+def _key(pa, pb, W):
+    """Dense id of the grid edge between pixels ``pa`` and ``pb`` (see :func:`_edge_pass`)."""
+    lo = min(pa, pb)
+    d = max(pa, pb) - lo
+    if d == 1 and lo % W < W - 1:
+        return 4 * lo
+    if d == W:
+        return 4 * lo + 1
+    if d == W + 1:
+        return 4 * lo + 2
+    return 4 * lo + 3
 
-    An edge of a grid triangle joins a pixel to its right, lower, lower-right
-    or lower-left neighbour, so no sort is needed to group the half-edges.
+
+@njit(cache=True, nogil=True)
+def _edge_pass(F, pix, W, K, alive):
+    """Edge-connected components and pinch vertices of the live triangles of a grid mesh.
+
+    The edge under a half-edge ``(a, b)`` has the dense id ``4 * lo + d``
+    (``lo``, ``hi`` the smaller and larger pixel index ``row * W + col``;
+    ``d`` 0 for the right neighbour, 1 below, 2 below right, 3 below left):
+    an edge of a grid triangle joins a pixel to one of these, so no sort is
+    needed to group the half-edges. Two live triangles are joined when they
+    are the only two on an edge. A vertex has several fans exactly when it
+    has 4 or more boundary edges (edges of one live triangle): the triangles
+    at a vertex form paths and at most one closed fan (a closed fan takes all
+    8 neighbours on a grid), and each path ends in two boundary edges.
+
+    Returns ``(label, n_labels, pinch)``: ``label`` (m,) int64 the component
+    of every live triangle, numbered in the order of their lowest triangle,
+    -1 for the others; ``pinch`` the sorted vertex ids with several fans.
     """
-    W = mesh.shape[1]
-    pix = mesh.vertex_pixel[:, 0] * W + mesh.vertex_pixel[:, 1]
-    P = pix[mesh.F]
-    a, b = P.reshape(-1), P[:, [1, 2, 0]].reshape(-1)
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    d = hi - lo
-    return 4 * lo + np.where((d == 1) & (lo % W < W - 1), 0, np.where(d == W, 1, np.where(d == W + 1, 2, 3)))
+    m = F.shape[0]
+    n = pix.shape[0]
+    cnt = np.zeros(K, np.uint8)
+    first = np.empty(K, np.int32)  # first live triangle on an edge; read only where cnt > 0
+    for t in range(m):
+        if not alive[t]:
+            continue
+        for e in range(3):
+            k = _key(pix[F[t, e]], pix[F[t, (e + 1) % 3]], W)
+            if cnt[k] == 0:
+                first[k] = t
+            if cnt[k] < 255:
+                cnt[k] += 1
+    parent = np.arange(m)
+    bnd = np.zeros(n, np.int32)
+    for t in range(m):
+        if not alive[t]:
+            continue
+        for e in range(3):
+            k = _key(pix[F[t, e]], pix[F[t, (e + 1) % 3]], W)
+            if cnt[k] == 1:
+                bnd[F[t, e]] += 1
+                bnd[F[t, (e + 1) % 3]] += 1
+            elif cnt[k] == 2 and first[k] != t:
+                # union by the lower root (path halving)
+                a = t
+                while parent[a] != a:
+                    parent[a] = parent[parent[a]]
+                    a = parent[a]
+                b = first[k]
+                while parent[b] != b:
+                    parent[b] = parent[parent[b]]
+                    b = parent[b]
+                if a < b:
+                    parent[b] = a
+                elif b < a:
+                    parent[a] = b
+    label = np.full(m, -1, np.int64)
+    n_labels = 0
+    for t in range(m):
+        if not alive[t]:
+            continue
+        r = t
+        while parent[r] != r:
+            r = parent[r]
+        if r == t:
+            label[t] = n_labels
+            n_labels += 1
+        else:
+            label[t] = label[r]  # the root is the component's lowest triangle, labelled already
+    n_pinch = 0
+    for v in range(n):
+        if bnd[v] >= 4:
+            n_pinch += 1
+    pinch = np.empty(n_pinch, np.int64)
+    j = 0
+    for v in range(n):
+        if bnd[v] >= 4:
+            pinch[j] = v
+            j += 1
+    return label, n_labels, pinch
 
 
-def _grid_components(key: np.ndarray, alive: np.ndarray, K: int) -> np.ndarray:
-    """Edge-connected component of every live triangle (-1 for the others), in linear passes."""
-    m = len(alive)
-    h = np.flatnonzero(np.repeat(alive, 3))
-    cnt = np.bincount(key[h], minlength=K)
-    two = h[cnt[key[h]] == 2]
-    first = np.full(K, -1, np.int64)
-    first[key[two[::-1]]] = two[::-1]  # with repeated indices the last write wins: the first half-edge
-    A = coo_matrix((np.ones(len(two), np.int8), (two // 3, first[key[two]] // 3)), shape=(m, m))
-    _, label = connected_components(A, directed=False)
-    return np.where(alive, label, -1)
-
-
-def _grid_pinch_vertices(F: np.ndarray, key: np.ndarray, alive: np.ndarray, K: int, n: int) -> np.ndarray:
-    """Vertices with several fans among the live triangles of a grid mesh.
-
-    The triangles at a vertex form paths and at most one closed fan (a
-    closed fan takes all 8 neighbours on a grid); each path ends in two
-    boundary edges, so a vertex has several fans exactly when it has 4 or
-    more boundary edges.
-    """
-    h = np.flatnonzero(np.repeat(alive, 3))
-    cnt = np.bincount(key[h], minlength=K)
-    bnd = h[cnt[key[h]] == 1]
-    a = F.reshape(-1)
-    b = F[:, [1, 2, 0]].reshape(-1)
-    return np.flatnonzero(np.bincount(a[bnd], minlength=n) + np.bincount(b[bnd], minlength=n) >= 4)
+def _tris_at(F: np.ndarray, verts: np.ndarray, n: int) -> dict:
+    """The triangles (increasing ids) at each of a few vertices ``verts`` (of ``n``), by vertex."""
+    hit = np.zeros(n, bool)
+    hit[verts] = True
+    t, q = np.nonzero(hit[F])  # row-major: increasing triangle ids
+    v = F[t, q]
+    order = np.argsort(v, kind="stable")
+    v, t = v[order], t[order]
+    cut = np.flatnonzero(np.diff(v)) + 1
+    return {int(g[0]): tt for g, tt in zip(np.split(v, cut), np.split(t, cut)) if len(g)}
 
 
 def _local_fans(F: np.ndarray, v: int, tris: np.ndarray) -> list[list[int]]:
@@ -75,8 +142,7 @@ def _local_fans(F: np.ndarray, v: int, tris: np.ndarray) -> list[list[int]]:
 def grid_resolve(mesh):
     """:func:`flatscan.core.mesh.manifold.resolve_pinches` with ``pinch="drop"`` for a grid mesh.
 
-    Linear passes over the triangles (plus one sort when there is a pinch or
-    a second piece); the same triangles are kept (tests/core/mesh/test_manifold.py).
+    Linear passes over the triangles; the same triangles are kept (tests/core/mesh/test_manifold.py).
 
     Parameters
     ----------
@@ -94,21 +160,18 @@ def grid_resolve(mesh):
         :class:`flatscan.core.mesh.GridMesh`.
     """
     F, n, m = mesh.F, mesh.n_vertices, mesh.n_triangles
-    K = 4 * mesh.shape[0] * mesh.shape[1]
-    key = _grid_edge_keys(mesh)
+    H, W = mesh.shape
+    pix = mesh.vertex_pixel[:, 0] * W + mesh.vertex_pixel[:, 1]
+    Fc = np.ascontiguousarray(F)
     alive = np.ones(m, bool)
-    label0 = _grid_components(key, alive, K)
-    pinch0 = _grid_pinch_vertices(F, key, alive, K, n)
-    if label0.max() == 0 and len(pinch0) == 0:
+    label0, n0, pinch0 = _edge_pass(Fc, pix, W, 4 * H * W, alive)
+    if n0 <= 1 and len(pinch0) == 0:
         return None
-    corner_order = np.argsort(F.reshape(-1), kind="stable")  # triangles at a vertex: corners sorted by vertex
-    start = np.searchsorted(F.reshape(-1)[corner_order], np.arange(n + 1))
-    at = lambda v: corner_order[start[v]:start[v + 1]] // 3  # noqa: E731
     # Vertex counts of the first-pass components: one label per vertex, plus the extra ones of pinches.
     vl = np.full(n, -1, np.int64)
     vl[F.reshape(-1)] = np.repeat(label0, 3)
-    sizes = np.bincount(vl, minlength=label0.max() + 1)
-    pinch_labels = {int(v): set(label0[at(v)].tolist()) for v in pinch0}
+    sizes = np.bincount(vl, minlength=n0)
+    pinch_labels = {v: set(label0[tris].tolist()) for v, tris in _tris_at(F, pinch0, n).items()}
     for v, labs in pinch_labels.items():
         for lab in labs - {int(vl[v])}:
             sizes[lab] += 1
@@ -118,18 +181,17 @@ def grid_resolve(mesh):
         tri_count = np.bincount(label[alive])
         best = int(label[np.flatnonzero(alive & (label >= 0) & (tri_count[np.maximum(label, 0)] == tri_count.max()))[0]])
         alive &= label == best
-        pinches = _grid_pinch_vertices(F, key, alive, K, n)
+        pinches = _edge_pass(Fc, pix, W, 4 * H * W, alive)[2]
         if len(pinches) == 0:
             break
         drop = []  # the fans of every pinch vertex first, then the drops (as resolve_pinches does)
-        for v in pinches:
-            tris = at(v)
-            fans = sorted(_local_fans(F, int(v), tris[alive[tris]]), key=lambda f: (-len(f), min(f)))
+        for v, tris in _tris_at(F, pinches, n).items():
+            fans = sorted(_local_fans(F, v, tris[alive[tris]]), key=lambda f: (-len(f), min(f)))
             drop += [t for f in fans[1:] for t in f]
         drop = np.unique(np.asarray(drop, np.int64))
         alive[drop] = False
         fan_dropped += len(drop)
-        label = _grid_components(key, alive, K)
+        label = _edge_pass(Fc, pix, W, 4 * H * W, alive)[0]
     kept0 = int(label0[np.flatnonzero(alive)[0]])
     hinged = set()
     for labs in pinch_labels.values():

@@ -24,6 +24,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from flatscan.core.interpolate._kernels import combine, locate
 from flatscan.core.mesh.decimate import CoarseLevel
 
 __all__ = ["upsample_st"]
@@ -106,33 +107,22 @@ def upsample_st(pixels, level: CoarseLevel, ST, *, return_inside: bool = False):
     ij = cm.vertex_pixel.astype(np.float64)
     F = cm.F
     Hc, Wc = cm.shape
-    q = (pixels - np.asarray(level.origin, np.float64)) / level.step  # lattice (i, j)
-    ci = np.clip(np.floor(q[:, 0]).astype(np.int64), 0, max(Hc - 2, 0))
-    cj = np.clip(np.floor(q[:, 1]).astype(np.int64), 0, max(Wc - 2, 0))
+    origin = np.asarray(level.origin, np.float64)
     table = _cell_triangles(cm.vertex_pixel, F, (Hc, Wc))
-    cand = table[ci * max(Wc - 1, 1) + cj]  # (N, 2)
 
-    N = len(q)
-    tri = np.full(N, -1, np.int64)
+    N = len(pixels)
+    tri = np.empty(N, np.int64)
     lam = np.zeros((N, 3))
-    for slot in (0, 1):
-        t = cand[:, slot]
-        sel = np.flatnonzero((tri < 0) & (t >= 0))
-        if sel.size == 0:
-            continue
-        f = F[t[sel]]
-        b = _barycentric(q[sel], ij[f[:, 0]], ij[f[:, 1]], ij[f[:, 2]])
-        hit = (b >= -_EPS).all(axis=1)
-        tri[sel[hit]] = t[sel[hit]]
-        lam[sel[hit]] = b[hit]
+    locate(pixels, origin[0], origin[1], float(level.step), ij, np.ascontiguousarray(F), table, Hc, Wc, _EPS, tri, lam)
     inside = tri >= 0
     out_ = np.flatnonzero(~inside)
     if out_.size:
+        q = (pixels[out_] - origin) / level.step  # lattice (i, j)
         centroid = ij[F].mean(axis=1)
-        _, near = cKDTree(centroid).query(q[out_])
+        _, near = cKDTree(centroid).query(q)
         f = F[near]
         tri[out_] = near
-        lam[out_] = _barycentric(q[out_], ij[f[:, 0]], ij[f[:, 1]], ij[f[:, 2]])
-    f = F[tri]
-    res = (lam[:, 0:1] * ST[f[:, 0]] + lam[:, 1:2] * ST[f[:, 1]] + lam[:, 2:3] * ST[f[:, 2]])
+        lam[out_] = _barycentric(q, ij[f[:, 0]], ij[f[:, 1]], ij[f[:, 2]])
+    res = np.empty((N, ST.shape[1]))
+    combine(np.ascontiguousarray(F), tri, lam, ST, res)
     return (res, inside) if return_inside else res

@@ -66,3 +66,19 @@ def test_checks_name_the_parameter():
         with pytest.raises(ValueError, match=message):
             call()
     assert check_mesh(V, [[0, 0, 1]], repeated="allow")[1].shape == (1, 3)
+
+
+def test_signed_areas_are_the_numpy_formula_bit_for_bit():
+    # the compiled pass against the numpy formula it replaced, on a random mesh with degenerate rows
+    from flatscan.core.geometry import signed_areas
+
+    rng = np.random.default_rng(5)
+    ST = rng.normal(size=(500, 2)) * 10.0 ** rng.integers(-6, 3, (500, 1))
+    F = rng.integers(0, 500, (4000, 3))
+    F[:50, 1] = F[:50, 0]  # repeated vertices: zero area
+    a, b, c = ST[F[:, 0]], ST[F[:, 1]], ST[F[:, 2]]
+    e1, e2 = b - a, c - a
+    want = 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    np.testing.assert_array_equal(signed_areas(ST, F), want)
+    np.testing.assert_array_equal(signed_areas(ST[:, ::-1], F), -want)  # strided input
+    assert signed_areas(ST, np.zeros((0, 3), np.int64)).shape == (0,)

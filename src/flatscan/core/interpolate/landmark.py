@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.interpolate import RBFInterpolator
+from threadpoolctl import threadpool_limits
 
 from flatscan.core.mds.classical import ClassicalScaling
 
@@ -33,10 +34,14 @@ _AFFINE_RTOL = 1e-9
 def _classical_positions(D_all: np.ndarray, cs: ClassicalScaling) -> np.ndarray:
     n = D_all.shape[1]
     out = np.empty((n, cs.dim))
-    offset = cs.pinv @ cs.mean_sq
-    for a in range(0, n, _BLOCK):
-        sq = D_all[:, a : a + _BLOCK] ** 2
-        out[a : a + _BLOCK] = (-0.5 * (cs.pinv @ sq - offset[:, None])).T
+    # One BLAS thread (as classical_scaling): OpenBLAS's second thread on a busy 2-core machine
+    # made these (dim, k) x (k, block) products 2-3 times slower (issue 15), and the sums no
+    # longer depend on the machine's core count.
+    with threadpool_limits(limits=1, user_api="blas"):
+        offset = cs.pinv @ cs.mean_sq
+        for a in range(0, n, _BLOCK):
+            sq = D_all[:, a : a + _BLOCK] ** 2
+            out[a : a + _BLOCK] = (-0.5 * (cs.pinv @ sq - offset[:, None])).T
     return out
 
 

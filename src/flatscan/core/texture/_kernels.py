@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["scan_convert", "signed_areas"]
+__all__ = ["scan_convert"]
 
 
 @njit(cache=True, nogil=True)
@@ -77,19 +77,3 @@ def scan_convert(XY, F, attrs, flipped, h, w, eps):
         if flipped[tri]:
             _draw(tri, XY, F, attrs, values, owner, eps)
     return values, owner
-
-
-@njit(cache=True, nogil=True)
-def signed_areas(ST, F):
-    """Signed ``(s, t)`` area of each triangle, ``((b - a) x (c - a)) / 2``, shape (m,).
-
-    The arithmetic of :func:`flatscan.core.geometry.signed_areas` in one pass
-    (no (m, 2) gathers); ``F`` must index ``ST`` (checked by the caller).
-    """
-    out = np.empty(F.shape[0])
-    for f in range(F.shape[0]):
-        a, b, c = F[f, 0], F[f, 1], F[f, 2]
-        e1s, e1t = ST[b, 0] - ST[a, 0], ST[b, 1] - ST[a, 1]
-        e2s, e2t = ST[c, 0] - ST[a, 0], ST[c, 1] - ST[a, 1]
-        out[f] = 0.5 * (e1s * e2t - e1t * e2s)
-    return out

@@ -38,10 +38,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flatscan.core.geometry import check_faces, check_flat, flipped_triangles, signed_areas
+from flatscan.core.geometry import check_faces, check_flat, flipped_triangles, signed_areas, signed_areas_pass
 from flatscan.core.metrics._kernels import areas as _areas
 from flatscan.core.texture._kernels import scan_convert
-from flatscan.core.texture._kernels import signed_areas as _signed_areas
 from flatscan.core.texture.sampling import flat_texture, sample_image  # re-exported
 
 __all__ = [
@@ -378,7 +377,7 @@ def rasterize(ST: np.ndarray, F: np.ndarray, attrs: np.ndarray, *, bounds, size)
     b, (h, w) = _check_bounds_size(bounds, size)
     rc = st_to_pixel(ST, b, (h, w))
     XY = np.ascontiguousarray(rc[:, ::-1])  # (x, y) = (col, row)
-    area = _signed_areas(np.ascontiguousarray(ST), np.ascontiguousarray(F))
+    area = signed_areas_pass(np.ascontiguousarray(ST), np.ascontiguousarray(F))
     with np.errstate(invalid="ignore"):
         flipped = flipped_triangles(area)
     values, owner = scan_convert(XY, np.ascontiguousarray(F), np.ascontiguousarray(attrs), flipped, h, w, _EPS)

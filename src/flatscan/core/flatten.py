@@ -43,6 +43,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from flatscan.core.geodesic import distances_in_chunks, make_solver
 from flatscan.core.geometry import signed_areas
@@ -269,7 +270,8 @@ def _flatten_grid(surface: Surface, settings: Settings, solver, level: CoarseLev
     Y = ST[lm_sel.vertex]
     c = Y.mean(axis=0)
     R, *_ = np.linalg.lstsq(Y - c, orient(Y, lm_sel.uv), rcond=None)
-    ST = (ST - c) @ R
+    with threadpool_limits(limits=1, user_api="blas"):  # (n, 2) x (2, 2): 2 OpenBLAS threads took 0.2 s (issue 15)
+        ST = (ST - c) @ R
     X = (coarse.X - c) @ R
     o = coarse.orientation
     orientation = Orientation("grid", o.centre + c @ np.linalg.pinv(o.transform), o.transform @ R)

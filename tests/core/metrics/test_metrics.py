@@ -287,6 +287,24 @@ def test_triangle_values_to_pixels_averages_around_vertices():
     assert triangle_values_to_pixels(values, m.F, m.vertex_pixel, (3, 3))[1, 1] == pytest.approx(values[around[1:]].mean())
 
 
+
+def test_triangle_values_to_pixels_is_the_bincount_version_bit_for_bit():
+    rng = np.random.default_rng(4)
+    mask = rng.random((30, 40)) < 0.9
+    r, c = np.mgrid[0:30, 0:40].astype(float)
+    m = triangulate_grid(np.stack([c, r, np.sin(c) * 0.1], -1), mask, keep="all", jump_factor=np.inf)
+    values = rng.normal(size=len(m.F)) * 10.0 ** rng.integers(-8, 8, len(m.F))
+    values[::7] = np.nan
+    values[3::11] = np.inf
+    ok = np.isfinite(values)
+    corners = m.F[ok].T.ravel()
+    tot = np.bincount(corners, weights=np.tile(values[ok], 3), minlength=m.n_vertices)
+    cnt = np.bincount(corners, minlength=m.n_vertices).astype(np.float64)
+    want = np.full((31, 40), np.nan)
+    has = cnt > 0
+    want[m.vertex_pixel[has, 0], m.vertex_pixel[has, 1]] = tot[has] / cnt[has]
+    np.testing.assert_array_equal(triangle_values_to_pixels(values, m.F, m.vertex_pixel, (31, 40)), want)
+
 def test_metrics_validation():
     V, F, ST = isometric_case()
     cases = [

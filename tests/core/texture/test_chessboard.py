@@ -92,3 +92,21 @@ def test_chessboard_validation():
         overlay(tex, tex, np.ones(2, bool))
     with pytest.raises(ValueError, match=r"^alpha: expected a number in \[0, 1\], got -0.1$"):
         overlay(tex, tex, np.ones((2, 2), bool), alpha=-0.1)
+
+
+def test_chessboard_is_the_numpy_formula_bit_for_bit():
+    # the compiled kernel against the numpy version it replaced: negative, huge, non-finite points
+    rng = np.random.default_rng(2)
+    st = rng.normal(scale=0.3, size=(50, 40, 2))
+    st[0, :5] = [[np.nan, 0.0], [0.0, np.inf], [-np.inf, 1.0], [0.01, 0.02], [-0.01, -0.02]]
+    st[1, :3] = [[1e6, -1e6], [0.02 - 1e-17, 0.0], [-0.0, 0.0]]
+    colors, origin, square = ((0.2, 0.4, 0.6), (0.9, 0.1, 0.3)), (0.003, -0.07), 0.013
+    c = np.asarray(colors)
+    good = np.isfinite(st).all(axis=-1)
+    idx = np.floor((np.where(good[..., None], st, 0.0) - np.asarray(origin)) / square).astype(np.int64)
+    want = c[(idx[..., 0] + idx[..., 1]) % 2]
+    want[~good] = np.nan
+    got = chessboard(st, square=square, origin=origin, colors=colors)
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(chessboard(st[..., ::-1], square=square), chessboard(st[..., ::-1].copy(), square=square))
+    assert chessboard(np.array([0.005, 0.015])).shape == (3,)

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["areas", "distortion_pass"]
+__all__ = ["areas", "corner_means", "distortion_pass"]
 
 
 @njit(cache=True, nogil=True)
@@ -104,3 +104,24 @@ def distortion_pass(V, ST, F, A3, signed, c, s1, s2, l2, linf, conformal, area_f
         angle[f, 0] = (g0 - h0) * deg  # np.degrees of the difference
         angle[f, 1] = (g1 - h1) * deg
         angle[f, 2] = (g2 - h2) * deg
+
+
+@njit(cache=True, nogil=True)
+def corner_means(values, F, vertex_pixel, out):
+    """Write into ``out`` (H, W) the mean of the finite ``values`` (m,) of the triangles at each vertex pixel.
+
+    The sums run over corner 0 of every triangle, then corner 1, then
+    corner 2 (the order of ``np.bincount`` over ``F[ok].T.ravel()``, so the
+    same bits); pixels of vertices without a finite value are left as they are.
+    """
+    n = vertex_pixel.shape[0]
+    tot = np.zeros(n)
+    cnt = np.zeros(n)
+    for k in range(3):
+        for f in range(F.shape[0]):
+            if math.isfinite(values[f]):
+                tot[F[f, k]] += values[f]
+                cnt[F[f, k]] += 1.0
+    for v in range(n):
+        if cnt[v] > 0:
+            out[vertex_pixel[v, 0], vertex_pixel[v, 1]] = tot[v] / cnt[v]

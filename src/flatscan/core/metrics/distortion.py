@@ -321,13 +321,7 @@ def triangle_values_to_pixels(
     vp = vertex_pixel.astype(np.int64)
     if len(vp) and (vp.min() < 0 or vp[:, 0].max() >= H or vp[:, 1].max() >= W):
         raise ValueError(f"vertex_pixel: pixels must lie inside shape {(H, W)}")
-    ok = np.isfinite(values)
-    n = len(vp)
-    # Corner k of every triangle, k = 0, 1, 2 in turn: bincount sums in that order (as np.add.at did).
-    corners = F[ok].T.ravel()
-    tot = np.bincount(corners, weights=np.tile(values[ok], 3), minlength=n)
-    cnt = np.bincount(corners, minlength=n).astype(np.float64)
     out = np.full((H, W), np.nan)
-    has = cnt > 0
-    out[vp[has, 0], vp[has, 1]] = tot[has] / cnt[has]
+    # Corner k of every triangle, k = 0, 1, 2 in turn, summed in that order (as np.add.at did).
+    _kernels.corner_means(np.ascontiguousarray(values), F, np.ascontiguousarray(vp), out)
     return out

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["scan_convert"]
+__all__ = ["board_colors", "scan_convert"]
 
 
 @njit(cache=True, nogil=True)
@@ -77,3 +77,22 @@ def scan_convert(XY, F, attrs, flipped, h, w, eps):
         if flipped[tri]:
             _draw(tri, XY, F, attrs, values, owner, eps)
     return values, owner
+
+
+@njit(cache=True, nogil=True)
+def board_colors(st, o0, o1, square, c, out):
+    """Fill ``out`` (p, 3) with the chessboard colour ``c[(a + b) % 2]`` of every point ``st`` (p, 2).
+
+    ``(a, b) = floor((st - origin) / square)`` as int64; NaN where a
+    coordinate is not finite. The arithmetic of the numpy version of
+    :func:`flatscan.core.texture.chessboard.chessboard`, operation by operation.
+    """
+    for p in range(st.shape[0]):
+        s, t = st[p, 0], st[p, 1]
+        if not (np.isfinite(s) and np.isfinite(t)):
+            out[p, 0] = out[p, 1] = out[p, 2] = np.nan
+            continue
+        a = np.int64(np.floor((s - o0) / square))
+        b = np.int64(np.floor((t - o1) / square))
+        k = (a + b) % 2
+        out[p, 0], out[p, 1], out[p, 2] = c[k, 0], c[k, 1], c[k, 2]

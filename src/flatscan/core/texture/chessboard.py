@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from flatscan.core.texture._kernels import board_colors
 from flatscan.core.texture.raster import _check_bounds_size, pixel_centers, sample_image, st_to_pixel
 
 __all__ = ["chessboard", "chessboard_image", "overlay", "texture_from_image"]
@@ -67,11 +68,9 @@ def chessboard(
     if o.shape != (2,) or not np.isfinite(o).all():
         raise ValueError(f"origin: expected finite (s, t), got {origin!r}")
     c = _check_colors(colors)
-    good = np.isfinite(st).all(axis=-1)
-    idx = np.floor((np.where(good[..., None], st, 0.0) - o) / square).astype(np.int64)
-    parity = (idx[..., 0] + idx[..., 1]) % 2
-    out = c[parity]
-    out[~good] = np.nan
+    out = np.empty(st.shape[:-1] + (3,))
+    board_colors(np.ascontiguousarray(st.reshape(-1, 2)), float(o[0]), float(o[1]), float(square), c,
+                 out.reshape(-1, 3))
     return out
 
 
@@ -164,6 +163,14 @@ def overlay(texture: np.ndarray, colors: np.ndarray, mask: np.ndarray, *, alpha:
     if not (0.0 <= alpha <= 1.0):
         raise ValueError(f"alpha: expected a number in [0, 1], got {alpha!r}")
     out = texture.astype(np.float32, copy=True)
-    m = mask.astype(bool) & np.isfinite(colors).all(axis=-1)
+    m = mask.astype(bool) & _finite_rows(colors)
     out[m] = ((1.0 - alpha) * out[m] + alpha * colors[m]).astype(np.float32)
     return out
+
+
+def _finite_rows(x: np.ndarray) -> np.ndarray:
+    """``np.isfinite(x).all(axis=-1)`` channel by channel (a reduction over 3 values per row is slow)."""
+    ok = np.isfinite(x[..., 0])
+    for k in range(1, x.shape[-1]):
+        ok &= np.isfinite(x[..., k])
+    return ok

@@ -233,11 +233,12 @@ def flat_bounds(ST: np.ndarray, pad: float = 0.0, *, pixel: float | None = None)
         raise ValueError(f"pad: expected a non-negative number, got {pad!r}")
     if pixel is not None and not (np.isfinite(pixel) and pixel > 0):
         raise ValueError(f"pixel: expected a positive number, got {pixel!r}")
-    good = np.isfinite(ST).all(axis=1)
+    good = np.isfinite(ST[:, 0]) & np.isfinite(ST[:, 1])
     if not good.any():
         raise ValueError("ST: no finite point")
-    lo = ST[good].min(axis=0) - pad
-    hi = ST[good].max(axis=0) + pad
+    P = ST if good.all() else ST[good]
+    lo = np.array([P[:, 0].min(), P[:, 1].min()]) - pad
+    hi = np.array([P[:, 0].max(), P[:, 1].max()]) + pad
     if pixel is not None:
         ext = hi - lo
         n = np.maximum(np.ceil(ext / pixel - 1e-9), 1.0)

@@ -166,7 +166,7 @@ def flat_texture(
     rgb = sample_image(texture, raster.values[..., :2], mask=mask)
     fo = raster.foldover
     rgb[fo] = (1.0 - foldover_mix) * rgb[fo] + foldover_mix * fc
-    good = raster.coverage & np.isfinite(rgb).all(axis=-1)
+    good = raster.coverage & np.isfinite(rgb[..., 0]) & np.isfinite(rgb[..., 1]) & np.isfinite(rgb[..., 2])
     out = np.zeros(raster.coverage.shape + (4,), np.uint8)
     out[good, :3] = np.round(np.clip(rgb[good], 0.0, 1.0) * 255.0).astype(np.uint8)
     out[good, 3] = 255

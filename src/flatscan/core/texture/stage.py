@@ -203,8 +203,7 @@ def _map_back(surface: Surface, ST: np.ndarray, board_at) -> tuple[np.ndarray | 
         on = g.pixel_vertex >= 0
         if c.texture is None:
             return None, st
-        colors = np.where(on[..., None], board_at(st), np.nan)
-        return overlay(c.texture, colors, on, alpha=0.6), st
+        return overlay(c.texture, board_at(st), on, alpha=0.6), st  # NaN st (off the surface): NaN colours
     if c.texture is None:
         return None, None
     # Every texture pixel a triangle covers in UV space takes the board's colour at its (s, t).

@@ -110,3 +110,20 @@ def test_chessboard_is_the_numpy_formula_bit_for_bit():
     np.testing.assert_array_equal(got, want)
     np.testing.assert_array_equal(chessboard(st[..., ::-1], square=square), chessboard(st[..., ::-1].copy(), square=square))
     assert chessboard(np.array([0.005, 0.015])).shape == (3,)
+
+
+@pytest.mark.parametrize("alpha", [0.0, 0.6, 1.0, 1 / 3])
+def test_overlay_is_the_numpy_blend_bit_for_bit(alpha):
+    rng = np.random.default_rng(3)
+    tex = rng.random((20, 30, 3)).astype(np.float32)
+    colors = rng.random((20, 30, 3))
+    colors[0, :4, 1] = [np.nan, np.inf, -np.inf, 0.5]
+    mask = rng.random((20, 30)) < 0.7
+    want = tex.astype(np.float32, copy=True)
+    m = mask & np.isfinite(colors).all(axis=-1)
+    want[m] = ((1.0 - alpha) * want[m] + alpha * colors[m]).astype(np.float32)
+    got = overlay(tex, colors, mask.astype(np.uint8), alpha=alpha)
+    assert got.dtype == np.float32
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(overlay(tex.astype(np.float64), colors, mask, alpha=alpha),
+                                  overlay(tex, colors, mask, alpha=alpha))

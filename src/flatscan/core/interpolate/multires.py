@@ -92,13 +92,13 @@ def upsample_st(pixels, level: CoarseLevel, ST, *, return_inside: bool = False):
     """
     if not isinstance(level, CoarseLevel):
         raise ValueError(f"level: expected a CoarseLevel, got {type(level).__name__}")
-    pixels = np.asarray(pixels, dtype=np.float64)
+    pixels = np.ascontiguousarray(pixels, dtype=np.float64)
     if pixels.ndim != 2 or pixels.shape[1] != 2:
         raise ValueError(f"pixels: expected shape (N, 2), got {pixels.shape}")
     if not np.isfinite(pixels).all():
         raise ValueError("pixels: expected finite values")
     cm = level.mesh
-    ST = np.asarray(ST, dtype=np.float64)
+    ST = np.ascontiguousarray(ST, dtype=np.float64)
     if ST.ndim != 2 or ST.shape[0] != cm.n_vertices:
         raise ValueError(f"ST: expected shape ({cm.n_vertices}, d), got {ST.shape}")
     if not np.isfinite(ST).all():

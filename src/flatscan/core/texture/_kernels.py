@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["board_colors", "scan_convert"]
+__all__ = ["blend", "board_colors", "scan_convert"]
 
 
 @njit(cache=True, nogil=True)
@@ -96,3 +96,21 @@ def board_colors(st, o0, o1, square, c, out):
         b = np.int64(np.floor((t - o1) / square))
         k = (a + b) % 2
         out[p, 0], out[p, 1], out[p, 2] = c[k, 0], c[k, 1], c[k, 2]
+
+
+@njit(cache=True, nogil=True)
+def blend(out, colors, mask, alpha):
+    """``out = float32((1 - alpha) * out + alpha * colors)`` in place where ``mask`` and the colour is finite.
+
+    ``out`` (H, W, 3) float32, ``colors`` (H, W, 3) float64: the float32
+    product, then the float64 sum, rounded to float32 (what numpy does with
+    these dtypes).
+    """
+    keep = np.float32(1.0 - alpha)
+    for i in range(out.shape[0]):
+        for j in range(out.shape[1]):
+            if not (mask[i, j] and np.isfinite(colors[i, j, 0]) and np.isfinite(colors[i, j, 1])
+                    and np.isfinite(colors[i, j, 2])):
+                continue
+            for k in range(3):
+                out[i, j, k] = np.float32(np.float64(keep * out[i, j, k]) + alpha * colors[i, j, k])

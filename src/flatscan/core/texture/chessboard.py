@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from flatscan.core.texture._kernels import board_colors
+from flatscan.core.texture._kernels import blend, board_colors
 from flatscan.core.texture.raster import _check_bounds_size, pixel_centers, sample_image, st_to_pixel
 
 __all__ = ["chessboard", "chessboard_image", "overlay", "texture_from_image"]
@@ -69,8 +69,8 @@ def chessboard(
         raise ValueError(f"origin: expected finite (s, t), got {origin!r}")
     c = _check_colors(colors)
     out = np.empty(st.shape[:-1] + (3,))
-    board_colors(np.ascontiguousarray(st.reshape(-1, 2)), float(o[0]), float(o[1]), float(square), c,
-                 out.reshape(-1, 3))
+    board_colors(np.ascontiguousarray(st.reshape(-1, 2)), float(o[0]), float(o[1]), float(square),
+                 np.ascontiguousarray(c), out.reshape(-1, 3))
     return out
 
 
@@ -162,15 +162,6 @@ def overlay(texture: np.ndarray, colors: np.ndarray, mask: np.ndarray, *, alpha:
         raise ValueError(f"mask: expected shape {texture.shape[:2]}, got {mask.shape}")
     if not (0.0 <= alpha <= 1.0):
         raise ValueError(f"alpha: expected a number in [0, 1], got {alpha!r}")
-    out = texture.astype(np.float32, copy=True)
-    m = mask.astype(bool) & _finite_rows(colors)
-    out[m] = ((1.0 - alpha) * out[m] + alpha * colors[m]).astype(np.float32)
+    out = np.array(texture, dtype=np.float32, order="C")  # a copy
+    blend(out, np.ascontiguousarray(colors), np.ascontiguousarray(mask, dtype=bool), float(alpha))
     return out
-
-
-def _finite_rows(x: np.ndarray) -> np.ndarray:
-    """``np.isfinite(x).all(axis=-1)`` channel by channel (a reduction over 3 values per row is slow)."""
-    ok = np.isfinite(x[..., 0])
-    for k in range(1, x.shape[-1]):
-        ok &= np.isfinite(x[..., k])
-    return ok

@@ -270,8 +270,9 @@ def signed_areas_pass(ST, F):
 
 
 def _tolerance(area: np.ndarray) -> float:
-    mag = np.abs(area[np.isfinite(area)])
-    return _FLIP_RTOL * float(np.median(mag)) if mag.size else 0.0
+    fin = np.isfinite(area)
+    mag = np.abs(area if fin.all() else area[fin])
+    return _FLIP_RTOL * float(np.median(mag, overwrite_input=True)) if mag.size else 0.0  # mag is ours
 
 
 def flipped_triangles(area: np.ndarray) -> np.ndarray:

@@ -305,6 +305,44 @@ def test_triangle_values_to_pixels_is_the_bincount_version_bit_for_bit():
     want[m.vertex_pixel[has, 0], m.vertex_pixel[has, 1]] = tot[has] / cnt[has]
     np.testing.assert_array_equal(triangle_values_to_pixels(values, m.F, m.vertex_pixel, (31, 40)), want)
 
+
+def _reference_summary(d):
+    """summarize_distortion as it was (main ec03b3f): boolean selections throughout."""
+    ok = d.valid
+    A = d.area_surface[ok]
+    with np.errstate(divide="ignore"):
+        log_area = np.abs(np.log(d.area_ratio[ok]))
+    ang, conf = np.abs(d.angle_diff[ok]).ravel(), d.conformal[ok]
+    pct = lambda x: float(np.percentile(x, 95, method="inverted_cdf"))  # noqa: E731
+    return {"stretch_l2": float(np.sqrt(np.sum(A * d.stretch_l2[ok] ** 2) / np.sum(A))),
+            "stretch_linf": float(np.max(d.stretch_linf[ok])), "area_distortion_mean": float(np.mean(log_area)),
+            "area_distortion_p95": pct(log_area), "angle_distortion_mean_deg": float(np.mean(ang)),
+            "angle_distortion_p95_deg": pct(ang), "conformal_mean": float(np.mean(conf)), "conformal_p95": pct(conf),
+            "foldovers": int(d.flipped.sum()), "scale": float(d.scale), "n_triangles": int(len(ok)),
+            "n_degenerate": int((~ok).sum())}
+
+
+@pytest.mark.parametrize("degenerate", [False, True])
+def test_threads_and_the_summary_give_the_single_pass_numbers_bit_for_bit(monkeypatch, degenerate):
+    from flatscan.core.metrics import distortion, summarize_distortion
+
+    rng = np.random.default_rng(6)
+    m = grid(H=60, W=70)
+    V = m.V + rng.normal(scale=3e-4, size=m.V.shape)
+    if degenerate:
+        V[m.F[5]] = V[m.F[5, 0]]  # triangles around it lose their area
+    ST = m.V[:, :2] + rng.normal(scale=4e-4, size=(m.n_vertices, 2))
+    monkeypatch.setattr(distortion, "_THREAD_MIN", 10**9)
+    one = triangle_distortion(V, m.F, ST)
+    monkeypatch.setattr(distortion, "_THREAD_MIN", 1)
+    monkeypatch.setattr(distortion, "compute_threads", lambda: 3)
+    three = triangle_distortion(V, m.F, ST)
+    for name in ("sigma1", "sigma2", "area_flat", "area_ratio", "angle_diff", "stretch_l2", "stretch_linf",
+                 "conformal", "flipped"):
+        np.testing.assert_array_equal(getattr(three, name), getattr(one, name))
+    assert one.valid.all() != degenerate
+    assert summarize_distortion(three) == _reference_summary(one)
+
 def test_metrics_validation():
     V, F, ST = isometric_case()
     cases = [

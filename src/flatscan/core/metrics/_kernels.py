@@ -55,16 +55,17 @@ def _angles(ax, ay, az, bx, by, bz, two_a):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def distortion_pass(V, ST, F, A3, signed, c, s1, s2, l2, linf, conformal, area_flat, ratio, angle):
-    """Fill the per-triangle measures of :class:`TriangleDistortion` (NaN where ``A3 == 0``).
+def distortion_pass(V, ST, F, A3, signed, c, s1, s2, l2, linf, conformal, area_flat, ratio, angle, lo, hi):
+    """Fill the per-triangle measures of :class:`TriangleDistortion` (NaN where ``A3 == 0``) for triangles ``lo:hi``.
 
     ``c`` is the global scale; ``A3``, ``signed`` come from :func:`areas`.
     The Jacobian is taken in each 3D triangle's own frame (x along
-    ``e1``), its singular values in closed form.
+    ``e1``), its singular values in closed form. Every triangle on its own,
+    so ranges can run on threads (the kernel releases the GIL).
     """
     nan = np.nan
     deg = 180.0 / math.pi
-    for f in range(F.shape[0]):
+    for f in range(lo, hi):
         if not A3[f] > 0:
             s1[f] = s2[f] = l2[f] = linf[f] = conformal[f] = area_flat[f] = ratio[f] = nan
             angle[f, 0] = angle[f, 1] = angle[f, 2] = nan

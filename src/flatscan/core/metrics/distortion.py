@@ -34,15 +34,20 @@ flattening has positive areas everywhere; see
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
+from flatscan.core._threads import compute_threads
 from flatscan.core.geometry import check_faces, check_flat, check_mesh, flipped_triangles
 from flatscan.core.metrics import _kernels
 
 __all__ = ["TriangleDistortion", "distortion_summary", "log_area_ratio", "summarize_distortion",
            "triangle_distortion", "triangle_values_to_pixels"]
+
+# Triangles below which one thread does the per-triangle pass (a pool costs ~1 ms).
+_THREAD_MIN = 50_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,6 +101,18 @@ class TriangleDistortion:
     def valid(self) -> np.ndarray:
         """Triangles with a positive surface area, shape (m,), bool."""
         return np.isfinite(self.sigma1)
+
+
+def _in_ranges(kernel, m: int, *args) -> None:
+    """``kernel(*args, lo, hi)`` over ``0:m`` in ranges on the compute threads (each triangle on its own)."""
+    workers = min(compute_threads(), 4) if m >= _THREAD_MIN else 1
+    if workers == 1:
+        kernel(*args, 0, m)
+        return
+    cuts = [m * j // workers for j in range(workers + 1)]
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        for f in [pool.submit(kernel, *args, lo, hi) for lo, hi in zip(cuts[:-1], cuts[1:])]:
+            f.result()
 
 
 def _check_mesh(V, F, ST) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -160,7 +177,8 @@ def triangle_distortion(
 
     s1, s2, l2, linf, conformal, area_flat, ratio = (np.empty(m) for _ in range(7))
     angle_diff = np.empty((m, 3))
-    _kernels.distortion_pass(V, ST, F, A3, signed, c, s1, s2, l2, linf, conformal, area_flat, ratio, angle_diff)
+    _in_ranges(_kernels.distortion_pass, m, V, ST, F, A3, signed, c, s1, s2, l2, linf, conformal, area_flat, ratio,
+               angle_diff)
 
     if orientation == "uv" or signed[valid].sum() >= 0:
         flipped = flipped_triangles(signed)
@@ -228,14 +246,15 @@ def distortion_summary(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, orientat
 def summarize_distortion(d: TriangleDistortion) -> dict:
     """The numbers of :func:`distortion_summary` from an already computed :func:`triangle_distortion`."""
     ok = d.valid
-    A = d.area_surface[ok]
+    sel = slice(None) if ok.all() else ok  # no copies when every triangle counts (the same values)
+    A = d.area_surface[sel]
     with np.errstate(divide="ignore"):
-        log_area = np.abs(np.log(d.area_ratio[ok]))
-    ang = np.abs(d.angle_diff[ok]).ravel()
-    conf = d.conformal[ok]
+        log_area = np.abs(np.log(d.area_ratio[sel]))
+    ang = np.abs(d.angle_diff[sel]).ravel()
+    conf = d.conformal[sel]
     return {
-        "stretch_l2": float(np.sqrt(np.sum(A * d.stretch_l2[ok] ** 2) / np.sum(A))),
-        "stretch_linf": float(np.max(d.stretch_linf[ok])),
+        "stretch_l2": float(np.sqrt(np.sum(A * d.stretch_l2[sel] ** 2) / np.sum(A))),
+        "stretch_linf": float(np.max(d.stretch_linf[sel])),
         "area_distortion_mean": float(np.mean(log_area)),
         "area_distortion_p95": float(np.percentile(log_area, 95, method="inverted_cdf")),
         "angle_distortion_mean_deg": float(np.mean(ang)),

@@ -135,6 +135,8 @@ def flat_texture_tiled(raster: Raster, texture: np.ndarray, mask: np.ndarray | N
     s0, t0, s1, t1 = raster.bounds
     dt = (t1 - t0) / h
     out = np.empty((h, w, 4), np.uint8)
+    if np.issubdtype(np.asarray(texture).dtype, np.floating):  # the float64 copy sample_image makes, made once
+        texture = np.ascontiguousarray(texture, dtype=np.float64)
     for a in range(0, h, rows):
         b = min(a + rows, h)
         band = Raster(values=raster.values[a:b], coverage=raster.coverage[a:b], triangle=raster.triangle[a:b],

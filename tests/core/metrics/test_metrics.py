@@ -341,7 +341,8 @@ def test_threads_and_the_summary_give_the_single_pass_numbers_bit_for_bit(monkey
                  "conformal", "flipped"):
         np.testing.assert_array_equal(getattr(three, name), getattr(one, name))
     assert one.valid.all() != degenerate
-    assert summarize_distortion(three) == _reference_summary(one)
+    got, want = summarize_distortion(three), _reference_summary(one)
+    assert got == want and list(got) == list(want)  # the same numbers, in the same order (metrics.json)
 
 def test_metrics_validation():
     V, F, ST = isometric_case()

@@ -249,23 +249,25 @@ def summarize_distortion(d: TriangleDistortion) -> dict:
     sel = slice(None) if ok.all() else ok  # no copies when every triangle counts (the same values)
     A = d.area_surface[sel]
     with np.errstate(divide="ignore"):
-        log_area = np.abs(np.log(d.area_ratio[sel]))
+        log_area = np.log(d.area_ratio[sel])
+    np.abs(log_area, out=log_area)
     ang = np.abs(d.angle_diff[sel]).ravel()
     conf = d.conformal[sel]
-    return {
+    out = {
         "stretch_l2": float(np.sqrt(np.sum(A * d.stretch_l2[sel] ** 2) / np.sum(A))),
         "stretch_linf": float(np.max(d.stretch_linf[sel])),
         "area_distortion_mean": float(np.mean(log_area)),
-        "area_distortion_p95": float(np.percentile(log_area, 95, method="inverted_cdf")),
         "angle_distortion_mean_deg": float(np.mean(ang)),
-        "angle_distortion_p95_deg": float(np.percentile(ang, 95, method="inverted_cdf")),
         "conformal_mean": float(np.mean(conf)),
         "conformal_p95": float(np.percentile(conf, 95, method="inverted_cdf")),
-        "foldovers": int(d.flipped.sum()),
-        "scale": float(d.scale),
-        "n_triangles": int(len(ok)),
-        "n_degenerate": int((~ok).sum()),
     }
+    # The means first: the percentiles below partition these two temporaries in place.
+    out["area_distortion_p95"] = float(np.percentile(log_area, 95, method="inverted_cdf", overwrite_input=True))
+    out["angle_distortion_p95_deg"] = float(np.percentile(ang, 95, method="inverted_cdf", overwrite_input=True))
+    keys = ("stretch_l2", "stretch_linf", "area_distortion_mean", "area_distortion_p95", "angle_distortion_mean_deg",
+            "angle_distortion_p95_deg", "conformal_mean", "conformal_p95")
+    return {**{k: out[k] for k in keys}, "foldovers": int(d.flipped.sum()), "scale": float(d.scale),
+            "n_triangles": int(len(ok)), "n_degenerate": int((~ok).sum())}
 
 
 def log_area_ratio(V: np.ndarray, F: np.ndarray, ST: np.ndarray) -> np.ndarray:

@@ -90,6 +90,34 @@ def test_flat_texture_tints_foldovers():
     assert (solid[R.foldover, :3] == [255, 0, 0]).all()
 
 
+
+@pytest.mark.parametrize("mix", [0.0, 0.5, 0.3, 1.0])
+def test_flat_texture_is_the_numpy_version_bit_for_bit(mix):
+    from flatscan.core.texture.raster import Raster
+
+    rng = np.random.default_rng(8)
+    h, w, H, W = 30, 40, 12, 15
+    tex = rng.uniform(-0.2, 1.2, (H, W, 3)).astype(np.float32)  # clipped beyond [0, 1]
+    tex[0, :4] = [0.5, 0.5, 0.5]  # x * 255 = 127.5: half to even
+    tex[1, 2] = np.nan
+    rc = np.stack([rng.uniform(-1, H, (h, w)), rng.uniform(-1, W, (h, w))], -1)
+    rc[0, :4] = [[0, 0], [0, 1], [0, 2], [0, 3]]
+    cov = rng.random((h, w)) < 0.8
+    R = Raster(values=rc, coverage=cov, triangle=np.where(cov, 0, -1), foldover=cov & (rng.random((h, w)) < 0.3),
+               n_foldovers=1, bounds=(0.0, 0.0, 1.0, 1.0))
+    mask = rng.random((H, W)) < 0.9
+    fc = (0.9, 0.1, 0.6)
+    rgb = sample_image(tex, rc, mask=mask)
+    fo = R.foldover
+    rgb[fo] = (1.0 - mix) * rgb[fo] + mix * np.asarray(fc)
+    good = R.coverage & np.isfinite(rgb).all(axis=-1)
+    want = np.zeros((h, w, 4), np.uint8)
+    want[good, :3] = np.round(np.clip(rgb[good], 0.0, 1.0) * 255.0).astype(np.uint8)
+    want[good, 3] = 255
+    got = flat_texture(R, tex, mask=mask, foldover_color=fc, foldover_mix=mix)
+    assert good.sum() > 100 and (~good & cov).any()
+    np.testing.assert_array_equal(got, want)
+
 def test_sampling_and_flat_texture_validation():
     img = linear_image()
     with pytest.raises(ValueError, match=r"^image: expected shape \(H, W\) or \(H, W, C\), got \(3,\)$"):

@@ -164,10 +164,30 @@ def flat_texture(
     if not (0.0 <= foldover_mix <= 1.0):
         raise ValueError(f"foldover_mix: expected a number in [0, 1], got {foldover_mix!r}")
     rgb = sample_image(texture, raster.values[..., :2], mask=mask)
-    fo = raster.foldover
-    rgb[fo] = (1.0 - foldover_mix) * rgb[fo] + foldover_mix * fc
-    good = raster.coverage & np.isfinite(rgb[..., 0]) & np.isfinite(rgb[..., 1]) & np.isfinite(rgb[..., 2])
     out = np.zeros(raster.coverage.shape + (4,), np.uint8)
-    out[good, :3] = np.round(np.clip(rgb[good], 0.0, 1.0) * 255.0).astype(np.uint8)
-    out[good, 3] = 255
+    _rgba(rgb, np.ascontiguousarray(raster.coverage), np.ascontiguousarray(raster.foldover), np.ascontiguousarray(fc),
+          float(foldover_mix), out)
     return out
+
+
+@njit(cache=True, nogil=True)
+def _rgba(rgb, coverage, foldover, fc, mix, out):
+    """:func:`flat_texture`'s last step in place: the foldover tint, then ``round(clip(rgb) * 255)``.
+
+    The numpy arithmetic it replaced, operation by operation:
+    ``(1 - mix) * rgb + mix * fc`` on foldover pixels, then RGB and alpha 255
+    where covered with a finite colour (``np.rint`` rounds half to even, as
+    ``np.round``); ``out`` stays 0 elsewhere.
+    """
+    keep = 1.0 - mix
+    for i in range(rgb.shape[0]):
+        for j in range(rgb.shape[1]):
+            r, g, b = rgb[i, j, 0], rgb[i, j, 1], rgb[i, j, 2]
+            if foldover[i, j]:
+                r, g, b = keep * r + mix * fc[0], keep * g + mix * fc[1], keep * b + mix * fc[2]
+            if not (coverage[i, j] and np.isfinite(r) and np.isfinite(g) and np.isfinite(b)):
+                continue
+            out[i, j, 0] = np.uint8(np.rint(min(max(r, 0.0), 1.0) * 255.0))
+            out[i, j, 1] = np.uint8(np.rint(min(max(g, 0.0), 1.0) * 255.0))
+            out[i, j, 2] = np.uint8(np.rint(min(max(b, 0.0), 1.0) * 255.0))
+            out[i, j, 3] = 255

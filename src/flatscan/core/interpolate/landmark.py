@@ -25,8 +25,10 @@ from flatscan.core.mds.classical import ClassicalScaling
 
 __all__ = ["landmark_st"]
 
-# Columns of D_all processed per block (bounds the temporary D_all**2).
-_BLOCK = 8192
+# Columns of D_all processed per block: the temporary D_all**2 (k x 2048 x 8 bytes, 10 MB for 625
+# landmarks) stays below the allocator's mmap threshold, so it is reused instead of page-faulted in
+# again for every block (8192 columns: 41 MB, 30 % slower). The products are the same bits.
+_BLOCK = 2048
 # Relative residual below which the map from classical to final positions is affine.
 _AFFINE_RTOL = 1e-9
 

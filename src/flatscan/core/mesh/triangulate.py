@@ -133,13 +133,15 @@ def _find(parent, v):
 
 
 @njit(cache=True, nogil=True)
-def _components(T, npix):
+def _components(T, npix, union):
     """Vertices of ``T`` and their connected components through shared triangles.
 
     Returns ``used`` (the pixels used by ``T``, sorted), ``local`` (each
     pixel's rank in ``used``, -1 if unused), ``labels`` (component of each
     used vertex, numbered in the order of their lowest vertex, as scipy's
     ``connected_components`` numbers them) and ``sizes`` (vertices per label).
+    Without ``union`` every vertex gets label 0 (one size): the caller
+    finds the pieces across edges instead.
     """
     local = np.full(npix, -1, np.int64)
     for t in range(T.shape[0]):
@@ -154,6 +156,8 @@ def _components(T, npix):
     for i in range(npix):
         if local[i] >= 0:
             used[local[i]] = i
+    if not union:
+        return used, local, np.zeros(n, np.int64), np.full(1, n, np.int64)
     # union-find, the root of a set is its lowest vertex
     parent = np.arange(n)
     for t in range(T.shape[0]):
@@ -407,7 +411,8 @@ def triangulate_grid(
 
     # Connected components through shared triangle vertices; labels in the
     # order of their lowest vertex, as scipy's connected_components numbers them.
-    used, local, labels, sizes = _components(T, H * W)
+    # (With keep="largest" the pieces are found across edges afterwards: no union-find here.)
+    used, local, labels, sizes = _components(T, H * W, keep == "all")
     order = np.argsort(-sizes, kind="stable")
     # Every piece: the largest one is chosen across edges, not vertices, at the end.
     F = _final_faces(T, local, labels, -1)

@@ -19,13 +19,16 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.interpolate import RBFInterpolator
+from threadpoolctl import threadpool_limits
 
 from flatscan.core.mds.classical import ClassicalScaling
 
 __all__ = ["landmark_st"]
 
-# Columns of D_all processed per block (bounds the temporary D_all**2).
-_BLOCK = 8192
+# Columns of D_all processed per block: the temporary D_all**2 (k x 2048 x 8 bytes, 10 MB for 625
+# landmarks) stays below the allocator's mmap threshold, so it is reused instead of page-faulted in
+# again for every block (8192 columns: 41 MB, 30 % slower). The products are the same bits.
+_BLOCK = 2048
 # Relative residual below which the map from classical to final positions is affine.
 _AFFINE_RTOL = 1e-9
 
@@ -33,10 +36,14 @@ _AFFINE_RTOL = 1e-9
 def _classical_positions(D_all: np.ndarray, cs: ClassicalScaling) -> np.ndarray:
     n = D_all.shape[1]
     out = np.empty((n, cs.dim))
-    offset = cs.pinv @ cs.mean_sq
-    for a in range(0, n, _BLOCK):
-        sq = D_all[:, a : a + _BLOCK] ** 2
-        out[a : a + _BLOCK] = (-0.5 * (cs.pinv @ sq - offset[:, None])).T
+    # One BLAS thread (as classical_scaling): OpenBLAS's second thread on a busy 2-core machine
+    # made these (dim, k) x (k, block) products 2-3 times slower (issue 15), and the sums no
+    # longer depend on the machine's core count.
+    with threadpool_limits(limits=1, user_api="blas"):
+        offset = cs.pinv @ cs.mean_sq
+        for a in range(0, n, _BLOCK):
+            sq = D_all[:, a : a + _BLOCK] ** 2
+            out[a : a + _BLOCK] = (-0.5 * (cs.pinv @ sq - offset[:, None])).T
     return out
 
 

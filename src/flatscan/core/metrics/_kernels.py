@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["areas", "distortion_pass"]
+__all__ = ["areas", "corner_means", "distortion_pass"]
 
 
 @njit(cache=True, nogil=True)
@@ -55,16 +55,17 @@ def _angles(ax, ay, az, bx, by, bz, two_a):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def distortion_pass(V, ST, F, A3, signed, c, s1, s2, l2, linf, conformal, area_flat, ratio, angle):
-    """Fill the per-triangle measures of :class:`TriangleDistortion` (NaN where ``A3 == 0``).
+def distortion_pass(V, ST, F, A3, signed, c, s1, s2, l2, linf, conformal, area_flat, ratio, angle, lo, hi):
+    """Fill the per-triangle measures of :class:`TriangleDistortion` (NaN where ``A3 == 0``) for triangles ``lo:hi``.
 
     ``c`` is the global scale; ``A3``, ``signed`` come from :func:`areas`.
     The Jacobian is taken in each 3D triangle's own frame (x along
-    ``e1``), its singular values in closed form.
+    ``e1``), its singular values in closed form. Every triangle on its own,
+    so ranges can run on threads (the kernel releases the GIL).
     """
     nan = np.nan
     deg = 180.0 / math.pi
-    for f in range(F.shape[0]):
+    for f in range(lo, hi):
         if not A3[f] > 0:
             s1[f] = s2[f] = l2[f] = linf[f] = conformal[f] = area_flat[f] = ratio[f] = nan
             angle[f, 0] = angle[f, 1] = angle[f, 2] = nan
@@ -104,3 +105,24 @@ def distortion_pass(V, ST, F, A3, signed, c, s1, s2, l2, linf, conformal, area_f
         angle[f, 0] = (g0 - h0) * deg  # np.degrees of the difference
         angle[f, 1] = (g1 - h1) * deg
         angle[f, 2] = (g2 - h2) * deg
+
+
+@njit(cache=True, nogil=True)
+def corner_means(values, F, vertex_pixel, out):
+    """Write into ``out`` (H, W) the mean of the finite ``values`` (m,) of the triangles at each vertex pixel.
+
+    The sums run over corner 0 of every triangle, then corner 1, then
+    corner 2 (the order of ``np.bincount`` over ``F[ok].T.ravel()``, so the
+    same bits); pixels of vertices without a finite value are left as they are.
+    """
+    n = vertex_pixel.shape[0]
+    tot = np.zeros(n)
+    cnt = np.zeros(n)
+    for k in range(3):
+        for f in range(F.shape[0]):
+            if math.isfinite(values[f]):
+                tot[F[f, k]] += values[f]
+                cnt[F[f, k]] += 1.0
+    for v in range(n):
+        if cnt[v] > 0:
+            out[vertex_pixel[v, 0], vertex_pixel[v, 1]] = tot[v] / cnt[v]

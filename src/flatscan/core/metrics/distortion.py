@@ -34,15 +34,20 @@ flattening has positive areas everywhere; see
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
+from flatscan.core._threads import compute_threads
 from flatscan.core.geometry import check_faces, check_flat, check_mesh, flipped_triangles
 from flatscan.core.metrics import _kernels
 
 __all__ = ["TriangleDistortion", "distortion_summary", "log_area_ratio", "summarize_distortion",
            "triangle_distortion", "triangle_values_to_pixels"]
+
+# Triangles below which one thread does the per-triangle pass (a pool costs ~1 ms).
+_THREAD_MIN = 50_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,6 +101,18 @@ class TriangleDistortion:
     def valid(self) -> np.ndarray:
         """Triangles with a positive surface area, shape (m,), bool."""
         return np.isfinite(self.sigma1)
+
+
+def _in_ranges(kernel, m: int, *args) -> None:
+    """``kernel(*args, lo, hi)`` over ``0:m`` in ranges on the compute threads (each triangle on its own)."""
+    workers = min(compute_threads(), 4) if m >= _THREAD_MIN else 1
+    if workers == 1:
+        kernel(*args, 0, m)
+        return
+    cuts = [m * j // workers for j in range(workers + 1)]
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        for f in [pool.submit(kernel, *args, lo, hi) for lo, hi in zip(cuts[:-1], cuts[1:])]:
+            f.result()
 
 
 def _check_mesh(V, F, ST) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -160,7 +177,8 @@ def triangle_distortion(
 
     s1, s2, l2, linf, conformal, area_flat, ratio = (np.empty(m) for _ in range(7))
     angle_diff = np.empty((m, 3))
-    _kernels.distortion_pass(V, ST, F, A3, signed, c, s1, s2, l2, linf, conformal, area_flat, ratio, angle_diff)
+    _in_ranges(_kernels.distortion_pass, m, V, ST, F, A3, signed, c, s1, s2, l2, linf, conformal, area_flat, ratio,
+               angle_diff)
 
     if orientation == "uv" or signed[valid].sum() >= 0:
         flipped = flipped_triangles(signed)
@@ -228,25 +246,28 @@ def distortion_summary(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, orientat
 def summarize_distortion(d: TriangleDistortion) -> dict:
     """The numbers of :func:`distortion_summary` from an already computed :func:`triangle_distortion`."""
     ok = d.valid
-    A = d.area_surface[ok]
+    sel = slice(None) if ok.all() else ok  # no copies when every triangle counts (the same values)
+    A = d.area_surface[sel]
     with np.errstate(divide="ignore"):
-        log_area = np.abs(np.log(d.area_ratio[ok]))
-    ang = np.abs(d.angle_diff[ok]).ravel()
-    conf = d.conformal[ok]
-    return {
-        "stretch_l2": float(np.sqrt(np.sum(A * d.stretch_l2[ok] ** 2) / np.sum(A))),
-        "stretch_linf": float(np.max(d.stretch_linf[ok])),
+        log_area = np.log(d.area_ratio[sel])
+    np.abs(log_area, out=log_area)
+    ang = np.abs(d.angle_diff[sel]).ravel()
+    conf = d.conformal[sel]
+    out = {
+        "stretch_l2": float(np.sqrt(np.sum(A * d.stretch_l2[sel] ** 2) / np.sum(A))),
+        "stretch_linf": float(np.max(d.stretch_linf[sel])),
         "area_distortion_mean": float(np.mean(log_area)),
-        "area_distortion_p95": float(np.percentile(log_area, 95, method="inverted_cdf")),
         "angle_distortion_mean_deg": float(np.mean(ang)),
-        "angle_distortion_p95_deg": float(np.percentile(ang, 95, method="inverted_cdf")),
         "conformal_mean": float(np.mean(conf)),
         "conformal_p95": float(np.percentile(conf, 95, method="inverted_cdf")),
-        "foldovers": int(d.flipped.sum()),
-        "scale": float(d.scale),
-        "n_triangles": int(len(ok)),
-        "n_degenerate": int((~ok).sum()),
     }
+    # The means first: the percentiles below partition these two temporaries in place.
+    out["area_distortion_p95"] = float(np.percentile(log_area, 95, method="inverted_cdf", overwrite_input=True))
+    out["angle_distortion_p95_deg"] = float(np.percentile(ang, 95, method="inverted_cdf", overwrite_input=True))
+    keys = ("stretch_l2", "stretch_linf", "area_distortion_mean", "area_distortion_p95", "angle_distortion_mean_deg",
+            "angle_distortion_p95_deg", "conformal_mean", "conformal_p95")
+    return {**{k: out[k] for k in keys}, "foldovers": int(d.flipped.sum()), "scale": float(d.scale),
+            "n_triangles": int(len(ok)), "n_degenerate": int((~ok).sum())}
 
 
 def log_area_ratio(V: np.ndarray, F: np.ndarray, ST: np.ndarray) -> np.ndarray:
@@ -321,13 +342,7 @@ def triangle_values_to_pixels(
     vp = vertex_pixel.astype(np.int64)
     if len(vp) and (vp.min() < 0 or vp[:, 0].max() >= H or vp[:, 1].max() >= W):
         raise ValueError(f"vertex_pixel: pixels must lie inside shape {(H, W)}")
-    ok = np.isfinite(values)
-    n = len(vp)
-    # Corner k of every triangle, k = 0, 1, 2 in turn: bincount sums in that order (as np.add.at did).
-    corners = F[ok].T.ravel()
-    tot = np.bincount(corners, weights=np.tile(values[ok], 3), minlength=n)
-    cnt = np.bincount(corners, minlength=n).astype(np.float64)
     out = np.full((H, W), np.nan)
-    has = cnt > 0
-    out[vp[has, 0], vp[has, 1]] = tot[has] / cnt[has]
+    # Corner k of every triangle, k = 0, 1, 2 in turn, summed in that order (as np.add.at did).
+    _kernels.corner_means(np.ascontiguousarray(values), F, np.ascontiguousarray(vp), out)
     return out

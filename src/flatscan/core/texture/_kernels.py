@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["scan_convert", "signed_areas"]
+__all__ = ["blend", "board_colors", "scan_convert"]
 
 
 @njit(cache=True, nogil=True)
@@ -80,16 +80,37 @@ def scan_convert(XY, F, attrs, flipped, h, w, eps):
 
 
 @njit(cache=True, nogil=True)
-def signed_areas(ST, F):
-    """Signed ``(s, t)`` area of each triangle, ``((b - a) x (c - a)) / 2``, shape (m,).
+def board_colors(st, o0, o1, square, c, out):
+    """Fill ``out`` (p, 3) with the chessboard colour ``c[(a + b) % 2]`` of every point ``st`` (p, 2).
 
-    The arithmetic of :func:`flatscan.core.geometry.signed_areas` in one pass
-    (no (m, 2) gathers); ``F`` must index ``ST`` (checked by the caller).
+    ``(a, b) = floor((st - origin) / square)`` as int64; NaN where a
+    coordinate is not finite. The arithmetic of the numpy version of
+    :func:`flatscan.core.texture.chessboard.chessboard`, operation by operation.
     """
-    out = np.empty(F.shape[0])
-    for f in range(F.shape[0]):
-        a, b, c = F[f, 0], F[f, 1], F[f, 2]
-        e1s, e1t = ST[b, 0] - ST[a, 0], ST[b, 1] - ST[a, 1]
-        e2s, e2t = ST[c, 0] - ST[a, 0], ST[c, 1] - ST[a, 1]
-        out[f] = 0.5 * (e1s * e2t - e1t * e2s)
-    return out
+    for p in range(st.shape[0]):
+        s, t = st[p, 0], st[p, 1]
+        if not (np.isfinite(s) and np.isfinite(t)):
+            out[p, 0] = out[p, 1] = out[p, 2] = np.nan
+            continue
+        a = np.int64(np.floor((s - o0) / square))
+        b = np.int64(np.floor((t - o1) / square))
+        k = (a + b) % 2
+        out[p, 0], out[p, 1], out[p, 2] = c[k, 0], c[k, 1], c[k, 2]
+
+
+@njit(cache=True, nogil=True)
+def blend(out, colors, mask, alpha):
+    """``out = float32((1 - alpha) * out + alpha * colors)`` in place where ``mask`` and the colour is finite.
+
+    ``out`` (H, W, 3) float32, ``colors`` (H, W, 3) float64: the float32
+    product, then the float64 sum, rounded to float32 (what numpy does with
+    these dtypes).
+    """
+    keep = np.float32(1.0 - alpha)
+    for i in range(out.shape[0]):
+        for j in range(out.shape[1]):
+            if not (mask[i, j] and np.isfinite(colors[i, j, 0]) and np.isfinite(colors[i, j, 1])
+                    and np.isfinite(colors[i, j, 2])):
+                continue
+            for k in range(3):
+                out[i, j, k] = np.float32(np.float64(keep * out[i, j, k]) + alpha * colors[i, j, k])

@@ -38,10 +38,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flatscan.core.geometry import check_faces, check_flat, flipped_triangles, signed_areas
+from flatscan.core.geometry import check_faces, check_flat, flipped_triangles, signed_areas, signed_areas_pass
 from flatscan.core.metrics._kernels import areas as _areas
 from flatscan.core.texture._kernels import scan_convert
-from flatscan.core.texture._kernels import signed_areas as _signed_areas
 from flatscan.core.texture.sampling import flat_texture, sample_image  # re-exported
 
 __all__ = [
@@ -234,11 +233,12 @@ def flat_bounds(ST: np.ndarray, pad: float = 0.0, *, pixel: float | None = None)
         raise ValueError(f"pad: expected a non-negative number, got {pad!r}")
     if pixel is not None and not (np.isfinite(pixel) and pixel > 0):
         raise ValueError(f"pixel: expected a positive number, got {pixel!r}")
-    good = np.isfinite(ST).all(axis=1)
+    good = np.isfinite(ST[:, 0]) & np.isfinite(ST[:, 1])
     if not good.any():
         raise ValueError("ST: no finite point")
-    lo = ST[good].min(axis=0) - pad
-    hi = ST[good].max(axis=0) + pad
+    P = ST if good.all() else ST[good]
+    lo = np.array([P[:, 0].min(), P[:, 1].min()]) - pad
+    hi = np.array([P[:, 0].max(), P[:, 1].max()]) + pad
     if pixel is not None:
         ext = hi - lo
         n = np.maximum(np.ceil(ext / pixel - 1e-9), 1.0)
@@ -378,7 +378,7 @@ def rasterize(ST: np.ndarray, F: np.ndarray, attrs: np.ndarray, *, bounds, size)
     b, (h, w) = _check_bounds_size(bounds, size)
     rc = st_to_pixel(ST, b, (h, w))
     XY = np.ascontiguousarray(rc[:, ::-1])  # (x, y) = (col, row)
-    area = _signed_areas(np.ascontiguousarray(ST), np.ascontiguousarray(F))
+    area = signed_areas_pass(np.ascontiguousarray(ST), np.ascontiguousarray(F))
     with np.errstate(invalid="ignore"):
         flipped = flipped_triangles(area)
     values, owner = scan_convert(XY, np.ascontiguousarray(F), np.ascontiguousarray(attrs), flipped, h, w, _EPS)

@@ -135,6 +135,8 @@ def flat_texture_tiled(raster: Raster, texture: np.ndarray, mask: np.ndarray | N
     s0, t0, s1, t1 = raster.bounds
     dt = (t1 - t0) / h
     out = np.empty((h, w, 4), np.uint8)
+    if np.issubdtype(np.asarray(texture).dtype, np.floating):  # the float64 copy sample_image makes, made once
+        texture = np.ascontiguousarray(texture, dtype=np.float64)
     for a in range(0, h, rows):
         b = min(a + rows, h)
         band = Raster(values=raster.values[a:b], coverage=raster.coverage[a:b], triangle=raster.triangle[a:b],
@@ -203,8 +205,7 @@ def _map_back(surface: Surface, ST: np.ndarray, board_at) -> tuple[np.ndarray | 
         on = g.pixel_vertex >= 0
         if c.texture is None:
             return None, st
-        colors = np.where(on[..., None], board_at(st), np.nan)
-        return overlay(c.texture, colors, on, alpha=0.6), st
+        return overlay(c.texture, board_at(st), on, alpha=0.6), st  # NaN st (off the surface): NaN colours
     if c.texture is None:
         return None, None
     # Every texture pixel a triangle covers in UV space takes the board's colour at its (s, t).

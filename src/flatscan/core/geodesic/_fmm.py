@@ -381,15 +381,20 @@ def build_records(sc, sa, sb, sg, n, rec_words):
 
 
 # The heap is 4-ary: half the depth of a binary heap, and on this kernel about
-# a third faster (fewer cache lines touched per sift).
+# a third faster (fewer cache lines touched per sift). Each node is one
+# (key, vertex) pair of int64s, the key being the bits of the float64 distance:
+# for non-negative floats the integer order is the float order, and integer
+# compares with the vertex in the same cache line sift about a quarter faster
+# than separate float64 key and int32 vertex arrays.
 
 
-@njit(cache=True, nogil=True)
-def _heap_push(hk, hv, pos, size, v, key):
+@njit(cache=True, nogil=True, inline="always")
+def _heap_push(h, pos, size, v, key):
     """Insert ``v`` with ``key`` or decrease its key; returns the new size.
 
-    ``hk``/``hv`` hold the keys and vertices of a 4-ary min-heap, ``pos[v]``
-    the slot of ``v`` (negative when not in the heap).
+    ``h[2 i]``, ``h[2 i + 1]`` hold the key (float64 bits as int64) and the
+    vertex of node ``i`` of a 4-ary min-heap, ``pos[v]`` the node of ``v``
+    (negative when not in the heap).
     """
     i = pos[v]
     if i < 0:
@@ -397,42 +402,42 @@ def _heap_push(hk, hv, pos, size, v, key):
         size += 1
     while i > 0:
         p = (i - 1) >> 2
-        kp = hk[p]
+        kp = h[2 * p]
         if kp <= key:
             break
-        hk[i] = kp
-        w = hv[p]
-        hv[i] = w
+        h[2 * i] = kp
+        w = h[2 * p + 1]
+        h[2 * i + 1] = w
         pos[w] = i
         i = p
-    hk[i] = key
-    hv[i] = v
+    h[2 * i] = key
+    h[2 * i + 1] = v
     pos[v] = i
     return size
 
 
-@njit(cache=True, nogil=True)
-def _heap_pop(hk, hv, pos, size):
+@njit(cache=True, nogil=True, inline="always")
+def _heap_pop(h, pos, size):
     """Remove the minimum; returns ``(vertex, new size)``.
 
     The smallest of four children is found by a branch-free tournament
     (first minimum on ties, as a scan would pick): about 8 % faster than the
     scan's data-dependent branches.
     """
-    v = hv[0]
+    v = h[1]
     pos[v] = -1
     size -= 1
     if size > 0:
-        key = hk[size]
-        w = hv[size]
+        key = h[2 * size]
+        w = h[2 * size + 1]
         i = 0
         while True:
             c0 = 4 * i + 1
             if c0 + 3 < size:
-                k0 = hk[c0]
-                k1 = hk[c0 + 1]
-                k2 = hk[c0 + 2]
-                k3 = hk[c0 + 3]
+                k0 = h[2 * c0]
+                k1 = h[2 * c0 + 2]
+                k2 = h[2 * c0 + 4]
+                k3 = h[2 * c0 + 6]
                 a = c0 if k0 <= k1 else c0 + 1
                 ka = min(k0, k1)
                 b = c0 + 2 if k2 <= k3 else c0 + 3
@@ -441,9 +446,9 @@ def _heap_pop(hk, hv, pos, size):
                 km = min(ka, kb)
             elif c0 < size:
                 m = c0
-                km = hk[c0]
+                km = h[2 * c0]
                 for ch in range(c0 + 1, size):
-                    kc = hk[ch]
+                    kc = h[2 * ch]
                     if kc < km:
                         km = kc
                         m = ch
@@ -451,13 +456,13 @@ def _heap_pop(hk, hv, pos, size):
                 break
             if km >= key:
                 break
-            hk[i] = km
-            u = hv[m]
-            hv[i] = u
+            h[2 * i] = km
+            u = h[2 * m + 1]
+            h[2 * i + 1] = u
             pos[u] = i
             i = m
-        hk[i] = key
-        hv[i] = w
+        h[2 * i] = key
+        h[2 * i + 1] = w
         pos[w] = i
     return v, size
 
@@ -501,29 +506,41 @@ REC_WORDS = 9
 _PREFETCH_NAME = "llvm.prefetch.p0" if llvm_version_info >= (17,) else "llvm.prefetch.p0i8"
 
 
-@intrinsic
-def _prefetch(typingctx, arr, idx):
-    """Hint the CPU to fetch the cache line of ``arr[idx]`` (1-D) into L2.
+def _prefetch_intrinsic(locality: int, doc: str):
+    """An intrinsic ``f(arr, idx)`` hinting the CPU to fetch the cache line of ``arr[idx]`` (1-D).
 
-    No effect on results; an address past the end is harmless (prefetches do
-    not fault).
+    ``locality`` is LLVM's: 3 keeps the line in L1, 2 in L2. No effect on
+    results; an address past the end is harmless (prefetches do not fault).
     """
-    sig = types.void(arr, idx)
 
-    def codegen(context, builder, signature, args):
-        aryty = signature.args[0]
-        ary = context.make_array(aryty)(context, builder, args[0])
-        ptr = cgutils.get_item_pointer(context, builder, aryty, ary, [args[1]], wraparound=False,
-                                       boundscheck=False)
-        i8p = ir.IntType(8).as_pointer()
-        i32 = ir.IntType(32)
-        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
-                                            _PREFETCH_NAME)
-        # read, locality 2 (L2: the front's records stay there until they are popped), data cache
-        builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(2), i32(1)])
-        return context.get_dummy_value()
+    def prefetch(typingctx, arr, idx):
+        sig = types.void(arr, idx)
 
-    return sig, codegen
+        def codegen(context, builder, signature, args):
+            aryty = signature.args[0]
+            ary = context.make_array(aryty)(context, builder, args[0])
+            ptr = cgutils.get_item_pointer(context, builder, aryty, ary, [args[1]], wraparound=False,
+                                           boundscheck=False)
+            i8p = ir.IntType(8).as_pointer()
+            i32 = ir.IntType(32)
+            fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
+                                                _PREFETCH_NAME)
+            # read, `locality`, data cache
+            builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(locality), i32(1)])
+            return context.get_dummy_value()
+
+        return sig, codegen
+
+    prefetch.__doc__ = doc
+    return intrinsic(prefetch)
+
+
+#: Into L2: a vertex's records as it joins the front, hundreds of accepts before
+#: its own accept (the front's records stay in L2 until they are popped).
+_prefetch = _prefetch_intrinsic(2, "Prefetch the line of ``arr[idx]`` into L2.")
+#: Into L1: the records of the next vertex to accept (the heap's new root),
+#: while the current one's are processed.
+_prefetch_l1 = _prefetch_intrinsic(3, "Prefetch the line of ``arr[idx]`` into L1.")
 
 
 @njit(cache=True, nogil=True)
@@ -565,47 +582,60 @@ def march_rows(sources, out, reached, lo, hi, indptr, rec, reci):
     """
     n = out.shape[1]
     flat = rec.reshape(-1)
-    hk = np.empty(n, np.float64)
-    hv = np.empty(n, np.int32)
+    h = np.empty(2 * n, np.int64)
     pos = np.empty(n, np.int32)
     for row in range(lo, hi):
         T = out[row]
+        Tbits = T.view(np.int64)
         T[:] = np.inf
         pos[:] = -1
         s = sources[row]
         T[s] = 0.0
-        size = _heap_push(hk, hv, pos, 0, s, 0.0)
+        size = _heap_push(h, pos, 0, s, 0)
         count = 0
         while size > 0:
-            x, size = _heap_pop(hk, hv, pos, size)
+            x, size = _heap_pop(h, pos, size)
+            if size > 0:  # the likely next accept: its records into L1 while x's are read
+                nxt = h[1]
+                end = REC_WORDS * indptr[nxt + 1]
+                for q in range(REC_WORDS * indptr[nxt], end, 8):
+                    _prefetch_l1(flat, q)
+                _prefetch_l1(flat, end - 1)
             pos[x] = _DONE
             count += 1
             tx = T[x]
             for e in range(indptr[x], indptr[x + 1]):
                 c = reci[e, 0]
-                pc = pos[c]
-                if pc == _DONE:
+                tc = T[c]
+                # Accepted values are <= tx, the others >= tx: T says "accepted"
+                # without reading pos, except at a tie, where no update can lower
+                # T[c] below tx anyway.
+                if tc <= tx:
                     continue
                 best = tx + rec[e, 2]
                 o = reci[e, 1]
-                if o >= 0 and pos[o] == _DONE:
-                    t2 = _two_point(rec[e, 3], rec[e, 4], rec[e, 5], tx, T[o])
-                    # monotone: tx is the largest accepted value (popped last)
-                    if t2 < best and t2 >= tx:
-                        best = t2
+                if o >= 0:
+                    to = T[o]
+                    if to < tx or (to == tx and pos[o] == _DONE):
+                        t2 = _two_point(rec[e, 3], rec[e, 4], rec[e, 5], tx, to)
+                        # monotone: tx is the largest accepted value (popped last)
+                        if t2 < best and t2 >= tx:
+                            best = t2
                 o = reci[e, 2]
-                if o >= 0 and pos[o] == _DONE:
-                    t2 = _two_point(rec[e, 6], rec[e, 7], rec[e, 8], tx, T[o])
-                    if t2 < best and t2 >= tx:
-                        best = t2
-                if best < T[c]:
-                    if pc == -1:  # c joins the front: fetch its records ahead of its accept
+                if o >= 0:
+                    to = T[o]
+                    if to < tx or (to == tx and pos[o] == _DONE):
+                        t2 = _two_point(rec[e, 6], rec[e, 7], rec[e, 8], tx, to)
+                        if t2 < best and t2 >= tx:
+                            best = t2
+                if best < tc:
+                    if tc == np.inf:  # c joins the front: fetch its records ahead of its accept
                         end = REC_WORDS * indptr[c + 1]
                         for q in range(REC_WORDS * indptr[c], end, 8):
                             _prefetch(flat, q)
                         _prefetch(flat, end - 1)
                     T[c] = best
-                    size = _heap_push(hk, hv, pos, size, c, best)
+                    size = _heap_push(h, pos, size, c, Tbits[c])
         reached[row] = count
 
 

@@ -420,12 +420,12 @@ def _heap_push(h, pos, size, v, key):
 def _heap_pop(h, pos, size):
     """Remove the minimum; returns ``(vertex, new size)``.
 
-    The smallest of four children is found by a branch-free tournament
+    ``pos`` of the vertex removed is left for the caller to set (one store
+    less on the sweep's critical path). The smallest of four children is found by a branch-free tournament
     (first minimum on ties, as a scan would pick): about 8 % faster than the
     scan's data-dependent branches.
     """
     v = h[1]
-    pos[v] = -1
     size -= 1
     if size > 0:
         key = h[2 * size]

@@ -141,7 +141,7 @@ def test_grid_and_mesh_surfaces_of_one_cylinder_both_unroll_it_exactly():
         assert np.linalg.det(J) > 0 and J[0, 0] > 0.99
         # the Orientation maps the MDS frame onto the final (s, t)
         raw = flat.scaling.X if flat.refined is None else flat.refined.X
-        np.testing.assert_allclose((raw - flat.centre) @ flat.transform, flat.X, atol=1e-9 * extent)
+        np.testing.assert_allclose((raw - flat.centre) @ flat.transform, flat.X, atol=1e-8 * extent)
     # the two unrollings agree with each other vertex by vertex
     assert np.abs(grid.ST - points.ST).max() <= 1e-2 * extent
 

@@ -21,14 +21,15 @@ def test_both_methods_answer_the_same_calls(method, cls):
     assert isinstance(s, cls) and s.n_vertices == m.n_vertices and s.n_triangles == m.n_triangles
     D = s.distances([0, 5])
     assert D.shape == (2, m.n_vertices) and D[0, 0] == 0.0 and D[1, 5] == 0.0
-    # along the first grid row both are exact: distance = pitch * column
-    np.testing.assert_allclose(D[0, :12], 0.01 * np.arange(12), atol=1e-12)
+    # along the first grid row both are exact: distance = pitch * column (fast marching up to the
+    # float32 rounding of its stored stencil geometry, 2**-24 relative)
+    np.testing.assert_allclose(D[0, :12], 0.01 * np.arange(12), rtol=1e-7 if method == "fmm" else 1e-12)
     assert s.distances(3).shape == (1, m.n_vertices)  # a scalar is one source
     # off the grid directions: fast marching is exact on a plane, Dijkstra's edge paths are longer
     far = m.pixel_vertex[11, 5]
     straight = 0.01 * np.hypot(11, 5)
     if method == "fmm":
-        assert D[0, far] == pytest.approx(straight, rel=1e-9)
+        assert D[0, far] == pytest.approx(straight, rel=1e-7)
     else:
         np.testing.assert_array_equal(D, dijkstra_distances(m.V, m.F, [0, 5]))
         assert D[0, far] > 1.01 * straight

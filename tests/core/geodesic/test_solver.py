@@ -26,6 +26,11 @@ def plane_points(H, W, *, h=0.01):
     return P, np.stack([x, y], -1)
 
 
+#: Relative tolerance of "exact" distances: the sweep stores its stencil geometry in float32
+#: (rounded by at most 2**-24 = 6e-8 relative) and computes in float64.
+EXACT = 1e-7
+
+
 def rel(D, E):
     m = E > 0
     return np.abs(D[m] - E[m]) / E[m]
@@ -38,7 +43,7 @@ def test_plane_is_euclidean_exactly():
     D = GeodesicSolver(V, F).distances(src)
     E = np.linalg.norm(V[src][:, None] - V[None], axis=-1)
     assert D.shape == (5, V.shape[0]) and D.dtype == np.float64
-    np.testing.assert_allclose(D, E, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(D, E, rtol=EXACT)
 
 
 def test_cylinder_is_unrolled_plane():
@@ -54,7 +59,7 @@ def test_cylinder_is_unrolled_plane():
     chord = 2 * R * np.sin((th[1] - th[0]) / 2)
     col, row = np.arange(H * W) % W, np.arange(H * W) // W
     E = np.hypot(chord * (col[src][:, None] - col[None]), y[row[src]][:, None] - y[row][None])
-    np.testing.assert_allclose(D, E, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(D, E, rtol=EXACT)
     # ... and within the chord error of the smooth cylinder's unrolled distance.
     E_smooth = np.hypot(R * (T.ravel()[src][:, None] - T.ravel()[None]), Y.ravel()[src][:, None] - Y.ravel()[None])
     assert rel(D, E_smooth).max() < 1e-3
@@ -104,7 +109,7 @@ def test_sheared_grid_obtuse_triangles_are_unfolded_accurate_and_monotone():
     E = np.linalg.norm(V[src][:, None] - V[None], axis=-1)
     r = rel(D, E)
     assert r.mean() < 1e-3 and r.max() < 1e-2
-    assert (D >= E * (1 - 1e-9)).all()  # never shorter than the straight line
+    assert (D >= E * (1 - EXACT)).all()  # never shorter than the straight line
     # monotone: along every grid row D rises and falls exactly as the
     # Euclidean distance does (no spurious dips at the obtuse corners)
     for row_d, row_e in zip(D, E):
@@ -296,7 +301,10 @@ def test_workers_validation(workers):
 
 
 def _reference_records(sc, sa, sb, sg, n):
-    """The first, numpy regrouping of the stencils into the sweep's records (kept as the reference)."""
+    """The first, numpy regrouping of the stencils into the sweep's records (kept as the reference).
+
+    A record is ten 4-byte words: int32 C, O1, O2, then float32 |XC| and (L, d_c, h_c) of the two slots.
+    """
     from flatscan.core.geodesic import _fmm
 
     two = sb >= 0
@@ -317,14 +325,14 @@ def _reference_records(sc, sa, sb, sg, n):
     slot = (np.arange(len(X)) - np.maximum.accumulate(np.where(new_group, np.arange(len(X)), 0))) % 2
     first = slot == 0
     entry = np.cumsum(first) - 1
-    rec = np.zeros((int(first.sum()), _fmm.REC_WORDS))
+    rec = np.zeros((int(first.sum()), _fmm.REC_WORDS), np.float32)
     reci = rec.view(np.int32)
     reci[:, 0] = C[first]
     reci[:, 1:3] = -1
     reci[entry, 1 + slot] = O
-    rec[:, 2] = edge[first]
+    rec[:, 3] = edge[first]
     for q in range(3):
-        rec[entry, 3 + q + 3 * slot] = slot_geo[:, q]
+        rec[entry, 4 + q + 3 * slot] = slot_geo[:, q]
     indptr = np.zeros(n + 1, np.int64)
     np.cumsum(np.bincount(X[first], minlength=n), out=indptr[1:])
     return indptr, rec
@@ -350,3 +358,81 @@ def test_update_records_same_as_the_reference_implementation(case):
     ref_indptr, ref_rec = _reference_records(*st[:4], len(V))
     assert np.array_equal(indptr, ref_indptr)
     assert rec.shape == ref_rec.shape and rec.tobytes() == ref_rec.tobytes()
+
+
+# ------------------------------------------------------------------ compact records vs float64
+
+
+def _virtual_source(P, tp, Q, tq):
+    """Two-point update of C = origin from P, Q with distances tp, tq (all float64), or inf.
+
+    The virtual source S with |S - P| = tp, |S - Q| = tq on the far side of PQ from C, used
+    when the segment S -> C crosses PQ (written independently of the kernel's frame).
+    """
+    e = Q - P
+    L = np.hypot(*e)
+    u = e / L
+    a = (tp * tp - tq * tq + L * L) / (2 * L)
+    h2 = tp * tp - a * a
+    if h2 < -1e-12 * L * L:
+        return np.inf
+    nrm = np.array([-u[1], u[0]])
+    if nrm @ -P > 0:  # towards C: flip to the far side
+        nrm = -nrm
+    S = P + a * u + np.sqrt(max(h2, 0.0)) * nrm
+    cross = lambda p, q: p[0] * q[1] - p[1] * q[0]  # noqa: E731
+    X = S * (cross(P, e) / cross(S, e))  # where the line S -> C meets the line PQ
+    t = (X - P) @ e / (L * L)
+    return float(np.hypot(*S)) if -1e-9 <= t <= 1 + 1e-9 else np.inf
+
+
+def _reference_march(V, F, source):
+    """Fast marching in plain Python on the float64 stencils (heapq, lazy deletion)."""
+    import heapq
+
+    from flatscan.core.geodesic import _fmm
+    from flatscan.core.geodesic.solver import _opposite_triangles
+
+    sc, sa, sb, sg, *_ = _fmm.build_stencils(V, F, _opposite_triangles(F, len(V)), _fmm.MAX_UNFOLD)
+    under = [[] for _ in range(len(V))]
+    for i in range(len(sc)):
+        under[sa[i]].append((i, 0))
+        if sb[i] >= 0:
+            under[sb[i]].append((i, 1))
+    T = np.full(len(V), np.inf)
+    done = np.zeros(len(V), bool)
+    T[source] = 0.0
+    heap = [(0.0, source)]
+    while heap:
+        tx, x = heapq.heappop(heap)
+        if done[x]:
+            continue
+        done[x] = True
+        for i, k in under[x]:
+            c = sc[i]
+            if done[c]:
+                continue
+            P, Q = (sg[i, :2], sg[i, 2:]) if k == 0 else (sg[i, 2:], sg[i, :2])
+            other = sb[i] if k == 0 else sa[i]
+            best = tx + np.hypot(*P)
+            if other >= 0 and done[other]:
+                t2 = _virtual_source(P, tx, Q, T[other])
+                if tx <= t2 < best:
+                    best = t2
+            if best < T[c]:
+                T[c] = best
+                heapq.heappush(heap, (best, c))
+    return T
+
+
+@pytest.mark.parametrize("case", ["sinsin", "sheared"])
+def test_float32_records_stay_within_1e6_of_the_float64_sweep(case):
+    """The sweep's records hold the stencil geometry in float32 (40 instead of 72 bytes, issue 15);
+    its distances stay within 1e-6 relative of a float64 sweep of the same stencils."""
+    V, F, _ = sinsin_mesh(20) if case == "sinsin" else sheared_mesh(15)[:2] + (None,)
+    src = np.array([0, len(V) // 2 + 3, len(V) - 1])
+    D = GeodesicSolver(V, F).distances(src)
+    R = np.stack([_reference_march(V, F, s) for s in src])
+    assert np.isfinite(R).all()
+    r = rel(D, R)
+    assert r.max() <= 1e-6 and r.mean() <= 1e-7

@@ -324,7 +324,7 @@ def build_records(sc, sa, sb, sg, n, rec_words):
         if rank % 2 == 0:
             P += 1
         rank += 1
-    flat = np.zeros(P * rec_words, np.float64)
+    flat = np.zeros(P * rec_words, np.float32)
     flati = flat.view(np.int32)
     indptr = np.zeros(n + 1, np.int64)
     e = -1
@@ -360,16 +360,16 @@ def build_records(sc, sa, sb, sg, n, rec_words):
             e += 1
             indptr[x + 1] += 1
             base = e * rec_words
-            flati[2 * base] = c
-            flati[2 * base + 1] = -1
-            flati[2 * base + 2] = -1
-            flat[base + 2] = np.hypot(ax, ay)
+            flati[base] = c
+            flati[base + 1] = -1
+            flati[base + 2] = -1
+            flat[base + 3] = np.hypot(ax, ay)
         base = e * rec_words
         # an edge-only stencil (degenerate triangle, o = -1) keeps its slot empty
-        flati[2 * base + 1 + slot] = o
-        flat[base + 3 + 3 * slot] = L
-        flat[base + 4 + 3 * slot] = -(ux * ax + uy * ay)
-        flat[base + 5 + 3 * slot] = abs(ux * ay - uy * ax)
+        flati[base + 1 + slot] = o
+        flat[base + 4 + 3 * slot] = L
+        flat[base + 5 + 3 * slot] = -(ux * ax + uy * ay)
+        flat[base + 6 + 3 * slot] = abs(ux * ay - uy * ax)
     for v in range(n):
         indptr[v + 1] += indptr[v]
     return indptr, flat.reshape(P, rec_words)
@@ -467,7 +467,7 @@ def _heap_pop(h, pos, size):
     return v, size
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _two_point(L, d_c, h_c, ta, tb):
     """Virtual-source update of C from the accepted A and B.
 
@@ -498,7 +498,14 @@ def _two_point(L, d_c, h_c, ta, tb):
 _DONE = -2
 
 #: float64 words per update entry of the sweep's record table (see :func:`march_rows`).
-REC_WORDS = 9
+REC_WORDS = 10
+_LINE_WORDS = 16  # 4-byte words per 64-byte cache line
+# Lines prefetched from the start of a vertex's records: 320 bytes, 8 records
+# (6-7 on a grid mesh). A fixed count without a test of "first reached" or a
+# read of the records' end: branch-free, about 8 % faster than prefetching
+# exactly the vertex's lines once; longer lists are caught by the hardware's
+# sequential prefetcher.
+_PREFETCH_LINES = 5
 
 
 # The intrinsic's name mangles the pointer type: "p0i8" with typed pointers
@@ -543,7 +550,7 @@ _prefetch = _prefetch_intrinsic(2, "Prefetch the line of ``arr[idx]`` into L2.")
 _prefetch_l1 = _prefetch_intrinsic(3, "Prefetch the line of ``arr[idx]`` into L1.")
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def march_rows(sources, out, reached, lo, hi, indptr, rec, reci):
     """Fast marching from ``sources[lo:hi]`` into ``out[lo:hi]``.
 
@@ -596,11 +603,9 @@ def march_rows(sources, out, reached, lo, hi, indptr, rec, reci):
         while size > 0:
             x, size = _heap_pop(h, pos, size)
             if size > 0:  # the likely next accept: its records into L1 while x's are read
-                nxt = h[1]
-                end = REC_WORDS * indptr[nxt + 1]
-                for q in range(REC_WORDS * indptr[nxt], end, 8):
-                    _prefetch_l1(flat, q)
-                _prefetch_l1(flat, end - 1)
+                q = REC_WORDS * indptr[h[1]]
+                for k in range(_PREFETCH_LINES):
+                    _prefetch_l1(flat, q + k * _LINE_WORDS)
             pos[x] = _DONE
             count += 1
             tx = T[x]
@@ -612,12 +617,12 @@ def march_rows(sources, out, reached, lo, hi, indptr, rec, reci):
                 # T[c] below tx anyway.
                 if tc <= tx:
                     continue
-                best = tx + rec[e, 2]
+                best = tx + np.float64(rec[e, 3])
                 o = reci[e, 1]
                 if o >= 0:
                     to = T[o]
                     if to < tx or (to == tx and pos[o] == _DONE):
-                        t2 = _two_point(rec[e, 3], rec[e, 4], rec[e, 5], tx, to)
+                        t2 = _two_point(np.float64(rec[e, 4]), np.float64(rec[e, 5]), np.float64(rec[e, 6]), tx, to)
                         # monotone: tx is the largest accepted value (popped last)
                         if t2 < best and t2 >= tx:
                             best = t2
@@ -625,15 +630,14 @@ def march_rows(sources, out, reached, lo, hi, indptr, rec, reci):
                 if o >= 0:
                     to = T[o]
                     if to < tx or (to == tx and pos[o] == _DONE):
-                        t2 = _two_point(rec[e, 6], rec[e, 7], rec[e, 8], tx, to)
+                        t2 = _two_point(np.float64(rec[e, 7]), np.float64(rec[e, 8]), np.float64(rec[e, 9]), tx, to)
                         if t2 < best and t2 >= tx:
                             best = t2
                 if best < tc:
-                    if tc == np.inf:  # c joins the front: fetch its records ahead of its accept
-                        end = REC_WORDS * indptr[c + 1]
-                        for q in range(REC_WORDS * indptr[c], end, 8):
-                            _prefetch(flat, q)
-                        _prefetch(flat, end - 1)
+                    # c is on the front: fetch its records ahead of its accept
+                    q = REC_WORDS * indptr[c]
+                    for k in range(_PREFETCH_LINES):
+                        _prefetch(flat, q + k * _LINE_WORDS)
                     T[c] = best
                     size = _heap_push(h, pos, size, c, Tbits[c])
         reached[row] = count

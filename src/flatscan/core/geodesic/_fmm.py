@@ -7,10 +7,11 @@ Two groups of kernels:
   origin of a 2D frame and two vertices ``A``, ``B`` at their (possibly
   unfolded) positions in that frame. Obtuse corners are split by the
   Kimmel-Sethian unfolding. :func:`build_records` regroups them by support
-  vertex into the sweep's 72-byte update records.
+  vertex into the sweep's 40-byte update records (geometry in float32).
 * solve time: :func:`march_rows` runs the fast marching from a range of
   sources, writing each distance map straight into its row of the output
-  (records prefetched as their vertex joins the front);
+  (records prefetched into L2 as their vertex is updated on the front and
+  into L1 as it becomes the heap's root);
   :func:`march_parallel` runs chunks of sources on all numba threads.
 
 All kernels are ``njit(cache=True, nogil=True)`` so the compiled code is cached
@@ -269,8 +270,12 @@ def build_records(sc, sa, sb, sg, n, rec_words):
     -------
     indptr : (n + 1,) int64
         CSR offsets of the entries by support vertex X.
-    rec : (P, rec_words) float64
-        The records of :func:`march_rows` (int32 fields in words 0-1).
+    rec : (P, rec_words) float32
+        The records of :func:`march_rows` (int32 fields in words 0-2). The
+        geometry is computed in float64 and rounded once to float32 (at most
+        2**-24 relative): the sweep reads about half the bytes, 6-10 % faster
+        on 40,000 vertices and about 20 % on 160,000, for distances within
+        1e-7 relative of a float64 table.
     """
     k = sc.shape[0]
     n_two = 0
@@ -497,7 +502,7 @@ def _two_point(L, d_c, h_c, ta, tb):
 
 _DONE = -2
 
-#: float64 words per update entry of the sweep's record table (see :func:`march_rows`).
+#: 4-byte words (int32 or float32) per update entry of the sweep's record table (see :func:`march_rows`).
 REC_WORDS = 10
 _LINE_WORDS = 16  # 4-byte words per 64-byte cache line
 # Lines prefetched from the start of a vertex's records: 320 bytes, 8 records
@@ -567,13 +572,14 @@ def march_rows(sources, out, reached, lo, hi, indptr, rec, reci):
         Row range.
     indptr : (n + 1,) int64
         CSR offsets of the update entries by support vertex X.
-    rec : (P, REC_WORDS) float64, C-contiguous
-        One record per entry, a vertex's entries contiguous (one stream of
-        memory per vertex, prefetched as a block): words 0-1 hold int32s (see
-        ``reci``), word 2 ``|XC|``, words 3-5 and 6-8 ``(L, d_c, h_c)`` of
-        the two slots: the triangle ``X, O, C`` laid with X at the origin, O
-        at ``(L, 0)`` and C at ``(d_c, -h_c)``, metres.
-    reci : (P, 2 * REC_WORDS) int32
+    rec : (P, REC_WORDS) float32, C-contiguous
+        One 40-byte record per entry, a vertex's entries contiguous (one
+        stream of memory per vertex, prefetched as a block): words 0-2 hold
+        int32s (see ``reci``), word 3 ``|XC|``, words 4-6 and 7-9
+        ``(L, d_c, h_c)`` of the two slots: the triangle ``X, O, C`` laid
+        with X at the origin, O at ``(L, 0)`` and C at ``(d_c, -h_c)``,
+        metres; read as float64 and computed in float64.
+    reci : (P, REC_WORDS) int32
         ``rec`` viewed as int32: column 0 the target C (a neighbour of X,
         possibly through an unfolded virtual edge), columns 1 and 2 the
         second support vertex O of up to two triangles (real or unfolded)
@@ -584,8 +590,14 @@ def march_rows(sources, out, reached, lo, hi, indptr, rec, reci):
     The records of a vertex are read once per source, when it is accepted,
     at a place in memory the hardware cannot predict; on meshes larger than
     the caches that latency dominated (per-source time grew 1.5-3x faster
-    than n log n). They are prefetched when the vertex joins the front
-    (first tentative value), hundreds of accepts before they are needed.
+    than n log n). They are prefetched into L2 whenever the vertex gets a
+    new tentative value, hundreds of accepts before they are needed, and
+    into L1 when it becomes the heap's root, one accept ahead (that second
+    prefetch alone made the sweep about 10 % faster).
+
+    Whether a vertex is accepted is read from ``T`` (accepted values are at
+    most the current ``tx``, the others at least), the heap positions only at
+    a tie: ``pos`` stays out of the inner loop.
     """
     n = out.shape[1]
     flat = rec.reshape(-1)

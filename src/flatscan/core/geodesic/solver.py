@@ -39,16 +39,20 @@ obtuse corner is split: neighbouring triangles are unfolded into the plane of
 virtual edge ``T_R + |RC|``. A corner whose unfolding runs into the boundary
 keeps its obtuse stencil (and the monotonicity test guards it).
 
-*Sweep.* A 4-ary min-heap with decrease-key in numba arrays; the stencils
+*Sweep.* A 4-ary min-heap with decrease-key in numba arrays (a node is the
+distance's float64 bits and the vertex, compared as integers); the stencils
 are stored as a CSR list keyed by support vertex (two triangles sharing the
 edge ``XC`` packed per entry), so accepting a vertex ``X`` visits exactly the
-updates in which ``X`` takes part. Each entry is one 72-byte record (target,
-support vertices and geometry together), and a vertex's records are
-prefetched into the cache when it joins the front, long before it is
-accepted: on meshes larger than the caches the sweep was otherwise bound by
-the latency of fetching them (per-source time grew 1.5-3x faster than
-``n log n`` from 10,000 to 160,000 vertices; with the prefetch it grows as
-``n log n``). Sources run in parallel on a ``ThreadPoolExecutor`` over
+updates in which ``X`` takes part. Each entry is one 40-byte record (target,
+support vertices and geometry together; the geometry stored in float32 and
+computed in float64, so distances are exact on developable patches up to
+about 1e-7 relative), and a vertex's records are prefetched into L2 whenever
+it gets a tentative value, long before it is accepted, and into L1 when it
+becomes the heap's root: on meshes larger than the caches the sweep was
+otherwise bound by the latency of fetching them (per-source time grew 1.5-3x
+faster than ``n log n`` from 10,000 to 160,000 vertices; with the prefetch it
+grows as ``n log n``). On 40,000 vertices a source costs about 2.9 ms of one
+core, 0.44x scipy's edge-graph Dijkstra (``benchmarks/geodesics.py``). Sources run in parallel on a ``ThreadPoolExecutor`` over
 chunks of sources calling the ``nogil`` kernel, each worker holding O(n)
 scratch, reading the per-mesh tables shared read-only, and writing its
 distance maps straight into its rows of the ``(L, n)`` output; a numba

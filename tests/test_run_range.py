@@ -40,7 +40,8 @@ def test_process_scan_writes_every_output(tmp_path):
     ref = m["mds"]["refinement"]  # the default, refine: injective
     assert m["mds"]["refine"] == "injective" and ref["method"] == "injective" and ref["fold_free"] is True
     assert ref["folded_triangles"] == 0 == m["distortion"]["foldovers"] and ref["seconds"] == m["seconds"]["refine"]
-    assert ref["stress1_after"] <= ref["stress1_before"] + 1e-12 and m["quality"]["verdict"] == "ok"  # a cylinder: exact
+    # a cylinder: exact, up to the float32 stencil geometry of the fast marching (1e-7 relative)
+    assert ref["stress1_after"] <= ref["stress1_before"] + 1e-7 and m["quality"]["verdict"] == "ok"
     st = read_exr_channels(out / "st_map.exr")
     assert st["S"].shape == (50, 50) and np.isfinite(st["S"]).all()
     lm = json.loads((out / "landmarks.json").read_text())

@@ -388,9 +388,10 @@ def build_records(sc, sa, sb, sg, n, rec_words):
 # The heap is 4-ary: half the depth of a binary heap, and on this kernel about
 # a third faster (fewer cache lines touched per sift). Each node is one
 # (key, vertex) pair of int64s, the key being the bits of the float64 distance:
-# for non-negative floats the integer order is the float order, and integer
-# compares with the vertex in the same cache line sift about a quarter faster
-# than separate float64 key and int32 vertex arrays.
+# for non-negative floats the integer order is the float order (the same pops
+# as float keys), and with the vertex in the key's cache line the heap's
+# operations of a source, replayed alone, ran about 20 % faster than with
+# separate float64 key and int32 vertex arrays. Both are inlined into the sweep.
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -426,9 +427,9 @@ def _heap_pop(h, pos, size):
     """Remove the minimum; returns ``(vertex, new size)``.
 
     ``pos`` of the vertex removed is left for the caller to set (one store
-    less on the sweep's critical path). The smallest of four children is found by a branch-free tournament
-    (first minimum on ties, as a scan would pick): about 8 % faster than the
-    scan's data-dependent branches.
+    less per accept, a few % of the sweep). The smallest of four children is
+    found by a branch-free tournament (first minimum on ties, as a scan would
+    pick): about 8 % faster than the scan's data-dependent branches.
     """
     v = h[1]
     size -= 1

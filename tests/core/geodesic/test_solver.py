@@ -436,3 +436,42 @@ def test_float32_records_stay_within_1e6_of_the_float64_sweep(case):
     assert np.isfinite(R).all()
     r = rel(D, R)
     assert r.max() <= 1e-6 and r.mean() <= 1e-7
+
+
+def test_heap_pops_by_distance_then_vertex_and_decreases_keys():
+    """The sweep's heap: int64 nodes = float64 distance bits with the vertex in the lowest bits."""
+    from numba import njit
+
+    from flatscan.core.geodesic import _fmm
+
+    @njit(cache=False)
+    def run(dist, lower, mask):
+        n = dist.shape[0]
+        h = np.empty(n, np.int64)
+        pos = np.full(n, -1, np.int32)
+        bits = dist.view(np.int64)
+        size = 0
+        for v in range(n):
+            size = _fmm._heap_push(h, pos, size, v, (bits[v] & ~mask) | v, mask)
+        for v in range(0, n, 3):  # decrease-key of every third vertex
+            dist[v] = lower[v]
+            size = _fmm._heap_push(h, pos, size, v, (bits[v] & ~mask) | v, mask)
+        order = np.empty(n, np.int64)
+        for k in range(n):
+            order[k], size = _fmm._heap_pop(h, pos, size, mask)
+            pos[order[k]] = -2
+        return order, size
+
+    rng = np.random.default_rng(3)
+    n = 1000
+    dist = rng.uniform(0.0, 2.0, n)
+    dist[::7] = dist[1]  # exact ties
+    dist[5::11] = np.nextafter(dist[2], 3.0)  # near-ties: 1 ulp apart
+    lower = dist * rng.uniform(0.5, 1.0, n)
+    order, size = run(dist.copy(), lower, 1023)
+    final = dist.copy()
+    final[::3] = lower[::3]
+    trunc = final.view(np.int64) & ~1023
+    assert size == 0 and sorted(order) == list(range(n))
+    assert np.array_equal(order, np.lexsort((np.arange(n), trunc)))  # by truncated distance, then vertex
+    assert (np.diff(final[order]) >= -np.abs(final[order][1:]) * 2.0**-42).all()  # in distance order to 2**(10-52)

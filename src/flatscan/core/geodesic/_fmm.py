@@ -386,20 +386,23 @@ def build_records(sc, sa, sb, sg, n, rec_words):
 
 
 # The heap is 4-ary: half the depth of a binary heap, and on this kernel about
-# a third faster (fewer cache lines touched per sift). Each node is one
-# (key, vertex) pair of int64s, the key being the bits of the float64 distance:
-# for non-negative floats the integer order is the float order (the same pops
-# as float keys), and with the vertex in the key's cache line the heap's
-# operations of a source, replayed alone, ran about 20 % faster than with
-# separate float64 key and int32 vertex arrays. Both are inlined into the sweep.
+# a third faster (fewer cache lines touched per sift). A node is one int64: the
+# bits of the float64 distance (for non-negative floats the integer order is the
+# float order) with the vertex index in its ``b`` lowest bits (``mask``,
+# ``2**b >= n``). One load per child, integer compares and the vertex carried
+# along: the sweep is about 20 % faster than with separate float64 key and int32
+# vertex arrays. Two distances are popped in their order unless they agree in all
+# but those lowest bits (a relative difference below 2**(b - 52): 1.5e-11 for
+# 40,000 vertices, 2.3e-10 for a million); such near-ties are popped in vertex
+# order, which changes distances at the level of rounding only (and is still
+# deterministic). Both functions are inlined into the sweep.
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _heap_push(h, pos, size, v, key):
-    """Insert ``v`` with ``key`` or decrease its key; returns the new size.
+def _heap_push(h, pos, size, v, key, mask):
+    """Insert vertex ``v`` with ``key`` (its bits in ``key & mask``) or decrease its key; returns the new size.
 
-    ``h[2 i]``, ``h[2 i + 1]`` hold the key (float64 bits as int64) and the
-    vertex of node ``i`` of a 4-ary min-heap, ``pos[v]`` the node of ``v``
+    ``h[:size]`` is a 4-ary min-heap of keys, ``pos[v]`` the node of ``v``
     (negative when not in the heap).
     """
     i = pos[v]
@@ -408,42 +411,38 @@ def _heap_push(h, pos, size, v, key):
         size += 1
     while i > 0:
         p = (i - 1) >> 2
-        kp = h[2 * p]
+        kp = h[p]
         if kp <= key:
             break
-        h[2 * i] = kp
-        w = h[2 * p + 1]
-        h[2 * i + 1] = w
-        pos[w] = i
+        h[i] = kp
+        pos[kp & mask] = i
         i = p
-    h[2 * i] = key
-    h[2 * i + 1] = v
+    h[i] = key
     pos[v] = i
     return size
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _heap_pop(h, pos, size):
+def _heap_pop(h, pos, size, mask):
     """Remove the minimum; returns ``(vertex, new size)``.
 
     ``pos`` of the vertex removed is left for the caller to set (one store
     less per accept, a few % of the sweep). The smallest of four children is
-    found by a branch-free tournament (first minimum on ties, as a scan would
-    pick): about 8 % faster than the scan's data-dependent branches.
+    found by a branch-free tournament: about 8 % faster than a scan's
+    data-dependent branches.
     """
-    v = h[1]
+    v = h[0] & mask
     size -= 1
     if size > 0:
-        key = h[2 * size]
-        w = h[2 * size + 1]
+        key = h[size]
         i = 0
         while True:
             c0 = 4 * i + 1
             if c0 + 3 < size:
-                k0 = h[2 * c0]
-                k1 = h[2 * c0 + 2]
-                k2 = h[2 * c0 + 4]
-                k3 = h[2 * c0 + 6]
+                k0 = h[c0]
+                k1 = h[c0 + 1]
+                k2 = h[c0 + 2]
+                k3 = h[c0 + 3]
                 a = c0 if k0 <= k1 else c0 + 1
                 ka = min(k0, k1)
                 b = c0 + 2 if k2 <= k3 else c0 + 3
@@ -452,9 +451,9 @@ def _heap_pop(h, pos, size):
                 km = min(ka, kb)
             elif c0 < size:
                 m = c0
-                km = h[2 * c0]
+                km = h[c0]
                 for ch in range(c0 + 1, size):
-                    kc = h[2 * ch]
+                    kc = h[ch]
                     if kc < km:
                         km = kc
                         m = ch
@@ -462,14 +461,11 @@ def _heap_pop(h, pos, size):
                 break
             if km >= key:
                 break
-            h[2 * i] = km
-            u = h[2 * m + 1]
-            h[2 * i + 1] = u
-            pos[u] = i
+            h[i] = km
+            pos[km & mask] = i
             i = m
-        h[2 * i] = key
-        h[2 * i + 1] = w
-        pos[w] = i
+        h[i] = key
+        pos[key & mask] = i
     return v, size
 
 
@@ -596,14 +592,17 @@ def march_rows(sources, out, reached, lo, hi, indptr, rec, reci):
     into L1 when it becomes the heap's root, one accept ahead (that second
     prefetch alone made the sweep about 10 % faster).
 
-    Whether a vertex is accepted is read from ``T`` (accepted values are at
-    most the current ``tx``, the others at least), the heap positions only at
-    a tie: ``pos`` stays out of the inner loop.
+    A target at or below the current ``tx`` is skipped on ``T`` alone
+    (accepted, or a near-tie that no update could lower), without reading
+    ``pos``.
     """
     n = out.shape[1]
     flat = rec.reshape(-1)
-    h = np.empty(2 * n, np.int64)
+    h = np.empty(n, np.int64)
     pos = np.empty(n, np.int32)
+    mask = 0  # the vertex bits of a heap key
+    while mask < n - 1:
+        mask = 2 * mask + 1
     for row in range(lo, hi):
         T = out[row]
         Tbits = T.view(np.int64)
@@ -611,12 +610,12 @@ def march_rows(sources, out, reached, lo, hi, indptr, rec, reci):
         pos[:] = -1
         s = sources[row]
         T[s] = 0.0
-        size = _heap_push(h, pos, 0, s, 0)
+        size = _heap_push(h, pos, 0, s, s, mask)
         count = 0
         while size > 0:
-            x, size = _heap_pop(h, pos, size)
+            x, size = _heap_pop(h, pos, size, mask)
             if size > 0:  # the likely next accept: its records into L1 while x's are read
-                q = REC_WORDS * indptr[h[1]]
+                q = REC_WORDS * indptr[h[0] & mask]
                 for k in range(_PREFETCH_LINES):
                     _prefetch_l1(flat, q + k * _LINE_WORDS)
             pos[x] = _DONE
@@ -625,34 +624,29 @@ def march_rows(sources, out, reached, lo, hi, indptr, rec, reci):
             for e in range(indptr[x], indptr[x + 1]):
                 c = reci[e, 0]
                 tc = T[c]
-                # Accepted values are <= tx, the others >= tx: T says "accepted"
-                # without reading pos, except at a tie, where no update can lower
-                # T[c] below tx anyway.
+                # Every update gives at least tx: c at or below it (accepted, or
+                # a near-tie still in the heap) cannot be lowered. No read of pos.
                 if tc <= tx:
                     continue
                 best = tx + np.float64(rec[e, 3])
                 o = reci[e, 1]
-                if o >= 0:
-                    to = T[o]
-                    if to < tx or (to == tx and pos[o] == _DONE):
-                        t2 = _two_point(np.float64(rec[e, 4]), np.float64(rec[e, 5]), np.float64(rec[e, 6]), tx, to)
-                        # monotone: tx is the largest accepted value (popped last)
-                        if t2 < best and t2 >= tx:
-                            best = t2
+                if o >= 0 and pos[o] == _DONE:
+                    t2 = _two_point(np.float64(rec[e, 4]), np.float64(rec[e, 5]), np.float64(rec[e, 6]), tx, T[o])
+                    # monotone: tx is the largest accepted value (popped last, up to near-ties)
+                    if t2 < best and t2 >= tx:
+                        best = t2
                 o = reci[e, 2]
-                if o >= 0:
-                    to = T[o]
-                    if to < tx or (to == tx and pos[o] == _DONE):
-                        t2 = _two_point(np.float64(rec[e, 7]), np.float64(rec[e, 8]), np.float64(rec[e, 9]), tx, to)
-                        if t2 < best and t2 >= tx:
-                            best = t2
+                if o >= 0 and pos[o] == _DONE:
+                    t2 = _two_point(np.float64(rec[e, 7]), np.float64(rec[e, 8]), np.float64(rec[e, 9]), tx, T[o])
+                    if t2 < best and t2 >= tx:
+                        best = t2
                 if best < tc:
                     # c is on the front: fetch its records ahead of its accept
                     q = REC_WORDS * indptr[c]
                     for k in range(_PREFETCH_LINES):
                         _prefetch(flat, q + k * _LINE_WORDS)
                     T[c] = best
-                    size = _heap_push(h, pos, size, c, Tbits[c])
+                    size = _heap_push(h, pos, size, c, (Tbits[c] & ~mask) | c, mask)
         reached[row] = count
 
 

@@ -273,9 +273,9 @@ def build_records(sc, sa, sb, sg, n, rec_words):
     rec : (P, rec_words) float32
         The records of :func:`march_rows` (int32 fields in words 0-2). The
         geometry is computed in float64 and rounded once to float32 (at most
-        2**-24 relative): the sweep reads about half the bytes, 6-10 % faster
-        on 40,000 vertices and about 20 % on 160,000, for distances within
-        1e-7 relative of a float64 table.
+        2**-24 relative): the sweep reads 40 instead of 72 bytes per record,
+        4 % faster on 40,000 vertices and 13 % on 160,000 than with float64
+        records, for distances within 1e-7 relative of a float64 table.
     """
     k = sc.shape[0]
     n_two = 0

@@ -51,8 +51,8 @@ it gets a tentative value, long before it is accepted, and into L1 when it
 becomes the heap's root: on meshes larger than the caches the sweep was
 otherwise bound by the latency of fetching them (per-source time grew 1.5-3x
 faster than ``n log n`` from 10,000 to 160,000 vertices; with the prefetch it
-grows as ``n log n``). On 40,000 vertices a source costs about 2.9 ms of one
-core, 0.44x scipy's edge-graph Dijkstra (``benchmarks/geodesics.py``). Sources run in parallel on a ``ThreadPoolExecutor`` over
+grows as ``n log n``). On 40,000 vertices a source costs about 2.8 ms of one
+core, 0.42-0.46x scipy's edge-graph Dijkstra (``benchmarks/geodesics.py``). Sources run in parallel on a ``ThreadPoolExecutor`` over
 chunks of sources calling the ``nogil`` kernel, each worker holding O(n)
 scratch, reading the per-mesh tables shared read-only, and writing its
 distance maps straight into its rows of the ``(L, n)`` output; a numba

@@ -7,10 +7,11 @@ Two groups of kernels:
   origin of a 2D frame and two vertices ``A``, ``B`` at their (possibly
   unfolded) positions in that frame. Obtuse corners are split by the
   Kimmel-Sethian unfolding. :func:`build_records` regroups them by support
-  vertex into the sweep's 72-byte update records.
+  vertex into the sweep's 40-byte update records (geometry in float32).
 * solve time: :func:`march_rows` runs the fast marching from a range of
   sources, writing each distance map straight into its row of the output
-  (records prefetched as their vertex joins the front);
+  (records prefetched into L2 as their vertex is updated on the front and
+  into L1 as it becomes the heap's root);
   :func:`march_parallel` runs chunks of sources on all numba threads.
 
 All kernels are ``njit(cache=True, nogil=True)`` so the compiled code is cached
@@ -269,8 +270,12 @@ def build_records(sc, sa, sb, sg, n, rec_words):
     -------
     indptr : (n + 1,) int64
         CSR offsets of the entries by support vertex X.
-    rec : (P, rec_words) float64
-        The records of :func:`march_rows` (int32 fields in words 0-1).
+    rec : (P, rec_words) float32
+        The records of :func:`march_rows` (int32 fields in words 0-2). The
+        geometry is computed in float64 and rounded once to float32 (at most
+        2**-24 relative): the sweep reads 40 instead of 72 bytes per record,
+        4 % faster on 40,000 vertices and 13 % on 160,000 than with float64
+        records, for distances within 1e-7 relative of a float64 table.
     """
     k = sc.shape[0]
     n_two = 0
@@ -324,7 +329,7 @@ def build_records(sc, sa, sb, sg, n, rec_words):
         if rank % 2 == 0:
             P += 1
         rank += 1
-    flat = np.zeros(P * rec_words, np.float64)
+    flat = np.zeros(P * rec_words, np.float32)
     flati = flat.view(np.int32)
     indptr = np.zeros(n + 1, np.int64)
     e = -1
@@ -360,16 +365,16 @@ def build_records(sc, sa, sb, sg, n, rec_words):
             e += 1
             indptr[x + 1] += 1
             base = e * rec_words
-            flati[2 * base] = c
-            flati[2 * base + 1] = -1
-            flati[2 * base + 2] = -1
-            flat[base + 2] = np.hypot(ax, ay)
+            flati[base] = c
+            flati[base + 1] = -1
+            flati[base + 2] = -1
+            flat[base + 3] = np.hypot(ax, ay)
         base = e * rec_words
         # an edge-only stencil (degenerate triangle, o = -1) keeps its slot empty
-        flati[2 * base + 1 + slot] = o
-        flat[base + 3 + 3 * slot] = L
-        flat[base + 4 + 3 * slot] = -(ux * ax + uy * ay)
-        flat[base + 5 + 3 * slot] = abs(ux * ay - uy * ax)
+        flati[base + 1 + slot] = o
+        flat[base + 4 + 3 * slot] = L
+        flat[base + 5 + 3 * slot] = -(ux * ax + uy * ay)
+        flat[base + 6 + 3 * slot] = abs(ux * ay - uy * ax)
     for v in range(n):
         indptr[v + 1] += indptr[v]
     return indptr, flat.reshape(P, rec_words)
@@ -381,15 +386,24 @@ def build_records(sc, sa, sb, sg, n, rec_words):
 
 
 # The heap is 4-ary: half the depth of a binary heap, and on this kernel about
-# a third faster (fewer cache lines touched per sift).
+# a third faster (fewer cache lines touched per sift). A node is one int64: the
+# bits of the float64 distance (for non-negative floats the integer order is the
+# float order) with the vertex index in its ``b`` lowest bits (``mask``,
+# ``2**b >= n``). One load per child, integer compares and the vertex carried
+# along: the sweep is about 20 % faster than with separate float64 key and int32
+# vertex arrays. Two distances are popped in their order unless they agree in all
+# but those lowest bits (a relative difference below 2**(b - 52): 1.5e-11 for
+# 40,000 vertices, 2.3e-10 for a million); such near-ties are popped in vertex
+# order, which changes distances at the level of rounding only (and is still
+# deterministic). Both functions are inlined into the sweep.
 
 
-@njit(cache=True, nogil=True)
-def _heap_push(hk, hv, pos, size, v, key):
-    """Insert ``v`` with ``key`` or decrease its key; returns the new size.
+@njit(cache=True, nogil=True, inline="always")
+def _heap_push(h, pos, size, v, key, mask):
+    """Insert vertex ``v`` with ``key`` (its bits in ``key & mask``) or decrease its key; returns the new size.
 
-    ``hk``/``hv`` hold the keys and vertices of a 4-ary min-heap, ``pos[v]``
-    the slot of ``v`` (negative when not in the heap).
+    ``h[:size]`` is a 4-ary min-heap of keys, ``pos[v]`` the node of ``v``
+    (negative when not in the heap).
     """
     i = pos[v]
     if i < 0:
@@ -397,42 +411,38 @@ def _heap_push(hk, hv, pos, size, v, key):
         size += 1
     while i > 0:
         p = (i - 1) >> 2
-        kp = hk[p]
+        kp = h[p]
         if kp <= key:
             break
-        hk[i] = kp
-        w = hv[p]
-        hv[i] = w
-        pos[w] = i
+        h[i] = kp
+        pos[kp & mask] = i
         i = p
-    hk[i] = key
-    hv[i] = v
+    h[i] = key
     pos[v] = i
     return size
 
 
-@njit(cache=True, nogil=True)
-def _heap_pop(hk, hv, pos, size):
+@njit(cache=True, nogil=True, inline="always")
+def _heap_pop(h, pos, size, mask):
     """Remove the minimum; returns ``(vertex, new size)``.
 
-    The smallest of four children is found by a branch-free tournament
-    (first minimum on ties, as a scan would pick): about 8 % faster than the
-    scan's data-dependent branches.
+    ``pos`` of the vertex removed is left for the caller to set (one store
+    less per accept, a few % of the sweep). The smallest of four children is
+    found by a branch-free tournament: about 8 % faster than a scan's
+    data-dependent branches.
     """
-    v = hv[0]
-    pos[v] = -1
+    v = h[0] & mask
     size -= 1
     if size > 0:
-        key = hk[size]
-        w = hv[size]
+        key = h[size]
         i = 0
         while True:
             c0 = 4 * i + 1
             if c0 + 3 < size:
-                k0 = hk[c0]
-                k1 = hk[c0 + 1]
-                k2 = hk[c0 + 2]
-                k3 = hk[c0 + 3]
+                k0 = h[c0]
+                k1 = h[c0 + 1]
+                k2 = h[c0 + 2]
+                k3 = h[c0 + 3]
                 a = c0 if k0 <= k1 else c0 + 1
                 ka = min(k0, k1)
                 b = c0 + 2 if k2 <= k3 else c0 + 3
@@ -441,9 +451,9 @@ def _heap_pop(hk, hv, pos, size):
                 km = min(ka, kb)
             elif c0 < size:
                 m = c0
-                km = hk[c0]
+                km = h[c0]
                 for ch in range(c0 + 1, size):
-                    kc = hk[ch]
+                    kc = h[ch]
                     if kc < km:
                         km = kc
                         m = ch
@@ -451,18 +461,15 @@ def _heap_pop(hk, hv, pos, size):
                 break
             if km >= key:
                 break
-            hk[i] = km
-            u = hv[m]
-            hv[i] = u
-            pos[u] = i
+            h[i] = km
+            pos[km & mask] = i
             i = m
-        hk[i] = key
-        hv[i] = w
-        pos[w] = i
+        h[i] = key
+        pos[key & mask] = i
     return v, size
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _two_point(L, d_c, h_c, ta, tb):
     """Virtual-source update of C from the accepted A and B.
 
@@ -492,8 +499,15 @@ def _two_point(L, d_c, h_c, ta, tb):
 
 _DONE = -2
 
-#: float64 words per update entry of the sweep's record table (see :func:`march_rows`).
-REC_WORDS = 9
+#: 4-byte words (int32 or float32) per update entry of the sweep's record table (see :func:`march_rows`).
+REC_WORDS = 10
+_LINE_WORDS = 16  # 4-byte words per 64-byte cache line
+# Lines prefetched from the start of a vertex's records: 320 bytes, 8 records
+# (6-7 on a grid mesh). A fixed count without a test of "first reached" or a
+# read of the records' end: branch-free, about 8 % faster than prefetching
+# exactly the vertex's lines once; longer lists are caught by the hardware's
+# sequential prefetcher.
+_PREFETCH_LINES = 5
 
 
 # The intrinsic's name mangles the pointer type: "p0i8" with typed pointers
@@ -501,32 +515,44 @@ REC_WORDS = 9
 _PREFETCH_NAME = "llvm.prefetch.p0" if llvm_version_info >= (17,) else "llvm.prefetch.p0i8"
 
 
-@intrinsic
-def _prefetch(typingctx, arr, idx):
-    """Hint the CPU to fetch the cache line of ``arr[idx]`` (1-D) into L2.
+def _prefetch_intrinsic(locality: int, doc: str):
+    """An intrinsic ``f(arr, idx)`` hinting the CPU to fetch the cache line of ``arr[idx]`` (1-D).
 
-    No effect on results; an address past the end is harmless (prefetches do
-    not fault).
+    ``locality`` is LLVM's: 3 keeps the line in L1, 2 in L2. No effect on
+    results; an address past the end is harmless (prefetches do not fault).
     """
-    sig = types.void(arr, idx)
 
-    def codegen(context, builder, signature, args):
-        aryty = signature.args[0]
-        ary = context.make_array(aryty)(context, builder, args[0])
-        ptr = cgutils.get_item_pointer(context, builder, aryty, ary, [args[1]], wraparound=False,
-                                       boundscheck=False)
-        i8p = ir.IntType(8).as_pointer()
-        i32 = ir.IntType(32)
-        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
-                                            _PREFETCH_NAME)
-        # read, locality 2 (L2: the front's records stay there until they are popped), data cache
-        builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(2), i32(1)])
-        return context.get_dummy_value()
+    def prefetch(typingctx, arr, idx):
+        sig = types.void(arr, idx)
 
-    return sig, codegen
+        def codegen(context, builder, signature, args):
+            aryty = signature.args[0]
+            ary = context.make_array(aryty)(context, builder, args[0])
+            ptr = cgutils.get_item_pointer(context, builder, aryty, ary, [args[1]], wraparound=False,
+                                           boundscheck=False)
+            i8p = ir.IntType(8).as_pointer()
+            i32 = ir.IntType(32)
+            fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
+                                                _PREFETCH_NAME)
+            # read, `locality`, data cache
+            builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(locality), i32(1)])
+            return context.get_dummy_value()
+
+        return sig, codegen
+
+    prefetch.__doc__ = doc
+    return intrinsic(prefetch)
 
 
-@njit(cache=True, nogil=True)
+#: Into L2: a vertex's records as it joins the front, hundreds of accepts before
+#: its own accept (the front's records stay in L2 until they are popped).
+_prefetch = _prefetch_intrinsic(2, "Prefetch the line of ``arr[idx]`` into L2.")
+#: Into L1: the records of the next vertex to accept (the heap's new root),
+#: while the current one's are processed.
+_prefetch_l1 = _prefetch_intrinsic(3, "Prefetch the line of ``arr[idx]`` into L1.")
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def march_rows(sources, out, reached, lo, hi, indptr, rec, reci):
     """Fast marching from ``sources[lo:hi]`` into ``out[lo:hi]``.
 
@@ -543,13 +569,14 @@ def march_rows(sources, out, reached, lo, hi, indptr, rec, reci):
         Row range.
     indptr : (n + 1,) int64
         CSR offsets of the update entries by support vertex X.
-    rec : (P, REC_WORDS) float64, C-contiguous
-        One record per entry, a vertex's entries contiguous (one stream of
-        memory per vertex, prefetched as a block): words 0-1 hold int32s (see
-        ``reci``), word 2 ``|XC|``, words 3-5 and 6-8 ``(L, d_c, h_c)`` of
-        the two slots: the triangle ``X, O, C`` laid with X at the origin, O
-        at ``(L, 0)`` and C at ``(d_c, -h_c)``, metres.
-    reci : (P, 2 * REC_WORDS) int32
+    rec : (P, REC_WORDS) float32, C-contiguous
+        One 40-byte record per entry, a vertex's entries contiguous (one
+        stream of memory per vertex, prefetched as a block): words 0-2 hold
+        int32s (see ``reci``), word 3 ``|XC|``, words 4-6 and 7-9
+        ``(L, d_c, h_c)`` of the two slots: the triangle ``X, O, C`` laid
+        with X at the origin, O at ``(L, 0)`` and C at ``(d_c, -h_c)``,
+        metres; read as float64 and computed in float64.
+    reci : (P, REC_WORDS) int32
         ``rec`` viewed as int32: column 0 the target C (a neighbour of X,
         possibly through an unfolded virtual edge), columns 1 and 2 the
         second support vertex O of up to two triangles (real or unfolded)
@@ -560,52 +587,66 @@ def march_rows(sources, out, reached, lo, hi, indptr, rec, reci):
     The records of a vertex are read once per source, when it is accepted,
     at a place in memory the hardware cannot predict; on meshes larger than
     the caches that latency dominated (per-source time grew 1.5-3x faster
-    than n log n). They are prefetched when the vertex joins the front
-    (first tentative value), hundreds of accepts before they are needed.
+    than n log n). They are prefetched into L2 whenever the vertex gets a
+    new tentative value, hundreds of accepts before they are needed, and
+    into L1 when it becomes the heap's root, one accept ahead (that second
+    prefetch alone made the sweep about 10 % faster).
+
+    A target at or below the current ``tx`` is skipped on ``T`` alone
+    (accepted, or a near-tie that no update could lower), without reading
+    ``pos``.
     """
     n = out.shape[1]
     flat = rec.reshape(-1)
-    hk = np.empty(n, np.float64)
-    hv = np.empty(n, np.int32)
+    h = np.empty(n, np.int64)
     pos = np.empty(n, np.int32)
+    mask = 0  # the vertex bits of a heap key
+    while mask < n - 1:
+        mask = 2 * mask + 1
     for row in range(lo, hi):
         T = out[row]
+        Tbits = T.view(np.int64)
         T[:] = np.inf
         pos[:] = -1
         s = sources[row]
         T[s] = 0.0
-        size = _heap_push(hk, hv, pos, 0, s, 0.0)
+        size = _heap_push(h, pos, 0, s, s, mask)
         count = 0
         while size > 0:
-            x, size = _heap_pop(hk, hv, pos, size)
+            x, size = _heap_pop(h, pos, size, mask)
+            if size > 0:  # the likely next accept: its records into L1 while x's are read
+                q = REC_WORDS * indptr[h[0] & mask]
+                for k in range(_PREFETCH_LINES):
+                    _prefetch_l1(flat, q + k * _LINE_WORDS)
             pos[x] = _DONE
             count += 1
             tx = T[x]
             for e in range(indptr[x], indptr[x + 1]):
                 c = reci[e, 0]
-                pc = pos[c]
-                if pc == _DONE:
+                tc = T[c]
+                # Every update gives at least tx: c at or below it (accepted, or
+                # a near-tie still in the heap) cannot be lowered. No read of pos.
+                if tc <= tx:
                     continue
-                best = tx + rec[e, 2]
+                best = tx + np.float64(rec[e, 3])
                 o = reci[e, 1]
                 if o >= 0 and pos[o] == _DONE:
-                    t2 = _two_point(rec[e, 3], rec[e, 4], rec[e, 5], tx, T[o])
-                    # monotone: tx is the largest accepted value (popped last)
+                    t2 = _two_point(np.float64(rec[e, 4]), np.float64(rec[e, 5]), np.float64(rec[e, 6]), tx, T[o])
+                    # monotone: tx is the largest accepted value (popped last, up to near-ties)
                     if t2 < best and t2 >= tx:
                         best = t2
                 o = reci[e, 2]
                 if o >= 0 and pos[o] == _DONE:
-                    t2 = _two_point(rec[e, 6], rec[e, 7], rec[e, 8], tx, T[o])
+                    t2 = _two_point(np.float64(rec[e, 7]), np.float64(rec[e, 8]), np.float64(rec[e, 9]), tx, T[o])
                     if t2 < best and t2 >= tx:
                         best = t2
-                if best < T[c]:
-                    if pc == -1:  # c joins the front: fetch its records ahead of its accept
-                        end = REC_WORDS * indptr[c + 1]
-                        for q in range(REC_WORDS * indptr[c], end, 8):
-                            _prefetch(flat, q)
-                        _prefetch(flat, end - 1)
+                if best < tc:
+                    # c is on the front: fetch its records ahead of its accept
+                    q = REC_WORDS * indptr[c]
+                    for k in range(_PREFETCH_LINES):
+                        _prefetch(flat, q + k * _LINE_WORDS)
                     T[c] = best
-                    size = _heap_push(hk, hv, pos, size, c, best)
+                    size = _heap_push(h, pos, size, c, (Tbits[c] & ~mask) | c, mask)
         reached[row] = count
 
 

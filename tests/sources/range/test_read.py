@@ -86,6 +86,29 @@ def test_ray_depth_is_converted_to_z():
     np.testing.assert_allclose(np.linalg.norm(pts, axis=-1), 2.0)
 
 
+
+@pytest.mark.parametrize("camera, depth_is, origin", [
+    (Pinhole(301.3, 299.7, 29.5, 19.25), "z", (0, 0)), (Pinhole(301.3, 299.7, 29.5, 19.25), "ray", (7, 11)),
+    (Orthographic(0.0011, 0.0023), "z", (3, 5))])
+def test_backproject_is_the_full_grid_formula_bit_for_bit(camera, depth_is, origin):
+    # the broadcast rows/columns against the (H, W) pixel grids of the version before (same bits)
+    rng = np.random.default_rng(1)
+    depth = rng.uniform(0.3, 2.0, (40, 60))
+    depth[rng.random(depth.shape) < 0.2] = np.nan
+    rows, cols = np.mgrid[0:40, 0:60].astype(np.float64)
+    rows += origin[0]
+    cols += origin[1]
+    if isinstance(camera, Pinhole):
+        a, b = (cols - camera.cx) / camera.fx, (rows - camera.cy) / camera.fy
+        z = depth / np.sqrt(1.0 + a * a + b * b) if depth_is == "ray" else depth
+        want, want_fp = np.stack([a * z, b * z, z], axis=-1), z / np.sqrt(camera.fx * camera.fy)
+    else:
+        want = np.stack([cols * camera.dx, rows * camera.dy, depth], axis=-1)
+        want_fp = np.where(np.isfinite(depth), np.sqrt(camera.dx * camera.dy), np.nan)
+    pts, fp = backproject(depth, camera, origin=origin, depth_is=depth_is)
+    np.testing.assert_array_equal(pts, want)
+    np.testing.assert_array_equal(fp, want_fp)
+
 def test_roi_crop_keeps_full_frame_intrinsics(make_scan):
     depth = plane_depth(30, 40).astype(np.float32)
     scan = make_scan(depth=depth, texture=rgb_ramp(30, 40), sidecar=(

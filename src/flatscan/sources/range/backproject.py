@@ -34,17 +34,22 @@ def backproject(depth: np.ndarray, camera: Pinhole | Orthographic, *, origin=(0,
         ``sqrt(dx dy)``).
     """
     H, W = depth.shape
-    rows, cols = np.mgrid[0:H, 0:W].astype(np.float64)
-    rows += origin[0]
-    cols += origin[1]
+    # One row and one column of pixel coordinates, broadcast (the same values as full grids).
+    rows = (np.arange(H, dtype=np.float64) + origin[0])[:, None]
+    cols = (np.arange(W, dtype=np.float64) + origin[1])[None, :]
+    pts = np.empty((H, W, 3))
     if isinstance(camera, Pinhole):
         a = (cols - camera.cx) / camera.fx
         b = (rows - camera.cy) / camera.fy
         z = depth / np.sqrt(1.0 + a * a + b * b) if depth_is == "ray" else depth
-        pts = np.stack([a * z, b * z, z], axis=-1)
+        np.multiply(a, z, out=pts[..., 0])
+        np.multiply(b, z, out=pts[..., 1])
+        pts[..., 2] = z
         fp = z / np.sqrt(camera.fx * camera.fy)
     elif isinstance(camera, Orthographic):
-        pts = np.stack([cols * camera.dx, rows * camera.dy, depth], axis=-1)
+        pts[..., 0] = cols * camera.dx
+        pts[..., 1] = rows * camera.dy
+        pts[..., 2] = depth
         fp = np.full((H, W), np.sqrt(camera.dx * camera.dy))
         fp[~np.isfinite(depth)] = np.nan
     else:

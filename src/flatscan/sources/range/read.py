@@ -156,11 +156,14 @@ def capture_from_sidecar(sc: Sidecar) -> Capture:
     if pts is None:
         pts, fp = backproject(np.where(mask, depth, np.nan), sc.camera, origin=origin, depth_is=sc.depth_is)
         meta["camera"] = {k: getattr(sc.camera, k) for k in sc.camera.__dataclass_fields__}
-    pts = np.where(mask[..., None], pts, np.nan)
+        pts[~mask] = np.nan  # our own array: in place
+    else:
+        pts = np.where(mask[..., None], pts, np.nan)  # the reader's array stays as it was
     fp = grid_footprint(pts, mask) if fp is None else fp
+    fp[~mask] = np.nan  # a new array either way
     tex = _texture(sc, data, pts, mask, (H, W), meta)
     cap = Capture(name=sc.name, points=pts, mask=mask, texture=np.ascontiguousarray(tex, np.float32),
-                  footprint=np.where(mask, fp, np.nan), meta=meta)
+                  footprint=fp, meta=meta)
     for step in CAPTURE_STEPS:
         cap = step(cap, sc)
     return cap

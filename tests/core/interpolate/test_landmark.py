@@ -104,6 +104,10 @@ def test_landmark_validation_messages():
     bad[0, 1] = np.inf
     with pytest.raises(ValueError, match=re.escape("D_all: expected finite distances (is every vertex reachable?)")):
         landmark_st(bad, cs)
+    for v in (np.nan, -np.inf):
+        bad[0, 1] = v
+        with pytest.raises(ValueError, match=re.escape("D_all: expected finite distances")):
+            landmark_st(bad, cs)
     bad[0, 1] = -1
     with pytest.raises(ValueError, match=re.escape("D_all: expected non-negative distances")):
         landmark_st(bad, cs)

@@ -97,9 +97,11 @@ def landmark_st(D_all, cs: ClassicalScaling, *, X=None, vertex=None) -> np.ndarr
     k = cs.k
     if D_all.ndim != 2 or D_all.shape[0] != k:
         raise ValueError(f"D_all: expected shape ({k}, n), got {D_all.shape}")
-    if not np.isfinite(D_all).all():
+    # min and max propagate NaN and catch the infinities: two passes, no (k, n) temporaries
+    lo, hi = (float(D_all.min()), float(D_all.max())) if D_all.size else (0.0, 0.0)
+    if not (np.isfinite(lo) and np.isfinite(hi)):
         raise ValueError("D_all: expected finite distances (is every vertex reachable?)")
-    if (D_all < 0).any():
+    if lo < 0:
         raise ValueError("D_all: expected non-negative distances")
     if vertex is not None:
         vertex = np.asarray(vertex)

@@ -94,3 +94,19 @@ def test_a_real_capture_agrees_with_numpy(shared_scans, tmp_path):
     mesh = triangulate_grid(cap.points, cap.mask, footprint=cap.footprint)
     rng = np.random.default_rng(1)
     check(mesh, coarse_level(mesh, step=3, footprint=cap.footprint), rng)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_one_non_finite_value_is_refused(bad):
+    rng = np.random.default_rng(2)
+    mask = np.ones((20, 25), bool)
+    mesh = triangulate_grid(bumpy(mask, rng), mask)
+    level = coarse_level(mesh, step=2)
+    ST = rng.normal(size=(level.mesh.n_vertices, 2))
+    pixels = mesh.vertex_pixel.astype(float)
+    pixels[7, 1] = bad
+    with pytest.raises(ValueError, match="pixels: expected finite values"):
+        upsample_st(pixels, level, ST)
+    ST[3, 0] = bad
+    with pytest.raises(ValueError, match="ST: expected finite values"):
+        upsample_st(mesh.vertex_pixel, level, ST)

@@ -43,6 +43,11 @@ def _barycentric(q: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndarray) -> 
     return np.stack([1.0 - l1 - l2, l1, l2], axis=1)
 
 
+def _finite(a: np.ndarray) -> bool:
+    """Every value finite: min and max propagate NaN and catch the infinities (no boolean temporary)."""
+    return a.size == 0 or bool(np.isfinite(a.min()) and np.isfinite(a.max()))
+
+
 def _cell_triangles(ij: np.ndarray, F: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     """``(ncell, 2)`` triangle ids of each lattice cell (its top-left node), -1 where absent."""
     Hc, Wc = shape
@@ -95,13 +100,13 @@ def upsample_st(pixels, level: CoarseLevel, ST, *, return_inside: bool = False):
     pixels = np.ascontiguousarray(pixels, dtype=np.float64)
     if pixels.ndim != 2 or pixels.shape[1] != 2:
         raise ValueError(f"pixels: expected shape (N, 2), got {pixels.shape}")
-    if not np.isfinite(pixels).all():
+    if not _finite(pixels):
         raise ValueError("pixels: expected finite values")
     cm = level.mesh
     ST = np.ascontiguousarray(ST, dtype=np.float64)
     if ST.ndim != 2 or ST.shape[0] != cm.n_vertices:
         raise ValueError(f"ST: expected shape ({cm.n_vertices}, d), got {ST.shape}")
-    if not np.isfinite(ST).all():
+    if not _finite(ST):
         raise ValueError("ST: expected finite values")
 
     ij = cm.vertex_pixel.astype(np.float64)
@@ -112,7 +117,7 @@ def upsample_st(pixels, level: CoarseLevel, ST, *, return_inside: bool = False):
 
     N = len(pixels)
     tri = np.empty(N, np.int64)
-    lam = np.zeros((N, 3))
+    lam = np.empty((N, 3))  # every row is written: by locate inside, by the extrapolation outside
     locate(pixels, origin[0], origin[1], float(level.step), ij, np.ascontiguousarray(F), table, Hc, Wc, _EPS, tri, lam)
     inside = tri >= 0
     out_ = np.flatnonzero(~inside)

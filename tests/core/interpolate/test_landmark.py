@@ -119,3 +119,22 @@ def test_landmark_validation_messages():
         landmark_st(D, cs, vertex=np.zeros(6))
     with pytest.raises(ValueError, match=re.escape("vertex: expected ids in [0, 6), got range [1, 6]")):
         landmark_st(D, cs, vertex=np.arange(1, 7))
+
+
+@pytest.mark.parametrize("n", [5, 8192, 18722])
+def test_classical_positions_are_the_blockwise_formula_bit_for_bit(n):
+    # the reused block buffer against fresh D**2 blocks of 8192 columns, the products on one BLAS thread
+    from threadpoolctl import threadpool_limits
+
+    from flatscan.core.interpolate.landmark import _classical_positions
+
+    rng = np.random.default_rng(n)
+    P = rng.normal(size=(40, 2))
+    cs = classical_scaling(np.linalg.norm(P[:, None] - P[None], axis=-1))
+    D = rng.random((40, n))
+    want = np.empty((n, 2))
+    with threadpool_limits(limits=1, user_api="blas"):
+        offset = cs.pinv @ cs.mean_sq
+        for a in range(0, n, 8192):
+            want[a:a + 8192] = (-0.5 * (cs.pinv @ D[:, a:a + 8192] ** 2 - offset[:, None])).T
+    np.testing.assert_array_equal(_classical_positions(D, cs), want)

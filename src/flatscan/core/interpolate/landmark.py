@@ -25,10 +25,10 @@ from flatscan.core.mds.classical import ClassicalScaling
 
 __all__ = ["landmark_st"]
 
-# Columns of D_all processed per block: the temporary D_all**2 (k x 2048 x 8 bytes, 10 MB for 625
-# landmarks) stays below the allocator's mmap threshold, so it is reused instead of page-faulted in
-# again for every block (8192 columns: 41 MB, 30 % slower). The products are the same bits.
-_BLOCK = 2048
+# Columns of D_all processed per block (bounds the temporary D_all**2). The block boundaries decide
+# which BLAS kernel sums each column (OpenBLAS takes another path for small products), so they are
+# kept as they were: the same bits.
+_BLOCK = 8192
 # Relative residual below which the map from classical to final positions is affine.
 _AFFINE_RTOL = 1e-9
 
@@ -39,11 +39,16 @@ def _classical_positions(D_all: np.ndarray, cs: ClassicalScaling) -> np.ndarray:
     # One BLAS thread (as classical_scaling): OpenBLAS's second thread on a busy 2-core machine
     # made these (dim, k) x (k, block) products 2-3 times slower (issue 15), and the sums no
     # longer depend on the machine's core count.
+    # One buffer for the squared blocks: a fresh (k, 8192) temporary per block is page-faulted in again.
+    k = D_all.shape[0]
+    buf = np.empty(k * min(_BLOCK, n))
     with threadpool_limits(limits=1, user_api="blas"):
         offset = cs.pinv @ cs.mean_sq
         for a in range(0, n, _BLOCK):
-            sq = D_all[:, a : a + _BLOCK] ** 2
-            out[a : a + _BLOCK] = (-0.5 * (cs.pinv @ sq - offset[:, None])).T
+            w = min(_BLOCK, n - a)
+            sq = buf[: k * w].reshape(k, w)  # contiguous, as D_all[:, a:a + w] ** 2 was
+            np.square(D_all[:, a : a + w], out=sq)
+            out[a : a + w] = (-0.5 * (cs.pinv @ sq - offset[:, None])).T
     return out
 
 

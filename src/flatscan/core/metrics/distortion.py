@@ -297,6 +297,11 @@ def log_area_ratio(V: np.ndarray, F: np.ndarray, ST: np.ndarray) -> np.ndarray:
     A3, A2 = np.empty(len(F)), np.empty(len(F))
     _kernels.areas(np.ascontiguousarray(V), np.ascontiguousarray(ST), F, A3, A2)  # non-finite areas stay NaN
     np.abs(A2, out=A2)
+    return log_area_from_areas(A3, A2)
+
+
+def log_area_from_areas(A3: np.ndarray, A2: np.ndarray) -> np.ndarray:
+    """:func:`log_area_ratio` from the 3D and unsigned ``(s, t)`` areas of the triangles (no checks)."""
     ok = A3 > 0
     scale2 = A3[ok].sum() / A2[ok].sum()
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -312,9 +312,19 @@ def auto_resolution(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, scale: floa
     F = _check_faces(F, len(V))
     if not (np.isfinite(scale) and scale > 0):
         raise ValueError(f"scale: expected a positive number, got {scale!r}")
+    return resolution_from_areas(*surface_and_flat_areas(V, F, ST), scale=scale)
+
+
+def surface_and_flat_areas(V: np.ndarray, F: np.ndarray, ST: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """3D and unsigned ``(s, t)`` area of every triangle (one compiled pass; NaN stays NaN), both (m,)."""
     A3, A2 = np.empty(len(F)), np.empty(len(F))
     _areas(np.ascontiguousarray(V), np.ascontiguousarray(ST), np.ascontiguousarray(F), A3, A2)
     np.abs(A2, out=A2)
+    return A3, A2
+
+
+def resolution_from_areas(A3: np.ndarray, A2: np.ndarray, *, scale: float = 1.0) -> float:
+    """:func:`auto_resolution` from the areas :func:`surface_and_flat_areas` gives (no checks)."""
     good = np.isfinite(A3) & np.isfinite(A2) & (A3 > 0)
     if not good.any():
         raise ValueError("F: no triangle with a positive, finite surface area")

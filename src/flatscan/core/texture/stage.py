@@ -26,10 +26,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from flatscan.core.geometry import signed_areas
-from flatscan.core.metrics import log_area_ratio, triangle_values_to_pixels
+from flatscan.core.metrics import triangle_values_to_pixels
+from flatscan.core.metrics.distortion import log_area_from_areas
 from flatscan.core.surface import Surface
 from flatscan.core.texture.chessboard import chessboard, chessboard_image, overlay, texture_from_image
-from flatscan.core.texture.raster import Raster, auto_resolution, flat_bounds, pixel_centers, raster_size, rasterize
+from flatscan.core.texture.raster import (Raster, flat_bounds, pixel_centers, raster_size, rasterize,
+                                          resolution_from_areas, surface_and_flat_areas)
 from flatscan.core.texture.sampling import flat_texture
 from flatscan.core.texture.shading import vertex_shading
 
@@ -146,8 +148,11 @@ def flat_texture_tiled(raster: Raster, texture: np.ndarray, mask: np.ndarray | N
     return out
 
 
-def _frame(surface: Surface, ST: np.ndarray, ts) -> tuple[tuple, tuple[int, int], float]:
-    """Bounds, size and pixel of the flat image: one output pixel ~ one input (texture) pixel."""
+def _frame(surface: Surface, ST: np.ndarray, ts, areas) -> tuple[tuple, tuple[int, int], float]:
+    """Bounds, size and pixel of the flat image: one output pixel ~ one input (texture) pixel.
+
+    ``areas``: the 3D and unsigned flat areas of the triangles (:func:`surface_and_flat_areas`).
+    """
     c = surface.colors
     pixel = ts.pixel_size
     if pixel is None and c.corner_rc is not None:
@@ -157,7 +162,7 @@ def _frame(surface: Surface, ST: np.ndarray, ts) -> tuple[tuple, tuple[int, int]
         a_px = float(np.abs(signed_areas(c.corner_rc.reshape(-1, 2)[:, ::-1], np.arange(3 * m).reshape(m, 3))).sum())
         pixel = ts.scale * float(np.sqrt(a_st / a_px)) if a_px > 0 else None
     if pixel is None:
-        pixel = auto_resolution(surface.V, surface.F, ST, scale=ts.scale)
+        pixel = resolution_from_areas(*areas, scale=ts.scale)  # auto_resolution, the areas computed once
     bounds = flat_bounds(ST, pad=2 * pixel, pixel=pixel)
     size = raster_size(bounds, pixel)
     if max(size) > ts.max_size:  # keep the image within the cap, same aspect
@@ -173,15 +178,18 @@ def _corners(ST: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return ST[F].reshape(-1, 2), np.arange(3 * m, dtype=np.int64).reshape(m, 3)
 
 
-def _flat_colours(surface: Surface, ST: np.ndarray, bounds, size):
-    """The scan conversion and the flat texture; ``(raster, flat_rgba, source, area_img or None)``."""
+def _flat_colours(surface: Surface, ST: np.ndarray, bounds, size, log_area: np.ndarray):
+    """The scan conversion and the flat texture; ``(raster, flat_rgba, source, area_img or None)``.
+
+    ``log_area``: :func:`flatscan.core.metrics.log_area_ratio` of every triangle.
+    """
     c, F = surface.colors, surface.F
     if surface.grid is not None and c.vertex_rc is not None:
         raster = rasterize(ST, F, c.vertex_rc, bounds=bounds, size=size)
         return raster, flat_texture_tiled(raster, c.texture, c.texture_mask), "capture", None
     # Without a grid the area distortion is drawn in the flat frame: a per-triangle channel.
     ST_c, F_c = _corners(ST, F)
-    area_c = np.repeat(log_area_ratio(surface.V, F, ST), 3)[:, None]
+    area_c = np.repeat(log_area, 3)[:, None]
     if c.texture is not None:
         rc = c.corner_rc.reshape(-1, 2) if c.corner_rc is not None else c.vertex_rc[F].reshape(-1, 2)
         raster = rasterize(ST_c, F_c, np.hstack([rc, area_c]), bounds=bounds, size=size)
@@ -240,8 +248,10 @@ def texture_stage(surface: Surface, ST: np.ndarray, settings, *, board_image: np
     ST = np.asarray(ST, dtype=np.float64)
     if ST.shape != (surface.n_vertices, 2):
         raise ValueError(f"ST: expected shape ({surface.n_vertices}, 2), got {ST.shape}")
-    bounds, size, pixel = _frame(surface, ST, settings.texture)
-    raster, flat_rgba, source, area_img = _flat_colours(surface, ST, bounds, size)
+    areas = surface_and_flat_areas(surface.V, surface.F, ST)  # once, for the pixel size and the area map
+    log_area = log_area_from_areas(*areas)
+    bounds, size, pixel = _frame(surface, ST, settings.texture, areas)
+    raster, flat_rgba, source, area_img = _flat_colours(surface, ST, bounds, size, log_area)
     square = settings.chessboard.square
     if board_image is not None:
         board = texture_from_image(pixel_centers(bounds, size), board_image, bounds=bounds)
@@ -255,8 +265,7 @@ def texture_stage(surface: Surface, ST: np.ndarray, settings, *, board_image: np
     over, st_map = _map_back(surface, ST, board_at)
     if surface.grid is not None:
         g = surface.grid
-        area = triangle_values_to_pixels(log_area_ratio(surface.V, surface.F, ST), surface.F, g.vertex_pixel,
-                                         g.shape)
+        area = triangle_values_to_pixels(log_area, surface.F, g.vertex_pixel, g.shape)
         frame = "capture"
         background = surface.colors.texture if surface.colors.texture is not None else np.ones(g.shape + (3,))
     else:

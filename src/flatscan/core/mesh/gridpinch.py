@@ -22,26 +22,28 @@ __all__ = ["grid_resolve", "keep_manifold_component"]
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _key(pa, pb, W):
-    """Dense id of the grid edge between pixels ``pa`` and ``pb`` (see :func:`_edge_pass`)."""
-    lo = min(pa, pb)
+def _key(F, pix, t, e, W):
+    """Dense id of the edge under half-edge ``e`` of triangle ``t`` (see :func:`_edge_pass`)."""
+    a, b = F[t, e], F[t, (e + 1) % 3]
+    pa, pb = pix[a], pix[b]
+    lo, v = (pa, a) if pa < pb else (pb, b)
     d = max(pa, pb) - lo
     if d == 1 and lo % W < W - 1:
-        return 4 * lo
+        return 4 * v
     if d == W:
-        return 4 * lo + 1
+        return 4 * v + 1
     if d == W + 1:
-        return 4 * lo + 2
-    return 4 * lo + 3
+        return 4 * v + 2
+    return 4 * v + 3
 
 
 @njit(cache=True, nogil=True)
 def _edge_pass(F, pix, W, K, alive):
     """Edge-connected components and pinch vertices of the live triangles of a grid mesh.
 
-    The edge under a half-edge ``(a, b)`` has the dense id ``4 * lo + d``
-    (``lo``, ``hi`` the smaller and larger pixel index ``row * W + col``;
-    ``d`` 0 for the right neighbour, 1 below, 2 below right, 3 below left):
+    The edge under a half-edge ``(a, b)`` has the dense id ``4 * v + d``
+    (``v`` the vertex of the smaller pixel index ``row * W + col``, ``d`` 0
+    when the other is its right neighbour, 1 below, 2 below right, 3 below left):
     an edge of a grid triangle joins a pixel to one of these, so no sort is
     needed to group the half-edges. Two live triangles are joined when they
     are the only two on an edge. A vertex has several fans exactly when it
@@ -61,7 +63,7 @@ def _edge_pass(F, pix, W, K, alive):
         if not alive[t]:
             continue
         for e in range(3):
-            k = _key(pix[F[t, e]], pix[F[t, (e + 1) % 3]], W)
+            k = _key(F, pix, t, e, W)
             if cnt[k] == 0:
                 first[k] = t
             if cnt[k] < 255:
@@ -72,7 +74,7 @@ def _edge_pass(F, pix, W, K, alive):
         if not alive[t]:
             continue
         for e in range(3):
-            k = _key(pix[F[t, e]], pix[F[t, (e + 1) % 3]], W)
+            k = _key(F, pix, t, e, W)
             if cnt[k] == 1:
                 bnd[F[t, e]] += 1
                 bnd[F[t, (e + 1) % 3]] += 1
@@ -164,7 +166,7 @@ def grid_resolve(mesh):
     pix = mesh.vertex_pixel[:, 0] * W + mesh.vertex_pixel[:, 1]
     Fc = np.ascontiguousarray(F)
     alive = np.ones(m, bool)
-    label0, n0, pinch0 = _edge_pass(Fc, pix, W, 4 * H * W, alive)
+    label0, n0, pinch0 = _edge_pass(Fc, pix, W, 4 * n, alive)
     if n0 <= 1 and len(pinch0) == 0:
         return None
     # Vertex counts of the first-pass components: one label per vertex, plus the extra ones of pinches.
@@ -181,7 +183,7 @@ def grid_resolve(mesh):
         tri_count = np.bincount(label[alive])
         best = int(label[np.flatnonzero(alive & (label >= 0) & (tri_count[np.maximum(label, 0)] == tri_count.max()))[0]])
         alive &= label == best
-        pinches = _edge_pass(Fc, pix, W, 4 * H * W, alive)[2]
+        pinches = _edge_pass(Fc, pix, W, 4 * n, alive)[2]
         if len(pinches) == 0:
             break
         drop = []  # the fans of every pinch vertex first, then the drops (as resolve_pinches does)
@@ -191,7 +193,7 @@ def grid_resolve(mesh):
         drop = np.unique(np.asarray(drop, np.int64))
         alive[drop] = False
         fan_dropped += len(drop)
-        label = _edge_pass(Fc, pix, W, 4 * H * W, alive)[0]
+        label = _edge_pass(Fc, pix, W, 4 * n, alive)[0]
     kept0 = int(label0[np.flatnonzero(alive)[0]])
     hinged = set()
     for labs in pinch_labels.values():

@@ -236,3 +236,22 @@ def test_collapsed_triangle_is_not_a_foldover():
     # rounding noise on a collapsed (zero-area) triangle is not a fold; a real flip is
     area = np.array([1e-6, 2e-6, -1e-21, 0.0, -1e-7])
     np.testing.assert_array_equal(flipped_triangles(area), [False, False, False, False, True])
+
+
+def test_bands_of_rows_on_threads_draw_the_same_image(monkeypatch):
+    # overlapping and flipped triangles: the later one wins a pixel, in bands as in one pass
+    from flatscan.core.texture import raster as R
+
+    rng = np.random.default_rng(9)
+    ST = rng.random((300, 2))
+    F = rng.integers(0, 300, (2000, 3))
+    attrs = rng.normal(size=(300, 3))
+    kw = dict(bounds=(0.0, 0.0, 1.0, 1.0), size=(37, 41))
+    monkeypatch.setattr(R, "_THREAD_MIN", 10**9)
+    one = R.rasterize(ST, F, attrs, **kw)
+    monkeypatch.setattr(R, "_THREAD_MIN", 1)
+    monkeypatch.setattr(R, "compute_threads", lambda: 3)
+    three = R.rasterize(ST, F, attrs, **kw)
+    assert one.foldover.any() and (one.triangle >= 0).mean() > 0.9
+    for name in ("values", "coverage", "triangle", "foldover"):
+        np.testing.assert_array_equal(getattr(three, name), getattr(one, name))

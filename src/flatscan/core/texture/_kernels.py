@@ -9,8 +9,8 @@ __all__ = ["blend", "board_colors", "scan_convert"]
 
 
 @njit(cache=True, nogil=True)
-def _draw(tri, XY, F, attrs, values, owner, eps):
-    """Rasterise one triangle given in pixel coordinates (x = col, y = row).
+def _draw(tri, XY, F, attrs, values, owner, eps, r0, r1):
+    """Rasterise one triangle given in pixel coordinates (x = col, y = row), rows ``r0:r1`` only.
 
     A pixel centre ``(i, j)`` sits at ``x = j, y = i``. It is covered when all
     three normalised barycentric coordinates are ``>= -eps`` (edges and
@@ -23,17 +23,19 @@ def _draw(tri, XY, F, attrs, values, owner, eps):
     xb, yb = XY[b, 0], XY[b, 1]
     xc, yc = XY[c, 0], XY[c, 1]
     area = (xb - xa) * (yc - ya) - (xc - xa) * (yb - ya)
-    if area == 0.0 or not np.isfinite(area):
+    if area == 0.0 or not np.isfinite(area):  # first: no integer conversion of a NaN below
+        return
+    y0 = min(ya, min(yb, yc))
+    y1 = max(ya, max(yb, yc))
+    i0 = max(int(np.ceil(y0 - 1e-9)), r0)
+    i1 = min(int(np.floor(y1 + 1e-9)), r1 - 1)
+    if i0 > i1:  # no pixel centre of these rows
         return
     inv = 1.0 / area
     x0 = min(xa, min(xb, xc))
     x1 = max(xa, max(xb, xc))
-    y0 = min(ya, min(yb, yc))
-    y1 = max(ya, max(yb, yc))
     j0 = max(int(np.ceil(x0 - 1e-9)), 0)
     j1 = min(int(np.floor(x1 + 1e-9)), w - 1)
-    i0 = max(int(np.ceil(y0 - 1e-9)), 0)
-    i1 = min(int(np.floor(y1 + 1e-9)), h - 1)
     for i in range(i0, i1 + 1):
         y = float(i)
         for j in range(j0, j1 + 1):
@@ -49,8 +51,8 @@ def _draw(tri, XY, F, attrs, values, owner, eps):
 
 
 @njit(cache=True, nogil=True)
-def scan_convert(XY, F, attrs, flipped, h, w, eps):
-    """Rasterise all triangles: non-flipped ones first, then flipped on top.
+def scan_convert(XY, F, attrs, flipped, eps, values, owner, r0, r1):
+    """Rasterise all triangles into rows ``r0:r1`` of ``values`` and ``owner``: non-flipped ones first, then flipped.
 
     Parameters
     ----------
@@ -58,25 +60,18 @@ def scan_convert(XY, F, attrs, flipped, h, w, eps):
     F : (m, 3) int64.
     attrs : (n, k) float64.
     flipped : (m,) bool.
-    h, w : int, image size.
     eps : float, barycentric tolerance.
-
-    Returns
-    -------
-    values : (h, w, k) float64, NaN outside.
-    owner : (h, w) int64, -1 outside.
+    values : (h, w, k) float64, NaN where no triangle is drawn (filled in place).
+    owner : (h, w) int64, -1 where no triangle is drawn (filled in place).
+    r0, r1 : int, the rows drawn: bands of rows are independent (threads).
     """
-    k = attrs.shape[1]
-    values = np.full((h, w, k), np.nan)
-    owner = np.full((h, w), -1, np.int64)
     m = F.shape[0]
     for tri in range(m):
         if not flipped[tri]:
-            _draw(tri, XY, F, attrs, values, owner, eps)
+            _draw(tri, XY, F, attrs, values, owner, eps, r0, r1)
     for tri in range(m):
         if flipped[tri]:
-            _draw(tri, XY, F, attrs, values, owner, eps)
-    return values, owner
+            _draw(tri, XY, F, attrs, values, owner, eps, r0, r1)
 
 
 @njit(cache=True, nogil=True)

@@ -34,10 +34,12 @@ the convention.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
+from flatscan.core._threads import compute_threads
 from flatscan.core.geometry import check_faces, check_flat, flipped_triangles, signed_areas, signed_areas_pass
 from flatscan.core.metrics._kernels import areas as _areas
 from flatscan.core.texture._kernels import scan_convert
@@ -60,6 +62,8 @@ __all__ = [
 
 # Barycentric tolerance: pixel centres on an edge (to rounding) are covered.
 _EPS = 1e-12
+# Triangles below which one thread scan-converts (a pool costs ~1 ms).
+_THREAD_MIN = 50_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -391,7 +395,17 @@ def rasterize(ST: np.ndarray, F: np.ndarray, attrs: np.ndarray, *, bounds, size)
     area = signed_areas_pass(np.ascontiguousarray(ST), np.ascontiguousarray(F))
     with np.errstate(invalid="ignore"):
         flipped = flipped_triangles(area)
-    values, owner = scan_convert(XY, np.ascontiguousarray(F), np.ascontiguousarray(attrs), flipped, h, w, _EPS)
+    values = np.full((h, w, attrs.shape[1]), np.nan)
+    owner = np.full((h, w), -1, np.int64)
+    args = (XY, np.ascontiguousarray(F), np.ascontiguousarray(attrs), flipped, _EPS, values, owner)
+    workers = min(compute_threads(), 4) if len(F) >= _THREAD_MIN and h > 1 else 1
+    if workers == 1:
+        scan_convert(*args, 0, h)
+    else:  # bands of rows on threads: each pixel sees the same triangles in the same order
+        cuts = [h * j // workers for j in range(workers + 1)]
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            for f in [pool.submit(scan_convert, *args, a, b) for a, b in zip(cuts[:-1], cuts[1:])]:
+                f.result()
     coverage = owner >= 0
     foldover = np.zeros((h, w), bool)
     foldover[coverage] = flipped[owner[coverage]]

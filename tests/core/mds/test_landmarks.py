@@ -117,3 +117,24 @@ def test_fewer_than_three_landmarks():
     mesh = triangulate_grid(points, mask, jump_factor=np.inf)
     with pytest.raises(ValueError, match=re.escape("grid: fewer than 3 landmarks survive (2 of 4 nodes")):
         select_landmarks(mesh, grid=(2, 2))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_pixel_window_search_picks_the_tree_search_landmarks(seed, monkeypatch):
+    # holes, ragged borders and node grids whose nodes sit on integer, half and quarter pixels
+    from flatscan.core.mds import landmarks as L
+    from flatscan.core.mesh import triangulate_grid
+
+    rng = np.random.default_rng(seed)
+    H, W = rng.integers(30, 90, 2)
+    r, c = np.mgrid[0:H, 0:W].astype(float)
+    mask = rng.random((H, W)) < rng.uniform(0.5, 0.95)
+    mask &= (r - H / 2) ** 2 / (H / 2) ** 2 + (c - W / 2) ** 2 / (W / 2) ** 2 < rng.uniform(0.6, 1.2)
+    mesh = triangulate_grid(np.stack([c, r, np.ones_like(r)], -1), mask, keep="all", jump_factor=np.inf)
+    for grid in ((5, 5), (9, 7), (int(rng.integers(3, 12)), int(rng.integers(3, 12))), (H // 2, W // 3)):
+        got = select_landmarks(mesh, grid=grid)
+        monkeypatch.setattr(L, "_nearest_in_windows", lambda *a: None)  # the tree and the greedy matching
+        want = select_landmarks(mesh, grid=grid)
+        monkeypatch.undo()
+        np.testing.assert_array_equal(got.node_vertex, want.node_vertex)
+        np.testing.assert_array_equal(got.vertex, want.vertex)

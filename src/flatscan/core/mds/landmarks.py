@@ -85,6 +85,65 @@ def _check_grid(grid) -> tuple[int, int]:
     return gr, gc
 
 
+def _greedy_nearest(vpf: np.ndarray, nodes: np.ndarray, radius: float, kq: int) -> np.ndarray:
+    """Vertex of every node (-1: missing): pairs by increasing distance, ties by node then vertex id."""
+    n_nodes = len(nodes)
+    dist, cand = cKDTree(vpf).query(nodes, k=kq, distance_upper_bound=radius)
+    dist = np.asarray(dist).reshape(n_nodes, kq)
+    cand = np.asarray(cand).reshape(n_nodes, kq)
+    node_id = np.broadcast_to(np.arange(n_nodes)[:, None], cand.shape)
+    ok = np.isfinite(dist)  # cKDTree marks "none within radius" with inf / index n
+    d, nd, cv = dist[ok], node_id[ok], cand[ok].astype(np.int64)
+    node_vertex = np.full(n_nodes, -1, np.int64)
+    order = np.lexsort((cv, nd, d))
+    first = np.zeros(n_nodes, bool)
+    taken_v: set[int] = set()
+    for idx in order:  # at most gr*gc*9 pairs; a cheap greedy matching
+        node = int(nd[idx])
+        vert = int(cv[idx])
+        if first[node] or vert in taken_v:
+            continue
+        first[node] = True
+        taken_v.add(vert)
+        node_vertex[node] = vert
+    return node_vertex
+
+
+def _nearest_in_windows(nodes: np.ndarray, pixel_vertex, radius: float, kq: int) -> np.ndarray | None:
+    """:func:`_greedy_nearest` read off the pixel grid when no vertex lies within ``radius`` of two nodes.
+
+    Then the greedy matching gives every node its nearest vertex within
+    ``radius`` (strictly, as cKDTree's ``distance_upper_bound``), ties by
+    vertex id, with the distances cKDTree computes (``sqrt(dr^2 + dc^2)``).
+    None (use the tree) without a pixel map, when the windows are large, when
+    a vertex lies at the radius to rounding, or when more than ``kq``
+    vertices tie for a node's nearest (cKDTree would return only ``kq`` of them).
+    """
+    if not isinstance(pixel_vertex, np.ndarray) or pixel_vertex.ndim != 2:
+        return None
+    H, W = pixel_vertex.shape
+    side = int(np.floor(2 * radius)) + 2
+    if len(nodes) * side * side > 8_000_000:  # a few nodes over a large grid: the tree is cheaper
+        return None
+    o = np.arange(side)
+    rr = np.floor(nodes[:, 0] - radius).astype(np.int64)[:, None] + o  # (N, side)
+    cc = np.floor(nodes[:, 1] - radius).astype(np.int64)[:, None] + o
+    inside = ((rr >= 0) & (rr < H))[:, :, None] & ((cc >= 0) & (cc < W))[:, None, :]
+    v = np.where(inside, pixel_vertex[np.clip(rr, 0, H - 1)[:, :, None], np.clip(cc, 0, W - 1)[:, None, :]], -1)
+    dr = (nodes[:, 0, None] - rr)[:, :, None]
+    dc = (nodes[:, 1, None] - cc)[:, None, :]
+    d2 = dr * dr + dc * dc
+    if (np.abs(d2[v >= 0] - radius * radius) <= 1e-9 * radius * radius).any():
+        return None
+    d = np.where((v >= 0) & (d2 < radius * radius), np.sqrt(d2), np.inf).reshape(len(nodes), -1)
+    v = v.reshape(len(nodes), -1)
+    dmin = d.min(axis=1)
+    tie = d == dmin[:, None]
+    if (tie.sum(axis=1)[np.isfinite(dmin)] > kq).any():
+        return None
+    return np.where(np.isfinite(dmin), np.where(tie, v, np.iinfo(np.int64).max).min(axis=1), -1).astype(np.int64)
+
+
 def select_landmarks(mesh, *, grid: tuple[int, int] = (25, 25)) -> Landmarks:
     """Choose landmarks as a regular sub-grid snapped to mesh vertices.
 
@@ -134,28 +193,13 @@ def select_landmarks(mesh, *, grid: tuple[int, int] = (25, 25)) -> Landmarks:
     spacing = min((r1 - r0) / (gr - 1), (c1 - c0) / (gc - 1))
     radius = max(_RADIUS_SPACINGS * spacing, _RADIUS_MIN_PIXELS)
 
-    tree = cKDTree(vpf)
     n_nodes = gr * gc
     kq = min(_CANDIDATES, vpf.shape[0])
-    dist, cand = tree.query(node_pixel.reshape(-1, 2), k=kq, distance_upper_bound=radius)
-    dist = np.asarray(dist).reshape(n_nodes, kq)
-    cand = np.asarray(cand).reshape(n_nodes, kq)
-    node_id = np.broadcast_to(np.arange(n_nodes)[:, None], cand.shape)
-    ok = np.isfinite(dist)  # cKDTree marks "none within radius" with inf / index n
-    d, nd, cv = dist[ok], node_id[ok], cand[ok].astype(np.int64)
-
-    node_vertex = np.full(n_nodes, -1, np.int64)
-    order = np.lexsort((cv, nd, d))
-    first = np.zeros(n_nodes, bool)
-    taken_v: set[int] = set()
-    for idx in order:  # at most gr*gc*9 pairs; a cheap greedy matching
-        node = int(nd[idx])
-        vert = int(cv[idx])
-        if first[node] or vert in taken_v:
-            continue
-        first[node] = True
-        taken_v.add(vert)
-        node_vertex[node] = vert
+    node_vertex = None
+    if _RADIUS_SPACINGS * spacing >= _RADIUS_MIN_PIXELS:  # discs of the nodes disjoint: no vertex is shared
+        node_vertex = _nearest_in_windows(node_pixel.reshape(-1, 2), getattr(mesh, "pixel_vertex", None), radius, kq)
+    if node_vertex is None:
+        node_vertex = _greedy_nearest(vpf, node_pixel.reshape(-1, 2), radius, kq)
 
     present = np.flatnonzero(node_vertex >= 0)
     if present.size < 3:

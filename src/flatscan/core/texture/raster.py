@@ -42,7 +42,7 @@ import numpy as np
 from flatscan.core._threads import compute_threads
 from flatscan.core.geometry import check_faces, check_flat, flipped_triangles, signed_areas, signed_areas_pass
 from flatscan.core.metrics._kernels import areas as _areas
-from flatscan.core.texture._kernels import scan_convert
+from flatscan.core.texture._kernels import scan_rows
 from flatscan.core.texture.sampling import flat_texture, sample_image  # re-exported
 
 __all__ = [
@@ -400,11 +400,11 @@ def rasterize(ST: np.ndarray, F: np.ndarray, attrs: np.ndarray, *, bounds, size)
     args = (XY, np.ascontiguousarray(F), np.ascontiguousarray(attrs), flipped, _EPS, values, owner)
     workers = min(compute_threads(), 4) if len(F) >= _THREAD_MIN and h > 1 else 1
     if workers == 1:
-        scan_convert(*args, 0, h)
+        scan_rows(*args, 0, h)
     else:  # bands of rows on threads: each pixel sees the same triangles in the same order
         cuts = [h * j // workers for j in range(workers + 1)]
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            for f in [pool.submit(scan_convert, *args, a, b) for a, b in zip(cuts[:-1], cuts[1:])]:
+            for f in [pool.submit(scan_rows, *args, a, b) for a, b in zip(cuts[:-1], cuts[1:])]:
                 f.result()
     coverage = owner >= 0
     foldover = np.zeros((h, w), bool)

@@ -122,7 +122,7 @@ def bleed(img: np.ndarray) -> np.ndarray:
     empty = img[..., 3] == 0
     if not empty.any() or empty.all():
         return img
-    _, (ri, ci) = distance_transform_edt(empty, return_distances=True, return_indices=True)
+    ri, ci = distance_transform_edt(empty, return_distances=False, return_indices=True)  # the indices only
     out = img.copy()
     out[empty, :3] = img[ri[empty], ci[empty], :3]
     return out

@@ -6,9 +6,9 @@ on a 1280x1024 capture the general version sorts 8 million half-edges several
 times (tens of seconds); here edges get dense ids from their pixels, and one
 compiled pass over the triangles (:func:`_edge_pass`) counts the triangles on
 every edge, joins the triangles across interior edges (union-find) and counts
-the boundary edges at every vertex (0.03 s at a megapixel; the numpy passes it
-replaces took 0.3 s, tests/core/mesh/test_gridpinch.py keeps them as the
-reference).
+the boundary edges at every vertex (0.05 s on a 1280x1024 capture; the numpy
+passes it replaces took 0.3 s, tests/core/mesh/test_gridpinch.py keeps them as
+the reference).
 """
 
 from __future__ import annotations

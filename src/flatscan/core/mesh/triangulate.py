@@ -13,7 +13,7 @@ arrays as the only large temporaries (the numpy version took 2-7 s and
 389 MB, its footprint estimate 19 s and 1.2 GB). The results are those of the
 numpy version, bit for bit (the tests keep it as the reference). The
 edge-connected component and its pinch vertices are found afterwards, in
-linear passes over the triangles (no sort unless there is a pinch).
+one compiled pass over the triangles (:mod:`flatscan.core.mesh.gridpinch`).
 """
 
 from __future__ import annotations

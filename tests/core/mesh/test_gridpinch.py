@@ -54,7 +54,7 @@ def reference_grid_resolve(mesh):
         return None
     corner_order = np.argsort(F.reshape(-1), kind="stable")
     start = np.searchsorted(F.reshape(-1)[corner_order], np.arange(n + 1))
-    at = lambda v: corner_order[start[v]:start[v + 1]] // 3  # noqa: E731
+    at = lambda v: corner_order[start[v]:start[v + 1]] // 3
     vl = np.full(n, -1, np.int64)
     vl[F.reshape(-1)] = np.repeat(label0, 3)
     sizes = np.bincount(vl, minlength=label0.max() + 1)
@@ -88,7 +88,7 @@ def reference_grid_resolve(mesh):
     tri0 = np.bincount(label0)
     order = np.argsort(-sizes, kind="stable")
     return dict(alive=alive, component_sizes=tuple(int(c) for c in sizes[order]),
-                nonmanifold_vertices=int(len(pinch0)), hinged_pieces=len(hinged),
+                nonmanifold_vertices=len(pinch0), hinged_pieces=len(hinged),
                 hinged_triangles=int(sum(tri0[h] for h in hinged)), fan_triangles=fan_dropped)
 
 

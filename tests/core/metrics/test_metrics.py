@@ -313,12 +313,12 @@ def _reference_summary(d):
     with np.errstate(divide="ignore"):
         log_area = np.abs(np.log(d.area_ratio[ok]))
     ang, conf = np.abs(d.angle_diff[ok]).ravel(), d.conformal[ok]
-    pct = lambda x: float(np.percentile(x, 95, method="inverted_cdf"))  # noqa: E731
+    pct = lambda x: float(np.percentile(x, 95, method="inverted_cdf"))
     return {"stretch_l2": float(np.sqrt(np.sum(A * d.stretch_l2[ok] ** 2) / np.sum(A))),
             "stretch_linf": float(np.max(d.stretch_linf[ok])), "area_distortion_mean": float(np.mean(log_area)),
             "area_distortion_p95": pct(log_area), "angle_distortion_mean_deg": float(np.mean(ang)),
             "angle_distortion_p95_deg": pct(ang), "conformal_mean": float(np.mean(conf)), "conformal_p95": pct(conf),
-            "foldovers": int(d.flipped.sum()), "scale": float(d.scale), "n_triangles": int(len(ok)),
+            "foldovers": int(d.flipped.sum()), "scale": float(d.scale), "n_triangles": len(ok),
             "n_degenerate": int((~ok).sum())}
 
 

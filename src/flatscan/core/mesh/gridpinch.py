@@ -162,7 +162,7 @@ def grid_resolve(mesh):
         :class:`flatscan.core.mesh.GridMesh`.
     """
     F, n, m = mesh.F, mesh.n_vertices, mesh.n_triangles
-    H, W = mesh.shape
+    W = mesh.shape[1]
     pix = mesh.vertex_pixel[:, 0] * W + mesh.vertex_pixel[:, 1]
     Fc = np.ascontiguousarray(F)
     alive = np.ones(m, bool)

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 
@@ -111,7 +112,7 @@ def _in_ranges(kernel, m: int, *args) -> None:
         return
     cuts = [m * j // workers for j in range(workers + 1)]
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        for f in [pool.submit(kernel, *args, lo, hi) for lo, hi in zip(cuts[:-1], cuts[1:])]:
+        for f in [pool.submit(kernel, *args, lo, hi) for lo, hi in pairwise(cuts)]:
             f.result()
 
 

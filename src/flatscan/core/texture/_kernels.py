@@ -16,7 +16,7 @@ def _draw(tri, XY, F, attrs, values, owner, eps, r0, r1):
     three normalised barycentric coordinates are ``>= -eps`` (edges and
     vertices inclusive); later triangles overwrite earlier ones.
     """
-    h, w = owner.shape
+    w = owner.shape[1]
     k = attrs.shape[1]
     a, b, c = F[tri, 0], F[tri, 1], F[tri, 2]
     xa, ya = XY[a, 0], XY[a, 1]

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 
@@ -404,7 +405,7 @@ def rasterize(ST: np.ndarray, F: np.ndarray, attrs: np.ndarray, *, bounds, size)
     else:  # bands of rows on threads: each pixel sees the same triangles in the same order
         cuts = [h * j // workers for j in range(workers + 1)]
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            for f in [pool.submit(scan_rows, *args, a, b) for a, b in zip(cuts[:-1], cuts[1:])]:
+            for f in [pool.submit(scan_rows, *args, a, b) for a, b in pairwise(cuts)]:
                 f.result()
     coverage = owner >= 0
     foldover = np.zeros((h, w), bool)

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 
@@ -111,7 +112,7 @@ def _in_ranges(kernel, m: int, *args) -> None:
         return
     cuts = [m * j // workers for j in range(workers + 1)]
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        for f in [pool.submit(kernel, *args, lo, hi) for lo, hi in zip(cuts[:-1], cuts[1:])]:
+        for f in [pool.submit(kernel, *args, lo, hi) for lo, hi in pairwise(cuts)]:
             f.result()
 
 
@@ -297,6 +298,11 @@ def log_area_ratio(V: np.ndarray, F: np.ndarray, ST: np.ndarray) -> np.ndarray:
     A3, A2 = np.empty(len(F)), np.empty(len(F))
     _kernels.areas(np.ascontiguousarray(V), np.ascontiguousarray(ST), F, A3, A2)  # non-finite areas stay NaN
     np.abs(A2, out=A2)
+    return log_area_from_areas(A3, A2)
+
+
+def log_area_from_areas(A3: np.ndarray, A2: np.ndarray) -> np.ndarray:
+    """:func:`log_area_ratio` from the 3D and unsigned ``(s, t)`` areas of the triangles (no checks)."""
     ok = A3 > 0
     scale2 = A3[ok].sum() / A2[ok].sum()
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -34,13 +34,16 @@ the convention.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 
+from flatscan.core._threads import compute_threads
 from flatscan.core.geometry import check_faces, check_flat, flipped_triangles, signed_areas, signed_areas_pass
 from flatscan.core.metrics._kernels import areas as _areas
-from flatscan.core.texture._kernels import scan_convert
+from flatscan.core.texture._kernels import scan_rows
 from flatscan.core.texture.sampling import flat_texture, sample_image  # re-exported
 
 __all__ = [
@@ -60,6 +63,8 @@ __all__ = [
 
 # Barycentric tolerance: pixel centres on an edge (to rounding) are covered.
 _EPS = 1e-12
+# Triangles below which one thread scan-converts (a pool costs ~1 ms).
+_THREAD_MIN = 50_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -312,9 +317,19 @@ def auto_resolution(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, scale: floa
     F = _check_faces(F, len(V))
     if not (np.isfinite(scale) and scale > 0):
         raise ValueError(f"scale: expected a positive number, got {scale!r}")
+    return resolution_from_areas(*surface_and_flat_areas(V, F, ST), scale=scale)
+
+
+def surface_and_flat_areas(V: np.ndarray, F: np.ndarray, ST: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """3D and unsigned ``(s, t)`` area of every triangle (one compiled pass; NaN stays NaN), both (m,)."""
     A3, A2 = np.empty(len(F)), np.empty(len(F))
     _areas(np.ascontiguousarray(V), np.ascontiguousarray(ST), np.ascontiguousarray(F), A3, A2)
     np.abs(A2, out=A2)
+    return A3, A2
+
+
+def resolution_from_areas(A3: np.ndarray, A2: np.ndarray, *, scale: float = 1.0) -> float:
+    """:func:`auto_resolution` from the areas :func:`surface_and_flat_areas` gives (no checks)."""
     good = np.isfinite(A3) & np.isfinite(A2) & (A3 > 0)
     if not good.any():
         raise ValueError("F: no triangle with a positive, finite surface area")
@@ -381,7 +396,17 @@ def rasterize(ST: np.ndarray, F: np.ndarray, attrs: np.ndarray, *, bounds, size)
     area = signed_areas_pass(np.ascontiguousarray(ST), np.ascontiguousarray(F))
     with np.errstate(invalid="ignore"):
         flipped = flipped_triangles(area)
-    values, owner = scan_convert(XY, np.ascontiguousarray(F), np.ascontiguousarray(attrs), flipped, h, w, _EPS)
+    values = np.full((h, w, attrs.shape[1]), np.nan)
+    owner = np.full((h, w), -1, np.int64)
+    args = (XY, np.ascontiguousarray(F), np.ascontiguousarray(attrs), flipped, _EPS, values, owner)
+    workers = min(compute_threads(), 4) if len(F) >= _THREAD_MIN and h > 1 else 1
+    if workers == 1:
+        scan_rows(*args, 0, h)
+    else:  # bands of rows on threads: each pixel sees the same triangles in the same order
+        cuts = [h * j // workers for j in range(workers + 1)]
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            for f in [pool.submit(scan_rows, *args, a, b) for a, b in pairwise(cuts)]:
+                f.result()
     coverage = owner >= 0
     foldover = np.zeros((h, w), bool)
     foldover[coverage] = flipped[owner[coverage]]

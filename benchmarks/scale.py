@@ -106,8 +106,11 @@ def _child(scan: str, out: str, full: bool, refine: str) -> None:
     """Run one case in this (fresh) process and print its figures as JSON."""
     import resource
 
+    from flatscan.cli import process_defaults
     from flatscan.config.settings import Settings, settings_from
     from flatscan.run import process_scan
+
+    process_defaults()  # as the flatscan command sets up its process
 
     settings = dataclasses.replace(Settings(), refine=refine)
     if full:

@@ -17,11 +17,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from flatscan.cli._common import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_USAGE, CommandError, error, explain
 
-__all__ = ["main", "build_parser", "COMMANDS"]
+__all__ = ["main", "build_parser", "process_defaults", "COMMANDS"]
 
 #: The commands, in the order ``flatscan --help`` lists them: module names under :mod:`flatscan.cli`.
 COMMANDS = ("inspect", "flatten", "run", "validate", "compare", "sequence", "report")
@@ -41,9 +42,33 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def process_defaults() -> None:
+    """Settings of a flatscan process (the CLI's and the workers it spawns), not of a library caller.
+
+    numpy's transparent-huge-page hint on large arrays (``madvise``) is
+    turned off unless ``NUMPY_MADVISE_HUGEPAGE`` is set: a scan allocates
+    and frees many short-lived full-resolution arrays, and with the kernel's
+    ``defrag`` on ``madvise`` each fault on them may wait for the kernel to
+    compact memory. On a 1280x1024 capture this cost about 0.9 s of the 4-5 s
+    and most of the system time (``benchmarks/scale.py``). The variable is
+    set in ``os.environ`` so that spawned batch workers inherit the choice;
+    ``NUMPY_MADVISE_HUGEPAGE=1`` keeps numpy's hint.
+    """
+    if "NUMPY_MADVISE_HUGEPAGE" in os.environ:
+        return
+    os.environ["NUMPY_MADVISE_HUGEPAGE"] = "0"
+    try:  # numpy is already imported here: its import-time reading of the variable has passed
+        from numpy._core.multiarray import _set_madvise_hugepage
+    except ImportError:  # another numpy layout: the variable still reaches the workers
+        return
+    _set_madvise_hugepage(False)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``flatscan ARGV``; return the exit code."""
     from flatscan.outputs import OutputTargetError
+
+    process_defaults()
 
     parser = build_parser()
     args = parser.parse_args(argv)

@@ -52,7 +52,7 @@ from flatscan.core.mds import classical_scaling, farthest_points, select_landmar
 from flatscan.core.mds.landmarks import landmarks_on_fine, landmarks_on_level
 from flatscan.core.mesh.decimate import CoarseLevel, coarse_level
 from flatscan.core.orient import orient, orient_general
-from flatscan.core.refine.stage import REFINE_METHODS, check_refine, refine_map
+from flatscan.core.refine.stage import REFINE_METHODS, check_refine, refine_level, refine_map
 from flatscan.core.settings import Settings
 from flatscan.core.surface import Surface
 
@@ -258,9 +258,11 @@ def _flatten_grid(surface: Surface, settings: Settings, solver, level: CoarseLev
     t_select = time.perf_counter() - t0
     coarse = _flatten_level(level.mesh, settings, solver, lm_level, advance)
     coarse.seconds["geodesic"] += t_select
+    refined = refine_level(surface.n_vertices, coarse, level, settings)  # too large to refine at full resolution
+    coarse = coarse if refined is None else refined
     lm = landmarks_on_fine(coarse.landmarks, level)
     t0 = time.perf_counter()
-    if settings.interpolation == "bilinear":
+    if settings.interpolation == "bilinear" and refined is None:
         ST = bilinear_st(mesh.vertex_pixel.astype(np.float64), lm, coarse.X)
     else:
         ST = upsample_st(mesh.vertex_pixel, level, coarse.ST)

@@ -22,8 +22,26 @@ _STEP_FRACTION = 0.8  # of the distance to the first zero area
 _ARMIJO = 1e-4
 
 
-def preconditioner(F, R, Aw, lv, n, w):
-    """Factorised ``M = 2 w diag(pair counts) + 4 L_barrier`` (an SPD stand-in for the Hessian)."""
+class _Pinned:
+    """``M[free, free]^-1`` on the free rows, zero on the pinned ones (the L-BFGS steps then never move them)."""
+
+    def __init__(self, M, free):
+        self.free = free
+        Mf = M.tocsr()[free][:, free]
+        reg = 1e-9 * float(np.abs(Mf.diagonal()).mean())  # a free piece touching no pinned vertex
+        self.lu = splu((Mf + sp.identity(len(free)) * reg).tocsc(), permc_spec="COLAMD")
+
+    def solve(self, G):
+        out = np.zeros_like(G)
+        out[self.free] = self.lu.solve(np.ascontiguousarray(G[self.free]))
+        return out
+
+
+def preconditioner(F, R, Aw, lv, n, w, free=None):
+    """Factorised ``M = 2 w diag(pair counts) + 4 L_barrier`` (an SPD stand-in for the Hessian).
+
+    With ``free`` (vertex ids), only those rows move: its ``solve`` is zero on the others.
+    """
     g = np.empty((len(F), 3, 2))
     g[:, 1] = R[:, 0]
     g[:, 2] = R[:, 1]
@@ -35,7 +53,7 @@ def preconditioner(F, R, Aw, lv, n, w):
     count = np.full(n, float(len(lv)))
     np.add.at(count, lv, n - 2.0)
     M = (L + sp.diags(2.0 * w * count)).tocsc()
-    return splu(M, permc_spec="COLAMD")
+    return splu(M, permc_spec="COLAMD") if free is None else _Pinned(M, np.asarray(free, np.int64))
 
 
 class Energy:

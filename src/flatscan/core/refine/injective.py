@@ -79,6 +79,11 @@ class InjectiveResult:
         Why the refinement stopped, or why no fold-free map was reached.
     landmarks : int
         Landmark rows of the stress term (at most ``max_landmarks``).
+    vertices : int
+        Vertices of the mesh the refinement ran on (0: not set).
+    on : str
+        ``"mesh"`` (the surface itself) or ``"geodesic level"`` (its coarse
+        level, the map then upsampled; :func:`flatscan.core.refine.stage.refine_level`).
     """
 
     ST: np.ndarray
@@ -94,6 +99,8 @@ class InjectiveResult:
     fold_free: bool
     reason: str
     landmarks: int = 0
+    vertices: int = 0
+    on: str = "mesh"
 
 
 def _check(V, F, ST0, D, landmark_vertex):
@@ -321,11 +328,11 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
         return InjectiveResult(ST=ST0.copy(), iterations=used, energy=np.zeros(0), stress_initial=s0,
                                stress_final=s0, min_area=np.array([a0]), seconds=time.perf_counter() - t0,
                                start="none", untangle_iterations=used, converged=False, fold_free=False,
-                               reason=f"no fold-free start: {why}", landmarks=len(lvs))
+                               reason=f"no fold-free start: {why}", landmarks=len(lvs), vertices=len(V))
     X, hist, amin, converged, reason = lbfgs(X, energy, lu, F, int(max_iter) - used, float(tol), bounded=True,
                                             patient=True)
     fold_free = bool(amin[-1] > 0)
     return InjectiveResult(ST=X, iterations=used + len(hist) - 1, energy=hist, stress_initial=s0,
                            stress_final=_stress1(X, lvs, Ds), min_area=amin, seconds=time.perf_counter() - t0,
                            start=start, untangle_iterations=used, converged=converged, fold_free=fold_free,
-                           reason=reason, landmarks=len(lvs))
+                           reason=reason, landmarks=len(lvs), vertices=len(V))

@@ -26,8 +26,10 @@ import numpy as np
 from flatscan.core.geometry import collapsed_triangles, flipped_triangles, signed_areas
 from flatscan.core.mesh.manifold import manifold_mesh
 from flatscan.core.refine.injective import InjectiveResult, landmark_subset, refine_injective
+from flatscan.core.refine.local import unfold_local
 
-__all__ = ["REFINE_METHODS", "align_rigid", "check_refine", "injective_map", "refine_map", "refine_surface"]
+__all__ = ["REFINE_METHODS", "align_rigid", "check_refine", "injective_map", "refine_level", "refine_map",
+           "refine_surface"]
 
 #: ``settings.refine`` values: SMACOF refines the landmarks before interpolation
 #: (:func:`flatscan.core.flatten.flatten`); ``injective`` refines the whole map in :func:`refine_map`.
@@ -121,6 +123,8 @@ def injective_map(surface, flat, settings, solver=None):
     from flatscan.core.geodesic import make_solver
 
     inj = settings.injective
+    if _on_level(surface.n_vertices, flat.level, settings):
+        return _upsampled(surface, flat)
     if inj.max_vertices is not None and surface.n_vertices > inj.max_vertices:
         why = (f"not run: the surface has {surface.n_vertices} vertices, more than injective.max_vertices "
                f"{inj.max_vertices} (raise it, or set it to null, to refine; refine: none for the paper's map)")
@@ -138,6 +142,49 @@ def injective_map(surface, flat, settings, solver=None):
     sec = {**flat.seconds, "refine": time.perf_counter() - t0}
     return dataclasses.replace(flat, ST=res.ST, X=res.ST[flat.landmark_vertex].copy(), seconds=sec,
                                refinement=res)
+
+
+def _on_level(n_vertices: int, level, settings) -> bool:
+    """Whether ``refine: injective`` runs on the coarse level: the surface is over ``injective.max_vertices``, its level not."""
+    maxv = settings.injective.max_vertices
+    return (settings.refine == "injective" and level is not None and maxv is not None and n_vertices > maxv
+            and level.mesh.n_vertices <= maxv)
+
+
+def refine_level(n_vertices: int, coarse, level, settings):
+    """``refine: injective`` of the coarse level's flattening, before it is upsampled (None: not on the level).
+
+    When the surface (``n_vertices``) has more than
+    ``settings.injective.max_vertices`` vertices and its geodesic level
+    at most that many, the level's map is refined
+    (:func:`injective_map` on ``level.mesh`` with the level's own landmarks
+    and distances) so the full-resolution map interpolated from it inherits
+    its injectivity (:func:`flatscan.core.interpolate.multires.upsample_st`
+    is affine inside every coarse triangle). Returns the refined coarse
+    flattening, or None when the refinement does not run on the level.
+    """
+    if not _on_level(n_vertices, level, settings):
+        return None
+    return injective_map(level.mesh, coarse, settings)
+
+
+def _upsampled(surface, flat):
+    """The full-resolution verdict of a map refined on the coarse level and upsampled (:func:`refine_level`)."""
+    t0 = time.perf_counter()
+    res, lvl = flat.coarse.refinement, flat.level
+    ST, before, bad, freed = unfold_local(surface.V, surface.F, flat.ST)
+    reason = (f"on the geodesic level ({lvl.mesh.n_vertices} vertices, every {lvl.step}th pixel), then upsampled "
+              f"to the surface's {surface.n_vertices} vertices: {res.reason}")
+    if before:
+        reason += (f"; the upsampling folded {before} triangles where full-resolution vertices lie outside every "
+                   f"coarse triangle, {before - bad} unfolded by moving {freed} vertices near them (the rest pinned)")
+    if bad:
+        reason += f"; {bad} left folded"
+    out = dataclasses.replace(res, ST=ST, fold_free=bool(res.fold_free and bad == 0), reason=reason,
+                              vertices=lvl.mesh.n_vertices, on="geodesic level")
+    X = ST[flat.landmark_vertex].copy()
+    sec = {**flat.seconds, "refine": flat.seconds.get("refine", 0.0) + time.perf_counter() - t0}
+    return dataclasses.replace(flat, ST=ST, X=X, seconds=sec, refinement=out)
 
 
 def refine_map(surface, flat, settings, solver=None):

@@ -1,0 +1,109 @@
+"""Local unfolding of a few folded triangles with the rest of the map pinned.
+
+On the multi-resolution path the map refined on the coarse level is upsampled
+to full resolution (:func:`flatscan.core.interpolate.multires.upsample_st`):
+inside a coarse triangle it is affine, so a fine triangle there keeps the
+coarse triangle's positive orientation, but the vertices covered by no coarse
+triangle (within ``step - 1`` pixels of the border and of holes) are
+extrapolated from their nearest coarse triangle each, and neighbours
+extrapolated from different triangles can fold. :func:`unfold_local` frees
+the vertices within a few edge rings of the folded triangles, pins every
+other vertex, and removes the folds by the untangling minimiser of the
+injective refinement (:func:`flatscan.core.refine._solver.untangle`, then a
+few bounded L-BFGS steps) on the symmetric Dirichlet energy of the freed
+triangles alone (no stress term: no full-resolution distances exist there).
+Pinned vertices never move, so the map elsewhere is untouched.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from flatscan.core.geometry import collapsed_triangles, flipped_triangles, signed_areas
+from flatscan.core.refine._solver import Energy, lbfgs, preconditioner, untangle
+
+__all__ = ["folded", "unfold_local"]
+
+
+def folded(ST: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Ids of the flipped or collapsed triangles (:mod:`flatscan.core.geometry` rules), shape (b,), int64."""
+    area = signed_areas(ST, F)
+    return np.flatnonzero(flipped_triangles(area) | collapsed_triangles(area))
+
+
+def _grow(F: np.ndarray, n: int, seed: np.ndarray, rings: int) -> np.ndarray:
+    """Boolean (n,) mask of the vertices within ``rings`` edges of the ``seed`` vertices."""
+    i = F[:, [0, 1, 2, 1, 2, 0]].ravel()
+    j = F[:, [1, 2, 0, 0, 1, 2]].ravel()
+    A = sp.csr_matrix((np.ones(len(i), bool), (i, j)), shape=(n, n))
+    mask = np.zeros(n, bool)
+    mask[seed] = True
+    for _ in range(rings):
+        mask = mask | (A @ mask)
+    return mask
+
+
+def _unfold_patch(V, F, ST, free, max_iter):
+    """Untangle the triangles touching ``free`` vertices, the others pinned; new ST or None."""
+    from flatscan.core.refine.injective import rest_frames
+
+    tri = np.flatnonzero(free[F].any(axis=1))
+    verts, Fp = np.unique(F[tri], return_inverse=True)
+    Fp = np.ascontiguousarray(Fp.reshape(-1, 3), dtype=np.int64)
+    R, A = rest_frames(V[verts], Fp)
+    if not (A > 0).all():
+        return None
+    a = A / A.sum()
+    lv, D = np.zeros(0, np.int64), np.zeros((0, len(verts)))
+    energy = Energy(Fp, R, a, lv, D, 0.0, 1.0, "dirichlet")
+    lu = preconditioner(Fp, R, a, lv, len(verts), 0.0, free=np.flatnonzero(free[verts]))
+    X, _ = untangle(np.ascontiguousarray(ST[verts]), energy, lu, Fp, R, max_iter)
+    if X is None:
+        return None
+    X, *_ = lbfgs(X, energy, lu, Fp, max_iter // 4, 1e-4, bounded=True)
+    out = ST.copy()
+    out[verts] = X
+    return out
+
+
+def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8), max_iter: int = 200):
+    """Remove the folded triangles of a map by moving only the vertices near them.
+
+    Parameters
+    ----------
+    V : ndarray, shape (n, 3), float64
+        x/y/z metres.
+    F : ndarray, shape (m, 3), int64
+        Triangles in the package winding.
+    ST : ndarray, shape (n, 2), float64
+        The map, ``(s, t)`` metres.
+    rings : sequence of int, keyword-only
+        Neighbourhoods tried in turn: the vertices within this many edges of
+        a folded triangle are freed; the first that leaves no fold is kept.
+    max_iter : int, keyword-only
+        Untangling steps per try.
+
+    Returns
+    -------
+    ST : ndarray, shape (n, 2), float64
+        The map with fewer folds (never more; ``ST`` itself when no try helped).
+    folds_before, folds_after : int
+        Flipped or collapsed triangles of the given map and of the result.
+    freed : int
+        Vertices moved (0 when nothing changed).
+    """
+    F = np.asarray(F, np.int64)
+    bad = folded(ST, F)
+    best, best_bad, freed = ST, len(bad), 0
+    for r in rings if len(bad) else ():
+        free = _grow(F, len(V), np.unique(F[bad]), int(r))
+        out = _unfold_patch(V, F, ST, free, max_iter)
+        if out is None:
+            continue
+        left = len(folded(out, F))
+        if left < best_bad:
+            best, best_bad, freed = out, left, int(free.sum())
+        if left == 0:
+            break
+    return best, len(bad), best_bad, freed

@@ -29,10 +29,18 @@ level of the same grid (:func:`geodesic_level`; every k-th pixel) and every
 full-resolution vertex gets its (s, t) from that level: barycentric in the
 coarse triangles (``landmark``) or the bilinear patches evaluated at full
 resolution (``bilinear``). No ``(L, n)`` distance matrix exists at full
-resolution then; ``refine: injective`` runs at full resolution, its stress
-over a subset of at most ``injective.max_landmarks`` landmarks whose
-distances are computed on the full surface (so the result is fold-free at
-full resolution).
+resolution then. ``refine: injective`` runs at full resolution when the
+surface has at most ``injective.max_vertices`` vertices, its stress over a
+subset of at most ``injective.max_landmarks`` landmarks whose distances are
+computed on the full surface (so the result is fold-free at full
+resolution). A larger surface whose level is within that cap has the
+level's map refined instead, before the upsampling
+(:func:`flatscan.core.refine.stage.refine_level`; always barycentric then,
+whatever the interpolation): the upsampled map is affine inside every coarse
+triangle, hence fold-free there, and the few triangles it folds where
+full-resolution vertices lie outside every coarse triangle (borders, holes)
+are unfolded with the rest of the map pinned
+(:func:`flatscan.core.refine.local.unfold_local`).
 """
 
 from __future__ import annotations

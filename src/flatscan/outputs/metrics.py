@@ -135,6 +135,8 @@ class Refinement:
     reason: str  # why it stopped, or why no fold-free map was reached
     landmarks: int  # landmark rows of the stress term
     seconds: float | None = None
+    on: str = "mesh"  # "mesh", or "geodesic level": refined there, then upsampled (and its folds unfolded locally)
+    vertices: int | None = None  # vertices of the mesh the refinement ran on
 
 
 @dataclass(frozen=True)

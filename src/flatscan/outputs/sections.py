@@ -58,7 +58,8 @@ def refinement_section(result, F: np.ndarray, seconds: float | None = None) -> R
                       fold_free=bool(result.fold_free), folded_triangles=0 if result.fold_free else folded,
                       converged=bool(result.converged), reason=str(result.reason),
                       landmarks=int(result.landmarks),
-                      seconds=None if seconds is None else float(seconds))
+                      seconds=None if seconds is None else float(seconds), on=str(getattr(result, "on", "mesh")),
+                      vertices=int(result.vertices) if getattr(result, "vertices", 0) else None)
 
 
 def refinement_warning(refinement: Refinement | None) -> str | None:

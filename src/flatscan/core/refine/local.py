@@ -6,7 +6,11 @@ inside a coarse triangle it is affine, so a fine triangle there keeps the
 coarse triangle's positive orientation, but the vertices covered by no coarse
 triangle (within ``step - 1`` pixels of the border and of holes) are
 extrapolated from their nearest coarse triangle each, and neighbours
-extrapolated from different triangles can fold. :func:`unfold_local` frees
+extrapolated from different triangles can fold. (A fine triangle inside two
+coarse triangles, where a coarse cell is split along the other diagonal than
+the fine cells on it, is not affine but stays positive unless the two coarse
+Jacobians differ wildly; on a 1280 x 1024 face none folded, all the folds were
+outside.) :func:`unfold_local` frees
 the vertices within a few edge rings of the folded triangles, pins every
 other vertex, and removes the folds by the untangling minimiser of the
 injective refinement (:func:`flatscan.core.refine._solver.untangle`, then a
@@ -18,7 +22,6 @@ Pinned vertices never move, so the map elsewhere is untouched.
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
 
 from flatscan.core.geometry import collapsed_triangles, flipped_triangles, signed_areas
 from flatscan.core.refine._solver import Energy, lbfgs, preconditioner, untangle
@@ -34,13 +37,10 @@ def folded(ST: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 def _grow(F: np.ndarray, n: int, seed: np.ndarray, rings: int) -> np.ndarray:
     """Boolean (n,) mask of the vertices within ``rings`` edges of the ``seed`` vertices."""
-    i = F[:, [0, 1, 2, 1, 2, 0]].ravel()
-    j = F[:, [1, 2, 0, 0, 1, 2]].ravel()
-    A = sp.csr_matrix((np.ones(len(i), bool), (i, j)), shape=(n, n))
     mask = np.zeros(n, bool)
     mask[seed] = True
-    for _ in range(rings):
-        mask = mask | (A @ mask)
+    for _ in range(rings):  # a triangle with a vertex in the set brings its other two (no adjacency matrix)
+        mask[F[mask[F].any(axis=1)]] = True
     return mask
 
 

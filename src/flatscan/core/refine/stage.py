@@ -14,6 +14,12 @@ The refined map is moved back onto the interpolated one by the best rigid
 motion (rotation and translation, no reflection; the energy does not change):
 a Tutte start has its own frame, and the map keeps the pipeline's
 orientation (s along u) and its place beside the vertices left out.
+
+A surface over ``injective.max_vertices`` with a geodesic level within it
+(the multi-resolution path of :func:`flatscan.core.flatten.flatten`) is
+refined on the level (:func:`refine_level`, before the upsampling); the
+upsampled map's folds are then unfolded locally and the whole map judged at
+full resolution (:func:`injective_map`).
 """
 
 from __future__ import annotations
@@ -119,6 +125,13 @@ def injective_map(surface, flat, settings, solver=None):
     result is fold-free at full resolution. Returns the flattening with
     ``ST``, ``X`` (the landmarks' refined (s, t)), ``refinement`` and
     ``seconds["refine"]`` replaced.
+
+    A surface over ``injective.max_vertices`` whose geodesic level is within
+    it had the level's map refined before the upsampling (:func:`refine_level`,
+    called by :func:`flatscan.core.flatten.flatten`); here the upsampled map's
+    folds are unfolded locally (:func:`flatscan.core.refine.local.unfold_local`)
+    and the result judged at full resolution (``refinement.on`` is then
+    ``"geodesic level"``, ``refinement.vertices`` the level's vertex count).
     """
     from flatscan.core.geodesic import make_solver
 
@@ -173,7 +186,7 @@ def _upsampled(surface, flat):
     t0 = time.perf_counter()
     res, lvl = flat.coarse.refinement, flat.level
     ST, before, bad, freed = unfold_local(surface.V, surface.F, flat.ST)
-    reason = (f"on the geodesic level ({lvl.mesh.n_vertices} vertices, every {lvl.step}th pixel), then upsampled "
+    reason = (f"on the geodesic level ({lvl.mesh.n_vertices} vertices, lattice step {lvl.step} pixels), then upsampled "
               f"to the surface's {surface.n_vertices} vertices: {res.reason}")
     if before:
         reason += (f"; the upsampling folded {before} triangles where full-resolution vertices lie outside every "
@@ -194,7 +207,8 @@ def refine_map(surface, flat, settings, solver=None):
     stage 2) leave the map as interpolated; ``refine: injective`` makes it
     locally injective (:func:`flatscan.core.refine.stage.injective_map`:
     options ``settings.injective``, at full resolution, the surface's
-    manifold part; its seconds under ``"refine"``).
+    manifold part, or on the geodesic level of a surface over
+    ``injective.max_vertices``; its seconds under ``"refine"``).
 
     Parameters
     ----------

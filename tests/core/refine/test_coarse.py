@@ -1,0 +1,78 @@
+"""``refine: injective`` on the coarse geodesic level of a surface over ``injective.max_vertices``,
+and the local unfolding of the upsampling's folds with the rest of the map pinned."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flatscan.config.settings import settings_from
+from flatscan.core.flatten import flatten
+from flatscan.core.geometry import signed_areas
+from flatscan.core.mesh import triangulate_grid
+from flatscan.core.refine.local import folded, unfold_local
+from flatscan.outputs.sections import refinement_section
+from tests.core.grid import grid_surface
+from tests.core.test_flatten_multires import sinsin_mesh
+
+# sin.sin on a disc, 16084 vertices; its geodesic level (step 6) has 449
+CAPPED = {"landmarks": {"grid": [9, 9]}, "geodesic": {"max_vertices": 600}, "injective": {"max_vertices": 2000}}
+
+
+def test_a_surface_over_the_cap_is_refined_on_its_coarse_level_and_comes_out_fold_free():
+    mesh = sinsin_mesh(150)
+    plain = flatten(grid_surface(mesh), settings_from({**CAPPED, "refine": "none"}))
+    flat = flatten(grid_surface(mesh), settings_from(CAPPED))
+    lvl = flat.level
+    assert mesh.n_vertices > 2000 >= lvl.mesh.n_vertices and lvl.step >= 2
+    assert len(folded(plain.ST, mesh.F)) > 0  # the paper's upsampled map folds near the border
+    assert len(folded(flat.ST, mesh.F)) == 0 and flat.refinement.fold_free
+    assert (signed_areas(flat.ST, mesh.F) > 0).all() and flat.positive_fraction == 1.0
+    # the refinement ran on the level, with the level's own landmarks and distances
+    coarse = flat.coarse.refinement
+    assert coarse.on == "mesh" and coarse.vertices == lvl.mesh.n_vertices and coarse.landmarks == 64
+    assert (signed_areas(flat.coarse.ST, lvl.mesh.F) > 0).all()
+    assert flat.refinement.on == "geodesic level" and flat.refinement.vertices == lvl.mesh.n_vertices
+    assert flat.refinement.reason.startswith(f"on the geodesic level ({lvl.mesh.n_vertices} vertices, lattice step "
+                                             f"{lvl.step} pixels), then upsampled to the surface's {mesh.n_vertices}")
+    assert "(the rest pinned)" in flat.refinement.reason
+    sec = refinement_section(flat.refinement, mesh.F, flat.seconds["refine"])
+    assert (sec.on, sec.vertices, sec.fold_free, sec.folded_triangles) == ("geodesic level", lvl.mesh.n_vertices,
+                                                                           True, 0)
+    assert sec.stress1_after < sec.stress1_before  # the level's stress went down
+    np.testing.assert_array_equal(flat.X, flat.ST[flat.landmark_vertex])
+
+
+def test_a_surface_within_the_cap_is_still_refined_at_full_resolution():
+    mesh = sinsin_mesh(50)
+    flat = flatten(grid_surface(mesh), settings_from({**CAPPED, "geodesic": {"max_vertices": 600}}))
+    assert flat.level is not None and mesh.n_vertices <= 2000
+    assert flat.coarse.refinement is None
+    assert flat.refinement.on == "mesh" and flat.refinement.vertices == mesh.n_vertices and flat.refinement.fold_free
+
+
+def plane(H=12, W=14):
+    r, c = np.mgrid[0:H, 0:W] * 0.01
+    return triangulate_grid(np.stack([c, r, np.ones_like(r)], -1), np.ones((H, W), bool))
+
+
+def test_unfold_local_removes_a_fold_and_moves_only_the_vertices_near_it():
+    mesh = plane()
+    ST = mesh.V[:, :2].copy()
+    v = int(mesh.pixel_vertex[5, 6])
+    ST[v] += [0.025, 0.0]  # pushed over two neighbours: its fan folds
+    assert len(folded(ST, mesh.F)) > 0
+    out, before, after, freed = unfold_local(mesh.V, mesh.F, ST, rings=(2,))
+    assert (before, after) == (len(folded(ST, mesh.F)), 0)
+    assert (signed_areas(out, mesh.F) > 0).all()
+    moved = np.flatnonzero(np.abs(out - ST).max(axis=1) > 0)
+    pix = mesh.vertex_pixel[moved]
+    assert 0 < len(moved) <= freed < mesh.n_vertices
+    # only vertices within 2 + 2 edges of the pushed vertex (its folded fan, then two rings) move
+    assert np.abs(pix - [5, 6]).max() <= 4
+
+
+def test_unfold_local_leaves_a_fold_free_map_alone():
+    mesh = plane()
+    ST = mesh.V[:, :2].copy()
+    out, before, after, freed = unfold_local(mesh.V, mesh.F, ST)
+    assert (before, after, freed) == (0, 0, 0) and out is ST

@@ -4,6 +4,7 @@ and the local unfolding of the upsampling's folds with the rest of the map pinne
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from flatscan.config.settings import settings_from
 from flatscan.core.flatten import flatten
@@ -18,10 +19,12 @@ from tests.core.test_flatten_multires import sinsin_mesh
 CAPPED = {"landmarks": {"grid": [9, 9]}, "geodesic": {"max_vertices": 600}, "injective": {"max_vertices": 2000}}
 
 
-def test_a_surface_over_the_cap_is_refined_on_its_coarse_level_and_comes_out_fold_free():
+@pytest.mark.parametrize("interpolation", ["landmark", "bilinear"])
+def test_a_surface_over_the_cap_is_refined_on_its_coarse_level_and_comes_out_fold_free(interpolation):
     mesh = sinsin_mesh(150)
-    plain = flatten(grid_surface(mesh), settings_from({**CAPPED, "refine": "none"}))
-    flat = flatten(grid_surface(mesh), settings_from(CAPPED))
+    capped = {**CAPPED, "interpolation": interpolation}
+    plain = flatten(grid_surface(mesh), settings_from({**capped, "refine": "none"}))
+    flat = flatten(grid_surface(mesh), settings_from(capped))
     lvl = flat.level
     assert mesh.n_vertices > 2000 >= lvl.mesh.n_vertices and lvl.step >= 2
     assert len(folded(plain.ST, mesh.F)) > 0  # the paper's upsampled map folds near the border
@@ -76,3 +79,18 @@ def test_unfold_local_leaves_a_fold_free_map_alone():
     ST = mesh.V[:, :2].copy()
     out, before, after, freed = unfold_local(mesh.V, mesh.F, ST)
     assert (before, after, freed) == (0, 0, 0) and out is ST
+
+
+def test_folds_the_local_unfolding_cannot_remove_are_reported(monkeypatch):
+    import flatscan.core.refine.stage as stage
+
+    mesh = sinsin_mesh(150)
+    # an unfolding that gives up: the upsampled map's folds stay
+    monkeypatch.setattr(stage, "unfold_local", lambda V, F, ST: (ST, len(folded(ST, F)), len(folded(ST, F)), 0))
+    flat = flatten(grid_surface(mesh), settings_from(CAPPED))
+    left = len(folded(flat.ST, mesh.F))
+    assert left > 0 and not flat.refinement.fold_free
+    assert flat.refinement.reason.endswith(f"0 unfolded by moving 0 vertices near them (the rest pinned); "
+                                           f"{left} left folded")
+    sec = refinement_section(flat.refinement, mesh.F)
+    assert (sec.fold_free, sec.folded_triangles, sec.on) == (False, left, "geodesic level")

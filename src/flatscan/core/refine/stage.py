@@ -193,7 +193,8 @@ def _upsampled(surface, flat):
                    f"coarse triangle, {before - bad} unfolded by moving {freed} vertices near them (the rest pinned)")
     if bad:
         reason += f"; {bad} left folded"
-    out = dataclasses.replace(res, ST=ST, fold_free=bool(res.fold_free and bad == 0), reason=reason,
+    # fold_free judges the full-resolution map (what is written), whatever the level's refinement reached
+    out = dataclasses.replace(res, ST=ST, fold_free=bad == 0, reason=reason,
                               vertices=lvl.mesh.n_vertices, on="geodesic level")
     X = ST[flat.landmark_vertex].copy()
     sec = {**flat.seconds, "refine": flat.seconds.get("refine", 0.0) + time.perf_counter() - t0}

@@ -29,10 +29,18 @@ level of the same grid (:func:`geodesic_level`; every k-th pixel) and every
 full-resolution vertex gets its (s, t) from that level: barycentric in the
 coarse triangles (``landmark``) or the bilinear patches evaluated at full
 resolution (``bilinear``). No ``(L, n)`` distance matrix exists at full
-resolution then; ``refine: injective`` runs at full resolution, its stress
-over a subset of at most ``injective.max_landmarks`` landmarks whose
-distances are computed on the full surface (so the result is fold-free at
-full resolution).
+resolution then. ``refine: injective`` runs at full resolution when the
+surface has at most ``injective.max_vertices`` vertices, its stress over a
+subset of at most ``injective.max_landmarks`` landmarks whose distances are
+computed on the full surface (so the result is fold-free at full
+resolution). A larger surface whose level is within that cap has the
+level's map refined instead, before the upsampling
+(:func:`flatscan.core.refine.stage.refine_level`; always barycentric then,
+whatever the interpolation): the upsampled map is affine inside every coarse
+triangle, hence fold-free there, and the few triangles it folds where
+full-resolution vertices lie outside every coarse triangle (borders, holes)
+are unfolded with the rest of the map pinned
+(:func:`flatscan.core.refine.local.unfold_local`).
 """
 
 from __future__ import annotations
@@ -53,7 +61,7 @@ from flatscan.core.mds import classical_scaling, farthest_points, select_landmar
 from flatscan.core.mds.landmarks import landmarks_on_fine, landmarks_on_level
 from flatscan.core.mesh.decimate import CoarseLevel, coarse_level
 from flatscan.core.orient import orient, orient_general
-from flatscan.core.refine.stage import REFINE_METHODS, check_refine, refine_map
+from flatscan.core.refine.stage import REFINE_METHODS, check_refine, refine_level, refine_map
 from flatscan.core.settings import Settings
 from flatscan.core.surface import Surface
 
@@ -259,9 +267,11 @@ def _flatten_grid(surface: Surface, settings: Settings, solver, level: CoarseLev
     t_select = time.perf_counter() - t0
     coarse = _flatten_level(level.mesh, settings, solver, lm_level, advance)
     coarse.seconds["geodesic"] += t_select
+    refined = refine_level(surface.n_vertices, coarse, level, settings)  # too large to refine at full resolution
+    coarse = coarse if refined is None else refined
     lm = landmarks_on_fine(coarse.landmarks, level)
     t0 = time.perf_counter()
-    if settings.interpolation == "bilinear":
+    if settings.interpolation == "bilinear" and refined is None:
         ST = bilinear_st(mesh.vertex_pixel.astype(np.float64), lm, coarse.X)
     else:
         ST = upsample_st(mesh.vertex_pixel, level, coarse.ST)

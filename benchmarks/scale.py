@@ -227,6 +227,17 @@ def _measure_sizes(tmp: Path, sizes: list, refine: str, repeat: int) -> list:
     return rows
 
 
+def _refinement_text(ref: dict | None) -> str:
+    """One line of the metrics' ``mds.refinement`` section ('' without one; its reason when it did not run)."""
+    if not ref:
+        return ""
+    if ref.get("stress1_before") is None:
+        return f"; refine: {ref.get('reason')}"
+    return (f"; refine on the {ref.get('on', 'mesh')} ({ref.get('vertices')} vertices): {ref['start']} start, "
+            f"{ref['iterations']} iterations, fold-free {ref['fold_free']}, folded {ref['folded_triangles']}, "
+            f"stress {ref['stress1_before']:.4f} -> {ref['stress1_after']:.4f} ({ref['landmarks']} landmarks)")
+
+
 def _print_stages(rows: list, refine: str) -> None:
     print(f"\nrefine {refine}:\n{'capture':>10s} {'vertices':>9s} {'level':>12s} "
           + " ".join(f"{k[:9]:>9s}" for k in ORDER) + f" {'peak MB':>8s}")
@@ -237,10 +248,7 @@ def _print_stages(rows: list, refine: str) -> None:
         s = r["seconds"]
         print(f"{w:>4d}x{h:<5d} {r['vertices']:9d} {lv:>12s} "
               + " ".join(f"{s.get(k, 0.0):9.2f}" for k in ORDER) + f" {r['maxrss_mb']:8.0f}")
-        ref = r.get("refinement")
-        print(f"{'':>10s} foldovers {r['foldovers']}" + ("" if not ref else
-              f"; refine: {ref['start']} start, {ref['iterations']} iterations, fold-free {ref['fold_free']}, "
-              f"stress {ref['stress1_before']:.4f} -> {ref['stress1_after']:.4f} ({ref['landmarks']} landmarks)"))
+        print(f"{'':>10s} foldovers {r['foldovers']}" + _refinement_text(r.get("refinement")))
 
 
 def _print_growth(rows: list) -> None:

@@ -83,8 +83,9 @@ class InjectiveSettings:
     # landmark rows of the stress term (farthest-point subset when there are more)
     max_landmarks: int = field(default=64, metadata={"min": 3})
     seed: int = field(default=0, metadata={"min": 0})  # seed of that subset
-    # Surfaces with more vertices are not refined (the quality verdict says so): a full-resolution
-    # refinement of a 130,000-vertex capture takes a minute on two cores (null: no limit).
+    # Surfaces with more vertices are refined on their geodesic level, then upsampled and unfolded
+    # locally; without a level under the limit they are not refined (the quality verdict says so):
+    # a full-resolution refinement of a 130,000-vertex capture takes a minute on two cores (null: no limit).
     max_vertices: int | None = field(default=100000, metadata={"min": 3})
 
 

@@ -268,6 +268,14 @@ def _flatten_grid(surface: Surface, settings: Settings, solver, level: CoarseLev
     coarse = _flatten_level(level.mesh, settings, solver, lm_level, advance)
     coarse.seconds["geodesic"] += t_select
     refined = refine_level(surface.n_vertices, coarse, level, settings)  # too large to refine at full resolution
+    if refined is not None and not refined.refinement.fold_free:
+        # Not injective on the level either (scenes that are no disk): upsampling it would spread its
+        # folds and its higher stress, so the paper's map is upsampled and the attempt reported.
+        res = refined.refinement
+        why = f"not applied: the level's refinement did not reach a fold-free map ({res.reason})"
+        coarse.seconds["refine"] = refined.seconds.get("refine", 0.0)
+        coarse = dataclasses.replace(coarse, refinement=dataclasses.replace(res, ST=coarse.ST, reason=why))
+        refined = None
     coarse = coarse if refined is None else refined
     lm = landmarks_on_fine(coarse.landmarks, level)
     t0 = time.perf_counter()
@@ -280,6 +288,11 @@ def _flatten_grid(surface: Surface, settings: Settings, solver, level: CoarseLev
     Y = ST[lm_sel.vertex]
     c = Y.mean(axis=0)
     R, *_ = np.linalg.lstsq(Y - c, orient(Y, lm_sel.uv), rcond=None)
+    if refined is not None and np.linalg.det(R) < 0:
+        # A refined level map is fold-free in the package winding, never mirrored: orient()'s affine
+        # mirror test can be fooled by a strongly distorted map (a scene that is no disk, a Tutte start).
+        U, _, Wt = np.linalg.svd(R)
+        R = U @ np.diag([1.0, -1.0]) @ Wt
     with threadpool_limits(limits=1, user_api="blas"):  # (n, 2) x (2, 2): 2 OpenBLAS threads took 0.2 s (issue 15)
         ST = (ST - c) @ R
     X = (coarse.X - c) @ R

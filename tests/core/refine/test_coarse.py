@@ -94,3 +94,44 @@ def test_folds_the_local_unfolding_cannot_remove_are_reported(monkeypatch):
                                            f"{left} left folded")
     sec = refinement_section(flat.refinement, mesh.F)
     assert (sec.fold_free, sec.folded_triangles, sec.on) == (False, left, "geodesic level")
+
+
+def test_a_level_refinement_that_is_not_fold_free_is_not_applied(monkeypatch):
+    import dataclasses
+
+    import flatscan.core.flatten as fl
+
+    real = fl.refine_level
+
+    def failing(n, coarse, level, settings):  # as on a scene that is no disk: the level stays folded
+        out = real(n, coarse, level, settings)
+        if out is None:  # refine: none
+            return out
+        return dataclasses.replace(out, refinement=dataclasses.replace(out.refinement, fold_free=False,
+                                                                        reason="max_iter (1) reached"))
+
+    monkeypatch.setattr(fl, "refine_level", failing)
+    mesh = sinsin_mesh(150)
+    plain = flatten(grid_surface(mesh), settings_from({**CAPPED, "refine": "none"}))
+    flat = flatten(grid_surface(mesh), settings_from(CAPPED))
+    np.testing.assert_array_equal(flat.coarse.ST, plain.coarse.ST)  # the paper's level map was upsampled
+    moved = np.abs(flat.ST - plain.ST).max(axis=1) > 0
+    assert 0 < moved.sum() < 0.1 * mesh.n_vertices  # only the local unfolding moved vertices, near the folds
+    assert flat.refinement.reason.startswith(
+        f"on the geodesic level ({flat.level.mesh.n_vertices} vertices, lattice step {flat.level.step} pixels), then "
+        f"upsampled to the surface's {mesh.n_vertices} vertices: not applied: the level's refinement did not reach a "
+        "fold-free map (max_iter (1) reached); the upsampled map had ")
+    assert flat.refinement.fold_free == (len(folded(flat.ST, mesh.F)) == 0)
+    assert flat.seconds["refine"] > 0
+
+
+def test_a_refined_level_map_is_never_mirrored_by_the_grid_gauge(monkeypatch):
+    import flatscan.core.flatten as fl
+
+    real = fl.orient
+    # orient()'s affine mirror test fooled (as by a strongly distorted scene): it asks for a reflection
+    monkeypatch.setattr(fl, "orient", lambda Y, uv: real(Y, uv) * [1.0, -1.0])
+    mesh = sinsin_mesh(150)
+    flat = flatten(grid_surface(mesh), settings_from(CAPPED))
+    assert flat.coarse.refinement.fold_free
+    assert (signed_areas(flat.ST, mesh.F) > 0).all() and flat.refinement.fold_free

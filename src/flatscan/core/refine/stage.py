@@ -189,8 +189,8 @@ def _upsampled(surface, flat):
     reason = (f"on the geodesic level ({lvl.mesh.n_vertices} vertices, lattice step {lvl.step} pixels), then upsampled "
               f"to the surface's {surface.n_vertices} vertices: {res.reason}")
     if before:
-        reason += (f"; the upsampling folded {before} triangles where full-resolution vertices lie outside every "
-                   f"coarse triangle, {before - bad} unfolded by moving {freed} vertices near them (the rest pinned)")
+        reason += (f"; the upsampled map had {before} folded triangles, {before - bad} unfolded by moving {freed} "
+                   f"vertices near them (the rest pinned)")
     if bad:
         reason += f"; {bad} left folded"
     # fold_free judges the full-resolution map (what is written), whatever the level's refinement reached

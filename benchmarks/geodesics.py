@@ -234,9 +234,9 @@ _COMPILE_CASES = {
         "P = np.random.rand(5, 5, 3); m = np.ones((5, 5), bool)",
         "triangulate_grid(P, m)"),
     "texture scan conversion": (
-        "import numpy as np; from flatscan.core.texture._kernels import scan_convert;"
-        "XY = np.array([[0., 0.], [3., 0.], [0., 3.]]); F = np.array([[0, 1, 2]]); A = np.ones((3, 1))",
-        "scan_convert(XY, F, A, np.zeros(1, bool), 4, 4, 1e-9)"),
+        "import numpy as np; from flatscan.core.texture import rasterize;"
+        "ST = np.array([[0., 0.], [3., 0.], [0., 3.]]); F = np.array([[0, 1, 2]]); A = np.ones((3, 1))",
+        "rasterize(ST, F, A, bounds=(0.0, 0.0, 4.0, 4.0), size=(4, 4))"),
     "OBJ body": (
         "import numpy as np; from flatscan.formats.obj import obj_body;"
         "V = np.random.rand(4, 3); F = np.array([[0, 1, 2]]); VT = np.random.rand(4, 2)",

@@ -255,17 +255,3 @@ def test_bands_of_rows_on_threads_draw_the_same_image(monkeypatch):
     assert one.foldover.any() and (one.triangle >= 0).mean() > 0.9
     for name in ("values", "coverage", "triangle", "foldover"):
         np.testing.assert_array_equal(getattr(three, name), getattr(one, name))
-
-
-def test_the_one_pass_kernel_draws_what_rasterize_draws():
-    from flatscan.core.geometry import flipped_triangles, signed_areas
-    from flatscan.core.texture._kernels import scan_convert
-    from flatscan.core.texture.raster import _EPS, st_to_pixel
-
-    rng = np.random.default_rng(10)
-    ST, F, attrs = rng.random((60, 2)), rng.integers(0, 60, (200, 3)), rng.normal(size=(60, 2))
-    R = rasterize(ST, F, attrs, bounds=(0.0, 0.0, 1.0, 1.0), size=(20, 25))
-    XY = np.ascontiguousarray(st_to_pixel(ST, (0.0, 0.0, 1.0, 1.0), (20, 25))[:, ::-1])
-    values, owner = scan_convert(XY, F, attrs, flipped_triangles(signed_areas(ST, F)), 20, 25, _EPS)
-    np.testing.assert_array_equal(values, R.values)
-    np.testing.assert_array_equal(owner, R.triangle)

@@ -67,6 +67,19 @@ def _unfold_point(px, py, qx, qy, d_p, d_q, sx, sy):
     return px + a * ux + h * nx, py + a * uy + h * ny, True
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _put(sc, sa, sb, sg, k, c, a, b, ax, ay, bx, by):
+    """Store stencil ``k`` (target ``c``, supports ``a``, ``b``, their 2D frame positions); return ``k + 1``."""
+    sc[k] = c
+    sa[k] = a
+    sb[k] = b
+    sg[k, 0] = ax
+    sg[k, 1] = ay
+    sg[k, 2] = bx
+    sg[k, 3] = by
+    return k + 1
+
+
 @njit(cache=True, nogil=True)
 def build_stencils(V, F, opp, max_unfold):
     """Update stencils of every triangle corner.
@@ -124,22 +137,8 @@ def build_stencils(V, F, opp, max_unfold):
             cr = np.sqrt(xx * xx + xy * xy + xz * xz)
             if la <= 0.0 or lb <= 0.0 or cr <= 1e-14 * la * lb:
                 # Degenerate triangle: only its edges carry distance.
-                sc[k_out] = c
-                sa[k_out] = a
-                sb[k_out] = -1
-                sg[k_out, 0] = la
-                sg[k_out, 1] = 0.0
-                sg[k_out, 2] = 0.0
-                sg[k_out, 3] = 0.0
-                k_out += 1
-                sc[k_out] = c
-                sa[k_out] = b
-                sb[k_out] = -1
-                sg[k_out, 0] = lb
-                sg[k_out, 1] = 0.0
-                sg[k_out, 2] = 0.0
-                sg[k_out, 3] = 0.0
-                k_out += 1
+                k_out = _put(sc, sa, sb, sg, k_out, c, a, -1, la, 0.0, 0.0, 0.0)
+                k_out = _put(sc, sa, sb, sg, k_out, c, b, -1, lb, 0.0, 0.0, 0.0)
                 continue
             # Frame: C at the origin, A on +x, B in the upper half-plane.
             ax = la
@@ -147,14 +146,7 @@ def build_stencils(V, F, opp, max_unfold):
             bx = dot / la
             by = cr / la
             if dot >= 0.0:
-                sc[k_out] = c
-                sa[k_out] = a
-                sb[k_out] = b
-                sg[k_out, 0] = ax
-                sg[k_out, 1] = ay
-                sg[k_out, 2] = bx
-                sg[k_out, 3] = by
-                k_out += 1
+                k_out = _put(sc, sa, sb, sg, k_out, c, a, b, ax, ay, bx, by)
                 continue
             # Obtuse at C: unfold across AB until a vertex R falls in the acute
             # section {dot(R, A) > 0 and dot(R, B) > 0}  (Kimmel-Sethian 1998).
@@ -228,31 +220,10 @@ def build_stencils(V, F, opp, max_unfold):
                     qy = ry
             if found:
                 n_split += 1
-                sc[k_out] = c
-                sa[k_out] = a
-                sb[k_out] = r
-                sg[k_out, 0] = ax
-                sg[k_out, 1] = ay
-                sg[k_out, 2] = rx
-                sg[k_out, 3] = ry
-                k_out += 1
-                sc[k_out] = c
-                sa[k_out] = r
-                sb[k_out] = b
-                sg[k_out, 0] = rx
-                sg[k_out, 1] = ry
-                sg[k_out, 2] = bx
-                sg[k_out, 3] = by
-                k_out += 1
+                k_out = _put(sc, sa, sb, sg, k_out, c, a, r, ax, ay, rx, ry)
+                k_out = _put(sc, sa, sb, sg, k_out, c, r, b, rx, ry, bx, by)
             else:
-                sc[k_out] = c
-                sa[k_out] = a
-                sb[k_out] = b
-                sg[k_out, 0] = ax
-                sg[k_out, 1] = ay
-                sg[k_out, 2] = bx
-                sg[k_out, 3] = by
-                k_out += 1
+                k_out = _put(sc, sa, sb, sg, k_out, c, a, b, ax, ay, bx, by)
     return sc[:k_out], sa[:k_out], sb[:k_out], sg[:k_out], n_obtuse, n_split
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["blend", "board_colors", "scan_convert", "scan_rows"]
+__all__ = ["blend", "board_colors", "scan_rows"]
 
 
 @njit(cache=True, nogil=True)
@@ -48,19 +48,6 @@ def _draw(tri, XY, F, attrs, values, owner, eps, r0, r1):
                 owner[i, j] = tri
                 for q in range(k):
                     values[i, j, q] = la * attrs[a, q] + lb * attrs[b, q] + lc * attrs[c, q]
-
-
-@njit(cache=True, nogil=True)
-def scan_convert(XY, F, attrs, flipped, h, w, eps):
-    """Rasterise all triangles into new ``(values (h, w, k) NaN outside, owner (h, w) -1 outside)`` in one pass.
-
-    :func:`scan_rows` over every row (what :func:`flatscan.core.texture.rasterize`
-    runs in bands of rows on threads).
-    """
-    values = np.full((h, w, attrs.shape[1]), np.nan)
-    owner = np.full((h, w), -1, np.int64)
-    scan_rows(XY, F, attrs, flipped, eps, values, owner, 0, h)
-    return values, owner
 
 
 @njit(cache=True, nogil=True)

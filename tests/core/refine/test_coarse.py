@@ -135,3 +135,22 @@ def test_a_refined_level_map_is_never_mirrored_by_the_grid_gauge(monkeypatch):
     flat = flatten(grid_surface(mesh), settings_from(CAPPED))
     assert flat.coarse.refinement.fold_free
     assert (signed_areas(flat.ST, mesh.F) > 0).all() and flat.refinement.fold_free
+
+
+def test_a_cluster_that_cannot_be_unfolded_leaves_the_others_unfolded(monkeypatch):
+    import flatscan.core.refine.local as local
+
+    mesh = plane(30, 30)
+    ST = mesh.V[:, :2].copy()
+    good, stuck = int(mesh.pixel_vertex[6, 6]), int(mesh.pixel_vertex[22, 22])
+    ST[[good, stuck]] += [0.025, 0.0]  # two folded fans, far apart
+    real = local._unfold_patch
+    # the patch around `stuck` cannot be untangled (as a fold whose pinned ring leaves it no room)
+    monkeypatch.setattr(local, "_unfold_patch",
+                        lambda V, F, S, free, it: None if free[stuck] else real(V, F, S, free, it))
+    out, before, after, freed = unfold_local(mesh.V, mesh.F, ST)
+    near_good = np.isin(mesh.F, np.flatnonzero(np.abs(mesh.vertex_pixel - [6, 6]).max(axis=1) <= 3)).any(axis=1)
+    assert len(folded(out, mesh.F[near_good])) == 0  # unfolded, although the other cluster failed
+    assert 0 < after < before and after == len(folded(ST, mesh.F[~near_good]))
+    np.testing.assert_array_equal(out[stuck], ST[stuck])  # the failed cluster is left as it was
+    assert 0 < freed < mesh.n_vertices

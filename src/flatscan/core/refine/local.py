@@ -10,9 +10,8 @@ extrapolated from different triangles can fold. (A fine triangle inside two
 coarse triangles, where a coarse cell is split along the other diagonal than
 the fine cells on it, is not affine but stays positive unless the two coarse
 Jacobians differ wildly; on a 1280 x 1024 face none folded, all the folds were
-outside.) :func:`unfold_local` frees
-the vertices within a few edge rings of the folded triangles, pins every
-other vertex, and removes the folds by the untangling minimiser of the
+outside.) :func:`unfold_local` takes the folds cluster by cluster, frees
+the vertices within a few edge rings of a cluster, pins every other vertex, and removes the folds by the untangling minimiser of the
 injective refinement (:func:`flatscan.core.refine._solver.untangle`, then a
 few bounded L-BFGS steps) on the symmetric Dirichlet energy of the freed
 triangles alone (no stress term: no full-resolution distances exist there).
@@ -79,8 +78,10 @@ def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8
     ST : ndarray, shape (n, 2), float64
         The map, ``(s, t)`` metres.
     rings : sequence of int, keyword-only
-        Neighbourhoods tried in turn: the vertices within this many edges of
-        a folded triangle are freed; the first that leaves no fold is kept.
+        Neighbourhoods tried in turn for each cluster of folds (the folded
+        triangles whose ``rings[0]``-neighbourhoods touch): the vertices
+        within this many edges of the cluster are freed; the first try that
+        leaves no fold is kept, else the one that leaves fewest.
     max_iter : int, keyword-only
         Untangling steps per try.
 
@@ -91,19 +92,55 @@ def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8
     folds_before, folds_after : int
         Flipped or collapsed triangles of the given map and of the result.
     freed : int
-        Vertices moved (0 when nothing changed).
+        Vertices freed by the kept tries (0 when nothing changed).
     """
     F = np.asarray(F, np.int64)
     bad = folded(ST, F)
-    best, best_bad, freed = ST, len(bad), 0
-    for r in rings if len(bad) else ():
-        free = _grow(F, len(V), np.unique(F[bad]), int(r))
-        out = _unfold_patch(V, F, ST, free, max_iter)
+    out, moved = ST, np.zeros(len(V), bool)
+    if len(bad):
+        # Every try stays within max(rings) edges of the folds: work on those triangles only.
+        seeds = np.unique(F[bad])
+        near = F[_grow(F, len(V), seeds, max(int(r) for r in rings))[F].any(axis=1)]
+        # Each cluster of folds is its own patch: one that cannot be untangled (its pinned ring leaves
+        # no room) must not keep the others folded, as one patch over all of them did on scenes.
+        for seed in _clusters(near, len(V), seeds, int(rings[0])):
+            out = _unfold_cluster(V, near, out, seed, rings, max_iter, moved)
+    return out, len(bad), len(folded(out, F)), int(moved.sum())
+
+
+def _clusters(F: np.ndarray, n: int, seeds: np.ndarray, rings: int) -> list[np.ndarray]:
+    """The folded triangles' vertices ``seeds``, grouped by the connected pieces of their ``rings``-neighbourhood."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    near = _grow(F, n, seeds, rings)
+    T = F[near[F].all(axis=1)]
+    i, j = np.r_[T[:, 0], T[:, 1], T[:, 2]], np.r_[T[:, 1], T[:, 2], T[:, 0]]
+    _, label = connected_components(coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n)), directed=False)
+    order = np.argsort(label[seeds], kind="stable")
+    return np.split(seeds[order], np.flatnonzero(np.diff(label[seeds][order])) + 1)
+
+
+def _unfold_cluster(V, F, ST, seed, rings, max_iter, moved):
+    """``ST`` with one cluster unfolded by the smallest neighbourhood of ``rings`` that clears it.
+
+    A try is kept when it leaves fewer folded triangles among those it could
+    change (the ones touching its freed vertices); ``moved`` marks the
+    vertices of the kept try.
+    """
+    best, best_free = ST, None
+    for r in rings:
+        free = _grow(F, len(V), seed, int(r))
+        touched = free[F].any(axis=1)
+        before = len(folded(best, F[touched]))
+        out = _unfold_patch(V, F, best, free, max_iter)
         if out is None:
             continue
-        left = len(folded(out, F))
-        if left < best_bad:
-            best, best_bad, freed = out, left, int(free.sum())
+        left = len(folded(out, F[touched]))
+        if left < before:
+            best, best_free = out, free
         if left == 0:
             break
-    return best, len(bad), best_bad, freed
+    if best_free is not None:
+        moved |= best_free
+    return best

@@ -61,23 +61,52 @@ def _sig7(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     ``r`` is in ``[10**6, 10**7)``; ``r = e = 0`` for zero.
     """
-    a = np.abs(x)
-    zero = a == 0
-    a = np.where(zero, 1.0, a)
-    e = np.floor(np.log10(a)).astype(np.int64)
-    for _ in range(2):  # log10 may miss by one next to a power of ten
-        y = a * 10.0 ** (6 - e)
-        e = e - (y < 1e6) + (y >= 1e7)
-    y = a * 10.0 ** (6 - e)
-    r = np.rint(y).astype(np.int64)
-    for i in np.flatnonzero(np.abs(y - np.floor(y) - 0.5) < _TIE):
+    a = np.abs(np.ascontiguousarray(x, dtype=np.float64))
+    r, e, ties = _sig7_kernel(a.reshape(-1), _POW10)
+    r, e = r.reshape(a.shape), e.reshape(a.shape)
+    for i in ties:
         m, ex = ("%.6e" % a.flat[i]).split("e")
         r.flat[i], e.flat[i] = int(m.replace(".", "")), int(ex)
-    carry = r >= 10_000_000  # 9999999.5 rounds up to the next power of ten
-    r[carry] //= 10
-    e[carry] += 1
-    r[zero], e[zero] = 0, 0
+        if r.flat[i] >= 10_000_000:  # 9999999.5 rounds up to the next power of ten
+            r.flat[i] //= 10
+            e.flat[i] += 1
     return r, e
+
+
+# 10**k for k in [-300, 300], index k + 300 (the finite range _body_parts lets through).
+_POW10 = 10.0 ** np.arange(-300, 301, dtype=np.float64)
+
+
+@njit(cache=True, nogil=True)
+def _sig7_kernel(a, pow10):
+    """One pass of :func:`_sig7` over ``a >= 0`` (flat); also the indices too close to a tie."""
+    n = a.shape[0]
+    r = np.zeros(n, np.int64)
+    e = np.zeros(n, np.int64)
+    ties = np.empty(n, np.int64)
+    nt = 0
+    for i in range(n):
+        x = a[i]
+        if x == 0.0:
+            continue
+        ex = int(np.floor(np.log10(x)))
+        for _ in range(2):  # log10 may miss by one next to a power of ten
+            y = x * pow10[306 - ex]
+            if y < 1e6:
+                ex -= 1
+            elif y >= 1e7:
+                ex += 1
+        y = x * pow10[306 - ex]
+        ri = int(np.rint(y))
+        if abs(y - np.floor(y) - 0.5) < _TIE:
+            ties[nt] = i
+            nt += 1
+        if ri >= 10_000_000:
+            ri //= 10
+            ex += 1
+        r[i] = ri
+        e[i] = ex
+    return r, e, ties[:nt]
 
 
 @njit(cache=True, nogil=True)

@@ -12,7 +12,6 @@ positions.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from flatscan.core.mds.landmarks import Landmarks
 
@@ -206,6 +205,8 @@ def _cell_maps(landmarks: Landmarks, X: np.ndarray, rows: np.ndarray, cols: np.n
     donor = np.arange(ncell)
     if valid.any() and not valid.all():
         centres = np.stack([ci, cj], axis=1).astype(np.float64)
+        from scipy.spatial import cKDTree  # only for cells without their own map; ~70 ms to import
+
         tree = cKDTree(centres[valid])
         _, near = tree.query(centres[~valid])
         donor[~valid] = np.flatnonzero(valid)[near]

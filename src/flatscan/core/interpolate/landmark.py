@@ -18,7 +18,6 @@ surface every vertex lands exactly on its flat position.
 from __future__ import annotations
 
 import numpy as np
-from scipy.interpolate import RBFInterpolator
 from threadpoolctl import threadpool_limits
 
 from flatscan.core.mds.classical import ClassicalScaling
@@ -131,5 +130,7 @@ def landmark_st(D_all, cs: ClassicalScaling, *, X=None, vertex=None) -> np.ndarr
     out = ST @ W[:-1] + W[-1]
     if np.abs(resid).max() <= _AFFINE_RTOL * extent:
         return out
+    from scipy.interpolate import RBFInterpolator  # only after SMACOF; scipy.interpolate costs ~70 ms to import
+
     tps = RBFInterpolator(cs.X, resid, kernel="thin_plate_spline", degree=1, smoothing=0.0)
     return out + tps(ST)

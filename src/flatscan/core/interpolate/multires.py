@@ -22,7 +22,6 @@ No ``(L, n)`` distance matrix at full resolution is ever formed.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from flatscan.core.interpolate._kernels import combine, locate
 from flatscan.core.mesh.decimate import CoarseLevel
@@ -124,6 +123,8 @@ def upsample_st(pixels, level: CoarseLevel, ST, *, return_inside: bool = False):
     if out_.size:
         q = (pixels[out_] - origin) / level.step  # lattice (i, j)
         centroid = ij[F].mean(axis=1)
+        from scipy.spatial import cKDTree  # only for vertices outside the level; ~70 ms to import
+
         _, near = cKDTree(centroid).query(q)
         f = F[near]
         tri[out_] = near

@@ -15,7 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 __all__ = ["Landmarks", "landmarks_on_fine", "landmarks_on_level", "select_landmarks"]
 
@@ -87,6 +86,8 @@ def _check_grid(grid) -> tuple[int, int]:
 
 def _greedy_nearest(vpf: np.ndarray, nodes: np.ndarray, radius: float, kq: int) -> np.ndarray:
     """Vertex of every node (-1: missing): pairs by increasing distance, ties by node then vertex id."""
+    from scipy.spatial import cKDTree  # the grid fast path does without; ~70 ms to import
+
     n_nodes = len(nodes)
     dist, cand = cKDTree(vpf).query(nodes, k=kq, distance_upper_bound=radius)
     dist = np.asarray(dist).reshape(n_nodes, kq)

@@ -190,9 +190,6 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
         solver = make_solver(settings.geodesic.method, geo.V, geo.F)
         clock.stop("geodesic_setup")
         clock.start("flatten", report=False)
-        from flatscan.outputs import preload_plots
-
-        preload_plots(settings)  # matplotlib imports while the sweeps run (they release the GIL)
         n_lm = min(record.options.landmarks, surface.n_vertices) if isinstance(record, MeshInput) else None
         flat = flatten(surface, settings, solver, level=level, n_landmarks=n_lm,
                        advance=getattr(progress, "advance", None))

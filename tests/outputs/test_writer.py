@@ -153,24 +153,3 @@ def test_the_files_written_beside_the_figures_are_those_written_alone(tmp_path, 
     assert done == ["flat_texture"]  # the error waited for the running entry
     # and what was queued behind it was cancelled, not written
     assert sorted(p.name for p in (tmp_path / "failed").iterdir()) == []
-
-
-def test_preload_plots_imports_matplotlib_only_when_a_plot_is_asked_for(monkeypatch):
-    import sys
-
-    import flatscan.outputs.writer as writer
-
-    assert writer.preload_plots(dataclasses.replace(Settings(), outputs=("mesh", "metrics"))) is None
-    thread = writer.preload_plots(Settings())
-    thread.join(60)
-    assert thread.daemon and not thread.is_alive()
-    assert "flatscan.outputs.plots" in sys.modules and "matplotlib.figure" in sys.modules
-
-    # A failing import is left to the outputs stage: nothing escapes the thread (pytest would warn).
-    def broken(name):
-        raise ImportError(f"no {name}")
-
-    monkeypatch.setattr(writer.importlib, "import_module", broken)
-    thread = writer.preload_plots(Settings())
-    thread.join(60)
-    assert not thread.is_alive()

@@ -24,7 +24,6 @@ _EXPORTS = {
     "MetricsSchemaError": "flatscan.outputs.metrics",
     "mds_section": "flatscan.outputs.sections",
     "measure": "flatscan.outputs.sections",
-    "preload_plots": "flatscan.outputs.writer",
     "refinement_section": "flatscan.outputs.sections",
     "refinement_warning": "flatscan.outputs.sections",
     "stress_section": "flatscan.outputs.sections",

@@ -7,15 +7,13 @@
 
 from __future__ import annotations
 
-import importlib
-import threading
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from flatscan.outputs.catalog import selected
 from flatscan.outputs.data import OutputData
 
-__all__ = ["OutputData", "preload_plots", "write_metrics", "write_outputs"]
+__all__ = ["OutputData", "write_metrics", "write_outputs"]
 
 
 def write_outputs(out_dir, data: OutputData, settings) -> list[str]:
@@ -68,34 +66,6 @@ def write_outputs(out_dir, data: OutputData, settings) -> list[str]:
                 fut.cancel()
             raise
     return [f for e in todo for f in files[e.name]]
-
-
-def preload_plots(settings) -> threading.Thread | None:
-    """Start importing matplotlib in a daemon thread when ``settings.outputs`` asks for a plot.
-
-    matplotlib's import (~0.3 s, pure Python) otherwise runs at the start of
-    the outputs stage, with a core idle. The caller starts it where its own
-    work releases the GIL (the geodesic sweeps), and the plots' own import
-    later waits for this one (Python's import lock). Nothing is done when no
-    plot is selected; an import error is left for that later import to raise.
-
-    Returns
-    -------
-    threading.Thread or None
-        The started thread (daemon), or None.
-    """
-    if not any(e.plot for e in selected(settings.outputs)):
-        return None
-
-    def run():
-        try:
-            importlib.import_module("flatscan.outputs.plots")
-        except Exception:  # raised again, with its traceback, by the outputs stage's own import
-            pass
-
-    thread = threading.Thread(target=run, name="flatscan-preload-plots", daemon=True)
-    thread.start()
-    return thread
 
 
 def write_metrics(out_dir, metrics, settings) -> list[str]:

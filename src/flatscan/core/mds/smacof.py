@@ -15,7 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.distance import pdist, squareform
 
 from flatscan.core.mds.classical import check_distances
 from flatscan.core.metrics.stress import check_weights, stress1
@@ -124,6 +123,8 @@ def smacof(D, X0, *, max_iter: int = 300, tol: float = 1e-6, weights=None) -> Sm
         np.fill_diagonal(V, W.sum(axis=1))
         ones = np.full((k, k), 1.0 / k)
         Vp = np.linalg.inv(V + ones) - ones
+
+    from scipy.spatial.distance import pdist, squareform  # ~30 ms to import; the default run has no SMACOF
 
     s = stress1(S, X, weights=W)
     history = [s]

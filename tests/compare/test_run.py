@@ -184,3 +184,25 @@ def test_stress_is_reported_at_both_scales_as_in_metrics_json(cylinder_cmp, face
                 assert m[key + "_best_scale"] <= m[key] + 1e-15, (r.name, key)
     m = cylinder_cmp[1]["classical+landmark"].metrics
     assert m["stress1_pairs_best_scale"] == pytest.approx(m["stress1_pairs"], abs=1e-9)
+
+
+def test_injective_row_on_a_surface_refined_on_its_coarse_level(tmp_path):
+    # Over injective.max_vertices with a level within it: flatscan flatten refines the level's map, then
+    # upsamples; the comparison's row must do the same (it used to fail with an AttributeError).
+    from flatscan.compare.run import INJECTIVE
+    from flatscan.core.flatten import flatten, geodesic_level
+    from flatscan.core.geodesic import make_solver
+
+    mesh = capture_mesh(face(60), tmp_path / "face")
+    s = settings_from({"geodesic": {"max_vertices": 1200}, "injective": {"max_vertices": 2000}}, base=SMALL)
+    assert mesh.n_vertices > 2000
+    cmp = compare_methods(mesh, s, methods=["classical+landmark", INJECTIVE])
+    row = cmp[INJECTIVE].metrics
+    assert row["status"] == "ok" and row["foldovers"] == 0
+    surface = cmp.mesh  # the cleaned surface every method ran on
+    level = geodesic_level(surface, s)
+    assert level is not None and level.mesh.n_vertices <= 2000
+    want = flatten(surface, settings_from({"refine": "injective"}, base=s),
+                   make_solver(s.geodesic.method, level.mesh.V, level.mesh.F), level=level)
+    assert want.refinement.on == "geodesic level"
+    np.testing.assert_allclose(cmp[INJECTIVE].ST, want.ST, rtol=0, atol=1e-9 * np.ptp(want.ST))

@@ -239,13 +239,28 @@ def _failed_row(status: str, seconds: float, n_triangles: int) -> dict:
     return row
 
 
-def _injective(surface: Surface, ref, settings: Settings, full_solver):
-    """The landmark flattening ``ref`` refined by the core's ``refine: injective``, and its seconds."""
+def _injective(surface: Surface, ref, settings: Settings, full_solver, shared, level):
+    """The landmark flattening refined by the core's ``refine: injective``, and its seconds.
+
+    At full resolution ``ref`` (the ``classical+landmark`` flattening) is
+    refined as it is. On the multi-resolution path (``level``) the
+    flattening is made again with ``refine: injective`` on the ``shared``
+    distances, as ``flatscan flatten`` makes it: a surface over
+    ``injective.max_vertices`` has its coarse level's map refined before the
+    upsampling, which ``ref`` (made with ``refine: none``) has not. Its
+    mds/interpolate seconds are then counted instead of ``ref``'s.
+    """
     t = time.perf_counter()
-    flat = refine_map(surface, ref, dataclasses.replace(settings, refine="injective"), solver=full_solver)
+    s = dataclasses.replace(settings, interpolation=FLATSCAN_METHODS["classical+landmark"][0], refine="injective")
+    if level is not None:
+        flat = flatten(surface, s, shared, level=level)
+        extra = 0.0
+    else:
+        flat = refine_map(surface, ref, s, solver=full_solver)
+        extra = ref.seconds["mds"] + ref.seconds["interpolate"]
     if not flat.refinement.fold_free:
         raise ValueError(f"refine_injective: {flat.refinement.reason}")
-    return flat.ST, time.perf_counter() - t
+    return flat.ST, time.perf_counter() - t + extra
 
 
 class _FullSolver:
@@ -329,14 +344,13 @@ def compare_methods(mesh, settings: Settings = Settings(), *, methods=METHODS) -
     pairs = (i[ok], j[ok], delta[ok])
 
     uv = surface.grid.vertex_pixel[:, ::-1].astype(np.float64)
-    ref_seconds = ref.seconds["mds"] + ref.seconds["interpolate"]
     results = []
     for name in methods:
         t = time.perf_counter()
         try:
             if name == INJECTIVE:
-                ST, sec = _injective(surface, ref, settings, _FullSolver(solve_full, n))
-                seconds = geo_seconds + ref_seconds + sec
+                ST, sec = _injective(surface, ref, settings, _FullSolver(solve_full, n), shared, level)
+                seconds = geo_seconds + sec
             elif name in FLATSCAN_METHODS:
                 flat = ref if name == "classical+landmark" else flatscan(name)
                 ST = flat.ST

@@ -101,8 +101,32 @@ def test_table_lists_every_method(cylinder_cmp):
     _, cmp = cylinder_cmp
     text = format_table(comparison_rows(cmp))
     lines = text.splitlines()
-    assert lines[0].split()[:3] == ["method", "L2", "Linf"]
-    assert [ln.split()[0] for ln in lines[1:]] == list(METHODS)
+    assert lines[0].split()[:4] == ["method", "L2", "L2_rest", "Linf"]
+    assert [ln.split()[0] for ln in lines[1:1 + len(METHODS)]] == list(METHODS)
+    notes = lines[1 + len(METHODS):]  # one per row whose stretch figures were set aside
+    assert [ln.split(":")[0] for ln in notes] == [r["method"] for r in comparison_rows(cmp) if r["stretch_note"]]
+
+
+def test_a_stretch_carried_by_collapsed_triangles_is_no_figure(cylinder_cmp):
+    # 35 slivers made the classical+landmark row of a real scene read L2 = 1.09e+12: as in metrics.json,
+    # such a figure is set aside (NaN, with a note) and the L2 over the other triangles is given.
+    from flatscan.compare.run import _measure
+
+    mesh, cmp = cylinder_cmp
+    surface = cmp.mesh
+    good = cmp["classical+landmark"]
+    ST = good.ST.copy()
+    a, b, c = surface.F[len(surface.F) // 2]
+    ST[c] = ST[a] + 1e-9 * (ST[b] - ST[a])  # the triangle collapses to a sliver of ~1e-9 of its area
+    pairs = (cmp.pair_i, cmp.pair_j, cmp.pair_delta)
+    D = np.linalg.norm(ST[cmp.landmark_vertex][:, None] - ST[cmp.landmark_vertex][None], axis=-1)
+    row = _measure(surface, ST, cmp.landmark_vertex, D, pairs, 0.0, 1e-3)
+    assert np.isnan(row["stretch_l2"]) and "collapsed triangles" in row["stretch_note"]
+    assert row["stretch_l2_uncollapsed"] == pytest.approx(good.metrics["stretch_l2"], rel=0.01)
+    assert good.metrics["stretch_note"] == "" and good.metrics["stretch_l2_uncollapsed"] == pytest.approx(
+        good.metrics["stretch_l2"], rel=1e-6)
+    text = format_table([{"method": "m", **row}])
+    assert text.splitlines()[-1].startswith("m: stretch ") and "L2_rest" in text.splitlines()[-1]
 
 
 def test_methods_validation(cylinder_cmp):

@@ -63,10 +63,10 @@ METHODS = tuple(FLATSCAN_METHODS) + (INJECTIVE, "tutte-circle", "tutte-convex", 
 
 #: Columns of ``compare.csv``, in order (after ``method``).
 COLUMNS = (
-    "stretch_l2", "stretch_linf", "area_distortion_mean", "area_distortion_p95",
+    "stretch_l2", "stretch_l2_uncollapsed", "stretch_linf", "area_distortion_mean", "area_distortion_p95",
     "angle_distortion_mean_deg", "angle_distortion_p95_deg", "conformal_mean", "conformal_p95",
     "stress1_landmarks", "stress1_landmarks_best_scale", "stress1_pairs", "stress1_pairs_best_scale",
-    "foldovers", "collapsed", "scale", "n_triangles", "n_degenerate", "seconds", "status",
+    "foldovers", "collapsed", "scale", "n_triangles", "n_degenerate", "seconds", "status", "stretch_note",
 )
 
 
@@ -216,14 +216,21 @@ def _status(ST: np.ndarray, F: np.ndarray) -> str:
     return "flipped" if flipped_triangles(signed_areas(ST, F)).any() else "ok"
 
 
-def _measure(mesh: Surface, ST, landmark_vertex, D_landmarks, pairs, seconds) -> dict:
-    from flatscan.core import distortion_summary, stress1, stress1_pairs
+def _measure(mesh: Surface, ST, landmark_vertex, D_landmarks, pairs, seconds, collapse_ratio: float) -> dict:
+    from flatscan.core import stress1, stress1_pairs
+    from flatscan.core.metrics import summarize_distortion, triangle_distortion
+    from flatscan.outputs.quality import flag_stretch
 
     status = _status(ST, mesh.F)
     if status == "non-finite":
         return _failed_row(status, seconds, len(mesh.F))
     i, j, delta = pairs
-    row = distortion_summary(mesh.V, mesh.F, ST)
+    tri = triangle_distortion(mesh.V, mesh.F, ST)
+    # As metrics.json: a stretch figure carried by (nearly) collapsed triangles is no measure of the
+    # map (1e12 for 35 slivers): NaN then, with the L2 over the other triangles and a note.
+    flagged = flag_stretch(summarize_distortion(tri), tri, collapse_ratio)
+    row = {k: (float("nan") if v is None else v) for k, v in dataclasses.asdict(flagged).items()}
+    row["stretch_note"] = flagged.stretch_note or ""
     for scale, tail in (("metric", ""), ("best", "_best_scale")):
         row["stress1_landmarks" + tail] = stress1(D_landmarks, ST[landmark_vertex], scale=scale)
         row["stress1_pairs" + tail] = stress1_pairs(delta, ST, i, j, scale=scale)
@@ -235,7 +242,7 @@ def _measure(mesh: Surface, ST, landmark_vertex, D_landmarks, pairs, seconds) ->
 
 def _failed_row(status: str, seconds: float, n_triangles: int) -> dict:
     row = {k: float("nan") for k in COLUMNS}
-    row.update(status=status, seconds=float(seconds), n_triangles=int(n_triangles))
+    row.update(status=status, seconds=float(seconds), n_triangles=int(n_triangles), stretch_note="")
     return row
 
 
@@ -358,7 +365,8 @@ def compare_methods(mesh, settings: Settings = Settings(), *, methods=METHODS) -
             else:
                 ST = BASELINES[name](surface.V, surface.F, uv=uv)
                 seconds = time.perf_counter() - t
-            results.append(MethodResult(name, ST, _measure(surface, ST, lm_vertex, D_landmarks, pairs, seconds)))
+            row = _measure(surface, ST, lm_vertex, D_landmarks, pairs, seconds, settings.quality.collapse_ratio)
+            results.append(MethodResult(name, ST, row))
         except Exception as exc:  # noqa: BLE001 -- one failing method must not lose the others' rows
             msg = f"{type(exc).__name__}: {exc}"
             row = _failed_row(f"error: {msg}", time.perf_counter() - t, len(surface.F))
@@ -373,7 +381,7 @@ def comparison_rows(comparison: Comparison) -> list[dict]:
 
 
 _SHORT = {
-    "stretch_l2": "L2", "stretch_linf": "Linf", "area_distortion_mean": "area", "area_distortion_p95": "area95",
+    "stretch_l2": "L2", "stretch_l2_uncollapsed": "L2_rest", "stretch_linf": "Linf", "area_distortion_mean": "area", "area_distortion_p95": "area95",
     "angle_distortion_mean_deg": "angle", "angle_distortion_p95_deg": "angle95", "conformal_mean": "conf",
     "conformal_p95": "conf95", "stress1_landmarks": "S1_lm", "stress1_pairs": "S1_pairs",
     "stress1_pairs_best_scale": "S1_pairs_best", "foldovers": "folds", "collapsed": "collapsed", "seconds": "sec",
@@ -404,4 +412,6 @@ def format_table(rows: list[dict]) -> str:
     w = [max(len(x[k]) for x in [head] + body) for k in range(len(head))]
     lines = ["  ".join(x.ljust(w[0]) if k == 0 else x.rjust(w[k]) for k, x in enumerate(cells))
              for cells in [head] + body]
-    return "\n".join(lines)
+    notes = [f"{r['method']}: stretch {r['stretch_note']} (L2_rest: over the other triangles)"
+             for r in rows if r.get("stretch_note")]
+    return "\n".join(lines + notes)

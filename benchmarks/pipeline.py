@@ -14,6 +14,10 @@ memory, and the stage seconds of that run read from its ``metrics.json``
 sample, and a synthetic 640x480 face-like capture; each at ``refine: none``
 (the paper's method) and at ``refine: injective`` (the default, fold-free).
 
+Last, the floor of the 40,000-vertex run: a bare interpreter's start-up,
+the import of the fixed dependencies alone (fresh processes) and the
+geodesic sweeps of the sin-sin run, summed against the 2 s target.
+
 The machine is shared: the load average is printed at the start and the end,
 and CPU seconds (user + system) are steadier than wall seconds under load.
 """
@@ -76,11 +80,14 @@ def main() -> None:
                  ("face 640x480", synthetic.write_scan_folder(synthetic.face(480, 640), tmp / "face640"))]
         print(f"\n{'case':22s} {'refine':>7s} {'vertices':>9s} {'wall s':>7s} {'cpu s':>6s} {'sys s':>6s} "
               f"{'peak MB':>8s} {'start':>6s} | stage seconds of that run: " + " ".join(f"{k[:9]:>9s}" for k in ORDER))
+        geodesic_s = None
         for name, scan in cases:
             for refine in args.refine.split(","):
                 runs = [flatten_process(scan, tmp / f"out-{k}", refine) for k in range(args.repeat)]
                 best = min(runs, key=lambda r: r["wall"])
                 s = best["seconds"]
+                if "sinsin" in name and refine == "none":
+                    geodesic_s = s.get("geodesic")
                 print(f"{name:22s} {refine:>7s} {best['vertices']:9d} {best['wall']:7.2f} "
                       f"{best['user'] + best['sys']:6.2f} {best['sys']:6.2f} {best['maxrss_mb']:8.0f} "
                       f"{best['wall'] - s.get('total', float('nan')):6.2f} | "
@@ -89,7 +96,31 @@ def main() -> None:
                 print(f"{'':22s} {'':>7s} {'':>9s} wall of the {len(runs)} runs: "
                       + ", ".join(f"{r['wall']:.2f}" for r in runs)
                       + (f"  (target: under {TARGET_S:.0f} s for the 40,000-vertex scan)" if "sinsin" in name else ""))
+        _print_floor(args.repeat, geodesic_s)
     print(f"\nload average {os.getloadavg()[0]:.1f} at the end")
+
+
+# What every `flatscan flatten` process imports before its first stage: the fixed dependencies.
+FIXED_IMPORTS = "import numpy, scipy.sparse.csgraph, numba, cv2, OpenEXR, yaml, matplotlib.figure, matplotlib.backends.backend_agg"
+
+
+def _process_seconds(code: str) -> float:
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code], check=True)
+    return time.perf_counter() - t0
+
+
+def _print_floor(repeat: int, geodesic_s: float | None) -> None:
+    """The part of the 40,000-vertex run no stage of flatscan can remove: start-up, imports, the sweeps."""
+    bare = min(_process_seconds("pass") for _ in range(repeat))
+    imports = min(_process_seconds(FIXED_IMPORTS) for _ in range(repeat)) - bare
+    print(f"\nfloor of the 40,000-vertex run on this machine (best of {repeat} fresh processes):")
+    print(f"  interpreter start-up                       {bare:6.2f} s")
+    print(f"  imports of the fixed dependencies          {imports:6.2f} s  ({FIXED_IMPORTS[7:]})")
+    if geodesic_s is not None:
+        print(f"  625 x 40,000 geodesic sweeps (sinsin run)  {geodesic_s:6.2f} s")
+        print(f"  sum                                        {bare + imports + geodesic_s:6.2f} s  "
+              f"(target: the whole process under {TARGET_S:.0f} s)")
 
 
 if __name__ == "__main__":

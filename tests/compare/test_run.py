@@ -103,8 +103,10 @@ def test_table_lists_every_method(cylinder_cmp):
     lines = text.splitlines()
     assert lines[0].split()[:4] == ["method", "L2", "L2_rest", "Linf"]
     assert [ln.split()[0] for ln in lines[1:1 + len(METHODS)]] == list(METHODS)
-    notes = lines[1 + len(METHODS):]  # one per row whose stretch figures were set aside
-    assert [ln.split(":")[0] for ln in notes] == [r["method"] for r in comparison_rows(cmp) if r["stretch_note"]]
+    notes = lines[1 + len(METHODS):]  # one per row whose stretch figures were set aside, then a legend
+    noted = [r["method"] for r in comparison_rows(cmp) if r["stretch_note"]]
+    assert [ln.split(":")[0] for ln in notes[:len(noted)]] == noted
+    assert len(notes) == (len(noted) + 1 if noted else 0)
 
 
 def test_a_stretch_carried_by_collapsed_triangles_is_no_figure(cylinder_cmp):
@@ -126,7 +128,7 @@ def test_a_stretch_carried_by_collapsed_triangles_is_no_figure(cylinder_cmp):
     assert good.metrics["stretch_note"] == "" and good.metrics["stretch_l2_uncollapsed"] == pytest.approx(
         good.metrics["stretch_l2"], rel=1e-6)
     text = format_table([{"method": "m", **row}])
-    assert text.splitlines()[-1].startswith("m: stretch ") and "L2_rest" in text.splitlines()[-1]
+    assert text.splitlines()[-2].startswith("m: stretch ") and "L2_rest" in text.splitlines()[-1]
 
 
 def test_methods_validation(cylinder_cmp):

@@ -12,7 +12,8 @@ any grid mesh and any of :data:`METHODS`:
 * ``classical+landmark+injective``: the landmark flattening made fold-free
   by the core's ``refine: injective`` stage (:func:`flatscan.core.flatten.refine_map`,
   :func:`flatscan.core.refine.refine_injective`; its seconds include the
-  landmark flattening's);
+  landmark flattening's; a map the refinement could not make fold-free is
+  kept, its ``foldovers`` and ``status`` say so);
 * the baselines of :mod:`flatscan.compare.baselines` (libigl's Tutte, LSCM,
   ARAP and SLIM, and the raw ``(u, v)`` grid).
 
@@ -265,8 +266,7 @@ def _injective(surface: Surface, ref, settings: Settings, full_solver, shared, l
     else:
         flat = refine_map(surface, ref, s, solver=full_solver)
         extra = ref.seconds["mds"] + ref.seconds["interpolate"]
-    if not flat.refinement.fold_free:
-        raise ValueError(f"refine_injective: {flat.refinement.reason}")
+    # Not fold-free (a scene that is no disk): the row is kept, its folds and status say so.
     return flat.ST, time.perf_counter() - t + extra
 
 
@@ -412,6 +412,9 @@ def format_table(rows: list[dict]) -> str:
     w = [max(len(x[k]) for x in [head] + body) for k in range(len(head))]
     lines = ["  ".join(x.ljust(w[0]) if k == 0 else x.rjust(w[k]) for k, x in enumerate(cells))
              for cells in [head] + body]
-    notes = [f"{r['method']}: stretch {r['stretch_note']} (L2_rest: over the other triangles)"
-             for r in rows if r.get("stretch_note")]
+    notes = [f"{r['method']}: stretch {r['stretch_note']}" for r in rows if r.get("stretch_note")]
+    if notes:
+        notes.append("(collapsed in these notes: flat area under quality.collapse_ratio of the surface area, "
+                     "as in metrics.json; L2_rest: the L2 over the other triangles; the collapsed column: "
+                     "zero flat area to rounding)")
     return "\n".join(lines + notes)

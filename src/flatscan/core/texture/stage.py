@@ -21,6 +21,7 @@ rows along t, row 0 at the smallest t).
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -226,6 +227,15 @@ def _map_back(surface: Surface, ST: np.ndarray, board_at) -> tuple[np.ndarray | 
     return overlay(c.texture, board_at(st), uv_raster.coverage, alpha=0.6), st
 
 
+def _capture_frame(surface: Surface, ST: np.ndarray, board_at, log_area: np.ndarray):
+    """``(overlay, st_map, area map or None)``: :func:`_map_back` and, on a grid, the area map in pixels."""
+    over, st_map = _map_back(surface, ST, board_at)
+    if surface.grid is None:
+        return over, st_map, None
+    g = surface.grid
+    return over, st_map, triangle_values_to_pixels(log_area, surface.F, g.vertex_pixel, g.shape)
+
+
 def texture_stage(surface: Surface, ST: np.ndarray, settings, *, board_image: np.ndarray | None = None
                   ) -> TextureImages:
     """Every image of a flattened surface (module docstring; paper Sections V and VI).
@@ -251,26 +261,32 @@ def texture_stage(surface: Surface, ST: np.ndarray, settings, *, board_image: np
     areas = surface_and_flat_areas(surface.V, surface.F, ST)  # once, for the pixel size and the area map
     log_area = log_area_from_areas(*areas)
     bounds, size, pixel = _frame(surface, ST, settings.texture, areas)
-    raster, flat_rgba, source, area_img = _flat_colours(surface, ST, bounds, size, log_area)
     square = settings.chessboard.square
     if board_image is not None:
-        board = texture_from_image(pixel_centers(bounds, size), board_image, bounds=bounds)
         board_at = lambda st: texture_from_image(st, board_image, bounds=bounds)  # noqa: E731
     else:
-        board = chessboard_image(bounds, size, square)
         board_at = lambda st: chessboard(st, square=square)  # noqa: E731
-    # The board's colours everywhere (alpha on the surface only), so texture filtering at the
-    # boundary of mesh_chessboard.mtl's texture finds the board, not black.
-    board_rgba = np.dstack([to_u8(np.nan_to_num(board)), np.where(raster.coverage, 255, 0).astype(np.uint8)])
-    over, st_map = _map_back(surface, ST, board_at)
+    # The capture-frame images (the board mapped back, the area map) in a thread while the flat-frame
+    # ones are made here: independent passes, mostly compiled or numpy, that leave a core free.
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        back = pool.submit(_capture_frame, surface, ST, board_at, log_area)
+        raster, flat_rgba, source, area_img = _flat_colours(surface, ST, bounds, size, log_area)
+        if board_image is not None:
+            board = texture_from_image(pixel_centers(bounds, size), board_image, bounds=bounds)
+        else:
+            board = chessboard_image(bounds, size, square)
+        # The board's colours everywhere (alpha on the surface only), so texture filtering at the
+        # boundary of mesh_chessboard.mtl's texture finds the board, not black.
+        board_rgba = np.dstack([to_u8(np.nan_to_num(board)), np.where(raster.coverage, 255, 0).astype(np.uint8)])
+        flat_rgba = bleed(flat_rgba)
+        over, st_map, area = back.result()
     if surface.grid is not None:
         g = surface.grid
-        area = triangle_values_to_pixels(log_area, surface.F, g.vertex_pixel, g.shape)
         frame = "capture"
         background = surface.colors.texture if surface.colors.texture is not None else np.ones(g.shape + (3,))
     else:
         area, frame = area_img, "flat"
         background = np.where(flat_rgba[..., 3:] > 0, flat_rgba[..., :3] / 255.0, 1.0)  # white off the surface
-    return TextureImages(raster=raster, bounds=bounds, pixel=float(pixel), source=source, flat_rgba=bleed(flat_rgba),
+    return TextureImages(raster=raster, bounds=bounds, pixel=float(pixel), source=source, flat_rgba=flat_rgba,
                          board_rgba=board_rgba, overlay=over, st_map=st_map, area_map=area, area_frame=frame,
                          area_background=background)

@@ -84,9 +84,12 @@ def test_unfold_local_leaves_a_fold_free_map_alone():
 def test_folds_the_local_unfolding_cannot_remove_are_reported(monkeypatch):
     import flatscan.core.refine.stage as stage
 
+    import flatscan.core.interpolate.multires as multires
+
     mesh = sinsin_mesh(150)
-    # an unfolding that gives up: the upsampled map's folds stay
+    # an unfolding that gives up, and a fill of the outside vertices that changes nothing: the folds stay
     monkeypatch.setattr(stage, "unfold_local", lambda V, F, ST: (ST, len(folded(ST, F)), len(folded(ST, F)), 0))
+    monkeypatch.setattr(multires, "fill_outside", lambda pixels, F, ST, inside: ST)
     flat = flatten(grid_surface(mesh), settings_from(CAPPED))
     left = len(folded(flat.ST, mesh.F))
     assert left > 0 and not flat.refinement.fold_free

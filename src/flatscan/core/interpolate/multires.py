@@ -17,6 +17,13 @@ from its interpolated distances: the landmark-MDS placement is affine in the
 squared distances, so barycentric weights applied to the corners' squared
 landmark distances give exactly the barycentric combination of their (s, t).
 No ``(L, n)`` distance matrix at full resolution is ever formed.
+
+The extrapolation can throw a border pixel far out when its nearest coarse
+triangle is a distorted sliver, and neighbours extrapolated from different
+triangles then fold. :func:`fill_outside` re-places the pixels covered by no
+coarse triangle by a least-squares (Poisson) fit of their mesh edges to the
+affine maps of the nearest inside triangles, the inside pixels fixed: one
+continuous, smooth extension instead of many independent ones.
 """
 
 from __future__ import annotations
@@ -27,7 +34,7 @@ from scipy.spatial import cKDTree
 from flatscan.core.interpolate._kernels import combine, locate
 from flatscan.core.mesh.decimate import CoarseLevel
 
-__all__ = ["upsample_st"]
+__all__ = ["fill_outside", "upsample_st"]
 
 # Barycentric tolerance: pixels on a coarse edge (to rounding) count as inside.
 _EPS = 1e-9
@@ -131,3 +138,90 @@ def upsample_st(pixels, level: CoarseLevel, ST, *, return_inside: bool = False):
     res = np.empty((N, ST.shape[1]))
     combine(np.ascontiguousarray(F), tri, lam, ST, res)
     return (res, inside) if return_inside else res
+
+
+def _edges_near(F: np.ndarray, free: np.ndarray) -> np.ndarray:
+    """``(e, 2)`` unique edges (i < j) of the triangles of ``F`` with a ``free`` vertex, with a free end."""
+    T = F[free[F].any(axis=1)]
+    e = np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1)
+    key = np.unique(e[:, 0] * np.int64(len(free)) + e[:, 1])
+    e = np.stack([key // len(free), key % len(free)], axis=1)
+    return e[free[e].any(axis=1)]
+
+
+def fill_outside(pixels, F, ST, inside, *, rings: int = 3):
+    """(s, t) of the pixels outside every coarse triangle, by a Poisson fit to the nearest inside affine maps.
+
+    Every mesh edge ``(i, j)`` with an outside end gets the target
+    ``J (p_j - p_i)``, ``J`` the (2, 2) Jacobian d(s, t)/d(row, col) of the
+    inside triangle (all three vertices inside) whose centroid is nearest to
+    the edge's midpoint in pixels (inside a coarse triangle the map is
+    affine, so this is that coarse triangle's Jacobian); the outside
+    positions minimise the summed squared misfit of their edges with the
+    inside positions fixed (a sparse Laplacian solve; a tiny pull,
+    1e-6 per vertex, to the given positions fixes pieces that touch no
+    inside vertex). An affine map comes back exactly (to rounding), and
+    the result moves with the map: ``fill_outside(ST A + c) = fill_outside(ST) A + c``.
+
+    Parameters
+    ----------
+    pixels : array_like, shape (n, 2), float64
+        ``(row, col)`` of every vertex.
+    F : array_like, shape (m, 3), int64
+        Triangles.
+    ST : array_like, shape (n, 2), float64
+        The upsampled map, ``(s, t)`` metres.
+    inside : array_like, shape (n,), bool
+        The vertices inside a coarse triangle (:func:`upsample_st` with
+        ``return_inside``); they keep their ``ST`` rows exactly.
+    rings : int, keyword-only
+        The inside triangles searched are those within this many edges of an
+        outside vertex.
+
+    Returns
+    -------
+    ndarray, shape (n, 2), float64
+        A copy of ``ST`` with the outside rows replaced (``ST`` itself when
+        every vertex is inside or no triangle is).
+
+    Raises
+    ------
+    ValueError
+        If the shapes disagree.
+    """
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import splu
+
+    pixels, ST = np.asarray(pixels, np.float64), np.asarray(ST, np.float64)
+    F, inside = np.asarray(F, np.int64), np.asarray(inside, bool)
+    n = len(ST)
+    if pixels.shape != (n, 2) or ST.shape != (n, 2) or inside.shape != (n,) or F.ndim != 2 or F.shape[1] != 3:
+        raise ValueError(f"pixels, ST, inside: expected shapes (n, 2), (n, 2), (n,) and F (m, 3), got "
+                         f"{pixels.shape}, {ST.shape}, {inside.shape}, {F.shape}")
+    free = ~inside
+    near = free.copy()
+    for _ in range(rings):  # the inside triangles near the outside vertices: their Jacobians are the targets
+        near[F[near[F].any(axis=1)]] = True
+    T = F[near[F].any(axis=1) & inside[F].all(axis=1)]
+    if not free.any() or len(T) == 0:
+        return ST
+    E = np.stack([pixels[T[:, 1]] - pixels[T[:, 0]], pixels[T[:, 2]] - pixels[T[:, 0]]], axis=2)
+    X = np.stack([ST[T[:, 1]] - ST[T[:, 0]], ST[T[:, 2]] - ST[T[:, 0]]], axis=2)
+    J = X @ np.linalg.inv(E)  # (t, 2, 2): d(s, t) / d(row, col); grid triangles are never degenerate in pixels
+    e = _edges_near(F, free)
+    _, tri = cKDTree(pixels[T].mean(axis=1)).query(pixels[e].mean(axis=1))
+    g = np.einsum("eab,eb->ea", J[tri], pixels[e[:, 1]] - pixels[e[:, 0]])  # target ST[j] - ST[i]
+    i, j = e[:, 0], e[:, 1]
+    one = np.ones(len(e))
+    L = sp.coo_matrix((np.r_[one, one, -one, -one], (np.r_[i, j, i, j], np.r_[i, j, j, i])), shape=(n, n)).tocsr()
+    b = np.zeros((n, 2))
+    np.add.at(b, i, -g)
+    np.add.at(b, j, g)
+    fv, pv = np.flatnonzero(free), np.flatnonzero(inside)
+    Lf = L[fv]
+    lam = 1e-6
+    A = (Lf[:, fv] + lam * sp.identity(len(fv))).tocsc()
+    rhs = b[fv] - Lf[:, pv] @ ST[pv] + lam * ST[fv]
+    out = ST.copy()
+    out[fv] = splu(A, permc_spec="COLAMD").solve(np.ascontiguousarray(rhs))
+    return out

@@ -175,7 +175,7 @@ def lbfgs(X, energy: Energy, lu, F, max_iter, tol, *, bounded, stop=None, patien
     return X, np.asarray(hist), np.asarray(amin), converged, reason
 
 
-def untangle(X, energy: Energy, lu, F, R, max_iter):
+def untangle(X, energy: Energy, lu, F, R, max_iter, *, bounded=True):
     """Remove the folds of ``X`` by minimising E with a regularised barrier, shrinking ``eps``.
 
     The schedule of Garanzha et al. (2021): after each inner minimisation,
@@ -183,6 +183,9 @@ def untangle(X, energy: Energy, lu, F, R, max_iter):
     decrease (clamped to [0.1, 0.9]), and ``eps = 2 sqrt(mu (mu - d_min))`` while
     ``d_min < mu``. Steps are bounded so no positive triangle flips; it
     gives up when three rounds in a row do not lower the number of folds.
+    With ``bounded=False`` the steps are not cut: a positive triangle may
+    flip on the way (the regularised energy is finite there), which a
+    patch whose folds wrap around its free border needs.
     Returns the first fold-free iterate, or None, and the iterations used.
     """
     used, stuck, best = 0, 0, np.inf
@@ -191,7 +194,7 @@ def untangle(X, energy: Energy, lu, F, R, max_iter):
     try:
         while used < max_iter and stuck < 3:
             E0 = energy(X)
-            X, hist, _, _, _ = lbfgs(X, energy, lu, F, min(20, max_iter - used), 1e-3, bounded=True, stop=ok)
+            X, hist, _, _, _ = lbfgs(X, energy, lu, F, min(20, max_iter - used), 1e-3, bounded=bounded, stop=ok)
             used += len(hist) - 1
             n_bad = int((signed_areas(X, F) <= 0).sum())
             stuck = stuck + 1 if n_bad >= best else 0

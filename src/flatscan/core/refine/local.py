@@ -57,7 +57,7 @@ def _unfold_patch(V, F, ST, free, max_iter):
     lv, D = np.zeros(0, np.int64), np.zeros((0, len(verts)))
     energy = Energy(Fp, R, a, lv, D, 0.0, 1.0, "dirichlet")
     lu = preconditioner(Fp, R, a, lv, len(verts), 0.0, free=np.flatnonzero(free[verts]))
-    X, _ = untangle(np.ascontiguousarray(ST[verts]), energy, lu, Fp, R, max_iter)
+    X, _ = untangle(np.ascontiguousarray(ST[verts]), energy, lu, Fp, R, max_iter, bounded=False)
     if X is None:
         return None
     X, *_ = lbfgs(X, energy, lu, Fp, max_iter // 4, 1e-4, bounded=True)

@@ -185,20 +185,46 @@ def _upsampled(surface, flat):
     """The full-resolution verdict of a map refined on the coarse level and upsampled (:func:`refine_level`)."""
     t0 = time.perf_counter()
     res, lvl = flat.coarse.refinement, flat.level
-    ST, before, bad, freed = unfold_local(surface.V, surface.F, flat.ST)
+    ST, what, bad = _unfold_upsampled(surface, flat)
     reason = (f"on the geodesic level ({lvl.mesh.n_vertices} vertices, lattice step {lvl.step} pixels), then upsampled "
-              f"to the surface's {surface.n_vertices} vertices: {res.reason}")
-    if before:
-        reason += (f"; the upsampled map had {before} folded triangles, {before - bad} unfolded by moving {freed} "
-                   f"vertices near them (the rest pinned)")
-    if bad:
-        reason += f"; {bad} left folded"
+              f"to the surface's {surface.n_vertices} vertices: {res.reason}{what}")
     # fold_free judges the full-resolution map (what is written), whatever the level's refinement reached
     out = dataclasses.replace(res, ST=ST, fold_free=bad == 0, reason=reason,
                               vertices=lvl.mesh.n_vertices, on="geodesic level")
     X = ST[flat.landmark_vertex].copy()
     sec = {**flat.seconds, "refine": flat.seconds.get("refine", 0.0) + time.perf_counter() - t0}
     return dataclasses.replace(flat, ST=ST, X=X, seconds=sec, refinement=out)
+
+
+def _unfold_upsampled(surface, flat):
+    """The upsampled map with its folds unfolded locally: ``(ST, what was done for the reason, folds left)``.
+
+    When folds are left, the unfolding is tried again from the map with its
+    vertices outside every coarse triangle re-placed by
+    :func:`flatscan.core.interpolate.multires.fill_outside` (the
+    extrapolation throws border vertices far out where the nearest coarse
+    triangle is a distorted sliver); the start that leaves fewer folds is kept.
+    """
+    from flatscan.core.interpolate.multires import fill_outside, upsample_st
+
+    V, F = surface.V, surface.F
+    ST, before, bad, freed = unfold_local(V, F, flat.ST)
+    start, filled = before, ""  # folds at the start of the kept unfolding
+    if bad:
+        pixels = surface.grid.vertex_pixel
+        # which vertices lie in a coarse triangle depends on the pixels and the lattice only
+        _, inside = upsample_st(pixels, flat.level, np.zeros((flat.level.mesh.n_vertices, 1)), return_inside=True)
+        ST2, start2, bad2, freed2 = unfold_local(V, F, fill_outside(pixels, F, flat.ST, inside))
+        if bad2 < bad:
+            ST, start, bad, freed = ST2, start2, bad2, freed2
+            filled = f", {start} after re-placing its {int((~inside).sum())} vertices outside the level (a Poisson fill)"
+    what = ""
+    if before:
+        what = (f"; the upsampled map had {before} folded triangles{filled}, {start - bad} unfolded by moving "
+                f"{freed} vertices near them (the rest pinned)")
+    if bad:
+        what += f"; {bad} left folded"
+    return ST, what, bad
 
 
 def refine_map(surface, flat, settings, solver=None):

@@ -9,6 +9,7 @@ import pytest
 from flatscan.config.settings import settings_from
 from flatscan.core.flatten import flatten
 from flatscan.core.geometry import signed_areas
+from flatscan.core.interpolate.multires import upsample_st
 from flatscan.core.mesh import triangulate_grid
 from flatscan.core.refine.local import folded, unfold_local
 from flatscan.outputs.sections import refinement_section
@@ -119,7 +120,9 @@ def test_a_level_refinement_that_is_not_fold_free_is_not_applied(monkeypatch):
     flat = flatten(grid_surface(mesh), settings_from(CAPPED))
     np.testing.assert_array_equal(flat.coarse.ST, plain.coarse.ST)  # the paper's level map was upsampled
     moved = np.abs(flat.ST - plain.ST).max(axis=1) > 0
-    assert 0 < moved.sum() < 0.1 * mesh.n_vertices  # only the local unfolding moved vertices, near the folds
+    _, inside = upsample_st(mesh.vertex_pixel, flat.level, plain.coarse.ST, return_inside=True)
+    # the fill moved vertices outside the level, the local unfolding only a few inside ones, near the folds
+    assert 0 < moved.sum() and moved[inside].sum() < 0.02 * mesh.n_vertices
     assert flat.refinement.reason.startswith(
         f"on the geodesic level ({flat.level.mesh.n_vertices} vertices, lattice step {flat.level.step} pixels), then "
         f"upsampled to the surface's {mesh.n_vertices} vertices: not applied: the level's refinement did not reach a "

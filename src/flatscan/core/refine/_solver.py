@@ -175,26 +175,30 @@ def lbfgs(X, energy: Energy, lu, F, max_iter, tol, *, bounded, stop=None, patien
     return X, np.asarray(hist), np.asarray(amin), converged, reason
 
 
-def untangle(X, energy: Energy, lu, F, R, max_iter, *, bounded=True):
+def untangle(X, energy: Energy, lu, F, R, max_iter, *, bounded=True, eps=1.0, inner=20, inner_tol=1e-3, patience=3):
     """Remove the folds of ``X`` by minimising E with a regularised barrier, shrinking ``eps``.
 
-    The schedule of Garanzha et al. (2021): after each inner minimisation,
-    ``mu = (1 - sigma) chi(d_min, eps)`` with ``sigma`` the relative energy
-    decrease (clamped to [0.1, 0.9]), and ``eps = 2 sqrt(mu (mu - d_min))`` while
-    ``d_min < mu``. Steps are bounded so no positive triangle flips; it
-    gives up when three rounds in a row do not lower the number of folds.
+    The schedule of Garanzha et al. (2021): after each inner minimisation
+    (at most ``inner`` L-BFGS steps, to a relative energy decrease
+    ``inner_tol``), ``mu = (1 - sigma) chi(d_min, eps)`` with ``sigma`` the
+    relative energy decrease (clamped to [0.1, 0.9]), and
+    ``eps = 2 sqrt(mu (mu - d_min))`` while ``d_min < mu``; ``eps`` starts
+    at ``eps`` (1 suits a map at the surface's scale, where det J is near 1).
+    Steps are bounded so no positive triangle flips; it gives up when
+    ``patience`` rounds in a row do not lower the number of folds.
     With ``bounded=False`` the steps are not cut: a positive triangle may
     flip on the way (the regularised energy is finite there), which a
     patch whose folds wrap around its free border needs.
     Returns the first fold-free iterate, or None, and the iterations used.
     """
     used, stuck, best = 0, 0, np.inf
-    energy.eps = 1.0
+    energy.eps = eps
     ok = lambda Z: K.min_det(Z, F, R) > 0
     try:
-        while used < max_iter and stuck < 3:
+        while used < max_iter and stuck < patience:
             E0 = energy(X)
-            X, hist, _, _, _ = lbfgs(X, energy, lu, F, min(20, max_iter - used), 1e-3, bounded=bounded, stop=ok)
+            X, hist, _, _, _ = lbfgs(X, energy, lu, F, min(inner, max_iter - used), inner_tol, bounded=bounded,
+                                     stop=ok)
             used += len(hist) - 1
             n_bad = int((signed_areas(X, F) <= 0).sum())
             stuck = stuck + 1 if n_bad >= best else 0

@@ -16,6 +16,15 @@ injective refinement (:func:`flatscan.core.refine._solver.untangle`, then a
 few bounded L-BFGS steps) on the symmetric Dirichlet energy of the freed
 triangles alone (no stress term: no full-resolution distances exist there).
 Pinned vertices never move, so the map elsewhere is untouched.
+
+Two things the global refinement does not meet: the regularisation ``eps``
+starts at the patch's own median ``|det J|`` (a scene's map can be squeezed
+a thousandfold near its border, where ``eps = 1`` spent every round far
+above the folds' scale), and when the bounded untangling (no positive
+triangle ever flips) gives up, an unbounded one is tried: a fold wrapped
+around the free mesh border can need a triangle to pass through zero area.
+On the real room scenes (``configs/real.yaml``) the bounded schedule of the
+global refinement left 145-438 folds each; these leave none.
 """
 
 from __future__ import annotations
@@ -26,6 +35,11 @@ from flatscan.core.geometry import collapsed_triangles, flipped_triangles, signe
 from flatscan.core.refine._solver import Energy, lbfgs, preconditioner, untangle
 
 __all__ = ["folded", "unfold_local"]
+
+_POLISH = 50  # bounded L-BFGS steps on the symmetric Dirichlet energy after the untangling
+# Untangling rounds of up to 100 steps to a relative decrease of 1e-6, 50 rounds without fewer folds
+# before giving up: folds in a squeezed part of a scene's map needed 1000-2000 steps on a 2-ring patch
+_SCHEDULE = {"inner": 100, "inner_tol": 1e-6, "patience": 50}
 
 
 def folded(ST: np.ndarray, F: np.ndarray) -> np.ndarray:
@@ -57,16 +71,26 @@ def _unfold_patch(V, F, ST, free, max_iter):
     lv, D = np.zeros(0, np.int64), np.zeros((0, len(verts)))
     energy = Energy(Fp, R, a, lv, D, 0.0, 1.0, "dirichlet")
     lu = preconditioner(Fp, R, a, lv, len(verts), 0.0, free=np.flatnonzero(free[verts]))
-    X, _ = untangle(np.ascontiguousarray(ST[verts]), energy, lu, Fp, R, max_iter, bounded=False)
-    if X is None:
+    X = np.ascontiguousarray(ST[verts])
+    # eps starts at the patch's own det J scale: where the map is squeezed (det J ~ 1e-3, a scene's
+    # distorted border) eps = 1 spent its rounds far above the folds' scale and gave up
+    det = np.abs(2.0 * signed_areas(X, Fp) * np.linalg.det(R))
+    eps = float(np.median(det)) if np.median(det) > 0 else 1.0
+    # Bounded first (no positive triangle flips, so no vertex is thrown across the free border); a fold
+    # wrapped around the free border can need triangles to pass through zero area: unbounded then.
+    for bounded in (True, False):
+        Y, _ = untangle(X, energy, lu, Fp, R, max_iter, bounded=bounded, eps=eps, **_SCHEDULE)
+        if Y is not None:
+            break
+    if Y is None:
         return None
-    X, *_ = lbfgs(X, energy, lu, Fp, max_iter // 4, 1e-4, bounded=True)
+    Y, *_ = lbfgs(Y, energy, lu, Fp, _POLISH, 1e-4, bounded=True)
     out = ST.copy()
-    out[verts] = X
+    out[verts] = Y
     return out
 
 
-def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8), max_iter: int = 200):
+def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8), max_iter: int = 5000):
     """Remove the folded triangles of a map by moving only the vertices near them.
 
     Parameters
@@ -83,7 +107,8 @@ def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8
         within this many edges of the cluster are freed; the first try that
         leaves no fold is kept, else the one that leaves fewest.
     max_iter : int, keyword-only
-        Untangling steps per try.
+        Untangling steps per try (each of the bounded and the unbounded
+        untangling).
 
     Returns
     -------

@@ -32,7 +32,7 @@ import numpy as np
 from flatscan.core.geometry import collapsed_triangles, flipped_triangles, signed_areas
 from flatscan.core.mesh.manifold import manifold_mesh
 from flatscan.core.refine.injective import InjectiveResult, landmark_subset, refine_injective
-from flatscan.core.refine.local import unfold_local
+from flatscan.core.refine.local import folded, unfold_local
 
 __all__ = ["REFINE_METHODS", "align_rigid", "check_refine", "injective_map", "refine_level", "refine_map",
            "refine_surface"]
@@ -199,29 +199,26 @@ def _upsampled(surface, flat):
 def _unfold_upsampled(surface, flat):
     """The upsampled map with its folds unfolded locally: ``(ST, what was done for the reason, folds left)``.
 
-    When folds are left, the unfolding is tried again from the map with its
-    vertices outside every coarse triangle re-placed by
-    :func:`flatscan.core.interpolate.multires.fill_outside` (the
-    extrapolation throws border vertices far out where the nearest coarse
-    triangle is a distorted sliver); the start that leaves fewer folds is kept.
+    A map that folds first has its vertices outside every coarse triangle
+    re-placed by :func:`flatscan.core.interpolate.multires.fill_outside`:
+    the extrapolation throws border vertices far out where the nearest
+    coarse triangle is a distorted sliver (flat areas up to ~5000 times the
+    median on a scene), and the unfolding from there threw vertices farther
+    still. A fold-free map is left as it is.
     """
     from flatscan.core.interpolate.multires import fill_outside, upsample_st
 
-    V, F = surface.V, surface.F
-    ST, before, bad, freed = unfold_local(V, F, flat.ST)
-    start, filled = before, ""  # folds at the start of the kept unfolding
-    if bad:
-        pixels = surface.grid.vertex_pixel
-        # which vertices lie in a coarse triangle depends on the pixels and the lattice only
-        _, inside = upsample_st(pixels, flat.level, np.zeros((flat.level.mesh.n_vertices, 1)), return_inside=True)
-        ST2, start2, bad2, freed2 = unfold_local(V, F, fill_outside(pixels, F, flat.ST, inside))
-        if bad2 < bad:
-            ST, start, bad, freed = ST2, start2, bad2, freed2
-            filled = f", {start} after re-placing its {int((~inside).sum())} vertices outside the level (a Poisson fill)"
-    what = ""
-    if before:
-        what = (f"; the upsampled map had {before} folded triangles{filled}, {start - bad} unfolded by moving "
-                f"{freed} vertices near them (the rest pinned)")
+    V, F, ST = surface.V, surface.F, flat.ST
+    before = len(folded(ST, F))
+    if not before:
+        return ST, "", 0
+    pixels = surface.grid.vertex_pixel
+    # which vertices lie in a coarse triangle depends on the pixels and the lattice only
+    _, inside = upsample_st(pixels, flat.level, np.zeros((flat.level.mesh.n_vertices, 1)), return_inside=True)
+    ST, start, bad, freed = unfold_local(V, F, fill_outside(pixels, F, ST, inside))
+    what = (f"; the upsampled map had {before} folded triangles, {start} after re-placing its {int((~inside).sum())} "
+            f"vertices outside the level (a Poisson fill), {start - bad} unfolded by moving {freed} vertices near "
+            f"them (the rest pinned)")
     if bad:
         what += f"; {bad} left folded"
     return ST, what, bad

@@ -11,12 +11,54 @@ import pytest
 from flatscan.config.settings import settings_from
 from flatscan.core.flatten import flatten
 from flatscan.core.interpolate.multires import upsample_st
-from flatscan.core.refine.local import folded
+from flatscan.core.geometry import signed_areas
+from flatscan.core.mesh import triangulate_grid
+from flatscan.core.refine.local import folded, unfold_local
 from tests.core.grid import grid_surface
 from tests.core.refine.test_coarse import CAPPED
 from tests.core.test_flatten_multires import sinsin_mesh
 
 REAL = Path(__file__).resolve().parents[3] / "configs" / "real.yaml"
+
+
+def shaken_plane(seed, H=20, W=10):
+    """A 0.01 m plane grid whose top three (border) rows are shaken by 0.03 m noise: (mesh, map, shaken rows)."""
+    r, c = np.mgrid[0:H, 0:W] * 0.01
+    mesh = triangulate_grid(np.stack([c, r, np.ones_like(r)], -1), np.ones((H, W), bool))
+    shaken = mesh.vertex_pixel[:, 0] <= 2
+    ST = mesh.V[:, :2].copy()
+    ST[shaken] += np.random.default_rng(seed).normal(scale=0.03, size=(shaken.sum(), 2))
+    return mesh, ST, shaken
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_folds_at_the_free_border_are_removed_and_the_far_rows_stay(seed):
+    mesh, ST, _ = shaken_plane(seed)
+    out, before, after, freed = unfold_local(mesh.V, mesh.F, ST)
+    assert before > 20 and after == 0  # main 12f7a48 left every one of them
+    assert (signed_areas(out, mesh.F) > 0).all()
+    far = mesh.vertex_pixel[:, 0] > 2 + 8  # beyond the largest ring of the shaken rows
+    np.testing.assert_array_equal(out[far], ST[far])
+    assert 0 < freed < mesh.n_vertices
+
+
+def test_the_bounded_untangling_gives_up_where_the_unbounded_one_does_not():
+    from flatscan.core.refine import _kernels as K
+    from flatscan.core.refine._solver import Energy, preconditioner, untangle
+    from flatscan.core.refine.injective import rest_frames
+
+    mesh, ST, shaken = shaken_plane(0)
+    F = np.asarray(mesh.F, np.int64)
+    R, A = rest_frames(mesh.V, F)
+    a, lv, D = A / A.sum(), np.zeros(0, np.int64), np.zeros((0, mesh.n_vertices))
+    energy = Energy(F, R, a, lv, D, 0.0, 1.0, "dirichlet")
+    lu = preconditioner(F, R, a, lv, mesh.n_vertices, 0.0, free=np.flatnonzero(shaken))
+    schedule = {"inner": 100, "inner_tol": 1e-6, "patience": 50}
+    X, _ = untangle(ST.copy(), energy, lu, F, R, 5000, bounded=True, **schedule)
+    assert X is None  # no positive triangle may flip: the shaken border cannot be combed out
+    X, used = untangle(ST.copy(), energy, lu, F, R, 5000, bounded=False, **schedule)
+    assert X is not None and K.min_det(X, F, R) > 0 and 0 < used <= 5000
+    np.testing.assert_array_equal(X[~shaken], ST[~shaken])  # the pinned rows never move
 
 
 def _gives_up(V, F, ST):

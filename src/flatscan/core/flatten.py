@@ -39,7 +39,9 @@ level's map refined instead, before the upsampling
 whatever the interpolation): the upsampled map is affine inside every coarse
 triangle, hence fold-free there, and the few triangles it folds where
 full-resolution vertices lie outside every coarse triangle (borders, holes)
-are unfolded with the rest of the map pinned
+are removed: those vertices re-placed by a Poisson fill
+(:func:`flatscan.core.interpolate.multires.fill_outside`), then the folds
+left unfolded with the rest of the map pinned
 (:func:`flatscan.core.refine.local.unfold_local`).
 """
 

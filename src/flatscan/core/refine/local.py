@@ -10,7 +10,8 @@ extrapolated from different triangles can fold. (A fine triangle inside two
 coarse triangles, where a coarse cell is split along the other diagonal than
 the fine cells on it, is not affine but stays positive unless the two coarse
 Jacobians differ wildly; on a 1280 x 1024 face none folded, all the folds were
-outside.) :func:`unfold_local` takes the folds cluster by cluster, frees
+outside; on the room scenes of ``configs/real.yaml`` 2-16 % of the folds were
+of this kind.) :func:`unfold_local` takes the folds cluster by cluster, frees
 the vertices within a few edge rings of a cluster, pins every other vertex, and removes the folds by the untangling minimiser of the
 injective refinement (:func:`flatscan.core.refine._solver.untangle`, then a
 few bounded L-BFGS steps) on the symmetric Dirichlet energy of the freed
@@ -23,8 +24,11 @@ a thousandfold near its border, where ``eps = 1`` spent every round far
 above the folds' scale), and when the bounded untangling (no positive
 triangle ever flips) gives up, an unbounded one is tried: a fold wrapped
 around the free mesh border can need a triangle to pass through zero area.
-On the real room scenes (``configs/real.yaml``) the bounded schedule of the
-global refinement left 145-438 folds each; these leave none.
+On those room scenes the global refinement's schedule (bounded, ``eps = 1``,
+20-step rounds, three without progress) left 145-438 folds each; this one,
+from the start :func:`flatscan.core.refine.stage.injective_map` gives it (the
+vertices outside the level re-placed by
+:func:`flatscan.core.interpolate.multires.fill_outside`), leaves none.
 """
 
 from __future__ import annotations

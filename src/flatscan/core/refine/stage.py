@@ -17,9 +17,11 @@ orientation (s along u) and its place beside the vertices left out.
 
 A surface over ``injective.max_vertices`` with a geodesic level within it
 (the multi-resolution path of :func:`flatscan.core.flatten.flatten`) is
-refined on the level (:func:`refine_level`, before the upsampling); the
-upsampled map's folds are then unfolded locally and the whole map judged at
-full resolution (:func:`injective_map`).
+refined on the level (:func:`refine_level`, before the upsampling); when
+the upsampled map folds, its vertices outside every coarse triangle are
+re-placed (:func:`flatscan.core.interpolate.multires.fill_outside`), the
+folds left are unfolded locally, and the whole map judged at full
+resolution (:func:`injective_map`).
 """
 
 from __future__ import annotations

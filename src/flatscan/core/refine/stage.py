@@ -17,9 +17,11 @@ orientation (s along u) and its place beside the vertices left out.
 
 A surface over ``injective.max_vertices`` with a geodesic level within it
 (the multi-resolution path of :func:`flatscan.core.flatten.flatten`) is
-refined on the level (:func:`refine_level`, before the upsampling); the
-upsampled map's folds are then unfolded locally and the whole map judged at
-full resolution (:func:`injective_map`).
+refined on the level (:func:`refine_level`, before the upsampling); when
+the upsampled map folds, its vertices outside every coarse triangle are
+re-placed (:func:`flatscan.core.interpolate.multires.fill_outside`), the
+folds left are unfolded locally, and the whole map judged at full
+resolution (:func:`injective_map`).
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ import numpy as np
 from flatscan.core.geometry import collapsed_triangles, flipped_triangles, signed_areas
 from flatscan.core.mesh.manifold import manifold_mesh
 from flatscan.core.refine.injective import InjectiveResult, landmark_subset, refine_injective
-from flatscan.core.refine.local import unfold_local
+from flatscan.core.refine.local import folded, unfold_local
 
 __all__ = ["REFINE_METHODS", "align_rigid", "check_refine", "injective_map", "refine_level", "refine_map",
            "refine_surface"]
@@ -185,20 +187,43 @@ def _upsampled(surface, flat):
     """The full-resolution verdict of a map refined on the coarse level and upsampled (:func:`refine_level`)."""
     t0 = time.perf_counter()
     res, lvl = flat.coarse.refinement, flat.level
-    ST, before, bad, freed = unfold_local(surface.V, surface.F, flat.ST)
+    ST, what, bad = _unfold_upsampled(surface, flat)
     reason = (f"on the geodesic level ({lvl.mesh.n_vertices} vertices, lattice step {lvl.step} pixels), then upsampled "
-              f"to the surface's {surface.n_vertices} vertices: {res.reason}")
-    if before:
-        reason += (f"; the upsampled map had {before} folded triangles, {before - bad} unfolded by moving {freed} "
-                   f"vertices near them (the rest pinned)")
-    if bad:
-        reason += f"; {bad} left folded"
+              f"to the surface's {surface.n_vertices} vertices: {res.reason}{what}")
     # fold_free judges the full-resolution map (what is written), whatever the level's refinement reached
     out = dataclasses.replace(res, ST=ST, fold_free=bad == 0, reason=reason,
                               vertices=lvl.mesh.n_vertices, on="geodesic level")
     X = ST[flat.landmark_vertex].copy()
     sec = {**flat.seconds, "refine": flat.seconds.get("refine", 0.0) + time.perf_counter() - t0}
     return dataclasses.replace(flat, ST=ST, X=X, seconds=sec, refinement=out)
+
+
+def _unfold_upsampled(surface, flat):
+    """The upsampled map with its folds unfolded locally: ``(ST, what was done for the reason, folds left)``.
+
+    A map that folds first has its vertices outside every coarse triangle
+    re-placed by :func:`flatscan.core.interpolate.multires.fill_outside`:
+    the extrapolation throws border vertices far out where the nearest
+    coarse triangle is a distorted sliver (flat areas up to ~5000 times the
+    median on a scene), and the unfolding from there threw vertices farther
+    still. A fold-free map is left as it is.
+    """
+    from flatscan.core.interpolate.multires import fill_outside, upsample_st
+
+    V, F, ST = surface.V, surface.F, flat.ST
+    before = len(folded(ST, F))
+    if not before:
+        return ST, "", 0
+    pixels = surface.grid.vertex_pixel
+    # which vertices lie in a coarse triangle depends on the pixels and the lattice only
+    _, inside = upsample_st(pixels, flat.level, np.zeros((flat.level.mesh.n_vertices, 1)), return_inside=True)
+    ST, start, bad, freed = unfold_local(V, F, fill_outside(pixels, F, ST, inside))
+    what = (f"; the upsampled map had {before} folded triangles, {start} after re-placing its {int((~inside).sum())} "
+            f"vertices outside the level (a Poisson fill), {start - bad} unfolded by moving {freed} vertices near "
+            f"them (the rest pinned)")
+    if bad:
+        what += f"; {bad} left folded"
+    return ST, what, bad
 
 
 def refine_map(surface, flat, settings, solver=None):

@@ -160,3 +160,17 @@ def test_a_cluster_that_cannot_be_unfolded_leaves_the_others_unfolded(monkeypatc
     assert 0 < after < before and after == len(folded(ST, mesh.F[~near_good]))
     np.testing.assert_array_equal(out[stuck], ST[stuck])  # the failed cluster is left as it was
     assert 0 < freed < mesh.n_vertices
+
+
+def test_refining_a_map_whose_level_was_not_refined_says_so():
+    # refine_map on a multi-resolution flattening made with refine: none (a library caller, or what
+    # compare did) used to fail with "'NoneType' object has no attribute 'reason'".
+    from flatscan.core.flatten import refine_map
+
+    mesh = sinsin_mesh(150)
+    plain = flatten(grid_surface(mesh), settings_from({**CAPPED, "refine": "none"}))
+    assert plain.level is not None and plain.coarse is not None and plain.coarse.refinement is None
+    with pytest.raises(ValueError, match=r"^flat: its coarse level's map was not refined \(a flattening made with "
+                                         r"refine other than 'injective'\); flatten the surface with refine: "
+                                         r"injective instead$"):
+        refine_map(grid_surface(mesh), plain, settings_from(CAPPED))

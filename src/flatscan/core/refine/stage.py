@@ -186,6 +186,9 @@ def refine_level(n_vertices: int, coarse, level, settings):
 def _upsampled(surface, flat):
     """The full-resolution verdict of a map refined on the coarse level and upsampled (:func:`refine_level`)."""
     t0 = time.perf_counter()
+    if flat.coarse is None or flat.coarse.refinement is None:
+        raise ValueError("flat: its coarse level's map was not refined (a flattening made with refine other than "
+                         "'injective'); flatten the surface with refine: injective instead")
     res, lvl = flat.coarse.refinement, flat.level
     ST, what, bad = _unfold_upsampled(surface, flat)
     reason = (f"on the geodesic level ({lvl.mesh.n_vertices} vertices, lattice step {lvl.step} pixels), then upsampled "

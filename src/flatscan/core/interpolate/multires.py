@@ -209,6 +209,8 @@ def fill_outside(pixels, F, ST, inside, *, rings: int = 3):
     E = np.stack([pixels[T[:, 1]] - pixels[T[:, 0]], pixels[T[:, 2]] - pixels[T[:, 0]]], axis=2)
     X = np.stack([ST[T[:, 1]] - ST[T[:, 0]], ST[T[:, 2]] - ST[T[:, 0]]], axis=2)
     J = X @ np.linalg.inv(E)  # (t, 2, 2): d(s, t) / d(row, col); grid triangles are never degenerate in pixels
+    from scipy.spatial import cKDTree  # only for maps that fold; ~70 ms to import
+
     e = _edges_near(F, free)
     _, tri = cKDTree(pixels[T].mean(axis=1)).query(pixels[e].mean(axis=1))
     g = np.einsum("eab,eb->ea", J[tri], pixels[e[:, 1]] - pixels[e[:, 0]])  # target ST[j] - ST[i]

@@ -274,7 +274,7 @@ def flag_stretch(summary: dict, tri, collapse_ratio: float) -> Distortion:
 
 
 def assess(V: np.ndarray, F: np.ndarray, *, foldovers: int, collapsed_area_fraction: float,
-           spectrum_share: float | None, settings, extra_reasons=(), _edges: _Edges | None = None) -> Quality:
+           spectrum_share: float | None, settings, extra_reasons=()) -> Quality:
     """The verdict on a flattening: ``ok``, or ``warning`` with one reason per symptom.
 
     Parameters
@@ -303,7 +303,7 @@ def assess(V: np.ndarray, F: np.ndarray, *, foldovers: int, collapsed_area_fract
     """
     F = np.asarray(F, np.int64)
     fold = foldovers / max(len(F), 1)
-    edges = _edges or _Edges(F, len(V))
+    edges = _Edges(F, len(V))
     loops = boundary_loop_lengths(V, F, _edges=edges)
     inner = float(loops[1] / loops[0]) if len(loops) > 1 and loops[0] > 0 else None
     non_orient = is_non_orientable(F, _edges=edges)

@@ -6,12 +6,10 @@ mesh and its (s, t)) and returns one section of :class:`flatscan.outputs.metrics
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
-
 import numpy as np
 
 from flatscan.outputs.metrics import Distortion, Mds, Quality, Refinement, Smacof, Stress1, Summary
-from flatscan.outputs.quality import _Edges, assess, flag_stretch
+from flatscan.outputs.quality import assess, flag_stretch
 
 __all__ = ["measure", "mds_section", "refinement_section", "refinement_warning", "stress_section",
            "summary_section"]
@@ -128,15 +126,10 @@ def measure(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, spectrum_share, set
     """
     from flatscan.core.metrics import summarize_distortion, triangle_distortion
 
-    # The mesh's edges (a compiled pass that releases the GIL) are built in a thread meanwhile:
-    # they depend on F only, and the summary's numpy passes leave a core free.
-    with ThreadPoolExecutor(max_workers=1) as pool:
-        edges = pool.submit(_Edges, np.asarray(F, np.int64), len(V))
-        tri = triangle_distortion(V, F, ST)  # once: the summary and the flags both read it
-        dist = flag_stretch(summarize_distortion(tri), tri, settings.collapse_ratio)
-        edges = edges.result()
+    tri = triangle_distortion(V, F, ST)  # once: the summary and the flags both read it
+    dist = flag_stretch(summarize_distortion(tri), tri, settings.collapse_ratio)
     q = assess(V, F, foldovers=dist.foldovers, collapsed_area_fraction=dist.collapsed_area_fraction,
-               spectrum_share=spectrum_share, settings=settings, extra_reasons=extra_reasons, _edges=edges)
+               spectrum_share=spectrum_share, settings=settings, extra_reasons=extra_reasons)
     return dist, q
 
 

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import threading
-import time
 
 import numpy as np
 import pytest
@@ -106,21 +104,17 @@ def test_output_data_validation():
         data(fig5_geodesic=np.zeros((3, 1)))
 
 
-def test_the_files_written_beside_the_figures_are_those_written_alone(tmp_path, monkeypatch):
+def test_the_obj_written_beside_the_figures_is_the_one_written_alone(tmp_path, monkeypatch):
     import flatscan.outputs.writer as writer
 
-    assert [e.name for e in CATALOG if e.plot] == ["geodesic_vs_flat", "distortion"]
+    assert [e.name for e in CATALOG if e.beside] == ["mesh"]
     (tmp_path / "beside").mkdir()
-    written = write_outputs(tmp_path / "beside", data(), Settings())
-    assert written == [f for e in selected(Settings().outputs) for f in e.files if f in written]
-    for e in selected(Settings().outputs):
-        if e.plot or not e.files[0].endswith((".png", ".exr", ".obj", ".json")):
-            continue
-        alone = tmp_path / e.name
-        alone.mkdir()
-        got = write_outputs(alone, data(), dataclasses.replace(Settings(), outputs=(e.name,)))
-        for name in set(got) & set(e.files):
-            assert (tmp_path / "beside" / name).read_bytes() == (alone / name).read_bytes(), name
+    write_outputs(tmp_path / "beside", data(), Settings())
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    write_outputs(alone, data(), dataclasses.replace(Settings(), outputs=("mesh",)))
+    for name in ("mesh.obj", "mesh.mtl", "mesh_chessboard.mtl"):
+        assert (tmp_path / "beside" / name).read_bytes() == (alone / name).read_bytes()
 
     # An error of the thread's writer reaches the caller; an error of a figure waits for the thread,
     # so nothing is still being written when it propagates.
@@ -132,24 +126,20 @@ def test_the_files_written_beside_the_figures_are_those_written_alone(tmp_path, 
     with pytest.raises(OSError, match="No space left on device"):
         write_outputs(tmp_path / "beside", data(), Settings())
 
-    done, started = [], threading.Event()
+    done = []
 
-    def slow_first(out, d):  # the thread's first entry: still running when the figure fails
-        started.wait(5)
+    def slow_mesh(out, d):
+        import time
+
         time.sleep(0.2)
-        done.append("flat_texture")
+        done.append("mesh")
         return []
 
     def failing_figure(out, d):
-        started.set()
         raise ValueError("figure failed")
 
-    rows = [dataclasses.replace(e, writer=slow_first) if e.name == "flat_texture" else
-            dataclasses.replace(e, writer=failing_figure) if e.plot else e for e in CATALOG]
-    monkeypatch.setattr(writer, "selected", lambda names: tuple(rows))
-    (tmp_path / "failed").mkdir()
+    rows = [dataclasses.replace(e, writer=slow_mesh) if e.name == "mesh" else
+            dataclasses.replace(e, writer=failing_figure) if e.name == "distortion" else e for e in CATALOG]
     with pytest.raises(ValueError, match="figure failed"):
-        write_outputs(tmp_path / "failed", data(), Settings())
-    assert done == ["flat_texture"]  # the error waited for the running entry
-    # and what was queued behind it was cancelled, not written
-    assert sorted(p.name for p in (tmp_path / "failed").iterdir()) == []
+        write_outputs(tmp_path / "beside", data(), Settings())
+    assert done == ["mesh"]

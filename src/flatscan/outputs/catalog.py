@@ -136,12 +136,10 @@ class Entry:
         show it.
     description : str
         One line for the README and ``--help``.
-    plot : bool
-        A matplotlib figure: drawing holds the GIL, so
-        :func:`~flatscan.outputs.writer.write_outputs` draws it on the
-        calling thread while every other entry (numba formatting, PNG/EXR
-        encoding, file writes: code that releases the GIL) is written in
-        one thread beside it, in catalog order.
+    beside : bool
+        Its writer spends its time in code that releases the GIL (numba
+        kernels, file writes): :func:`~flatscan.outputs.writer.write_outputs`
+        runs it in a thread beside the others (the figures hold the GIL).
     """
 
     name: str
@@ -151,7 +149,7 @@ class Entry:
     implies: tuple[str, ...] = ()
     caption: str | None = None
     description: str = ""
-    plot: bool = False
+    beside: bool = False
 
 
 #: Every output, in the order of ``OUTPUTS`` (which is also the order they are written in).
@@ -166,17 +164,17 @@ CATALOG: tuple[Entry, ...] = (
     Entry("st_map", ("st_map.exr",), _st_map, needs=("st_map",),
           description="(s, t) metres of every capture / texture pixel (channels S, T; NaN off the surface)"),
     Entry("mesh", ("mesh.obj", "mesh.mtl", "mesh_chessboard.mtl", "mesh.ply"), _mesh,
-          implies=("flat_texture", "flat_chessboard"),
+          implies=("flat_texture", "flat_chessboard"), beside=True,
           description="the kept mesh with UVs into flat_texture.png (mesh_chessboard.mtl: the chessboard "
                       "material; mesh.ply with s, t for mesh files)"),
     Entry("landmarks", ("landmarks.json",), _landmarks,
           description="the landmarks, their vertices and their (s, t)"),
     Entry("metrics", ("metrics.json",), _metrics,
           description="every figure of the run (schema in flatscan.outputs.metrics)"),
-    Entry("geodesic_vs_flat", ("geodesic_vs_flat.png",), _geodesic_vs_flat, plot=True,
+    Entry("geodesic_vs_flat", ("geodesic_vs_flat.png",), _geodesic_vs_flat,
           caption="Geodesic vs flat distance (Fig. 5)",
           description="geodesic against flat distance of the landmark pairs (the paper's Fig. 5)"),
-    Entry("distortion", ("distortion.png",), _distortion, plot=True, caption="Area distortion",
+    Entry("distortion", ("distortion.png",), _distortion, caption="Area distortion",
           description="|log(flat area / surface area)| per pixel"),
 )
 

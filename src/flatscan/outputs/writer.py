@@ -50,21 +50,15 @@ def write_outputs(out_dir, data: OutputData, settings) -> list[str]:
     out = Path(out_dir)
     todo = [e for e in selected(settings.outputs) if all(getattr(data, need) is not None for need in e.needs)]
     files: dict[str, list[str]] = {}
-    # The figures hold the GIL: they draw here while one thread writes everything else (numba
-    # formatting, PNG/EXR encoding, file writes release it). Leaving the `with` waits for that thread,
-    # so nothing is still writing when an error propagates; its queued entries are cancelled then.
+    # The entries that release the GIL (the OBJ) run in a thread while the figures draw; leaving the
+    # `with` waits for it, so nothing is still writing when an error propagates.
     with ThreadPoolExecutor(max_workers=1) as pool:
-        beside = {e.name: pool.submit(e.writer, out, data) for e in todo if not e.plot}
-        try:
-            for e in todo:
-                if e.plot:
-                    files[e.name] = e.writer(out, data)
-            for name, fut in beside.items():
-                files[name] = fut.result()
-        except BaseException:
-            for fut in beside.values():
-                fut.cancel()
-            raise
+        beside = {e.name: pool.submit(e.writer, out, data) for e in todo if e.beside}
+        for e in todo:
+            if not e.beside:
+                files[e.name] = e.writer(out, data)
+        for name, fut in beside.items():
+            files[name] = fut.result()
     return [f for e in todo for f in files[e.name]]
 
 

@@ -26,6 +26,12 @@ marching sources over all vertices) computed once:
   reference distances are full-resolution geodesics (64 sources), and their
   relative difference.
 
+At 1280x1024 (``refine: none``) the case runs again with the two per-process
+costs that fall inside the full-resolution stages paid before the clock
+starts -- matplotlib's import (the outputs stage's first figure) and numba's
+one-time initialisation (the mesh stage's first compiled call) -- and both
+are printed with the stages' seconds per megapixel without them.
+
 The growth of cost with pixels is printed once the geodesic level is fixed
 (it holds at most ``max_vertices`` vertices at every size above it): the
 seconds of the stages that run at full resolution, per megapixel, and the
@@ -102,7 +108,21 @@ class _RssSampler:
         self._thread.join()
 
 
-def _child(scan: str, out: str, full: bool, refine: str) -> None:
+def _prepay() -> dict:
+    """Pay the per-process costs that otherwise land inside the full-resolution stages; their seconds."""
+    t = time.perf_counter()
+    import matplotlib.backends.backend_agg  # noqa: F401 -- imported by the outputs stage's first figure
+    import matplotlib.figure  # noqa: F401
+
+    t_mpl = time.perf_counter() - t
+    t = time.perf_counter()
+    from numba.core.registry import cpu_target
+
+    cpu_target.target_context.refresh()  # what the first compiled call of the mesh stage does once per process
+    return {"matplotlib_import": t_mpl, "numba_init": time.perf_counter() - t}
+
+
+def _child(scan: str, out: str, full: bool, refine: str, prepaid: bool = False) -> None:
     """Run one case in this (fresh) process and print its figures as JSON."""
     import resource
 
@@ -111,6 +131,7 @@ def _child(scan: str, out: str, full: bool, refine: str) -> None:
     from flatscan.run import process_scan
 
     process_defaults()  # as the flatscan command sets up its process
+    paid = _prepay() if prepaid else None
 
     settings = dataclasses.replace(Settings(), refine=refine)
     if full:
@@ -126,14 +147,15 @@ def _child(scan: str, out: str, full: bool, refine: str) -> None:
                       "vertices": m["summary"]["n_vertices"], "stress1_pairs": m["summary"]["stress1_pairs"],
                       "stress1_landmarks": m["summary"]["stress1_landmarks"],
                       "texture": m["summary"]["flat_texture_size"], "foldovers": m["summary"]["foldovers"],
-                      "refinement": m["mds"].get("refinement"),
+                      "refinement": m["mds"].get("refinement"), "prepaid": paid,
                       "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
                       "cpu": (lambda u: u.ru_utime + u.ru_stime)(resource.getrusage(resource.RUSAGE_SELF))}))
 
 
-def _run(scan: Path, out: Path, full: bool = False, refine: str = "none") -> dict:
+def _run(scan: Path, out: Path, full: bool = False, refine: str = "none", prepaid: bool = False) -> dict:
     out.mkdir(parents=True, exist_ok=True)
-    cmd = [sys.executable, __file__, "--child", str(scan), str(out), "--refine", refine] + (["--full"] if full else [])
+    cmd = ([sys.executable, __file__, "--child", str(scan), str(out), "--refine", refine]
+           + (["--full"] if full else []) + (["--prepaid"] if prepaid else []))
     res = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if res.returncode != 0:
         raise SystemExit(f"case {scan.name} failed:\n{res.stderr}")
@@ -266,6 +288,21 @@ def _print_growth(rows: list) -> None:
         prev = (mp, fr)
 
 
+def _print_fixed_costs(tmp: Path, case: dict, refine: str, repeat: int) -> None:
+    """The 1280x1024 case again with matplotlib imported and numba initialised before the clock starts."""
+    runs = [_run(case["scan"], tmp / f"out-prepaid-{refine}-{k}", refine=refine, prepaid=True) for k in range(repeat)]
+    best = min(runs, key=lambda r: r["seconds"]["total"])
+    mp = case["size"][0] * case["size"][1] / 1e6
+    fr = sum(best["seconds"].get(k, 0.0) for k in FULL_RES)
+    cold = sum(case["seconds"].get(k, 0.0) for k in FULL_RES)
+    p = best["prepaid"]
+    print(f"\nper-process costs inside the full-res stages at 1280x1024 (best of {repeat}): matplotlib's import "
+          f"{p['matplotlib_import']:.2f} s (outputs), numba's first-call initialisation {p['numba_init']:.2f} s (mesh)")
+    print(f"  full-res stages with both paid before the clock: {fr:.2f} s = {fr / mp:.2f} s/MP "
+          f"(as run: {cold:.2f} s = {cold / mp:.2f} s/MP); mesh {best['seconds']['mesh']:.2f} s, "
+          f"outputs {best['seconds']['outputs']:.2f} s")
+
+
 def _print_compare(tmp: Path, case: dict, refine: str) -> None:
     full = _run(case["scan"], tmp / f"out640x480-full-{refine}", full=True, refine=refine)
     cmp = _compare(case["scan"], tmp / f"out640x480-full-{refine}", case["out"])
@@ -288,12 +325,13 @@ def main() -> None:
     ap.add_argument("--no-compare", action="store_true", help="skip the full-resolution comparison at 640x480")
     ap.add_argument("--child", nargs=2, metavar=("SCAN", "OUT"), help=argparse.SUPPRESS)
     ap.add_argument("--full", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--prepaid", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--refine", default="none,injective",
                     help="comma-separated refine settings (none: the paper's method, where issue 15's targets "
                          "apply; injective: the default of flatscan run); one table each")
     args = ap.parse_args()
     if args.child:
-        _child(args.child[0], args.child[1], args.full, args.refine)
+        _child(args.child[0], args.child[1], args.full, args.refine, args.prepaid)
         return
 
     from flatscan import synthetic
@@ -312,6 +350,9 @@ def main() -> None:
             _print_memory_and_files(rows)
             _print_targets(rows)
             _print_growth(rows)
+            mega = next((r for r in rows if r["size"] == (1280, 1024)), None)
+            if mega is not None and refine == "none":
+                _print_fixed_costs(tmp, mega, refine, args.repeat)
             case = next((r for r in rows if r["size"] == (640, 480)), None)
             if case is not None and not args.no_compare:
                 _print_compare(tmp, case, refine)

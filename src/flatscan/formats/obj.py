@@ -64,12 +64,9 @@ def _sig7(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     a = np.abs(np.ascontiguousarray(x, dtype=np.float64))
     r, e, ties = _sig7_kernel(a.reshape(-1), _POW10)
     r, e = r.reshape(a.shape), e.reshape(a.shape)
-    for i in ties:
+    for i in ties:  # "%.6e" carries 9999999.5 into the exponent itself: 7 mantissa digits at most
         m, ex = ("%.6e" % a.flat[i]).split("e")
         r.flat[i], e.flat[i] = int(m.replace(".", "")), int(ex)
-        if r.flat[i] >= 10_000_000:  # 9999999.5 rounds up to the next power of ten
-            r.flat[i] //= 10
-            e.flat[i] += 1
     return r, e
 
 
@@ -101,7 +98,7 @@ def _sig7_kernel(a, pow10):
         if abs(y - np.floor(y) - 0.5) < _TIE:
             ties[nt] = i
             nt += 1
-        if ri >= 10_000_000:
+        if ri >= 10_000_000:  # 9999999.5 rounds up to the next power of ten
             ri //= 10
             ex += 1
         r[i] = ri

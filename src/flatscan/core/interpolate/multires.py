@@ -32,6 +32,7 @@ import numpy as np
 
 from flatscan.core.interpolate._kernels import combine, locate
 from flatscan.core.mesh.decimate import CoarseLevel
+from flatscan.core.mesh.manifold import vertex_rings
 
 __all__ = ["fill_outside", "upsample_st"]
 
@@ -200,9 +201,7 @@ def fill_outside(pixels, F, ST, inside, *, rings: int = 3):
         raise ValueError(f"pixels, ST, inside: expected shapes (n, 2), (n, 2), (n,) and F (m, 3), got "
                          f"{pixels.shape}, {ST.shape}, {inside.shape}, {F.shape}")
     free = ~inside
-    near = free.copy()
-    for _ in range(rings):  # the inside triangles near the outside vertices: their Jacobians are the targets
-        near[F[near[F].any(axis=1)]] = True
+    near = vertex_rings(F, n, free, rings)  # the inside triangles near them: their Jacobians are the targets
     T = F[near[F].any(axis=1) & inside[F].all(axis=1)]
     if not free.any() or len(T) == 0:
         return ST

@@ -36,7 +36,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 
-__all__ = ["ManifoldMesh", "boundary_loops", "manifold_mesh", "resolve_pinches"]
+__all__ = ["ManifoldMesh", "boundary_loops", "manifold_mesh", "resolve_pinches", "vertex_rings"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -394,3 +394,12 @@ def boundary_loops(F) -> list[np.ndarray]:
         loops.append(np.asarray(loop, np.int64))
     loops.sort(key=lambda lp: (-len(lp), int(lp.min())))
     return loops
+
+
+def vertex_rings(F: np.ndarray, n: int, seed: np.ndarray, rings: int) -> np.ndarray:
+    """Boolean (n,) mask of the vertices within ``rings`` edges of ``seed`` (vertex ids or an (n,) mask)."""
+    mask = np.zeros(n, bool)
+    mask[seed] = True
+    for _ in range(rings):  # a triangle with a vertex in the set brings its other two (no adjacency matrix)
+        mask[F[mask[F].any(axis=1)]] = True
+    return mask

@@ -36,6 +36,7 @@ from __future__ import annotations
 import numpy as np
 
 from flatscan.core.geometry import collapsed_triangles, flipped_triangles, signed_areas
+from flatscan.core.mesh.manifold import vertex_rings
 from flatscan.core.refine._solver import Energy, lbfgs, preconditioner, untangle
 
 __all__ = ["folded", "unfold_local"]
@@ -50,15 +51,6 @@ def folded(ST: np.ndarray, F: np.ndarray) -> np.ndarray:
     """Ids of the flipped or collapsed triangles (:mod:`flatscan.core.geometry` rules), shape (b,), int64."""
     area = signed_areas(ST, F)
     return np.flatnonzero(flipped_triangles(area) | collapsed_triangles(area))
-
-
-def _grow(F: np.ndarray, n: int, seed: np.ndarray, rings: int) -> np.ndarray:
-    """Boolean (n,) mask of the vertices within ``rings`` edges of the ``seed`` vertices."""
-    mask = np.zeros(n, bool)
-    mask[seed] = True
-    for _ in range(rings):  # a triangle with a vertex in the set brings its other two (no adjacency matrix)
-        mask[F[mask[F].any(axis=1)]] = True
-    return mask
 
 
 def _unfold_patch(V, F, ST, free, max_iter):
@@ -79,7 +71,8 @@ def _unfold_patch(V, F, ST, free, max_iter):
     # eps starts at the patch's own det J scale: where the map is squeezed (det J ~ 1e-3, a scene's
     # distorted border) eps = 1 spent its rounds far above the folds' scale and gave up
     det = np.abs(2.0 * signed_areas(X, Fp) * np.linalg.det(R))
-    eps = float(np.median(det)) if np.median(det) > 0 else 1.0
+    med = float(np.median(det))
+    eps = med if med > 0 else 1.0
     # Bounded first (no positive triangle flips, so no vertex is thrown across the free border); a fold
     # wrapped around the free border can need triangles to pass through zero area: unbounded then.
     for bounded in (True, False):
@@ -129,7 +122,7 @@ def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8
     if len(bad):
         # Every try stays within max(rings) edges of the folds: work on those triangles only.
         seeds = np.unique(F[bad])
-        near = F[_grow(F, len(V), seeds, max(int(r) for r in rings))[F].any(axis=1)]
+        near = F[vertex_rings(F, len(V), seeds, max(int(r) for r in rings))[F].any(axis=1)]
         # Each cluster of folds is its own patch: one that cannot be untangled (its pinned ring leaves
         # no room) must not keep the others folded, as one patch over all of them did on scenes.
         for seed in _clusters(near, len(V), seeds, int(rings[0])):
@@ -142,7 +135,7 @@ def _clusters(F: np.ndarray, n: int, seeds: np.ndarray, rings: int) -> list[np.n
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
-    near = _grow(F, n, seeds, rings)
+    near = vertex_rings(F, n, seeds, rings)
     T = F[near[F].all(axis=1)]
     i, j = np.r_[T[:, 0], T[:, 1], T[:, 2]], np.r_[T[:, 1], T[:, 2], T[:, 0]]
     _, label = connected_components(coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n)), directed=False)
@@ -159,7 +152,7 @@ def _unfold_cluster(V, F, ST, seed, rings, max_iter, moved):
     """
     best, best_free = ST, None
     for r in rings:
-        free = _grow(F, len(V), seed, int(r))
+        free = vertex_rings(F, len(V), seed, int(r))
         touched = free[F].any(axis=1)
         before = len(folded(best, F[touched]))
         out = _unfold_patch(V, F, best, free, max_iter)

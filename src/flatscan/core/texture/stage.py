@@ -263,18 +263,16 @@ def texture_stage(surface: Surface, ST: np.ndarray, settings, *, board_image: np
     bounds, size, pixel = _frame(surface, ST, settings.texture, areas)
     square = settings.chessboard.square
     if board_image is not None:
+        board = texture_from_image(pixel_centers(bounds, size), board_image, bounds=bounds)
         board_at = lambda st: texture_from_image(st, board_image, bounds=bounds)  # noqa: E731
     else:
+        board = chessboard_image(bounds, size, square)
         board_at = lambda st: chessboard(st, square=square)  # noqa: E731
     # The capture-frame images (the board mapped back, the area map) in a thread while the flat-frame
     # ones are made here: independent passes, mostly compiled or numpy, that leave a core free.
     with ThreadPoolExecutor(max_workers=1) as pool:
         back = pool.submit(_capture_frame, surface, ST, board_at, log_area)
         raster, flat_rgba, source, area_img = _flat_colours(surface, ST, bounds, size, log_area)
-        if board_image is not None:
-            board = texture_from_image(pixel_centers(bounds, size), board_image, bounds=bounds)
-        else:
-            board = chessboard_image(bounds, size, square)
         # The board's colours everywhere (alpha on the surface only), so texture filtering at the
         # boundary of mesh_chessboard.mtl's texture finds the board, not black.
         board_rgba = np.dstack([to_u8(np.nan_to_num(board)), np.where(raster.coverage, 255, 0).astype(np.uint8)])

@@ -59,7 +59,8 @@ class _Edges:
     def __init__(self, F: np.ndarray, n: int):
         self.F, self.n = F, max(int(n), 1)
         F = np.ascontiguousarray(F, dtype=np.int64)
-        lo, hi, count, same, fa, fb, ok = _edge_kernel(F, np.int64(self.n), 64)
+        lo, hi, count, same, fa, fb, ok = (_edge_kernel(F, np.int64(self.n), 64) if len(F) < 2**31
+                                           else (None,) * 6 + (False,))
         if not ok:  # a vertex with more than 64 edges (a fan): sort all the keys instead
             lo, hi, count, same, fa, fb = _edges_by_sort(F, self.n)
         self.lo, self.hi, self.count, self.same = lo, hi, count, same
@@ -94,7 +95,9 @@ def _edge_kernel(F, n, max_bucket):
     """Undirected edges of ``F`` in key order: a counting sort by ``lo``, then each vertex's few edges.
 
     Returns ``lo, hi, count, same, face_a, face_b, ok``; ``ok`` False (and
-    empty arrays) when a vertex has more than ``max_bucket`` edges.
+    empty arrays) when a vertex has more than ``max_bucket`` edges. The
+    outputs are counted before they are allocated (a megapixel mesh's
+    directed-edge-sized outputs would be ~200 MB of mostly unused pages).
     """
     m = F.shape[0]
     start = np.zeros(n + 1, np.int64)
@@ -107,7 +110,7 @@ def _edge_kernel(F, n, max_bucket):
             return e0, e0, e0, np.zeros(0, np.bool_), e0, e0, False
         start[v + 1] += start[v]
     key = np.empty(3 * m, np.int64)  # hi * 2 + (a > b), bucketed by lo
-    face = np.empty(3 * m, np.int64)
+    face = np.empty(3 * m, np.int32)  # the caller sorts instead past 2**31 triangles
     pos = start[:n].copy()
     for f in range(m):  # in triangle order, so each bucket starts stable
         for k in range(3):
@@ -116,12 +119,6 @@ def _edge_kernel(F, n, max_bucket):
             key[pos[lo]] = max(a, b) * 2 + (1 if a > b else 0)
             face[pos[lo]] = f
             pos[lo] += 1
-    lo_out = np.empty(3 * m, np.int64)
-    hi_out = np.empty(3 * m, np.int64)
-    cnt = np.empty(3 * m, np.int64)
-    same = np.empty(3 * m, np.bool_)
-    fa = np.empty(3 * m, np.int64)
-    fb = np.empty(3 * m, np.int64)
     u = 0
     p = 0
     for v in range(n):
@@ -138,13 +135,30 @@ def _edge_kernel(F, n, max_bucket):
             y = x + 1
             while y < t and key[y] >> 1 == key[x] >> 1:
                 y += 1
+            p += y - x == 2
+            u += 1
+            x = y
+    lo_out = np.empty(u, np.int64)
+    hi_out = np.empty(u, np.int64)
+    cnt = np.empty(u, np.int64)
+    same = np.empty(p, np.bool_)
+    fa = np.empty(p, np.int64)
+    fb = np.empty(p, np.int64)
+    u = 0
+    p = 0
+    for v in range(n):
+        x, t = start[v], start[v + 1]
+        while x < t:
+            y = x + 1
+            while y < t and key[y] >> 1 == key[x] >> 1:
+                y += 1
             lo_out[u], hi_out[u], cnt[u] = v, key[x] >> 1, y - x
             if y - x == 2:
                 same[p], fa[p], fb[p] = key[x] == key[x + 1], face[x], face[x + 1]
                 p += 1
             u += 1
             x = y
-    return lo_out[:u].copy(), hi_out[:u].copy(), cnt[:u].copy(), same[:p].copy(), fa[:p].copy(), fb[:p].copy(), True
+    return lo_out, hi_out, cnt, same, fa, fb, True
 
 
 def boundary_loop_lengths(V: np.ndarray, F: np.ndarray, *, _edges: _Edges | None = None) -> np.ndarray:

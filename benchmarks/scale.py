@@ -55,6 +55,14 @@ ORDER = ["read", "mesh", "coarse_mesh", "geodesic_setup", "geodesic", "mds", "in
          "outputs", "total"]
 # Stages whose cost follows the full-resolution pixels (the rest runs on the geodesic level).
 FULL_RES = ["read", "mesh", "coarse_mesh", "interpolate", "refine", "metrics", "texture", "outputs"]
+# The stages on the geodesic level. metrics and texture run side by side (their seconds overlap), so
+# the full-resolution stages' time is the scan's wall time without these, not a sum of FULL_RES.
+GEODESIC_LEVEL = ["geodesic_setup", "geodesic", "mds"]
+
+
+def full_res_seconds(seconds: dict) -> float:
+    """Wall seconds of the full-resolution stages: ``total`` minus the geodesic level's stages."""
+    return seconds["total"] - sum(seconds.get(k, 0.0) for k in GEODESIC_LEVEL)
 SIZES = "320x240,640x480,1280x1024,2048x1536"
 
 
@@ -218,7 +226,7 @@ def _print_targets(rows: list) -> None:
     r = next((r for r in rows if r["size"] == (1280, 1024)), None)
     if r is None:
         return
-    fr = sum(r["seconds"].get(k, 0.0) for k in FULL_RES)
+    fr = full_res_seconds(r["seconds"])
     mp = 1280 * 1024 / 1e6
     print("\ntargets at 1280x1024 (issue 15): measured -> target")
     for what, val, lim, unit in (("wall (best run)", r["wall"], 5.0, "s"), ("peak RSS", r["maxrss_mb"], 1024.0, "MB"),
@@ -274,12 +282,13 @@ def _print_stages(rows: list, refine: str) -> None:
 
 
 def _print_growth(rows: list) -> None:
-    print("\ngrowth with pixels (stages at full resolution: " + ", ".join(FULL_RES) + ")")
+    print("\ngrowth with pixels (stages at full resolution: " + ", ".join(FULL_RES)
+          + "; wall seconds = total - " + " - ".join(GEODESIC_LEVEL) + ")")
     prev = None
     for r in rows:
         w, h = r["size"]
         mp = w * h / 1e6
-        fr = sum(r["seconds"].get(k, 0.0) for k in FULL_RES)
+        fr = full_res_seconds(r["seconds"])
         line = f"{w:>4d}x{h:<5d} {mp:5.2f} MP  full-res stages {fr:6.2f} s = {fr / mp:5.2f} s/MP"
         if prev is not None:
             slope = math.log(fr / prev[1]) / math.log(mp / prev[0])
@@ -293,8 +302,8 @@ def _print_fixed_costs(tmp: Path, case: dict, refine: str, repeat: int) -> None:
     runs = [_run(case["scan"], tmp / f"out-prepaid-{refine}-{k}", refine=refine, prepaid=True) for k in range(repeat)]
     best = min(runs, key=lambda r: r["seconds"]["total"])
     mp = case["size"][0] * case["size"][1] / 1e6
-    fr = sum(best["seconds"].get(k, 0.0) for k in FULL_RES)
-    cold = sum(case["seconds"].get(k, 0.0) for k in FULL_RES)
+    fr = full_res_seconds(best["seconds"])
+    cold = full_res_seconds(case["seconds"])
     p = best["prepaid"]
     print(f"\nper-process costs inside the full-res stages at 1280x1024 (best of {repeat}): matplotlib's import "
           f"{p['matplotlib_import']:.2f} s (outputs), numba's first-call initialisation {p['numba_init']:.2f} s (mesh)")

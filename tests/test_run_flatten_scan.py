@@ -90,3 +90,48 @@ def test_failures_name_the_scan_and_the_stage(tmp_path, ply):
     with pytest.raises(ScanError) as e:
         flatten_scan(42, tmp_path, SMALL)
     assert e.value.stage == "read" and "source: expected a RangeSource, MeshSource, Sidecar or path, got int" in str(e.value)
+
+
+@pytest.mark.parametrize("stage", ["metrics", "texture"])
+def test_the_side_by_side_stages_each_report_their_own_failure(tmp_path, monkeypatch, stage):
+    # metrics and texture run concurrently (texture on a thread): a failure in either names its own
+    # stage, and the other one has finished before the error propagates (no thread left writing).
+    import threading
+
+    import flatscan.run as run
+
+    done = []
+
+    def fail(*args, **kwargs):
+        raise RuntimeError(f"broken {stage}")
+
+    def texture_then_note(*args, **kwargs):
+        out = real_texture(*args, **kwargs)
+        done.append(threading.current_thread().name)
+        return out
+
+    real_texture = run.texture_stage
+    if stage == "metrics":
+        monkeypatch.setattr(run, "_measure", fail)
+        monkeypatch.setattr(run, "texture_stage", texture_then_note)
+    else:
+        monkeypatch.setattr(run, "texture_stage", fail)
+    scan = small_scan(tmp_path, N=30)
+    (tmp_path / "a").mkdir()
+    with pytest.raises(ScanError, match=rf"^{scan.name}: {stage}: broken {stage}$") as e:
+        flatten_scan(scan, tmp_path / "a", FAST)
+    assert e.value.stage == stage
+    if stage == "metrics":
+        assert len(done) == 1 and done[0].startswith("flatscan-texture")
+    assert not any(t.name.startswith("flatscan-texture") for t in threading.enumerate())
+
+
+def test_the_side_by_side_stages_keep_their_own_seconds(tmp_path):
+    scan = small_scan(tmp_path, N=30)
+    (tmp_path / "a").mkdir()
+    flatten_scan(scan, tmp_path / "a", FAST)
+    s = json.loads((tmp_path / "a" / "metrics.json").read_text())["seconds"]
+    assert s["metrics"] > 0 and s["texture"] > 0
+    # they overlap, so each is below the total but their sum need not be below what is left of it
+    others = sum(v for k, v in s.items() if k not in ("metrics", "texture", "total"))
+    assert others + max(s["metrics"], s["texture"]) <= s["total"] * 1.01 + 1e-3

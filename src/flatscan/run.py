@@ -12,7 +12,9 @@ naming the one that failed in a :class:`~flatscan.errors.ScanError`:
 3. ``geodesic``: the solver (:func:`flatscan.core.geodesic.make_solver`) and the
    flattening (:func:`flatscan.core.flatten.flatten`; paper Sections II, IV, VI);
 4. ``metrics``: distortion, quality, Stress-1 at metric and best scale;
-5. ``texture``: every image (:func:`flatscan.core.texture.stage.texture_stage`);
+5. ``texture``: every image (:func:`flatscan.core.texture.stage.texture_stage`),
+   made on a thread while stage 4 measures (the two are independent; each
+   keeps its own wall seconds, so theirs overlap);
 6. ``outputs``: the catalog's files (:func:`flatscan.outputs.writer.write_outputs`),
    then ``metrics.json`` (:mod:`flatscan.outputs.metrics`), last so it holds
    the output time.
@@ -27,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Callable
 
@@ -195,12 +198,20 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
                        advance=getattr(progress, "advance", None))
         clock.seconds.update(flat.seconds)
 
-        clock.start("metrics")
-        sections = _measure(surface, flat, solver, settings)
-        clock.stop()
-        clock.start("texture")
-        tex = texture_stage(surface, flat.ST, settings, board_image=_board_image(settings))
-        clock.stop()
+        # Stages metrics and texture side by side: independent (both read the flattening only), and
+        # neither keeps both cores busy all the time (Python between kernels, single-threaded image
+        # passes). Each stage's seconds are its own wall time, so the two overlap (``total`` does not).
+        clock.start("texture", report=False)
+        board = _board_image(settings)  # a bad image is the texture stage's error
+        with ThreadPoolExecutor(max_workers=1, thread_name_prefix="flatscan-texture") as pool:
+            clock.start("metrics")
+            texture = pool.submit(_timed, texture_stage, surface, flat.ST, settings, board_image=board)
+            stress = _pair_stress(flat, solver, settings)
+            flat = _without_distances(flat)  # their last reader: freed before the measures and images peak
+            sections = _measure(surface, flat, settings, stress)
+            clock.stop()
+            clock.start("texture")
+            tex, clock.seconds["texture"] = texture.result()
         metrics = _metrics(surface, record, flat, tex, sections, settings, clock.seconds)
 
         clock.start("outputs")
@@ -220,6 +231,25 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
         raise ScanError(name, clock.stage, exc) from exc
 
 
+def _timed(fn, *args, **kwargs):
+    """``(fn(*args, **kwargs), wall seconds)``."""
+    t = time.perf_counter()
+    return fn(*args, **kwargs), time.perf_counter() - t
+
+
+def _without_distances(flat: Flattening) -> Flattening:
+    """``flat`` (and its coarse level's flattening) with ``D`` dropped (an empty (k, 0) array).
+
+    The pair sample of Stress-1 (:func:`_pair_stress`) is the last reader of
+    the landmarks' distances to every vertex of the geodesic level: 190 MB
+    at a megapixel, that need not be held while the per-triangle measures
+    and the images peak.
+    """
+    none = np.zeros((len(flat.D), 0))
+    coarse = None if flat.coarse is None else dataclasses.replace(flat.coarse, D=none)
+    return dataclasses.replace(flat, D=none, coarse=coarse)
+
+
 def _check_budget(n_geo: int, record, settings: Settings) -> None:
     """Refuse, before any fast marching, a landmark set whose distances cannot fit in memory."""
     from flatscan.core.budget import check_flattening_fits
@@ -231,22 +261,28 @@ def _check_budget(n_geo: int, record, settings: Settings) -> None:
     check_flattening_fits(n_geo, k, what)
 
 
-def _measure(surface: Surface, flat: Flattening, solver, settings: Settings) -> dict:
+def _pair_stress(flat: Flattening, solver, settings: Settings):
+    """The ``stress1`` section: landmark pairs, and vertex pairs sampled on the mesh the geodesics ran on."""
+    from flatscan.outputs import stress_section
+
+    st_geo = flat.ST if flat.level is None else flat.ST[flat.level.fine_vertex]
+    lm_geo = flat.landmarks if flat.coarse is None else flat.coarse.landmarks  # flat.D's rows: sources from them
+    pairs = sample_pairs_stress(lambda src: solver.distances(src, allow_unreachable=True), st_geo,
+                                count=settings.metrics.pair_samples, n_sources=int(min(len(st_geo) - 1, 64)),
+                                seed=settings.metrics.seed, known=(lm_geo.vertex, flat.D))
+    return stress_section(flat.D_landmarks, flat.X, pairs, st_geo, seed=settings.metrics.seed,
+                          on="mesh" if flat.level is None else "geodesic level")
+
+
+def _measure(surface: Surface, flat: Flattening, settings: Settings, stress) -> dict:
     """The ``mds``, ``stress1``, ``distortion`` and ``quality`` sections (stage metrics)."""
-    from flatscan.outputs import measure, mds_section, refinement_section, refinement_warning, stress_section
+    from flatscan.outputs import measure, mds_section, refinement_section, refinement_warning
 
     refinement = refinement_section(flat.refinement, surface.F, flat.seconds.get("refine"))
     mds = mds_section(flat.scaling, flat.refined, settings.refine, refinement)
     warning = refinement_warning(refinement)
     distortion, quality = measure(surface.V, surface.F, flat.ST, spectrum_share=mds.spectrum_share,
                                   settings=settings.quality, extra_reasons=() if warning is None else (warning,))
-    st_geo = flat.ST if flat.level is None else flat.ST[flat.level.fine_vertex]
-    lm_geo = flat.landmarks if flat.coarse is None else flat.coarse.landmarks  # flat.D's rows: sources from them
-    pairs = sample_pairs_stress(lambda src: solver.distances(src, allow_unreachable=True), st_geo,
-                                count=settings.metrics.pair_samples, n_sources=int(min(len(st_geo) - 1, 64)),
-                                seed=settings.metrics.seed, known=(lm_geo.vertex, flat.D))
-    stress = stress_section(flat.D_landmarks, flat.X, pairs, st_geo, seed=settings.metrics.seed,
-                            on="mesh" if flat.level is None else "geodesic level")
     return dict(mds=mds, stress1=stress, distortion=distortion, quality=quality)
 
 

@@ -188,8 +188,6 @@ def plot_distortion_map(
         background = np.asarray(background, dtype=np.float64)
         if background.shape[:2] != values.shape or background.ndim not in (2, 3):
             raise ValueError(f"background: expected shape {values.shape} or {values.shape + (3,)}, got {background.shape}")
-        if background.ndim == 3:
-            background = background[..., :3].mean(axis=-1)
     try:
         cm = colormaps[cmap].with_extremes(bad=(0.0, 0.0, 0.0, 0.0), over=CLIP_COLOR)
     except KeyError:
@@ -219,7 +217,10 @@ def plot_distortion_map(
     # Both layers coloured here, as RGBA bytes, then drawn nearest-neighbour: the same pixels as
     # imshow(values, cmap) (which resamples, then colours) for less work on megapixel maps.
     if background is not None:
-        ax.imshow(colormaps["gray"](Normalize(0.0, 1.0)(background[::k, ::k]), bytes=True), interpolation="nearest")
+        background = background[::k, ::k]
+        if background.ndim == 3:  # grey: the mean of the channels, of the pixels drawn only
+            background = background[..., :3].mean(axis=-1)
+        ax.imshow(colormaps["gray"](Normalize(0.0, 1.0)(background), bytes=True), interpolation="nearest")
     norm = Normalize(vmin=vmin, vmax=vmax)
     ax.imshow(cm(norm(np.ma.masked_invalid(values)), bytes=True), interpolation="nearest")
     im = ScalarMappable(norm=norm, cmap=cm)  # the colour bar's scale

@@ -28,13 +28,13 @@ up to 64 sources over the whole surface.
 from __future__ import annotations
 
 import dataclasses
-import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
+from flatscan.clock import StageClock, timed
 from flatscan.config.mesh_options import mesh_options_to_dict, parse_mesh_options
 from flatscan.config.settings import settings_to_dict
 from flatscan.core.flatten import Flattening, flatten, geodesic_level
@@ -54,35 +54,6 @@ __all__ = ["STAGES", "MeshSource", "RangeSource", "StageClock", "flatten_scan", 
 
 # Stages reported to a progress callback, in order (geodesic covers the flattening too).
 STAGES = ("read", "mesh", "geodesic", "metrics", "texture", "outputs")
-
-
-class StageClock:
-    """Times the stages of one scan and remembers which one is running (for ``ScanError``).
-
-    ``start(name)`` begins a stage (reporting it to ``progress``); ``stop()``
-    records its seconds under its name (or ``key``).
-    """
-
-    def __init__(self, progress: Callable[[str], None] | None = None):
-        self.progress = progress
-        self.stage = "read"
-        self.seconds: dict[str, float] = {}
-        self._t0 = self._t = time.perf_counter()
-
-    def start(self, stage: str, *, report: bool = True) -> None:
-        self.stage = stage
-        if report and self.progress is not None:
-            self.progress(stage)
-        self._t = time.perf_counter()
-
-    def stop(self, key: str | None = None) -> float:
-        dt = time.perf_counter() - self._t
-        self.seconds[key or self.stage] = dt
-        return dt
-
-    def total(self) -> float:
-        self.seconds["total"] = time.perf_counter() - self._t0
-        return self.seconds["total"]
 
 
 def _typed(source):
@@ -205,13 +176,14 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
         board = _board_image(settings)  # a bad image is the texture stage's error
         with ThreadPoolExecutor(max_workers=1, thread_name_prefix="flatscan-texture") as pool:
             clock.start("metrics")
-            texture = pool.submit(_timed, texture_stage, surface, flat.ST, settings, board_image=board)
+            texture = pool.submit(timed, texture_stage, surface, flat.ST, settings, board_image=board)
             stress = _pair_stress(flat, solver, settings)
             flat = _without_distances(flat)  # their last reader: freed before the measures and images peak
             sections = _measure(surface, flat, settings, stress)
             clock.stop()
             clock.start("texture")
-            tex, clock.seconds["texture"] = texture.result()
+            tex, seconds = texture.result()
+            clock.record("texture", seconds)
         metrics = _metrics(surface, record, flat, tex, sections, settings, clock.seconds)
 
         clock.start("outputs")
@@ -229,12 +201,6 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
         raise
     except Exception as exc:  # noqa: BLE001 -- any failure of one scan is reported, not raised raw
         raise ScanError(name, clock.stage, exc) from exc
-
-
-def _timed(fn, *args, **kwargs):
-    """``(fn(*args, **kwargs), wall seconds)``."""
-    t = time.perf_counter()
-    return fn(*args, **kwargs), time.perf_counter() - t
 
 
 def _without_distances(flat: Flattening) -> Flattening:

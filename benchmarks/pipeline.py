@@ -15,8 +15,11 @@ sample, and a synthetic 640x480 face-like capture; each at ``refine: none``
 (the paper's method) and at ``refine: injective`` (the default, fold-free).
 
 Last, the floor of the 40,000-vertex run: a bare interpreter's start-up,
-the import of the fixed dependencies alone (fresh processes) and the
-geodesic sweeps of the sin-sin run, summed against the 2 s target.
+the import of the fixed dependencies alone and numba's one-time
+initialisation (each in fresh processes) and the geodesic sweeps of the
+sin-sin run, summed against the 2 s target; and the same scan flattened
+three times in one process (``process_scan``), the per-scan cost of a
+long-lived process (a batch worker) once the per-process costs are paid.
 
 The machine is shared: the load average is printed at the start and the end,
 and CPU seconds (user + system) are steadier than wall seconds under load.
@@ -110,17 +113,43 @@ def _process_seconds(code: str) -> float:
     return time.perf_counter() - t0
 
 
+# What the first compiled call of every process does once (loading numba's implementation registries).
+NUMBA_INIT = "from numba.core.registry import cpu_target; cpu_target.target_context.refresh()"
+
+# One process flattening the same scan several times: the first run pays the per-process costs.
+WARM_RUNS = """
+import dataclasses, sys, tempfile, time
+from pathlib import Path
+from flatscan.cli import process_defaults
+from flatscan.config.settings import Settings
+from flatscan.run import process_scan
+process_defaults()
+for k in range(3):
+    t = time.perf_counter()
+    process_scan(Path(sys.argv[1]), Path(tempfile.mkdtemp()), dataclasses.replace(Settings(), refine="none"))
+    print(time.perf_counter() - t)
+"""
+
+
 def _print_floor(repeat: int, geodesic_s: float | None) -> None:
     """The part of the 40,000-vertex run no stage of flatscan can remove: start-up, imports, the sweeps."""
     bare = min(_process_seconds("pass") for _ in range(repeat))
     imports = min(_process_seconds(FIXED_IMPORTS) for _ in range(repeat)) - bare
+    init = min(_process_seconds(FIXED_IMPORTS + "; " + NUMBA_INIT) for _ in range(repeat)) - bare - imports
     print(f"\nfloor of the 40,000-vertex run on this machine (best of {repeat} fresh processes):")
     print(f"  interpreter start-up                       {bare:6.2f} s")
     print(f"  imports of the fixed dependencies          {imports:6.2f} s  ({FIXED_IMPORTS[7:]})")
+    print(f"  numba's one-time initialisation            {init:6.2f} s  (the first compiled call of a process)")
     if geodesic_s is not None:
         print(f"  625 x 40,000 geodesic sweeps (sinsin run)  {geodesic_s:6.2f} s")
-        print(f"  sum                                        {bare + imports + geodesic_s:6.2f} s  "
+        print(f"  sum                                        {bare + imports + init + geodesic_s:6.2f} s  "
               f"(target: the whole process under {TARGET_S:.0f} s)")
+    res = subprocess.run([sys.executable, "-c", WARM_RUNS, str(REPO / "scans" / "sinsin")], check=True,
+                         capture_output=True, text=True)
+    runs = [float(x) for x in res.stdout.split()]
+    print("  one process, the sinsin sample 3 times (process_scan, refine none): "
+          + ", ".join(f"{r:.2f}" for r in runs) + f" s; from the second on, what a long-lived process "
+          f"(a batch worker) pays per scan")
 
 
 if __name__ == "__main__":

@@ -148,8 +148,8 @@ def _print_floor(repeat: int, geodesic_s: float | None) -> None:
                          capture_output=True, text=True)
     runs = [float(x) for x in res.stdout.split()]
     print("  one process, the sinsin sample 3 times (process_scan, refine none): "
-          + ", ".join(f"{r:.2f}" for r in runs) + f" s; from the second on, what a long-lived process "
-          f"(a batch worker) pays per scan")
+          + ", ".join(f"{r:.2f}" for r in runs) + " s; from the second on, what a long-lived process "
+          "(a batch worker) pays per scan")
 
 
 if __name__ == "__main__":

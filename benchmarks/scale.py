@@ -232,7 +232,7 @@ def _print_targets(rows: list) -> None:
     for what, val, lim, unit in (("wall (best run)", r["wall"], 5.0, "s"), ("peak RSS", r["maxrss_mb"], 1024.0, "MB"),
                                  ("full-res stages per MP", fr / mp, 1.5, "s/MP"),
                                  ("run-to-run spread", 100 * r["spread"], 15.0, "%")):
-        print(f"  {what:24s} {val:8.2f} {unit:4s} -> under {lim:g} {unit}: {'met' if val < lim else 'NOT met'}")
+        print(f"  {what:24s} {val:9.3f} {unit:4s} -> under {lim:g} {unit}: {'met' if val < lim else 'NOT met'}")
     print(f"  process CPU seconds (user + system, imports included) of the best run: {r['cpu']:.2f}")
 
 

@@ -111,6 +111,7 @@ def test_the_side_by_side_stages_each_report_their_own_failure(tmp_path, monkeyp
         return out
 
     real_texture = run.texture_stage
+    monkeypatch.setattr(run, "compute_threads", lambda: 2)  # side by side whatever NUMBA_NUM_THREADS says
     if stage == "metrics":
         monkeypatch.setattr(run, "_measure", fail)
         monkeypatch.setattr(run, "texture_stage", texture_then_note)
@@ -135,3 +136,25 @@ def test_the_side_by_side_stages_keep_their_own_seconds(tmp_path):
     # they overlap, so each is below the total but their sum need not be below what is left of it
     others = sum(v for k, v in s.items() if k not in ("metrics", "texture", "total"))
     assert others + max(s["metrics"], s["texture"]) <= s["total"] * 1.01 + 1e-3
+
+
+@pytest.mark.parametrize("cores", [1, 2])
+def test_one_core_runs_texture_after_metrics_on_the_calling_thread(tmp_path, monkeypatch, cores):
+    # a batch worker whose share is one core (NUMBA_NUM_THREADS=1) must not start a second busy thread
+    import threading
+
+    import flatscan.run as run
+
+    where = []
+    real_texture = run.texture_stage
+
+    def noting(*args, **kwargs):
+        where.append(threading.current_thread() is threading.main_thread())
+        return real_texture(*args, **kwargs)
+
+    monkeypatch.setattr(run, "compute_threads", lambda: cores)
+    monkeypatch.setattr(run, "texture_stage", noting)
+    scan = small_scan(tmp_path, N=30)
+    (tmp_path / "a").mkdir()
+    summary = flatten_scan(scan, tmp_path / "a", FAST)
+    assert where == [cores == 1] and summary["foldovers"] == 0

@@ -39,6 +39,7 @@ from flatscan.config.mesh_options import mesh_options_to_dict, parse_mesh_option
 from flatscan.config.settings import settings_to_dict
 from flatscan.core.flatten import Flattening, flatten, geodesic_level
 from flatscan.core import make_solver
+from flatscan.core._threads import compute_threads
 from flatscan.core import sample_pairs_stress
 from flatscan.core import Settings
 from flatscan.core import Surface
@@ -172,17 +173,20 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
         # Stages metrics and texture side by side: independent (both read the flattening only), and
         # neither keeps both cores busy all the time (Python between kernels, single-threaded image
         # passes). Each stage's seconds are its own wall time, so the two overlap (``total`` does not).
+        # With one core to use (a batch worker's share) they run in turn.
         clock.start("texture", report=False)
         board = _board_image(settings)  # a bad image is the texture stage's error
+        side = compute_threads() > 1
         with ThreadPoolExecutor(max_workers=1, thread_name_prefix="flatscan-texture") as pool:
             clock.start("metrics")
-            texture = pool.submit(timed, texture_stage, surface, flat.ST, settings, board_image=board)
+            job = (timed, texture_stage, surface, flat.ST, settings)
+            texture = pool.submit(*job, board_image=board) if side else None
             stress = _pair_stress(flat, solver, settings)
             flat = _without_distances(flat)  # their last reader: freed before the measures and images peak
             sections = _measure(surface, flat, settings, stress)
             clock.stop()
             clock.start("texture")
-            tex, seconds = texture.result()
+            tex, seconds = texture.result() if side else job[0](*job[1:], board_image=board)
             clock.record("texture", seconds)
         metrics = _metrics(surface, record, flat, tex, sections, settings, clock.seconds)
 
@@ -204,13 +208,8 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
 
 
 def _without_distances(flat: Flattening) -> Flattening:
-    """``flat`` (and its coarse level's flattening) with ``D`` dropped (an empty (k, 0) array).
-
-    The pair sample of Stress-1 (:func:`_pair_stress`) is the last reader of
-    the landmarks' distances to every vertex of the geodesic level: 190 MB
-    at a megapixel, that need not be held while the per-triangle measures
-    and the images peak.
-    """
+    """``flat`` and its coarse level's flattening with ``D`` dropped (an empty (k, 0) array): once the pair
+    sample (:func:`_pair_stress`) has read them, 190 MB at a megapixel need not be held while the images peak."""
     none = np.zeros((len(flat.D), 0))
     coarse = None if flat.coarse is None else dataclasses.replace(flat.coarse, D=none)
     return dataclasses.replace(flat, D=none, coarse=coarse)

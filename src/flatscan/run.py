@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 from concurrent.futures import ThreadPoolExecutor
+from functools import partial
 from pathlib import Path
 from typing import Callable
 
@@ -179,14 +180,14 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
         side = compute_threads() > 1
         with ThreadPoolExecutor(max_workers=1, thread_name_prefix="flatscan-texture") as pool:
             clock.start("metrics")
-            job = (timed, texture_stage, surface, flat.ST, settings)
-            texture = pool.submit(*job, board_image=board) if side else None
+            make_images = partial(timed, texture_stage, surface, flat.ST, settings, board_image=board)
+            texture = pool.submit(make_images) if side else None
             stress = _pair_stress(flat, solver, settings)
             flat = _without_distances(flat)  # their last reader: freed before the measures and images peak
             sections = _measure(surface, flat, settings, stress)
             clock.stop()
             clock.start("texture")
-            tex, seconds = texture.result() if side else job[0](*job[1:], board_image=board)
+            tex, seconds = texture.result() if side else make_images()
             clock.record("texture", seconds)
         metrics = _metrics(surface, record, flat, tex, sections, settings, clock.seconds)
 

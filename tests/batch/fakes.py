@@ -81,6 +81,13 @@ def warns(sidecar, out_dir, settings):
     return fixed_metrics(sidecar, out_dir, settings)
 
 
+def disk_full(sidecar, out_dir, settings):
+    import errno
+
+    (Path(out_dir) / "partial.txt").write_text("x")
+    raise OSError(errno.ENOSPC, "No space left on device", str(Path(out_dir) / "mesh.obj"))
+
+
 def raises_value_error(sidecar, out_dir, settings):
     (Path(out_dir) / "partial.txt").write_text("x")
     raise ValueError("boom")

@@ -165,6 +165,20 @@ def test_a_failing_scan_keeps_an_earlier_result_untouched(tmp_path):
     assert "Traceback (most recent call last)" in (out / "flatscan.log").read_text()
 
 
+def test_a_full_disk_is_recorded_plainly_and_keeps_the_earlier_result(tmp_path):
+    cfg = make_batch(tmp_path, good=("a",))
+    out = tmp_path / "out"
+    run(cfg, process=fakes.fixed_metrics)
+    before = (out / "a" / RUN_JSON).read_text()
+    assert run(cfg, force=True, process=fakes.disk_full).exit_code == 1
+    row = summary(out)["scans"][0]
+    assert row["status"] == "failed" and row["error"].startswith(
+        f"the disk is full: no space left on the device holding {out / 'a'} (")
+    assert "MB free once the partial result was removed); free some space and run again" in row["error"]
+    assert (out / "a" / RUN_JSON).read_text() == before
+    assert_no_partial_folders(out)
+
+
 def test_cli_exit_codes(tmp_path, capsys):
     cfg = make_batch(tmp_path, good=("a",))
     assert cli_main(["run", str(cfg)]) == 0

@@ -26,7 +26,7 @@ from flatscan.batch.resume import CONFIG_YAML, RUN_JSON
 from flatscan.batch.sources import ScanSource, plain
 from flatscan.config.settings import Settings
 from flatscan.errors import ScanError
-from flatscan.outputs import TMP_PREFIX, atomic_output_dir, write_json, write_text
+from flatscan.outputs import TMP_PREFIX, atomic_output_dir, disk_full_message, write_json, write_text
 
 __all__ = ["Task", "run_task", "record", "now", "remove_tmp", "process_function"]
 
@@ -108,10 +108,11 @@ def run_task(task: Task) -> dict:
                     "inputs": task.inputs, "resolved_paths": task.resolved_paths or {}, "outputs": outputs, "metrics": metrics,
                     "warnings": _warning_lines(caught)})
         except ScanError as exc:
-            return record(task.name, "failed", stage=exc.stage, error=str(exc.cause),
+            return record(task.name, "failed", stage=exc.stage, error=disk_full_message(exc, final) or str(exc.cause),
                            seconds=time.perf_counter() - t0, key=task.key, warnings=_warning_lines(caught))
         except Exception as exc:  # noqa: BLE001 -- a batch reports a scan's failure and goes on
-            return record(task.name, "failed", stage="", error=f"{type(exc).__name__}: {exc}",
+            error = disk_full_message(exc, final) or f"{type(exc).__name__}: {exc}"
+            return record(task.name, "failed", stage="", error=error,
                            seconds=time.perf_counter() - t0, key=task.key, warnings=_warning_lines(caught),
                            traceback=traceback.format_exc())
     return record(task.name, "ok", seconds=seconds, folder=str(final), key=task.key, metrics=metrics,

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import csv
+import io
+import json
 import textwrap
 
 import pytest
@@ -80,6 +83,15 @@ def test_run_validate_and_sequence_command(tree, capsys):
     rows = (out / "turn" / "sequence" / "alignment.csv").read_text().splitlines()
     assert rows[1].startswith("frame_000,ok,yes,") and rows[2].startswith("frame_001,reference,yes,")
     assert read_marker(out / "turn")["kind"] == "sequence" and (out / "cyl" / "metrics.json").is_file()
+    summary = json.loads((out / "summary.json").read_text())
+    assert [r["scan"] for r in summary["scans"]] == ["cyl"]
+    (seq,) = summary["sequences"]
+    assert (seq["name"], seq["status"], seq["frames"], seq["in_mean"], seq["error"]) == ("turn", "ok", 2, 2, "")
+    assert seq["folder"] == str(out / "turn") and seq["seconds"] > 0
+    table = list(csv.DictReader(io.StringIO((out / "summary.csv").read_text())))
+    assert [(r["scan"], r["status"], r["stage"]) for r in table] == [("cyl", "ok", ""), ("turn", "ok", "sequence")]
+    assert (table[1]["sequence_frames"], table[1]["sequence_in_mean"], table[0]["sequence_frames"]) == ("2", "2", "")
+    assert "; sequences: 1 ok; summary in" in (out / "flatscan.log").read_text()
     page = (out / "report.html").read_text()
     assert "<h2>Sequence turn</h2>" in page and '"turn/sequence/mean.png"' in page
     assert main(["run", str(cfg)]) == 0  # a rerun replaces what flatscan wrote
@@ -96,3 +108,28 @@ def test_a_batch_without_sequences_is_refused_by_the_sequence_command(tree, caps
     cfg = _write(tree, "scans: [data/cyl]\nout: out\n")
     assert main(["sequence", str(cfg)]) == 2
     assert "a batch config without `sequence:` entries" in capsys.readouterr().err
+
+
+def test_a_failed_sequence_is_in_the_summary_and_fails_the_batch(tree, monkeypatch):
+    import flatscan.sequence.run as seqrun
+
+    def broken(frames, folder, settings, **kw):
+        raise seqrun.SequenceError("reference frame_001: read: file not found")
+
+    monkeypatch.setattr(seqrun, "flatten_sequence", broken)
+    cfg = _write(tree, """\
+        scans:
+          - data/cyl
+          - {sequence: caps/turn/frame_*, reference: 1}
+        out: out
+        executor: serial
+        """)
+    assert main(["run", str(cfg)]) == 1
+    out = tree / "out"
+    (seq,) = json.loads((out / "summary.json").read_text())["sequences"]
+    assert (seq["status"], seq["error"], seq["in_mean"], seq["folder"]) == (
+        "failed", "reference frame_001: read: file not found", 0, "")
+    row = list(csv.DictReader(io.StringIO((out / "summary.csv").read_text())))[1]
+    assert (row["scan"], row["status"], row["stage"], row["error"]) == (
+        "turn", "failed", "sequence", "reference frame_001: read: file not found")
+    assert (out / "cyl" / "metrics.json").is_file()  # the scans' results stand

@@ -135,7 +135,7 @@ def _run_tasks(config: BatchConfig, tasks: list[Task], done: Callable[[dict], No
 
 
 def _finish(config: BatchConfig, rows: dict, interrupted: bool, strict: bool, started: str,
-            t0: float) -> BatchResult:
+            t0: float, sequences: list | None = None) -> BatchResult:
     ordered = []
     for job in config.scans:
         rec = rows.get(job.name) or record(job.name, "interrupted", error="not run (interrupted)")
@@ -144,9 +144,9 @@ def _finish(config: BatchConfig, rows: dict, interrupted: bool, strict: bool, st
             if rec is not before:
                 log_record(rec)
         ordered.append(rec)
-    failed = any(r["status"] == "failed" for r in ordered)
+    failed = any(r["status"] == "failed" for r in ordered) or any(q["status"] != "ok" for q in sequences or ())
     result = BatchResult(rows=tuple(ordered), interrupted=interrupted, out=config.out,
-                         exit_code=130 if interrupted else (1 if failed else 0))
+                         exit_code=130 if interrupted else (1 if failed else 0), sequences=tuple(sequences or ()))
     write_summary(config, result, started, time.perf_counter() - t0)
     try:  # the page over all scans; a failure here must not cost the batch its results
         from flatscan.report.html import write_report
@@ -155,8 +155,12 @@ def _finish(config: BatchConfig, rows: dict, interrupted: bool, strict: bool, st
     except Exception as exc:  # noqa: BLE001
         log.warning("report.html not written: %s", exc)
     c = result.counts
-    log.info("done in %.1f s: %d ok, %d failed, %d skipped%s; summary in %s", time.perf_counter() - t0,
-             c["ok"], c["failed"], c["skipped"], f", {c['interrupted']} interrupted" if interrupted else "",
+    seqs = ""
+    if result.sequences:
+        n = {s: sum(q["status"] == s for q in result.sequences) for s in ("ok", "partial", "failed")}
+        seqs = "; sequences: " + ", ".join(f"{v} {k}" for k, v in n.items() if v)
+    log.info("done in %.1f s: %d ok, %d failed, %d skipped%s%s; summary in %s", time.perf_counter() - t0,
+             c["ok"], c["failed"], c["skipped"], f", {c['interrupted']} interrupted" if interrupted else "", seqs,
              config.out / "summary.csv")
     return result
 
@@ -242,10 +246,7 @@ def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None
 
         interrupted = _run_tasks(config, tasks, done) if tasks else False
         seqs = [] if interrupted or not config.sequences else run_sequences(config)
-        result = _finish(config, rows, interrupted, strict, started, t0)
-        if result.exit_code == 0 and any(q["status"] != "ok" for q in seqs):
-            result = dataclasses.replace(result, exit_code=1)  # a sequence failed or left a frame out
-        return result
+        return _finish(config, rows, interrupted, strict, started, t0, seqs)  # a sequence not ok: exit 1
     finally:
         if bar is not None:
             bar.close()

@@ -2,7 +2,11 @@
 
 One record per scan (``scan, status, stage, error, seconds, folder, key,
 metrics``); ``summary.csv`` flattens each scan's metrics into columns
-(``mesh.n_vertices``), ``summary.json`` keeps them nested.
+(``mesh.n_vertices``), ``summary.json`` keeps them nested. The batch's
+``sequence:`` entries follow the scans: in ``summary.json`` under
+``sequences``, in ``summary.csv`` as rows whose stage is ``sequence``
+(status ``ok``, ``partial`` or ``failed``, frame counts in
+``sequence_frames`` and ``sequence_in_mean``).
 """
 
 from __future__ import annotations
@@ -78,13 +82,18 @@ class BatchResult:
         One record per scan in config order (``scan, status, stage, error,
         seconds, folder, key, metrics``), as in ``summary.json``.
     exit_code : int
-        0 all ok or skipped, 1 some scan failed, 130 interrupted.
+        0 all ok or skipped, 1 some scan failed (or a sequence is not
+        ``ok``), 130 interrupted.
+    sequences : tuple of dict
+        One record per ``sequence:`` entry (``name, status, error, frames,
+        in_mean, folder, seconds``; :func:`flatscan.batch.sequences.run_sequences`).
     """
 
     rows: tuple
     exit_code: int
     interrupted: bool
     out: Path
+    sequences: tuple = ()
 
     @property
     def counts(self) -> dict[str, int]:
@@ -137,10 +146,16 @@ def write_summary(config: BatchConfig, result: BatchResult, started: str, second
     write_json(config.out / "summary.json", {
         "config": str(config.path), "out": str(config.out), "flatscan": __version__, "started": started,
         "finished": now(), "seconds": seconds, "executor": dataclasses.asdict(config.executor),
-        "interrupted": result.interrupted, "exit_code": result.exit_code, "counts": result.counts, "scans": rows})
+        "interrupted": result.interrupted, "exit_code": result.exit_code, "counts": result.counts, "scans": rows,
+        "sequences": list(result.sequences)})
+    # A sequence is one more row after the scans: stage "sequence", its frames in the metric columns.
+    seq_rows = [{"scan": q["name"], "status": q["status"], "stage": "sequence", "error": q.get("error", ""),
+                 "seconds": q.get("seconds", 0.0), "folder": q.get("folder", ""),
+                 "metrics": {"sequence_frames": q.get("frames"), "sequence_in_mean": q.get("in_mean")}}
+                for q in result.sequences]
     metric_cols: list[str] = []
     flats = []
-    for r in result.rows:
+    for r in (*result.rows, *seq_rows):
         f = {(f"metric_{k}" if k in SUMMARY_COLUMNS else k): v for k, v in _flat(r.get("metrics") or {}).items()
              if k != "scan"}
         flats.append(f)
@@ -148,7 +163,7 @@ def write_summary(config: BatchConfig, result: BatchResult, started: str, second
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(SUMMARY_COLUMNS + metric_cols)
-    for r, f in zip(result.rows, flats):
+    for r, f in zip((*result.rows, *seq_rows), flats):
         row = [r["scan"], r["status"], r.get("stage", ""), r.get("error", ""), f"{r.get('seconds', 0.0):.3f}",
                r.get("folder", "")]
         row += ["" if f.get(k) is None else (repr(f[k]) if isinstance(f[k], float) else f[k]) for k in metric_cols]

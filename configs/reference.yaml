@@ -20,13 +20,15 @@
 #     run.json           resume key, input files (path, sha256, bytes), outputs, metrics, times
 #   OUT/summary.csv      one row per scan: scan, status (ok | failed | skipped | interrupted), stage,
 #   OUT/summary.json     error, seconds, folder, then the key metrics (n_vertices, stress1_pairs, ...)
-#                        then one row per sequence: entry, status (ok | partial | failed), stage
+#                        then one row per sequence: entry, status (ok | skipped | partial | failed), stage
 #                        `sequence`, the frames left out or the error, seconds, folder, sequence_frames,
 #                        sequence_in_mean (summary.json: its `sequences` list)
 #   OUT/flatscan.log     the log of every run (appended), with tracebacks of unexpected errors
 # A failed scan leaves no folder (a result of an earlier run stays untouched). A rerun skips a scan
 # when OUT/<scan>/run.json has the same key: SHA-256 of the resolved sidecar and settings, of the
 # input files' contents and of the flatscan version. `--force` redoes every scan.
+# A sequence entry is skipped alike when its last run put every frame in the mean (same frames,
+# inputs, settings, reference and align options).
 
 # --- scans (required) ---------------------------------------------------------------------------
 # A list; each entry is either

@@ -133,3 +133,46 @@ def test_a_failed_sequence_is_in_the_summary_and_fails_the_batch(tree, monkeypat
     assert (row["scan"], row["status"], row["stage"], row["error"]) == (
         "turn", "failed", "sequence", "reference frame_001: read: file not found")
     assert (out / "cyl" / "metrics.json").is_file()  # the scans' results stand
+
+
+def test_a_rerun_skips_a_complete_sequence_and_redoes_a_changed_one(tree):
+    cfg = _write(tree, """\
+        scans:
+          - {sequence: caps/turn/frame_*, reference: 1, align: {residual: false}}
+        out: out
+        executor: serial
+        """)
+    out = tree / "out"
+
+    def status():
+        return json.loads((out / "summary.json").read_text())["sequences"][0]["status"]
+
+    def stamp():
+        return {p.relative_to(out).as_posix(): p.stat().st_mtime_ns for p in (out / "turn").rglob("*") if p.is_file()}
+
+    assert main(["run", str(cfg)]) == 0 and status() == "ok"
+    marker = read_marker(out / "turn")
+    assert marker["complete"] is True and len(marker["key"]) == 64
+    before = stamp()
+    assert main(["run", str(cfg)]) == 0 and status() == "skipped"
+    assert stamp() == before  # nothing rewritten
+    assert "sequence turn: skipped, up to date" in (out / "flatscan.log").read_text()
+    row = list(csv.DictReader(io.StringIO((out / "summary.csv").read_text())))[0]
+    assert (row["scan"], row["status"], row["stage"], row["sequence_in_mean"]) == ("turn", "skipped", "sequence", "2")
+    # --force redoes it; so does a changed input, a missing output, or a run that left a frame out
+    assert main(["run", str(cfg), "--force"]) == 0 and status() == "ok" and stamp() != before
+    tex = tree / "caps" / "turn" / "frame_000" / "texture.png"
+    tex.write_bytes(tex.read_bytes())  # the same bytes: the same key
+    assert main(["run", str(cfg)]) == 0 and status() == "skipped"
+    (out / "turn" / "sequence" / "mean.png").unlink()
+    assert main(["run", str(cfg)]) == 0 and status() == "ok" and (out / "turn" / "sequence" / "mean.png").is_file()
+    marker = json.loads((out / "turn" / "run.json").read_text())
+    (out / "turn" / "run.json").write_text(json.dumps({**marker, "complete": False}))
+    assert main(["run", str(cfg)]) == 0 and status() == "ok"
+    import numpy as np
+
+    from flatscan.formats.images import read_color, write_png
+
+    write_png(tex, (read_color(tex) * 0.9 * 255).round().astype(np.uint8))  # other bytes: redone
+    assert main(["run", str(cfg)]) == 0 and status() == "ok"
+    assert main(["run", str(cfg)]) == 0 and status() == "skipped"

@@ -3,6 +3,11 @@
 A scan is skipped when ``OUT/<name>/run.json`` holds the same key -- the
 SHA-256 of the resolved sidecar and settings, the input files' SHA-256 and the
 flatscan version -- and every output it lists is there with its size.
+
+A sequence entry is skipped the same way (:func:`sequence_key`,
+:func:`sequence_up_to_date`): its key covers every frame's scan key, in order
+and by name, the reference and the alignment options; only a run in which
+every frame made the mean is reused (a frame that failed is tried again).
 """
 
 from __future__ import annotations
@@ -14,7 +19,8 @@ from typing import Any
 
 from flatscan.batch.sources import ScanJob, scan_inputs
 
-__all__ = ["RUN_JSON", "CONFIG_YAML", "file_sha256", "input_hashes", "scan_key", "up_to_date"]
+__all__ = ["RUN_JSON", "CONFIG_YAML", "file_sha256", "input_hashes", "scan_key", "sequence_key",
+           "sequence_up_to_date", "up_to_date"]
 
 RUN_JSON = "run.json"
 CONFIG_YAML = "config.yaml"
@@ -85,3 +91,46 @@ def input_hashes(job: ScanJob) -> dict[str, dict]:
     for role, p in scan_inputs(job).items():
         inputs[role] = {"path": str(p), "sha256": file_sha256(p), "bytes": p.stat().st_size}
     return inputs
+
+
+def sequence_key(job) -> str | None:
+    """Resume key of a batch's sequence entry (a :class:`~flatscan.sequence.config.SequenceJob`).
+
+    None when a frame's sidecar or input file cannot be read: the sequence
+    then runs, and reports that frame.
+    """
+    from flatscan import __version__
+    from flatscan.batch.sources import source_to_dict
+    from flatscan.config.settings import settings_to_dict
+    from flatscan.sequence.run import SequenceError, frame_names
+    from flatscan.sources.range.sidecar import read_sidecar
+
+    settings = settings_to_dict(job.settings)
+    try:
+        frames = []
+        for name, fr in zip(frame_names(job.frames), job.frames):
+            sc = read_sidecar(Path(fr)) if isinstance(fr, (str, Path)) else fr
+            one = ScanJob(name=name, folder=Path(sc.path).parent, source=sc, settings=job.settings, entry=0)
+            frames.append([name, scan_key(source_to_dict(sc), settings, input_hashes(one))])
+    except (SequenceError, ValueError, OSError):
+        return None
+    doc = {"flatscan": __version__, "frames": frames, "reference": job.reference, "align": job.align}
+    text = json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=True, default=str)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def sequence_up_to_date(folder: Path, key: str | None) -> dict | None:
+    """The sequence marker of ``folder`` when it holds a complete run for ``key`` with every file it lists."""
+    from flatscan.outputs.files import read_marker
+
+    marker = read_marker(folder) if key is not None else None
+    if (marker is None or marker.get("kind") != "sequence" or marker.get("status") != "done"
+            or marker.get("key") != key or marker.get("complete") is not True):
+        return None
+    for o in marker.get("outputs") or []:
+        try:
+            if o["path"] != RUN_JSON and (folder / o["path"]).stat().st_size != o["bytes"]:
+                return None
+        except (OSError, KeyError, TypeError):
+            return None
+    return marker

@@ -144,7 +144,8 @@ def _finish(config: BatchConfig, rows: dict, interrupted: bool, strict: bool, st
             if rec is not before:
                 log_record(rec)
         ordered.append(rec)
-    failed = any(r["status"] == "failed" for r in ordered) or any(q["status"] != "ok" for q in sequences or ())
+    failed = (any(r["status"] == "failed" for r in ordered)
+              or any(q["status"] not in ("ok", "skipped") for q in sequences or ()))
     result = BatchResult(rows=tuple(ordered), interrupted=interrupted, out=config.out,
                          exit_code=130 if interrupted else (1 if failed else 0), sequences=tuple(sequences or ()))
     write_summary(config, result, started, time.perf_counter() - t0)
@@ -157,7 +158,7 @@ def _finish(config: BatchConfig, rows: dict, interrupted: bool, strict: bool, st
     c = result.counts
     seqs = ""
     if result.sequences:
-        n = {s: sum(q["status"] == s for q in result.sequences) for s in ("ok", "partial", "failed")}
+        n = {s: sum(q["status"] == s for q in result.sequences) for s in ("ok", "skipped", "partial", "failed")}
         seqs = "; sequences: " + ", ".join(f"{v} {k}" for k, v in n.items() if v)
     log.info("done in %.1f s: %d ok, %d failed, %d skipped%s%s; summary in %s", time.perf_counter() - t0,
              c["ok"], c["failed"], c["skipped"], f", {c['interrupted']} interrupted" if interrupted else "", seqs,
@@ -245,8 +246,8 @@ def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None
             bar.update(1)
 
         interrupted = _run_tasks(config, tasks, done) if tasks else False
-        seqs = [] if interrupted or not config.sequences else run_sequences(config)
-        return _finish(config, rows, interrupted, strict, started, t0, seqs)  # a sequence not ok: exit 1
+        seqs = [] if interrupted or not config.sequences else run_sequences(config, force=force)
+        return _finish(config, rows, interrupted, strict, started, t0, seqs)  # a sequence failed or partial: exit 1
     finally:
         if bar is not None:
             bar.close()

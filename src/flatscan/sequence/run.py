@@ -142,10 +142,10 @@ def _flatten(frame, name: str, out: Path, settings: Settings) -> tuple[dict | No
     return None, err
 
 
-def _mark_root(out: Path, names: list[str], ref: int, status: str) -> None:
+def _mark_root(out: Path, names: list[str], ref: int, status: str, **more) -> None:
     from flatscan.outputs.files import write_marker
 
-    write_marker(out, "sequence", command="sequence", status=status, frames=names, reference=names[ref])
+    write_marker(out, "sequence", command="sequence", status=status, frames=names, reference=names[ref], **more)
 
 
 def _own_texture(folder: Path) -> tuple[np.ndarray, tuple]:
@@ -212,7 +212,7 @@ def _settings_for_frames(settings: Settings) -> Settings:
 def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(), *, reference: int | str = 0,
                      residual: bool = True, residual_sigma: float = 4.0, residual_max_px: float = 3.0,
                      min_ecc: float = MIN_ECC, fps: float = 5.0,
-                     progress: Callable[[str], None] | None = None) -> dict:
+                     progress: Callable[[str], None] | None = None, key: str | None = None) -> dict:
     """Flatten a capture sequence into one (s, t) plane (see the module docstring).
 
     Parameters
@@ -238,6 +238,10 @@ def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(
         Frame rate of ``aligned.mp4``.
     progress : callable, optional, keyword-only
         Called with a short message as each frame starts and ends.
+    key : str, optional, keyword-only
+        A resume key (a batch's :func:`flatscan.batch.resume.sequence_key`),
+        stored in ``OUT/run.json`` with whether every frame made the mean
+        (``complete``), so that a rerun can tell the result is current.
 
     Returns
     -------
@@ -286,7 +290,9 @@ def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(
             p = json.loads((out / names[i] / "metrics.json").read_text())["texture"]["pixel_size_m"]
             settings = dataclasses.replace(settings, texture=dataclasses.replace(settings.texture, pixel_size=p))
     result = _align_all(out, names, ref, rows, opts, min_ecc, fps, say)
-    _mark_root(out, names, ref, "done")  # lists every file below OUT: a rerun may replace them, none else
+    complete = all(r["in_mean"] for r in result["rows"])
+    # lists every file below OUT: a rerun may replace them, none else
+    _mark_root(out, names, ref, "done", **({} if key is None else {"key": key, "complete": complete}))
     return result
 
 

@@ -1,10 +1,12 @@
-"""How many threads a compute stage may use."""
+"""How many threads a compute stage may use, and a compiled pass split over them."""
 
 from __future__ import annotations
 
 import os
+from concurrent.futures import ThreadPoolExecutor
+from itertools import pairwise
 
-__all__ = ["available_cores", "compute_threads"]
+__all__ = ["available_cores", "compute_threads", "in_ranges", "range_workers"]
 
 
 def available_cores() -> int:
@@ -27,3 +29,26 @@ def compute_threads() -> int:
     if cap.isdigit() and int(cap) > 0:
         n = min(n, int(cap))
     return n
+
+
+def range_workers(items: int, minimum: int) -> int:
+    """Threads for a pass over ``items`` independent items: the compute threads (at most 4), 1 below ``minimum``.
+
+    A pool costs about 1 ms, so small passes stay on the calling thread.
+    """
+    return min(compute_threads(), 4) if items >= minimum else 1
+
+
+def in_ranges(kernel, n: int, *args, workers: int) -> None:
+    """``kernel(*args, lo, hi)`` over ``0:n`` in ``workers`` contiguous ranges, on threads when ``workers > 1``.
+
+    ``kernel`` must release the GIL (numba's ``nogil``) and treat each range
+    on its own, so the result does not depend on the split.
+    """
+    if workers <= 1:
+        kernel(*args, 0, n)
+        return
+    cuts = [n * j // workers for j in range(workers + 1)]
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        for f in [pool.submit(kernel, *args, lo, hi) for lo, hi in pairwise(cuts)]:
+            f.result()

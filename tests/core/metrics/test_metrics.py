@@ -335,7 +335,7 @@ def test_threads_and_the_summary_give_the_single_pass_numbers_bit_for_bit(monkey
     monkeypatch.setattr(distortion, "_THREAD_MIN", 10**9)
     one = triangle_distortion(V, m.F, ST)
     monkeypatch.setattr(distortion, "_THREAD_MIN", 1)
-    monkeypatch.setattr(distortion, "compute_threads", lambda: 3)
+    monkeypatch.setattr("flatscan.core._threads.compute_threads", lambda: 3)  # range_workers reads it
     three = triangle_distortion(V, m.F, ST)
     for name in ("sigma1", "sigma2", "area_flat", "area_ratio", "angle_diff", "stretch_l2", "stretch_linf",
                  "conformal", "flipped"):

@@ -250,7 +250,7 @@ def test_bands_of_rows_on_threads_draw_the_same_image(monkeypatch):
     monkeypatch.setattr(R, "_THREAD_MIN", 10**9)
     one = R.rasterize(ST, F, attrs, **kw)
     monkeypatch.setattr(R, "_THREAD_MIN", 1)
-    monkeypatch.setattr(R, "compute_threads", lambda: 3)
+    monkeypatch.setattr("flatscan.core._threads.compute_threads", lambda: 3)  # range_workers reads it
     three = R.rasterize(ST, F, attrs, **kw)
     assert one.foldover.any() and (one.triangle >= 0).mean() > 0.9
     for name in ("values", "coverage", "triangle", "foldover"):

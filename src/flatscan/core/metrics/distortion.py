@@ -34,13 +34,11 @@ flattening has positive areas everywhere; see
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from itertools import pairwise
 
 import numpy as np
 
-from flatscan.core._threads import compute_threads
+from flatscan.core._threads import in_ranges, range_workers
 from flatscan.core.geometry import check_faces, check_flat, check_mesh, flipped_triangles
 from flatscan.core.metrics import _kernels
 
@@ -102,18 +100,6 @@ class TriangleDistortion:
     def valid(self) -> np.ndarray:
         """Triangles with a positive surface area, shape (m,), bool."""
         return np.isfinite(self.sigma1)
-
-
-def _in_ranges(kernel, m: int, *args) -> None:
-    """``kernel(*args, lo, hi)`` over ``0:m`` in ranges on the compute threads (each triangle on its own)."""
-    workers = min(compute_threads(), 4) if m >= _THREAD_MIN else 1
-    if workers == 1:
-        kernel(*args, 0, m)
-        return
-    cuts = [m * j // workers for j in range(workers + 1)]
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        for f in [pool.submit(kernel, *args, lo, hi) for lo, hi in pairwise(cuts)]:
-            f.result()
 
 
 def _check_mesh(V, F, ST) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -178,8 +164,9 @@ def triangle_distortion(
 
     s1, s2, l2, linf, conformal, area_flat, ratio = (np.empty(m) for _ in range(7))
     angle_diff = np.empty((m, 3))
-    _in_ranges(_kernels.distortion_pass, m, V, ST, F, A3, signed, c, s1, s2, l2, linf, conformal, area_flat, ratio,
-               angle_diff)
+    # each triangle on its own: ranges of them on the compute threads
+    in_ranges(_kernels.distortion_pass, m, V, ST, F, A3, signed, c, s1, s2, l2, linf, conformal, area_flat, ratio,
+              angle_diff, workers=range_workers(m, _THREAD_MIN))
 
     if orientation == "uv" or signed[valid].sum() >= 0:
         flipped = flipped_triangles(signed)

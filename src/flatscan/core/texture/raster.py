@@ -34,13 +34,11 @@ the convention.
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from itertools import pairwise
 
 import numpy as np
 
-from flatscan.core._threads import compute_threads
+from flatscan.core._threads import in_ranges, range_workers
 from flatscan.core.geometry import check_faces, check_flat, flipped_triangles, signed_areas, signed_areas_pass
 from flatscan.core.metrics._kernels import areas as _areas
 from flatscan.core.texture._kernels import scan_rows
@@ -399,14 +397,8 @@ def rasterize(ST: np.ndarray, F: np.ndarray, attrs: np.ndarray, *, bounds, size)
     values = np.full((h, w, attrs.shape[1]), np.nan)
     owner = np.full((h, w), -1, np.int64)
     args = (XY, np.ascontiguousarray(F), np.ascontiguousarray(attrs), flipped, _EPS, values, owner)
-    workers = min(compute_threads(), 4) if len(F) >= _THREAD_MIN and h > 1 else 1
-    if workers == 1:
-        scan_rows(*args, 0, h)
-    else:  # bands of rows on threads: each pixel sees the same triangles in the same order
-        cuts = [h * j // workers for j in range(workers + 1)]
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            for f in [pool.submit(scan_rows, *args, a, b) for a, b in pairwise(cuts)]:
-                f.result()
+    # bands of rows on threads: each pixel sees the same triangles in the same order
+    in_ranges(scan_rows, h, *args, workers=range_workers(len(F), _THREAD_MIN) if h > 1 else 1)
     coverage = owner >= 0
     foldover = np.zeros((h, w), bool)
     foldover[coverage] = flipped[owner[coverage]]

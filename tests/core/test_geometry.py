@@ -82,3 +82,14 @@ def test_signed_areas_are_the_numpy_formula_bit_for_bit():
     np.testing.assert_array_equal(signed_areas(ST, F), want)
     np.testing.assert_array_equal(signed_areas(ST[:, ::-1], F), -want)  # strided input
     assert signed_areas(ST, np.zeros((0, 3), np.int64)).shape == (0,)
+
+
+def test_folded_triangles_are_the_flipped_and_the_collapsed_ones():
+    from flatscan.core.geometry import collapsed_triangles, flipped_triangles, folded_triangles, signed_areas
+
+    ST = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0], [2.0, 0.0], [3.0, 0.0]])
+    F = np.array([[0, 1, 2], [1, 3, 2], [0, 2, 1], [1, 4, 5], [1, 3, 4]])  # ok, ok, flipped, collapsed, flipped
+    area = signed_areas(ST, F)
+    want = np.flatnonzero(flipped_triangles(area) | collapsed_triangles(area))
+    np.testing.assert_array_equal(folded_triangles(ST, F), want)
+    np.testing.assert_array_equal(want, [2, 3, 4])

@@ -34,6 +34,7 @@ __all__ = [
     "face_areas",
     "face_normals",
     "flipped_triangles",
+    "folded_triangles",
     "signed_areas",
     "surface_area",
     "vertex_areas",
@@ -309,3 +310,23 @@ def collapsed_triangles(area: np.ndarray) -> np.ndarray:
     area = np.asarray(area, dtype=np.float64)
     with np.errstate(invalid="ignore"):
         return np.abs(area) <= _tolerance(area)
+
+
+def folded_triangles(ST: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Ids of the triangles a map folds: flipped or collapsed in ``(s, t)``, shape (b,), int64.
+
+    :func:`flipped_triangles` or :func:`collapsed_triangles` of the
+    :func:`signed_areas`, with their one tolerance computed once. What a
+    fold-free (injective) map has none of.
+
+    Parameters
+    ----------
+    ST : array_like, shape (n, 2), float64
+        Flat positions, ``(s, t)`` metres.
+    F : array_like, shape (m, 3), int64
+        Triangles in the package winding.
+    """
+    area = signed_areas(ST, F)
+    tol = _tolerance(area)
+    with np.errstate(invalid="ignore"):
+        return np.flatnonzero((area < -tol) | (np.abs(area) <= tol))

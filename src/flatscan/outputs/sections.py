@@ -46,12 +46,11 @@ def refinement_section(result, F: np.ndarray, seconds: float | None = None) -> R
     seconds : float, optional
         The whole refinement stage (full-resolution distances included).
     """
-    from flatscan.core.geometry import collapsed_triangles, flipped_triangles, signed_areas
+    from flatscan.core.geometry import folded_triangles
 
     if result is None:
         return None
-    area = signed_areas(result.ST, F)
-    folded = int((flipped_triangles(area) | collapsed_triangles(area)).sum())
+    folded = len(folded_triangles(result.ST, F))
     return Refinement(method="injective", start=str(result.start), iterations=int(result.iterations),
                       untangle_iterations=int(result.untangle_iterations),
                       stress1_before=_finite(result.stress_initial), stress1_after=_finite(result.stress_final),

@@ -13,7 +13,8 @@ from flatscan.core.flatten import flatten
 from flatscan.core.interpolate.multires import upsample_st
 from flatscan.core.geometry import signed_areas
 from flatscan.core.mesh import triangulate_grid
-from flatscan.core.refine.local import folded, unfold_local
+from flatscan.core.geometry import folded_triangles as folded
+from flatscan.core.refine.local import unfold_local
 from tests.core.grid import grid_surface
 from tests.core.refine.test_coarse import CAPPED
 from tests.core.test_flatten_multires import sinsin_mesh

@@ -35,22 +35,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from flatscan.core.geometry import collapsed_triangles, flipped_triangles, signed_areas
+from flatscan.core.geometry import folded_triangles, signed_areas
 from flatscan.core.mesh.manifold import vertex_rings
 from flatscan.core.refine._solver import Energy, lbfgs, preconditioner, untangle
 
-__all__ = ["folded", "unfold_local"]
+__all__ = ["unfold_local"]
 
 _POLISH = 50  # bounded L-BFGS steps on the symmetric Dirichlet energy after the untangling
 # Untangling rounds of up to 100 steps to a relative decrease of 1e-6, 50 rounds without fewer folds
 # before giving up: folds in a squeezed part of a scene's map needed 1000-2000 steps on a 2-ring patch
 _SCHEDULE = {"inner": 100, "inner_tol": 1e-6, "patience": 50}
-
-
-def folded(ST: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """Ids of the flipped or collapsed triangles (:mod:`flatscan.core.geometry` rules), shape (b,), int64."""
-    area = signed_areas(ST, F)
-    return np.flatnonzero(flipped_triangles(area) | collapsed_triangles(area))
 
 
 def _unfold_patch(V, F, ST, free, max_iter):
@@ -117,7 +111,7 @@ def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8
         Vertices freed by the kept tries (0 when nothing changed).
     """
     F = np.asarray(F, np.int64)
-    bad = folded(ST, F)
+    bad = folded_triangles(ST, F)
     out, moved = ST, np.zeros(len(V), bool)
     if len(bad):
         # Every try stays within max(rings) edges of the folds: work on those triangles only.
@@ -127,7 +121,7 @@ def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8
         # no room) must not keep the others folded, as one patch over all of them did on scenes.
         for seed in _clusters(near, len(V), seeds, int(rings[0])):
             out = _unfold_cluster(V, near, out, seed, rings, max_iter, moved)
-    return out, len(bad), len(folded(out, F)), int(moved.sum())
+    return out, len(bad), len(folded_triangles(out, F)), int(moved.sum())
 
 
 def _clusters(F: np.ndarray, n: int, seeds: np.ndarray, rings: int) -> list[np.ndarray]:
@@ -154,11 +148,11 @@ def _unfold_cluster(V, F, ST, seed, rings, max_iter, moved):
     for r in rings:
         free = vertex_rings(F, len(V), seed, int(r))
         touched = free[F].any(axis=1)
-        before = len(folded(best, F[touched]))
+        before = len(folded_triangles(best, F[touched]))
         out = _unfold_patch(V, F, best, free, max_iter)
         if out is None:
             continue
-        left = len(folded(out, F[touched]))
+        left = len(folded_triangles(out, F[touched]))
         if left < before:
             best, best_free = out, free
         if left == 0:

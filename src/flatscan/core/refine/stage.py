@@ -31,10 +31,10 @@ import time
 
 import numpy as np
 
-from flatscan.core.geometry import collapsed_triangles, flipped_triangles, signed_areas
+from flatscan.core.geometry import folded_triangles
 from flatscan.core.mesh.manifold import manifold_mesh
 from flatscan.core.refine.injective import InjectiveResult, landmark_subset, refine_injective
-from flatscan.core.refine.local import folded, unfold_local
+from flatscan.core.refine.local import unfold_local
 
 __all__ = ["REFINE_METHODS", "align_rigid", "check_refine", "injective_map", "refine_level", "refine_map",
            "refine_surface"]
@@ -107,8 +107,7 @@ def refine_surface(V: np.ndarray, F: np.ndarray, ST0: np.ndarray, D: np.ndarray,
         return dataclasses.replace(res, ST=moved)
     ST = ST0.copy()
     ST[mm.vertex_old] = moved
-    area = signed_areas(ST, F)
-    bad = int((flipped_triangles(area) | collapsed_triangles(area)).sum())
+    bad = len(folded_triangles(ST, F))
     reason = res.reason
     if mm.dropped_triangles:
         reason += (f"; {mm.dropped_triangles} triangles outside the surface's manifold part (pieces hinged at "
@@ -214,7 +213,7 @@ def _unfold_upsampled(surface, flat):
     from flatscan.core.interpolate.multires import fill_outside, upsample_st
 
     V, F, ST = surface.V, surface.F, flat.ST
-    before = len(folded(ST, F))
+    before = len(folded_triangles(ST, F))
     if not before:
         return ST, "", 0
     pixels = surface.grid.vertex_pixel

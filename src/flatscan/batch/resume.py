@@ -75,13 +75,18 @@ def up_to_date(final: Path, key: str) -> dict | None:
         return None
     if not (final / CONFIG_YAML).is_file():
         return None
-    for o in run.get("outputs") or []:
+    return run if _files_intact(final, run.get("outputs")) else None
+
+
+def _files_intact(folder: Path, listed, skip: str | None = None) -> bool:
+    """Every file of a marker's ``outputs`` list (``{path, bytes}``) is in ``folder`` with its size (``skip`` aside)."""
+    for o in listed or []:
         try:
-            if (final / o["path"]).stat().st_size != o["bytes"]:
-                return None
+            if o["path"] != skip and (folder / o["path"]).stat().st_size != o["bytes"]:
+                return False
         except (OSError, KeyError, TypeError):
-            return None
-    return run
+            return False
+    return True
 
 
 
@@ -127,10 +132,5 @@ def sequence_up_to_date(folder: Path, key: str | None) -> dict | None:
     if (marker is None or marker.get("kind") != "sequence" or marker.get("status") != "done"
             or marker.get("key") != key or marker.get("complete") is not True):
         return None
-    for o in marker.get("outputs") or []:
-        try:
-            if o["path"] != RUN_JSON and (folder / o["path"]).stat().st_size != o["bytes"]:
-                return None
-        except (OSError, KeyError, TypeError):
-            return None
-    return marker
+    # the marker lists itself as written when the run started ("running"): its own size has changed
+    return marker if _files_intact(folder, marker.get("outputs"), skip=RUN_JSON) else None

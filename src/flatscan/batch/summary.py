@@ -5,7 +5,7 @@ metrics``); ``summary.csv`` flattens each scan's metrics into columns
 (``mesh.n_vertices``), ``summary.json`` keeps them nested. The batch's
 ``sequence:`` entries follow the scans: in ``summary.json`` under
 ``sequences``, in ``summary.csv`` as rows whose stage is ``sequence``
-(status ``ok``, ``partial`` or ``failed``, frame counts in
+(status ``ok``, ``skipped``, ``partial`` or ``failed``, frame counts in
 ``sequence_frames`` and ``sequence_in_mean``).
 """
 
@@ -82,8 +82,8 @@ class BatchResult:
         One record per scan in config order (``scan, status, stage, error,
         seconds, folder, key, metrics``), as in ``summary.json``.
     exit_code : int
-        0 all ok or skipped, 1 some scan failed (or a sequence is not
-        ``ok``), 130 interrupted.
+        0 all ok or skipped, 1 some scan failed (or a sequence is
+        ``partial`` or ``failed``), 130 interrupted.
     sequences : tuple of dict
         One record per ``sequence:`` entry (``name, status, error, frames,
         in_mean, folder, seconds``; :func:`flatscan.batch.sequences.run_sequences`).

@@ -42,7 +42,7 @@ def example(kind: str = "mesh") -> M.Metrics:
 def test_round_trip_through_json(kind):
     m = example(kind)
     doc = json.loads(json.dumps(m.to_dict()))
-    assert list(doc)[0] == "schema_version" and doc["schema_version"] == M.SCHEMA_VERSION == 2
+    assert list(doc)[0] == "schema_version" and doc["schema_version"] == M.SCHEMA_VERSION == 3
     assert M.Metrics.from_dict(doc) == m
     assert ("geodesic_step" in doc["summary"]) == (kind == "range")  # a grid-only column
     assert (doc["grid"] is None) == (kind == "mesh") and (doc["mesh_file"] is None) == (kind == "range")
@@ -57,10 +57,12 @@ def test_non_finite_values_are_written_as_null():
 def test_documents_that_do_not_follow_the_schema_are_refused_by_key_path():
     doc = example().to_dict()
     cases = [
-        ({**doc, "schema_version": 3}, "schema_version 3 is not supported; this flatscan reads version 2"),
+        ({**doc, "schema_version": 4}, "schema_version 4 is not supported; this flatscan reads version 3; "
+                                       "run the scan again"),
+        ({**doc, "schema_version": [2]}, "schema_version [2] is not supported; this flatscan reads version 3; "),
         ({k: v for k, v in doc.items() if k != "schema_version"},
          "no schema_version: written by a flatscan older than the metrics schema (version 1); "
-         "this flatscan reads version 2, run the scan again"),
+         "this flatscan reads version 3, run the scan again"),
         ({**doc, "extra": 1}, "metrics.json: unknown key 'extra' (expected one of summary, "),
         ({**doc, "surface": {**doc["surface"], "vertices": "many"}}, "surface.vertices: expected int, got str"),
         ({**doc, "mds": {**doc["mds"], "smacof": {**doc["mds"]["smacof"], "converged": 1}}},
@@ -95,3 +97,35 @@ def test_the_injective_refinement_round_trips():
     doc = json.loads(json.dumps(m.to_dict()))
     assert doc["mds"]["refinement"]["start"] == "untangled"
     assert M.Metrics.from_dict(doc) == m
+
+
+def test_a_version_2_document_is_refused_saying_what_version_3_added():
+    doc = {k: v for k, v in example("range").to_dict().items() if k != "sequence"}
+    with pytest.raises(M.MetricsSchemaError) as err:
+        M.Metrics.from_dict({**doc, "schema_version": 2})
+    assert str(err.value) == ("schema_version 2 is not supported; this flatscan reads version 3 (version 3 added the "
+                              "'sequence' section (a sequence frame's motion into the reference plane; null for a "
+                              "single scan)); run the scan again")
+    assert M.Metrics.from_dict({**doc, "schema_version": 3}).sequence is None  # the section is optional
+
+
+def test_a_sequence_frame_round_trips_and_its_section_is_checked():
+    m = dataclasses.replace(example("range"), sequence=M.SequenceAlignment(
+        reference="frame_000", angle_deg=-12.5, shift_st_m=(0.001, -0.002), residual=True, status="ok",
+        ecc_before=0.7, ecc_after=0.98, own_bounds_st_m=(-0.05, -0.04, 0.05, 0.06), own_size=(100, 100)))
+    doc = json.loads(json.dumps(m.to_dict()))
+    assert doc["sequence"]["rule"].startswith("st_ref = R(angle) st_own + shift")
+    assert M.Metrics.from_dict(doc) == m
+    bad = {**doc, "sequence": {**doc["sequence"], "angle": 1.0}}
+    with pytest.raises(M.MetricsSchemaError, match="^sequence: unknown key 'angle' "):
+        M.Metrics.from_dict(bad)
+    bad = {**doc, "sequence": {k: v for k, v in doc["sequence"].items() if k != "own_size"}}
+    with pytest.raises(M.MetricsSchemaError, match="^sequence.own_size: missing$"):
+        M.Metrics.from_dict(bad)
+
+
+def test_the_capture_texture_coverage_is_a_share():
+    m = example("range")
+    cap = dataclasses.replace(m.grid.capture, texture_coverage=0.99)
+    m = dataclasses.replace(m, grid=dataclasses.replace(m.grid, capture=cap))
+    assert M.Metrics.from_dict(json.loads(json.dumps(m.to_dict()))).grid.capture.texture_coverage == 0.99

@@ -11,7 +11,9 @@ import pytest
 from flatscan.core.settings import OUTPUTS, Settings
 from flatscan.outputs.catalog import CATALOG, FIGURES, MATERIAL, files_for, selected
 from flatscan.outputs.data import OutputData, fig5_pairs, grid_landmarks_document
-from flatscan.outputs.writer import write_metrics, write_outputs
+from flatscan.outputs import MetricsSchemaError
+from flatscan.outputs.writer import read_metrics, write_metrics, write_outputs
+from tests.outputs.test_metrics import example
 from flatscan.sources.mesh.meshfile import read_mesh
 
 
@@ -60,8 +62,19 @@ def test_writer_writes_what_is_asked_and_skips_what_is_missing(tmp_path):
     settings = dataclasses.replace(Settings(), outputs=("st_map", "chessboard_overlay", "metrics"))
     assert write_outputs(only, data(st_map=st, overlay=np.zeros((5, 5, 3))), settings) == [
         "chessboard_overlay.png", "st_map.exr"]
-    assert write_metrics(only, {"schema_version": 2}, settings) == ["metrics.json"]
-    assert write_metrics(only, {}, dataclasses.replace(settings, outputs=("st_map",))) == []
+    m = example("range")
+    assert write_metrics(only, m, settings) == ["metrics.json"]
+    assert read_metrics(only) == m
+    assert write_metrics(tmp_path / "none", m, dataclasses.replace(settings, outputs=("st_map",))) == []
+
+
+def test_metrics_are_written_only_through_the_schema(tmp_path):
+    with pytest.raises(TypeError, match="^metrics: expected a Metrics, got dict$"):
+        write_metrics(tmp_path, {"schema_version": 3}, Settings())
+    assert not (tmp_path / "metrics.json").exists()
+    (tmp_path / "metrics.json").write_text(json.dumps({**example("mesh").to_dict(), "extra": 1}))
+    with pytest.raises(MetricsSchemaError, match=r"metrics.json: metrics.json: unknown key 'extra'"):
+        read_metrics(tmp_path)
 
 
 def test_the_chessboard_mesh_is_a_second_material_library_over_one_obj(tmp_path):

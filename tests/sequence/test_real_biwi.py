@@ -68,3 +68,14 @@ def test_a_known_turn_of_a_real_flat_texture_is_recovered(biwi):
           f" mm; ECC {fit.ecc_before:.3f} -> {fit.ecc_after:.3f}")
     assert got.angle_deg == pytest.approx(9.0, abs=0.3)
     np.testing.assert_allclose(got.shift, truth.shift, atol=0.5e-3)
+
+
+def test_the_real_frames_read_back_through_the_schema(biwi):
+    from flatscan.outputs import read_metrics
+
+    result, out = biwi
+    for row in result["rows"]:
+        m = read_metrics(out / row["frame"])  # a registered colour camera's texture_coverage is a share
+        assert 0.9 < m.grid.capture.texture_coverage <= 1.0
+        assert m.sequence.reference == "biwi-face-0" and m.sequence.status == row["status"]
+        assert m.texture.bounds_st_m == pytest.approx(result["canvas"]["bounds_st_m"])

@@ -6,6 +6,8 @@ Sections shared by both inputs (``summary``, ``surface``, ``cleaning``,
 has (``grid``: the capture and the geodesic level) and one only a mesh file
 has (``mesh_file``: the file, its units, the cut plane, the clean-up report,
 the orientation rule). A key that does not apply to an input is ``null``.
+``sequence`` is filled only for a frame of ``flatscan sequence`` (its motion
+into the sequence reference's (s, t) plane and its own canvas before it).
 
 :meth:`Metrics.to_dict` gives the JSON-ready document; :meth:`Metrics.from_dict`
 reads one back, refusing another ``schema_version`` or an unknown key with a
@@ -15,23 +17,20 @@ message that names it. The README's "metrics.json" section lists the keys.
 from __future__ import annotations
 
 import dataclasses
-import math
-import typing
 from dataclasses import dataclass, field
-from types import NoneType, UnionType
 
-import numpy as np
+from flatscan.outputs.doctree import MetricsSchemaError, build, plain
 
 __all__ = ["SCHEMA_VERSION", "Metrics", "Summary", "SurfaceCounts", "Cleaning", "LandmarkInfo", "Smacof",
            "Refinement", "Mds", "Stress1", "Distortion", "TextureInfo", "Quality", "CaptureInfo", "GeodesicLevelInfo", "Grid",
-           "MeshFile", "MetricsSchemaError"]
+           "MeshFile", "SequenceAlignment", "MetricsSchemaError"]
 
 #: Version of the layout below; version 1 is the unversioned dictionary of flatscan before the schema.
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 
-
-class MetricsSchemaError(ValueError):
-    """A ``metrics.json`` document that does not follow this schema (the message names the key)."""
+#: What each earlier version lacks, for the message that refuses it.
+_CHANGES = {2: "version 3 added the 'sequence' section (a sequence frame's motion into the reference plane; "
+               "null for a single scan)"}
 
 
 @dataclass(frozen=True)
@@ -55,7 +54,7 @@ class Summary:
     seconds: float | None = None  # the whole scan
 
     def to_dict(self) -> dict:
-        d = _plain(self)
+        d = plain(self)
         if d["geodesic_step"] is None:  # grid-only column: absent for a mesh file, as before the schema
             del d["geodesic_step"]
         return d
@@ -226,7 +225,7 @@ class CaptureInfo:
     footprint_median_m: float | None
     range_kind: str | None = None
     texture_kind: str | None = None
-    texture_coverage: dict | None = None
+    texture_coverage: float | None = None  # share of the valid pixels the texture covers
     invalid_counts: dict | None = None  # pixels each ``invalid:`` rule dropped, by rule name
     resolved_paths: dict | None = None  # the range (and texture) files as resolved (links followed)
 
@@ -271,6 +270,31 @@ class MeshFile:
 
 
 @dataclass(frozen=True)
+class SequenceAlignment:
+    """A frame of ``flatscan sequence`` only: its motion into the reference frame's (s, t) plane.
+
+    The frame's files are rewritten in the reference's plane
+    (:func:`flatscan.sequence.rewrite.rewrite_frame`): ``texture`` then
+    describes the common canvas, and this section keeps the frame's own
+    canvas (``own_bounds_st_m`` as (s0, t0, s1, t1) metres, ``own_size`` as
+    (rows, cols)) and the motion ``st_ref = R(angle_deg) st_own +
+    shift_st_m`` (plus the dense residual of ``residual_st.exr`` when
+    ``residual`` is true).
+    """
+
+    reference: str  # the reference frame's name
+    angle_deg: float
+    shift_st_m: tuple[float, ...]  # (ds, dt) metres
+    residual: bool
+    status: str  # "reference", "ok" or "low_ecc"
+    ecc_before: float | None
+    ecc_after: float | None
+    own_bounds_st_m: tuple[float, ...]
+    own_size: tuple[int, ...]
+    rule: str = "st_ref = R(angle) st_own + shift (+ dense residual when residual is true)"
+
+
+@dataclass(frozen=True)
 class Metrics:
     """The whole ``metrics.json`` of one scan."""
 
@@ -287,6 +311,7 @@ class Metrics:
     seconds: dict = field(default_factory=dict)
     grid: Grid | None = None
     mesh_file: MeshFile | None = None
+    sequence: SequenceAlignment | None = None
     schema_version: int = SCHEMA_VERSION
 
     def __post_init__(self):
@@ -308,7 +333,7 @@ class Metrics:
         for f in dataclasses.fields(self):
             if f.name != "schema_version":
                 v = getattr(self, f.name)
-                d[f.name] = v.to_dict() if isinstance(v, Summary) else _plain(v)
+                d[f.name] = v.to_dict() if isinstance(v, Summary) else plain(v)
         return d
 
     @classmethod
@@ -329,85 +354,12 @@ class Metrics:
             raise MetricsSchemaError("no schema_version: written by a flatscan older than the metrics schema "
                                      f"(version 1); this flatscan reads version {SCHEMA_VERSION}, run the scan again")
         if version != SCHEMA_VERSION:
+            change = f" ({_CHANGES[version]})" if isinstance(version, int) and version in _CHANGES else ""
             raise MetricsSchemaError(f"schema_version {version!r} is not supported; this flatscan reads "
-                                     f"version {SCHEMA_VERSION}")
+                                     f"version {SCHEMA_VERSION}{change}; run the scan again")
         try:
-            return _build(cls, doc, "")
+            return build(cls, doc, "")
         except (TypeError, ValueError) as exc:
             if isinstance(exc, MetricsSchemaError):
                 raise
             raise MetricsSchemaError(str(exc)) from None
-
-
-# --- plain form and back -------------------------------------------------------------------------
-
-def _plain(x):
-    """JSON-ready form: dataclasses to dicts, tuples and arrays to lists, NaN/inf to None."""
-    if dataclasses.is_dataclass(x) and not isinstance(x, type):
-        return {f.name: _plain(getattr(x, f.name)) for f in dataclasses.fields(x)}
-    if isinstance(x, dict):
-        return {str(k): _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple, np.ndarray)):
-        return [_plain(v) for v in (x.tolist() if isinstance(x, np.ndarray) else x)]
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    return x
-
-
-_HINTS: dict = {}
-
-
-def _hints(cls) -> dict:
-    if cls not in _HINTS:
-        _HINTS[cls] = typing.get_type_hints(cls)
-    return _HINTS[cls]
-
-
-def _build(cls, doc, path: str):
-    where = path.rstrip(".") or "metrics.json"
-    if not isinstance(doc, dict):
-        raise MetricsSchemaError(f"{where}: expected a mapping, got {type(doc).__name__}")
-    names = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(set(doc) - set(names))
-    if unknown:
-        raise MetricsSchemaError(f"{where}: unknown key {unknown[0]!r} (expected one of {', '.join(names)})")
-    hints = _hints(cls)
-    kw = {}
-    for name, f in names.items():
-        if name not in doc:
-            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-                raise MetricsSchemaError(f"{path}{name}: missing")
-            continue
-        kw[name] = _value(hints[name], doc[name], f"{path}{name}")
-    return cls(**kw)
-
-
-def _value(hint, v, path: str):
-    args = typing.get_args(hint)
-    if typing.get_origin(hint) in (typing.Union, UnionType):
-        if v is None:
-            if NoneType in args:
-                return None
-            raise MetricsSchemaError(f"{path}: expected a value, got null")
-        hint = next(a for a in args if a is not NoneType)
-        return _value(hint, v, path)
-    if v is None and hint is not typing.Any:
-        raise MetricsSchemaError(f"{path}: expected a value, got null")
-    if dataclasses.is_dataclass(hint):
-        return _build(hint, v, path + ".")
-    if typing.get_origin(hint) is tuple:
-        if not isinstance(v, list):
-            raise MetricsSchemaError(f"{path}: expected a list, got {type(v).__name__}")
-        return tuple(v)
-    if hint is float:
-        if v is None or isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise MetricsSchemaError(f"{path}: expected a number, got {v!r}")
-        return float(v)
-    if hint in (int, bool, str, dict):
-        if not isinstance(v, hint) or (hint is int and isinstance(v, bool)):
-            raise MetricsSchemaError(f"{path}: expected {hint.__name__}, got {type(v).__name__}")
-    return v

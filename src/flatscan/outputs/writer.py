@@ -2,7 +2,9 @@
 
 :func:`write_outputs` writes every output the settings ask for except
 ``metrics.json``; :func:`write_metrics` writes that one last, so that the
-``seconds`` it records include the output stage itself.
+``seconds`` it records include the output stage itself. :func:`read_metrics`
+reads it back: whatever edits a scan's metrics afterwards (a sequence
+rewriting its frames) goes through these two and the schema.
 """
 
 from __future__ import annotations
@@ -10,10 +12,14 @@ from __future__ import annotations
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from flatscan.outputs.catalog import selected
+from flatscan.outputs.catalog import entry, selected
 from flatscan.outputs.data import OutputData
+from flatscan.outputs.metrics import Metrics
 
-__all__ = ["OutputData", "write_metrics", "write_outputs"]
+__all__ = ["METRICS_JSON", "OutputData", "read_metrics", "write_metrics", "write_outputs"]
+
+#: The file of the catalog's ``metrics`` output.
+METRICS_JSON = entry("metrics").files[0]
 
 
 def write_outputs(out_dir, data: OutputData, settings) -> list[str]:
@@ -62,26 +68,55 @@ def write_outputs(out_dir, data: OutputData, settings) -> list[str]:
     return [f for e in todo for f in files[e.name]]
 
 
-def write_metrics(out_dir, metrics, settings) -> list[str]:
-    """Write ``metrics.json`` when ``settings.outputs`` asks for it.
+def write_metrics(out_dir, metrics: Metrics, settings=None) -> list[str]:
+    """Write ``metrics.json`` through the schema, when ``settings.outputs`` asks for it.
 
     Parameters
     ----------
     out_dir : str or Path
-    metrics : Metrics or dict
-        A :class:`flatscan.outputs.metrics.Metrics` (written through its
-        ``to_dict()``) or an already plain mapping.
-    settings : Settings
+    metrics : Metrics
+        Written through :meth:`~flatscan.outputs.metrics.Metrics.to_dict`.
+    settings : Settings or None
+        Only ``settings.outputs`` is read; None writes the file (an edit of
+        one that was written, see :func:`read_metrics`).
 
     Returns
     -------
     list of str
         ``["metrics.json"]`` or ``[]``.
+
+    Raises
+    ------
+    TypeError
+        If ``metrics`` is not a :class:`~flatscan.outputs.metrics.Metrics`.
     """
-    if "metrics" not in settings.outputs:
+    if not isinstance(metrics, Metrics):
+        raise TypeError(f"metrics: expected a Metrics, got {type(metrics).__name__}")
+    if settings is not None and "metrics" not in settings.outputs:
         return []
     from flatscan.outputs.files import write_json
 
-    doc = metrics.to_dict() if hasattr(metrics, "to_dict") else dict(metrics)
-    write_json(Path(out_dir) / "metrics.json", doc)
-    return ["metrics.json"]
+    write_json(Path(out_dir) / METRICS_JSON, metrics.to_dict())
+    return [METRICS_JSON]
+
+
+def read_metrics(folder) -> Metrics:
+    """The ``metrics.json`` of a scan's output folder, read through the schema.
+
+    Raises
+    ------
+    MetricsSchemaError
+        If the document does not follow the schema (the message starts with
+        the file's path and names the key).
+    OSError, json.JSONDecodeError
+        If the file cannot be read or is not JSON.
+    """
+    import json
+
+    from flatscan.outputs.doctree import MetricsSchemaError
+
+    path = Path(folder) / METRICS_JSON
+    try:
+        return Metrics.from_dict(json.loads(path.read_text(encoding="utf-8")))
+    except MetricsSchemaError as exc:
+        raise MetricsSchemaError(f"{path}: {exc}") from None

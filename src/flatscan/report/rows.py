@@ -78,8 +78,17 @@ _FLATTENING = (
     ("seconds, total", ("seconds", "total"), ".2f"),
 )
 
+# A frame of `flatscan sequence` only: its motion into the reference's plane (null otherwise, left out).
+_SEQUENCE = (
+    ("sequence reference", ("sequence", "reference"), "s"),
+    ("sequence status", ("sequence", "status"), "s"),
+    ("sequence: turn into the reference [deg]", ("sequence", "angle_deg"), ".3f"),
+    ("sequence: shift into the reference [mm]", ("sequence", "shift_st_m"), "mm"),
+    ("sequence: ECC after alignment", ("sequence", "ecc_after"), ".4f"),
+)
+
 #: Rows of a scan's metrics table, in order: (label, path into the schema, format).
-METRIC_ROWS = _SURFACE + _CLEANING + _FLATTENING
+METRIC_ROWS = _SURFACE + _CLEANING + _FLATTENING + _SEQUENCE
 
 
 def get(obj, path):
@@ -92,7 +101,9 @@ def get(obj, path):
 
 
 def fmt(v, spec: str) -> str:
-    """``v`` as HTML text in format ``spec`` (``s``, ``d``, ``mm`` or a float spec); an en dash for None."""
+    """``v`` as HTML text in format ``spec`` (``s``, ``d``, ``mm`` or a float spec); an en dash for None.
+
+    ``mm`` shows metres as millimetres (a tuple comma-separated)."""
     if v is None:
         return "&ndash;"
     if isinstance(v, float) and not math.isfinite(v):
@@ -103,7 +114,7 @@ def fmt(v, spec: str) -> str:
         if spec == "d":
             return f"{int(v):d}"
         if spec == "mm":
-            return f"{float(v) * 1e3:.3f}"
+            return ", ".join(f"{float(x) * 1e3:.3f}" for x in v) if isinstance(v, (list, tuple)) else f"{float(v) * 1e3:.3f}"
         if spec == "stretch":
             return f"{float(v):.4f}"
         return format(float(v), spec)
@@ -154,7 +165,7 @@ def _quality_rows(m) -> list[tuple[str, str]]:
 def metric_rows(m) -> list[tuple[str, str]]:
     """(label, HTML value) rows of one scan's table: surface, its own clean-up, quality, flattening."""
     return (_rows(m, _SURFACE) + _rows(m, _CLEANING) + _filter_rows(m) + _quality_rows(m)
-            + _rows(m, _FLATTENING))
+            + _rows(m, _FLATTENING) + _rows(m, _SEQUENCE))
 
 
 def summary_cells(m) -> list[str]:

@@ -9,21 +9,26 @@ rewrites every file that holds (s, t):
 * ``flat_texture.png`` (and ``flat_chessboard.png``): resampled onto the
   common canvas (one bilinear resampling of the frame's own texture);
 * ``st_map.exr``: S, T of every capture pixel mapped into the common plane;
-* ``mesh.obj`` / ``mesh_chessboard.obj``: ``vt`` recomputed for the common
-  canvas (the same surface point keeps its texel);
+* ``mesh.obj`` (the OBJ of the catalog's ``mesh`` output): ``vt``
+  recomputed for the common canvas (the same surface point keeps its texel);
 * ``landmarks.json``: ``st`` of each landmark;
-* ``metrics.json``: ``texture`` describes the common canvas; a ``sequence``
-  section keeps the frame's own bounds and the motion;
+* ``metrics.json``: read through the schema
+  (:func:`flatscan.outputs.read_metrics`), its ``texture`` replaced by the
+  common canvas and its ``sequence`` section
+  (:class:`~flatscan.outputs.metrics.SequenceAlignment`) set to the motion and
+  the frame's own canvas, written back by :func:`flatscan.outputs.write_metrics`;
 * ``residual_st.exr`` (new, when the dense residual is used): its (ds, dt)
   field on the common canvas, so that :func:`read_residual` and
   :func:`~flatscan.sequence.align.reference_to_frame` undo the motion.
 
 The chessboard overlay on the capture is unchanged: it is the same board,
-now drawn rotated in the common plane.
+now drawn rotated in the common plane. Every file name is the output
+catalog's (:mod:`flatscan.outputs.catalog`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 from pathlib import Path
@@ -37,6 +42,13 @@ __all__ = ["rewrite_frame", "read_rgba", "rewrite_obj_texcoords", "read_residual
 
 #: The dense residual of a frame (channels DS, DT: metres on the common canvas of ``metrics.json``'s texture).
 RESIDUAL_EXR = "residual_st.exr"
+
+
+def _file(output: str, suffix: str = "") -> str:
+    """The first file of the catalog's ``output`` (ending in ``suffix``)."""
+    from flatscan.outputs.catalog import entry
+
+    return next(f for f in entry(output).files if f.endswith(suffix))
 
 
 def read_rgba(path: str | Path) -> np.ndarray:
@@ -79,13 +91,15 @@ def read_residual(folder: str | Path) -> Residual | None:
     """The residual of a rewritten frame folder, or None when it has none."""
     from flatscan.formats.images import read_exr_channels
 
+    from flatscan.outputs import read_metrics
+
     folder = Path(folder)
     if not (folder / RESIDUAL_EXR).is_file():
         return None
-    tex = json.loads((folder / "metrics.json").read_text(encoding="utf-8"))["texture"]
+    tex = read_metrics(folder).texture
     ch = read_exr_channels(folder / RESIDUAL_EXR, ["DS", "DT"])
     d = np.stack([ch["DS"], ch["DT"]], -1).astype(np.float32)
-    return Residual(d=d, bounds=tuple(tex["bounds_st_m"]), size=tuple(tex["size"]))
+    return Residual(d=d, bounds=tuple(tex.bounds_st_m), size=tuple(tex.size))
 
 
 def _rewrite_st_map(path: Path, to_ref) -> None:
@@ -126,7 +140,9 @@ def rewrite_frame(folder: str | Path, *, rigid: RigidST, residual: Residual | No
     own_st : ndarray, shape (h, w, 2), float64
         For each canvas pixel, the (s, t) in the frame's own plane it was sampled at.
     info : dict
-        Written as ``metrics.json``'s ``sequence`` section (with the own bounds added).
+        The fields of ``metrics.json``'s ``sequence`` section
+        (:class:`~flatscan.outputs.metrics.SequenceAlignment`) but the frame's
+        own canvas, which is added from its ``metrics.json``.
 
     Returns
     -------
@@ -134,50 +150,57 @@ def rewrite_frame(folder: str | Path, *, rigid: RigidST, residual: Residual | No
         The files rewritten.
     """
     from flatscan.formats.images import write_png
-    from flatscan.outputs import atomic_output_dir
+    from flatscan.outputs import METRICS_JSON, atomic_output_dir
 
     folder = Path(folder)
     to_ref = lambda st: frame_to_reference(st, rigid, residual)  # noqa: E731
+    texture, board, st_map, landmarks = (_file(n) for n in ("flat_texture", "flat_chessboard", "st_map", "landmarks"))
     done = []
     with atomic_output_dir(folder) as tmp:
         for p in folder.iterdir():
             (shutil.copytree if p.is_dir() else shutil.copy2)(p, tmp / p.name)
-        write_png(tmp / "flat_texture.png", aligned_rgba)
-        done.append("flat_texture.png")
-        if (tmp / "flat_chessboard.png").is_file():
-            board = read_rgba(tmp / "flat_chessboard.png")
-            write_png(tmp / "flat_chessboard.png", resample_rgba(board, own_bounds, own_st))
-            done.append("flat_chessboard.png")
+        write_png(tmp / texture, aligned_rgba)
+        done.append(texture)
+        if (tmp / board).is_file():
+            write_png(tmp / board, resample_rgba(read_rgba(tmp / board), own_bounds, own_st))
+            done.append(board)
         if residual is not None:  # kept so the motion can be undone: own = reference_to_frame(st, rigid, residual)
             from flatscan.formats.images import write_exr
 
             write_exr(tmp / RESIDUAL_EXR, {"DS": residual.d[..., 0], "DT": residual.d[..., 1]})
             done.append(RESIDUAL_EXR)
-        if (tmp / "st_map.exr").is_file():
-            _rewrite_st_map(tmp / "st_map.exr", to_ref)
-            done.append("st_map.exr")
-        for name in ("mesh.obj", "mesh_chessboard.obj"):
-            if (tmp / name).is_file() and rewrite_obj_texcoords(tmp / name, own_bounds, canvas_bounds, to_ref):
-                done.append(name)
-        if (tmp / "landmarks.json").is_file():
+        if (tmp / st_map).is_file():
+            _rewrite_st_map(tmp / st_map, to_ref)
+            done.append(st_map)
+        obj = _file("mesh", ".obj")
+        if (tmp / obj).is_file() and rewrite_obj_texcoords(tmp / obj, own_bounds, canvas_bounds, to_ref):
+            done.append(obj)
+        if (tmp / landmarks).is_file():
             def lm(d):
                 st = np.array([x["st"] for x in d["landmarks"]], np.float64).reshape(-1, 2)
                 for x, y in zip(d["landmarks"], to_ref(st)):
                     x["st"] = [float(y[0]), float(y[1])]
                 d["frames"] = d.get("frames", "") + " (st in the sequence reference's plane)"
-            _rewrite_json(tmp / "landmarks.json", lm)
-            done.append("landmarks.json")
-        if (tmp / "metrics.json").is_file():
-            def met(d):
-                tex = d.setdefault("texture", {})
-                seq = dict(info, own_bounds_st_m=list(own_bounds), own_size=tex.get("size"))
-                tex["bounds_st_m"] = list(canvas_bounds)
-                tex["size"] = list(canvas_size)
-                d["sequence"] = seq
-            _rewrite_json(tmp / "metrics.json", met)
-            done.append("metrics.json")
+            _rewrite_json(tmp / landmarks, lm)
+            done.append(landmarks)
+        if (tmp / METRICS_JSON).is_file():
+            _rewrite_metrics(tmp, info, own_bounds, canvas_bounds, canvas_size)
+            done.append(METRICS_JSON)
         _refresh_marker(tmp)
     return done
+
+
+def _rewrite_metrics(folder: Path, info: dict, own_bounds, canvas_bounds, canvas_size) -> None:
+    """``metrics.json`` through the schema: the texture on the common canvas, the ``sequence`` section set."""
+    from flatscan.outputs import read_metrics, write_metrics
+    from flatscan.outputs.metrics import SequenceAlignment
+
+    m = read_metrics(folder)
+    info = dict(info, shift_st_m=tuple(float(x) for x in info["shift_st_m"]))
+    seq = SequenceAlignment(**info, own_bounds_st_m=tuple(float(x) for x in own_bounds), own_size=m.texture.size)
+    tex = dataclasses.replace(m.texture, bounds_st_m=tuple(float(x) for x in canvas_bounds),
+                              size=tuple(int(x) for x in canvas_size))
+    write_metrics(folder, dataclasses.replace(m, texture=tex, sequence=seq))
 
 
 def _refresh_marker(folder: Path) -> None:

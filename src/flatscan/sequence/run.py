@@ -149,10 +149,11 @@ def _mark_root(out: Path, names: list[str], ref: int, status: str, **more) -> No
 
 
 def _own_texture(folder: Path) -> tuple[np.ndarray, tuple]:
-    import json
+    from flatscan.outputs import read_metrics
+    from flatscan.outputs.catalog import entry
 
-    tex = json.loads((folder / "metrics.json").read_text(encoding="utf-8"))["texture"]
-    return read_rgba(folder / "flat_texture.png"), tuple(float(x) for x in tex["bounds_st_m"])
+    tex = read_metrics(folder).texture
+    return read_rgba(folder / entry("flat_texture").files[0]), tuple(float(x) for x in tex.bounds_st_m)
 
 
 def _work_canvas(ref_bounds, ref_size, all_bounds) -> tuple[tuple, tuple]:
@@ -285,9 +286,9 @@ def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(
             continue
         rows[i].update(flat_size="x".join(map(str, summ.get("flat_texture_size", []))), folder=str(out / names[i]))
         if i == ref and settings.texture.pixel_size is None:  # one texel size for the whole sequence
-            import json
+            from flatscan.outputs import read_metrics
 
-            p = json.loads((out / names[i] / "metrics.json").read_text())["texture"]["pixel_size_m"]
+            p = read_metrics(out / names[i]).texture.pixel_size_m
             settings = dataclasses.replace(settings, texture=dataclasses.replace(settings.texture, pixel_size=p))
     result = _align_all(out, names, ref, rows, opts, min_ecc, fps, say)
     complete = all(r["in_mean"] for r in result["rows"])
@@ -297,11 +298,11 @@ def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(
 
 
 def _align_all(out: Path, names, ref, rows, opts, min_ecc, fps, say) -> dict:
-    import json
+    from flatscan.outputs import read_metrics
 
     own = {i: _own_texture(out / names[i]) for i, r in enumerate(rows) if r["status"] != "failed"}
     for i in own:
-        grid = json.loads((out / names[i] / "metrics.json").read_text())["grid"]["capture"]["grid"]
+        grid = read_metrics(out / names[i]).grid.capture.grid
         rows[i]["grid"] = "x".join(map(str, grid))
     ref_img, ref_bounds = own[ref]
     bounds, size = _work_canvas(ref_bounds, ref_img.shape[:2], [b for _, b in own.values()])

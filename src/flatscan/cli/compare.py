@@ -38,10 +38,10 @@ def _scan_and_settings(args):
     from flatscan.config.settings import Settings, load_settings
 
     if args.batch is None:
-        from flatscan.cli.flatten import scan_inputs
+        from flatscan.cli.flatten import scan_folder_inputs
 
         settings = load_settings(args.config) if args.config else Settings()
-        return args.scan, settings, scan_inputs(args.scan)
+        return args.scan, settings, scan_folder_inputs(args.scan)
     if args.config is not None:
         raise CommandError("--config and --batch: the batch config holds the settings")
     from flatscan.batch.config import load_batch_config

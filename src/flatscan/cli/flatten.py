@@ -13,7 +13,7 @@ from pathlib import Path
 
 from flatscan.cli._common import EXIT_FAILED, CommandError, checked_out, error, explain, landmark_count
 
-__all__ = ["register", "run", "settings_from_args", "scan_inputs"]
+__all__ = ["register", "run", "settings_from_args", "scan_folder_inputs"]
 
 _SUMMARY_KEYS = ("n_vertices", "geodesic_step", "n_landmarks", "stress1_landmarks", "stress1_pairs", "spectrum_share",
                  "negative_mass", "foldovers", "flat_texture_size", "seconds")
@@ -66,7 +66,7 @@ def _mesh_options(args):
         raise CommandError(str(exc)) from None
 
 
-def scan_inputs(scan: Path) -> list[Path]:
+def scan_folder_inputs(scan: Path) -> list[Path]:
     """The files a scan folder's run reads: the folder, its scan.yaml, range and texture (when readable)."""
     inputs = [scan]
     try:
@@ -99,7 +99,7 @@ def run(args) -> int:
                            "a scan folder's scan.yaml names its texture and units")
     settings = settings_from_args(args, mesh=mesh)
     opts = _mesh_options(args) if mesh else None
-    inputs = [args.scan] + ([args.texture] if args.texture is not None else []) if mesh else scan_inputs(args.scan)
+    inputs = [args.scan] + ([args.texture] if args.texture is not None else []) if mesh else scan_folder_inputs(args.scan)
     out = checked_out(args.out, inputs, kind="scan")
 
     from flatscan.config.settings import settings_to_dict

@@ -12,20 +12,18 @@ rename it into place, so an interrupted run never leaves a half-written image.
 
 from __future__ import annotations
 
-import os
-import tempfile
-from contextlib import contextmanager
 from pathlib import Path
 
 import cv2
 import numpy as np
 import OpenEXR
 
+from flatscan.formats.atomic import atomic_path
 from flatscan.formats.headers import ImageTooLarge, exr_header, image_header, require_regular_file
 
 __all__ = [
     "read_exr_channels", "exr_channel_names", "write_exr", "read_image", "read_color",
-    "write_png", "atomic_path",
+    "write_png",
 ]
 
 
@@ -75,31 +73,6 @@ def read_exr_channels(path: str | Path, names: list[str] | None = None, *,
         if a.ndim != 2:
             raise ValueError(f"{path}: channel {n} has shape {a.shape}, expected a 2D image")
     return out
-
-
-@contextmanager
-def atomic_path(path: str | Path):
-    """Yield a temporary path beside ``path``; rename it over ``path`` on success."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; results are ordinary files
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 # EXR compressions by name. "none" is the default, chosen for speed: on a 1280x1024

@@ -32,7 +32,7 @@ import numpy as np
 from flatscan.core import compute_threads
 from numba import njit
 
-from flatscan.formats.images import atomic_path
+from flatscan.formats.atomic import atomic_path, write_text
 
 __all__ = ["mtl_text", "obj_body", "write_textured_obj", "write_obj_materials"]
 
@@ -302,12 +302,6 @@ def _body_parts(V: np.ndarray, F: np.ndarray, VT: np.ndarray) -> tuple[list, lis
 def mtl_text(material: str, texture: str) -> str:
     """The MTL text of one unlit material textured with ``texture`` (a file name beside the MTL)."""
     return f"newmtl {material}\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nd 1\nillum 1\nmap_Kd {texture}\n"
-
-
-def write_text(path: Path, text: str) -> None:
-    """``text`` into ``path`` atomically (UTF-8)."""
-    with atomic_path(path) as tmp:
-        Path(tmp).write_text(text, encoding="utf-8")
 
 
 def _checked(V, F, VT):

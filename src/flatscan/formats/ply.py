@@ -129,7 +129,7 @@ def write_ply(path: str | Path, V: np.ndarray, F: np.ndarray, *, vertex_properti
     """
     from plyfile import PlyData, PlyElement
 
-    from flatscan.formats.images import atomic_path
+    from flatscan.formats.atomic import atomic_path
 
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)

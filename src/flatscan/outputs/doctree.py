@@ -1,6 +1,6 @@
 """A frozen dataclass tree as a JSON document and back: the reader and writer under ``metrics.json``.
 
-:func:`plain` gives the JSON-ready form of a dataclass tree; :func:`build`
+:func:`to_plain` gives the JSON-ready form of a dataclass tree; :func:`from_plain`
 reads a document back into a dataclass class, checking every key and value
 against the type hints and naming the key path of the first problem
 (:class:`MetricsSchemaError`). The schema itself is :mod:`flatscan.outputs.metrics`.
@@ -15,21 +15,21 @@ from types import NoneType, UnionType
 
 import numpy as np
 
-__all__ = ["MetricsSchemaError", "build", "plain"]
+__all__ = ["MetricsSchemaError", "from_plain", "to_plain"]
 
 
 class MetricsSchemaError(ValueError):
     """A ``metrics.json`` document that does not follow this schema (the message names the key)."""
 
 
-def plain(x):
+def to_plain(x):
     """The JSON-ready form: dataclasses to dicts, tuples and arrays to lists, NaN/inf to None."""
     if dataclasses.is_dataclass(x) and not isinstance(x, type):
-        return {f.name: plain(getattr(x, f.name)) for f in dataclasses.fields(x)}
+        return {f.name: to_plain(getattr(x, f.name)) for f in dataclasses.fields(x)}
     if isinstance(x, dict):
-        return {str(k): plain(v) for k, v in x.items()}
+        return {str(k): to_plain(v) for k, v in x.items()}
     if isinstance(x, (list, tuple, np.ndarray)):
-        return [plain(v) for v in (x.tolist() if isinstance(x, np.ndarray) else x)]
+        return [to_plain(v) for v in (x.tolist() if isinstance(x, np.ndarray) else x)]
     if isinstance(x, (bool, np.bool_)):
         return bool(x)
     if isinstance(x, (int, np.integer)):
@@ -48,7 +48,7 @@ def _hints(cls) -> dict:
     return _HINTS[cls]
 
 
-def build(cls, doc, path: str = ""):
+def from_plain(cls, doc, path: str = ""):
     """The dataclass ``cls`` read from the plain document ``doc`` (nested dataclasses too).
 
     ``path`` is the key path of ``doc`` in the whole document (``""`` at
@@ -86,7 +86,7 @@ def _value(hint, v, path: str):
     if v is None and hint is not typing.Any:
         raise MetricsSchemaError(f"{path}: expected a value, got null")
     if dataclasses.is_dataclass(hint):
-        return build(hint, v, path + ".")
+        return from_plain(hint, v, path + ".")
     if typing.get_origin(hint) is tuple:
         if not isinstance(v, list):
             raise MetricsSchemaError(f"{path}: expected a list, got {type(v).__name__}")

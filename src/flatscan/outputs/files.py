@@ -22,6 +22,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterable
 
+from flatscan.formats.atomic import write_text
+
 
 __all__ = ["atomic_output_dir", "remove_stale", "write_json", "write_text", "write_marker", "read_marker",
            "check_output_target", "disk_full_message", "list_outputs", "foreign_files", "OutputTargetError", "RUN_JSON", "TMP_PREFIX",
@@ -335,7 +337,7 @@ def atomic_output_dir(final: str | Path, *, replace: bool = True):
     tmp = Path(tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{final.name}.", dir=final.parent))
     try:
         yield tmp
-        from flatscan.formats.images import _umask
+        from flatscan.formats.atomic import _umask
 
         os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0700
         if os.path.lexists(final):
@@ -381,13 +383,6 @@ def write_json(path: str | Path, data: Any) -> None:
     """Write JSON atomically (NaN/inf written as null)."""
     text = json.dumps(_clean(data), indent=2, sort_keys=False)
     write_text(path, text + "\n")
-
-
-def write_text(path: str | Path, text: str) -> None:
-    from flatscan.formats.images import atomic_path  # here: OpenCV loads with the first write, not with --help
-
-    with atomic_path(path) as tmp:
-        Path(tmp).write_text(text, encoding="utf-8")
 
 
 def _clean(x):

@@ -19,7 +19,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-from flatscan.outputs.doctree import MetricsSchemaError, build, plain
+from flatscan.outputs.doctree import MetricsSchemaError, from_plain, to_plain
 
 __all__ = ["SCHEMA_VERSION", "Metrics", "Summary", "SurfaceCounts", "Cleaning", "LandmarkInfo", "Smacof",
            "Refinement", "Mds", "Stress1", "Distortion", "TextureInfo", "Quality", "CaptureInfo", "GeodesicLevelInfo", "Grid",
@@ -54,7 +54,7 @@ class Summary:
     seconds: float | None = None  # the whole scan
 
     def to_dict(self) -> dict:
-        d = plain(self)
+        d = to_plain(self)
         if d["geodesic_step"] is None:  # grid-only column: absent for a mesh file, as before the schema
             del d["geodesic_step"]
         return d
@@ -333,7 +333,7 @@ class Metrics:
         for f in dataclasses.fields(self):
             if f.name != "schema_version":
                 v = getattr(self, f.name)
-                d[f.name] = v.to_dict() if isinstance(v, Summary) else plain(v)
+                d[f.name] = v.to_dict() if isinstance(v, Summary) else to_plain(v)
         return d
 
     @classmethod
@@ -358,7 +358,7 @@ class Metrics:
             raise MetricsSchemaError(f"schema_version {version!r} is not supported; this flatscan reads "
                                      f"version {SCHEMA_VERSION}{change}; run the scan again")
         try:
-            return build(cls, doc, "")
+            return from_plain(cls, doc, "")
         except (TypeError, ValueError) as exc:
             if isinstance(exc, MetricsSchemaError):
                 raise

@@ -29,10 +29,10 @@ from numba import njit
 
 from flatscan.outputs.metrics import Distortion, Quality
 
-__all__ = ["assess", "boundary_loop_lengths", "collapsed_triangles", "flag_stretch", "is_non_orientable"]
+__all__ = ["assess", "boundary_loop_lengths", "collapsed_by_area_ratio", "flag_stretch", "is_non_orientable"]
 
 
-def collapsed_triangles(tri, collapse_ratio: float) -> np.ndarray:
+def collapsed_by_area_ratio(tri, collapse_ratio: float) -> np.ndarray:
     """Triangles whose flat area is below ``collapse_ratio`` of their surface area, shape (m,), bool.
 
     Parameters
@@ -236,7 +236,7 @@ def flag_stretch(summary: dict, tri, collapse_ratio: float) -> Distortion:
     tri : TriangleDistortion
         :func:`flatscan.core.metrics.triangle_distortion` of the same one.
     collapse_ratio : float
-        See :func:`collapsed_triangles`.
+        See :func:`collapsed_by_area_ratio`.
 
     Returns
     -------
@@ -250,7 +250,7 @@ def flag_stretch(summary: dict, tri, collapse_ratio: float) -> Distortion:
         is the L2 norm over the other triangles.
     """
     ok = tri.valid
-    col = collapsed_triangles(tri, collapse_ratio)
+    col = collapsed_by_area_ratio(tri, collapse_ratio)
     n_col = int(col.sum())
     A = np.where(ok, tri.area_surface, 0.0)
     with np.errstate(invalid="ignore", over="ignore"):

@@ -16,13 +16,8 @@ mean; 1 some frame failed or is left out of the mean; 2 bad config or input
 (the reference failed, no frames ...); 130 interrupted.
 """
 
-from __future__ import annotations
+from flatscan.core._lazy import lazy_exports
 
-__all__ = ["flatten_sequence"]
-
-
-def flatten_sequence(*args, **kwargs):
-    """See :func:`flatscan.sequence.run.flatten_sequence`."""
-    from flatscan.sequence.run import flatten_sequence as run
-
-    return run(*args, **kwargs)
+_EXPORTS = {"flatten_sequence": "flatscan.sequence.run"}
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())

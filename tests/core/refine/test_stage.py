@@ -6,20 +6,20 @@ import numpy as np
 
 from flatscan.core.flatten import flatten
 from flatscan.core.geometry import signed_areas
-from flatscan.core.refine.stage import align_rigid, refine_surface
+from flatscan.core.refine.stage import align_points_rigid, refine_surface
 from flatscan.core.settings import LandmarkSettings, Settings
 from tests.core.grid import grid_surface
 from tests.core.refine.test_injective import ear_and_hole
 
 
-def test_align_rigid_undoes_a_rotation_and_a_shift_but_never_mirrors():
+def test_align_points_rigid_undoes_a_rotation_and_a_shift_but_never_mirrors():
     rng = np.random.default_rng(1)
     Y = rng.normal(size=(30, 2))
     c, s = np.cos(0.7), np.sin(0.7)
     X = Y @ np.array([[c, -s], [s, c]]) + [3.0, -2.0]
-    assert np.abs(align_rigid(X, Y) - Y).max() < 1e-12
+    assert np.abs(align_points_rigid(X, Y) - Y).max() < 1e-12
     mirrored = Y * [-1, 1]
-    Z = align_rigid(mirrored, Y)
+    Z = align_points_rigid(mirrored, Y)
     A = np.linalg.lstsq(mirrored - mirrored.mean(0), Z - Z.mean(0), rcond=None)[0]
     assert np.allclose(A @ A.T, np.eye(2)) and np.linalg.det(A) > 0  # a rotation: the mirror is not undone
 

@@ -4,18 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from flatscan.core.geometry import check_mesh as check_triangle_mesh
 
-__all__ = ["check_mesh", "check_sources", "check_reachable"]
-
-
-def check_mesh(V, F) -> tuple[np.ndarray, np.ndarray]:
-    """Validate and convert a triangle mesh for a solver (a triangle repeating a vertex is an error).
-
-    Returns ``V`` as C-contiguous ``(n, 3) float64`` and ``F`` as
-    C-contiguous ``(m, 3) int64``. Raises ``ValueError`` naming the parameter.
-    """
-    return check_triangle_mesh(V, F, repeated="error")
+__all__ = ["check_sources", "check_reachable"]
 
 
 def check_sources(sources, n: int) -> np.ndarray:

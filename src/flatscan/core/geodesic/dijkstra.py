@@ -15,7 +15,8 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from flatscan.core.geodesic._checks import check_mesh, check_reachable, check_sources
+from flatscan.core.geodesic._checks import check_reachable, check_sources
+from flatscan.core.geometry import check_mesh
 
 __all__ = ["dijkstra_distances", "edge_graph"]
 

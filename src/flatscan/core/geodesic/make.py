@@ -13,7 +13,8 @@ from collections.abc import Callable
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
-from flatscan.core.geodesic._checks import check_mesh, check_reachable, check_sources
+from flatscan.core.geodesic._checks import check_reachable, check_sources
+from flatscan.core.geometry import check_mesh
 from flatscan.core.geodesic.dijkstra import edge_graph
 from flatscan.core.geodesic.solver import GeodesicSolver
 

@@ -74,7 +74,8 @@ import numpy as np
 
 from flatscan.core._threads import compute_threads
 from flatscan.core.geodesic import _fmm
-from flatscan.core.geodesic._checks import check_mesh, check_reachable, check_sources
+from flatscan.core.geodesic._checks import check_reachable, check_sources
+from flatscan.core.geometry import check_mesh
 
 __all__ = ["GeodesicSolver", "geodesic_distances"]
 

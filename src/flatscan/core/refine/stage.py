@@ -36,7 +36,7 @@ from flatscan.core.mesh.manifold import manifold_mesh
 from flatscan.core.refine.injective import InjectiveResult, landmark_subset, refine_injective
 from flatscan.core.refine.local import unfold_local
 
-__all__ = ["REFINE_METHODS", "align_rigid", "check_refine", "injective_map", "refine_level", "refine_map",
+__all__ = ["REFINE_METHODS", "align_points_rigid", "check_refine", "injective_map", "refine_level", "refine_map",
            "refine_surface"]
 
 #: ``settings.refine`` values: SMACOF refines the landmarks before interpolation
@@ -51,7 +51,7 @@ def _failed(ST0: np.ndarray, why: str) -> InjectiveResult:
                            fold_free=False, reason=why)
 
 
-def align_rigid(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+def align_points_rigid(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
     """``X`` moved by the rotation and translation (no reflection) that bring it closest to ``Y`` (both (n, 2))."""
     cx, cy = X.mean(axis=0), Y.mean(axis=0)
     U, _, Wt = np.linalg.svd((X - cx).T @ (Y - cy))
@@ -102,7 +102,7 @@ def refine_surface(V: np.ndarray, F: np.ndarray, ST0: np.ndarray, D: np.ndarray,
                                **options)
     except ValueError as exc:
         return _failed(ST0, f"not run: {exc}")
-    moved = align_rigid(res.ST, sub_ST) if res.start not in ("none", "given") else res.ST
+    moved = align_points_rigid(res.ST, sub_ST) if res.start not in ("none", "given") else res.ST
     if whole:
         return dataclasses.replace(res, ST=moved)
     ST = ST0.copy()

@@ -10,7 +10,7 @@ from flatscan.compare.baselines import flatten_slim, flatten_tutte, flatten_uv_g
 from flatscan.compare.run import INJECTIVE, manifold_surface
 from flatscan.core.geometry import signed_areas
 from flatscan.core.mesh import triangulate_grid
-from flatscan.core.mesh.manifold import boundary_loops
+from flatscan.core.mesh.topology import boundary_loops
 from flatscan.core.metrics import distortion_summary
 from flatscan.config.settings import settings_from
 from tests.compare.test_baselines import cylinder_mesh, plane_mesh, uv_of

@@ -7,7 +7,7 @@ import pytest
 
 from flatscan.core.metrics import distortion_summary, triangle_distortion
 from flatscan.core.settings import QualitySettings
-from flatscan.outputs.quality import assess, boundary_loop_lengths, flag_stretch, is_non_orientable
+from flatscan.outputs.quality import assess, flag_stretch
 
 
 def band(n: int, rows: int = 3, twist: bool = False):
@@ -54,24 +54,6 @@ def grid_plane(n: int = 12, h: float = 0.01):
     a, b, cc, d = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
     F = np.concatenate([np.stack([a, b, d], 1), np.stack([a, d, cc], 1)])
     return V, F
-
-
-def test_boundary_loops_of_an_annulus_are_its_two_polygons():
-    V, F = annulus(0.3, 1.0, n=48)
-    loops = boundary_loop_lengths(V, F)
-    polygon = lambda r: 48 * 2 * r * np.sin(np.pi / 48)  # noqa: E731
-    np.testing.assert_allclose(loops, [polygon(1.0), polygon(0.3)], rtol=1e-12)
-    assert boundary_loop_lengths(*grid_plane()).shape == (1,)
-    assert boundary_loop_lengths(*grid_plane())[0] == pytest.approx(4 * 11 * 0.01)
-
-
-def test_orientability():
-    assert is_non_orientable(band(24, twist=True)[1])
-    assert not is_non_orientable(band(24)[1])
-    V, F = grid_plane()
-    G = F.copy()
-    G[::3] = G[::3, [0, 2, 1]]  # orientable, but wound inconsistently: not a Moebius strip
-    assert not is_non_orientable(F) and not is_non_orientable(G)
 
 
 def test_verdict_reasons():
@@ -168,34 +150,3 @@ def test_a_conformal_mean_carried_by_collapsed_triangles_is_flagged():
     d = flagged(V, F, ST)
     assert d.conformal_mean is None and d.conformal_p95 == pytest.approx(1.0)
     assert flagged(V, F, V[:, :2]).conformal_mean == pytest.approx(1.0)
-
-
-def _edges_reference(F, n):
-    """The undirected edges by Python sets: {(lo, hi): [(face, a > b), ...]} in triangle order."""
-    out = {}
-    for f, tri in enumerate(F.tolist()):
-        for k in range(3):
-            a, b = tri[k], tri[(k + 1) % 3]
-            out.setdefault((min(a, b), max(a, b)), []).append((f, a > b))
-    return out
-
-
-@pytest.mark.parametrize("case", ["random", "fan"])
-def test_edge_table_matches_a_reference_count(case):
-    from flatscan.outputs.quality import _Edges
-
-    rng = np.random.default_rng(3)
-    if case == "random":  # repeated, inconsistent and non-manifold edges of every kind
-        n, F = 40, rng.integers(0, 40, size=(400, 3))
-    else:  # a hub vertex with 100 triangles: more edges than one bucket holds (the sorting fallback)
-        n = 102
-        F = np.array([[0, k, k + 1] for k in range(1, 101)] + [[1, 101, 2]])
-    e = _Edges(F, n)
-    ref = _edges_reference(F, n)
-    assert list(zip(e.lo.tolist(), e.hi.tolist())) == sorted(ref)
-    assert e.count.tolist() == [len(ref[k]) for k in sorted(ref)]
-    two = [ref[k] for k in sorted(ref) if len(ref[k]) == 2]
-    # within an edge the key (direction) sorts first, then the triangle order
-    two = [sorted(t, key=lambda x: (x[1], x[0])) for t in two]
-    assert e.same.tolist() == [t[0][1] == t[1][1] for t in two]
-    assert e.face_a.tolist() == [t[0][0] for t in two] and e.face_b.tolist() == [t[1][0] for t in two]

@@ -127,7 +127,7 @@ def fit_to_surface(V, F, ST, *, uv=None) -> np.ndarray:
 
 def _boundary_loop(igl, F: np.ndarray) -> np.ndarray:
     """The longest boundary loop (``igl`` is unused: its ``boundary_loop`` may return a fragment)."""
-    from flatscan.core.mesh.manifold import boundary_loops
+    from flatscan.core.mesh.topology import boundary_loops
 
     loops = boundary_loops(F)
     loop = loops[0] if loops else np.zeros(0, np.int64)

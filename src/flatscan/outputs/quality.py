@@ -13,6 +13,10 @@ with the reasons (:func:`assess`), against thresholds that are settings
 - a non-orientable surface (no consistent winding exists);
 - several boundary loops with a long inner one (a tube, or objects in a
   scene, rather than a disk with small holes);
+
+  (these two topology figures are the core's:
+  :func:`flatscan.core.mesh.topology.is_non_orientable` and
+  :func:`~flatscan.core.mesh.topology.boundary_loop_lengths`, over one edge table);
 - the share of the two kept eigenvalues in the classical-scaling spectrum
   (Section IV: a flat surface has exactly two).
 
@@ -25,11 +29,11 @@ note, and the L2 norm over the other triangles.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from flatscan.core.mesh.topology import boundary_loop_lengths, edges, is_non_orientable
 from flatscan.outputs.metrics import Distortion, Quality
 
-__all__ = ["assess", "boundary_loop_lengths", "collapsed_by_area_ratio", "flag_stretch", "is_non_orientable"]
+__all__ = ["assess", "collapsed_by_area_ratio", "flag_stretch"]
 
 
 def collapsed_by_area_ratio(tri, collapse_ratio: float) -> np.ndarray:
@@ -44,186 +48,6 @@ def collapsed_by_area_ratio(tri, collapse_ratio: float) -> np.ndarray:
     """
     with np.errstate(invalid="ignore"):
         return tri.valid & (tri.area_ratio < collapse_ratio)
-
-
-class _Edges:
-    """The undirected edges of ``F`` in one linear pass, shared by the checks.
-
-    Each directed edge ``(a, b)`` has the key ``(lo * n + hi) * 2 + (a > b)``; undirected edges
-    are listed in key order (by ``lo``, then ``hi``). ``lo, hi, count`` (u,) are the undirected
-    edges and their triangle counts; ``same`` (number of two-triangle edges,) whether their two
-    triangles run them the same way, ``face_a, face_b`` those two triangles (the one whose key
-    sorts first -- stably, by triangle -- in ``face_a``).
-    """
-
-    def __init__(self, F: np.ndarray, n: int):
-        self.F, self.n = F, max(int(n), 1)
-        F = np.ascontiguousarray(F, dtype=np.int64)
-        lo, hi, count, same, fa, fb, ok = (_edge_kernel(F, np.int64(self.n), 64) if len(F) < 2**31
-                                           else (None,) * 6 + (False,))
-        if not ok:  # a vertex with more than 64 edges (a fan): sort all the keys instead
-            lo, hi, count, same, fa, fb = _edges_by_sort(F, self.n)
-        self.lo, self.hi, self.count, self.same = lo, hi, count, same
-        self.face_a, self.face_b = fa, fb
-
-    def shared_faces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(a, b, same)``: the two triangles of every two-triangle edge, and whether they agree in direction."""
-        return self.face_a, self.face_b, self.same
-
-
-def _edges_by_sort(F: np.ndarray, n: int):
-    """:func:`_edge_kernel`'s results by one stable sort of every directed-edge key (any vertex degree)."""
-    E0 = F.ravel()
-    E1 = F[:, [1, 2, 0]].ravel()
-    lo, hi = np.minimum(E0, E1), np.maximum(E0, E1)
-    keys = (lo * np.int64(n) + hi) * 2 + (E0 > E1)
-    order = np.argsort(keys, kind="stable")
-    keys = keys[order]
-    und = keys >> 1
-    start = np.ones(len(keys), bool)
-    start[1:] = und[1:] != und[:-1]
-    first = np.flatnonzero(start)
-    count = np.diff(np.append(first, len(keys)))
-    lo, hi = np.divmod(und[first], np.int64(n))
-    s = first[count == 2]
-    face = order // 3  # row-major ravel: directed edge 3 f + k belongs to triangle f
-    return lo, hi, count, keys[s] == keys[s + 1], face[s], face[s + 1]
-
-
-@njit(cache=True, nogil=True)
-def _edge_kernel(F, n, max_bucket):
-    """Undirected edges of ``F`` in key order: a counting sort by ``lo``, then each vertex's few edges.
-
-    Returns ``lo, hi, count, same, face_a, face_b, ok``; ``ok`` False (and
-    empty arrays) when a vertex has more than ``max_bucket`` edges. The
-    outputs are counted before they are allocated (a megapixel mesh's
-    directed-edge-sized outputs would be ~200 MB of mostly unused pages).
-    """
-    m = F.shape[0]
-    start = np.zeros(n + 1, np.int64)
-    for f in range(m):
-        for k in range(3):
-            start[min(F[f, k], F[f, (k + 1) % 3]) + 1] += 1
-    e0 = np.zeros(0, np.int64)
-    for v in range(n):
-        if start[v + 1] > max_bucket:
-            return e0, e0, e0, np.zeros(0, np.bool_), e0, e0, False
-        start[v + 1] += start[v]
-    key = np.empty(3 * m, np.int64)  # hi * 2 + (a > b), bucketed by lo
-    face = np.empty(3 * m, np.int32)  # the caller sorts instead past 2**31 triangles
-    pos = start[:n].copy()
-    for f in range(m):  # in triangle order, so each bucket starts stable
-        for k in range(3):
-            a, b = F[f, k], F[f, (k + 1) % 3]
-            lo = min(a, b)
-            key[pos[lo]] = max(a, b) * 2 + (1 if a > b else 0)
-            face[pos[lo]] = f
-            pos[lo] += 1
-    u = 0
-    p = 0
-    for v in range(n):
-        s, t = start[v], start[v + 1]
-        for x in range(s + 1, t):  # stable insertion sort of the bucket by key
-            kx, fx = key[x], face[x]
-            y = x - 1
-            while y >= s and key[y] > kx:
-                key[y + 1], face[y + 1] = key[y], face[y]
-                y -= 1
-            key[y + 1], face[y + 1] = kx, fx
-        x = s
-        while x < t:
-            y = x + 1
-            while y < t and key[y] >> 1 == key[x] >> 1:
-                y += 1
-            p += y - x == 2
-            u += 1
-            x = y
-    lo_out = np.empty(u, np.int64)
-    hi_out = np.empty(u, np.int64)
-    cnt = np.empty(u, np.int64)
-    same = np.empty(p, np.bool_)
-    fa = np.empty(p, np.int64)
-    fb = np.empty(p, np.int64)
-    u = 0
-    p = 0
-    for v in range(n):
-        x, t = start[v], start[v + 1]
-        while x < t:
-            y = x + 1
-            while y < t and key[y] >> 1 == key[x] >> 1:
-                y += 1
-            lo_out[u], hi_out[u], cnt[u] = v, key[x] >> 1, y - x
-            if y - x == 2:
-                same[p], fa[p], fb[p] = key[x] == key[x + 1], face[x], face[x + 1]
-                p += 1
-            u += 1
-            x = y
-    return lo_out, hi_out, cnt, same, fa, fb, True
-
-
-def boundary_loop_lengths(V: np.ndarray, F: np.ndarray, *, _edges: _Edges | None = None) -> np.ndarray:
-    """Length of every boundary loop (chains of edges used by one triangle), longest first.
-
-    Chains that touch at a vertex count as one loop (as in
-    :class:`flatscan.core.mesh.checks.MeshReport`).
-
-    Parameters
-    ----------
-    V : ndarray, shape (n, 3), float64
-        Vertex positions, metres.
-    F : ndarray, shape (m, 3), int
-
-    Returns
-    -------
-    ndarray, shape (loops,), float64
-        Metres; empty for a closed surface.
-    """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    V = np.asarray(V, np.float64)
-    F = np.asarray(F, np.int64)
-    e = _edges or _Edges(F, len(V))
-    one = e.count == 1
-    a, b = e.lo[one], e.hi[one]
-    if len(a) == 0:
-        return np.zeros(0)
-    used, local = np.unique(np.concatenate([a, b]), return_inverse=True)  # only the boundary's vertices
-    k = len(used)
-    g = coo_matrix((np.ones(len(a)), (local[:len(a)], local[len(a):])), shape=(k, k))
-    _, label = connected_components(g, directed=False)
-    length = np.linalg.norm(V[a] - V[b], axis=1)
-    return np.sort(np.bincount(label[local[:len(a)]], weights=length))[::-1]
-
-
-def is_non_orientable(F: np.ndarray, *, _edges: _Edges | None = None) -> bool:
-    """True when no choice of winding per triangle makes every manifold edge consistent (a Moebius strip).
-
-    Each triangle is a node in two copies (kept, reversed); two triangles
-    sharing an edge in opposite directions link kept-kept and
-    reversed-reversed, in the same direction kept-reversed. The surface is
-    non-orientable exactly when some triangle's two copies end up connected.
-    Edges of more than two triangles are ignored.
-
-    Parameters
-    ----------
-    F : ndarray, shape (m, 3), int
-    """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    F = np.asarray(F, np.int64)
-    m = len(F)
-    e = _edges or _Edges(F, int(F.max()) + 1 if m else 0)
-    if not e.same.any():  # every shared edge consistent: orientable as wound (every grid mesh)
-        return False
-    a, b, same = e.shared_faces()
-    flip = same.astype(np.int64) * m  # same direction: link to the reversed copy
-    rows = np.concatenate([a, a + m])
-    cols = np.concatenate([b + flip, (b + m + flip) % (2 * m)])
-    g = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(2 * m, 2 * m))
-    _, label = connected_components(g, directed=False)
-    return bool((label[:m] == label[m:]).any())
 
 
 def flag_stretch(summary: dict, tri, collapse_ratio: float) -> Distortion:
@@ -317,10 +141,10 @@ def assess(V: np.ndarray, F: np.ndarray, *, foldovers: int, collapsed_area_fract
     """
     F = np.asarray(F, np.int64)
     fold = foldovers / max(len(F), 1)
-    edges = _Edges(F, len(V))
-    loops = boundary_loop_lengths(V, F, _edges=edges)
+    table = edges(F, len(V))
+    loops = boundary_loop_lengths(V, F, table=table)
     inner = float(loops[1] / loops[0]) if len(loops) > 1 and loops[0] > 0 else None
-    non_orient = is_non_orientable(F, _edges=edges)
+    non_orient = is_non_orientable(F, table=table)
     s = settings
     reasons = [str(r) for r in extra_reasons]
     if fold > s.max_foldover_fraction:

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flatscan.core.mesh.manifold import boundary_loops, manifold_mesh
+from flatscan.core.mesh.manifold import manifold_mesh
+from flatscan.core.mesh.topology import boundary_loops
 
 
 def grid_faces(H, W, keep=None, offset=0):

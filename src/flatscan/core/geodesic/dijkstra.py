@@ -17,6 +17,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from flatscan.core.geodesic._checks import check_reachable, check_sources
 from flatscan.core.geometry import check_mesh
+from flatscan.core.mesh.topology import edges
 
 __all__ = ["dijkstra_distances", "edge_graph"]
 
@@ -39,9 +40,7 @@ def edge_graph(V, F):
     """
     V, F = check_mesh(V, F)
     n = V.shape[0]
-    e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    e = np.sort(e, axis=1)
-    e = np.unique(e, axis=0)
+    e = edges(F, n).E
     w = np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1)
     i = np.concatenate([e[:, 0], e[:, 1]])
     j = np.concatenate([e[:, 1], e[:, 0]])

@@ -38,6 +38,7 @@ from scipy.sparse.csgraph import connected_components
 
 from flatscan.core.geometry import check_mesh, face_areas
 from flatscan.core.mesh.manifold import _component_sizes, _edge_components, resolve_pinches
+from flatscan.core.mesh.topology import boundary_pieces, edges
 
 __all__ = ["CleanMesh", "MeshReport", "clean_mesh"]
 
@@ -176,22 +177,6 @@ def _check_plane(cut_plane) -> tuple[np.ndarray, float] | None:
     return n / np.linalg.norm(n), d / np.linalg.norm(n)
 
 
-def _edges(F: np.ndarray):
-    """Directed half-edges ``(a -> b)`` of every triangle, and their undirected keys."""
-    a = F.reshape(-1)
-    b = F[:, [1, 2, 0]].reshape(-1)
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    return a, b, lo, hi
-
-
-def _edge_groups(F: np.ndarray, n: int):
-    """Unique undirected edges, the count of triangles on each, and each half-edge's edge id."""
-    a, b, lo, hi = _edges(F)
-    key = lo * n + hi
-    uniq, inv, counts = np.unique(key, return_inverse=True, return_counts=True)
-    return uniq, inv, counts
-
-
 def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None) -> CleanMesh:
     """Check a triangle mesh and keep its largest disk-like component.
 
@@ -300,17 +285,17 @@ def _cut(V, F, face, plane, msgs):
 
 def _nonmanifold_edges(F, face, n, nonmanifold, msgs):
     """Edges shared by more than two triangles: an error, or their triangles removed."""
-    uniq, inv, counts = _edge_groups(F, n)
-    nm = counts > 2
+    table = edges(F, n)
+    nm = table.count > 2
     n_nm_edges = int(nm.sum())
     if not n_nm_edges:
         return F, face, 0, 0
-    e = int(uniq[nm][0])
+    lo, hi = table.E[nm][0]
     if nonmanifold == "error":
         raise ValueError(
             f"F: {n_nm_edges} non-manifold edges (shared by more than 2 triangles), first between vertices "
-            f"{e // n} and {e % n}; pass nonmanifold='remove' to drop the triangles on them")
-    on = nm[inv].reshape(-1, 3).any(axis=1)
+            f"{lo} and {hi}; pass nonmanifold='remove' to drop the triangles on them")
+    on = nm[table.EMAP].reshape(-1, 3).any(axis=1)
     n_nm_tri = int(on.sum())
     F, face = F[~on], face[~on]
     msgs.append(f"{n_nm_tri} triangles on {n_nm_edges} non-manifold edges removed")
@@ -326,7 +311,7 @@ def _keep_component(F, face, n, msgs):
     live[F.ravel()] = True
     if mm is None:
         n_comp = len(_component_sizes_of(F, n))
-        chi = int(live.sum()) - len(_edge_groups(F, n)[0]) + len(F)
+        chi = int(live.sum()) - len(edges(F, n).E) + len(F)
         what = "the mesh is a closed surface" if n_comp == 1 else f"all {n_comp} components are closed surfaces"
         raise ValueError(
             f"F: {what} (no boundary edge; Euler characteristic {chi}); it cannot be flattened without a cut: "
@@ -355,53 +340,40 @@ def _component_sizes_of(F, n) -> tuple[int, ...]:
 
 def _topology(Fk, nk, msgs) -> dict:
     """Boundary loops, Euler characteristic, genus, winding consistency, bow ties of the kept mesh."""
-    uniq, inv, counts = _edge_groups(Fk, nk)
-    b_mask = counts == 1
-    n_b = int(b_mask.sum())
-    be = uniq[b_mask]
-    loops = 0
-    if n_b:
-        bl, bh = be // nk, be % nk
-        B = coo_matrix((np.ones(n_b, np.int8), (bl, bh)), shape=(nk, nk))
-        _, blabel = connected_components(B, directed=False)
-        on_b = np.zeros(nk, bool)
-        on_b[bl] = True
-        on_b[bh] = True
-        loops = int(len(np.unique(blabel[on_b])))
-    chi = nk - len(uniq) + len(Fk)
+    table = edges(Fk, nk)
+    n_b = int((table.count == 1).sum())
+    loops = boundary_pieces(Fk, nk, table=table)
+    chi = nk - len(table.E) + len(Fk)
     genus = (2 - chi - loops) // 2
     if loops > 1:
         msgs.append(f"{loops} boundary loops (a disk with {loops - 1} holes)")
     if genus > 0:
         msgs.append(f"genus {genus}: the kept surface has handles (Euler characteristic {chi}, {loops} boundary loops)")
     # Winding consistency: an interior edge's two half-edges should run in opposite directions.
-    a, b, _, _ = _edges(Fk)
-    interior = counts[inv] == 2
-    fwd = (a < b) & interior
-    n_fwd = np.bincount(inv[fwd], minlength=len(uniq))
-    inconsistent = int(((counts == 2) & (n_fwd != 1)).sum())
+    tail = Fk.reshape(-1)
+    inconsistent = int((tail[table.pairs[:, 0]] == tail[table.pairs[:, 1]]).sum())
     if inconsistent:
         msgs.append(f"{inconsistent} edges with inconsistent triangle orientation")
-    nm_vertices = _nonmanifold_vertices(Fk, nk, inv)
+    nm_vertices = _nonmanifold_vertices(Fk, nk, table.pairs)
     if nm_vertices:
         msgs.append(f"{nm_vertices} non-manifold vertices (triangle fans touching at one vertex)")
     return dict(boundary_edges=n_b, boundary_loops=loops, euler_characteristic=int(chi), genus=int(genus),
                 nonmanifold_vertices=nm_vertices, inconsistent_edges=inconsistent)
 
 
-def _nonmanifold_vertices(F: np.ndarray, n: int, inv: np.ndarray) -> int:
+def _nonmanifold_vertices(F: np.ndarray, n: int, pairs: np.ndarray) -> int:
     """Vertices whose incident triangles form more than one edge-connected fan.
 
     Every triangle corner is a node; two corners at the same vertex are
-    joined when their triangles share an edge through that vertex. A
-    manifold vertex has all its corners in one group.
+    joined when their triangles share an edge through that vertex (the
+    ``pairs`` of half-edges of :class:`~flatscan.core.mesh.topology.EdgeTable`:
+    no edge of the kept mesh has more than two triangles). A manifold vertex
+    has all its corners in one group.
     """
     m = len(F)
     a = F.reshape(-1)
     b = F[:, [1, 2, 0]].reshape(-1)
-    order = np.argsort(inv, kind="stable")
-    same = inv[order][1:] == inv[order][:-1]
-    h1, h2 = order[:-1][same], order[1:][same]  # two half-edges on one edge
+    h1, h2 = pairs[:, 0], pairs[:, 1]  # two half-edges on one edge
     t1, t2 = h1 // 3, h2 // 3
 
     def corner(t, v):

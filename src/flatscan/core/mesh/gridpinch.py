@@ -3,7 +3,8 @@
 The grid version of :func:`flatscan.core.mesh.manifold.resolve_pinches` with
 ``pinch="drop"``, used by :func:`keep_manifold_component`:
 on a 1280x1024 capture the general version sorts 8 million half-edges several
-times (tens of seconds); here edges get dense ids from their pixels, and one
+times (tens of seconds); here edges get ids from their pixels
+(:func:`flatscan.core.mesh.topology.grid_edge_map`), and one
 compiled pass over the triangles (:func:`_edge_pass`) counts the triangles on
 every edge, joins the triangles across interior edges (union-find) and counts
 the boundary edges at every vertex (0.05 s on a 1280x1024 capture; the numpy
@@ -18,33 +19,16 @@ from dataclasses import replace
 import numpy as np
 from numba import njit
 
+from flatscan.core.mesh.topology import grid_edge_map
 __all__ = ["grid_resolve", "keep_manifold_component"]
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _key(F, pix, t, e, W):
-    """Dense id of the edge under half-edge ``e`` of triangle ``t`` (see :func:`_edge_pass`)."""
-    a, b = F[t, e], F[t, (e + 1) % 3]
-    pa, pb = pix[a], pix[b]
-    lo, v = (pa, a) if pa < pb else (pb, b)
-    d = max(pa, pb) - lo
-    if d == 1 and lo % W < W - 1:
-        return 4 * v
-    if d == W:
-        return 4 * v + 1
-    if d == W + 1:
-        return 4 * v + 2
-    return 4 * v + 3
-
-
 @njit(cache=True, nogil=True)
-def _edge_pass(F, pix, W, K, alive):
+def _edge_pass(F, emap, n, K, alive):
     """Edge-connected components and pinch vertices of the live triangles of a grid mesh.
 
-    The edge under a half-edge ``(a, b)`` has the dense id ``4 * v + d``
-    (``v`` the vertex of the smaller pixel index ``row * W + col``, ``d`` 0
-    when the other is its right neighbour, 1 below, 2 below right, 3 below left):
-    an edge of a grid triangle joins a pixel to one of these, so no sort is
+    ``emap`` is the edge id in ``[0, K)`` of every half-edge
+    (:func:`~flatscan.core.mesh.topology.grid_edge_map`), so no sort is
     needed to group the half-edges. Two live triangles are joined when they
     are the only two on an edge. A vertex has several fans exactly when it
     has 4 or more boundary edges (edges of one live triangle): the triangles
@@ -56,14 +40,13 @@ def _edge_pass(F, pix, W, K, alive):
     -1 for the others; ``pinch`` the sorted vertex ids with several fans.
     """
     m = F.shape[0]
-    n = pix.shape[0]
     cnt = np.zeros(K, np.uint8)
     first = np.empty(K, np.int32)  # first live triangle on an edge; read only where cnt > 0
     for t in range(m):
         if not alive[t]:
             continue
         for e in range(3):
-            k = _key(F, pix, t, e, W)
+            k = emap[3 * t + e]
             if cnt[k] == 0:
                 first[k] = t
             if cnt[k] < 255:
@@ -74,7 +57,7 @@ def _edge_pass(F, pix, W, K, alive):
         if not alive[t]:
             continue
         for e in range(3):
-            k = _key(F, pix, t, e, W)
+            k = emap[3 * t + e]
             if cnt[k] == 1:
                 bnd[F[t, e]] += 1
                 bnd[F[t, (e + 1) % 3]] += 1
@@ -162,11 +145,10 @@ def grid_resolve(mesh):
         :class:`flatscan.core.mesh.GridMesh`.
     """
     F, n, m = mesh.F, mesh.n_vertices, mesh.n_triangles
-    W = mesh.shape[1]
-    pix = mesh.vertex_pixel[:, 0] * W + mesh.vertex_pixel[:, 1]
     Fc = np.ascontiguousarray(F)
+    emap = grid_edge_map(Fc, mesh.vertex_pixel, mesh.shape[1])
     alive = np.ones(m, bool)
-    label0, n0, pinch0 = _edge_pass(Fc, pix, W, 4 * n, alive)
+    label0, n0, pinch0 = _edge_pass(Fc, emap, n, 4 * n, alive)
     if n0 <= 1 and len(pinch0) == 0:
         return None
     # Vertex counts of the first-pass components: one label per vertex, plus the extra ones of pinches.
@@ -183,7 +165,7 @@ def grid_resolve(mesh):
         tri_count = np.bincount(label[alive])
         best = int(label[np.flatnonzero(alive & (label >= 0) & (tri_count[np.maximum(label, 0)] == tri_count.max()))[0]])
         alive &= label == best
-        pinches = _edge_pass(Fc, pix, W, 4 * n, alive)[2]
+        pinches = _edge_pass(Fc, emap, n, 4 * n, alive)[2]
         if len(pinches) == 0:
             break
         drop = []  # the fans of every pinch vertex first, then the drops (as resolve_pinches does)
@@ -193,7 +175,7 @@ def grid_resolve(mesh):
         drop = np.unique(np.asarray(drop, np.int64))
         alive[drop] = False
         fan_dropped += len(drop)
-        label = _edge_pass(Fc, pix, W, 4 * n, alive)[0]
+        label = _edge_pass(Fc, emap, n, 4 * n, alive)[0]
     kept0 = int(label0[np.flatnonzero(alive)[0]])
     hinged = set()
     for labs in pinch_labels.values():

@@ -20,11 +20,9 @@ edge-connected, manifold disk. :func:`manifold_mesh` makes it:
    repeated until no pinch remains, with step 2 redone each time).
 
 Only ``F`` and the vertex count are needed (no coordinates): the result is
-index arrays and maps between the old and new vertex ids.
-
-:func:`boundary_loops` returns every boundary loop, longest first (libigl's
-``boundary_loop`` returns only one loop, and on real scans often a fragment
-of the outer one).
+index arrays and maps between the old and new vertex ids. Every edge fact is
+read from :func:`flatscan.core.mesh.topology.edges` (boundary loops too:
+:func:`flatscan.core.mesh.topology.boundary_loops`).
 """
 
 from __future__ import annotations
@@ -35,8 +33,9 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from flatscan.core.mesh.topology import edges
 
-__all__ = ["ManifoldMesh", "boundary_loops", "manifold_mesh", "resolve_pinches", "vertex_rings"]
+__all__ = ["ManifoldMesh", "manifold_mesh", "resolve_pinches", "vertex_rings"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,22 +110,13 @@ def _check_faces(F, n) -> tuple[np.ndarray, int]:
     return F, int(n)
 
 
-def _half_edges(F: np.ndarray, n: int):
-    """Half-edge a->b of corner c of every triangle (c, a = F[t, c], b = F[t, c+1]), undirected key, edge id."""
-    a = F.reshape(-1)
-    b = F[:, [1, 2, 0]].reshape(-1)
-    key = np.minimum(a, b) * n + np.maximum(a, b)
-    _, eid, count = np.unique(key, return_inverse=True, return_counts=True)
-    return a, b, eid, count
-
-
 def _manifold_pairs(F: np.ndarray, n: int, consistent: bool = True):
     """Pairs of half-edges (h1, h2) of the interior manifold edges (two triangles; opposite directions
-    unless ``consistent`` is False)."""
-    a, b, eid, count = _half_edges(F, n)
-    two = np.flatnonzero(count[eid] == 2)
-    order = two[np.argsort(eid[two], kind="stable")]
-    h1, h2 = order[0::2], order[1::2]
+    unless ``consistent`` is False), and the tail and head vertex of every half-edge."""
+    pairs = edges(F, n).pairs
+    a = F.reshape(-1)
+    b = F[:, [1, 2, 0]].reshape(-1)
+    h1, h2 = pairs[:, 0], pairs[:, 1]
     if not consistent:
         return h1, h2, a, b
     ok = (a[h1] == b[h2]) & (b[h1] == a[h2])
@@ -144,8 +134,8 @@ def _drop_bad(F: np.ndarray, n: int) -> np.ndarray:
         keep[idx[dup]] = False
     idx = np.flatnonzero(keep)
     if len(idx):
-        _, _, eid, count = _half_edges(F[idx], n)
-        on = (count[eid] > 2).reshape(-1, 3).any(axis=1)
+        t = edges(F[idx], n)
+        on = (t.count[t.EMAP] > 2).reshape(-1, 3).any(axis=1)
         keep[idx[on]] = False
     return keep
 
@@ -170,9 +160,9 @@ def _largest_component(F: np.ndarray, n: int, consistent: bool = True,
     np.minimum.at(first, label, np.arange(m))
     order = np.lexsort((first, -sizes))
     if need_boundary:
-        _, _, eid, count = _half_edges(F, n)
+        t = edges(F, n)
         open_ = np.zeros(nc, bool)
-        open_[label[np.flatnonzero(count[eid] == 1) // 3]] = True
+        open_[label[np.flatnonzero(t.count[t.EMAP] == 1) // 3]] = True
         order = order[open_[order]]
         if len(order) == 0:
             return None, nc
@@ -236,8 +226,7 @@ def _pinch_count(F: np.ndarray, n: int, consistent: bool) -> int:
 
 
 def _has_boundary(F: np.ndarray, n: int) -> bool:
-    _, _, eid, count = _half_edges(F, n)
-    return bool((count == 1).any())
+    return bool((edges(F, n).count == 1).any())
 
 
 def _component_sizes(F: np.ndarray, n: int, label: np.ndarray) -> tuple[tuple[int, ...], np.ndarray]:
@@ -342,58 +331,6 @@ def resolve_pinches(F, n: int, face, *, pinch: str = "drop", consistent: bool = 
                         component_sizes=sizes0,
                         nonmanifold_vertices=n_pinch, hinged_pieces=int(len(touch)), hinged_triangles=hinged_tri,
                         kept_component=kept_rank)
-
-
-def boundary_loops(F) -> list[np.ndarray]:
-    """Every boundary loop of a triangle mesh, longest first.
-
-    A boundary half-edge is one whose edge no other triangle uses; loops
-    follow the half-edges' direction (for counter-clockwise triangles the
-    outer loop runs counter-clockwise and holes clockwise). Each boundary
-    half-edge is used exactly once, so a vertex where two loops touch
-    (a pinch) is visited once per loop.
-
-    Parameters
-    ----------
-    F : array_like, shape (m, 3), int
-        Triangles (indices ``0 .. n - 1`` with ``n = F.max() + 1``).
-
-    Returns
-    -------
-    list of ndarray, each shape (k_i,), int64
-        Vertex ids of each loop, the first vertex not repeated at the end;
-        longest first, ties by the lowest first vertex. Empty for a closed
-        surface.
-    """
-    F, n = _check_faces(F, int(np.asarray(F).max()) + 1 if np.size(F) else 0)
-    if len(F) == 0:
-        return []
-    a, b, eid, count = _half_edges(F, n)
-    bnd = np.flatnonzero(count[eid] == 1)
-    a, b = a[bnd], b[bnd]
-    order = np.argsort(a, kind="stable")
-    a, b = a[order], b[order]
-    start = np.searchsorted(a, np.arange(n + 1))  # outgoing half-edges of vertex v: start[v]:start[v+1]
-    used = np.zeros(len(a), bool)
-    nxt_free = start[:-1].copy()
-    loops = []
-    for h0 in range(len(a)):
-        if used[h0]:
-            continue
-        loop = []
-        h = h0
-        while not used[h]:
-            used[h] = True
-            loop.append(a[h])
-            v = b[h]
-            while nxt_free[v] < start[v + 1] and used[nxt_free[v]]:
-                nxt_free[v] += 1
-            if nxt_free[v] >= start[v + 1]:
-                break
-            h = nxt_free[v]
-        loops.append(np.asarray(loop, np.int64))
-    loops.sort(key=lambda lp: (-len(lp), int(lp.min())))
-    return loops
 
 
 def vertex_rings(F: np.ndarray, n: int, seed: np.ndarray, rings: int) -> np.ndarray:

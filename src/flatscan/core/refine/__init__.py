@@ -6,6 +6,7 @@ manifold mesh it runs on (:func:`manifold_mesh`, :func:`boundary_loops`;
 """
 
 from flatscan.core.refine.injective import InjectiveResult, refine_injective
-from flatscan.core.mesh.manifold import ManifoldMesh, boundary_loops, manifold_mesh
+from flatscan.core.mesh.manifold import ManifoldMesh, manifold_mesh
+from flatscan.core.mesh.topology import boundary_loops
 
 __all__ = ["InjectiveResult", "ManifoldMesh", "boundary_loops", "manifold_mesh", "refine_injective"]

@@ -40,7 +40,7 @@ import numpy as np
 from flatscan.core.geometry import signed_areas
 from flatscan.core.refine import _kernels as K
 from flatscan.core.refine._solver import Energy, lbfgs, preconditioner, untangle
-from flatscan.core.mesh.manifold import boundary_loops
+from flatscan.core.mesh.topology import boundary_loops
 from flatscan.core.refine.start import convex_outline, tutte_start
 
 __all__ = ["InjectiveResult", "landmark_subset", "refine_injective", "rest_frames"]

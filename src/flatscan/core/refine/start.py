@@ -17,7 +17,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 from flatscan.core.geometry import signed_areas
-from flatscan.core.mesh.manifold import boundary_loops
+from flatscan.core.mesh.topology import boundary_loops
 
 __all__ = ["convex_outline", "mean_value_weights", "tutte_start"]
 

@@ -48,7 +48,7 @@ _EXPORTS = {
     "pixel_centers": "flatscan.core.texture",
     "st_to_pixel": "flatscan.core.texture",
     "texcoords": "flatscan.core.texture",
-    "sample_image": "flatscan.core.texture.raster",
+    "sample_image": "flatscan.core.texture.sampling",
     "shade_grid": "flatscan.core.texture.shading",
     "texture_stage": "flatscan.core.texture.stage",
     "TextureImages": "flatscan.core.texture.stage",

@@ -19,7 +19,7 @@ _EXPORTS = {
     "TMP_PREFIX": "flatscan.outputs.files",
     "write_json": "flatscan.outputs.files",
     "write_marker": "flatscan.outputs.files",
-    "write_text": "flatscan.outputs.files",
+    "write_text": "flatscan.formats.atomic",
     "Metrics": "flatscan.outputs.metrics",
     "MetricsSchemaError": "flatscan.outputs.doctree",
     "SequenceAlignment": "flatscan.outputs.metrics",

@@ -8,7 +8,7 @@ wrote one into the folder, its ``compare.png`` and ``compare.csv``), plus
 a summary table across scans that links to each scan's section and folder,
 and for every capture sequence (``OUT/sequence/`` of ``flatscan sequence``,
 ``OUT/<name>/sequence/`` of a batch's sequence entry) its contact sheet, mean,
-median, coverage and alignment table (:func:`flatscan.sequence.report.sequence_fragment`).
+median, coverage and alignment table (:func:`flatscan.outputs.sequence_page.sequence_fragment`).
 Failed scans are listed with their error.
 
 The page is self-contained: no server, no network, no absolute paths --
@@ -268,8 +268,7 @@ def _section(root: Path, e: ScanEntry, anchor: str) -> str:
 
 def sequence_sections(root: Path) -> str:
     """The sequence sections: ``root/sequence/`` of ``flatscan sequence``, ``root/<name>/sequence/`` of a batch."""
-    from flatscan.sequence.report import sequence_fragment
-    from flatscan.sequence.run import SEQUENCE_DIR
+    from flatscan.outputs.sequence_page import SEQUENCE_DIR, sequence_fragment
 
     found = [root / SEQUENCE_DIR] + sorted(p / SEQUENCE_DIR for p in root.iterdir()
                                            if p.is_dir() and not p.name.startswith("."))

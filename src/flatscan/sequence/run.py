@@ -38,6 +38,7 @@ from typing import Callable
 import numpy as np
 
 from flatscan.config.settings import Settings
+from flatscan.outputs.sequence_page import SEQUENCE_DIR
 from flatscan.sequence import align as al
 from flatscan.sequence.rewrite import read_rgba, rewrite_frame
 
@@ -46,7 +47,6 @@ __all__ = ["flatten_sequence", "frame_inputs", "frame_names", "resolve_reference
 #: A frame whose ECC correlation with the reference after alignment is below this is ``low_ecc``.
 #: Aligned synthetic frames reach > 0.9 and the real Kinect frames ~0.8; an unrelated texture ~0.
 MIN_ECC = 0.5
-SEQUENCE_DIR = "sequence"
 #: Outputs every frame needs for the alignment (added to the settings' list).
 NEEDED_OUTPUTS = ("flat_texture", "st_map", "metrics")
 

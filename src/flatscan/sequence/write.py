@@ -24,7 +24,7 @@ def write_sequence_dir(folder: Path, names: list[str], ref: int, rows: list[dict
     """Write the sequence folder; returns the files written (relative names)."""
     from flatscan.formats.images import write_png
     from flatscan.outputs import atomic_output_dir, write_json
-    from flatscan.sequence.report import write_sequence_page
+    from flatscan.outputs.sequence_page import write_sequence_page
 
     order = sorted(recs)
     written = []

@@ -1,4 +1,8 @@
-"""The report's sequence section: ``OUT/sequence/index.html`` and an embeddable fragment.
+"""A capture sequence's page: ``OUT/sequence/index.html`` and the same section embeddable in the report.
+
+Here, below both :mod:`flatscan.sequence` (which writes the page with its
+outputs) and :mod:`flatscan.report` (which embeds the section), so that
+neither imports the other.
 
 :func:`sequence_fragment` gives the section as HTML (contact sheet, mean,
 median, coverage count, the video and the alignment table), with every link
@@ -15,9 +19,11 @@ import math
 from pathlib import Path
 from urllib.parse import quote
 
-__all__ = ["sequence_fragment", "write_sequence_page", "PAGE_NAME"]
+__all__ = ["sequence_fragment", "write_sequence_page", "PAGE_NAME", "SEQUENCE_DIR"]
 
 PAGE_NAME = "index.html"
+#: The folder of a sequence's own outputs, beside its frames' folders (``OUT/sequence/``).
+SEQUENCE_DIR = "sequence"
 
 _CSS = """
 body { font-family: system-ui, sans-serif; margin: 1.5em; color: #222; background: #fff; }

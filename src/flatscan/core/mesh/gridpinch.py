@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit
 
 from flatscan.core.mesh.topology import grid_edge_map
+
 __all__ = ["grid_resolve", "keep_manifold_component"]
 
 

@@ -196,9 +196,11 @@ def grid_edge_map(F: np.ndarray, vertex_pixel: np.ndarray, width: int) -> np.nda
 
     Returns
     -------
-    ndarray, shape (3 m,), int64
+    ndarray, shape (3 m,), int32
         The edge id of half-edge ``h = 3 t + c``.
     """
+    if 4 * len(vertex_pixel) >= 2**31:
+        raise ValueError(f"vertex_pixel: at most {(2**31 - 1) // 4} vertices, got {len(vertex_pixel)}")
     pix = vertex_pixel[:, 0].astype(np.int64) * width + vertex_pixel[:, 1]
     return _grid_kernel(np.ascontiguousarray(F, dtype=np.int64), pix, np.int64(width))
 
@@ -206,7 +208,7 @@ def grid_edge_map(F: np.ndarray, vertex_pixel: np.ndarray, width: int) -> np.nda
 @njit(cache=True, nogil=True)
 def _grid_kernel(F, pix, W):
     m = F.shape[0]
-    out = np.empty(3 * m, np.int64)
+    out = np.empty(3 * m, np.int32)
     for t in range(m):
         for e in range(3):
             a, b = F[t, e], F[t, (e + 1) % 3]

@@ -52,7 +52,7 @@ from flatscan.core.metrics import distortion_summary, pair_sample, stress1_pairs
 from flatscan.core.settings import LandmarkSettings, Settings
 from flatscan.core.surface import Surface
 from flatscan.sources.range import read_sidecar
-from flatscan.sources.range.surface import read_range, surface_from_capture
+from flatscan.sources.range.surface import RangeSource
 
 REPO = Path(__file__).resolve().parents[1]
 REAL = ("biwi-face-0", "biwi-face-2", "realsense-face", "bunny-bun000", "primesense-person-face")
@@ -74,7 +74,8 @@ def real_sidecars() -> dict:
 
 
 def build_mesh(sidecar, settings: Settings) -> Surface:
-    surface = surface_from_capture(read_range(sidecar), jump_factor=settings.mesh.jump_factor)
+    source = RangeSource(sidecar)
+    surface = source.surface(source.read(), settings)
     return manifold_surface(surface)
 
 

@@ -75,18 +75,19 @@ scans:
   # A mesh file (.obj or .ply; also matched by globs such as meshes/*.obj) is flattened by the
   # general-mesh pipeline (farthest-point landmarks, classical scaling, landmark MDS). It takes no
   # sidecar keys; its options go under `mesh_options:` (all optional, defaults shown), and settings
-  # keys override `defaults:` as for any scan (`landmarks.grid` and `interpolation` do not apply):
+  # keys override `defaults:` as for any scan (`landmarks.count` is the number of farthest-point
+  # landmarks; `landmarks.grid` and `interpolation` do not apply):
   #
   # - path: ../meshes/face.obj
   #   name: face-mesh                 # default: the file's stem
   #   mesh_options:
   #     texture: null                 # image overriding the one the OBJ's .mtl names (relative to the file)
   #     units: 1.0                    # metres per file unit, or m | cm | mm | um | in | ft
-  #     landmarks: 625                # farthest-point landmarks
   #     nonmanifold: error            # or remove: drop the triangles on non-manifold edges
   #     cut_plane: null               # {normal: [nx, ny, nz], offset: d}: cut a closed surface open
   #     orientation: x                # s along the surface's x axis; or uv: follow the mesh's own UVs
   #     start_vertex: null            # file vertex index farthest-point sampling starts from
+  #   landmarks: {count: 625}         # farthest-point landmarks (a setting, like refine:)
   #   refine: smacof
 
 # --- out (required unless --out is given) --------------------------------------------------------
@@ -122,6 +123,7 @@ defaults:
     jump_factor: 5.0                  # cut triangles with an edge longer than k pixel footprints (> 0, .inf: never)
   landmarks:
     grid: [25, 25]                    # landmark sub-grid (rows, cols) in (u, v), each 2..200; or one integer
+    count: 625                        # mesh files: farthest-point landmarks (>= 3; at most the vertices)
   geodesic:
     method: fmm                       # fmm (fast marching on the triangulated grid) or dijkstra (edge graph)
     max_vertices: 60000               # above this many mesh vertices the geodesics and the landmark flattening

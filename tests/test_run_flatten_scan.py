@@ -10,7 +10,7 @@ import pytest
 from flatscan import synthetic
 from flatscan.config.settings import settings_from
 from flatscan.errors import ScanError
-from flatscan.run import STAGES, MeshSource, RangeSource, flatten_scan, process_source
+from flatscan.run import STAGES, MeshSource, RangeSource, flatten_scan
 from flatscan.sources.mesh.meshfile import write_ply
 from tests.test_run_range import SMALL, small_scan
 
@@ -71,8 +71,9 @@ def test_the_geodesic_stage_counts_its_landmarks_through_progress_advance(tmp_pa
 def test_a_mesh_file_by_path_or_by_source(ply, tmp_path):
     (tmp_path / "a").mkdir()
     (tmp_path / "b").mkdir()
-    a = flatten_scan(ply, tmp_path / "a", FAST)  # a path: default mesh options, 36 landmarks from the grid
-    b = process_source(MeshSource(ply, "cyl", {"landmarks": 40}), tmp_path / "b", FAST)
+    a = flatten_scan(ply, tmp_path / "a", FAST)  # a path: default mesh options, landmarks.count 625
+    b = flatten_scan(MeshSource(ply, "cyl"), tmp_path / "b", settings_from({"landmarks": {"count": 40}}, base=FAST))
+    assert a["n_landmarks"] == a["n_vertices"] < 625  # landmarks.count 625, at most every vertex
     assert a["input"] == b["input"] == "mesh" and a["scan"] == "cyl.ply" and b["scan"] == "cyl"
     assert b["n_landmarks"] == 40 and "geodesic_step" not in b
     assert a["stress1_landmarks"] < 0.01 and b["stress1_pairs"] < 0.01  # a cylinder unrolls
@@ -86,7 +87,9 @@ def test_failures_name_the_scan_and_the_stage(tmp_path, ply):
     assert e.value.stage == "read"
     with pytest.raises(ScanError) as e:
         flatten_scan(MeshSource(ply, "cyl", {"landmarks": 2}), tmp_path, FAST)
-    assert e.value.stage == "read" and e.value.scan == "cyl" and "landmarks" in str(e.value)
+    assert e.value.stage == "read" and e.value.scan == "cyl"
+    assert str(e.value.cause) == ("mesh_options.landmarks: the farthest-point landmark count is a setting now: "
+                                  "give `landmarks: {count: N}` beside `mesh_options:` (or in `defaults:`)")
     with pytest.raises(ScanError) as e:
         flatten_scan(42, tmp_path, SMALL)
     assert e.value.stage == "read" and "source: expected a RangeSource, MeshSource, Sidecar or path, got int" in str(e.value)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -38,6 +39,11 @@ def write_textured_obj(folder: Path, V, F_file, UV, texture) -> Path:
     return folder / "m.obj"
 
 
+
+def count(settings, n: int):
+    """``settings`` with ``landmarks.count = n`` (the farthest-point landmarks of a mesh file)."""
+    return dataclasses.replace(settings, landmarks=dataclasses.replace(settings.landmarks, count=n))
+
 @pytest.fixture(scope="module")
 def textured_cylinder(tmp_path_factory):
     surf = synthetic.mesh_cylinder(h=0.005)
@@ -52,7 +58,7 @@ def textured_cylinder(tmp_path_factory):
     path = write_textured_obj(folder, V, F[:, [0, 2, 1]], UV, gradient_texture())
     out = folder / "out"
     out.mkdir()
-    summary = process_mesh_file(path, out, FAST, mesh_options={"landmarks": 80})
+    summary = process_mesh_file(path, out, count(FAST, 80))
     return V, F, UV, path, out, summary
 
 
@@ -93,8 +99,8 @@ def test_uv_orientation_lines_the_flat_texture_up_with_the_mesh_texture(textured
     V, F, UV, path, _, _ = textured_cylinder
     out = tmp_path / "uv"
     out.mkdir()
-    process_mesh_file(path, out, settings_from({"metrics": {"pair_samples": 2000}, "outputs": ["mesh",]}),
-                      mesh_options={"landmarks": 40, "orientation": "uv"})
+    process_mesh_file(path, out, settings_from({"metrics": {"pair_samples": 2000}, "landmarks": {"count": 40},
+                                                "outputs": ["mesh",]}), mesh_options={"orientation": "uv"})
     res = read_mesh(out / "mesh.obj")
     # The map from old to new texture coordinates is a scaling (the two images' aspect ratios
     # differ), without rotation or mirror.
@@ -121,7 +127,7 @@ def test_ply_with_vertex_colours(tmp_path):
     PlyData([PlyElement.describe(vert, "vertex"), PlyElement.describe(face, "face")]).write(str(tmp_path / "p.ply"))
     out = tmp_path / "out"
     out.mkdir()
-    process_mesh_file(tmp_path / "p.ply", out, FAST, mesh_options={"landmarks": 30})
+    process_mesh_file(tmp_path / "p.ply", out, count(FAST, 30))
     names = {p.name for p in out.iterdir()}
     assert "chessboard_overlay.png" not in names and "st_map.exr" not in names  # no texture to overlay
     res = read_mesh(out / "mesh.ply")
@@ -153,27 +159,30 @@ def test_closed_mesh_error_names_file_and_stage_and_a_cut_opens_it(tmp_path):
             r"it cannot be flattened without a cut: pass cut_plane=\(normal, offset\) to cut it open$")) as info:
         process_mesh_file(tmp_path / "ball.ply", out, FAST)
     assert info.value.stage == "mesh"
-    s = process_mesh_file(tmp_path / "ball.ply", out, settings_from({"metrics": {"pair_samples": 2000}, "outputs": ["metrics",]}),
-                          mesh_options={"cut_plane": {"normal": [0, 0, 1], "offset": 0.01}, "landmarks": 20})
+    s = process_mesh_file(tmp_path / "ball.ply", out, settings_from({"metrics": {"pair_samples": 2000}, "outputs": ["metrics",],
+                                                                      "landmarks": {"count": 20}}),
+                          mesh_options={"cut_plane": {"normal": [0, 0, 1], "offset": 0.01}})
     m = json.loads((out / "metrics.json").read_text())
     assert m["surface"]["boundary_loops"] == 1 and s["n_vertices"] < 200
 
 
 def test_mesh_options_are_validated_together():
     assert parse_mesh_options(None) == MeshOptions()
-    o = parse_mesh_options({"units": "mm", "landmarks": 50, "cut_plane": [0, 0, 1, 2], "texture": "t.png"},
-                           base_dir=Path("/data"))
-    assert (o.units, o.landmarks, o.cut_plane, o.texture) == (0.001, 50, ((0.0, 0.0, 1.0), 2.0), Path("/data/t.png"))
+    o = parse_mesh_options({"units": "mm", "cut_plane": [0, 0, 1, 2], "texture": "t.png"}, base_dir=Path("/data"))
+    assert (o.units, o.cut_plane, o.texture) == (0.001, ((0.0, 0.0, 1.0), 2.0), Path("/data/t.png"))
     # one line per problem, each with its key path (parsed like the settings)
     with pytest.raises(ValueError, match=(
-            r"^mesh_options\.landmark: unknown key \(did you mean `landmarks`\?\)\n"
+            r"^mesh_options\.textur: unknown key \(did you mean `texture`\?\)\n"
             r"mesh_options\.units: expected one of m, cm, mm, um, in, ft or a positive number of metres, got "
             r"'furlong'\nmesh_options\.orientation: expected one of `x`, `uv`, got 'z'$")):
-        parse_mesh_options({"landmark": 5, "units": "furlong", "orientation": "z"})
+        parse_mesh_options({"textur": "t.png", "units": "furlong", "orientation": "z"})
     with pytest.raises(ValueError, match=r"cut_plane: expected \{normal: \[nx, ny, nz\], offset: d\} or "
                                          r"\[nx, ny, nz, d\], got a list"):
         parse_mesh_options({"cut_plane": [0, 0, 0, 1]})
-    with pytest.raises(ValueError, match=r"landmarks: expected an integer >= 3, got 2"):
+    # the landmark count moved into the settings: the old key says where it went
+    with pytest.raises(ValueError, match=r"^mesh_options\.landmarks: the farthest-point landmark count is a setting "
+                                         r"now: give `landmarks: \{count: N\}` beside `mesh_options:` \(or in "
+                                         r"`defaults:`\)$"):
         parse_mesh_options({"landmarks": 2})
     with pytest.raises(ValueError, match=r"^mesh_options: expected a mapping, got a list$"):
         parse_mesh_options([1])
@@ -183,8 +192,8 @@ def test_real_face_mesh_through_its_obj(tmp_path):
     if not FACE.is_dir():
         pytest.skip("../shared/scans is not present")
     settings = settings_from({"metrics": {"pair_samples": 2000}, "outputs": ["flat_texture", "mesh", "metrics"]})
-    s = process_mesh_file(FACE / "realsense_face3_sf2_deep_input.obj", tmp_path, settings,
-                          mesh_options={"texture": "realsense_face3_sf2_deep.png", "units": "mm", "landmarks": 100})
+    s = process_mesh_file(FACE / "realsense_face3_sf2_deep_input.obj", tmp_path, count(settings, 100),
+                          mesh_options={"texture": "realsense_face3_sf2_deep.png", "units": "mm"})
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert m["cleaning"]["unreferenced_vertices"] == 7 and m["surface"]["vertices"] == s["n_vertices"] == 18708
     assert m["mesh_file"]["texture"].endswith("realsense_face3_sf2_deep.png")
@@ -211,8 +220,8 @@ def test_dijkstra_geodesics_show_their_metrication_error(textured_cylinder, tmp_
     _, _, _, path, _, fmm = textured_cylinder
     out = tmp_path / "dij"
     out.mkdir()
-    s = process_mesh_file(path, out, settings_from({"metrics": {"pair_samples": 2000}, "geodesic": {"method": "dijkstra"}, "outputs": ["metrics",]}),
-                          mesh_options={"landmarks": 80})
+    s = process_mesh_file(path, out, settings_from({"metrics": {"pair_samples": 2000}, "geodesic": {"method": "dijkstra"},
+                                                    "landmarks": {"count": 80}, "outputs": ["metrics",]}))
     assert s["stress1_pairs"] > 5 * fmm["stress1_pairs"]
 
 
@@ -237,8 +246,8 @@ def test_texture_seams_are_sampled_per_corner(tmp_path):
     (tmp_path / "m.obj").write_text("\n".join(lines) + "\n")
     out = tmp_path / "out"
     out.mkdir()
-    process_mesh_file(tmp_path / "m.obj", out, settings_from({"metrics": {"pair_samples": 2000}, "outputs": ["mesh",]}),
-                      mesh_options={"landmarks": 20})
+    process_mesh_file(tmp_path / "m.obj", out, settings_from({"metrics": {"pair_samples": 2000},
+                                                              "landmarks": {"count": 20}, "outputs": ["mesh",]}))
     res = read_mesh(out / "mesh.obj")
     c = res.UV[res.F_uv].mean(axis=1)  # triangle centroids in the new UVs
     got = sample_image(res.texture, uv_to_pixel(c, res.texture.shape))
@@ -253,7 +262,7 @@ def test_shading_start_vertex_and_option_errors(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     st = settings_from({"metrics": {"pair_samples": 2000}, "outputs": ["metrics", "flat_texture"]})
-    process_mesh_file(tmp_path / "p.ply", out, st, mesh_options={"landmarks": 10, "start_vertex": 3})
+    process_mesh_file(tmp_path / "p.ply", out, count(st, 10), mesh_options={"start_vertex": 3})
     m = json.loads((out / "metrics.json").read_text())
     assert m["texture"]["source"] == "shading" and m["mesh_file"]["clean_report"]["messages"] == ["1 unreferenced vertices dropped"]
     assert read_image(out / "flat_texture.png")[..., 3].max() == 255

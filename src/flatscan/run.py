@@ -1,22 +1,27 @@
 """One scan end to end: a source in, its outputs and ``metrics.json`` out (both inputs, one path).
 
-:func:`flatten_scan` runs the stages, timing each (:class:`StageClock`) and
-naming the one that failed in a :class:`~flatscan.errors.ScanError`:
+:func:`flatten_scan` is read -> flatten -> measure -> write, the same for
+both inputs: each front end (:class:`~flatscan.sources.range.RangeSource`,
+:class:`~flatscan.sources.mesh.MeshSource`) reads its files and makes a
+:class:`~flatscan.core.surface.Surface` that carries what the outputs need
+(its :class:`~flatscan.core.provenance.CaptureInfo` or
+:class:`~flatscan.core.provenance.MeshFileInfo`, a mesh file's vertex map).
+Each stage is timed (:class:`StageClock`) and the one that failed is named
+in a :class:`~flatscan.errors.ScanError`:
 
-1. ``read``: the capture (:func:`flatscan.sources.range.surface.read_range`) or
-   the mesh file (:func:`flatscan.sources.mesh.read_mesh_source`);
-2. ``mesh``: the front end's clean-up into a :class:`~flatscan.core.surface.Surface`
-   (:func:`~flatscan.sources.range.surface.surface_from_capture`,
-   :func:`~flatscan.sources.mesh.surface_from_mesh_file`), and the coarse
-   geodesic level of a large grid (``coarse_mesh``);
+1. ``read``: ``source.read()``, the capture or the mesh file as read;
+2. ``mesh``: ``source.surface(...)``, the front end's clean-up into a
+   :class:`~flatscan.core.surface.Surface`, and the coarse geodesic level of
+   a large grid (``coarse_mesh``);
 3. ``geodesic``: the solver (:func:`flatscan.core.geodesic.make_solver`) and the
    flattening (:func:`flatscan.core.flatten.flatten`; paper Sections II, IV, VI);
 4. ``metrics``: distortion, quality, Stress-1 at metric and best scale;
 5. ``texture``: every image (:func:`flatscan.core.texture.stage.texture_stage`),
    made on a thread while stage 4 measures (the two are independent; each
    keeps its own wall seconds, so theirs overlap);
-6. ``outputs``: the catalog's files (:func:`flatscan.outputs.writer.write_outputs`),
-   then ``metrics.json`` (:mod:`flatscan.outputs.metrics`), last so it holds
+6. ``outputs``: the catalog's files (:func:`flatscan.outputs.writer.write_outputs`
+   of :func:`flatscan.outputs.assemble.output_data`), then ``metrics.json``
+   (:func:`flatscan.outputs.assemble.metrics_document`), last so it holds
    the output time.
 
 The vertex-pair Stress-1 is sampled on the mesh the geodesics ran on (the
@@ -36,61 +41,37 @@ from typing import Callable
 import numpy as np
 
 from flatscan.clock import StageClock, timed
-from flatscan.config.mesh_options import mesh_options_to_dict, parse_mesh_options
-from flatscan.config.settings import settings_to_dict
 from flatscan.core.flatten import Flattening, flatten, geodesic_level
 from flatscan.core import make_solver
 from flatscan.core._threads import compute_threads
 from flatscan.core import sample_pairs_stress
 from flatscan.core import Settings
 from flatscan.core import Surface
-from flatscan.core import TextureImages, texture_stage
+from flatscan.core import texture_stage
 from flatscan.errors import ScanError
-from flatscan.outputs import metrics as M
-from flatscan.sources import MeshInput, MeshSource, read_mesh_source, surface_from_mesh_file
-from flatscan.sources import Sidecar
-from flatscan.sources import RangeSource, read_range, surface_from_capture
+from flatscan.sources import MeshSource, RangeSource, as_source
 
 __all__ = ["STAGES", "MeshSource", "RangeSource", "StageClock", "flatten_scan", "process_mesh_file",
-           "process_scan", "process_source"]
+           "process_scan"]
 
 # Stages reported to a progress callback, in order (geodesic covers the flattening too).
 STAGES = ("read", "mesh", "geodesic", "metrics", "texture", "outputs")
 
 
-def _typed(source):
-    """A :class:`RangeSource` or :class:`MeshSource` for any accepted ``source``."""
-    from flatscan.sources import MESH_SUFFIXES
-
-    if isinstance(source, (RangeSource, MeshSource)):
-        return source
-    if isinstance(source, Sidecar):
-        return RangeSource(source)
-    if isinstance(source, (str, Path)):
-        p = Path(source)
-        if p.suffix.lower() in MESH_SUFFIXES and not p.is_dir():
-            return MeshSource(p, p.name)
-        return RangeSource(p)
-    raise TypeError(f"source: expected a RangeSource, MeshSource, Sidecar or path, got {type(source).__name__}")
-
-
-def _surface(source, settings: Settings, clock: StageClock):
-    """Stages read and mesh: the surface, the front end's record (Capture or MeshInput), the level."""
+def _surface(source: RangeSource | MeshSource, settings: Settings, clock: StageClock):
+    """Stages read and mesh: the front end's :class:`Surface`, and the coarse geodesic level of a large grid."""
     clock.start("read")
-    raw = read_range(source) if isinstance(source, RangeSource) else read_mesh_source(source)
+    raw = source.read()
     clock.stop()
     clock.start("mesh")
-    if isinstance(source, RangeSource):
-        surface, record = surface_from_capture(raw, jump_factor=settings.mesh.jump_factor), raw
-    else:
-        surface, record = surface_from_mesh_file(raw, source.options, name=source.name)
+    surface = source.surface(raw, settings)
     clock.stop()
     level = None
     if surface.grid is not None:
         clock.start("mesh", report=False)
         level = geodesic_level(surface, settings)
         clock.stop("coarse_mesh")
-    return surface, record, level
+    return surface, level
 
 
 def _board_image(settings: Settings):
@@ -154,27 +135,24 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
     clock = StageClock(progress)
     name = str(getattr(source, "name", None) or (Path(source).name if isinstance(source, (str, Path)) else source))
     try:
-        source = _typed(source)
+        source = as_source(source)
         name = source.name
-        if isinstance(source, MeshSource):
-            source = dataclasses.replace(source, options=parse_mesh_options(source.options))
-        surface, record, level = _surface(source, settings, clock)
+        surface, level = _surface(source, settings, clock)  # read
         name = surface.name
-        clock.start("geodesic")
+
+        clock.start("geodesic")  # flatten
         geo = surface if level is None else level.mesh  # the mesh the geodesics run on
-        _check_budget(geo.n_vertices, record, settings)
+        _check_budget(geo.n_vertices, surface, settings)
         solver = make_solver(settings.geodesic.method, geo.V, geo.F)
         clock.stop("geodesic_setup")
         clock.start("flatten", report=False)
-        n_lm = min(record.options.landmarks, surface.n_vertices) if isinstance(record, MeshInput) else None
-        flat = flatten(surface, settings, solver, level=level, n_landmarks=n_lm,
-                       advance=getattr(progress, "advance", None))
+        flat = flatten(surface, settings, solver, level=level, advance=getattr(progress, "advance", None))
         clock.seconds.update(flat.seconds)
 
-        # Stages metrics and texture side by side: independent (both read the flattening only), and
-        # neither keeps both cores busy all the time (Python between kernels, single-threaded image
-        # passes). Each stage's seconds are its own wall time, so the two overlap (``total`` does not).
-        # With one core to use (a batch worker's share) they run in turn.
+        # Measure, and the images: stages metrics and texture side by side, independent (both read the
+        # flattening only), and neither keeps both cores busy all the time (Python between kernels,
+        # single-threaded image passes). Each stage's seconds are its own wall time, so the two overlap
+        # (``total`` does not). With one core to use (a batch worker's share) they run in turn.
         clock.start("texture", report=False)
         board = _board_image(settings)  # a bad image is the texture stage's error
         side = compute_threads() > 1
@@ -189,20 +167,19 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
             clock.start("texture")
             tex, seconds = texture.result() if side else make_images()
             clock.record("texture", seconds)
-        metrics = _metrics(surface, record, flat, tex, sections, settings, clock.seconds)
 
-        clock.start("outputs")
-        from flatscan.outputs import write_metrics, write_outputs
+        from flatscan.outputs import metrics_document, output_data, write_metrics, write_outputs
 
-        write_outputs(out_dir, _output_data(surface, record, flat, tex), settings)
+        metrics = metrics_document(surface, flat, tex, sections, settings, clock.seconds)
+        clock.start("outputs")  # write
+        write_outputs(out_dir, output_data(surface, flat, tex), settings)
         clock.stop()
         clock.total()
-        summary = dataclasses.replace(metrics["summary"], seconds=clock.seconds["total"])
-        write_metrics(out_dir, M.Metrics(**{**metrics, "summary": summary}), settings)
-        return summary.to_dict()
+        metrics = dataclasses.replace(metrics, summary=dataclasses.replace(metrics.summary,
+                                                                           seconds=clock.seconds["total"]))
+        write_metrics(out_dir, metrics, settings)
+        return metrics.summary.to_dict()
     except ScanError:
-        raise
-    except KeyboardInterrupt:
         raise
     except Exception as exc:  # noqa: BLE001 -- any failure of one scan is reported, not raised raw
         raise ScanError(name, clock.stage, exc) from exc
@@ -216,12 +193,12 @@ def _without_distances(flat: Flattening) -> Flattening:
     return dataclasses.replace(flat, D=none, coarse=coarse)
 
 
-def _check_budget(n_geo: int, record, settings: Settings) -> None:
+def _check_budget(n_geo: int, surface: Surface, settings: Settings) -> None:
     """Refuse, before any fast marching, a landmark set whose distances cannot fit in memory."""
     from flatscan.core.budget import check_flattening_fits
 
-    if isinstance(record, MeshInput):
-        k, what = record.options.landmarks, f"mesh_options.landmarks {record.options.landmarks}"
+    if surface.grid is None:
+        k, what = settings.landmarks.count, f"landmarks.count {settings.landmarks.count}"
     else:
         k, what = int(np.prod(settings.landmarks.grid)), "landmarks.grid [{}, {}]".format(*settings.landmarks.grid)
     check_flattening_fits(n_geo, k, what)
@@ -252,105 +229,7 @@ def _measure(surface: Surface, flat: Flattening, settings: Settings, stress) -> 
     return dict(mds=mds, stress1=stress, distortion=distortion, quality=quality)
 
 
-def _metrics(surface: Surface, record, flat: Flattening, tex: TextureImages, sections: dict, settings: Settings,
-             seconds: dict) -> dict:
-    """Every section of :class:`flatscan.outputs.metrics.Metrics` but the final seconds."""
-    from flatscan.outputs import summary_section
-
-    grid = surface.grid is not None
-    q = sections["quality"]
-    summary = summary_section(surface.name, "range" if grid else "mesh", surface.n_vertices, surface.n_triangles,
-                              n_landmarks=flat.landmarks.k, stress=sections["stress1"], mds=sections["mds"],
-                              foldovers=tex.raster.n_foldovers, texture_size=tex.raster.size, quality=q,
-                              geodesic_step=(1 if flat.level is None else flat.level.step) if grid else None)
-    cl = surface.cleaning
-    details = cl.details if not grid else {}
-    surf = M.SurfaceCounts(vertices=surface.n_vertices, triangles=surface.n_triangles,
-                           components=1 + len(cl.dropped_component_sizes),
-                           dropped_component_sizes=tuple(int(c) for c in cl.dropped_component_sizes[:49]),
-                           boundary_loops=details.get("boundary_loops", q.boundary_loops),
-                           nonmanifold_vertices=details.get("nonmanifold_vertices", 0))
-    cleaning = M.Cleaning(dropped_components=len(cl.dropped_component_sizes),
-                          depth_jump_triangles=cl.depth_jump_triangles,
-                          filters=cl.details.get("filters") if grid else None,
-                          cut_plane_triangles=cl.cut_plane_triangles, nonmanifold_edges=details.get("nonmanifold_edges"),
-                          nonmanifold_triangles=cl.nonmanifold_triangles, degenerate_triangles=cl.degenerate_triangles,
-                          duplicate_triangles=cl.duplicate_triangles, unreferenced_vertices=cl.unreferenced_vertices,
-                          inconsistent_edges=details.get("inconsistent_edges"),
-                          nonmanifold_vertices=cl.nonmanifold_vertices, hinged_pieces=cl.hinged_pieces,
-                          hinged_triangles=cl.hinged_triangles, fan_triangles=cl.fan_triangles)
-    texture = M.TextureInfo(source=tex.source, pixel_size_m=tex.pixel, size=tuple(tex.raster.size),
-                            bounds_st_m=tuple(tex.bounds), foldover_triangles=int(tex.raster.n_foldovers))
-    out = dict(summary=summary, surface=surf, cleaning=cleaning, texture=texture,
-               settings=settings_to_dict(settings), seconds=seconds, **sections)
-    out.update(_grid_sections(surface, flat, settings) if grid else _mesh_sections(surface, record, flat))
-    return out
-
-
-def _grid_sections(surface: Surface, flat: Flattening, settings: Settings) -> dict:
-    """Range captures: grid landmarks and the ``grid`` section (capture, geodesic level)."""
-    lm, level, c = flat.landmarks, flat.level, surface.source
-    capture = M.CaptureInfo(grid=tuple(c["grid"]), valid_pixels=c["valid_pixels"],
-                            depth_range_m=tuple(c["depth_range_m"]), footprint_median_m=c["footprint_median_m"],
-                            range_kind=c["range_kind"], texture_kind=c["texture_kind"],
-                            texture_coverage=c["texture_coverage"], invalid_counts=c.get("invalid_counts"),
-                            resolved_paths=c.get("resolved_paths"))
-    return dict(
-        landmarks=M.LandmarkInfo(count=lm.k, kind="grid", grid=tuple(lm.grid_shape),
-                                 missing_nodes=int((lm.node_vertex < 0).sum())),
-        grid=M.Grid(capture=capture, geodesic_level=None if level is None else M.GeodesicLevelInfo(
-            step=level.step, origin_pixel=tuple(level.origin), vertices=level.mesh.n_vertices,
-            triangles=level.mesh.n_triangles, max_vertices=settings.geodesic.max_vertices,
-            grid=tuple(level.mesh.shape))))
-
-
-def _mesh_sections(surface: Surface, record: MeshInput, flat: Flattening) -> dict:
-    """Mesh files: farthest-point landmarks and the ``mesh_file`` section."""
-    lm, src, opts = flat.landmarks, surface.source, record.options
-    cut = None if opts.cut_plane is None else (*map(float, opts.cut_plane[0]), float(opts.cut_plane[1]))
-    return dict(
-        landmarks=M.LandmarkInfo(count=lm.k, kind="farthest points", start_vertex=int(record.vertex_file[lm.start]),
-                                 covering_radius_m=float(lm.radius[-1])),
-        mesh_file=M.MeshFile(
-            file=src["file"], format=src["format"], vertices=src["vertices"], triangles=src["triangles"],
-            polygons=src["polygons"], units_m=float(src["units_m"]), texture=src["texture"], has_uv=src["has_uv"],
-            has_vertex_colors=src["has_vertex_colors"], notes=tuple(src["notes"]), cut_plane=cut,
-            orientation={"rule": flat.orientation.rule, "mirrored_from_classical": flat.orientation.mirrored,
-                         "positive_area_fraction": flat.positive_fraction},
-            options=mesh_options_to_dict(opts), clean_report=dict(surface.cleaning.details)))
-
-
-def _output_data(surface: Surface, record, flat: Flattening, tex: TextureImages):
-    """The :class:`~flatscan.outputs.data.OutputData` of a flattened scan (the writer's one input)."""
-    from flatscan.core import texcoords
-    from flatscan.outputs import OutputData, fig5_pairs, grid_landmarks_document, point_landmarks_document
-
-    VT = texcoords(flat.ST, tex.bounds)
-    lm = flat.landmarks
-    delta, d = fig5_pairs(flat.D_landmarks, flat.X)
-    common = dict(VT=VT, flat_rgba=tex.flat_rgba, board_rgba=tex.board_rgba, fig5_geodesic=delta, fig5_flat=d,
-                  distortion_map=tex.area_map, distortion_background=tex.area_background,
-                  overlay=tex.overlay, st_map=tex.st_map)
-    if surface.grid is not None:
-        # F is counter-clockwise in (u, v) with v down, i.e. its normals point away from the
-        # scanner; OBJ viewers expect normals towards the viewer, so the winding is reversed.
-        return OutputData(
-            V=surface.V, F=surface.F[:, [0, 2, 1]],
-            landmarks=grid_landmarks_document(lm.grid_shape, lm.node, lm.vertex, lm.pixel, flat.X, lm.node_vertex),
-            distortion_label="|log(flat area / surface area)| (mean of the triangles at each pixel)", **common)
-    vf = record.vertex_file
-    return OutputData(
-        V=record.V_file, F=record.F_file,
-        landmarks=point_landmarks_document(vf[lm.vertex], record.file.V[vf[lm.vertex]], flat.X, lm.radius),
-        distortion_label="|log(flat area / surface area)| per triangle, in the flat (s, t) image",
-        ply_properties={"s": VT[:, 0], "t": VT[:, 1], "flat_s": flat.ST[:, 0], "flat_t": flat.ST[:, 1],
-                        "source_vertex": vf.astype(np.float64)},
-        ply_comment=("flatscan: s, t = texture coordinates into flat_texture.png (v up); "
-                     "flat_s, flat_t = flat position in metres; source_vertex = vertex index in the input"),
-        **common)
-
-
-# --- the names the CLI and the batch call (until they call flatten_scan) -------------------------
+# --- one input kind each (the CLI, a sequence's frames) ---------------------------------------------
 
 def process_scan(sidecar, out_dir, settings: Settings = Settings(), *,
                  progress: Callable[[str], None] | None = None) -> dict:
@@ -371,8 +250,7 @@ def process_scan(sidecar, out_dir, settings: Settings = Settings(), *,
     >>> sorted(p.name for p in (tmp / "out").iterdir())
     ['metrics.json']
     """
-    src = sidecar if isinstance(sidecar, RangeSource) else RangeSource(sidecar if isinstance(sidecar, Sidecar)
-                                                                        else Path(sidecar))
+    src = sidecar if isinstance(sidecar, RangeSource) else RangeSource(sidecar)
     return flatten_scan(src, out_dir, settings, progress=progress)
 
 
@@ -393,26 +271,17 @@ def process_mesh_file(path, out_dir, settings: Settings = Settings(), *, mesh_op
     >>> cap = synthetic.mesh_sphere_cap(h=0.02)  # a jittered Delaunay mesh of a 50-degree cap
     >>> write_ply(tmp / "cap.ply", cap.V, cap.F[:, [0, 2, 1]])  # the file's winding: the package's reversed
     >>> (tmp / "out").mkdir()
-    >>> summary = process_mesh_file(tmp / "cap.ply", tmp / "out", settings_from({"outputs": ["metrics"]}),
-    ...                             mesh_options={"landmarks": 12})
+    >>> fast = settings_from({"landmarks": {"count": 12}, "outputs": ["metrics"]})
+    >>> summary = process_mesh_file(tmp / "cap.ply", tmp / "out", fast, mesh_options={"units": "m"})
     >>> summary["input"], summary["n_landmarks"], summary["n_vertices"] == len(cap.V)
     ('mesh', 12, True)
     """
     path = Path(path)
     name = str(name) if name is not None else path.name
+    from flatscan.config.mesh_options import parse_mesh_options
+
     try:
         opts = parse_mesh_options(mesh_options)
     except Exception as exc:  # noqa: BLE001 -- reported like any failure of the scan
         raise ScanError(name, "read", exc) from exc
     return flatten_scan(MeshSource(path, name, opts), out_dir, settings, progress=progress)
-
-
-def process_source(source, out_dir, settings: Settings = Settings(), *, progress=None) -> dict:
-    """Flatten a batch scan: a :class:`MeshSource` or a range capture (sidecar / folder); see :func:`flatten_scan`.
-
-    A range capture goes through the module's :func:`process_scan` (looked up at call time, so a
-    test hook that replaces ``flatscan.run.process_scan`` sees every range scan of a batch).
-    """
-    if isinstance(source, MeshSource):
-        return flatten_scan(source, out_dir, settings, progress=progress)
-    return process_scan(source, out_dir, settings, progress=progress)

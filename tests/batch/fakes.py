@@ -95,23 +95,24 @@ def raises_value_error(sidecar, out_dir, settings):
 
 SITECUSTOMIZE = '''
 # Test hook for the SIGINT test: scans named slow* write a partial file, say they started, and sleep.
+# It replaces the batch task's process (flatscan.batch.task.process_function), as a test's Task.process would.
 import os
 if os.environ.get("FLATSCAN_TEST_SLOW"):
     import pathlib
     import time
 
-    import flatscan.run as _pipeline
+    import flatscan.batch.task as _task
 
-    _real = _pipeline.process_scan
+    _real = _task.process_function
 
-    def process_scan(sidecar, out_dir, settings, **kw):
-        if sidecar.name.startswith("slow"):
+    def _slow(source, out_dir, settings, **kw):
+        if source.name.startswith("slow"):
             (pathlib.Path(out_dir) / "partial.txt").write_text("half")
-            (pathlib.Path(os.environ["FLATSCAN_TEST_SLOW"]) / sidecar.name).write_text(str(os.getpid()))
+            (pathlib.Path(os.environ["FLATSCAN_TEST_SLOW"]) / source.name).write_text(str(os.getpid()))
             time.sleep(120)
-        return _real(sidecar, out_dir, settings, **kw)
+        return _real()(source, out_dir, settings, **kw)
 
-    _pipeline.process_scan = process_scan
+    _task.process_function = lambda: _slow
 '''
 
 

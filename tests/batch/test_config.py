@@ -50,7 +50,7 @@ def test_one_folder_may_hold_several_captures(root):
     cfg = load(root, "scans:\n"
                      "  - path: bare\n    name: frame-0\n    sidecar:\n      range: f0.png\n      depth_scale: 0.001\n" + cam +
                      "  - path: bare\n    name: frame-2\n    sidecar:\n      range: f2.png\n      depth_scale: 0.001\n" + cam + "out: out\n")
-    assert [(j.name, j.sidecar.range.name) for j in cfg.scans] == [("frame-0", "f0.png"), ("frame-2", "f2.png")]
+    assert [(j.name, j.source.range.name) for j in cfg.scans] == [("frame-0", "f0.png"), ("frame-2", "f2.png")]
 
 
 def test_valid_config_resolves_paths_settings_and_executor(root):
@@ -63,10 +63,10 @@ def test_valid_config_resolves_paths_settings_and_executor(root):
     assert cfg.executor == ExecutorConfig(type="serial")
     a, _, bare = cfg.scans
     assert a.folder == root / "scans" / "a" and not a.inline
-    assert a.sidecar.range == root / "scans" / "a" / "range.exr"
+    assert a.source.range == root / "scans" / "a" / "range.exr"
     assert a.settings == Settings(refine="smacof", landmarks=LandmarkSettings(grid=(5, 7)))
-    assert bare.inline and bare.sidecar.range == root / "bare" / "r.exr"
-    assert bare.sidecar.camera.fx == 500.0 and bare.sidecar.name == "bare-scan"
+    assert bare.inline and bare.source.range == root / "bare" / "r.exr"
+    assert bare.source.camera.fx == 500.0 and bare.source.name == "bare-scan"
     assert bare.settings == Settings(refine="smacof", landmarks=LandmarkSettings(grid=(8, 8)))  # entry over defaults
     assert cfg.defaults == Settings(refine="smacof", landmarks=LandmarkSettings(grid=(5, 7)))
 
@@ -76,7 +76,7 @@ def test_overrides_merge_over_scan_yaml_key_by_key(root):
         "range: range.exr\ncamera: {fx: 500, fy: 500, cx: 10, cy: 10}\ninvalid: {zero: false, max_depth: 2.0}\n")
     cfg = load(root, "scans:\n  - path: scans/a\n    camera: {fx: 600}\n    invalid: {max_depth: 1.5}\n"
                      "    depth_scale: 1.0e-3\nout: out\n")
-    sc = cfg.scans[0].sidecar
+    sc = cfg.scans[0].source
     assert (sc.camera.fx, sc.camera.fy, sc.camera.cx) == (600.0, 500.0, 10.0)
     assert (sc.invalid.zero, sc.invalid.max_depth) == (False, 1.5)
     assert sc.depth_scale == 0.001
@@ -288,11 +288,11 @@ def test_unknown_entry_key_and_missing_path_together(root):
 
 def test_camera_override_of_the_other_model_replaces_the_sidecars(root):
     cfg = load(root, "scans:\n  - path: scans/a\n    camera: {fx: 500, fy: 500, cx: 10, cy: 12}\nout: out\n")
-    cam = cfg.scans[0].sidecar.camera
+    cam = cfg.scans[0].source.camera
     assert (cam.fx, cam.fy, cam.cx, cam.cy) == (500.0, 500.0, 10.0, 12.0)
     (root / "scans" / "b" / "scan.yaml").write_text("range: r.exr\ncamera: {fx: 1, fy: 1, cx: 0, cy: 0}\n")
     cfg = load(root, "scans:\n  - path: scans/b\n    camera: {pixel_pitch: [0.5, 0.25]}\nout: out\n")
-    assert (cfg.scans[0].sidecar.camera.dx, cfg.scans[0].sidecar.camera.dy) == (0.5, 0.25)
+    assert (cfg.scans[0].source.camera.dx, cfg.scans[0].source.camera.dy) == (0.5, 0.25)
 
 
 def test_glob_of_folders_without_sidecars_says_so(root):

@@ -37,7 +37,7 @@ def test_reference_shows_every_kind_of_scan_entry_and_every_sidecar_key():
     inline = raw["scans"][2]["sidecar"]
     assert set(SIDECAR_KEYS) <= set(inline)
     assert set(inline["invalid"]) == {"zero", "min_depth", "max_depth"}
-    sc = load_batch_config(CONFIGS / "reference.yaml").scans[2].sidecar
+    sc = load_batch_config(CONFIGS / "reference.yaml").scans[2].source
     assert sc.invalid == InvalidRules() and sc.depth_scale == 1.0 and sc.depth_is == "z"
 
 

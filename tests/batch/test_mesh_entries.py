@@ -32,11 +32,11 @@ def load(tmp_path, text):
 
 def test_mesh_entry_becomes_a_mesh_source(tmp_path):
     write_patch(tmp_path / "m" / "patch.obj")
-    cfg = load(tmp_path, "scans:\n  - path: m/patch.obj\n    mesh_options: {landmarks: 30, units: mm}\n"
+    cfg = load(tmp_path, "scans:\n  - path: m/patch.obj\n    mesh_options: {units: mm}\n    landmarks: {count: 30}\n"
                          "    refine: smacof\nout: out\n")
     (job,) = cfg.scans
-    assert isinstance(job.sidecar, MeshSource) and job.name == "patch"
-    assert job.sidecar.options.landmarks == 30 and job.sidecar.options.units == 0.001
+    assert isinstance(job.source, MeshSource) and job.name == "patch"
+    assert job.settings.landmarks.count == 30 and job.source.options.units == 0.001
     assert job.settings.refine == "smacof"
 
 
@@ -46,7 +46,7 @@ def test_mesh_entry_validation_messages(tmp_path):
     (tmp_path / "scan" / "scan.yaml").write_text("range: r.exr\ncamera: {pixel_pitch: [0.001, 0.001]}\n")
     with pytest.raises(BatchConfigError) as info:
         load(tmp_path, "scans:\n  - path: m/patch.obj\n    mesh_options: {textur: x}\n    camera: {fx: 1}\n"
-                       "  - path: scan\n    mesh_options: {landmarks: 10}\nout: out\n")
+                       "  - path: scan\n    mesh_options: {units: mm}\nout: out\n")
     text = str(info.value).replace(str(tmp_path) + "/", "")
     assert "batch.yaml:3: scans[0].mesh_options.textur: unknown key (did you mean `texture`?)" in text
     assert ("batch.yaml:4: scans[0].camera: `camera` is a range-capture key; a mesh file takes its options "
@@ -60,13 +60,15 @@ def test_three_problem_mesh_options_give_three_lines(tmp_path):
     write_patch(tmp_path / "m" / "other.obj")
     with pytest.raises(BatchConfigError) as info:
         load(tmp_path, "out: out\nscans:\n  - m/patch.obj\n  - path: m/other.obj\n    name: again\n"
-                       "    mesh_options:\n      units: furlong\n      landmarks: 2\n      orientaton: uv\n")
+                       "    mesh_options:\n      units: furlong\n      landmarks: 2\n      orientaton: uv\n    landmarks: {count: 2}\n")
     lines = str(info.value).replace(str(tmp_path) + "/", "").splitlines()
     assert lines == [
         "batch.yaml:7: scans[1].mesh_options.units: expected one of m, cm, mm, um, in, ft or a positive number "
         "of metres, got 'furlong'",
-        "batch.yaml:8: scans[1].mesh_options.landmarks: expected an integer >= 3, got 2",
+        "batch.yaml:8: scans[1].mesh_options.landmarks: the farthest-point landmark count is a setting now: give "
+        "`landmarks: {count: N}` beside `mesh_options:` (or in `defaults:`)",
         "batch.yaml:9: scans[1].mesh_options.orientaton: unknown key (did you mean `orientation`?)",
+        "batch.yaml:10: scans[1].landmarks.count: expected an integer >= 3, got 2",
     ]
 
 
@@ -104,7 +106,7 @@ def test_mesh_options_resolve_and_read_back(tmp_path):
 
 def test_batch_runs_a_mesh_file_and_resumes(tmp_path):
     write_patch(tmp_path / "m" / "patch.obj")
-    cfg = load(tmp_path, "scans:\n  - path: m/patch.obj\n    mesh_options: {landmarks: 30}\n"
+    cfg = load(tmp_path, "scans:\n  - path: m/patch.obj\n    landmarks: {count: 30}\n"
                          "out: out\nexecutor: serial\ndefaults:\n  metrics: {pair_samples: 500}\n")
     res = run_batch(cfg, progress=False, log_to_stderr=False)
     assert res.exit_code == 0 and [r["status"] for r in res.rows] == ["ok"]

@@ -113,7 +113,7 @@ def test_corrupt_and_empty_scans_fail_alone(mixed_batch):
     saved = load_yaml(a / CONFIG_YAML)
     sc = parse_sidecar(saved["sidecar"], a / CONFIG_YAML, allow_outside_paths=True)  # absolute, as recorded
     assert sc.range == tmp_path / "scans" / "a" / "range.exr" and sc.camera.dx == fakes.PITCH
-    assert saved["settings"]["landmarks"] == {"grid": [6, 6]}
+    assert saved["settings"]["landmarks"] == {"grid": [6, 6], "count": 625}
     runj = json.loads((a / RUN_JSON).read_text())
     assert runj["inputs"]["range"]["sha256"] == file_sha256(tmp_path / "scans" / "a" / "range.exr")
     assert runj["inputs"]["texture"]["sha256"] == file_sha256(tmp_path / "scans" / "a" / "texture.png")
@@ -286,7 +286,7 @@ def test_worker_exit_codes_are_reported():
     from flatscan.batch.executors.processes import _died
     from flatscan.batch.task import Task
 
-    t = Task(name="s", sidecar=None, settings=None, out="", key="k", inputs={}, config={}, batch_config="")
+    t = Task(name="s", source=None, settings=None, out="", key="k", inputs={}, config={}, batch_config="")
     assert _died(t, 3)["error"] == "the worker process running this scan died (exit code 3); no output was kept"
     assert _died(t, -9)["error"] == ("the worker process running this scan died (killed by SIGKILL); "
                                      "no output was kept")

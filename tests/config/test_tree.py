@@ -139,7 +139,7 @@ def test_dump_reads_back_to_the_same_tree(tmp_path):
 def test_settings_dump_is_the_yaml_layout():
     d = settings_to_dict(Settings())
     assert d["texture"] == {"pixel_size": "auto", "scale": 1.0, "max_size": 4096}
-    assert d["landmarks"] == {"grid": [25, 25]} and d["outputs"] == list(OUTPUTS)
+    assert d["landmarks"] == {"grid": [25, 25], "count": 625} and d["outputs"] == list(OUTPUTS)
     assert d["chessboard"] == {"square": 0.01, "image": None}
 
 

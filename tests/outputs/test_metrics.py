@@ -15,14 +15,14 @@ def example(kind: str = "mesh") -> M.Metrics:
                         stress1_landmarks=0.01, stress1_pairs=0.02, spectrum_share=0.9, negative_mass=0.01,
                         foldovers=0, flat_texture_size=(64, 80), geodesic_step=1 if kind == "range" else None,
                         seconds=1.5)
-    grid = M.Grid(capture=M.CaptureInfo(grid=(10, 10), valid_pixels=100, depth_range_m=(0.5, 0.6),
-                                        footprint_median_m=0.001)) if kind == "range" else None
-    mesh = M.MeshFile(file="a.obj", format="obj", vertices=103, triangles=181, polygons=181, units_m=0.001,
-                      cut_plane=(0.0, 0.0, 1.0, 0.5)) if kind == "mesh" else None
+    grid = M.GridInfo(capture=M.CaptureInfo(grid=(10, 10), valid_pixels=100, depth_range_m=(0.5, 0.6),
+                                            footprint_median_m=0.001)) if kind == "range" else None
+    mesh = M.MeshFileInfo(file="a.obj", format="obj", vertices=103, triangles=181, polygons=181, units_m=0.001,
+                          cut_plane=(0.0, 0.0, 1.0, 0.5)) if kind == "mesh" else None
     return M.Metrics(
         summary=summary, surface=M.SurfaceCounts(vertices=100, triangles=180, components=2,
                                                  dropped_component_sizes=(3,)),
-        cleaning=M.Cleaning(dropped_components=1, cut_plane_triangles=1 if kind == "mesh" else None),
+        cleaning=M.CleaningCounts(dropped_components=1, cut_plane_triangles=1 if kind == "mesh" else None),
         landmarks=M.LandmarkInfo(count=20, kind="farthest points"),
         mds=M.Mds(eigenvalues=(3.0, 2.0, 0.1), spectrum_share=0.9, negative_mass=0.01, refine="smacof",
                   smacof=M.Smacof(stress1_before=0.03, stress1_after=0.02, iterations=12, converged=True)),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 
@@ -67,8 +68,8 @@ def test_report_of_a_mesh_file_shows_its_counts_and_its_own_cleanup(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     # Keep x >= 0.01: the triangles with centroids left of it go.
-    summary = process_mesh_file(path, out, SMALL, mesh_options={
-        "landmarks": 30, "cut_plane": {"normal": [1, 0, 0], "offset": 0.01}})
+    settings = dataclasses.replace(SMALL, landmarks=dataclasses.replace(SMALL.landmarks, count=30))
+    summary = process_mesh_file(path, out, settings, mesh_options={"cut_plane": {"normal": [1, 0, 0], "offset": 0.01}})
     m = Metrics.from_dict(json.loads((out / "metrics.json").read_text()))
     assert m.input == "mesh" and m.grid is None and m.mesh_file.cut_plane == (1.0, 0.0, 0.0, 0.01)
     centroid_x = V[F].mean(axis=1)[:, 0]

@@ -126,10 +126,10 @@ def test_four_flaps_through_the_range_path_flatten_with_a_finite_stretch():
 
 def test_four_flaps_through_the_mesh_path_flatten_with_a_finite_stretch(tmp_path):
     path = write_obj(tmp_path / "flaps.obj", flaps_mask())
-    s, mesh_input = surface_from_mesh_file(read_mesh(path))
-    rep = mesh_input.clean.report
-    assert rep.n_vertices == 400 + 4 * 8 and s.n_vertices == 400 and s.n_triangles == 2 * 19 ** 2
-    assert rep.component_sizes == (400, 9, 9, 9, 9) and rep.nonmanifold_vertices == 0
+    s = surface_from_mesh_file(read_mesh(path))
+    rep = s.info.clean_report
+    assert rep["n_vertices"] == 400 + 4 * 8 and s.n_vertices == 400 and s.n_triangles == 2 * 19 ** 2
+    assert rep["component_sizes"] == [400, 9, 9, 9, 9] and rep["nonmanifold_vertices"] == 0
     cl = s.cleaning
     assert (cl.nonmanifold_vertices, cl.hinged_pieces, cl.hinged_triangles, cl.fan_triangles) == (4, 4, 32, 0)
     flat_check(s)
@@ -137,10 +137,12 @@ def test_four_flaps_through_the_mesh_path_flatten_with_a_finite_stretch(tmp_path
 
 def test_two_squares_meeting_at_a_corner_through_the_mesh_path(tmp_path):
     path = write_obj(tmp_path / "two.obj", corner_squares_mask())
-    s, mesh_input = surface_from_mesh_file(read_mesh(path))
-    assert s.n_vertices == 9 and s.n_triangles == 8 and mesh_input.clean.report.component_sizes == (9, 9)
+    mf = read_mesh(path)
+    s = surface_from_mesh_file(mf)
+    assert s.n_vertices == 9 and s.n_triangles == 8 and s.info.clean_report["component_sizes"] == [9, 9]
     assert (s.cleaning.nonmanifold_vertices, s.cleaning.hinged_pieces, s.cleaning.hinged_triangles) == (1, 1, 8)
-    assert 0 in mesh_input.clean.face_old  # the tie goes to the square holding the first triangle
+    kept = {tuple(t) for t in s.vertex_file[s.F[:, [0, 2, 1]]].tolist()}  # the kept triangles, as in the file
+    assert tuple(mf.F[0].tolist()) in kept  # the tie goes to the square holding the first triangle
     assert (s.V[:, :2] <= 2 * PITCH + 1e-9).all()  # ... the square at pixels 0..2
 
 
@@ -153,7 +155,7 @@ def test_the_real_bunny_has_no_hinged_piece_left():
     config = Path(__file__).resolve().parents[2] / "configs" / "real.yaml"
     jobs = {j.name: j for j in load_batch_config(config, out=SHARED_SCANS.parent / "unused").scans}
     job = jobs["bunny-bun000"]
-    s = surface_from_capture(capture_from_sidecar(job.sidecar), jump_factor=job.settings.mesh.jump_factor)
+    s = surface_from_capture(capture_from_sidecar(job.source), jump_factor=job.settings.mesh.jump_factor)
     assert s.cleaning.nonmanifold_vertices > 0  # bun000 has pinch pixels (15 before the fix)
     mm = manifold_mesh(s.F, s.n_vertices, pinch="drop")  # recomputed independently: nothing left to resolve
     assert mm.n_components == 1 and mm.nonmanifold_vertices == 0 and len(mm.F) == s.n_triangles

@@ -17,8 +17,8 @@ from flatscan.batch.config import (
     BatchConfig, BatchConfigError, BatchError, ExecutorConfig, load_batch_config, parse_batch_config,
 )
 from flatscan.batch.runner import BatchResult, run_batch, run_task
-from flatscan.batch.sources import MeshFile, RangeScan, ScanJob, ScanSource, is_mesh
+from flatscan.batch.sources import ScanJob, ScanSource, is_mesh
 
 __all__ = ["BatchConfig", "BatchConfigError", "BatchError", "BatchResult", "ExecutorConfig", "ScanJob",
-           "ScanSource", "RangeScan", "MeshFile", "is_mesh", "load_batch_config", "parse_batch_config", "run_batch",
+           "ScanSource", "is_mesh", "load_batch_config", "parse_batch_config", "run_batch",
            "run_task"]

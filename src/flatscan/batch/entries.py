@@ -21,7 +21,8 @@ from flatscan.config.loader import MarkedDict, YamlError, load_yaml
 from flatscan.config.mesh_options import MESH_OPTION_KEYS, parse_mesh_tree
 from flatscan.config.schema import Problem, Problems, as_str, check_keys, describe, line_of
 from flatscan.config.settings import SETTINGS_KEYS, Settings, merge_mappings, parse_settings
-from flatscan.batch.sources import MeshFile, ScanJob, ScanSource
+from flatscan.batch.sources import ScanJob, ScanSource
+from flatscan.sources import MeshSource
 from flatscan.sources import MESH_SUFFIXES
 from flatscan.sources.range import sidecar_keys
 from flatscan.sources.range.sidecar import KEYS as SIDECAR_KEYS
@@ -249,7 +250,7 @@ def _sidecar(i: int, item: dict | None, target: Path, config_src: str, col,
     return folder, sc, inline
 
 
-def _mesh_source(i: int, item: dict | None, target: Path, problems: Problems, ln: int) -> MeshFile | None:
+def _mesh_source(i: int, item: dict | None, target: Path, problems: Problems, ln: int) -> MeshSource | None:
     """A mesh-file entry: its name and validated ``mesh_options:`` (sidecar keys do not apply)."""
     p = f"scans[{i}]"
     stray = []
@@ -269,7 +270,7 @@ def _mesh_source(i: int, item: dict | None, target: Path, problems: Problems, ln
         return None
     if stray or len(problems.items) > before:
         return None
-    return MeshFile(path=target, name=name, options=opts)
+    return MeshSource(path=target, name=name, options=opts)
 
 
 def _count(items, what: str) -> str:

@@ -31,14 +31,14 @@ from flatscan.batch.config import BatchConfig, BatchError
 from flatscan.batch.executors import make_executor
 from flatscan.batch.sequences import run_sequences
 from flatscan.batch.resume import CONFIG_YAML, RUN_JSON, file_sha256, input_hashes, scan_key, up_to_date
-from flatscan.batch.sources import scan_inputs, sidecar_to_dict, source_to_dict
+from flatscan.batch.sources import scan_inputs, source_to_dict
 from flatscan.batch.summary import STATUSES, SUMMARY_COLUMNS, BatchLog, BatchResult, log, log_record, write_summary
 from flatscan.batch.task import Task, now, record, run_task
 from flatscan.config.settings import settings_to_dict
 from flatscan.outputs import remove_stale
 
 __all__ = ["BatchResult", "BatchError", "Task", "run_batch", "run_task", "scan_inputs", "scan_key",
-           "sidecar_to_dict", "file_sha256", "quality_warning", "STATUSES", "SUMMARY_COLUMNS", "RUN_JSON",
+           "file_sha256", "quality_warning", "STATUSES", "SUMMARY_COLUMNS", "RUN_JSON",
            "CONFIG_YAML"]
 
 LOCK_NAME = ".flatscan.lock"
@@ -87,7 +87,7 @@ def _prepare(config: BatchConfig, force: bool, process: Callable | None) -> list
             out.append(record(job.name, "skipped", seconds=float(stored.get("seconds") or 0.0),
                               folder=str(final), key=key, metrics=stored.get("metrics") or {}))
             continue
-        out.append(Task(name=job.name, sidecar=job.source, settings=job.settings, out=str(config.out), key=key,
+        out.append(Task(name=job.name, source=job.source, settings=job.settings, out=str(config.out), key=key,
                         inputs=inputs, config={"scan": job.name, "sidecar": sc_dict, "settings": st_dict},
                         batch_config=str(config.path), process=process,
                         resolved_paths={role: os.path.realpath(p) for role, p in scan_inputs(job).items()}))

@@ -1,8 +1,8 @@
 """What a batch scan reads: a range capture or a mesh file, as one typed union.
 
 A scan entry of a batch config is either a range capture -- a validated
-:class:`~flatscan.sources.range.sidecar.Sidecar` (:data:`RangeScan`) -- or a mesh
-file with its ``mesh_options:`` (:data:`MeshFile`). Everything in the batch that
+:class:`~flatscan.sources.range.sidecar.Sidecar` -- or a mesh file with its
+``mesh_options:`` (a :class:`~flatscan.sources.mesh.MeshSource`). Everything in the batch that
 depends on the kind (the saved ``config.yaml``, the input files hashed for
 resume, ``flatscan validate``'s header checks) dispatches here with
 :func:`is_mesh`, never by probing attributes.
@@ -20,17 +20,14 @@ from flatscan.config.settings import Settings
 from flatscan.sources import MeshSource
 from flatscan.sources import Orthographic, Pinhole, Sidecar
 
-__all__ = ["RangeScan", "MeshFile", "ScanSource", "ScanJob", "is_mesh", "source_to_dict", "sidecar_to_dict",
-           "scan_inputs", "plain"]
+__all__ = ["ScanSource", "ScanJob", "is_mesh", "source_to_dict", "scan_inputs", "plain"]
 
-RangeScan = Sidecar
-MeshFile = MeshSource
-ScanSource = Union[RangeScan, MeshFile]
+ScanSource = Union[Sidecar, MeshSource]
 
 
 def is_mesh(source: ScanSource) -> bool:
     """Whether a scan source is a mesh file (else a range capture)."""
-    return isinstance(source, MeshFile)
+    return isinstance(source, MeshSource)
 
 
 @dataclass(frozen=True)
@@ -44,7 +41,7 @@ class ScanJob:
     folder : Path
         The scan folder (absolute); the sidecar's relative paths resolve here
         (a mesh file's folder for a mesh file).
-    source : RangeScan or MeshFile
+    source : Sidecar or MeshSource
         A range capture's sidecar, with per-scan overrides merged in, or a mesh
         file with its ``mesh_options:``; ``source.name == name``.
     settings : Settings
@@ -61,11 +58,6 @@ class ScanJob:
     settings: Settings
     entry: int
     inline: bool = False
-
-    @property
-    def sidecar(self) -> ScanSource:
-        """The source (the name from before mesh files were scans)."""
-        return self.source
 
 
 def plain(x: Any, paths: dict | None = None, where: str = "") -> Any:
@@ -120,8 +112,6 @@ def source_to_dict(source: ScanSource) -> dict:
         d[k] = plain(v)
     return d
 
-
-sidecar_to_dict = source_to_dict  # the name from before mesh files were scans
 
 
 def scan_inputs(job: ScanJob) -> dict[str, Path]:

@@ -34,12 +34,13 @@ __all__ = ["Task", "run_task", "record", "now", "remove_tmp", "process_function"
 def process_function() -> Callable:
     """The per-scan function: ``process(source, out_dir, settings) -> metrics dict``.
 
-    The one call site of the pipeline in the batch (resolved at call time, so
-    tests and plugins may replace it).
+    The one call site of the pipeline in the batch: :func:`flatscan.run.flatten_scan`,
+    which takes a range capture's sidecar or a mesh file alike. A test
+    replaces it per task (:attr:`Task.process`) or here.
     """
     import flatscan.run
 
-    return flatscan.run.process_source
+    return flatscan.run.flatten_scan
 
 
 @dataclass(frozen=True)
@@ -47,7 +48,7 @@ class Task:
     """Everything a worker needs to run one scan (picklable)."""
 
     name: str
-    sidecar: ScanSource
+    source: ScanSource
     settings: Settings
     out: str
     key: str
@@ -94,7 +95,7 @@ def run_task(task: Task) -> dict:
         warnings.simplefilter("default")
         try:
             with atomic_output_dir(final) as tmp:
-                metrics = process(task.sidecar, tmp, task.settings)
+                metrics = process(task.source, tmp, task.settings)
                 metrics = plain(dict(metrics or {}))
                 outputs = _list_outputs(tmp)
                 seconds = time.perf_counter() - t0

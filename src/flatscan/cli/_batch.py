@@ -13,7 +13,7 @@ __all__ = ["load_config", "job_inputs"]
 
 def job_inputs(job) -> list[Path]:
     """What one batch entry reads: its scan folder, sidecar, range and texture, or its mesh file and texture."""
-    src = job.sidecar
+    src = job.source
     found = [getattr(job, "folder", None), getattr(src, "path", None), getattr(src, "range", None),
              getattr(src, "texture", None), getattr(getattr(src, "options", None), "texture", None)]
     return [Path(p) for p in found if p is not None]

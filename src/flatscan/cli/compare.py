@@ -52,7 +52,7 @@ def _scan_and_settings(args):
     if str(args.scan) not in jobs:
         raise CommandError(f"{args.batch}: no scan named {str(args.scan)!r} (the config has {', '.join(jobs)})")
     job = jobs[str(args.scan)]
-    return job.sidecar, job.settings, job_inputs(job)
+    return job.source, job.settings, job_inputs(job)
 
 
 def run(args) -> int:

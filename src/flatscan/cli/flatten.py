@@ -1,5 +1,8 @@
 """``flatscan flatten SCAN --out OUT``: one scan folder or mesh file into a folder of flat textures.
 
+The kind of input is decided once (:func:`_mesh_file` or :func:`_scan_folder`: the
+front end, the settings, the files read); the run is then the same for both.
+
 The flags live here: each overrides one setting of the ``--config`` YAML
 (or of the defaults), and the mesh-file flags become ``mesh_options``.
 """
@@ -9,7 +12,9 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 from flatscan.cli._common import EXIT_FAILED, CommandError, checked_out, error, explain, landmark_count
 
@@ -26,8 +31,12 @@ def _is_mesh(path: Path) -> bool:
 
 
 def settings_from_args(args, *, mesh: bool):
-    """The run's :class:`~flatscan.core.settings.Settings`: ``--config`` (or defaults) with the flags on top."""
-    from flatscan.config.settings import LandmarkSettings, Settings, load_settings
+    """The run's :class:`~flatscan.core.settings.Settings`: ``--config`` (or defaults) with the flags on top.
+
+    ``--landmarks N`` is the N x N landmark grid of a scan folder, the
+    farthest-point landmark count (``landmarks.count``) of a mesh file.
+    """
+    from flatscan.config.settings import Settings, load_settings
 
     settings = load_settings(args.config) if args.config else Settings()
     overrides = {}
@@ -36,8 +45,8 @@ def settings_from_args(args, *, mesh: bool):
     if args.refine:
         overrides["refine"] = args.refine
     n = landmark_count(args.landmarks, mesh=mesh)
-    if n is not None and not mesh:
-        overrides["landmarks"] = LandmarkSettings(grid=(n, n))
+    if n is not None:
+        overrides["landmarks"] = dataclasses.replace(settings.landmarks, **({"count": n} if mesh else {"grid": (n, n)}))
     if args.max_vertices is not None:
         if args.max_vertices < 0:
             raise CommandError("--max-vertices: expected 0 (never decimate) or a positive integer")
@@ -51,8 +60,6 @@ def _mesh_options(args):
     opts = {}
     if args.texture is not None:
         opts["texture"] = str(args.texture)
-    if args.landmarks is not None:
-        opts["landmarks"] = args.landmarks
     if args.units is not None:
         try:
             opts["units"] = float(args.units)
@@ -78,48 +85,63 @@ def scan_inputs(scan: Path) -> list[Path]:
     return inputs + [p for p in (sc.path, sc.range, sc.texture) if p is not None]
 
 
-def _resolved_paths(args, mesh: bool) -> dict:
-    """``{role: path}`` of the files the run read, links followed (``run.json``'s ``resolved_paths``)."""
-    if mesh:
-        tex = {} if args.texture is None else {"texture": os.path.realpath(args.texture)}
-        return {"mesh": os.path.realpath(args.scan), **tex}
-    from flatscan.sources import read_sidecar
+@dataclass(frozen=True)
+class _Job:
+    """What ``flatscan flatten`` runs: the front end, the settings, the files it reads (and their real paths)."""
 
-    sc = read_sidecar(args.scan)  # read once already by the run: it cannot fail here
-    return {k: os.path.realpath(p) for k, p in (("range", sc.range), ("texture", sc.texture)) if p is not None}
+    source: object  # RangeSource or MeshSource
+    settings: object
+    inputs: list
+    resolved_paths: Callable[[], dict]  # after the run (a scan folder's sidecar is read by then)
 
 
-def run(args) -> int:
-    mesh = _is_mesh(args.scan)
-    if not mesh and (args.texture is not None or args.units is not None or args.cut_plane is not None):
+def _mesh_file(args) -> _Job:
+    """A mesh file: its flags become its ``mesh_options``."""
+    from flatscan.sources import MeshSource
+
+    settings = settings_from_args(args, mesh=True)
+    tex = {} if args.texture is None else {"texture": os.path.realpath(args.texture)}
+    return _Job(MeshSource(args.scan, args.scan.name, _mesh_options(args)), settings,
+                [args.scan] + ([args.texture] if args.texture is not None else []),
+                lambda: {"mesh": os.path.realpath(args.scan), **tex})
+
+
+def _scan_folder(args) -> _Job:
+    """A scan folder: its scan.yaml names its files, texture and units."""
+    from flatscan.sources import RangeSource, read_sidecar
+
+    if args.texture is not None or args.units is not None or args.cut_plane is not None:
         raise CommandError("--texture, --units and --cut-plane are for mesh files (.obj, .ply); "
                            "a scan folder's scan.yaml names its texture and units"
                            if args.cut_plane is not None else
                            "--texture and --units are for mesh files (.obj, .ply); "
                            "a scan folder's scan.yaml names its texture and units")
-    settings = settings_from_args(args, mesh=mesh)
-    opts = _mesh_options(args) if mesh else None
-    inputs = [args.scan] + ([args.texture] if args.texture is not None else []) if mesh else scan_inputs(args.scan)
-    out = checked_out(args.out, inputs, kind="scan")
 
+    def resolved() -> dict:
+        sc = read_sidecar(args.scan)  # read once already by the run: it cannot fail here
+        return {k: os.path.realpath(p) for k, p in (("range", sc.range), ("texture", sc.texture)) if p is not None}
+
+    return _Job(RangeSource(args.scan), settings_from_args(args, mesh=False), scan_inputs(args.scan), resolved)
+
+
+def run(args) -> int:
+    job = (_mesh_file if _is_mesh(args.scan) else _scan_folder)(args)
+    out = checked_out(args.out, job.inputs, kind="scan")
+
+    from flatscan.cli.progress import Progress
     from flatscan.config.settings import settings_to_dict
     from flatscan.errors import ScanError
     from flatscan.outputs import atomic_output_dir, write_marker
-    from flatscan.cli.progress import Progress
+    from flatscan.run import flatten_scan
 
     t0 = time.perf_counter()
     try:
         with Progress(args.scan) as progress, atomic_output_dir(out) as tmp:
-            from flatscan.run import process_mesh_file, process_scan
-
-            if mesh:
-                summary = process_mesh_file(args.scan, tmp, settings, progress=progress, mesh_options=opts)
-            else:
-                summary = process_scan(args.scan, tmp, settings, progress=progress)
+            summary = flatten_scan(job.source, tmp, job.settings, progress=progress)
             progress.close()
             write_marker(tmp, "scan", command="flatten", input=str(args.scan.resolve()),
-                         inputs=[str(Path(p).resolve()) for p in inputs],
-                         resolved_paths=_resolved_paths(args, mesh), settings=settings_to_dict(settings),
+                         inputs=[str(Path(p).resolve()) for p in job.inputs],
+                         resolved_paths=job.resolved_paths(), settings=settings_to_dict(job.settings),
                          seconds=time.perf_counter() - t0, stages=progress.seconds, summary=summary)
     except ScanError as exc:
         error("flatten", explain(exc, out))

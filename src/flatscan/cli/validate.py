@@ -16,9 +16,9 @@ __all__ = ["register", "main_validate"]
 
 def _job_line(job, mark: str, width: int) -> str:
     s = job.settings
-    src = getattr(job.sidecar, "range", None)
+    src = getattr(job.source, "range", None)
     if src is None:  # a mesh file: farthest-point landmarks
-        return (f"  {mark:6s} {job.name:{width}s}  {job.sidecar.path}  mesh, {job.sidecar.options.landmarks} "
+        return (f"  {mark:6s} {job.name:{width}s}  {job.source.path}  mesh, {s.landmarks.count} "
                 f"landmarks, {s.geodesic.method}, refine {s.refine}")
     return (f"  {mark:6s} {job.name:{width}s}  {src}  landmarks {s.landmarks.grid[0]}x"
             f"{s.landmarks.grid[1]}, {s.geodesic.method}, {s.interpolation}, refine {s.refine}")

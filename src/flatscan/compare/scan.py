@@ -48,12 +48,11 @@ def compare_scan(scan, out_dir, settings: Settings = Settings(), *, methods=METH
     Comparison
     """
     from flatscan.outputs import write_json, write_text
-    from flatscan.sources import Sidecar, read_sidecar
-    from flatscan.sources import read_range, surface_from_capture
+    from flatscan.sources import Sidecar, capture_from_sidecar, read_sidecar, surface_from_capture
 
     out_dir = Path(out_dir)
     sc = scan if isinstance(scan, Sidecar) else read_sidecar(scan)
-    cap = read_range(sc)
+    cap = capture_from_sidecar(sc)
     try:
         mesh = surface_from_capture(cap, jump_factor=settings.mesh.jump_factor)
     except ValueError as exc:

@@ -7,7 +7,8 @@ import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from flatscan.config.schema import Problems, describe
+from flatscan.config.loader import MarkedDict
+from flatscan.config.schema import Problems, describe, line_of
 from flatscan.config.tree import parse_tree, tree_keys, tree_to_dict
 from flatscan.core.units import UNITS  # the one units table
 
@@ -54,6 +55,9 @@ def _dump_cut_plane(c):
 class MeshOptions:
     """Options of the general-mesh pipeline (``mesh_options:`` of a batch entry, or CLI flags).
 
+    How many farthest-point landmarks is a setting (``landmarks.count`` of
+    :class:`~flatscan.core.settings.Settings`), not an option of the file.
+
     Parsed like the pipeline settings (:func:`flatscan.config.tree.parse_tree`):
     every problem is one line with its key path and line.
 
@@ -64,8 +68,6 @@ class MeshOptions:
         relative to the mesh file).
     units : float
         Metres per file unit (``"mm"`` -> 0.001); the flattening is in metres.
-    landmarks : int
-        Number of farthest-point landmarks (default 625).
     nonmanifold : {"error", "remove"}
         See :func:`flatscan.core.mesh.checks.clean_mesh`.
     cut_plane : ((nx, ny, nz), offset) or None
@@ -80,7 +82,6 @@ class MeshOptions:
 
     texture: Path | None = None
     units: float = field(default=1.0, metadata={"parse": _units})
-    landmarks: int = field(default=625, metadata={"min": 3})
     nonmanifold: str = field(default="error", metadata={"choices": ("error", "remove")})
     cut_plane: tuple | None = field(default=None, metadata={"parse": _cut_plane, "dump": _dump_cut_plane})
     orientation: str = field(default="x", metadata={"choices": ("x", "uv")})
@@ -102,7 +103,19 @@ def parse_mesh_tree(raw, problems: Problems, *, prefix: str = "mesh_options", li
     Each problem is recorded with its key path (``scans[1].mesh_options.units``)
     and line; see :func:`flatscan.config.tree.parse_tree`.
     """
+    if isinstance(raw, dict) and "landmarks" in raw:
+        problems.add(f"{prefix}.landmarks", "the farthest-point landmark count is a setting now: give "
+                     "`landmarks: {count: N}` beside `mesh_options:` (or in `defaults:`)", line_of(raw, "landmarks"))
+        raw = _without(raw, "landmarks")
     return parse_tree(MeshOptions, raw, problems, prefix=prefix, line=line, base_dir=base_dir)
+
+
+def _without(raw: dict, key: str) -> dict:
+    """``raw`` less ``key``, keeping a YAML mapping's lines."""
+    out = MarkedDict((k, v) for k, v in raw.items() if k != key)
+    out.line = getattr(raw, "line", 0)
+    out.lines = dict(getattr(raw, "lines", {}))
+    return out
 
 
 def parse_mesh_options(raw=None, *, base_dir: Path | None = None) -> MeshOptions:
@@ -117,7 +130,6 @@ def parse_mesh_options(raw=None, *, base_dir: Path | None = None) -> MeshOptions
 
             texture: face.png          # override the file's texture
             units: mm                  # m, cm, mm, um, in, ft or metres per unit
-            landmarks: 625             # farthest-point landmarks
             nonmanifold: error         # or remove
             cut_plane: {normal: [0, 0, 1], offset: 0.0}   # or [nx, ny, nz, offset]
             orientation: x             # or uv

@@ -6,7 +6,8 @@ The same mapping appears in ``flatscan flatten --config`` files, as the
 .. code-block:: yaml
 
     mesh: {jump_factor: 5.0}             # cut triangles longer than k pixel footprints
-    landmarks: {grid: [25, 25]}          # landmark sub-grid (rows, cols) in (u, v)
+    landmarks: {grid: [25, 25], count: 625}   # landmark sub-grid (rows, cols) in (u, v); a mesh
+                                         # file's farthest-point landmarks
     geodesic: {method: fmm, max_vertices: 60000}   # fmm (fast marching) or dijkstra (edge graph);
                                          # above max_vertices the geodesics run on a coarser
                                          # level of the grid (0 or null: never)

@@ -31,6 +31,8 @@ _EXPORTS = {
     "stress1": "flatscan.core.metrics",
     "stress1_pairs": "flatscan.core.metrics",
     "triangle_distortion": "flatscan.core.metrics",
+    "CaptureInfo": "flatscan.core.provenance",
+    "MeshFileInfo": "flatscan.core.provenance",
     "ChessboardSettings": "flatscan.core.settings",
     "LandmarkSettings": "flatscan.core.settings",
     "MeshSettings": "flatscan.core.settings",

@@ -311,8 +311,8 @@ def _flatten_points(surface: Surface, settings: Settings, solver, n_landmarks: i
                     advance=None) -> Flattening:
     """Surfaces without a grid: farthest-point landmarks, landmark MDS, orient_general."""
     V, F = surface.V, surface.F
-    # default: as many as the grid setting's nodes, at most every vertex
-    k = n_landmarks if n_landmarks is not None else min(int(np.prod(settings.landmarks.grid)), len(V))
+    # default: settings.landmarks.count, at most every vertex
+    k = n_landmarks if n_landmarks is not None else min(settings.landmarks.count, len(V))
     sec = {}
     t0 = time.perf_counter()
     solver = solver or make_solver(settings.geodesic.method, V, F)
@@ -347,7 +347,7 @@ def flatten(surface: Surface, settings: Settings = Settings(), solver=None, *, l
         landmarks, landmark MDS and :func:`flatscan.core.orient.orient_general`
         (towards ``surface.orient_to`` when given).
     settings : Settings
-        ``landmarks.grid``, ``geodesic.method``, ``geodesic.max_vertices``,
+        ``landmarks.grid`` (or ``landmarks.count`` without a grid), ``geodesic.method``, ``geodesic.max_vertices``,
         ``interpolation``, ``refine``, ``smacof``.
     solver : optional
         A solver already built (:func:`flatscan.core.geodesic.make_solver`)
@@ -358,9 +358,9 @@ def flatten(surface: Surface, settings: Settings = Settings(), solver=None, *, l
         surface). By default :func:`geodesic_level` decides, and its time is
         reported as ``seconds["coarse_mesh"]``.
     n_landmarks : int, optional, keyword-only
-        Without a grid: number of farthest-point landmarks (default: as many
-        as the grid setting's nodes, ``prod(settings.landmarks.grid)``, at
-        most ``n``; given: ``3 <= n_landmarks <= n``).
+        Without a grid: number of farthest-point landmarks instead of
+        ``settings.landmarks.count`` (that one is capped at ``n``; given:
+        ``3 <= n_landmarks <= n``).
     advance : callable, optional, keyword-only
         Follows the geodesic stage: called as ``advance(done, total)`` with
         the landmarks whose distances are solved so far (increasing, the

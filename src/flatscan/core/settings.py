@@ -57,6 +57,8 @@ class LandmarkSettings:
     # landmark sub-grid (rows, cols) in (u, v); one integer n means (n, n)
     grid: tuple[int, int] = field(default=(25, 25), metadata={"min": 2, "max": 200, "broadcast": True,
                                                                "expected": "an integer or [rows, cols]"})
+    # farthest-point landmarks of a surface without a pixel grid (a mesh file); at most its vertices
+    count: int = field(default=625, metadata={"min": 3})
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flatscan.core.geometry import check_mesh
+from flatscan.core.provenance import CaptureInfo, MeshFileInfo
 
 __all__ = ["Cleaning", "Colors", "Grid", "Surface"]
 
@@ -227,9 +228,15 @@ class Surface:
         ``s`` along the surface's x axis.
     start_vertex : int, optional
         Without a grid: the vertex farthest-point sampling starts from.
-    source : dict
-        JSON-ready description of the input (the ``capture`` or ``input``
-        section of ``metrics.json``).
+    info : CaptureInfo or MeshFileInfo, optional
+        What the front end read (:mod:`flatscan.core.provenance`; the
+        ``grid.capture`` or ``mesh_file`` section of ``metrics.json``).
+    vertex_file : ndarray, shape (n,), int64, optional
+        A mesh file's vertex index of each surface vertex (a capture's map
+        to its pixels is ``grid.vertex_pixel``).
+    V_file : ndarray, shape (n, 3), float64, optional
+        The vertices in the file's own coordinates and units (the output
+        meshes are written in them); with ``vertex_file``.
 
     Examples
     --------
@@ -251,7 +258,9 @@ class Surface:
     cleaning: Cleaning = field(default_factory=Cleaning)
     orient_to: np.ndarray | None = None
     start_vertex: int | None = None
-    source: dict = field(default_factory=dict)
+    info: CaptureInfo | MeshFileInfo | None = None
+    vertex_file: np.ndarray | None = None
+    V_file: np.ndarray | None = None
 
     def __post_init__(self):
         V, F = check_mesh(self.V, self.F)
@@ -272,6 +281,16 @@ class Surface:
             _set(self, "orient_to", P)
         if self.start_vertex is not None and not 0 <= int(self.start_vertex) < n:
             raise ValueError(f"start_vertex: expected a vertex in [0, {n}), got {self.start_vertex}")
+        if (self.vertex_file is None) != (self.V_file is None):
+            raise ValueError("vertex_file, V_file: give both (a mesh file's index map and coordinates) or neither")
+        if self.vertex_file is not None:
+            vf, Vf = np.asarray(self.vertex_file), np.asarray(self.V_file, dtype=np.float64)
+            if vf.shape != (n,) or not np.issubdtype(vf.dtype, np.integer):
+                raise ValueError(f"vertex_file: expected an integer array of shape ({n},), got {vf.dtype} {vf.shape}")
+            if Vf.shape != (n, 3):
+                raise ValueError(f"V_file: expected shape ({n}, 3), got {Vf.shape}")
+            _set(self, "vertex_file", vf.astype(np.int64, copy=False))
+            _set(self, "V_file", Vf)
 
     @property
     def n_vertices(self) -> int:

@@ -6,6 +6,8 @@ What the other layers use is exported here (imported on first use).
 from flatscan.core._lazy import lazy_exports
 
 _EXPORTS = {
+    "metrics_document": "flatscan.outputs.assemble",
+    "output_data": "flatscan.outputs.assemble",
     "FIGURES": "flatscan.outputs.catalog",
     "fig5_pairs": "flatscan.outputs.data",
     "grid_landmarks_document": "flatscan.outputs.data",

@@ -6,6 +6,9 @@ Sections shared by both inputs (``summary``, ``surface``, ``cleaning``,
 has (``grid``: the capture and the geodesic level) and one only a mesh file
 has (``mesh_file``: the file, its units, the cut plane, the clean-up report,
 the orientation rule). A key that does not apply to an input is ``null``.
+The two input records (:class:`~flatscan.core.provenance.CaptureInfo`,
+:class:`~flatscan.core.provenance.MeshFileInfo`) are the front ends' own,
+carried by the surface.
 
 :meth:`Metrics.to_dict` gives the JSON-ready document; :meth:`Metrics.from_dict`
 reads one back, refusing another ``schema_version`` or an unknown key with a
@@ -22,9 +25,11 @@ from types import NoneType, UnionType
 
 import numpy as np
 
-__all__ = ["SCHEMA_VERSION", "Metrics", "Summary", "SurfaceCounts", "Cleaning", "LandmarkInfo", "Smacof",
-           "Refinement", "Mds", "Stress1", "Distortion", "TextureInfo", "Quality", "CaptureInfo", "GeodesicLevelInfo", "Grid",
-           "MeshFile", "MetricsSchemaError"]
+from flatscan.core.provenance import CaptureInfo, MeshFileInfo
+
+__all__ = ["SCHEMA_VERSION", "Metrics", "Summary", "SurfaceCounts", "CleaningCounts", "LandmarkInfo", "Smacof",
+           "Refinement", "Mds", "Stress1", "Distortion", "TextureInfo", "Quality", "CaptureInfo", "GeodesicLevelInfo",
+           "GridInfo", "MeshFileInfo", "MetricsSchemaError"]
 
 #: Version of the layout below; version 1 is the unversioned dictionary of flatscan before the schema.
 SCHEMA_VERSION = 2
@@ -74,7 +79,7 @@ class SurfaceCounts:
 
 
 @dataclass(frozen=True)
-class Cleaning:
+class CleaningCounts:
     """What clean-up removed. Each input fills its own keys; the others are null.
 
     Range captures: ``depth_jump_triangles`` (triangles cut at depth jumps)
@@ -219,19 +224,6 @@ class Quality:
 
 
 @dataclass(frozen=True)
-class CaptureInfo:
-    grid: tuple[int, ...]
-    valid_pixels: int
-    depth_range_m: tuple[float | None, ...]
-    footprint_median_m: float | None
-    range_kind: str | None = None
-    texture_kind: str | None = None
-    texture_coverage: dict | None = None
-    invalid_counts: dict | None = None  # pixels each ``invalid:`` rule dropped, by rule name
-    resolved_paths: dict | None = None  # the range (and texture) files as resolved (links followed)
-
-
-@dataclass(frozen=True)
 class GeodesicLevelInfo:
     step: int
     origin_pixel: tuple[int, ...]
@@ -242,32 +234,11 @@ class GeodesicLevelInfo:
 
 
 @dataclass(frozen=True)
-class Grid:
+class GridInfo:
     """Range captures only: the capture and the coarse level the geodesics ran on (null: the mesh itself)."""
 
     capture: CaptureInfo
     geodesic_level: GeodesicLevelInfo | None = None
-
-
-@dataclass(frozen=True)
-class MeshFile:
-    """Mesh files only: the file as read, its units, its options and the clean-up report."""
-
-    file: str
-    format: str
-    vertices: int  # as stored in the file
-    triangles: int
-    polygons: int
-    units_m: float
-    texture: str | None = None
-    has_uv: bool = False
-    has_vertex_colors: bool = False
-    notes: tuple[str, ...] = ()
-    cut_plane: tuple[float, ...] | None = None  # (nx, ny, nz, offset): triangles with n . centroid < offset are removed
-    orientation: dict | None = None
-    options: dict | None = None
-    clean_report: dict | None = None
-    method: str = "farthest-point landmarks, classical scaling, landmark MDS (paper Section VI, Fig. 12)"
 
 
 @dataclass(frozen=True)
@@ -276,7 +247,7 @@ class Metrics:
 
     summary: Summary
     surface: SurfaceCounts
-    cleaning: Cleaning
+    cleaning: CleaningCounts
     landmarks: LandmarkInfo
     mds: Mds
     stress1: Stress1
@@ -285,8 +256,8 @@ class Metrics:
     quality: Quality
     settings: dict = field(default_factory=dict)
     seconds: dict = field(default_factory=dict)
-    grid: Grid | None = None
-    mesh_file: MeshFile | None = None
+    grid: GridInfo | None = None
+    mesh_file: MeshFileInfo | None = None
     schema_version: int = SCHEMA_VERSION
 
     def __post_init__(self):

@@ -6,11 +6,11 @@ What the other layers use is exported here (imported on first use).
 from flatscan.core._lazy import lazy_exports
 
 _EXPORTS = {
-    "MeshInput": "flatscan.sources.mesh",
+    "as_source": "flatscan.sources.source",
     "MeshSource": "flatscan.sources.mesh",
-    "read_mesh_source": "flatscan.sources.mesh",
     "surface_from_mesh_file": "flatscan.sources.mesh",
     "MESH_SUFFIXES": "flatscan.sources.mesh.meshfile",
+    "capture_from_sidecar": "flatscan.sources.range",
     "check_capture_headers": "flatscan.sources.range",
     "read_capture": "flatscan.sources.range",
     "read_sidecar": "flatscan.sources.range",
@@ -20,7 +20,6 @@ _EXPORTS = {
     "Pinhole": "flatscan.sources.range.sidecar",
     "SIDECAR_NAME": "flatscan.sources.range.sidecar",
     "RangeSource": "flatscan.sources.range.surface",
-    "read_range": "flatscan.sources.range.surface",
     "surface_from_capture": "flatscan.sources.range.surface",
 }
 __all__ = sorted(_EXPORTS)

@@ -104,7 +104,7 @@ def test_the_room_scenes_come_out_fold_free_under_a_small_level(scenes, name, mo
     from flatscan.sources.range.read import capture_from_sidecar
     from flatscan.sources.range.surface import surface_from_capture
 
-    surface = surface_from_capture(capture_from_sidecar(scenes[name].sidecar))
+    surface = surface_from_capture(capture_from_sidecar(scenes[name].source))
     seen = []
     real = stage._unfold_upsampled
     monkeypatch.setattr(stage, "_unfold_upsampled", lambda s, f: (seen.append(f.ST), real(s, f))[1])

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from flatscan import synthetic
+from flatscan.core import MeshFileInfo
 from flatscan.core.geometry import signed_areas
 from flatscan.sources.mesh import MeshSource, surface_from_mesh_file
 from flatscan.sources.mesh.meshfile import MeshFile
@@ -22,15 +23,18 @@ def test_units_winding_and_maps():
     surf = synthetic.mesh_plane()  # F in the package winding over the plane's (x, y)
     V, F = surf.V, surf.F
     extra = np.vstack([V, [[9.0, 9.0, 9.0]]])  # an unreferenced vertex, dropped by the clean-up
-    s, rec = surface_from_mesh_file(mesh_file(extra * 1000, F[:, [0, 2, 1]]), {"units": "mm"}, name="plane")
+    s = surface_from_mesh_file(mesh_file(extra * 1000, F[:, [0, 2, 1]]), {"units": "mm"}, name="plane")
     assert s.name == "plane" and s.grid is None and s.n_vertices == len(V)
     np.testing.assert_allclose(s.V, V, rtol=1e-12)  # millimetres in, metres out
     # the package winding is the file's reversed: positive (s, t) area for the plane's own (x, y)
     assert (signed_areas(V[:, :2], s.F) > 0).all()
-    np.testing.assert_array_equal(rec.F_file, s.F[:, [0, 2, 1]])
-    np.testing.assert_allclose(rec.V_file, extra[rec.vertex_file] * 1000)
+    np.testing.assert_array_equal(s.vertex_file, np.arange(len(V)))  # the unreferenced last one dropped
+    np.testing.assert_array_equal(s.V_file, extra[s.vertex_file] * 1000)  # the file's own coordinates
     assert s.cleaning.unreferenced_vertices == 1 and s.colors.kind == "shading"
-    assert s.source["units_m"] == 0.001 and s.source["vertices"] == len(V) + 1
+    assert s.info == MeshFileInfo(file="m.obj", format="obj", vertices=len(V) + 1, triangles=len(F),
+                                  polygons=len(F), units_m=0.001, options=s.info.options,
+                                  clean_report=s.cleaning.details)
+    assert s.info.options["units"] == 0.001 and s.info.clean_report["unreferenced_vertices"] == 1
 
 
 def test_texture_corners_colours_orientation_and_start():
@@ -38,11 +42,11 @@ def test_texture_corners_colours_orientation_and_start():
     V, F, P = surf.V, surf.F, surf.params
     UV = (P - P.min(0)) / np.ptp(P, 0).max()
     tex = np.zeros((8, 8, 3), np.float32)
-    s, _ = surface_from_mesh_file(mesh_file(V, F[:, [0, 2, 1]], UV=UV, texture=tex),
-                                  {"orientation": "uv", "start_vertex": 3})
+    s = surface_from_mesh_file(mesh_file(V, F[:, [0, 2, 1]], UV=UV, texture=tex),
+                               {"orientation": "uv", "start_vertex": 3})
     assert s.colors.kind == "texture" and s.colors.corner_rc.shape == (len(s.F), 3, 2)
     assert s.orient_to.shape == (s.n_vertices, 2) and s.start_vertex == 3
-    c, _ = surface_from_mesh_file(mesh_file(V, F[:, [0, 2, 1]], colors=np.ones((len(V), 3))))
+    c = surface_from_mesh_file(mesh_file(V, F[:, [0, 2, 1]], colors=np.ones((len(V), 3))))
     assert c.colors.kind == "vertex_colors"
 
 
@@ -55,4 +59,4 @@ def test_front_end_errors():
         surface_from_mesh_file(mesh_file(V, F), {"start_vertex": 99999})
     with pytest.raises(ValueError, match=r"^the kept component has only 3 vertices$"):
         surface_from_mesh_file(mesh_file(np.eye(3), np.array([[0, 1, 2]])))
-    assert MeshSource(Path("a.obj"), "a").options.landmarks == 625
+    assert MeshSource(Path("a.obj"), "a").options.start_vertex is None

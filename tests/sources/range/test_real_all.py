@@ -30,7 +30,7 @@ def jobs():
 
 def test_real_yaml_lists_every_capture(jobs):
     assert sorted(jobs) == sorted(NAMES)
-    ranges = {j.sidecar.range.resolve().relative_to(SHARED_SCANS.resolve()).as_posix() for j in jobs.values()}
+    ranges = {j.source.range.resolve().relative_to(SHARED_SCANS.resolve()).as_posix() for j in jobs.values()}
     assert ranges == {
         "biwi-kinect-face/depth/frame_00000.png", "biwi-kinect-face/depth/frame_00002.png",
         "stanford-bunny-rangegrid/bun000.ply", "realsense-face-mesh/realsense_face3_sf2_deep_input.obj",
@@ -41,7 +41,7 @@ def test_real_yaml_lists_every_capture(jobs):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_real_capture_reads_and_triangulates(jobs, name):
-    cap = capture_from_sidecar(jobs[name].sidecar)
+    cap = capture_from_sidecar(jobs[name].source)
     mesh = triangulate_grid(cap.points, cap.mask, footprint=cap.footprint)
     assert mesh.n_vertices > 1000 and cap.mask[tuple(mesh.vertex_pixel.T)].all()
     assert np.isfinite(cap.points[cap.mask]).all() and np.isfinite(cap.footprint[cap.mask]).all()

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from flatscan.sources.range.capture import Capture
-from flatscan.sources.range.surface import RangeSource, capture_info, read_range, surface_from_capture
+from flatscan.core import CaptureInfo, Settings
+from flatscan.sources.range.surface import RangeSource, capture_info, surface_from_capture
 from tests.conftest import write_scan
 
 
@@ -34,7 +35,9 @@ def test_capture_to_grid_surface():
     assert s.colors.kind == "texture" and not s.colors.texture_mask[0, 0]
     np.testing.assert_array_equal(s.colors.vertex_rc, s.grid.vertex_pixel)
     np.testing.assert_array_equal(s.grid.footprint, cap.footprint)
-    assert s.source == capture_info(cap) and s.source["valid_pixels"] == 180 and s.source["range_kind"] == "exr"
+    assert s.info == capture_info(cap) == CaptureInfo(grid=(12, 15), valid_pixels=180, depth_range_m=(1.0, 1.5),
+                                                   footprint_median_m=0.002, range_kind="exr", texture_kind="image")
+    assert s.vertex_file is None and s.V_file is None  # a capture's vertex map is its grid
 
 
 def test_too_small_a_capture_is_refused():
@@ -42,11 +45,15 @@ def test_too_small_a_capture_is_refused():
         surface_from_capture(capture(H=2, W=2))
 
 
-def test_read_range_takes_a_source_a_folder_or_a_sidecar(tmp_path):
+def test_range_source_reads_a_folder_or_a_sidecar(tmp_path):
     r, c = np.mgrid[0:10, 0:12].astype(float)
     folder = write_scan(tmp_path / "s", "range: range.exr\ncamera: {pixel_pitch: [0.002, 0.002]}\n",
                         depth=np.ones((10, 12), np.float32))
+    from flatscan.sources import read_sidecar
+
     src = RangeSource(folder)
-    assert src.name == "s"
-    a, b = read_range(src), read_range(folder)
+    assert src.name == "s" and RangeSource(read_sidecar(folder)).name == "s"
+    a, b = src.read(), RangeSource(read_sidecar(folder)).read()
     assert a.shape == b.shape == (10, 12) and np.array_equal(a.points, b.points, equal_nan=True)
+    s = src.surface(a, Settings())
+    assert s.grid.shape == (10, 12) and s.info.grid == (10, 12) and s.info.valid_pixels == 120

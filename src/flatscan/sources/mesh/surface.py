@@ -12,8 +12,8 @@ The package's triangles are counter-clockwise in the ``(s, t)`` plane drawn
 with ``t`` *down* (image rows), so a faithful flattening has positive signed
 ``(s, t)`` area (:mod:`flatscan.core.geometry`). OBJ/PLY faces are
 counter-clockwise seen from the front. :func:`surface_from_mesh_file`
-reverses the file's winding for the core (:attr:`MeshInput.F_file` keeps the
-file's), so the flat texture shows the surface as seen from its front, not
+reverses the file's winding for the core (``surface.F[:, [0, 2, 1]]`` is the
+file's again, on the vertices ``surface.vertex_file``), so the flat texture shows the surface as seen from its front, not
 mirrored; the output meshes are written with the file's winding again.
 """
 
@@ -24,12 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-from flatscan.config.mesh_options import MeshOptions, parse_mesh_options
+from flatscan.config.mesh_options import MeshOptions, mesh_options_to_dict, parse_mesh_options
 from flatscan.core import CleanMesh, clean_mesh
-from flatscan.core import Cleaning, Colors, Surface
+from flatscan.core import Cleaning, Colors, MeshFileInfo, Surface
 from flatscan.sources.mesh.meshfile import MeshFile, read_mesh, uv_to_pixel
 
-__all__ = ["MeshInput", "MeshSource", "read_mesh_source", "surface_from_mesh_file"]
+__all__ = ["MeshSource", "surface_from_mesh_file"]
 
 # Fewer kept vertices than this cannot hold a landmark set worth flattening.
 _MIN_VERTICES = 9
@@ -39,52 +39,24 @@ _MIN_VERTICES = 9
 class MeshSource:
     """A mesh file as a scan to run: the file, its scan name and its options.
 
-    The counterpart of a :class:`~flatscan.sources.range.Sidecar` for mesh
-    files (batch entries with ``mesh_options:``, ``flatscan flatten mesh.obj``).
+    The counterpart of a :class:`~flatscan.sources.range.RangeSource` for
+    mesh files (batch entries with ``mesh_options:``, ``flatscan flatten
+    mesh.obj``): :meth:`read` is the pipeline's ``read`` stage and
+    :meth:`surface` its ``mesh`` stage.
     """
 
     path: Path
     name: str
     options: MeshOptions = MeshOptions()
 
+    def read(self) -> MeshFile:
+        """The file as read (its ``texture`` option overriding the file's)."""
+        opts = parse_mesh_options(self.options)
+        return read_mesh(self.path, texture=opts.texture)
 
-@dataclass(frozen=True, eq=False)
-class MeshInput:
-    """What the mesh front end read and kept, for the outputs in the file's own frame.
-
-    Attributes
-    ----------
-    file : MeshFile
-        The file as read (its units, its winding).
-    clean : CleanMesh
-        The kept component and its index maps to the file.
-    options : MeshOptions
-    """
-
-    file: MeshFile
-    clean: CleanMesh
-    options: MeshOptions
-
-    @property
-    def vertex_file(self) -> np.ndarray:
-        """(n,) int64 file index of each surface vertex."""
-        return self.clean.vertex_old
-
-    @property
-    def V_file(self) -> np.ndarray:
-        """(n, 3) float64 surface vertices in the file's coordinates and units."""
-        return self.file.V[self.clean.vertex_old]
-
-    @property
-    def F_file(self) -> np.ndarray:
-        """(m, 3) int64 surface triangles in the file's winding."""
-        return self.clean.F
-
-
-def read_mesh_source(source: MeshSource) -> MeshFile:
-    """Read the file of a :class:`MeshSource` (its ``texture`` option overriding the file's)."""
-    opts = parse_mesh_options(source.options)
-    return read_mesh(source.path, texture=opts.texture)
+    def surface(self, mf: MeshFile, settings=None) -> Surface:
+        """The file cleaned into a :class:`Surface` (:func:`surface_from_mesh_file`; ``settings`` unused)."""
+        return surface_from_mesh_file(mf, self.options, name=self.name)
 
 
 def _vertex_uv_pixels(corner_rc: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
@@ -115,7 +87,7 @@ def _cleaning(clean: CleanMesh) -> Cleaning:
                     messages=rep.messages, details=rep.to_dict())
 
 
-def surface_from_mesh_file(mf: MeshFile, options=None, *, name: str | None = None) -> tuple[Surface, MeshInput]:
+def surface_from_mesh_file(mf: MeshFile, options=None, *, name: str | None = None) -> Surface:
     """Clean a mesh file and make it a :class:`Surface` (metres, package winding).
 
     Parameters
@@ -130,12 +102,13 @@ def surface_from_mesh_file(mf: MeshFile, options=None, *, name: str | None = Non
 
     Returns
     -------
-    surface : Surface
+    Surface
         ``V`` in metres; ``F`` reversed from the file's winding; the texture
         through per-corner positions, or vertex colours, or nothing
         (shading); ``orient_to`` the texture layout when ``orientation:
-        uv``; ``start_vertex`` the kept index of the file's start vertex.
-    mesh_input : MeshInput
+        uv``; ``start_vertex`` the kept index of the file's start vertex;
+        ``vertex_file`` and ``V_file`` the kept vertices' file indices and
+        file coordinates; ``info`` the file's :class:`MeshFileInfo`.
 
     Raises
     ------
@@ -162,11 +135,13 @@ def surface_from_mesh_file(mf: MeshFile, options=None, *, name: str | None = Non
         shape = mf.texture.shape[:2] if mf.texture is not None else (1, 1)
         align = _vertex_uv_pixels(uv_to_pixel(mf.UV[F_uv].reshape(-1, 2), shape), Fp, len(clean.V))
     path = Path(mf.path)
-    source = {"file": str(path), "format": path.suffix.lower().lstrip("."),
-              "vertices": mf.n_vertices, "triangles": mf.n_triangles, "polygons": mf.n_polygons,
-              "units_m": opts.units, "texture": str(mf.texture_path) if mf.texture_path else None,
-              "has_uv": mf.UV is not None, "has_vertex_colors": mf.colors is not None, "notes": list(mf.notes)}
-    surface = Surface(name=str(name) if name is not None else path.name, V=clean.V * opts.units, F=Fp,
-                      colors=_colors(mf, clean, F_uv), cleaning=_cleaning(clean), orient_to=align,
-                      start_vertex=start, source=source)
-    return surface, MeshInput(file=mf, clean=clean, options=opts)
+    cut = None if opts.cut_plane is None else (*map(float, opts.cut_plane[0]), float(opts.cut_plane[1]))
+    cleaning = _cleaning(clean)
+    info = MeshFileInfo(file=str(path), format=path.suffix.lower().lstrip("."), vertices=mf.n_vertices,
+                        triangles=mf.n_triangles, polygons=mf.n_polygons, units_m=float(opts.units),
+                        texture=str(mf.texture_path) if mf.texture_path else None, has_uv=mf.UV is not None,
+                        has_vertex_colors=mf.colors is not None, notes=tuple(mf.notes), cut_plane=cut,
+                        options=mesh_options_to_dict(opts), clean_report=dict(cleaning.details))
+    return Surface(name=str(name) if name is not None else path.name, V=clean.V * opts.units, F=Fp,
+                   colors=_colors(mf, clean, F_uv), cleaning=cleaning, orient_to=align, start_vertex=start,
+                   info=info, vertex_file=clean.vertex_old, V_file=mf.V[clean.vertex_old])

@@ -28,7 +28,7 @@ from flatscan.formats.headers import require_regular_file
 from flatscan.sources.range import depthimage, exr, objgrid, pcd, ply
 from flatscan.sources.range.rangedata import RangeData
 
-__all__ = ["RangeData", "RangeFormat", "RANGE_READERS", "read_range", "range_header", "range_format"]
+__all__ = ["RangeData", "RangeFormat", "RANGE_READERS", "read_range_file", "range_header", "range_format"]
 
 
 @dataclass(frozen=True)
@@ -72,7 +72,7 @@ def range_format(path: str | Path) -> RangeFormat:
     return fmt
 
 
-def read_range(path: str | Path, sidecar) -> RangeData:
+def read_range_file(path: str | Path, sidecar) -> RangeData:
     """Read a range file named in a sidecar.
 
     Raises

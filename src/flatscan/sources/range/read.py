@@ -17,7 +17,7 @@ from flatscan.core import grid_footprint
 from flatscan.formats.images import read_color
 from flatscan.sources.range.backproject import backproject
 from flatscan.sources.range.capture import Capture
-from flatscan.sources.range.range import range_format, read_range
+from flatscan.sources.range.range import range_format, read_range_file
 from flatscan.sources.range.sidecar import Pinhole, Sidecar, read_sidecar
 from flatscan.sources.range.steps import CAPTURE_STEPS
 
@@ -132,7 +132,7 @@ def capture_from_sidecar(sc: Sidecar) -> Capture:
         message names the file.
     """
     range_format(sc.range)
-    data = read_range(sc.range, sc)
+    data = read_range_file(sc.range, sc)
     H, W = data.shape
     if sc.roi is not None and (sc.roi.row1 > H or sc.roi.col1 > W):
         raise ValueError(

@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from flatscan.core import triangulate_grid
-from flatscan.core import Cleaning, Colors, Grid, Surface
+from flatscan.core import CaptureInfo, Cleaning, Colors, Grid, Surface
 from flatscan.sources.range.capture import Capture
 from flatscan.sources.range.read import capture_from_sidecar
 from flatscan.sources.range.sidecar import Sidecar, read_sidecar
 
-__all__ = ["RangeSource", "capture_info", "read_range", "surface_from_capture"]
+__all__ = ["RangeSource", "capture_info", "surface_from_capture"]
 
 # Fewer kept vertices than this cannot hold a landmark grid worth flattening.
 _MIN_VERTICES = 9
@@ -30,6 +30,10 @@ _MIN_VERTICES = 9
 @dataclass(frozen=True)
 class RangeSource:
     """A range capture as a scan to run: its validated sidecar (or its folder / ``scan.yaml``).
+
+    The counterpart of a :class:`~flatscan.sources.mesh.MeshSource`:
+    :meth:`read` is the pipeline's ``read`` stage and :meth:`surface` its
+    ``mesh`` stage.
 
     Attributes
     ----------
@@ -43,22 +47,24 @@ class RangeSource:
         sc = self.sidecar
         return sc.name if isinstance(sc, Sidecar) else Path(sc).name
 
+    def read(self) -> Capture:
+        """The capture: the sidecar (read when a path) and the files it names."""
+        sc = self.sidecar if isinstance(self.sidecar, Sidecar) else read_sidecar(self.sidecar)
+        return capture_from_sidecar(sc)
 
-def read_range(source) -> Capture:
-    """The capture of a :class:`RangeSource`, a :class:`Sidecar`, or a scan folder / ``scan.yaml`` path."""
-    sc = source.sidecar if isinstance(source, RangeSource) else source
-    sc = sc if isinstance(sc, Sidecar) else read_sidecar(sc)
-    return capture_from_sidecar(sc)
+    def surface(self, cap: Capture, settings) -> Surface:
+        """The capture triangulated (:func:`surface_from_capture`, ``settings.mesh.jump_factor``)."""
+        return surface_from_capture(cap, jump_factor=settings.mesh.jump_factor)
 
 
-def capture_info(cap: Capture) -> dict:
-    """The ``capture`` section of ``metrics.json``: grid, valid pixels, depth range, footprint, provenance."""
-    return {"grid": list(cap.shape), "valid_pixels": int(cap.mask.sum()),
-            "depth_range_m": [float(np.nanmin(cap.depth)), float(np.nanmax(cap.depth))],
-            "footprint_median_m": float(np.nanmedian(cap.footprint)),
-            "range_kind": cap.meta.get("range_kind"), "texture_kind": cap.meta.get("texture_kind", "image"),
-            "cleanup": cap.meta.get("cleanup"), "texture_coverage": cap.meta.get("texture_coverage"),
-            "invalid_counts": cap.meta.get("invalid_counts"), "resolved_paths": cap.meta.get("resolved_paths")}
+def capture_info(cap: Capture) -> CaptureInfo:
+    """The capture's description (``metrics.json``'s ``grid.capture``): grid, valid pixels, depth range, files."""
+    return CaptureInfo(grid=tuple(int(x) for x in cap.shape), valid_pixels=int(cap.mask.sum()),
+                       depth_range_m=(float(np.nanmin(cap.depth)), float(np.nanmax(cap.depth))),
+                       footprint_median_m=float(np.nanmedian(cap.footprint)),
+                       range_kind=cap.meta.get("range_kind"), texture_kind=cap.meta.get("texture_kind", "image"),
+                       texture_coverage=cap.meta.get("texture_coverage"),
+                       invalid_counts=cap.meta.get("invalid_counts"), resolved_paths=cap.meta.get("resolved_paths"))
 
 
 def surface_from_capture(cap: Capture, *, jump_factor: float = 5.0) -> Surface:
@@ -78,7 +84,7 @@ def surface_from_capture(cap: Capture, *, jump_factor: float = 5.0) -> Surface:
     Surface
         ``F`` counter-clockwise in ``(u, v)`` (the package winding); colours
         the capture's texture at each vertex's own pixel, sampled where
-        ``mask & texture_mask``; ``source`` the capture's description.
+        ``mask & texture_mask``; ``info`` the capture's :class:`CaptureInfo`.
 
     Raises
     ------
@@ -106,4 +112,4 @@ def surface_from_capture(cap: Capture, *, jump_factor: float = 5.0) -> Surface:
                         messages=tuple(msgs), details={"filters": cap.meta.get("cleanup")})
     grid = Grid(mesh.vertex_pixel, mesh.pixel_vertex, footprint=cap.footprint, jump_factor=jump_factor)
     return Surface(name=cap.name, V=mesh.V, F=mesh.F, colors=colors, grid=grid, cleaning=cleaning,
-                   source=capture_info(cap))
+                   info=capture_info(cap))

@@ -1,4 +1,11 @@
-"""The shape of the tree (issue 12): small modules, short functions, tests mirroring the source folders."""
+"""The shape of the tree (issue 12): small modules, short functions, tests mirroring the source folders.
+
+Module size is split by concept, not by a line count (issue 24): above
+:data:`FLAG_MODULE_LINES` a module is only flagged (``python tests/test_layout.py``
+lists them, for a reader to ask whether its name still says what is in it);
+the test fails only above :data:`MAX_MODULE_LINES`, a size no one concept
+of flatscan needs.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +15,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src" / "flatscan"
 TESTS = ROOT / "tests"
-MAX_MODULE_LINES = 420  # "no module over ~400 lines", numba kernels aside
+FLAG_MODULE_LINES = 420  # worth a look: "no module over ~400 lines" (issue 12), numba kernels aside
+MAX_MODULE_LINES = 1000  # a hard limit, numba kernels aside
 MAX_FUNCTION_LINES = 80  # "no function over ~80 lines", numba kernels aside; code lines, the docstring aside
 
 
@@ -46,15 +54,19 @@ def _rel(p: Path) -> str:
     return p.relative_to(SRC.parent).as_posix()
 
 
-def test_no_module_is_over_the_limit_numba_kernels_aside():
-    over = []
+def module_sizes() -> dict[str, int]:
+    """Lines of every source module, numba kernels aside."""
+    sizes = {}
     for p in _sources():
         text = p.read_text()
         kernel_lines = sum(f.end_lineno - f.lineno + 1 + len(f.decorator_list)
                            for f in _functions(ast.parse(text)) if _numba(f))
-        n = len(text.splitlines()) - kernel_lines
-        if n > MAX_MODULE_LINES:
-            over.append(f"{_rel(p)}: {n} lines")
+        sizes[_rel(p)] = len(text.splitlines()) - kernel_lines
+    return sizes
+
+
+def test_no_module_is_over_the_hard_limit_numba_kernels_aside():
+    over = [f"{name}: {n} lines" for name, n in module_sizes().items() if n > MAX_MODULE_LINES]
     assert not over, over
 
 
@@ -77,3 +89,11 @@ def test_test_folders_mirror_the_source_folders():
         if not (SRC / rel).is_dir():
             strays.append(rel.as_posix())
     assert not strays, f"test folders with no source folder: {strays}"
+
+
+if __name__ == "__main__":
+    flagged = sorted(((n, name) for name, n in module_sizes().items() if n > FLAG_MODULE_LINES), reverse=True)
+    print(f"modules over {FLAG_MODULE_LINES} lines (numba kernels aside; the test fails above {MAX_MODULE_LINES}):")
+    for n, name in flagged:
+        print(f"  {n:5d}  {name}")
+    print(f"  {len(flagged)} flagged")

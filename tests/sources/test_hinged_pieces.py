@@ -150,7 +150,7 @@ def test_the_real_bunny_has_no_hinged_piece_left():
     if not SHARED_SCANS.is_dir():
         pytest.skip("../shared/scans is not present")
     from flatscan.batch.config import load_batch_config
-    from flatscan.sources.range.read import capture_from_sidecar
+    from flatscan.sources.range.capture import capture_from_sidecar
 
     config = Path(__file__).resolve().parents[2] / "configs" / "real.yaml"
     jobs = {j.name: j for j in load_batch_config(config, out=SHARED_SCANS.parent / "unused").scans}

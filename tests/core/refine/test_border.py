@@ -101,7 +101,7 @@ def scenes():
 @pytest.mark.parametrize("name", ["tum-frame", "openni-frame", "pcl-mug-cloud"])
 def test_the_room_scenes_come_out_fold_free_under_a_small_level(scenes, name, monkeypatch):
     import flatscan.core.refine.stage as stage
-    from flatscan.sources.range.read import capture_from_sidecar
+    from flatscan.sources.range.capture import capture_from_sidecar
     from flatscan.sources.range.surface import surface_from_capture
 
     surface = surface_from_capture(capture_from_sidecar(scenes[name].source))

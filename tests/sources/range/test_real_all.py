@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from flatscan.batch.config import load_batch_config
-from flatscan.sources.range.read import capture_from_sidecar
+from flatscan.sources.range.capture import capture_from_sidecar
 from flatscan.core.mesh import triangulate_grid
 from tests.conftest import SHARED_SCANS
 

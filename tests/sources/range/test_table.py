@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from flatscan.sources.range import Sidecar, read_sidecar
-from flatscan.sources.range import depthimage, exr, objgrid, pcd, ply
-from flatscan.sources.range.range import RANGE_READERS, RangeFormat, range_format
+from flatscan.sources.range.formats import depthimage, exr, objgrid, pcd, ply
+from flatscan.sources.range.formats import RANGE_READERS, RangeFormat, range_format
 from flatscan.sources.range.sidecar_keys import (
     EXTRA_KEYS, Cleanup, DepthWindow, FillHoles, SidecarExtras, TextureCamera,
 )
@@ -34,7 +34,7 @@ def test_every_suffix_has_one_module():
 
 def test_the_tables_are_full_in_a_fresh_interpreter():
     """Nothing registers on import: the modules that define the tables hold them whole."""
-    code = ("from flatscan.sources.range.range import RANGE_READERS\n"
+    code = ("from flatscan.sources.range.formats import RANGE_READERS\n"
             "from flatscan.sources.range.sidecar_keys import EXTRA_KEYS\n"
             "print(sorted(RANGE_READERS), sorted(EXTRA_KEYS))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,

@@ -6,7 +6,7 @@ a size within ``max_pixels``, holds what the sidecar says (EXR channels, a
 single-channel 16-bit or float depth image, ``depth_scale`` for integer
 depth) and fits the others (texture on the range grid, ROI inside it). Its
 messages are the ones a run gives for the same fault, because both come from
-the same functions of the format modules (:data:`~flatscan.sources.range.range.RANGE_READERS`).
+the same functions of the format modules (:data:`~flatscan.sources.range.formats.RANGE_READERS`).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from flatscan.formats.headers import image_header, require_regular_file
-from flatscan.sources.range.range import range_format
+from flatscan.sources.range.formats import range_format
 from flatscan.sources.range.sidecar import Sidecar
 
 __all__ = ["check_capture_headers"]

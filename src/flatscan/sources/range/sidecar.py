@@ -28,30 +28,13 @@ from flatscan.config.schema import (
     join, line_of,
 )
 from flatscan.formats.headers import DEFAULT_MAX_PIXELS, excerpt, require_regular_file
+from flatscan.sources.range.camera import Orthographic, Pinhole
 from flatscan.sources.range.sidecar_keys import EXTRA_KEYS, SidecarExtras
 
 __all__ = ["OUTSIDE_HINT_BATCH", "OUTSIDE_HINT_FOLDER", "Sidecar", "Pinhole", "Orthographic", "InvalidRules", "Roi", "read_sidecar",
            "parse_sidecar", "SIDECAR_NAME"]
 
 SIDECAR_NAME = "scan.yaml"
-
-
-@dataclass(frozen=True)
-class Pinhole:
-    """Pinhole intrinsics in pixels; ``(cx, cy)`` in (col, row) of the full frame."""
-
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-
-
-@dataclass(frozen=True)
-class Orthographic:
-    """Orthographic range image: ``dx`` metres per column, ``dy`` per row."""
-
-    dx: float
-    dy: float
 
 
 @dataclass(frozen=True)

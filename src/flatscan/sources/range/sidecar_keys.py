@@ -239,7 +239,7 @@ class SidecarExtras:
     Attributes
     ----------
     texture_camera : TextureCamera or None
-        Colour from a separate camera (:mod:`flatscan.sources.range.register`).
+        Colour from a separate camera (:mod:`flatscan.sources.range.texture_camera`).
     depth_window : DepthWindow or None
         Keep a slab behind the nearest surface.
     cleanup : Cleanup or None

@@ -1,6 +1,6 @@
 """Range captures as a :class:`~flatscan.core.surface.Surface`: the range front end.
 
-sidecar -> capture (:func:`flatscan.sources.range.capture_from_sidecar`: the
+sidecar -> capture (:func:`flatscan.sources.range.capture.capture_from_sidecar`: the
 readers, the sidecar's clean-up filters) -> grid mesh
 (:func:`flatscan.core.mesh.triangulate_grid`: cut at depth jumps, largest
 edge-connected component kept, no pinch vertex) -> :class:`Surface` with its pixel :class:`Grid` and the
@@ -18,7 +18,7 @@ import numpy as np
 from flatscan.core import triangulate_grid
 from flatscan.core import CaptureInfo, Cleaning, Colors, Grid, Surface
 from flatscan.sources.range.capture import Capture
-from flatscan.sources.range.read import capture_from_sidecar
+from flatscan.sources.range.capture import capture_from_sidecar
 from flatscan.sources.range.sidecar import Sidecar, read_sidecar
 
 __all__ = ["RangeSource", "capture_info", "surface_from_capture"]

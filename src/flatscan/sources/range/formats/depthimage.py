@@ -8,7 +8,7 @@ import numpy as np
 
 from flatscan.formats.headers import ImageHeader, image_header
 from flatscan.formats.images import read_image
-from flatscan.sources.range.rangedata import RangeData
+from flatscan.sources.range.formats.rangedata import RangeData
 
 __all__ = ["read_depth_image", "check_depth_image", "depth_image_problem"]
 

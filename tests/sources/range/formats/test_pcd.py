@@ -7,7 +7,7 @@ import pytest
 from pypcd4 import Encoding, PointCloud
 
 from flatscan.sources.range import read_capture
-from flatscan.sources.range.pcd import read_organized_pcd, unpack_rgb
+from flatscan.sources.range.formats.pcd import read_organized_pcd, unpack_rgb
 
 
 def write_pcd(path, pts, rgb=None, *, organized=True, encoding=Encoding.BINARY, float_rgb=False):

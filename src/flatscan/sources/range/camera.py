@@ -1,12 +1,42 @@
-"""Back-projection of a depth image to 3D points with the sidecar's camera model."""
+"""The range camera: its two models (``camera:`` of a sidecar) and the back-projection of depth to x/y/z.
+
+A capture keeps its camera in ``meta["camera"]`` (the model's fields), so a
+step that changes depth (the clean-up filters) back-projects with the same
+camera again (:func:`camera_from_meta`).
+"""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from flatscan.sources.range.sidecar import Orthographic, Pinhole
+__all__ = ["Orthographic", "Pinhole", "backproject", "camera_from_meta"]
 
-__all__ = ["backproject"]
+
+@dataclass(frozen=True)
+class Pinhole:
+    """Pinhole intrinsics in pixels; ``(cx, cy)`` in (col, row) of the full frame."""
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+
+@dataclass(frozen=True)
+class Orthographic:
+    """Orthographic range image: ``dx`` metres per column, ``dy`` per row."""
+
+    dx: float
+    dy: float
+
+
+def camera_from_meta(cam: dict | None) -> Pinhole | Orthographic | None:
+    """The camera recorded in a capture's ``meta["camera"]`` (None: a point grid, no camera)."""
+    if not cam:
+        return None
+    return Pinhole(**cam) if "fx" in cam else Orthographic(**cam)
 
 
 def backproject(depth: np.ndarray, camera: Pinhole | Orthographic, *, origin=(0, 0),

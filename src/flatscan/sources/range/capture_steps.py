@@ -16,22 +16,22 @@ import dataclasses
 
 import numpy as np
 
+from typing import TYPE_CHECKING
+
 from flatscan.core import grid_footprint
 from flatscan.sources.range import cleanup as _cl
 from flatscan.sources.range import sidecar_keys
-from flatscan.sources.range.backproject import backproject
-from flatscan.sources.range.capture import Capture
-from flatscan.sources.range.register import texture_camera_hook, texture_coverage
-from flatscan.sources.range.sidecar import Orthographic, Pinhole
+from flatscan.sources.range.camera import backproject, camera_from_meta
+from flatscan.sources.range.texture_camera import texture_camera_hook, texture_coverage
+
+if TYPE_CHECKING:  # the steps take and give a Capture (flatscan.sources.range.capture runs them)
+    from flatscan.sources.range.capture import Capture
 
 __all__ = ["depth_window_hook", "cleanup_hook", "apply_cleanup", "CAPTURE_STEPS"]
 
 
 def _camera_of(cap: Capture):
-    cam = cap.meta.get("camera")
-    if not cam:
-        return None
-    return Pinhole(**cam) if "fx" in cam else Orthographic(**cam)
+    return camera_from_meta(cap.meta.get("camera"))
 
 
 def _rebuild(cap: Capture, depth: np.ndarray, mask: np.ndarray, *, points=None, moved: bool = True) -> tuple:

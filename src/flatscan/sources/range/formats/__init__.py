@@ -1,4 +1,4 @@
-"""The range-format table: which module reads which range file, chosen by extension.
+"""Range files: one module per format, and the table that picks one by extension.
 
 Every format is one module with a reader ``read(path, sidecar) -> RangeData``
 and a header check ``check(path, sidecar, max_pixels) -> (shape | None, kind)``
@@ -6,16 +6,16 @@ that opens no more of the file than it must (``kind`` is ``"depth"``, which
 needs ``camera:``, or ``"points"``). The table is written out here; nothing
 registers itself on import.
 
-======== ======================================= =========================================
-suffix   module                                  holds
-======== ======================================= =========================================
-.exr     :mod:`~flatscan.sources.range.exr`      depth channel or X, Y, Z points
-.png     :mod:`~flatscan.sources.range.depthimage` 16-bit (or float) depth
-.tif     :mod:`~flatscan.sources.range.depthimage` same
-.ply     :mod:`~flatscan.sources.range.ply`      Cyberware/Stanford range grid
-.pcd     :mod:`~flatscan.sources.range.pcd`      organized PCL point cloud
-.obj     :mod:`~flatscan.sources.range.objgrid`  grid mesh with pixel ``vt``
-======== ======================================= =========================================
+======== ================================================= ===============================
+suffix   module                                            holds
+======== ================================================= ===============================
+.exr     :mod:`~flatscan.sources.range.formats.exr`        depth channel or X, Y, Z points
+.png     :mod:`~flatscan.sources.range.formats.depthimage` 16-bit (or float) depth
+.tif     :mod:`~flatscan.sources.range.formats.depthimage` same
+.ply     :mod:`~flatscan.sources.range.formats.ply`        Cyberware/Stanford range grid
+.pcd     :mod:`~flatscan.sources.range.formats.pcd`        organized PCL point cloud
+.obj     :mod:`~flatscan.sources.range.formats.objgrid`    grid mesh with pixel ``vt``
+======== ================================================= ===============================
 """
 
 from __future__ import annotations
@@ -25,10 +25,10 @@ from pathlib import Path
 from typing import Callable
 
 from flatscan.formats.headers import require_regular_file
-from flatscan.sources.range import depthimage, exr, objgrid, pcd, ply
-from flatscan.sources.range.rangedata import RangeData
+from flatscan.sources.range.formats import depthimage, exr, objgrid, pcd, ply
+from flatscan.sources.range.formats.rangedata import RangeData
 
-__all__ = ["RangeData", "RangeFormat", "RANGE_READERS", "read_range_file", "range_header", "range_format"]
+__all__ = ["RangeData", "RangeFormat", "RANGE_READERS", "read_range_file", "range_format"]
 
 
 @dataclass(frozen=True)
@@ -87,19 +87,3 @@ def read_range_file(path: str | Path, sidecar) -> RangeData:
     fmt = range_format(path)
     require_regular_file(path)
     return fmt.read(path, sidecar)
-
-
-def range_header(path: str | Path) -> dict:
-    """Check that a range file exists and opens, reading as little as possible.
-
-    Kept for callers that only need the EXR channel names; see
-    :func:`flatscan.sources.range.check_capture_headers` for the full check.
-    """
-    path = Path(path)
-    range_format(path)
-    require_regular_file(path)
-    if path.suffix.lower() == ".exr":
-        from flatscan.formats.headers import exr_header
-
-        return {"channels": sorted(exr_header(path).channels)}
-    return {}

@@ -7,7 +7,7 @@ import pytest
 from plyfile import PlyData, PlyElement
 
 from flatscan.sources.range import read_capture
-from flatscan.sources.range.ply import read_range_grid_ply
+from flatscan.sources.range.formats.ply import read_range_grid_ply
 
 
 def write_range_grid(path, xyz, index, *, text=True, info=True, rows=None, cols=None):

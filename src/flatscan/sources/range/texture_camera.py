@@ -18,12 +18,16 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from flatscan.sources.range.capture import Capture
+from flatscan.core import sample_image
 from flatscan.formats.images import read_color
 from flatscan.sources.range.sidecar_keys import TextureCamera
-from flatscan.core import sample_image
+
+if TYPE_CHECKING:  # a step of flatscan.sources.range.capture_steps
+    from flatscan.sources.range.capture import Capture
 
 __all__ = ["RegisteredTexture", "project_points", "register_texture", "texture_camera_hook",
            "texture_coverage"]

@@ -24,7 +24,7 @@ import numpy as np
 from flatscan.core import sample_image
 from flatscan.formats.images import read_color
 from flatscan.formats.objread import read_obj_tables
-from flatscan.sources.range.rangedata import RangeData
+from flatscan.sources.range.formats.rangedata import RangeData
 
 __all__ = ["read_obj_grid", "parse_obj", "vt_grid", "check_obj_grid"]
 

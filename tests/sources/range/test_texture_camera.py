@@ -7,7 +7,7 @@ import pytest
 
 from flatscan.config.schema import ConfigError, Problems
 from flatscan.sources.range import Pinhole, backproject, read_capture
-from flatscan.sources.range.register import project_points, register_texture
+from flatscan.sources.range.texture_camera import project_points, register_texture
 from flatscan.sources.range.sidecar import parse_sidecar
 from flatscan.sources.range.sidecar_keys import TextureCamera, parse_texture_camera
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from flatscan.formats.headers import check_size
 from flatscan.formats.headers import excerpt
-from flatscan.sources.range.rangedata import RangeData
+from flatscan.sources.range.formats.rangedata import RangeData
 
 __all__ = ["read_organized_pcd", "unpack_rgb", "check_organized_pcd"]
 

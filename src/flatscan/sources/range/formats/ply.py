@@ -28,7 +28,7 @@ import numpy as np
 
 from flatscan.formats.headers import check_size
 from flatscan.formats.ply import load_ply
-from flatscan.sources.range.rangedata import RangeData
+from flatscan.sources.range.formats.rangedata import RangeData
 
 __all__ = ["read_range_grid_ply", "range_grid_points", "check_range_grid_ply"]
 

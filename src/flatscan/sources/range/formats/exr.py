@@ -8,7 +8,7 @@ import numpy as np
 
 from flatscan.formats.headers import ImageHeader, exr_header
 from flatscan.formats.images import read_exr_channels
-from flatscan.sources.range.rangedata import RangeData
+from flatscan.sources.range.formats.rangedata import RangeData
 
 __all__ = ["read_exr_range", "check_exr_range", "exr_range_channels"]
 

@@ -18,7 +18,7 @@ from typing import Any, Union
 from flatscan.config.mesh_options import mesh_options_to_dict
 from flatscan.config.settings import Settings
 from flatscan.sources import MeshSource
-from flatscan.sources import Orthographic, Pinhole, Sidecar
+from flatscan.sources import Sidecar, sidecar_to_yaml
 
 __all__ = ["ScanSource", "ScanJob", "is_mesh", "source_to_dict", "scan_inputs", "plain"]
 
@@ -82,36 +82,14 @@ def plain(x: Any, paths: dict | None = None, where: str = "") -> Any:
 def source_to_dict(source: ScanSource) -> dict:
     """The source as written in ``config.yaml``, with absolute paths (what was used).
 
-    A range capture gives a ``scan.yaml`` mapping; a mesh file its batch entry
+    A range capture gives its ``scan.yaml`` mapping
+    (:func:`~flatscan.sources.range.sidecar.sidecar_to_yaml`, the generic
+    writer of the sidecar's dataclass tree); a mesh file its batch entry
     ``{name, path, mesh_options: {...}}``.
     """
     if is_mesh(source):
         return {"name": source.name, "path": str(source.path), "mesh_options": mesh_options_to_dict(source.options)}
-    sc = source
-    d: dict[str, Any] = {"name": sc.name, "range": str(sc.range)}
-    if sc.texture is not None:
-        d["texture"] = str(sc.texture)
-    if sc.channel is not None:
-        d["channel"] = sc.channel
-    if sc.depth_scale is not None:
-        d["depth_scale"] = sc.depth_scale
-    d["depth_is"] = sc.depth_is
-    if isinstance(sc.camera, Pinhole):
-        d["camera"] = {"fx": sc.camera.fx, "fy": sc.camera.fy, "cx": sc.camera.cx, "cy": sc.camera.cy}
-    elif isinstance(sc.camera, Orthographic):
-        d["camera"] = {"pixel_pitch": [sc.camera.dx, sc.camera.dy]}
-    inv = {"zero": sc.invalid.zero}
-    if sc.invalid.min_depth is not None:
-        inv["min_depth"] = sc.invalid.min_depth
-    if sc.invalid.max_depth is not None:
-        inv["max_depth"] = sc.invalid.max_depth
-    d["invalid"] = inv
-    if sc.roi is not None:
-        d["roi"] = {"rows": [sc.roi.row0, sc.roi.row1], "cols": [sc.roi.col0, sc.roi.col1]}
-    for k, v in sc.extra.items():
-        d[k] = plain(v)
-    return d
-
+    return sidecar_to_yaml(source)
 
 
 def scan_inputs(job: ScanJob) -> dict[str, Path]:

@@ -23,6 +23,22 @@ by its annotated type (``int``, ``float``, ``bool``, ``str``, ``Path``,
     ``parse(value, path, problems, line) -> value or None`` for a field no type
     describes (a union of a name and a number ...), and its inverse for saving.
 
+``switch``
+    ``true`` / ``false`` for an optional field: on with this value (a nested
+    tree: its defaults) / off (None), as ``cleanup: {smooth: true}``.
+``inline``
+    A nested tree whose keys sit at its parent's level (a sidecar's
+    real-capture keys in ``Sidecar.extra``).
+``yaml``
+    False: not a key of the file (set by the caller through ``given``).
+
+A field without a default, or with ``required`` in its metadata (a default for
+code, none for a file), is a required key ("required key is missing"); a
+tree with required keys is built only when all of them are valid (else
+:func:`parse_tree` gives None). A node type may check its values together
+with a ``_tree_check(node, raw, path, problems, line)`` static method (a
+rule over two keys, an odd window size), returning the node or None.
+
 Every problem goes to the :class:`~flatscan.config.schema.Problems` collector with
 its dotted key path and line, so a file's problems are all reported together.
 ``Path`` fields resolve against ``base_dir`` (the folder of the config giving them).
@@ -53,9 +69,22 @@ def _hints(cls) -> dict:
     return typing.get_type_hints(cls)
 
 
+def _yaml_fields(cls) -> list:
+    return [f for f in dataclasses.fields(cls) if f.metadata.get("yaml", True)]
+
+
 def tree_keys(cls) -> list[str]:
-    """The YAML keys of a dataclass tree node, in field order."""
-    return [f.name for f in dataclasses.fields(cls)]
+    """The YAML keys of a dataclass tree node, in field order (an ``inline`` node's keys in its place)."""
+    keys = []
+    for f in _yaml_fields(cls):
+        keys += tree_keys(_hints(cls)[f.name]) if f.metadata.get("inline") else [f.name]
+    return keys
+
+
+def _required(cls) -> list[str]:
+    """The keys without a default: required."""
+    return [f.name for f in _yaml_fields(cls) if f.metadata.get("required")
+            or (f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING)]
 
 
 def _split_optional(tp) -> tuple[Any, bool]:
@@ -151,8 +180,13 @@ def _leaf(tp, meta: dict, v: Any, path: str, problems: Problems, line: int, base
         return None if optional else _KEEP
     if _means_none(v, meta):
         return None
+    if "switch" in meta and isinstance(v, bool):
+        return (tp() if dataclasses.is_dataclass(tp) else meta["switch"]) if v else None
     if "parse" in meta:
         out = meta["parse"](v, path, problems, line)
+        return _BAD if out is None else out
+    if dataclasses.is_dataclass(tp):  # an optional nested tree
+        out = parse_tree(tp, v, problems, prefix=path, line=line, base_dir=base_dir)
         return _BAD if out is None else out
     if typing.get_origin(tp) is tuple:
         return _tuple(tp, meta, v, path, problems, line, base_dir)
@@ -160,7 +194,7 @@ def _leaf(tp, meta: dict, v: Any, path: str, problems: Problems, line: int, base
 
 
 def parse_tree(cls, raw: Any, problems: Problems, *, prefix: str = "", line: int = 0, base: Any = None,
-               base_dir: Path | None = None, only_known: bool = False):
+               base_dir: Path | None = None, only_known: bool = False, given: dict | None = None):
     """Validate a YAML mapping into the dataclass ``cls`` (a tree of frozen dataclasses).
 
     Parameters
@@ -184,45 +218,66 @@ def parse_tree(cls, raw: Any, problems: Problems, *, prefix: str = "", line: int
     only_known : bool
         Look only at ``cls``'s keys and leave the others to the caller (a scan
         entry mixes settings with its own keys); otherwise unknown keys are problems.
+    given : dict, optional
+        Values of the fields that are not keys of the file (``yaml: False``),
+        for a tree built without ``base``.
 
     Returns
     -------
-    cls instance
+    cls instance or None
+        None for a tree with required keys when one of them is missing or
+        invalid, or any of its keys has a problem.
     """
-    base = cls() if base is None else base
-    if raw is None:
+    required = [k for k in _required(cls) if k not in (given or {})] if base is None else []
+    if base is None and not required:
+        base = cls()
+    if raw is None and base is not None:
         return base
     names = tree_keys(cls)
     if only_known:
         if not isinstance(raw, dict):
             return base
-    elif not check_keys(raw, names, prefix, problems, line=line):
+    elif not check_keys(raw, names, prefix, problems, required=required, line=line):
         return base
+    n0 = len(problems.items) if base is None else 0  # problems of a tree built from nothing
     hints = _hints(cls)
     upd = {}
-    for f in dataclasses.fields(cls):
+    for f in _yaml_fields(cls):
+        tp = hints[f.name]
+        below = None if base is None else getattr(base, f.name)
+        if f.metadata.get("inline"):
+            upd[f.name] = parse_tree(tp, raw, problems, prefix=prefix, line=line, base=below, base_dir=base_dir,
+                                     only_known=True)
+            continue
         if f.name not in raw:
             continue
         value, path, ln = raw[f.name], join(prefix, f.name), line_of(raw, f.name) or line
-        tp = hints[f.name]
         if dataclasses.is_dataclass(tp):
-            upd[f.name] = parse_tree(tp, value, problems, prefix=path, line=ln, base=getattr(base, f.name),
-                                     base_dir=base_dir)
+            out = parse_tree(tp, value, problems, prefix=path, line=ln, base=below, base_dir=base_dir)
+            if out is not None:
+                upd[f.name] = out
             continue
         out = _leaf(tp, f.metadata, value, path, problems, ln, base_dir)
         if out is not _BAD and out is not _KEEP:
             upd[f.name] = out
-    return dataclasses.replace(base, **upd)
+    if base is not None:
+        node = dataclasses.replace(base, **upd)
+    elif len(problems.items) > n0 or any(k not in upd for k in required):
+        return None  # a tree with required keys is built only when they are all valid
+    else:
+        node = cls(**{**(given or {}), **upd})
+    check = getattr(cls, "_tree_check", None)
+    return node if check is None else check(node, raw, prefix, problems, line)
 
 
-def _dump(value: Any, meta: dict) -> Any:
+def _dump(value: Any, meta: dict, omit_none: bool = False) -> Any:
     if "dump" in meta:
         return meta["dump"](value)
     if value is None:
         named = [n for n in meta.get("none", ()) if isinstance(n, str)]
         return named[0] if named else None
     if dataclasses.is_dataclass(value):
-        return tree_to_dict(value)
+        return tree_to_dict(value, omit_none=omit_none)
     if isinstance(value, Path):
         return str(value)
     if isinstance(value, tuple):
@@ -230,6 +285,17 @@ def _dump(value: Any, meta: dict) -> Any:
     return value
 
 
-def tree_to_dict(node: Any) -> dict:
-    """The YAML form of a dataclass tree (paths as strings, tuples as lists); parses back to ``node``."""
-    return {f.name: _dump(getattr(node, f.name), f.metadata) for f in dataclasses.fields(node)}
+def tree_to_dict(node: Any, *, omit_none: bool = False) -> dict:
+    """The YAML form of a dataclass tree (paths as strings, tuples as lists); parses back to ``node``.
+
+    ``omit_none`` leaves out the keys whose value is None (a sidecar written
+    back lists only what it sets).
+    """
+    out = {}
+    for f in _yaml_fields(type(node)):
+        value = getattr(node, f.name)
+        if f.metadata.get("inline"):
+            out.update(tree_to_dict(value, omit_none=omit_none))
+        elif not (omit_none and value is None):
+            out[f.name] = _dump(value, f.metadata, omit_none)
+    return out

@@ -19,6 +19,7 @@ _EXPORTS = {
     "parse_sidecar": "flatscan.sources.range.sidecar",
     "Pinhole": "flatscan.sources.range.camera",
     "SIDECAR_NAME": "flatscan.sources.range.sidecar",
+    "sidecar_to_yaml": "flatscan.sources.range.sidecar",
     "RangeSource": "flatscan.sources.range.surface",
     "surface_from_capture": "flatscan.sources.range.surface",
 }

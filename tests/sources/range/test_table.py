@@ -53,7 +53,7 @@ def test_extras_are_typed_fields(tmp_path):
     assert sc.extra.depth_window == DepthWindow(width=0.2)
     assert sc.extra.cleanup == Cleanup(fill_holes=FillHoles(max_area=30))
     assert isinstance(sc.extra.texture_camera, TextureCamera)
-    np.testing.assert_allclose(sc.extra.texture_camera.T, [0.01, 0, 0])
+    np.testing.assert_allclose(sc.extra.texture_camera.T_m, [0.01, 0, 0])  # T as given, in mm
     assert sc.extra.keys() == ["texture_camera", "depth_window", "cleanup"] == list(EXTRA_KEYS)
     assert [v for _, v in sc.extra.items()] == [sc.extra.texture_camera, sc.extra.depth_window, sc.extra.cleanup]
     (tmp_path / "scan.yaml").write_text("range: d.png\n")

@@ -116,16 +116,16 @@ def _problems(raw):
 def test_texture_camera_key_validates():
     cam, probs = _problems(GOOD)
     assert probs == [] and cam.units == "mm"
-    np.testing.assert_allclose(cam.T, [-0.025, 0, 0])  # mm -> metres
+    np.testing.assert_allclose(cam.T_m, [-0.025, 0, 0])  # mm -> metres
     assert cam.occlusion_tolerance == 0.01
     cam, _ = _problems({**GOOD, "units": "m", "T": [0.1, 0, 0], "occlusion_tolerance": 0.02})
-    np.testing.assert_allclose(cam.T, [0.1, 0, 0])
+    np.testing.assert_allclose(cam.T_m, [0.1, 0, 0])
     assert cam.occlusion_tolerance == 0.02
     # the one units table (flatscan.formats.units, shared with mesh_options: units:)
     cam, _ = _problems({**GOOD, "units": "cm", "T": [-2.5, 0, 0]})
-    np.testing.assert_allclose(cam.T, [-0.025, 0, 0])
+    np.testing.assert_allclose(cam.T_m, [-0.025, 0, 0])
     cam, _ = _problems({**GOOD, "units": "in", "T": [1, 0, 0]})
-    np.testing.assert_allclose(cam.T, [0.0254, 0, 0])
+    np.testing.assert_allclose(cam.T_m, [0.0254, 0, 0])
 
 
 @pytest.mark.parametrize("change, expected", [

@@ -23,16 +23,14 @@ from pathlib import Path
 from typing import Any
 
 from flatscan.config.loader import load_yaml
-from flatscan.config.schema import (
-    Problems, as_bool, as_choice, as_int, as_number, as_number_list, as_str, check_keys,
-    join, line_of,
-)
+from flatscan.config.schema import Problems, as_int, as_number, as_number_list, check_keys, join, line_of
+from flatscan.config.tree import parse_tree, tree_keys, tree_to_dict
 from flatscan.formats.headers import DEFAULT_MAX_PIXELS, excerpt, require_regular_file
 from flatscan.sources.range.camera import Orthographic, Pinhole
 from flatscan.sources.range.sidecar_keys import EXTRA_KEYS, SidecarExtras
 
-__all__ = ["OUTSIDE_HINT_BATCH", "OUTSIDE_HINT_FOLDER", "Sidecar", "Pinhole", "Orthographic", "InvalidRules", "Roi", "read_sidecar",
-           "parse_sidecar", "SIDECAR_NAME"]
+__all__ = ["OUTSIDE_HINT_BATCH", "OUTSIDE_HINT_FOLDER", "Sidecar", "Pinhole", "Orthographic", "InvalidRules", "Roi",
+           "read_sidecar", "parse_sidecar", "sidecar_to_yaml", "SIDECAR_NAME", "KEYS"]
 
 SIDECAR_NAME = "scan.yaml"
 
@@ -42,8 +40,15 @@ class InvalidRules:
     """Rules that together make the validity mask (depths in metres)."""
 
     zero: bool = True
-    min_depth: float | None = None
-    max_depth: float | None = None
+    min_depth: float | None = field(default=None, metadata={"min": 0.0})
+    max_depth: float | None = field(default=None, metadata={"positive": True})
+
+    @staticmethod
+    def _tree_check(node, raw, path, problems, line):
+        lo, hi = node.min_depth, node.max_depth
+        if lo is not None and hi is not None and lo >= hi:
+            problems.add(path, f"min_depth ({lo:g}) must be smaller than max_depth ({hi:g})", line)
+        return node
 
 
 @dataclass(frozen=True)
@@ -56,29 +61,8 @@ class Roi:
     col1: int
 
 
-@dataclass(frozen=True)
-class Sidecar:
-    """A validated ``scan.yaml``; file paths are resolved against its folder."""
-
-    path: Path
-    name: str
-    range: Path
-    texture: Path | None = None
-    channel: str | None = None
-    depth_scale: float | None = None
-    depth_is: str = "z"
-    camera: Pinhole | Orthographic | None = None
-    invalid: InvalidRules = field(default_factory=InvalidRules)
-    roi: Roi | None = None
-    extra: SidecarExtras = field(default_factory=SidecarExtras)
-    max_pixels: int = DEFAULT_MAX_PIXELS
-
-
-KEYS = ["name", "range", "texture", "channel", "depth_scale", "depth_is", "camera",
-        "invalid", "roi", "max_pixels"]
-
-
 def _camera(raw, path, problems, line=0):
+    """``camera:``: pinhole ``{fx, fy, cx, cy}`` or orthographic ``{pixel_pitch: [dx, dy]}``."""
     if not check_keys(raw, ["fx", "fy", "cx", "cy", "pixel_pitch"], path, problems, line=line):
         return None
     if "pixel_pitch" in raw:
@@ -100,23 +84,14 @@ def _camera(raw, path, problems, line=0):
     return None if None in vals.values() else Pinhole(**vals)
 
 
-def _invalid(raw, path, problems, line=0):
-    if not check_keys(raw, ["zero", "min_depth", "max_depth"], path, problems, line=line):
-        return InvalidRules()
-    zero = as_bool(raw.get("zero", True), join(path, "zero"), problems, line_of(raw, "zero"))
-    lo = hi = None
-    if raw.get("min_depth") is not None:
-        lo = as_number(raw["min_depth"], join(path, "min_depth"), problems, line_of(raw, "min_depth"),
-                       minimum=0.0)
-    if raw.get("max_depth") is not None:
-        hi = as_number(raw["max_depth"], join(path, "max_depth"), problems, line_of(raw, "max_depth"),
-                       positive=True)
-    if lo is not None and hi is not None and lo >= hi:
-        problems.add(path, f"min_depth ({lo:g}) must be smaller than max_depth ({hi:g})", raw.line)
-    return InvalidRules(zero=bool(zero) if zero is not None else True, min_depth=lo, max_depth=hi)
+def _dump_camera(cam):
+    if isinstance(cam, Orthographic):
+        return {"pixel_pitch": [cam.dx, cam.dy]}
+    return None if cam is None else {"fx": cam.fx, "fy": cam.fy, "cx": cam.cx, "cy": cam.cy}
 
 
 def _roi(raw, path, problems, line=0):
+    """``roi: {rows: [start, stop], cols: [start, stop]}``."""
     if not check_keys(raw, ["rows", "cols"], path, problems, required=["rows", "cols"], line=line):
         return None
     out = []
@@ -137,6 +112,44 @@ def _roi(raw, path, problems, line=0):
             return None
         out += [a, b]
     return Roi(*out)
+
+
+def _dump_roi(roi):
+    return None if roi is None else {"rows": [roi.row0, roi.row1], "cols": [roi.col0, roi.col1]}
+
+
+@dataclass(frozen=True, kw_only=True)
+class Sidecar:
+    """A validated ``scan.yaml``, one field per key (the real-capture keys in ``extra``).
+
+    The dataclass is the schema: :func:`parse_sidecar` reads it with the
+    generic parser (:func:`flatscan.config.tree.parse_tree`), every default
+    and bound written once here, and :func:`sidecar_to_yaml` writes it back.
+    File paths are resolved against the sidecar's folder; ``name`` defaults
+    to the folder's name.
+    """
+
+    path: Path = field(metadata={"yaml": False})  # the sidecar file
+    name: str
+    range: Path
+    texture: Path | None = None
+    channel: str | None = None
+    depth_scale: float | None = field(default=None, metadata={"positive": True})
+    max_pixels: int = field(default=DEFAULT_MAX_PIXELS, metadata={"min": 1})
+    depth_is: str = field(default="z", metadata={"choices": ("z", "ray")})
+    camera: Pinhole | Orthographic | None = field(default=None, metadata={"parse": _camera, "dump": _dump_camera})
+    invalid: InvalidRules = field(default_factory=InvalidRules)
+    roi: Roi | None = field(default=None, metadata={"parse": _roi, "dump": _dump_roi})
+    extra: SidecarExtras = field(default_factory=SidecarExtras, metadata={"inline": True})
+
+
+#: The sidecar's own keys (the real-capture keys are :data:`~flatscan.sources.range.sidecar_keys.EXTRA_KEYS`).
+KEYS = [k for k in tree_keys(Sidecar) if k not in EXTRA_KEYS]
+
+
+def sidecar_to_yaml(sc: Sidecar) -> dict:
+    """The sidecar as a ``scan.yaml`` mapping (absolute paths; the keys it sets): parses back to ``sc``."""
+    return tree_to_dict(sc, omit_none=True)
 
 
 # What the refusal of a path outside the scan folder tells the user to do, by who reads the sidecar:
@@ -189,43 +202,17 @@ def parse_sidecar(raw: Any, path: Path, *, problems: Problems | None = None,
                          f"{len(raw)} characters starting {excerpt(raw, 40)!r}")
         problems.raise_if_any() if own else None
         return None
-    if not check_keys(raw, KEYS + list(EXTRA_KEYS), "", problems, required=["range"]):
-        problems.raise_if_any() if own else None
-        return None
-    name = raw.get("name", base.name)
-    name = as_str(name, "name", problems, line_of(raw, "name")) or base.name
-    rng = as_str(raw.get("range"), "range", problems, line_of(raw, "range")) if "range" in raw else None
-    tex = None
-    if raw.get("texture") is not None:
-        tex = as_str(raw["texture"], "texture", problems, line_of(raw, "texture"))
-    channel = None
-    if raw.get("channel") is not None:
-        channel = as_str(raw["channel"], "channel", problems, line_of(raw, "channel"))
-    scale = None
-    if raw.get("depth_scale") is not None:
-        scale = as_number(raw["depth_scale"], "depth_scale", problems, line_of(raw, "depth_scale"),
-                          positive=True)
-    max_pixels = DEFAULT_MAX_PIXELS
-    if raw.get("max_pixels") is not None:
-        max_pixels = as_int(raw["max_pixels"], "max_pixels", problems, line_of(raw, "max_pixels"), minimum=1)
-    depth_is = as_choice(raw.get("depth_is", "z"), ["z", "ray"], "depth_is", problems,
-                         line_of(raw, "depth_is")) or "z"
-    camera = _camera(raw["camera"], "camera", problems, line_of(raw, "camera")) if raw.get("camera") is not None else None
-    invalid = _invalid(raw["invalid"], "invalid", problems, line_of(raw, "invalid")) if raw.get("invalid") is not None else InvalidRules()
-    roi = _roi(raw["roi"], "roi", problems, line_of(raw, "roi")) if raw.get("roi") is not None else None
-    extra = {key: validator(raw[key], key, problems, line_of(raw, key))
-             for key, validator in EXTRA_KEYS.items() if raw.get(key) is not None}
-    paths = {k: _inside(base, v, k, problems, line_of(raw, k), allow_outside_paths, outside_hint)
-             for k, v in (("range", rng), ("texture", tex)) if v}
-    if problems:
+    n0 = len(problems.items)
+    sc = parse_tree(Sidecar, raw, problems, base_dir=base, given={"path": path, "name": base.name})
+    if isinstance(raw, dict):
+        for k in ("range", "texture"):
+            if isinstance(raw.get(k), str) and raw[k]:
+                _inside(base, raw[k], k, problems, line_of(raw, k), allow_outside_paths, outside_hint)
+    if len(problems.items) > n0:
         if own:
             problems.raise_if_any()
         return None
-    return Sidecar(
-        path=path, name=name, range=paths["range"], texture=paths.get("texture"),
-        channel=channel, depth_scale=scale, depth_is=depth_is, camera=camera,
-        invalid=invalid, roi=roi, extra=SidecarExtras(**extra), max_pixels=max_pixels,
-    )
+    return sc
 
 
 def read_sidecar(scan: str | Path, *, allow_outside_paths: bool = False) -> Sidecar:

@@ -1,9 +1,10 @@
 """Sidecar keys of the real-capture steps: colour from a separate camera, depth window, clean-up.
 
-:data:`EXTRA_KEYS` maps each key of ``scan.yaml`` to its
-``validator(value, path, problems, line)``; the results are the typed fields
-of :class:`SidecarExtras` (``Sidecar.extra``). The table is written out here;
-nothing registers itself.
+:class:`SidecarExtras` (``Sidecar.extra``) types them, one field per key, each
+a dataclass tree read by the generic parser (:func:`flatscan.config.tree.parse_tree`:
+every default and bound is written once, in the field). :data:`EXTRA_KEYS` maps
+each key to its ``validator(value, path, problems, line)``; the table is written
+out here, nothing registers itself.
 
 The keys defined in this module::
 
@@ -30,88 +31,16 @@ The keys defined in this module::
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from flatscan.config.schema import (
-    Problems, as_choice, as_int, as_number, as_number_list, check_keys, describe, join, line_of,
-)
+from flatscan.config.schema import Problems, as_number_list, describe, join, line_of
+from flatscan.config.tree import parse_tree
 from flatscan.formats.units import UNITS
 
 __all__ = ["EXTRA_KEYS", "SidecarExtras", "TextureCamera", "DepthWindow", "Cleanup", "MedianOutlier",
            "FillHoles", "Smooth", "parse_texture_camera", "parse_depth_window", "parse_cleanup"]
-
-
-@dataclass(frozen=True)
-class TextureCamera:
-    """A colour camera beside the depth sensor.
-
-    Attributes
-    ----------
-    fx, fy, cx, cy : float
-        Pinhole intrinsics of the colour image in pixels; ``(cx, cy)`` in
-        (col, row), integer positions are pixel centres.
-    R : ndarray, shape (3, 3), float64
-        Rotation, depth frame to colour frame: ``X_color = R X_depth + T``.
-    T : ndarray, shape (3,), float64
-        Translation in metres (converted from ``units``).
-    units : str
-        The units ``T`` was given in (``mm`` or ``m``).
-    occlusion_tolerance : float
-        Metres a point may lie behind the nearest point seen along its colour
-        ray and still count as visible.
-    """
-
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    R: np.ndarray
-    T: np.ndarray
-    units: str = "m"
-    occlusion_tolerance: float = 0.01
-
-
-@dataclass(frozen=True)
-class DepthWindow:
-    """Keep depths in ``[near, near + width]``, ``near`` a low percentile of depth (metres)."""
-
-    width: float
-    near_percentile: float = 1.0
-
-
-@dataclass(frozen=True)
-class MedianOutlier:
-    """Drop pixels further than ``threshold`` metres from their ``size`` x ``size`` valid median."""
-
-    size: int = 5
-    threshold: float = 0.01
-
-
-@dataclass(frozen=True)
-class FillHoles:
-    """Fill enclosed invalid regions of at most ``max_area`` pixels."""
-
-    max_area: int = 30
-
-
-@dataclass(frozen=True)
-class Smooth:
-    """Edge-stopping Gaussian smoothing of depth over valid pixels."""
-
-    sigma: float = 1.0
-    depth_sigma: float = 0.01
-
-
-@dataclass(frozen=True)
-class Cleanup:
-    """Which clean-up filters run (None = off), in the order listed."""
-
-    median_outlier: MedianOutlier | None = None
-    min_island: int | None = None
-    fill_holes: FillHoles | None = None
-    smooth: Smooth | None = None
 
 
 def _rotation(raw, path, problems, line):
@@ -137,99 +66,112 @@ def _rotation(raw, path, problems, line):
     return R
 
 
-def parse_texture_camera(raw, path: str, problems: Problems, line: int = 0) -> TextureCamera | None:
-    """Validate ``texture_camera:`` (see the module docstring)."""
-    keys = ["fx", "fy", "cx", "cy", "R", "T", "units", "occlusion_tolerance"]
-    n0 = len(problems.items)
-    if not check_keys(raw, keys, path, problems, required=keys[:7], line=line):
-        return None
-    vals = {}
-    for k in ("fx", "fy", "cx", "cy"):
-        if k in raw:
-            vals[k] = as_number(raw[k], join(path, k), problems, line_of(raw, k), positive=k in ("fx", "fy"))
-    R = _rotation(raw["R"], join(path, "R"), problems, line_of(raw, "R")) if "R" in raw else None
-    T = as_number_list(raw["T"], 3, join(path, "T"), problems, line_of(raw, "T")) if "T" in raw else None
-    units = as_choice(raw["units"], list(UNITS), join(path, "units"), problems,
-                      line_of(raw, "units")) if "units" in raw else None
-    tol = 0.01
-    if raw.get("occlusion_tolerance") is not None:
-        tol = as_number(raw["occlusion_tolerance"], join(path, "occlusion_tolerance"), problems,
-                        line_of(raw, "occlusion_tolerance"), positive=True)
-    if len(problems.items) > n0:
-        return None
-    return TextureCamera(**vals, R=R, T=np.array(T) * UNITS[units], units=units, occlusion_tolerance=tol)
+_NUMBERS3 = {"expected": "a list of 3 numbers"}
 
 
-def parse_depth_window(raw, path: str, problems: Problems, line: int = 0) -> DepthWindow | None:
-    """Validate ``depth_window:`` (see the module docstring)."""
-    n0 = len(problems.items)
-    if not check_keys(raw, ["width", "near_percentile"], path, problems, required=["width"], line=line):
-        return None
-    if "width" not in raw:
-        return None
-    width = as_number(raw["width"], join(path, "width"), problems, line_of(raw, "width"), positive=True)
-    pct = 1.0
-    if raw.get("near_percentile") is not None:
-        pct = as_number(raw["near_percentile"], join(path, "near_percentile"), problems,
-                        line_of(raw, "near_percentile"), minimum=0.0, maximum=50.0)
-    if len(problems.items) > n0:
-        return None
-    return DepthWindow(width=width, near_percentile=pct)
+@dataclass(frozen=True, eq=False)
+class TextureCamera:
+    """A colour camera beside the depth sensor.
+
+    Attributes
+    ----------
+    fx, fy, cx, cy : float
+        Pinhole intrinsics of the colour image in pixels; ``(cx, cy)`` in
+        (col, row), integer positions are pixel centres.
+    R : ndarray, shape (3, 3), float64
+        Rotation, depth frame to colour frame: ``X_color = R X_depth + T``.
+    T : tuple of 3 float
+        Translation in ``units`` (as given); :attr:`T_m` in metres.
+    units : str
+        The units ``T`` was given in (``mm``, ``m`` ...).
+    occlusion_tolerance : float
+        Metres a point may lie behind the nearest point seen along its colour
+        ray and still count as visible.
+    """
+
+    fx: float = field(metadata={"positive": True})
+    fy: float = field(metadata={"positive": True})
+    cx: float
+    cy: float
+    R: np.ndarray = field(metadata={"parse": _rotation, "dump": lambda R: np.asarray(R).tolist()})
+    T: tuple[float, float, float] = field(metadata=_NUMBERS3)
+    units: str = field(default="m", metadata={"choices": tuple(UNITS), "required": True})
+    occlusion_tolerance: float = field(default=0.01, metadata={"positive": True})
+
+    @property
+    def T_m(self) -> np.ndarray:
+        """(3,) float64 translation in metres."""
+        return np.asarray(self.T, dtype=np.float64) * UNITS[self.units]
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, TextureCamera):
+            return NotImplemented
+        return all(np.array_equal(getattr(self, f.name), getattr(other, f.name)) for f in fields(self))
+
+    __hash__ = None
 
 
-def _section(raw, key, path, problems, allowed):
-    """``true`` -> {} (defaults), ``false``/null -> None (off), else a checked mapping."""
-    value = raw.get(key)
-    p = join(path, key)
-    if value is None or value is False:
-        return None
-    if value is True:
-        return {}
-    if not check_keys(value, allowed, p, problems, line=line_of(raw, key)):
-        return None
-    return value
+@dataclass(frozen=True)
+class DepthWindow:
+    """Keep depths in ``[near, near + width]``, ``near`` a low percentile of depth (metres)."""
+
+    width: float = field(metadata={"positive": True})
+    near_percentile: float = field(default=1.0, metadata={"min": 0.0, "max": 50.0})
 
 
-def parse_cleanup(raw, path: str, problems: Problems, line: int = 0) -> Cleanup | None:
-    """Validate ``cleanup:`` (see the module docstring)."""
-    n0 = len(problems.items)
-    if not check_keys(raw, ["median_outlier", "min_island", "fill_holes", "smooth"], path, problems, line=line):
-        return None
-    out = {}
-    sec = _section(raw, "median_outlier", path, problems, ["size", "threshold"])
-    if sec is not None:
-        p = join(path, "median_outlier")
-        size = as_int(sec.get("size", 5), join(p, "size"), problems, line_of(sec, "size"), minimum=3, maximum=15)
-        if size is not None and size % 2 == 0:
-            problems.add(join(p, "size"), f"expected an odd window size, got {size}", line_of(sec, "size"))
-        thr = as_number(sec.get("threshold", 0.01), join(p, "threshold"), problems, line_of(sec, "threshold"),
-                        positive=True)
-        if size is not None and thr is not None:
-            out["median_outlier"] = MedianOutlier(size=size, threshold=thr)
-    if raw.get("min_island") is not None and raw.get("min_island") is not False:
-        v = raw["min_island"]
-        v = 200 if v is True else v
-        n = as_int(v, join(path, "min_island"), problems, line_of(raw, "min_island"), minimum=1)
-        if n is not None:
-            out["min_island"] = n
-    sec = _section(raw, "fill_holes", path, problems, ["max_area"])
-    if sec is not None:
-        p = join(path, "fill_holes")
-        area = as_int(sec.get("max_area", 30), join(p, "max_area"), problems, line_of(sec, "max_area"), minimum=1)
-        if area is not None:
-            out["fill_holes"] = FillHoles(max_area=area)
-    sec = _section(raw, "smooth", path, problems, ["sigma", "depth_sigma"])
-    if sec is not None:
-        p = join(path, "smooth")
-        sigma = as_number(sec.get("sigma", 1.0), join(p, "sigma"), problems, line_of(sec, "sigma"),
-                          positive=True, maximum=10.0)
-        dsig = as_number(sec.get("depth_sigma", 0.01), join(p, "depth_sigma"), problems,
-                         line_of(sec, "depth_sigma"), positive=True, allow_inf=True)
-        if sigma is not None and dsig is not None:
-            out["smooth"] = Smooth(sigma=sigma, depth_sigma=dsig)
-    if len(problems.items) > n0:
-        return None
-    return Cleanup(**out)
+@dataclass(frozen=True)
+class MedianOutlier:
+    """Drop pixels further than ``threshold`` metres from their ``size`` x ``size`` valid median."""
+
+    size: int = field(default=5, metadata={"min": 3, "max": 15})
+    threshold: float = field(default=0.01, metadata={"positive": True})
+
+    @staticmethod
+    def _tree_check(node, raw, path, problems, line):
+        if node.size % 2 == 0:
+            problems.add(join(path, "size"), f"expected an odd window size, got {node.size}", line_of(raw, "size"))
+            return None
+        return node
+
+
+@dataclass(frozen=True)
+class FillHoles:
+    """Fill enclosed invalid regions of at most ``max_area`` pixels."""
+
+    max_area: int = field(default=30, metadata={"min": 1})
+
+
+@dataclass(frozen=True)
+class Smooth:
+    """Edge-stopping Gaussian smoothing of depth over valid pixels."""
+
+    sigma: float = field(default=1.0, metadata={"positive": True, "max": 10.0})
+    depth_sigma: float = field(default=0.01, metadata={"positive": True, "allow_inf": True})
+
+
+@dataclass(frozen=True)
+class Cleanup:
+    """Which clean-up filters run (None = off), in the order listed; ``true`` takes a filter's defaults."""
+
+    median_outlier: MedianOutlier | None = field(default=None, metadata={"switch": True})
+    min_island: int | None = field(default=None, metadata={"min": 1, "switch": 200})
+    fill_holes: FillHoles | None = field(default=None, metadata={"switch": True})
+    smooth: Smooth | None = field(default=None, metadata={"switch": True})
+
+
+def _validator(cls):
+    def validate(raw, path: str, problems: Problems, line: int = 0):
+        n0 = len(problems.items)
+        out = parse_tree(cls, raw, problems, prefix=path, line=line)
+        return None if len(problems.items) > n0 else out
+    validate.__name__ = f"parse_{cls.__name__.lower()}"
+    validate.__doc__ = f"Validate the ``{cls.__name__}`` key (see the module docstring); None after a problem."
+    return validate
+
+
+parse_texture_camera = _validator(TextureCamera)
+parse_depth_window = _validator(DepthWindow)
+parse_cleanup = _validator(Cleanup)
 
 
 @dataclass(frozen=True)
@@ -251,7 +193,7 @@ class SidecarExtras:
     cleanup: Cleanup | None = None
 
     def items(self) -> list[tuple[str, object]]:
-        """``(key, value)`` of the keys given, in table order (for writing the sidecar back)."""
+        """``(key, value)`` of the keys given, in table order."""
         return [(f.name, getattr(self, f.name)) for f in fields(self) if getattr(self, f.name) is not None]
 
     def keys(self) -> list[str]:

@@ -79,7 +79,7 @@ def project_points(points: np.ndarray, camera: TextureCamera) -> tuple[np.ndarra
         Depth of each point in the colour frame, metres.
     """
     P = np.asarray(points, dtype=np.float64)
-    Xc = P @ np.asarray(camera.R, dtype=np.float64).T + np.asarray(camera.T, dtype=np.float64)
+    Xc = P @ np.asarray(camera.R, dtype=np.float64).T + camera.T_m
     z = Xc[..., 2]
     with np.errstate(invalid="ignore", divide="ignore"):
         front = z > 0

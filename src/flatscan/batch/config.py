@@ -32,11 +32,12 @@ sidecar keys are the reader's (:func:`flatscan.sources.range.sidecar.parse_sidec
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import importlib.util
 import os
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -44,9 +45,10 @@ from flatscan.batch.entries import ENTRY_KEYS, RESERVED_NAMES, abspath, bad_path
 from flatscan.batch.sources import ScanJob, is_mesh, scan_inputs
 from flatscan.config.loader import MarkedDict, load_yaml
 from flatscan.config.schema import (
-    ConfigError, Problem, Problems, as_bool, as_choice, as_int, as_str, check_keys, describe, line_of,
+    ConfigError, Problem, Problems, as_bool, as_choice, as_str, check_keys, describe, join, line_of,
 )
-from flatscan.config.settings import SETTINGS_KEYS, Settings, parse_settings
+from flatscan.config.settings import SETTINGS_KEYS, Settings
+from flatscan.config.tree import parse_tree
 from flatscan.outputs import check_output_target
 
 __all__ = [
@@ -69,7 +71,7 @@ def default_workers() -> int:
 
 @dataclass(frozen=True)
 class ExecutorConfig:
-    """How scans are run.
+    """How scans are run (``executor:``, a dataclass tree read by :func:`flatscan.config.tree.parse_tree`).
 
     Attributes
     ----------
@@ -81,13 +83,31 @@ class ExecutorConfig:
         Scheduler of an existing Dask cluster (``tcp://host:8786``).
     """
 
-    type: str = "processes"
-    workers: int | None = None
+    type: str = field(default="processes", metadata={"choices": tuple(EXECUTORS)})
+    workers: int | None = field(default=None, metadata={"min": 1, "max": 4096})
     address: str | None = None
 
     @property
     def n_workers(self) -> int:
         return self.workers if self.workers is not None else default_workers()
+
+    @staticmethod
+    def _tree_check(node, raw, path, problems, line):
+        """An address is a scheduler's, for ``type: dask`` only, which then brings its own workers."""
+        if node.address is None:
+            return node
+        ln = line_of(raw, "address")
+        if not _ADDRESS.match(node.address):
+            problems.add(join(path, "address"), f"expected a scheduler address like tcp://host:8786, got "
+                                                f"{node.address!r}", ln)
+        elif node.type != "dask":
+            problems.add(join(path, "address"), f"only used with `type: dask` (the type is `{node.type}`)", ln)
+        elif node.workers is not None:
+            problems.add(join(path, "workers"), "an existing cluster (`address:`) brings its own workers; "
+                                                "remove `workers:`", line_of(raw, "workers"))
+        else:
+            return node
+        return dataclasses.replace(node, address=None)
 
 
 @dataclass(frozen=True)
@@ -185,6 +205,7 @@ class _Collector:
 # --- sections -------------------------------------------------------------------------------------
 
 def _executor(raw: Any, problems: Problems, line: int) -> ExecutorConfig:
+    """``executor:``: a type's name, or the :class:`ExecutorConfig` mapping."""
     if raw is None:
         return ExecutorConfig()
     if isinstance(raw, str):
@@ -194,39 +215,12 @@ def _executor(raw: Any, problems: Problems, line: int) -> ExecutorConfig:
         problems.add("executor", f"expected one of {', '.join(f'`{e}`' for e in EXECUTORS)} or a mapping "
                                  f"{{type, workers, address}}, got {describe(raw)}", line)
         return ExecutorConfig()
-    check_keys(raw, EXECUTOR_KEYS, "executor", problems, line=line)
-    kind = "processes"
-    if "type" in raw:
-        kind = as_choice(raw["type"], EXECUTORS, "executor.type", problems, line_of(raw, "type")) or kind
-    workers = None
-    if raw.get("workers") is not None:
-        workers = as_int(raw["workers"], "executor.workers", problems, line_of(raw, "workers"),
-                         minimum=1, maximum=4096)
-    address = None
-    if raw.get("address") is not None:
-        ln = line_of(raw, "address")
-        address = as_str(raw["address"], "executor.address", problems, ln)
-        if address is not None and not _ADDRESS.match(address):
-            problems.add("executor.address",
-                         f"expected a scheduler address like tcp://host:8786, got {address!r}", ln)
-            address = None
-        elif address is not None and kind != "dask":
-            problems.add("executor.address", f"only used with `type: dask` (the type is `{kind}`)", ln)
-            address = None
-        elif address is not None and workers is not None:
-            problems.add("executor.workers",
-                         "an existing cluster (`address:`) brings its own workers; remove `workers:`",
-                         line_of(raw, "workers"))
-            workers = None
-    return ExecutorConfig(type=kind, workers=workers, address=address)
+    return parse_tree(ExecutorConfig, raw, problems, prefix="executor", line=line)
 
 
 def _defaults(raw: Any, problems: Problems, base_dir: Path, line: int) -> Settings:
-    if raw is None:
-        return Settings()
-    if not check_keys(raw, SETTINGS_KEYS, "defaults", problems, line=line):
-        return Settings()
-    return parse_settings(raw, problems, prefix="defaults", base_dir=base_dir)
+    """``defaults:``: the settings tree (:class:`~flatscan.core.settings.Settings`), unknown keys refused."""
+    return parse_tree(Settings, raw, problems, prefix="defaults", line=line, base_dir=base_dir)
 
 
 def _out(raw: Any, out: str | Path | None, problems: Problems, base_dir: Path, line: int,

@@ -37,16 +37,29 @@ from pathlib import Path
 from typing import Any
 
 from flatscan.config.loader import load_yaml
-from flatscan.config.schema import (
-    Problems, as_bool, as_number, as_str, check_keys, describe, line_of,
-)
+from flatscan.config.schema import Problems, as_str, check_keys, describe, line_of
 from flatscan.config.settings import SETTINGS_KEYS, Settings, parse_settings
+from flatscan.config.tree import parse_tree, tree_to_dict
 from flatscan.sources import SIDECAR_NAME, parse_sidecar
 
-__all__ = ["SequenceConfig", "SequenceJob", "load_sequence_config", "parse_sequence_config", "parse_sequence_entry",
+__all__ = ["AlignOptions", "SequenceConfig", "SequenceJob", "load_sequence_config", "parse_sequence_config", "parse_sequence_entry",
            "parse_sequence_jobs", "frames_in_folder", "ALIGN_DEFAULTS", "SEQUENCE_ENTRY_KEYS"]
 
-ALIGN_DEFAULTS = {"residual": True, "residual_sigma": 4.0, "residual_max_px": 3.0, "min_ecc": 0.5, "fps": 5.0}
+
+
+@dataclass(frozen=True)
+class AlignOptions:
+    """``align:``, how the frames are aligned to the reference (a dataclass tree read by config/tree.py)."""
+
+    residual: bool = True  # a residual flow after the rigid alignment
+    residual_sigma: float = field(default=4.0, metadata={"positive": True})  # its smoothing, pixels
+    residual_max_px: float = field(default=3.0, metadata={"positive": True})  # its largest shift, pixels
+    min_ecc: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})  # a frame aligned worse is reported
+    fps: float = field(default=5.0, metadata={"positive": True})  # of the written animation
+
+
+#: ``align:`` with its defaults, as the mapping the sequence run reads.
+ALIGN_DEFAULTS = tree_to_dict(AlignOptions())
 
 
 @dataclass(frozen=True)
@@ -154,18 +167,7 @@ def _named(folder: Path, name: str):
 
 
 def _align(raw: Any, problems: Problems, line: int) -> dict:
-    out = dict(ALIGN_DEFAULTS)
-    if raw is None or not check_keys(raw, list(ALIGN_DEFAULTS), "align", problems, line=line):
-        return out
-    if "residual" in raw:
-        v = as_bool(raw["residual"], "align.residual", problems, line_of(raw, "residual"))
-        out["residual"] = out["residual"] if v is None else v
-    for key, kw in (("residual_sigma", {"positive": True}), ("residual_max_px", {"positive": True}),
-                    ("min_ecc", {"minimum": 0.0, "maximum": 1.0}), ("fps", {"positive": True})):
-        if key in raw:
-            v = as_number(raw[key], f"align.{key}", problems, line_of(raw, key), **kw)
-            out[key] = out[key] if v is None else v
-    return out
+    return tree_to_dict(parse_tree(AlignOptions, raw, problems, prefix="align", line=line))
 
 
 def _check_reference(ref, frames, problems: Problems, line: int) -> None:
@@ -275,11 +277,8 @@ def parse_sequence_config(raw: Any, path: str | Path, *, out: str | Path | None 
                       required=["sequence"]) or "sequence" not in raw:
         problems.raise_if_any()
     frames, ref, align = parse_sequence_entry(raw, base, str(path), problems)
-    settings = Settings()
-    if raw.get("defaults") is not None:
-        d = raw["defaults"]
-        if check_keys(d, SETTINGS_KEYS, "defaults", problems, line=line_of(raw, "defaults")):
-            settings = parse_settings(d, problems, prefix="defaults", base_dir=base)
+    settings = parse_tree(Settings, raw.get("defaults"), problems, prefix="defaults", line=line_of(raw, "defaults"),
+                          base_dir=base)
     out_dir = Path(out) if out is not None else None
     if out_dir is None and raw.get("out") is not None:
         o = as_str(raw["out"], "out", problems, line_of(raw, "out"))

@@ -176,3 +176,66 @@ def test_settings_values_and_paths(tmp_path):
     assert s.chessboard.image == tmp_path / "board.png"
     assert s.outputs == ("flat_texture", "mesh")  # in catalogue order, once each
     assert parse_settings(settings_to_dict(s), Problems("x")) == s
+
+
+# --- required keys, optional nested trees, switches, inline nodes, keys that are not the file's ----------
+
+@dataclass(frozen=True)
+class Window:
+    width: float = field(metadata={"positive": True})  # no default: a required key
+    size: int = field(default=3, metadata={"min": 1})
+
+    @staticmethod
+    def _tree_check(node, raw, path, problems, line):
+        if node.size % 2 == 0:
+            problems.add(f"{path}.size", f"expected an odd size, got {node.size}", line)
+            return None
+        return node
+
+
+@dataclass(frozen=True)
+class Filters:
+    window: Window | None = None
+    blur: Inner | None = field(default=None, metadata={"switch": True})
+    island: int | None = field(default=None, metadata={"min": 1, "switch": 200})
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scan:
+    where: Path = field(metadata={"yaml": False})
+    name: str
+    units: str = field(default="m", metadata={"choices": ("m", "mm"), "required": True})
+    filters: Filters = field(default_factory=Filters, metadata={"inline": True})
+
+
+def parse_scan(text: str):
+    problems = Problems("s.yaml")
+    out = parse_tree(Scan, loads_yaml(text), problems, given={"where": Path("s.yaml")})
+    return out, [p.format("s.yaml") for p in problems.items]
+
+
+def test_inline_keys_sit_at_the_parent_level_and_not_yaml_fields_are_given():
+    assert tree_keys(Scan) == ["name", "units", "window", "blur", "island"]
+    s, probs = parse_scan("name: a\nunits: mm\nwindow: {width: 0.2}\nblur: true\nisland: true\n")
+    assert probs == [] and s == Scan(where=Path("s.yaml"), name="a", units="mm",
+                                     filters=Filters(window=Window(0.2), blur=Inner(), island=200))
+    assert tree_to_dict(s) == {"name": "a", "units": "mm", "window": {"width": 0.2, "size": 3},
+                               "blur": {"flag": False, "count": 3, "ratio": 0.5, "limit": 1.0}, "island": 200}
+    assert tree_to_dict(parse_scan("name: b\nunits: m\nblur: false\n")[0], omit_none=True) == {"name": "b",
+                                                                                            "units": "m"}
+
+
+@pytest.mark.parametrize("text, messages", [
+    ("units: m\n", ["s.yaml:1: name: required key is missing"]),
+    ("name: a\n", ["s.yaml:1: units: required key is missing"]),  # a default for code, none for a file
+    ("name: a\nunits: m\nwindow: {size: 5}\n", ["s.yaml:3: window.width: required key is missing"]),
+    ("name: a\nunits: m\nwindow: {width: 1, size: 4}\n", ["s.yaml:3: window.size: expected an odd size, got 4"]),
+    ("name: a\nunits: m\nwindow: true\n", ["s.yaml:3: window: expected a mapping, got true"]),  # no switch
+    ("name: a\nunits: m\nisland: 0\n", ["s.yaml:3: island: expected an integer >= 1, got 0"]),
+    ("name: a\nunits: m\nblur: {count: 0}\n", ["s.yaml:3: blur.count: expected an integer >= 1, got 0"]),
+    ("name: a\nunits: m\nwhere: x\n", ["s.yaml:3: where: unknown key (valid keys: blur, island, name, units, "
+                                       "window)"]),
+])
+def test_a_tree_with_required_keys_is_built_only_when_they_are_all_valid(text, messages):
+    s, probs = parse_scan(text)
+    assert s is None and probs == messages

@@ -1,8 +1,11 @@
 """Parse YAML into a frozen dataclass tree, driven by each field's type and ``metadata``.
 
-One parser serves every settings tree of flatscan (the pipeline's
+One parser serves every config tree of flatscan (the pipeline's
 :class:`~flatscan.core.settings.Settings`, a mesh file's
-:class:`~flatscan.config.mesh_options.MeshOptions`): a nested dataclass is a
+:class:`~flatscan.config.mesh_options.MeshOptions`, the sidecar
+:class:`~flatscan.sources.range.sidecar.Sidecar`, a batch's
+:class:`~flatscan.batch.config.ExecutorConfig`, a sequence's
+:class:`~flatscan.sequence.config.AlignOptions`): a nested dataclass is a
 YAML mapping, checked for unknown keys (with did-you-mean); a leaf is checked
 by its annotated type (``int``, ``float``, ``bool``, ``str``, ``Path``,
 ``tuple[...]``, ``X | None``) and by the field's metadata:
@@ -234,12 +237,12 @@ def parse_tree(cls, raw: Any, problems: Problems, *, prefix: str = "", line: int
     if raw is None and base is not None:
         return base
     names = tree_keys(cls)
+    n0 = len(problems.items) if base is None else 0  # problems of a tree built from nothing
     if only_known:
         if not isinstance(raw, dict):
             return base
     elif not check_keys(raw, names, prefix, problems, required=required, line=line):
         return base
-    n0 = len(problems.items) if base is None else 0  # problems of a tree built from nothing
     hints = _hints(cls)
     upd = {}
     for f in _yaml_fields(cls):

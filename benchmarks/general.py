@@ -29,10 +29,12 @@ sys.path.insert(0, str(REPO))
 def run_general(settings, landmarks, out):
     from flatscan.run import process_mesh_file
 
+    import dataclasses
+
+    settings = dataclasses.replace(settings, landmarks=dataclasses.replace(settings.landmarks, count=landmarks))
     t = time.perf_counter()
     s = process_mesh_file(FACE / "realsense_face3_sf2_deep_input.obj", out, settings,
-                          mesh_options={"texture": "realsense_face3_sf2_deep.png", "units": "mm",
-                                        "landmarks": landmarks})
+                          mesh_options={"texture": "realsense_face3_sf2_deep.png", "units": "mm"})
     m = json.loads((out / "metrics.json").read_text())
     return s, m, time.perf_counter() - t
 

@@ -18,9 +18,6 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "flatscan"
 #: Each CLI command module defines the same two entry points.
 CLI_COMMAND_PAIR = frozenset({"register", "run"})
 
-# Renamed in the houseb branch (issue 24, part B); the integrator removes this allowlist at merge.
-RENAMED_ELSEWHERE = frozenset({"Cleaning", "Grid", "MeshFile", "read_range"})
-
 
 def definitions(root: Path = SRC) -> dict[str, list[str]]:
     """``{name: [module, ...]}`` of every public top-level ``def``/``class`` under ``root``."""
@@ -36,7 +33,7 @@ def definitions(root: Path = SRC) -> dict[str, list[str]]:
 def _allowed(name: str, modules: list[str]) -> bool:
     if name in CLI_COMMAND_PAIR:
         return all(m.startswith("flatscan.cli.") and m.count(".") == 2 for m in modules)
-    return name in RENAMED_ELSEWHERE
+    return False
 
 
 def test_no_public_name_is_defined_in_two_modules():

@@ -6,6 +6,9 @@ Sections shared by both inputs (``summary``, ``surface``, ``cleaning``,
 has (``grid``: the capture and the geodesic level) and one only a mesh file
 has (``mesh_file``: the file, its units, the cut plane, the clean-up report,
 the orientation rule). A key that does not apply to an input is ``null``.
+The two input records (:class:`~flatscan.core.provenance.CaptureInfo`,
+:class:`~flatscan.core.provenance.MeshFileInfo`) are the front ends' own,
+carried by the surface.
 ``sequence`` is filled only for a frame of ``flatscan sequence`` (its motion
 into the sequence reference's (s, t) plane and its own canvas before it).
 
@@ -21,9 +24,11 @@ from dataclasses import dataclass, field
 
 from flatscan.outputs.doctree import MetricsSchemaError, from_plain, to_plain
 
-__all__ = ["SCHEMA_VERSION", "Metrics", "Summary", "SurfaceCounts", "Cleaning", "LandmarkInfo", "Smacof",
-           "Refinement", "Mds", "Stress1", "Distortion", "TextureInfo", "Quality", "CaptureInfo", "GeodesicLevelInfo", "Grid",
-           "MeshFile", "SequenceAlignment", "MetricsSchemaError"]
+from flatscan.core.provenance import CaptureInfo, MeshFileInfo
+
+__all__ = ["SCHEMA_VERSION", "Metrics", "Summary", "SurfaceCounts", "CleaningCounts", "LandmarkInfo", "Smacof",
+           "Refinement", "Mds", "Stress1", "Distortion", "TextureInfo", "Quality", "CaptureInfo", "GeodesicLevelInfo",
+           "GridInfo", "MeshFileInfo", "SequenceAlignment", "MetricsSchemaError"]
 
 #: Version of the layout below; version 1 is the unversioned dictionary of flatscan before the schema.
 SCHEMA_VERSION = 3
@@ -73,7 +78,7 @@ class SurfaceCounts:
 
 
 @dataclass(frozen=True)
-class Cleaning:
+class CleaningCounts:
     """What clean-up removed. Each input fills its own keys; the others are null.
 
     Range captures: ``depth_jump_triangles`` (triangles cut at depth jumps)
@@ -218,19 +223,6 @@ class Quality:
 
 
 @dataclass(frozen=True)
-class CaptureInfo:
-    grid: tuple[int, ...]
-    valid_pixels: int
-    depth_range_m: tuple[float | None, ...]
-    footprint_median_m: float | None
-    range_kind: str | None = None
-    texture_kind: str | None = None
-    texture_coverage: float | None = None  # share of the valid pixels the texture covers
-    invalid_counts: dict | None = None  # pixels each ``invalid:`` rule dropped, by rule name
-    resolved_paths: dict | None = None  # the range (and texture) files as resolved (links followed)
-
-
-@dataclass(frozen=True)
 class GeodesicLevelInfo:
     step: int
     origin_pixel: tuple[int, ...]
@@ -241,32 +233,11 @@ class GeodesicLevelInfo:
 
 
 @dataclass(frozen=True)
-class Grid:
+class GridInfo:
     """Range captures only: the capture and the coarse level the geodesics ran on (null: the mesh itself)."""
 
     capture: CaptureInfo
     geodesic_level: GeodesicLevelInfo | None = None
-
-
-@dataclass(frozen=True)
-class MeshFile:
-    """Mesh files only: the file as read, its units, its options and the clean-up report."""
-
-    file: str
-    format: str
-    vertices: int  # as stored in the file
-    triangles: int
-    polygons: int
-    units_m: float
-    texture: str | None = None
-    has_uv: bool = False
-    has_vertex_colors: bool = False
-    notes: tuple[str, ...] = ()
-    cut_plane: tuple[float, ...] | None = None  # (nx, ny, nz, offset): triangles with n . centroid < offset are removed
-    orientation: dict | None = None
-    options: dict | None = None
-    clean_report: dict | None = None
-    method: str = "farthest-point landmarks, classical scaling, landmark MDS (paper Section VI, Fig. 12)"
 
 
 @dataclass(frozen=True)
@@ -300,7 +271,7 @@ class Metrics:
 
     summary: Summary
     surface: SurfaceCounts
-    cleaning: Cleaning
+    cleaning: CleaningCounts
     landmarks: LandmarkInfo
     mds: Mds
     stress1: Stress1
@@ -309,8 +280,8 @@ class Metrics:
     quality: Quality
     settings: dict = field(default_factory=dict)
     seconds: dict = field(default_factory=dict)
-    grid: Grid | None = None
-    mesh_file: MeshFile | None = None
+    grid: GridInfo | None = None
+    mesh_file: MeshFileInfo | None = None
     sequence: SequenceAlignment | None = None
     schema_version: int = SCHEMA_VERSION
 

@@ -101,10 +101,10 @@ def scenes():
 @pytest.mark.parametrize("name", ["tum-frame", "openni-frame", "pcl-mug-cloud"])
 def test_the_room_scenes_come_out_fold_free_under_a_small_level(scenes, name, monkeypatch):
     import flatscan.core.refine.stage as stage
-    from flatscan.sources.range.read import capture_from_sidecar
+    from flatscan.sources.range.capture import capture_from_sidecar
     from flatscan.sources.range.surface import surface_from_capture
 
-    surface = surface_from_capture(capture_from_sidecar(scenes[name].sidecar))
+    surface = surface_from_capture(capture_from_sidecar(scenes[name].source))
     seen = []
     real = stage._unfold_upsampled
     monkeypatch.setattr(stage, "_unfold_upsampled", lambda s, f: (seen.append(f.ST), real(s, f))[1])

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from flatscan.sources.range import Sidecar, read_sidecar
-from flatscan.sources.range import depthimage, exr, objgrid, pcd, ply
-from flatscan.sources.range.range import RANGE_READERS, RangeFormat, range_format
+from flatscan.sources.range.formats import depthimage, exr, objgrid, pcd, ply
+from flatscan.sources.range.formats import RANGE_READERS, RangeFormat, range_format
 from flatscan.sources.range.sidecar_keys import (
     EXTRA_KEYS, Cleanup, DepthWindow, FillHoles, SidecarExtras, TextureCamera,
 )
@@ -34,7 +34,7 @@ def test_every_suffix_has_one_module():
 
 def test_the_tables_are_full_in_a_fresh_interpreter():
     """Nothing registers on import: the modules that define the tables hold them whole."""
-    code = ("from flatscan.sources.range.range import RANGE_READERS\n"
+    code = ("from flatscan.sources.range.formats import RANGE_READERS\n"
             "from flatscan.sources.range.sidecar_keys import EXTRA_KEYS\n"
             "print(sorted(RANGE_READERS), sorted(EXTRA_KEYS))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
@@ -53,7 +53,7 @@ def test_extras_are_typed_fields(tmp_path):
     assert sc.extra.depth_window == DepthWindow(width=0.2)
     assert sc.extra.cleanup == Cleanup(fill_holes=FillHoles(max_area=30))
     assert isinstance(sc.extra.texture_camera, TextureCamera)
-    np.testing.assert_allclose(sc.extra.texture_camera.T, [0.01, 0, 0])
+    np.testing.assert_allclose(sc.extra.texture_camera.T_m, [0.01, 0, 0])  # T as given, in mm
     assert sc.extra.keys() == ["texture_camera", "depth_window", "cleanup"] == list(EXTRA_KEYS)
     assert [v for _, v in sc.extra.items()] == [sc.extra.texture_camera, sc.extra.depth_window, sc.extra.cleanup]
     (tmp_path / "scan.yaml").write_text("range: d.png\n")

@@ -18,12 +18,16 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from flatscan.sources.range.capture import Capture
+from flatscan.core import sample_image
 from flatscan.formats.images import read_color
 from flatscan.sources.range.sidecar_keys import TextureCamera
-from flatscan.core import sample_image
+
+if TYPE_CHECKING:  # a step of flatscan.sources.range.capture_steps
+    from flatscan.sources.range.capture import Capture
 
 __all__ = ["RegisteredTexture", "project_points", "register_texture", "texture_camera_hook",
            "texture_coverage"]
@@ -75,7 +79,7 @@ def project_points(points: np.ndarray, camera: TextureCamera) -> tuple[np.ndarra
         Depth of each point in the colour frame, metres.
     """
     P = np.asarray(points, dtype=np.float64)
-    Xc = P @ np.asarray(camera.R, dtype=np.float64).T + np.asarray(camera.T, dtype=np.float64)
+    Xc = P @ np.asarray(camera.R, dtype=np.float64).T + camera.T_m
     z = Xc[..., 2]
     with np.errstate(invalid="ignore", divide="ignore"):
         front = z > 0

@@ -29,7 +29,10 @@ def settings_from_args(args, *, mesh: bool):
     """The run's :class:`~flatscan.core.settings.Settings`: ``--config`` (or defaults) with the flags on top."""
     from flatscan.config.settings import LandmarkSettings, Settings, load_settings
 
-    settings = load_settings(args.config) if args.config else Settings()
+    try:
+        settings = load_settings(args.config) if args.config else Settings()
+    except ValueError as exc:  # a bad --config is a usage error (exit 2), like a bad flag
+        raise CommandError(str(exc)) from None
     overrides = {}
     if args.interpolation:
         overrides["interpolation"] = args.interpolation

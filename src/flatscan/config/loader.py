@@ -17,16 +17,20 @@ a validator can say *where* a problem is.
 
 from __future__ import annotations
 
+import os
 import re
+import stat
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-__all__ = ["MarkedDict", "MarkedList", "load_yaml", "loads_yaml", "YamlError", "MAX_DEPTH"]
+__all__ = ["MarkedDict", "MarkedList", "load_yaml", "loads_yaml", "YamlError", "MAX_DEPTH", "MAX_BYTES"]
 
 # Deepest nesting of mappings and lists accepted; flatscan's own files are a few levels deep.
 MAX_DEPTH = 64
+# Largest YAML file read: a batch of thousands of inline sidecars is well under a megabyte.
+MAX_BYTES = 16 * 1024 * 1024
 
 
 class YamlError(ValueError):
@@ -155,22 +159,57 @@ def loads_yaml(text: str, *, source: str = "<string>") -> Any:
         raise YamlError(f"{source}: {where}invalid YAML: {problem}") from None
 
 
+def _read_text(path: Path) -> str:
+    """The text of a regular file: a FIFO, device or folder is refused without waiting on it."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)  # opening a FIFO for reading would block
+    except FileNotFoundError:
+        raise YamlError(f"{path}: file not found") from None
+    except OSError as exc:
+        raise YamlError(f"{path}: cannot read ({exc.strerror})") from None
+    with os.fdopen(fd, "rb") as f:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            kind = ("a folder" if stat.S_ISDIR(st.st_mode) else "a FIFO" if stat.S_ISFIFO(st.st_mode)
+                    else "a device or socket")
+            raise YamlError(f"{path}: not a regular file ({kind}); only regular files are read")
+        if st.st_size > MAX_BYTES:
+            raise YamlError(f"{path}: {st.st_size:,} bytes, more than a YAML config or sidecar holds "
+                            f"(at most {MAX_BYTES:,}); is it the right file?")
+        try:
+            data = f.read(MAX_BYTES + 1)
+        except OSError as exc:
+            raise YamlError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise YamlError(f"{path}: not a UTF-8 text file") from None
+
+
+def summary(text: str, limit: int = 40) -> str:
+    """``a text of N characters starting '...'``: a file's text in a message, never echoed whole."""
+    words = " ".join(text.split())
+    start = words if len(words) <= limit else words[:limit - 3] + "..."
+    return f"a text of {len(text)} characters starting {start!r}"
+
+
 def load_yaml(path: str | Path) -> Any:
     """Read and parse a YAML file with flatscan's rules.
+
+    Every flatscan file (batch, sequence and settings configs, sidecars) is a
+    mapping: a document that is one plain text (``/etc/passwd``, a secrets
+    file) is refused here with a summary of it, never echoed.
 
     Raises
     ------
     YamlError
-        When the file is missing, unreadable, not UTF-8 or not valid YAML;
-        the message names the file.
+        When the file is missing, not a regular file (a FIFO is refused, not
+        waited on), larger than :data:`MAX_BYTES`, unreadable, not UTF-8, not
+        valid YAML or a plain text; the message names the file.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise YamlError(f"{path}: file not found") from None
-    except UnicodeDecodeError:
-        raise YamlError(f"{path}: not a UTF-8 text file") from None
-    except OSError as exc:
-        raise YamlError(f"{path}: cannot read ({exc.strerror})") from None
-    return loads_yaml(text, source=str(path))
+    text = _read_text(path)
+    doc = loads_yaml(text, source=str(path))
+    if isinstance(doc, str):
+        raise YamlError(f"{path}: expected a mapping of keys (a YAML config), got {summary(text)}")
+    return doc

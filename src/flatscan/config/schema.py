@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Iterable
 
-from flatscan.config.loader import MarkedDict, MarkedList
+from flatscan.config.loader import MarkedDict, MarkedList, summary
 
 __all__ = [
     "ConfigError", "Problem", "Problems", "check_keys", "as_number", "as_int", "as_bool",
@@ -70,6 +70,8 @@ def describe(value: Any) -> str:
         return "a mapping"
     if isinstance(value, list):
         return "a list"
+    if isinstance(value, str) and len(value) > 60:  # a file's text (a link to /etc/passwd ...): never whole
+        return summary(value)
     return repr(value)
 
 

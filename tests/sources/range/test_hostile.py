@@ -91,11 +91,10 @@ def test_sidecar_linked_out_of_the_folder_is_not_echoed(tmp_path):
                                "`allow_outside_paths: true` (the command line has no such flag)")
     # allowed, or a plain file of text: the message quotes a short excerpt, never the whole file
     for target in (scan, secret):
-        with pytest.raises(ConfigError) as info:
+        with pytest.raises(ValueError) as info:  # refused where every YAML file is read (issue 25)
             read_sidecar(target, allow_outside_paths=True)
         assert len(str(info.value)) < 250 and "user4999" not in str(info.value)
-        assert ("expected a mapping of sidecar keys (range:, camera: ...), got a text of "
-                f"{len(text.rstrip())} characters" in str(info.value))
+        assert f"expected a mapping of keys (a YAML config), got a text of {len(text)} characters" in str(info.value)
 
 
 @pytest.mark.parametrize("where", ["dotdot", "absolute", "symlink"])

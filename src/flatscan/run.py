@@ -315,6 +315,7 @@ def _mesh_sections(surface: Surface, record: MeshInput, flat: Flattening) -> dic
             file=src["file"], format=src["format"], vertices=src["vertices"], triangles=src["triangles"],
             polygons=src["polygons"], units_m=float(src["units_m"]), texture=src["texture"], has_uv=src["has_uv"],
             has_vertex_colors=src["has_vertex_colors"], notes=tuple(src["notes"]), cut_plane=cut,
+            resolved_paths=src.get("resolved_paths"),
             orientation={"rule": flat.orientation.rule, "mirrored_from_classical": flat.orientation.mirrored,
                          "positive_area_fraction": flat.positive_fraction},
             options=mesh_options_to_dict(opts), clean_report=dict(surface.cleaning.details)))
@@ -377,11 +378,12 @@ def process_scan(sidecar, out_dir, settings: Settings = Settings(), *,
 
 
 def process_mesh_file(path, out_dir, settings: Settings = Settings(), *, mesh_options=None, name: str | None = None,
-                      progress: Callable[[str], None] | None = None) -> dict:
+                      progress: Callable[[str], None] | None = None, allow_outside_paths: bool = False) -> dict:
     """Flatten one OBJ/PLY mesh file with ``mesh_options`` (see :func:`flatscan.config.mesh_options.parse_mesh_options`).
 
     ``name`` is the scan's name in the summary and in errors (default: the
-    file name). See :func:`flatten_scan`.
+    file name); ``allow_outside_paths`` lets the file's ``mtllib`` / ``map_Kd``
+    / ``TextureFile`` names lead out of its folder. See :func:`flatten_scan`.
 
     Examples
     --------
@@ -404,7 +406,7 @@ def process_mesh_file(path, out_dir, settings: Settings = Settings(), *, mesh_op
         opts = parse_mesh_options(mesh_options)
     except Exception as exc:  # noqa: BLE001 -- reported like any failure of the scan
         raise ScanError(name, "read", exc) from exc
-    return flatten_scan(MeshSource(path, name, opts), out_dir, settings, progress=progress)
+    return flatten_scan(MeshSource(path, name, opts, allow_outside_paths), out_dir, settings, progress=progress)
 
 
 def process_source(source, out_dir, settings: Settings = Settings(), *, progress=None) -> dict:

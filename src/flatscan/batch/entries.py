@@ -249,7 +249,8 @@ def _sidecar(i: int, item: dict | None, target: Path, config_src: str, col,
     return folder, sc, inline
 
 
-def _mesh_source(i: int, item: dict | None, target: Path, problems: Problems, ln: int) -> MeshFile | None:
+def _mesh_source(i: int, item: dict | None, target: Path, problems: Problems, ln: int,
+                 allow_outside: bool = False) -> MeshFile | None:
     """A mesh-file entry: its name and validated ``mesh_options:`` (sidecar keys do not apply)."""
     p = f"scans[{i}]"
     stray = []
@@ -269,7 +270,7 @@ def _mesh_source(i: int, item: dict | None, target: Path, problems: Problems, ln
         return None
     if stray or len(problems.items) > before:
         return None
-    return MeshFile(path=target, name=name, options=opts)
+    return MeshFile(path=target, name=name, options=opts, allow_outside_paths=allow_outside)
 
 
 def _count(items, what: str) -> str:
@@ -315,7 +316,7 @@ class _Names:
 def _source(i, item, target, n_targets, src, col, problems, ln, allow_outside):
     """``(folder, source or None, inline)`` of one matched path, or None when the entry is refused."""
     if target.is_file() and target.suffix.lower() in MESH_SUFFIXES:
-        return target.parent, _mesh_source(i, item, target, problems, ln), False
+        return target.parent, _mesh_source(i, item, target, problems, ln, allow_outside), False
     if item is not None and item.get("mesh_options") is not None:
         problems.add(f"scans[{i}].mesh_options", f"mesh options need `path:` to name a mesh file "
                                                  f"({', '.join(MESH_SUFFIXES)}), not {target}",

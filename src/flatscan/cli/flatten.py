@@ -85,7 +85,7 @@ def _resolved_paths(args, mesh: bool) -> dict:
     """``{role: path}`` of the files the run read, links followed (``run.json``'s ``resolved_paths``)."""
     if mesh:
         tex = {} if args.texture is None else {"texture": os.path.realpath(args.texture)}
-        return {"mesh": os.path.realpath(args.scan), **tex}
+        return {"mesh": os.path.realpath(args.scan), **tex}  # the .mtl and map_Kd: metrics.json's mesh_file
     from flatscan.sources import read_sidecar
 
     sc = read_sidecar(args.scan)  # read once already by the run: it cannot fail here
@@ -116,7 +116,8 @@ def run(args) -> int:
             from flatscan.run import process_mesh_file, process_scan
 
             if mesh:
-                summary = process_mesh_file(args.scan, tmp, settings, progress=progress, mesh_options=opts)
+                summary = process_mesh_file(args.scan, tmp, settings, progress=progress, mesh_options=opts,
+                                            allow_outside_paths=args.allow_outside_paths)
             else:
                 summary = process_scan(args.scan, tmp, settings, progress=progress)
             progress.close()
@@ -160,6 +161,9 @@ def register(sub) -> None:
     p.add_argument("--cut-plane", type=float, nargs=4, metavar=("NX", "NY", "NZ", "D"),
                    help="mesh files: remove the triangles whose centroid c has n.c < D (file units), e.g. to "
                         "open a closed surface")
+    p.add_argument("--allow-outside-paths", action="store_true",
+                   help="mesh files: read the .mtl and texture files the mesh names even when they lie outside "
+                        "its folder (../, absolute paths, links leading out; refused by default)")
     p.add_argument("--config", type=Path, help="settings YAML (the keys of configs/reference.yaml's defaults)")
     p.add_argument("--interpolation", choices=["landmark", "bilinear"], help="override (u,v)->(s,t) method")
     p.add_argument("--refine", choices=["injective", "none", "smacof"],

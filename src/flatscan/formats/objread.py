@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from flatscan.formats.paths import named_file
+
 __all__ = ["read_obj_tables", "fan_triangles"]
 
 _OBJ_IGNORED = {"vn", "vp", "o", "g", "s", "l", "p", "mg", "cstype", "deg", "bmat", "step", "curv", "curv2",
@@ -46,8 +48,12 @@ def _obj_index(path: Path, ln: int, token: str, count: int, what: str) -> int:
     return j
 
 
-def read_obj_tables(path: Path):
+def read_obj_tables(path: Path, *, allow_outside_paths: bool = False):
     """The OBJ parser shared by the mesh reader and the grid-OBJ range reader.
+
+    ``mtllib`` and ``map_Kd`` names that lead out of the OBJ's folder (``..``,
+    absolute, links) are refused unless ``allow_outside_paths``
+    (:func:`flatscan.formats.paths.named_file`).
 
     Returns
     -------
@@ -61,8 +67,10 @@ def read_obj_tables(path: Path):
     texture_names : list of str
         ``map_Kd`` files of the materials the faces use.
     notes : list of str
+    mtl_paths : list of Path
+        The material libraries read.
     """
-    return _read_obj(path)
+    return _read_obj(path, allow_outside_paths)
 
 
 class _Lines:
@@ -71,7 +79,7 @@ class _Lines:
     def __init__(self):
         self.verts, self.cols, self.tcs = [], [], []
         self.poly_v, self.poly_t, self.poly_mtl = [], [], []
-        self.mtllibs, self.ignored, self.material = [], {}, None
+        self.mtllibs, self.ignored, self.material = [], {}, None  # mtllibs: (line, name)
 
     def face(self, path: Path, ln: int, corners: list[str]) -> None:
         if len(corners) < 3:
@@ -104,7 +112,7 @@ class _Lines:
         elif key == "f":
             self.face(path, ln, parts[1:])
         elif key == "mtllib":
-            self.mtllibs.extend(_split_names(line[len("mtllib"):].strip()))
+            self.mtllibs.extend((ln, name) for name in _split_names(line[len("mtllib"):].strip()))
         elif key == "usemtl":
             self.material = line[len("usemtl"):].strip() or None
         else:  # normals, groups, curves ... (unknown keywords are noted)
@@ -123,10 +131,11 @@ def _colors(cols: list, notes: list[str]) -> np.ndarray | None:
     return None
 
 
-def _texture_names(path: Path, obj: _Lines, notes: list[str]) -> list[str]:
+def _texture_names(path: Path, obj: _Lines, notes: list[str], allow_outside: bool,
+                   mtl_paths: list[Path]) -> list[str]:
     """Texture files of the materials the faces use."""
     used = sorted({m for m in obj.poly_mtl if m is not None})
-    maps = _read_mtl_maps(path, obj.mtllibs, notes)
+    maps = _read_mtl_maps(path, obj.mtllibs, notes, allow_outside, mtl_paths)
     if None in obj.poly_mtl and len(maps) == 1:
         # Faces before any usemtl have no material by the letter of the format, but some
         # exporters (Matlab's Write Wobj) put the only usemtl after the faces.
@@ -141,7 +150,7 @@ def _texture_names(path: Path, obj: _Lines, notes: list[str]) -> list[str]:
     return names
 
 
-def _read_obj(path: Path):
+def _read_obj(path: Path, allow_outside: bool = False):
     obj = _Lines()
     with open(path, encoding="utf-8", errors="replace") as fh:
         for ln, raw in enumerate(fh, 1):
@@ -166,11 +175,12 @@ def _read_obj(path: Path):
         F_uv, _ = fan_triangles(obj.poly_t)
     elif any(with_t):
         notes.append(f"texture coordinates ignored: {with_t.count(False)} of {len(with_t)} faces have none")
-    names = _texture_names(path, obj, notes)
+    mtl_paths: list[Path] = []
+    names = _texture_names(path, obj, notes, allow_outside, mtl_paths)
     if UV is None and names:
         notes.append(f"texture {', '.join(names)} ignored: the faces have no texture coordinates")
         names = []
-    return V, F, polygon, UV, F_uv, colors, names, notes
+    return V, F, polygon, UV, F_uv, colors, names, notes, mtl_paths
 
 
 def _split_names(rest: str) -> list[str]:
@@ -180,17 +190,22 @@ def _split_names(rest: str) -> list[str]:
         return rest.split()
 
 
-def _read_mtl_maps(path: Path, mtllibs: list[str], notes: list[str]) -> dict[str, str]:
-    """``{material: map_Kd file name}`` from the OBJ's material libraries."""
+def _read_mtl_maps(path: Path, mtllibs: list[tuple[int, str]], notes: list[str], allow_outside: bool,
+                   mtl_paths: list[Path]) -> dict[str, str]:
+    """``{material: map_Kd file name}`` from the OBJ's material libraries (kept inside its folder)."""
+    from flatscan.formats.headers import require_regular_file
+
     maps: dict[str, str] = {}
-    for lib in mtllibs:
-        p = path.parent / lib
+    for ln, lib in mtllibs:
+        p = named_file(path.parent, lib, what="mtllib", where=f"{path}:{ln}", allow_outside=allow_outside)
         if not p.is_file():
             notes.append(f"material library {lib} not found")
             continue
+        require_regular_file(p)
+        mtl_paths.append(p)
         current = None
-        with open(p, encoding="utf-8", errors="replace") as fh:
-            for raw in fh:
+        with open(p, encoding="utf-8-sig", errors="replace") as fh:
+            for mln, raw in enumerate(fh, 1):
                 line = raw.split("#", 1)[0].strip()
                 if not line:
                     continue
@@ -199,7 +214,9 @@ def _read_mtl_maps(path: Path, mtllibs: list[str], notes: list[str]) -> dict[str
                 if key == "newmtl":
                     current = rest
                 elif key == "map_Kd" and current is not None and rest:
-                    maps[current] = _map_file(path.parent, rest)
+                    name = _map_file(path.parent, rest)
+                    named_file(path.parent, name, what="map_Kd", where=f"{p}:{mln}", allow_outside=allow_outside)
+                    maps[current] = name
     return maps
 
 

@@ -263,6 +263,7 @@ class MeshFile:
     has_uv: bool = False
     has_vertex_colors: bool = False
     notes: tuple[str, ...] = ()
+    resolved_paths: dict | None = None  # the mesh, its .mtl and texture files as resolved (links followed)
     cut_plane: tuple[float, ...] | None = None  # (nx, ny, nz, offset): triangles with n . centroid < offset are removed
     orientation: dict | None = None
     options: dict | None = None

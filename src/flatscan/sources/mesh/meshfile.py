@@ -49,13 +49,15 @@ opposite of the package's grid convention (:class:`flatscan.core.mesh.GridMesh`)
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import os
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from flatscan.formats.headers import excerpt
 from flatscan.formats.objread import read_obj_tables
+from flatscan.formats.paths import named_file
 from flatscan.formats.ply import load_ply, read_ply_tables, write_ply
 
 __all__ = ["MeshFile", "read_mesh", "uv_to_pixel", "write_ply", "MESH_SUFFIXES", "read_obj_tables", "load_ply",
@@ -92,6 +94,9 @@ class MeshFile:
         Per-vertex RGB in [0, 1].
     notes : tuple of str
         What the reader noticed (ignored elements, texture choice ...).
+    resolved_paths : dict
+        ``{role: path}`` of the files read (``mesh``, ``mtl``, ``mtl2`` ...,
+        ``texture``), links followed.
     """
 
     path: Path
@@ -104,6 +109,7 @@ class MeshFile:
     texture_path: Path | None
     colors: np.ndarray | None
     notes: tuple[str, ...]
+    resolved_paths: dict = field(default_factory=dict)
 
     @property
     def n_vertices(self) -> int:
@@ -143,7 +149,7 @@ def uv_to_pixel(UV: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     return np.stack([(1.0 - UV[..., 1]) * H - 0.5, UV[..., 0] * W - 0.5], axis=-1)
 
 
-def read_mesh(path: str | Path, *, texture: str | Path | None = None) -> MeshFile:
+def read_mesh(path: str | Path, *, texture: str | Path | None = None, allow_outside_paths: bool = False) -> MeshFile:
     """Read a triangle mesh (OBJ or PLY) with its texture or vertex colours.
 
     Parameters
@@ -153,7 +159,12 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None) -> MeshFil
     texture : str or Path, optional, keyword-only
         Texture image to use instead of the one the file names (the OBJ's
         ``map_Kd`` or the PLY's ``TextureFile`` comment); relative paths are
-        taken relative to the mesh file's folder.
+        taken relative to the mesh file's folder (a name the caller gives:
+        it may lie anywhere).
+    allow_outside_paths : bool, keyword-only
+        Accept ``mtllib``, ``map_Kd`` and ``TextureFile`` names that lead out
+        of the mesh file's folder (``..``, absolute paths, links); refused by
+        default (:func:`flatscan.formats.paths.named_file`).
 
     Returns
     -------
@@ -165,7 +176,8 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None) -> MeshFil
         If ``path`` or the ``texture`` override does not exist.
     ValueError
         On an unknown suffix, a malformed file (naming the file and line), a
-        face index out of range, or several textures in one OBJ.
+        face index out of range, several textures in one OBJ, or a file name
+        leading out of the mesh's folder.
     """
     path = Path(path)
     if not path.is_file():
@@ -180,8 +192,11 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None) -> MeshFil
             override = path.parent / override
         if not override.is_file():
             raise FileNotFoundError(f"texture: {override}: file not found")
-    raw = read_obj_tables(path) if suffix == ".obj" else read_ply_tables(path)
-    V, F, polygon, UV, F_uv, colors, tex_names, notes = raw
+    if suffix == ".obj":
+        V, F, polygon, UV, F_uv, colors, tex_names, notes, mtl_paths = read_obj_tables(
+            path, allow_outside_paths=allow_outside_paths)
+    else:
+        (V, F, polygon, UV, F_uv, colors, tex_names, notes), mtl_paths = read_ply_tables(path), []
     _refuse_unwelded(path, V, F)
     notes = list(notes)
     tex_path = None
@@ -193,7 +208,8 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None) -> MeshFil
         raise ValueError(f"{path}: the faces use {len(tex_names)} textures ({', '.join(tex_names)}); "
                          "only one texture per mesh is supported (pass texture= to choose one)")
     elif tex_names:
-        cand = path.parent / tex_names[0]
+        cand = named_file(path.parent, tex_names[0], what="texture", where=str(path),
+                          allow_outside=allow_outside_paths)
         if cand.is_file():
             tex_path = cand
         else:
@@ -206,8 +222,12 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None) -> MeshFil
         if UV is None:
             notes.append(f"texture {tex_path.name} ignored: the mesh has no texture coordinates")
             image, tex_path = None, None
+    resolved = {"mesh": os.path.realpath(path)}
+    resolved.update({f"mtl{i or ''}": os.path.realpath(m) for i, m in enumerate(mtl_paths)})
+    if tex_path is not None:
+        resolved["texture"] = os.path.realpath(tex_path)
     return MeshFile(path=path, V=V, F=F, polygon=polygon, UV=UV, F_uv=F_uv, texture=image,
-                    texture_path=tex_path, colors=colors, notes=tuple(notes))
+                    texture_path=tex_path, colors=colors, notes=tuple(notes), resolved_paths=resolved)
 
 
 def _refuse_unwelded(path: Path, V: np.ndarray, F: np.ndarray) -> None:

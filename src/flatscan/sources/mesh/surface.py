@@ -46,6 +46,7 @@ class MeshSource:
     path: Path
     name: str
     options: MeshOptions = MeshOptions()
+    allow_outside_paths: bool = False  # mtllib / map_Kd / TextureFile may lead out of the mesh's folder
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,7 +85,7 @@ class MeshInput:
 def read_mesh_source(source: MeshSource) -> MeshFile:
     """Read the file of a :class:`MeshSource` (its ``texture`` option overriding the file's)."""
     opts = parse_mesh_options(source.options)
-    return read_mesh(source.path, texture=opts.texture)
+    return read_mesh(source.path, texture=opts.texture, allow_outside_paths=source.allow_outside_paths)
 
 
 def _vertex_uv_pixels(corner_rc: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
@@ -165,7 +166,8 @@ def surface_from_mesh_file(mf: MeshFile, options=None, *, name: str | None = Non
     source = {"file": str(path), "format": path.suffix.lower().lstrip("."),
               "vertices": mf.n_vertices, "triangles": mf.n_triangles, "polygons": mf.n_polygons,
               "units_m": opts.units, "texture": str(mf.texture_path) if mf.texture_path else None,
-              "has_uv": mf.UV is not None, "has_vertex_colors": mf.colors is not None, "notes": list(mf.notes)}
+              "has_uv": mf.UV is not None, "has_vertex_colors": mf.colors is not None, "notes": list(mf.notes),
+              "resolved_paths": dict(mf.resolved_paths)}
     surface = Surface(name=str(name) if name is not None else path.name, V=clean.V * opts.units, F=Fp,
                       colors=_colors(mf, clean, F_uv), cleaning=_cleaning(clean), orient_to=align,
                       start_vertex=start, source=source)

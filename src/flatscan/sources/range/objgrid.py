@@ -48,7 +48,7 @@ def parse_obj(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         the faces pair every ``v`` with the ``vt`` of the same number (then
         vertices outside faces get theirs too); -1 where a vertex has none.
     """
-    V, F, _, UV, F_uv, _, _, _ = read_obj_tables(path)
+    V, F, _, UV, F_uv, _, _, _, _ = read_obj_tables(path)
     n = len(V)
     VT = np.zeros((0, 2)) if UV is None else UV
     vertex_vt = np.full(n, -1, np.int64)

@@ -1,0 +1,56 @@
+"""Files a mesh file names (``mtllib``, ``map_Kd``, a PLY's ``TextureFile``) kept inside its folder.
+
+The rule of the sidecars (:mod:`flatscan.sources.range.sidecar`): a name with
+``..``, an absolute path, or a symbolic link whose target lies outside the
+mesh file's folder is refused, unless the caller allows outside paths (a
+batch config's ``allow_outside_paths: true``, ``flatscan flatten
+--allow-outside-paths``). A mesh downloaded from anywhere can otherwise make
+flatscan read ``/etc/passwd`` as a material library or render
+``../private.png`` into a flat texture.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+__all__ = ["OUTSIDE_HINT", "named_file"]
+
+#: What a refusal advises.
+OUTSIDE_HINT = ("copy the file beside the mesh, or allow it with `allow_outside_paths: true` in the batch "
+                "config (flatscan flatten --allow-outside-paths)")
+
+
+def named_file(folder: Path, name: str, *, what: str, where: str, allow_outside: bool = False) -> Path:
+    """The file ``name`` a mesh file in ``folder`` refers to, refused when it leads out of ``folder``.
+
+    Parameters
+    ----------
+    folder : Path
+        The mesh file's folder; relative names resolve here.
+    name : str
+        The name as written in the file.
+    what : str
+        The statement, for the message (``"mtllib"``, ``"map_Kd"``).
+    where : str
+        The file and line that names it (``"mesh.obj:3"``).
+    allow_outside : bool, keyword-only
+        Accept a name that leaves ``folder``.
+
+    Returns
+    -------
+    Path
+        ``folder / name`` (not resolved: a missing file is the caller's to report).
+
+    Raises
+    ------
+    ValueError
+        ``where: what NAME leads outside the mesh's folder FOLDER (it resolves to REAL); HINT``.
+    """
+    p = Path(folder) / name
+    if not allow_outside:
+        real, root = os.path.realpath(p), os.path.realpath(folder)
+        if os.path.commonpath([real, root]) != root:
+            raise ValueError(f"{where}: {what} {name} leads outside the mesh's folder {folder} "
+                             f"(it resolves to {real}); {OUTSIDE_HINT}")
+    return p

@@ -1,0 +1,88 @@
+"""Issue 25: mesh files as hostile as captures, through ``flatscan flatten`` (exit code, message, tree kept)."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+
+import pytest
+
+from flatscan.cli import main
+from tests.cli.hostile import changed, snapshot
+from tests.sources.mesh.planes import textured_plane, write_texture
+
+FAST = ["--landmarks", "12"]
+
+
+@pytest.fixture(autouse=True)
+def _fast_config(tmp_path):
+    (tmp_path / "fast.yaml").write_text("outputs: [metrics, flat_texture]\nmetrics: {pair_samples: 200}\n")
+
+
+def _flatten(tmp_path, obj, *extra):
+    cfg = tmp_path / "fast.yaml"
+    return main(["flatten", str(obj), "--out", str(tmp_path / "out"), "--config", str(cfg), *FAST, *extra])
+
+
+def _refused(tmp_path, capsys, obj, message):
+    before = snapshot(tmp_path)
+    assert _flatten(tmp_path, obj) == 1  # the scan failed (flatten's exit 1), as for a sidecar's outside path
+    err = capsys.readouterr().err
+    assert err.strip().endswith(message), err
+    assert changed(before, snapshot(tmp_path)) == [] and not (tmp_path / "out").exists()
+
+
+HINT = ("copy the file beside the mesh, or allow it with `allow_outside_paths: true` in the batch config "
+        "(flatscan flatten --allow-outside-paths)")
+
+
+def test_mtllib_up_the_tree_is_refused(tmp_path, capsys):
+    obj = textured_plane(tmp_path / "m", mtllib="../../../../../../../../etc/passwd")
+    _refused(tmp_path, capsys, obj, f"{obj}:1: mtllib ../../../../../../../../etc/passwd leads outside the "
+                                    f"mesh's folder {obj.parent} (it resolves to /etc/passwd); {HINT}")
+
+
+def test_an_mtl_linked_out_of_the_folder_is_refused(tmp_path, capsys):
+    obj = textured_plane(tmp_path / "m", mtllib="link.mtl")
+    (tmp_path / "elsewhere.mtl").write_text("newmtl skin\nmap_Kd skin.png\n")
+    (obj.parent / "link.mtl").symlink_to(tmp_path / "elsewhere.mtl")
+    _refused(tmp_path, capsys, obj, f"{obj}:1: mtllib link.mtl leads outside the mesh's folder {obj.parent} "
+                                    f"(it resolves to {tmp_path / 'elsewhere.mtl'}); {HINT}")
+
+
+def test_map_kd_absolute_is_refused_unopened(tmp_path, capsys):
+    obj = textured_plane(tmp_path / "m", map_kd="/etc/shadow")
+    _refused(tmp_path, capsys, obj, f"{obj.parent / 'plane.mtl'}:3: map_Kd /etc/shadow leads outside the mesh's "
+                                    f"folder {obj.parent} (it resolves to /etc/shadow); {HINT}")
+
+
+def test_map_kd_up_one_folder_is_refused_then_allowed_and_recorded(tmp_path, capsys):
+    write_texture(tmp_path / "outside.png", rgb=(10, 200, 30))
+    obj = textured_plane(tmp_path / "m", map_kd="../outside.png")
+    _refused(tmp_path, capsys, obj, f"{obj.parent / 'plane.mtl'}:3: map_Kd ../outside.png leads outside the "
+                                    f"mesh's folder {obj.parent} (it resolves to {tmp_path / 'outside.png'}); {HINT}")
+    before = snapshot(tmp_path)
+    assert _flatten(tmp_path, obj, "--allow-outside-paths") == 0
+    assert changed(before, snapshot(tmp_path), own="out") == []
+    mf = json.loads((tmp_path / "out" / "metrics.json").read_text())["mesh_file"]
+    assert mf["resolved_paths"] == {"mesh": str(obj), "mtl": str(obj.parent / "plane.mtl"),
+                                    "texture": str(tmp_path / "outside.png")}
+    assert json.loads((tmp_path / "out" / "metrics.json").read_text())["texture"]["source"] == "texture"
+
+
+def test_a_batch_refuses_it_unless_it_allows_outside_paths(tmp_path, capsys):
+    write_texture(tmp_path / "outside.png")
+    obj = textured_plane(tmp_path / "m", map_kd="../outside.png")
+    cfg = tmp_path / "batch.yaml"
+    body = ("scans: [{path: m/plane.obj, mesh_options: {landmarks: 12}}]\nout: o\nexecutor: serial\n"
+            "defaults: {outputs: [metrics], metrics: {pair_samples: 200}}\n")
+    cfg.write_text(body)
+    before = snapshot(tmp_path)
+    assert main(["run", str(cfg)]) == 1
+    assert "map_Kd ../outside.png leads outside the mesh's folder" in capsys.readouterr().err
+    assert changed(before, snapshot(tmp_path), own="o") == []
+    cfg.write_text(body + "allow_outside_paths: true\n")
+    assert main(["run", str(cfg), "--force"]) == 0
+    mf = json.loads((tmp_path / "o" / "plane" / "metrics.json").read_text())["mesh_file"]
+    assert mf["resolved_paths"]["texture"] == str(tmp_path / "outside.png")

@@ -160,6 +160,7 @@ defaults:
     max_collapsed_area_fraction: 0.01 # of the surface area in collapsed triangles
     collapse_ratio: 1.0e-3            # a triangle is collapsed below this flat / surface area ratio
     max_inner_loop_ratio: 0.5         # longest inner boundary loop / outer loop length
-    min_spectrum_share: 0.7           # share of the two kept classical-scaling eigenvalues
+    min_spectrum_share: 0.7           # share of the two kept classical-scaling eigenvalues (at most 1)
+    max_dropped_fraction: 0.05        # of the vertices, in pieces the clean-up left out (the largest is flattened)
   outputs: [all]                      # all, or any of: flat_texture, chessboard_overlay, flat_chessboard,
                                       # st_map, mesh, landmarks, metrics, geodesic_vs_flat, distortion

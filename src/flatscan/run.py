@@ -248,7 +248,8 @@ def _measure(surface: Surface, flat: Flattening, settings: Settings, stress) -> 
     mds = mds_section(flat.scaling, flat.refined, settings.refine, refinement)
     warning = refinement_warning(refinement)
     distortion, quality = measure(surface.V, surface.F, flat.ST, spectrum_share=mds.spectrum_share,
-                                  settings=settings.quality, extra_reasons=() if warning is None else (warning,))
+                                  settings=settings.quality, extra_reasons=() if warning is None else (warning,),
+                                  dropped_sizes=surface.cleaning.dropped_component_sizes)
     return dict(mds=mds, stress1=stress, distortion=distortion, quality=quality)
 
 

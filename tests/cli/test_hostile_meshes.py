@@ -86,3 +86,38 @@ def test_a_batch_refuses_it_unless_it_allows_outside_paths(tmp_path, capsys):
     assert main(["run", str(cfg), "--force"]) == 0
     mf = json.loads((tmp_path / "o" / "plane" / "metrics.json").read_text())["mesh_file"]
     assert mf["resolved_paths"]["texture"] == str(tmp_path / "outside.png")
+
+
+def _metrics(tmp_path):
+    return json.loads((tmp_path / "out" / "metrics.json").read_text())
+
+
+def test_a_plane_with_an_unwelded_seam_is_flattened_whole(tmp_path):
+    from tests.sources.mesh.planes import obj_text, seamed_plane
+
+    V, F = seamed_plane(20, 20, seam=10)
+    obj = tmp_path / "m" / "seam.obj"
+    obj.parent.mkdir()
+    obj.write_text(obj_text(V, F))
+    before = snapshot(tmp_path)
+    assert _flatten(tmp_path, obj) == 0
+    assert changed(before, snapshot(tmp_path), own="out") == []
+    m = _metrics(tmp_path)
+    assert m["summary"]["n_vertices"] == 400 and m["surface"]["dropped_component_sizes"] == []
+    assert m["mesh_file"]["clean_report"]["welded_vertices"] == 20
+    assert m["quality"]["verdict"] == "ok", m["quality"]["reasons"]
+
+
+def test_two_equal_disks_keep_one_with_a_warning_naming_the_share(tmp_path):
+    from tests.sources.mesh.planes import obj_text, plane_grid, triangles
+
+    V, quads, _ = plane_grid(12, 12)
+    F = triangles(quads)
+    obj = tmp_path / "m" / "twice.obj"
+    obj.parent.mkdir()
+    obj.write_text(obj_text(list(V) + list(V), F + [[a + len(V), b + len(V), c + len(V)] for a, b, c in F]))
+    assert _flatten(tmp_path, obj) == 0
+    q = _metrics(tmp_path)["quality"]
+    assert q["verdict"] == "warning" and q["dropped_fraction"] == 0.5
+    assert ("dropped: 50.0 % of the vertices (144 of 288) lie in 1 separate piece left out of the flattening "
+            "(limit 5 %); only the largest is flattened") in q["reasons"]

@@ -57,3 +57,19 @@ def test_unknown_geodesic_key_is_an_error(tmp_path):
 class _Collector(list):
     def add(self, path, message, line=0):  # noqa: ARG002
         raise AssertionError(f"unexpected problem {path}: {message}")
+
+
+def test_a_spectrum_share_above_one_does_not_validate():
+    """Issue 25 item 10: a share is at most 1 (2 would make every scan warn)."""
+    import re
+
+    import pytest
+
+    from flatscan.config.schema import ConfigError
+    from flatscan.config.settings import settings_from
+
+    with pytest.raises(ConfigError, match=re.escape("quality.min_spectrum_share: expected a number <= 1, got 2")):
+        settings_from({"quality": {"min_spectrum_share": 2}})
+    assert settings_from({"quality": {"min_spectrum_share": 1}}).quality.min_spectrum_share == 1.0
+    with pytest.raises(ConfigError, match=re.escape("quality.max_dropped_fraction: expected a number")):
+        settings_from({"quality": {"max_dropped_fraction": 1.5}})

@@ -105,7 +105,9 @@ class QualitySettings:
     # a triangle is collapsed below this flat / surface area (after the global scale)
     collapse_ratio: float = field(default=1e-3, metadata={"positive": True})
     max_inner_loop_ratio: float = field(default=0.5, metadata={"positive": True})  # longest inner boundary loop / outer loop length
-    min_spectrum_share: float = field(default=0.7, metadata={"positive": True})  # share of the two kept classical-scaling eigenvalues
+    min_spectrum_share: float = field(default=0.7, metadata={"positive": True, "max": 1.0})  # share of the two kept classical-scaling eigenvalues
+    # of the surface's vertices in the components the clean-up dropped (the largest is flattened)
+    max_dropped_fraction: float = field(default=0.05, metadata={"min": 0.0, "max": 1.0})
 
 
 @dataclass(frozen=True)

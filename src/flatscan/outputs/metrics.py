@@ -216,6 +216,7 @@ class Quality:
     boundary_loops: int | None = None
     inner_loop_ratio: float | None = None  # longest inner boundary loop / outer loop length
     spectrum_share: float | None = None
+    dropped_fraction: float | None = None  # of the vertices, in components the clean-up dropped
 
 
 @dataclass(frozen=True)

@@ -288,7 +288,7 @@ def flag_stretch(summary: dict, tri, collapse_ratio: float) -> Distortion:
 
 
 def assess(V: np.ndarray, F: np.ndarray, *, foldovers: int, collapsed_area_fraction: float,
-           spectrum_share: float | None, settings, extra_reasons=()) -> Quality:
+           spectrum_share: float | None, settings, extra_reasons=(), dropped_sizes=()) -> Quality:
     """The verdict on a flattening: ``ok``, or ``warning`` with one reason per symptom.
 
     Parameters
@@ -310,6 +310,10 @@ def assess(V: np.ndarray, F: np.ndarray, *, foldovers: int, collapsed_area_fract
         remove N folded triangles: ..." when ``refine: injective`` did not
         reach a fold-free map (a fold is never silent, whatever the
         foldover threshold).
+    dropped_sizes : sequence of int, keyword-only
+        Vertex counts of the components the clean-up dropped (the surface
+        ``V`` is the kept one): more than ``max_dropped_fraction`` of all
+        vertices dropped is a warning naming the share.
 
     Returns
     -------
@@ -334,9 +338,16 @@ def assess(V: np.ndarray, F: np.ndarray, *, foldovers: int, collapsed_area_fract
     if inner is not None and inner > s.max_inner_loop_ratio:
         reasons.append(f"{len(loops)} boundary loops, the longest inner one {100 * inner:.0f} % of the outer "
                        f"(limit {100 * s.max_inner_loop_ratio:g} %): not a disk (a tube, or a scene)")
+    dropped = int(sum(dropped_sizes))
+    share = dropped / (dropped + len(V)) if dropped else 0.0
+    if share > s.max_dropped_fraction:
+        reasons.append(f"dropped: {100 * share:.1f} % of the vertices ({dropped} of {dropped + len(V)}) lie in "
+                       f"{len(dropped_sizes)} separate piece{'s' if len(dropped_sizes) > 1 else ''} left out of the "
+                       f"flattening (limit {100 * s.max_dropped_fraction:g} %); only the largest is flattened")
     if spectrum_share is not None and spectrum_share < s.min_spectrum_share:
         reasons.append(f"spectrum share {spectrum_share:.3f} below {s.min_spectrum_share:g}: the geodesic "
                        "distances are far from those of a flat surface")
     return Quality(verdict="warning" if reasons else "ok", reasons=tuple(reasons), foldover_fraction=fold,
                    collapsed_area_fraction=float(collapsed_area_fraction), non_orientable=non_orient,
-                   boundary_loops=int(len(loops)), inner_loop_ratio=inner, spectrum_share=spectrum_share)
+                   boundary_loops=int(len(loops)), inner_loop_ratio=inner, spectrum_share=spectrum_share,
+                   dropped_fraction=share)

@@ -102,7 +102,7 @@ def stress_section(D_landmarks: np.ndarray, X: np.ndarray, pairs, ST_pairs: np.n
 
 
 def measure(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, spectrum_share, settings,
-            extra_reasons=()) -> tuple[Distortion, Quality]:
+            extra_reasons=(), dropped_sizes=()) -> tuple[Distortion, Quality]:
     """The ``distortion`` and ``quality`` sections of a flattening.
 
     Parameters
@@ -118,6 +118,8 @@ def measure(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, spectrum_share, set
     extra_reasons : sequence of str
         Warnings of earlier stages (e.g. :func:`refinement_warning`), first
         among the reasons.
+    dropped_sizes : sequence of int
+        Vertex counts of the components the clean-up dropped (see :func:`assess`).
 
     Returns
     -------
@@ -128,7 +130,8 @@ def measure(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, spectrum_share, set
     tri = triangle_distortion(V, F, ST)  # once: the summary and the flags both read it
     dist = flag_stretch(summarize_distortion(tri), tri, settings.collapse_ratio)
     q = assess(V, F, foldovers=dist.foldovers, collapsed_area_fraction=dist.collapsed_area_fraction,
-               spectrum_share=spectrum_share, settings=settings, extra_reasons=extra_reasons)
+               spectrum_share=spectrum_share, settings=settings, extra_reasons=extra_reasons,
+               dropped_sizes=dropped_sizes)
     return dist, q
 
 

@@ -55,3 +55,19 @@ def textured_plane(folder: Path, *, mtllib: str = "plane.mtl", map_kd: str = "sk
     if map_kd == "skin.png":
         write_texture(folder / "skin.png")
     return folder / name
+
+
+def seamed_plane(rows: int = 20, cols: int = 20, seam: int = 10):
+    """The plane of :func:`plane_grid` with its vertices duplicated down column ``seam`` (an unwelded seam).
+
+    The right part's triangles use the copies (indices ``rows*cols ...``): two pieces that share positions
+    along the seam but no vertex. Returns ``V (rows*cols + rows, 3)``, triangles (list of 3 corners).
+    """
+    V, quads, _ = plane_grid(rows, cols)
+    idx = np.arange(rows * cols).reshape(rows, cols)
+    copy = {int(idx[i, seam]): rows * cols + i for i in range(rows)}
+    F = []
+    for t in triangles(quads):
+        right = min(int(v) % cols for v in t) >= seam
+        F.append([copy.get(v, v) if right else v for v in t])
+    return np.vstack([V, V[idx[:, seam]]]), F

@@ -9,6 +9,8 @@ may also carry defects that break the fast marching or the flat texture:
 * **unreferenced vertices** (used by no valid triangle): dropped;
 * **degenerate triangles** (a repeated vertex, or zero area): dropped;
 * **duplicate triangles** (the same three vertices again): dropped;
+* **unwelded seams** (pieces meeting along coincident boundary vertices):
+  welded (:func:`flatscan.core.mesh.weld.weld_boundary`);
 * **non-manifold edges** (shared by more than two triangles): an error, or
   with ``nonmanifold="remove"`` every triangle on such an edge is dropped;
 * **several components** (joined across edges: pieces that share only a
@@ -38,6 +40,7 @@ from scipy.sparse.csgraph import connected_components
 
 from flatscan.core.geometry import check_mesh, face_areas
 from flatscan.core.mesh.manifold import _component_sizes, _edge_components, resolve_pinches
+from flatscan.core.mesh.weld import weld_boundary
 
 __all__ = ["CleanMesh", "MeshReport", "clean_mesh"]
 
@@ -59,6 +62,9 @@ class MeshReport:
         Triangles dropped for a repeated vertex or zero area.
     duplicate_triangles : int
         Repeats of an earlier triangle (same vertex set) dropped.
+    welded_vertices : int
+        Boundary vertices of separate pieces merged into a coincident one
+        (:func:`flatscan.core.mesh.weld.weld_boundary`).
     cut_triangles : int
         Triangles removed by ``cut_plane``.
     nonmanifold_edges : int
@@ -102,6 +108,7 @@ class MeshReport:
     unreferenced_vertices: int
     degenerate_triangles: int
     duplicate_triangles: int
+    welded_vertices: int
     cut_triangles: int
     nonmanifold_edges: int
     nonmanifold_triangles: int
@@ -231,9 +238,12 @@ def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None) -> CleanMesh
     msgs: list[str] = []
     face = np.arange(m0, dtype=np.int64)
     F, face, n_bad = _drop_degenerate(V, F, face, msgs)
+    weld = weld_boundary(V, F)  # an unwelded seam between pieces joined again (core.mesh.weld)
+    F, face = weld.F, face[weld.keep]
+    msgs.extend([weld.message] if weld.message else [])
     F, face, n_dup = _drop_duplicates(F, face, msgs)
-    # Unreferenced: used by no valid triangle (vertices of dropped degenerate ones included).
-    n_unref = int(n - np.count_nonzero(np.bincount(F.ravel(), minlength=n)))
+    # Unreferenced: used by no valid triangle (vertices of dropped degenerate ones included; welded ones not).
+    n_unref = int(n - np.count_nonzero(np.bincount(F.ravel(), minlength=n))) - weld.welded
     F, face, n_cut = _cut(V, F, face, plane, msgs)
     F, face, n_nm_edges, n_nm_tri = _nonmanifold_edges(F, face, n, nonmanifold, msgs)
     F, face, vertex_old, sizes, pinch = _keep_component(F, face, n, msgs)
@@ -246,7 +256,7 @@ def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None) -> CleanMesh
     topo = _topology(Fk, len(Vk), msgs)
     report = MeshReport(
         n_vertices=n, n_triangles=m0, unreferenced_vertices=n_unref, degenerate_triangles=n_bad,
-        duplicate_triangles=n_dup, cut_triangles=n_cut, nonmanifold_edges=n_nm_edges,
+        duplicate_triangles=n_dup, welded_vertices=weld.welded, cut_triangles=n_cut, nonmanifold_edges=n_nm_edges,
         nonmanifold_triangles=n_nm_tri, component_sizes=sizes, kept_vertices=len(Vk), kept_triangles=len(Fk),
         messages=tuple(msgs), **pinch, **topo)
     return CleanMesh(V=Vk, F=Fk, vertex_old=vertex_old.astype(np.int64), vertex_new=vertex_new,

@@ -121,3 +121,21 @@ def test_two_equal_disks_keep_one_with_a_warning_naming_the_share(tmp_path):
     assert q["verdict"] == "warning" and q["dropped_fraction"] == 0.5
     assert ("dropped: 50.0 % of the vertices (144 of 288) lie in 1 separate piece left out of the flattening "
             "(limit 5 %); only the largest is flattened") in q["reasons"]
+
+
+def test_a_quad_mesh_with_a_t_junction_octagon_has_no_hole(tmp_path):
+    from tests.sources.mesh.planes import obj_text, plane_with_octagon
+
+    V, polys, centre, UV = plane_with_octagon()
+    obj = tmp_path / "m" / "octagon.obj"
+    obj.parent.mkdir()
+    obj.write_text(obj_text(V, polys, UV))
+    before = snapshot(tmp_path)
+    assert _flatten(tmp_path, obj) == 0
+    assert changed(before, snapshot(tmp_path), own="out") == []
+    m = _metrics(tmp_path)
+    assert m["surface"]["boundary_loops"] == 1 and m["quality"]["verdict"] == "ok", m["quality"]
+    assert m["summary"]["n_vertices"] == 80 and m["summary"]["n_triangles"] == 2 * (64 - 4) + 6  # the centre unused
+    assert m["mesh_file"]["clean_report"]["degenerate_triangles"] == 0
+    assert ("1 polygons with collinear corners or concave triangulated by ear clipping (a fan would make zero-area "
+            "or overlapping triangles)") in m["mesh_file"]["notes"]

@@ -5,8 +5,9 @@ trimesh): ``v`` (optionally ``v x y z r g b`` vertex colours), ``vt`` and
 ``f`` with ``v``, ``v/vt``, ``v//vn``, ``v/vt/vn`` corners and negative
 (relative) indices, ``mtllib``/``usemtl`` and the materials' ``map_Kd``;
 normals, groups, smoothing groups, lines and points are ignored. Vertices are
-kept exactly as stored, in file order. Polygons are split into triangle fans
-``(p0, p_i, p_i+1)``, keeping the file's winding.
+kept exactly as stored, in file order. Polygons are split into triangles
+keeping the file's winding: fans ``(p0, p_i, p_i+1)``, or by ear clipping where
+a fan would make zero-area or overlapping triangles (:func:`polygon_triangles`).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import numpy as np
 
 from flatscan.formats.paths import named_file
 
-__all__ = ["read_obj_tables", "fan_triangles"]
+__all__ = ["read_obj_tables", "fan_triangles", "polygon_triangles"]
 
 _OBJ_IGNORED = {"vn", "vp", "o", "g", "s", "l", "p", "mg", "cstype", "deg", "bmat", "step", "curv", "curv2",
                 "surf", "parm", "trim", "hole", "scrv", "sp", "end", "con", "lod", "bevel", "c_interp",
@@ -167,12 +168,12 @@ def _read_obj(path: Path, allow_outside: bool = False):
         notes.append(f"unknown OBJ keywords ignored: {', '.join(unknown)}")
     V = np.asarray(obj.verts, dtype=np.float64)
     colors = _colors(obj.cols, notes)
-    F, polygon = fan_triangles(obj.poly_v)
+    F, polygon, corners = polygon_triangles(V, obj.poly_v, notes)
     UV = F_uv = None
     with_t = [t is not None for t in obj.poly_t]
     if all(with_t) and obj.tcs:
         UV = np.asarray(obj.tcs, dtype=np.float64)
-        F_uv, _ = fan_triangles(obj.poly_t)
+        F_uv = _corner_table(obj.poly_t)[corners]
     elif any(with_t):
         notes.append(f"texture coordinates ignored: {with_t.count(False)} of {len(with_t)} faces have none")
     mtl_paths: list[Path] = []
@@ -226,6 +227,29 @@ def _map_file(folder: Path, rest: str) -> str:
         return rest
     tokens = rest.split()
     return tokens[-1] if tokens else rest
+
+
+def _corner_table(polys) -> np.ndarray:
+    """The polygons' indices concatenated (corner ``j`` of polygon ``p`` at ``start[p] + j``)."""
+    return np.fromiter((i for p in polys for i in p), dtype=np.int64, count=sum(len(p) for p in polys))
+
+
+def polygon_triangles(V: np.ndarray, polys, notes: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(F, polygon, corners)``: the faces as triangles (:func:`flatscan.core.mesh.polygons.triangulate_polygons`).
+
+    ``corners`` (m, 3) indexes the polygons' corners concatenated, so that a
+    per-corner table (texture coordinates) follows the same triangles.
+    """
+    from flatscan.core.mesh.polygons import triangulate_polygons
+
+    if all(len(p) == 3 for p in polys):
+        F = np.asarray(polys, dtype=np.int64).reshape(-1, 3)
+        return F, np.arange(len(F), dtype=np.int64), np.arange(3 * len(F), dtype=np.int64).reshape(-1, 3)
+    corners, polygon, redone = triangulate_polygons(V, polys)
+    if redone:
+        notes.append(f"{redone} polygons with collinear corners or concave triangulated by ear clipping "
+                     "(a fan would make zero-area or overlapping triangles)")
+    return _corner_table(polys)[corners], polygon, corners
 
 
 def fan_triangles(polys) -> tuple[np.ndarray, np.ndarray]:

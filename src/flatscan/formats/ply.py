@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from flatscan.formats.headers import excerpt
-from flatscan.formats.objread import fan_triangles
+from flatscan.formats.objread import polygon_triangles
 
 __all__ = ["load_ply", "read_ply_tables", "write_ply"]
 
@@ -80,21 +80,18 @@ def read_ply_tables(path: Path):
             raise ValueError(f"{path}: face {i} has {len(p)} corners (at least 3 needed)")
         if p.min() < 0 or p.max() >= n:
             raise ValueError(f"{path}: face {i} has a vertex index out of range [0, {n})")
-    F, polygon = fan_triangles([p.tolist() for p in polys])
+    F, polygon, corners = polygon_triangles(V, [p.tolist() for p in polys], notes)
     UV = F_uv = None
     for su, sv in _PLY_UV:
         if su in props and sv in props:
             UV = np.stack([np.asarray(vert[su], dtype=np.float64), np.asarray(vert[sv], dtype=np.float64)], axis=1)
-            F_uv = F.copy()
+            F_uv = F.copy()  # per-vertex texture coordinates
             break
     if UV is None and "texcoord" in fprops:
         tc = [np.asarray(t, dtype=np.float64) for t in face["texcoord"]]
         if all(len(t) == 2 * len(p) for t, p in zip(tc, polys)):
-            corner_uv = np.concatenate(tc).reshape(-1, 2)
-            sizes = [len(p) for p in polys]
-            corner_ids = np.split(np.arange(len(corner_uv)), np.cumsum(sizes)[:-1])
-            F_uv, _ = fan_triangles([c.tolist() for c in corner_ids])
-            UV = corner_uv
+            UV = np.concatenate(tc).reshape(-1, 2)
+            F_uv = corners  # per-corner texture coordinates, in the order of the corners
         else:
             notes.append("per-face texcoord ignored: its length does not match the corners")
     tex_names = []

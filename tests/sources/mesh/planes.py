@@ -71,3 +71,20 @@ def seamed_plane(rows: int = 20, cols: int = 20, seam: int = 10):
         right = min(int(v) % cols for v in t) >= seam
         F.append([copy.get(v, v) if right else v for v in t])
     return np.vstack([V, V[idx[:, seam]]]), F
+
+
+def plane_with_octagon(rows: int = 9, cols: int = 9, at: tuple[int, int] = (3, 3)):
+    """Quads of a flat grid where a 2 x 2 block of quads is one polygon of 8 corners, three per side.
+
+    Returns ``V``, the polygons (lists of vertex indices, counter-clockwise from +z) and the block's
+    centre vertex (used by no polygon). The octagon's corner 0 is a corner of the block, so a fan from it
+    has zero-area triangles along two sides.
+    """
+    V, quads, UV = plane_grid(rows, cols)
+    idx = np.arange(rows * cols).reshape(rows, cols)
+    i, j = at
+    block = {(i + a, j + b) for a in (0, 1) for b in (0, 1)}
+    keep = [q for (r, c), q in zip([(r, c) for r in range(rows - 1) for c in range(cols - 1)], quads)
+            if (r, c) not in block]
+    ring = [(i, j), (i, j + 1), (i, j + 2), (i + 1, j + 2), (i + 2, j + 2), (i + 2, j + 1), (i + 2, j), (i + 1, j)]
+    return V, keep + [[int(idx[r, c]) for r, c in ring]], int(idx[i + 1, j + 1]), UV

@@ -33,8 +33,11 @@ shared with the range-grid PLY and grid-OBJ readers of :mod:`flatscan.sources.ra
   groups, smoothing groups, lines and points are ignored. Its vertices and
   triangles agree with trimesh's ``maintain_order=True`` load (tested).
 
-Polygons are split into triangle fans ``(p0, p_i, p_i+1)``, keeping the
-file's winding; ``polygon`` maps every triangle to its polygon.
+Polygons are split into triangles keeping the file's winding: fans
+``(p0, p_i, p_i+1)``, or by ear clipping where a fan would make zero-area or
+overlapping triangles (collinear corners at a T-junction, concave polygons;
+:mod:`flatscan.core.mesh.polygons`); ``polygon`` maps every triangle to its
+polygon.
 
 Frames and conventions
 ----------------------

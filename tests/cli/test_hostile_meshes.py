@@ -139,3 +139,21 @@ def test_a_quad_mesh_with_a_t_junction_octagon_has_no_hole(tmp_path):
     assert m["mesh_file"]["clean_report"]["degenerate_triangles"] == 0
     assert ("1 polygons with collinear corners or concave triangulated by ear clipping (a fan would make zero-area "
             "or overlapping triangles)") in m["mesh_file"]["notes"]
+
+
+def test_a_plane_with_every_third_triangle_reversed_is_repaired(tmp_path):
+    from tests.sources.mesh.planes import obj_text, plane_grid, triangles
+
+    V, quads, UV = plane_grid(20, 20)
+    F = [t if k % 3 else [t[0], t[2], t[1]] for k, t in enumerate(triangles(quads))]
+    obj = tmp_path / "m" / "reversed.obj"
+    obj.parent.mkdir()
+    obj.write_text(obj_text(V, F, UV))
+    before = snapshot(tmp_path)
+    assert _flatten(tmp_path, obj) == 0
+    assert changed(before, snapshot(tmp_path), own="out") == []
+    m = _metrics(tmp_path)
+    report = m["mesh_file"]["clean_report"]
+    assert report["inconsistent_edges"] > 400 and report["reoriented_triangles"] == 722 // 3 + 1
+    assert m["summary"]["foldovers"] == 0 and m["quality"]["verdict"] == "ok", m["quality"]
+    assert m["distortion"]["stretch_l2"] < 1.01

@@ -158,7 +158,9 @@ def test_holes_inconsistent_winding_and_bow_ties_are_reported_or_resolved(plane)
     inner = np.flatnonzero(np.linalg.norm(tri_c - centre, axis=1) < 0.01)[0]
     F2[inner] = F2[inner, [0, 2, 1]]
     c = clean_mesh(V, F2)
-    assert c.report.messages == ("3 edges with inconsistent triangle orientation",)
+    assert c.report.messages == ("3 edges with inconsistent triangle orientation",
+                                 "1 reversed triangles flipped to one consistent winding")
+    np.testing.assert_array_equal(c.F, F)  # repaired (issue 25)
 
     bow = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]], float)
     c = clean_mesh(bow, np.array([[0, 1, 2], [0, 3, 4]]))

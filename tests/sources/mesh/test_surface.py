@@ -56,3 +56,20 @@ def test_front_end_errors():
     with pytest.raises(ValueError, match=r"^the kept component has only 3 vertices$"):
         surface_from_mesh_file(mesh_file(np.eye(3), np.array([[0, 1, 2]])))
     assert MeshSource(Path("a.obj"), "a").options.landmarks == 625
+
+
+def test_reversed_triangles_keep_their_texture_corners(tmp_path):
+    """Issue 25 item 6: a triangle the clean-up flips swaps its texture corners with its vertices."""
+    from flatscan.sources.mesh.meshfile import read_mesh, uv_to_pixel
+    from flatscan.sources.mesh.surface import surface_from_mesh_file
+    from tests.sources.mesh.planes import obj_text, plane_grid, triangles, write_texture
+
+    V, quads, UV = plane_grid(8, 8)
+    F = [t if k % 3 else [t[0], t[2], t[1]] for k, t in enumerate(triangles(quads))]
+    (tmp_path / "p.mtl").write_text("newmtl a\nmap_Kd t.png\n")
+    write_texture(tmp_path / "t.png", 16, 16)
+    (tmp_path / "p.obj").write_text(obj_text(V, F, UV, head=["mtllib p.mtl", "usemtl a"]))
+    surface, record = surface_from_mesh_file(read_mesh(tmp_path / "p.obj"))
+    assert record.clean.report.reoriented_triangles == len(F) // 3 + (len(F) % 3 > 0)
+    want = uv_to_pixel(UV[record.vertex_file[surface.F]].reshape(-1, 2), (16, 16)).reshape(-1, 3, 2)
+    np.testing.assert_allclose(surface.colors.corner_rc, want)

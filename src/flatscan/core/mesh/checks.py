@@ -19,6 +19,9 @@ may also carry defects that break the fast marching or the flat texture:
 * **non-manifold vertices** (several triangle fans at one vertex, a bow
   tie): the smaller fans are dropped, as on the range path
   (:func:`flatscan.core.mesh.manifold.resolve_pinches`, ``pinch="drop"``);
+* **inconsistent winding** (some triangles reversed): flipped to the winding
+  of the majority when the kept component is orientable
+  (:func:`flatscan.core.mesh.winding.orient_consistently`);
 * **closed surface** (no boundary edge): an error, unless ``cut_plane``
   removes the triangles on one side of a plane to open it.
 
@@ -41,6 +44,7 @@ from scipy.sparse.csgraph import connected_components
 from flatscan.core.geometry import check_mesh, face_areas
 from flatscan.core.mesh.manifold import _component_sizes, _edge_components, resolve_pinches
 from flatscan.core.mesh.weld import weld_boundary
+from flatscan.core.mesh.winding import orient_consistently
 
 __all__ = ["CleanMesh", "MeshReport", "clean_mesh"]
 
@@ -65,6 +69,10 @@ class MeshReport:
     welded_vertices : int
         Boundary vertices of separate pieces merged into a coincident one
         (:func:`flatscan.core.mesh.weld.weld_boundary`).
+    reoriented_triangles : int
+        Triangles of the kept component flipped to one consistent winding
+        (:func:`flatscan.core.mesh.winding.orient_consistently`); the
+        ``inconsistent_edges`` are counted before.
     cut_triangles : int
         Triangles removed by ``cut_plane``.
     nonmanifold_edges : int
@@ -109,6 +117,7 @@ class MeshReport:
     degenerate_triangles: int
     duplicate_triangles: int
     welded_vertices: int
+    reoriented_triangles: int
     cut_triangles: int
     nonmanifold_edges: int
     nonmanifold_triangles: int
@@ -146,7 +155,8 @@ class CleanMesh:
     V : ndarray, shape (n', 3), float64
         Kept vertices (input order preserved).
     F : ndarray, shape (m', 3), int64
-        Kept triangles, indices into ``V``, winding as in the input.
+        Kept triangles, indices into ``V``, winding as in the input (the
+        triangles of ``flipped`` reversed to agree with the others).
     vertex_old : ndarray, shape (n',), int64
         Input vertex index of each kept vertex (``V == V_in[vertex_old]``).
     vertex_new : ndarray, shape (n,), int64
@@ -154,6 +164,10 @@ class CleanMesh:
     face_old : ndarray, shape (m',), int64
         Input triangle index of each kept triangle.
     report : MeshReport
+    flipped : ndarray, shape (m',), bool
+        Kept triangles whose second and third corners were swapped for a
+        consistent winding (a per-corner table, e.g. texture coordinates,
+        swaps the same).
     """
 
     V: np.ndarray
@@ -162,6 +176,7 @@ class CleanMesh:
     vertex_new: np.ndarray
     face_old: np.ndarray
     report: MeshReport
+    flipped: np.ndarray | None = None
 
 
 def _check_input(V, F) -> tuple[np.ndarray, np.ndarray]:
@@ -253,14 +268,17 @@ def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None) -> CleanMesh
     Vk = V[vertex_old]
     if n_unref:
         msgs.insert(0, f"{n_unref} unreferenced vertices dropped")
-    topo = _topology(Fk, len(Vk), msgs)
+    topo = _topology(Fk, len(Vk), msgs)  # the file's inconsistent edges are counted before they are repaired
+    Fk, flipped, _ = orient_consistently(Fk, len(Vk))
+    if flipped.any():
+        msgs.append(f"{int(flipped.sum())} reversed triangles flipped to one consistent winding")
     report = MeshReport(
         n_vertices=n, n_triangles=m0, unreferenced_vertices=n_unref, degenerate_triangles=n_bad,
-        duplicate_triangles=n_dup, welded_vertices=weld.welded, cut_triangles=n_cut, nonmanifold_edges=n_nm_edges,
+        duplicate_triangles=n_dup, welded_vertices=weld.welded, reoriented_triangles=int(flipped.sum()), cut_triangles=n_cut, nonmanifold_edges=n_nm_edges,
         nonmanifold_triangles=n_nm_tri, component_sizes=sizes, kept_vertices=len(Vk), kept_triangles=len(Fk),
         messages=tuple(msgs), **pinch, **topo)
     return CleanMesh(V=Vk, F=Fk, vertex_old=vertex_old.astype(np.int64), vertex_new=vertex_new,
-                     face_old=face.astype(np.int64), report=report)
+                     face_old=face.astype(np.int64), report=report, flipped=flipped)
 
 
 def _drop_degenerate(V, F, face, msgs):

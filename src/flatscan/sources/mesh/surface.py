@@ -150,7 +150,12 @@ def surface_from_mesh_file(mf: MeshFile, options=None, *, name: str | None = Non
     if clean.report.kept_vertices < _MIN_VERTICES:
         raise ValueError(f"the kept component has only {clean.report.kept_vertices} vertices")
     Fp = clean.F[:, [0, 2, 1]]  # package winding
-    F_uv = mf.F_uv[clean.face_old][:, [0, 2, 1]] if mf.F_uv is not None else None
+    F_uv = None
+    if mf.F_uv is not None:
+        F_uv = mf.F_uv[clean.face_old]
+        if clean.flipped is not None:  # the corners of triangles the clean-up re-oriented
+            F_uv[clean.flipped] = F_uv[clean.flipped][:, [0, 2, 1]]
+        F_uv = F_uv[:, [0, 2, 1]]
     start = None
     if opts.start_vertex is not None:
         if not 0 <= opts.start_vertex < mf.n_vertices or clean.vertex_new[opts.start_vertex] < 0:

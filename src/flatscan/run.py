@@ -247,8 +247,10 @@ def _measure(surface: Surface, flat: Flattening, settings: Settings, stress) -> 
     refinement = refinement_section(flat.refinement, surface.F, flat.seconds.get("refine"))
     mds = mds_section(flat.scaling, flat.refined, settings.refine, refinement)
     warning = refinement_warning(refinement)
+    # a mesh file's missing .mtl or texture, then the refinement's warning
+    reasons = tuple(surface.source.get("warnings", ())) + (() if warning is None else (warning,))
     distortion, quality = measure(surface.V, surface.F, flat.ST, spectrum_share=mds.spectrum_share,
-                                  settings=settings.quality, extra_reasons=() if warning is None else (warning,),
+                                  settings=settings.quality, extra_reasons=reasons,
                                   dropped_sizes=surface.cleaning.dropped_component_sizes)
     return dict(mds=mds, stress1=stress, distortion=distortion, quality=quality)
 

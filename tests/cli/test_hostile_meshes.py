@@ -157,3 +157,23 @@ def test_a_plane_with_every_third_triangle_reversed_is_repaired(tmp_path):
     assert report["inconsistent_edges"] > 400 and report["reoriented_triangles"] == 722 // 3 + 1
     assert m["summary"]["foldovers"] == 0 and m["quality"]["verdict"] == "ok", m["quality"]
     assert m["distortion"]["stretch_l2"] < 1.01
+
+
+@pytest.mark.parametrize("missing", ["mtl", "texture"])
+def test_a_missing_mtl_or_texture_is_said_on_stderr_and_in_the_verdict(tmp_path, capsys, missing):
+    obj = textured_plane(tmp_path / "m")
+    gone = obj.parent / ("plane.mtl" if missing == "mtl" else "skin.png")
+    gone.unlink()
+    assert _flatten(tmp_path, obj) == 0
+    err = capsys.readouterr().err
+    said = (f"{gone} (mtllib, plane.obj:1) not found" if missing == "mtl"
+            else f"{gone} (the texture map_Kd) not found") + ": the flat texture shows grey shading instead"
+    assert f"flatscan flatten: warning: {said}" in err, err
+    m = _metrics(tmp_path)
+    assert m["quality"]["verdict"] == "warning" and m["quality"]["reasons"] == [said]
+    assert m["texture"]["source"] == "shading"
+    from flatscan.cli import main as cli
+    assert cli(["report", str(tmp_path / "out")]) == 0
+    import html
+
+    assert html.escape(said) in (tmp_path / "out" / "report.html").read_text()

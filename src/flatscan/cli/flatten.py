@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -129,6 +130,8 @@ def run(args) -> int:
         error("flatten", explain(exc, out))
         return EXIT_FAILED
     print(f"flattened {summary['scan']} -> {args.out}")
+    if summary.get("quality") == "warning":  # a verdict is never only inside metrics.json
+        print(f"flatscan flatten: warning: {summary.get('quality_reasons')}", file=sys.stderr)
     for key in _SUMMARY_KEYS:
         if key in summary:
             v = summary[key]

@@ -68,8 +68,9 @@ def read_obj_tables(path: Path, *, allow_outside_paths: bool = False):
     texture_names : list of str
         ``map_Kd`` files of the materials the faces use.
     notes : list of str
-    mtl_paths : list of Path
-        The material libraries read.
+    files : dict
+        ``{"mtl": [Path, ...], "missing": [str, ...]}``: the material
+        libraries read, and a sentence for each one named but not found.
     """
     return _read_obj(path, allow_outside_paths)
 
@@ -132,11 +133,10 @@ def _colors(cols: list, notes: list[str]) -> np.ndarray | None:
     return None
 
 
-def _texture_names(path: Path, obj: _Lines, notes: list[str], allow_outside: bool,
-                   mtl_paths: list[Path]) -> list[str]:
+def _texture_names(path: Path, obj: _Lines, notes: list[str], allow_outside: bool, files: dict) -> list[str]:
     """Texture files of the materials the faces use."""
     used = sorted({m for m in obj.poly_mtl if m is not None})
-    maps = _read_mtl_maps(path, obj.mtllibs, notes, allow_outside, mtl_paths)
+    maps = _read_mtl_maps(path, obj.mtllibs, notes, allow_outside, files)
     if None in obj.poly_mtl and len(maps) == 1:
         # Faces before any usemtl have no material by the letter of the format, but some
         # exporters (Matlab's Write Wobj) put the only usemtl after the faces.
@@ -176,12 +176,12 @@ def _read_obj(path: Path, allow_outside: bool = False):
         F_uv = _corner_table(obj.poly_t)[corners]
     elif any(with_t):
         notes.append(f"texture coordinates ignored: {with_t.count(False)} of {len(with_t)} faces have none")
-    mtl_paths: list[Path] = []
-    names = _texture_names(path, obj, notes, allow_outside, mtl_paths)
+    files: dict = {"mtl": [], "missing": []}
+    names = _texture_names(path, obj, notes, allow_outside, files)
     if UV is None and names:
         notes.append(f"texture {', '.join(names)} ignored: the faces have no texture coordinates")
         names = []
-    return V, F, polygon, UV, F_uv, colors, names, notes, mtl_paths
+    return V, F, polygon, UV, F_uv, colors, names, notes, files
 
 
 def _split_names(rest: str) -> list[str]:
@@ -192,7 +192,7 @@ def _split_names(rest: str) -> list[str]:
 
 
 def _read_mtl_maps(path: Path, mtllibs: list[tuple[int, str]], notes: list[str], allow_outside: bool,
-                   mtl_paths: list[Path]) -> dict[str, str]:
+                   files: dict) -> dict[str, str]:
     """``{material: map_Kd file name}`` from the OBJ's material libraries (kept inside its folder)."""
     from flatscan.formats.headers import require_regular_file
 
@@ -201,9 +201,10 @@ def _read_mtl_maps(path: Path, mtllibs: list[tuple[int, str]], notes: list[str],
         p = named_file(path.parent, lib, what="mtllib", where=f"{path}:{ln}", allow_outside=allow_outside)
         if not p.is_file():
             notes.append(f"material library {lib} not found")
+            files["missing"].append(f"{p} (mtllib, {path.name}:{ln}) not found")
             continue
         require_regular_file(p)
-        mtl_paths.append(p)
+        files["mtl"].append(p)
         current = None
         with open(p, encoding="utf-8-sig", errors="replace") as fh:
             for mln, raw in enumerate(fh, 1):

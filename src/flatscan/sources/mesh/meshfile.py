@@ -100,6 +100,10 @@ class MeshFile:
     resolved_paths : dict
         ``{role: path}`` of the files read (``mesh``, ``mtl``, ``mtl2`` ...,
         ``texture``), links followed.
+    missing : tuple of str
+        The ``.mtl`` and texture files the mesh names that are not there,
+        one sentence each (the run's verdict says them: the surface is then
+        shaded, not textured).
     """
 
     path: Path
@@ -113,6 +117,7 @@ class MeshFile:
     colors: np.ndarray | None
     notes: tuple[str, ...]
     resolved_paths: dict = field(default_factory=dict)
+    missing: tuple[str, ...] = ()
 
     @property
     def n_vertices(self) -> int:
@@ -196,10 +201,11 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None, allow_outs
         if not override.is_file():
             raise FileNotFoundError(f"texture: {override}: file not found")
     if suffix == ".obj":
-        V, F, polygon, UV, F_uv, colors, tex_names, notes, mtl_paths = read_obj_tables(
+        V, F, polygon, UV, F_uv, colors, tex_names, notes, files = read_obj_tables(
             path, allow_outside_paths=allow_outside_paths)
     else:
-        (V, F, polygon, UV, F_uv, colors, tex_names, notes), mtl_paths = read_ply_tables(path), []
+        (V, F, polygon, UV, F_uv, colors, tex_names, notes), files = read_ply_tables(path), {"mtl": [], "missing": []}
+    missing = list(files["missing"])
     _refuse_unwelded(path, V, F)
     notes = list(notes)
     tex_path = None
@@ -217,6 +223,7 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None, allow_outs
             tex_path = cand
         else:
             notes.append(f"texture {tex_names[0]} not found beside the mesh; ignored")
+            missing.append(f"{cand} (the texture {'map_Kd' if suffix == '.obj' else 'TextureFile'}) not found")
     image = None
     if tex_path is not None:
         from flatscan.formats.images import read_color
@@ -226,11 +233,12 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None, allow_outs
             notes.append(f"texture {tex_path.name} ignored: the mesh has no texture coordinates")
             image, tex_path = None, None
     resolved = {"mesh": os.path.realpath(path)}
-    resolved.update({f"mtl{i or ''}": os.path.realpath(m) for i, m in enumerate(mtl_paths)})
+    resolved.update({f"mtl{i or ''}": os.path.realpath(m) for i, m in enumerate(files["mtl"])})
     if tex_path is not None:
         resolved["texture"] = os.path.realpath(tex_path)
     return MeshFile(path=path, V=V, F=F, polygon=polygon, UV=UV, F_uv=F_uv, texture=image,
-                    texture_path=tex_path, colors=colors, notes=tuple(notes), resolved_paths=resolved)
+                    texture_path=tex_path, colors=colors, notes=tuple(notes), resolved_paths=resolved,
+                    missing=tuple(missing))
 
 
 def _refuse_unwelded(path: Path, V: np.ndarray, F: np.ndarray) -> None:

@@ -172,7 +172,8 @@ def surface_from_mesh_file(mf: MeshFile, options=None, *, name: str | None = Non
               "vertices": mf.n_vertices, "triangles": mf.n_triangles, "polygons": mf.n_polygons,
               "units_m": opts.units, "texture": str(mf.texture_path) if mf.texture_path else None,
               "has_uv": mf.UV is not None, "has_vertex_colors": mf.colors is not None, "notes": list(mf.notes),
-              "resolved_paths": dict(mf.resolved_paths)}
+              "resolved_paths": dict(mf.resolved_paths),
+              "warnings": [f"{m}: the flat texture shows grey shading instead" for m in mf.missing]}
     surface = Surface(name=str(name) if name is not None else path.name, V=clean.V * opts.units, F=Fp,
                       colors=_colors(mf, clean, F_uv), cleaning=_cleaning(clean), orient_to=align,
                       start_vertex=start, source=source)

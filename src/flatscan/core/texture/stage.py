@@ -166,10 +166,17 @@ def _frame(surface: Surface, ST: np.ndarray, ts, areas) -> tuple[tuple, tuple[in
         pixel = resolution_from_areas(*areas, scale=ts.scale)  # auto_resolution, the areas computed once
     bounds = flat_bounds(ST, pad=2 * pixel, pixel=pixel)
     size = raster_size(bounds, pixel)
-    if max(size) > ts.max_size:  # keep the image within the cap, same aspect
-        pixel *= max(size) / ts.max_size
+    if max(size) > ts.max_size:  # keep the image within the cap (a bound on memory), same aspect
+        # the padding is 2 pixels a side: the extent itself gets max_size - 4 of them
+        good = np.isfinite(ST).all(axis=1)
+        ext = float(np.ptp(ST[good], axis=0).max())
+        pixel = max(pixel, ext / max(ts.max_size - 4, 1))
         bounds = flat_bounds(ST, pad=2 * pixel, pixel=pixel)
         size = raster_size(bounds, pixel)
+        while max(size) > ts.max_size:  # a rounding step at the limit
+            pixel *= 1.0 + 1e-6
+            bounds = flat_bounds(ST, pad=2 * pixel, pixel=pixel)
+            size = raster_size(bounds, pixel)
     return bounds, size, pixel
 
 

@@ -97,6 +97,18 @@ def _refuse_impossible(d: np.ndarray, mask: np.ndarray, sc: Sidecar, is_points: 
                 "`invalid: {max_depth: ...}` in the sidecar")
 
 
+def _refuse_vast(pts: np.ndarray, mask: np.ndarray, sc: Sidecar, camera) -> None:
+    """A surface wider than :data:`ABSURD_DEPTH_M` is a wrong camera (``fx: 1e-9``), as a deeper one is."""
+    P = pts[mask]
+    span = float(np.ptp(P[:, :2], axis=0).max()) if len(P) else 0.0
+    if span > ABSURD_DEPTH_M:
+        where = ("the point grid's X and Y" if camera is None else "camera: {" + ", ".join(
+            f"{k}: {getattr(camera, k):g}" for k in camera.__dataclass_fields__) + "} (fx, fy in pixels; "
+            "pixel_pitch in metres)")
+        raise ValueError(f"{sc.path}: the surface is {span:.3g} m across, beyond the {ABSURD_DEPTH_M:g} m no "
+                         f"range sensor sees; check {where} and depth_scale")
+
+
 def _texture(sc: Sidecar, data, pts, mask, shape, meta) -> np.ndarray:
     """Colour on the range grid: the sidecar's texture, the range file's own, or a shading."""
     H, W = shape
@@ -159,6 +171,7 @@ def capture_from_sidecar(sc: Sidecar) -> Capture:
         pts[~mask] = np.nan  # our own array: in place
     else:
         pts = np.where(mask[..., None], pts, np.nan)  # the reader's array stays as it was
+    _refuse_vast(pts, mask, sc, sc.camera if data.points is None else None)
     fp = grid_footprint(pts, mask) if fp is None else fp
     fp[~mask] = np.nan  # a new array either way
     tex = _texture(sc, data, pts, mask, (H, W), meta)

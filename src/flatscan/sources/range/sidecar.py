@@ -228,6 +228,9 @@ def parse_sidecar(raw: Any, path: Path, *, problems: Problems | None = None,
     depth_is = as_choice(raw.get("depth_is", "z"), ["z", "ray"], "depth_is", problems,
                          line_of(raw, "depth_is")) or "z"
     camera = _camera(raw["camera"], "camera", problems, line_of(raw, "camera")) if raw.get("camera") is not None else None
+    if depth_is == "ray" and isinstance(camera, Orthographic):  # parallel rays: depth along one is z
+        problems.add("depth_is", "`ray` needs a pinhole camera {fx, fy, cx, cy}; an orthographic camera's "
+                                 "rays are parallel to z (use `depth_is: z`)", line_of(raw, "depth_is"))
     invalid = _invalid(raw["invalid"], "invalid", problems, line_of(raw, "invalid")) if raw.get("invalid") is not None else InvalidRules()
     roi = _roi(raw["roi"], "roi", problems, line_of(raw, "roi")) if raw.get("roi") is not None else None
     extra = {key: validator(raw[key], key, problems, line_of(raw, key))

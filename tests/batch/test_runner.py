@@ -250,7 +250,7 @@ def test_validate_texture_size_mismatch(tmp_path, capsys):
 
 def test_validate_reference_config(capsys):
     assert cli_main(["validate", str(REPO / "configs" / "reference.yaml")]) == 0
-    assert "valid: every input exists and opens" in capsys.readouterr().out
+    assert "valid: the config, and every input file exists and its header reads" in capsys.readouterr().out
 
 
 # --- killed workers and interrupts ---------------------------------------------------------------------------

@@ -56,7 +56,8 @@ def _main_validate(args) -> int:
         print(f"flatscan validate: {len(bad)} scan{'s' if len(bad) != 1 else ''} with inputs that do not open",
               file=sys.stderr)
         return EXIT_FAILED
-    print("valid: every input exists and opens (headers only; nothing computed)")
+    print("valid: the config, and every input file exists and its header reads (format, size, channels); "
+          "the pixels (which depths are valid, the mesh) are first read by run")
     return EXIT_OK
 
 

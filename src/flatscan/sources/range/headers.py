@@ -80,4 +80,9 @@ def check_capture_headers(sidecar: Sidecar, *, max_pixels: int | None = None) ->
     if sc.roi is not None and shape is not None and (sc.roi.row1 > shape[0] or sc.roi.col1 > shape[1]):
         problems.append(f"{sc.path}: roi rows {sc.roi.row0}:{sc.roi.row1}, cols {sc.roi.col0}:{sc.roi.col1} "
                         f"lies outside the {shape[0]}x{shape[1]} range grid of {sc.range.name}")
+    elif shape is not None:
+        h, w = (sc.roi.row1 - sc.roi.row0, sc.roi.col1 - sc.roi.col0) if sc.roi is not None else shape
+        if h < 2 or w < 2:  # as the run would find after reading every pixel
+            problems.append(f"{sc.range}: the range grid{' (its roi)' if sc.roi is not None else ''} is {w}x{h} "
+                            "(width x height): a surface needs at least a 2x2 block of valid, connected pixels")
     return problems

@@ -27,6 +27,7 @@ from flatscan.batch.sources import ScanSource, plain
 from flatscan.config.settings import Settings
 from flatscan.errors import ScanError
 from flatscan.outputs import TMP_PREFIX, atomic_output_dir, disk_full_message, write_json, write_text
+from flatscan.outputs.files import tmp_stem
 
 __all__ = ["Task", "run_task", "record", "now", "remove_tmp", "process_function"]
 
@@ -141,7 +142,7 @@ _TMP_RE = r"^{prefix}{name}\.(?:[a-z0-9_]{{8}}|old\.\d+)$"
 
 def remove_tmp(out: str | Path, name: str) -> None:
     """Remove the temporary folders of scan ``name`` (its worker died or was stopped)."""
-    rx = re.compile(_TMP_RE.format(prefix=re.escape(TMP_PREFIX), name=re.escape(name)))
+    rx = re.compile(_TMP_RE.format(prefix=re.escape(TMP_PREFIX), name=re.escape(tmp_stem(name))))
     root = Path(out)
     try:
         for p in root.iterdir():

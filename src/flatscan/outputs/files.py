@@ -25,10 +25,12 @@ from typing import Any, Iterable
 
 __all__ = ["atomic_output_dir", "remove_stale", "write_json", "write_text", "write_marker", "read_marker",
            "check_output_target", "disk_full_message", "list_outputs", "foreign_files", "OutputTargetError", "RUN_JSON", "TMP_PREFIX",
-           "BATCH_ROOT_FILES"]
+           "BATCH_ROOT_FILES", "NAME_MAX", "tmp_stem"]
 
 TMP_PREFIX = ".tmp-"
 RUN_JSON = "run.json"
+# Longest file name (bytes) of the usual file systems (ext4, xfs, btrfs, tmpfs, APFS, NTFS in UTF-16 units).
+NAME_MAX = 255
 KINDS = ("scan", "batch", "compare", "sequence")
 # What a batch writes into its output root beside the scans' folders: a root without a marker
 # (written before roots had one) is recognised as flatscan's when it holds only these.
@@ -230,6 +232,9 @@ def check_output_target(out: str | Path, inputs: Iterable[str | Path] = (), *, k
     given = str(out)
     out = Path(out).resolve()
     label = f"{what} {given}" if given == str(out) else f"{what} {given} ({out})"
+    if len(os.fsencode(out.name)) > NAME_MAX:
+        raise OutputTargetError(f"{what}: the folder name {out.name[:40]}... is {len(os.fsencode(out.name))} bytes "
+                                f"long, more than the {NAME_MAX} a file name may have; nothing was written")
     inputs = [(raw, Path(raw).resolve()) for raw in inputs]
     for raw, src in inputs:
         if out == src:
@@ -310,6 +315,20 @@ def _replaceable(final: Path) -> None:
     _refuse_foreign(final, marker, str(final), "left untouched")
 
 
+def tmp_stem(name: str) -> str:
+    """The part of ``name`` the hidden temporary names beside it carry (``.tmp-STEM.xxxxxxxx``, ``.old.PID``).
+
+    ``name`` itself when those names fit in :data:`NAME_MAX` bytes; else its
+    first 80 characters and a hash of the whole (a 250-character ``--out``
+    would otherwise give a temporary name the system refuses).
+    """
+    if len(os.fsencode(f"{TMP_PREFIX}{name}.old.{2 ** 22}")) <= NAME_MAX:
+        return name
+    import hashlib
+
+    return f"{name[:80]}~{hashlib.sha1(os.fsencode(name)).hexdigest()[:10]}"
+
+
 @contextmanager
 def atomic_output_dir(final: str | Path, *, replace: bool = True):
     """Yield a fresh temporary folder beside ``final``; move it into place on success.
@@ -332,7 +351,12 @@ def atomic_output_dir(final: str | Path, *, replace: bool = True):
             raise FileExistsError(f"{final}: already exists")
         _replaceable(final)
     final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{final.name}.", dir=final.parent))
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{tmp_stem(final.name)}.", dir=final.parent))
+    except OSError as exc:  # the user's folder named, not the hidden temporary one
+        err = type(exc)(f"{final}: cannot be written there ({exc.strerror or exc} in {final.parent})")
+        err.errno = exc.errno  # a full disk is still told as one (disk_full_message)
+        raise err from None
     try:
         yield tmp
         from flatscan.formats.images import _umask
@@ -345,7 +369,7 @@ def atomic_output_dir(final: str | Path, *, replace: bool = True):
             if _exchange(tmp, final):  # tmp now holds the old result
                 shutil.rmtree(tmp, ignore_errors=True)
                 return
-            old = final.with_name(f"{TMP_PREFIX}{final.name}.old.{os.getpid()}")
+            old = final.with_name(f"{TMP_PREFIX}{tmp_stem(final.name)}.old.{os.getpid()}")
             os.replace(final, old)
             os.replace(tmp, final)
             shutil.rmtree(old, ignore_errors=True)

@@ -52,3 +52,15 @@ def test_depth_is_ray_with_an_orthographic_camera_does_not_validate(tmp_path, ca
     assert (f"{scan / 'scan.yaml'}:3: depth_is: `ray` needs a pinhole camera {{fx, fy, cx, cy}}; an orthographic "
             "camera's rays are parallel to z (use `depth_is: z`)") in err, err
     assert changed(before, snapshot(tmp_path)) == []
+
+
+def test_an_anisotropic_camera_is_told_the_depth_jump_cut_removed_everything(tmp_path, capsys):
+    scan = _depth_scan(tmp_path / "s", "{fx: 5, fy: 500, cx: 16, cy: 12}")
+    before = snapshot(tmp_path)
+    assert main(["flatten", str(scan), "--out", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err == ("flatscan flatten: error: s: mesh: no triangle survives the depth-jump cut: each of the 1426 "
+                   "triangles of valid pixels has an edge longer than 5 pixel footprints (mesh.jump_factor); pixels "
+                   "much longer one way than the other (a camera with fx and fy far apart) or a wrong footprint make "
+                   "every edge a jump: check the camera, or raise mesh.jump_factor"), err
+    assert changed(before, snapshot(tmp_path)) == []

@@ -406,6 +406,12 @@ def triangulate_grid(
     T, n_before = _grid_triangles(P, np.ascontiguousarray(mask).ravel(), np.ascontiguousarray(footprint).ravel(), H, W,
                                   float(jump_factor), use_jump, _SQRT2)
     cut = n_before - len(T)
+    if len(T) == 0 and n_before:
+        raise ValueError(
+            f"no triangle survives the depth-jump cut: each of the {n_before} triangles of valid pixels has an edge "
+            f"longer than {jump_factor:g} pixel footprints (mesh.jump_factor); pixels much longer one way than "
+            "the other (a camera with fx and fy far apart) or a wrong footprint make every edge a jump: check the "
+            "camera, or raise mesh.jump_factor")
     if len(T) == 0:
         raise ValueError("no triangle survives: the mask has no 2x2 block of valid, connected pixels")
 

@@ -71,8 +71,8 @@ def test_three_problem_mesh_options_give_three_lines(tmp_path):
 
 
 @pytest.mark.parametrize("options, line", [
-    ("{cut_plane: [0, 0, 0, 1]}", "scans[0].mesh_options.cut_plane: expected {normal: [nx, ny, nz], offset: d} "
-                                  "or [nx, ny, nz, d], got a list"),
+    ("{cut_plane: [0, 0, 0, 1]}", "scans[0].mesh_options.cut_plane: the normal (nx, ny, nz) is zero (0, 0, 0, 1); "
+                                  "it points to the side that is kept"),
     ("{cut_plane: {normal: [0, 1], offset: 0}}", "scans[0].mesh_options.cut_plane: expected {normal: [nx, ny, nz], "
                                                  "offset: d} or [nx, ny, nz, d], got a mapping"),
     ("{units: -1}", "scans[0].mesh_options.units: expected one of m, cm, mm, um, in, ft or a positive number of "

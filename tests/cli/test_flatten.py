@@ -219,3 +219,15 @@ def test_a_range_file_outside_the_scan_folder_is_refused_with_the_command_lines_
             "`allow_outside_paths: true` (the command line has no such flag)") in err
     assert "set `allow_outside_paths: true` in the batch config" not in err and "Traceback" not in err
     assert tree(tmp_path) == before
+
+
+@pytest.mark.parametrize("plane, message", [
+    (["nan", "0", "1", "0"], "expected four finite numbers nx, ny, nz, d, got nan, 0, 1, 0"),
+    (["0", "0", "0", "0"], "the normal (nx, ny, nz) is zero (0, 0, 0, 0); it points to the side that is kept"),
+])
+def test_a_cut_plane_that_is_no_plane_says_why(tmp_path, capsys, plane, message):
+    """Issue 25 item 12: not 'expected ... [nx, ny, nz, d], got a list'."""
+    obj = _patch_obj(tmp_path / "p.obj")
+    assert main(["flatten", str(obj), "--out", str(tmp_path / "o"), "--cut-plane", *plane]) == 2
+    assert capsys.readouterr().err.strip() == f"flatscan flatten: error: mesh_options.cut_plane: {message}"
+    assert not (tmp_path / "o").exists()

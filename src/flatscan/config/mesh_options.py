@@ -7,7 +7,7 @@ import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from flatscan.config.schema import Problems, describe
+from flatscan.config.schema import Problems, describe, describe_list
 from flatscan.config.tree import parse_tree, tree_keys, tree_to_dict
 from flatscan.core.units import UNITS  # the one units table
 
@@ -38,9 +38,17 @@ def _cut_plane(v, path: str, problems: Problems, line: int) -> tuple | None:
         *nrm, off = v
     else:
         nrm, off = None, None
-    ok = isinstance(nrm, (list, tuple)) and len(nrm) == 3 and all(_finite(x) for x in (*nrm, off)) and any(nrm)
-    if not ok:
-        problems.add(path, f"expected {{normal: [nx, ny, nz], offset: d}} or [nx, ny, nz, d], got {describe(v)}",
+    shaped = isinstance(nrm, (list, tuple)) and len(nrm) == 3
+    if not shaped:
+        problems.add(path, f"expected {{normal: [nx, ny, nz], offset: d}} or [nx, ny, nz, d], got "
+                           f"{describe_list(v)}", line)
+        return None
+    numbers = ", ".join(describe(x) if not isinstance(x, float) else f"{x:g}" for x in (*nrm, off))
+    if not all(_finite(x) for x in (*nrm, off)):
+        problems.add(path, f"expected four finite numbers nx, ny, nz, d, got {numbers}", line)
+        return None
+    if not any(nrm):
+        problems.add(path, f"the normal (nx, ny, nz) is zero ({numbers}); it points to the side that is kept",
                      line)
         return None
     return tuple(float(x) for x in nrm), float(off)

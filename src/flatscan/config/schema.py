@@ -75,6 +75,13 @@ def describe(value: Any) -> str:
     return repr(value)
 
 
+def describe_list(value: Any) -> str:
+    """:func:`describe`, a list by its length (where a list was expected: "got a list" would not say why)."""
+    if isinstance(value, list):
+        return f"a list of {len(value)} item{'s' if len(value) != 1 else ''}" if value else "an empty list"
+    return describe(value)
+
+
 def join(path: str, key: Any) -> str:
     if isinstance(key, int):
         return f"{path}[{key}]"

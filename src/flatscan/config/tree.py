@@ -39,7 +39,7 @@ from pathlib import Path
 from typing import Any
 
 from flatscan.config.schema import (
-    Problems, as_bool, as_choice, as_int, as_number, as_str, check_keys, describe, join, line_of,
+    Problems, as_bool, as_choice, as_int, as_number, as_str, check_keys, describe, describe_list, join, line_of,
 )
 
 __all__ = ["parse_tree", "tree_to_dict", "tree_keys"]
@@ -124,7 +124,7 @@ def _tuple(tp, meta: dict, v: Any, path: str, problems: Problems, line: int, bas
     if not variadic and meta.get("broadcast") and _accepts(items[0], v):
         v = [v] * len(items)
     if not isinstance(v, list) or (variadic and not v) or (not variadic and len(v) != len(items)):
-        problems.add(path, f"expected {_expected_list(items, meta)}, got {describe(v)}", line)
+        problems.add(path, f"expected {_expected_list(items, meta)}, got {describe_list(v)}", line)
         return _BAD
     choices = meta.get("choices")
     if variadic and choices is not None and meta.get("all"):

@@ -64,3 +64,30 @@ def test_an_anisotropic_camera_is_told_the_depth_jump_cut_removed_everything(tmp
                    "much longer one way than the other (a camera with fx and fy far apart) or a wrong footprint make "
                    "every edge a jump: check the camera, or raise mesh.jump_factor"), err
     assert changed(before, snapshot(tmp_path)) == []
+
+
+def test_a_grey_and_alpha_png_depth_is_told_as_two_channels(tmp_path, capsys):
+    import cv2
+
+    folder = tmp_path / "s"
+    folder.mkdir()
+    img = np.zeros((24, 32, 4), np.uint16)
+    img[..., :3] = 1000
+    img[..., 3] = 65535
+    la = np.stack([img[..., 0], img[..., 3]], axis=-1).astype(">u2")  # a 16-bit grey + alpha PNG, by hand
+    import struct
+    import zlib
+
+    raw = b"".join(b"\0" + la[r].tobytes() for r in range(24))
+    chunk = lambda t, d: struct.pack(">I", len(d)) + t + d + struct.pack(">I", zlib.crc32(t + d) & 0xFFFFFFFF)
+    png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 32, 24, 16, 4, 0, 0, 0)) + \
+        chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b"")
+    (folder / "depth.png").write_bytes(png)
+    assert cv2.imread(str(folder / "depth.png"), cv2.IMREAD_UNCHANGED).shape[2] == 4  # what a decoder makes of it
+    (folder / "scan.yaml").write_text("range: depth.png\ndepth_scale: 0.001\ncamera: {fx: 500, fy: 500, cx: 16, cy: 12}\n")
+    before = snapshot(tmp_path)
+    assert main(["flatten", str(folder), "--out", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err == (f"flatscan flatten: error: s: read: {folder / 'depth.png'}: expected a single-channel depth image, "
+                   "got 2 channels (Y, A) (grey and alpha: save the depth without an alpha channel)"), err
+    assert changed(before, snapshot(tmp_path)) == []

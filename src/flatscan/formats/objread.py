@@ -26,11 +26,15 @@ _OBJ_IGNORED = {"vn", "vp", "o", "g", "s", "l", "p", "mg", "cstype", "deg", "bma
                 "d_interp", "shadow_obj", "trace_obj", "ctech", "stech", "maplib", "usemap"}
 
 
-def _floats(path: Path, ln: int, parts: list[str], k: int, what: str) -> list[float]:
-    try:
-        return [float(x) for x in parts[:k]]
-    except ValueError:
-        raise ValueError(f"{path}:{ln}: malformed {what} line (expected {k} numbers)") from None
+def _floats(path: Path, ln: int, parts: list[str], k: int, what: str, expect: str) -> list[float]:
+    """The first ``k`` of ``parts`` as floats; else a message naming the token and the line's form."""
+    for x in parts[:k]:
+        try:
+            float(x)
+        except ValueError:
+            raise ValueError(f"{path}:{ln}: malformed {what} line: {x[:20]!r} is not a number "
+                             f"(expected {expect})") from None
+    return [float(x) for x in parts[:k]]
 
 
 def _obj_index(path: Path, ln: int, token: str, count: int, what: str) -> int:
@@ -104,12 +108,12 @@ class _Lines:
         if key == "v":
             if len(parts) < 4:
                 raise ValueError(f"{path}:{ln}: malformed v line (expected x y z)")
-            self.verts.append(_floats(path, ln, parts[1:], 3, "v"))
-            self.cols.append(_floats(path, ln, parts[4:], 3, "v colour") if len(parts) >= 7 else None)
+            self.verts.append(_floats(path, ln, parts[1:], 3, "v", "v x y z [r g b]"))
+            self.cols.append(_floats(path, ln, parts[4:], 3, "v", "v x y z [r g b]") if len(parts) >= 7 else None)
         elif key == "vt":
             if len(parts) < 2:
                 raise ValueError(f"{path}:{ln}: malformed vt line (expected u [v])")
-            uv = _floats(path, ln, parts[1:], min(2, len(parts) - 1), "vt")
+            uv = _floats(path, ln, parts[1:], min(2, len(parts) - 1), "vt", "vt u [v [w]]")
             self.tcs.append(uv if len(uv) == 2 else [uv[0], 0.0])
         elif key == "f":
             self.face(path, ln, parts[1:])

@@ -94,3 +94,29 @@ def test_excerpt_and_units():
     assert mesh_options.UNITS is UNITS and sidecar_keys.UNITS is UNITS  # one table
     with pytest.raises(ValueError, match=r"^units: expected one of m, cm, mm, um, in, ft, got 'yd'$"):
         metres_per_unit("yd")
+
+
+def test_a_multi_part_exr_is_refused_naming_its_parts(tmp_path):
+    """Issue 25 item 12: the depth in part 2 was read from part 0, and the message said nothing of parts."""
+    import OpenEXR
+    import numpy as np
+    import pytest
+
+    from flatscan.formats.headers import exr_header
+
+    def part(name, chans):
+        h = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+        return OpenEXR.Part(h, {c: np.zeros((4, 5), np.float32) for c in chans}, name)
+
+    p = tmp_path / "multi.exr"
+    with OpenEXR.File([part("rgb", "RGB"), part("normals", "N"), part("depth", "Z")]) as f:
+        f.write(str(p))
+    with pytest.raises(ValueError) as info:
+        exr_header(p)
+    assert str(info.value) == (f"{p}: a multi-part OpenEXR file (3 parts: rgb [B, G, R]; normals [N]; depth [Z]); "
+                               "flatscan reads single-part files: save the part with the depth (or X, Y, Z) as its "
+                               "own EXR")
+    one = tmp_path / "one.exr"
+    with OpenEXR.File([part("depth", "Z")]) as f:
+        f.write(str(one))
+    assert exr_header(one).channels == ("Z",)

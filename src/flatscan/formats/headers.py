@@ -260,10 +260,27 @@ def exr_header(path: str | Path, *, max_pixels: int | None = None) -> ImageHeade
             chans = _exr_channels(attrs["channels"][1])
         except (struct.error, ValueError):
             raise _exr_unreadable(path) from None
+        if multi:
+            _refuse_parts(path, data, pos, long_names, attrs, chans)
         if not (tiled or deep or multi):
             _exr_check_chunks(path, fh, data, pos, size, H, attrs["compression"][1][0], y0)
     return ImageHeader(H, W, tuple(c[0] for c in chans), chans[0][1] if chans else "float32", "exr",
                        tuple(c[1] for c in chans))
+
+
+def _refuse_parts(path: Path, data: bytes, pos: int, long_names: bool, first: dict, chans) -> None:
+    """A multi-part EXR of more than one part is refused naming its parts (flatscan reads one part)."""
+    def label(attrs, chans):
+        name = attrs.get("name", ("", b"?"))[1].rstrip(b"\0").decode("latin-1", "replace")
+        return f"{name} [{', '.join(c[0] for c in chans)}]"
+
+    parts = [label(first, chans)]
+    while pos < len(data) and data[pos] != 0 and len(parts) < 64:
+        attrs, pos = _exr_attributes(path, data, pos, long_names)
+        parts.append(label(attrs, _exr_channels(attrs.get("channels", ("", b"\0"))[1])))
+    if len(parts) > 1:
+        raise ValueError(f"{path}: a multi-part OpenEXR file ({len(parts)} parts: {'; '.join(parts)}); flatscan "
+                         "reads single-part files: save the part with the depth (or X, Y, Z) as its own EXR")
 
 
 def _exr_check_chunks(path, fh, data, pos, size, H, compression, y0) -> None:

@@ -177,3 +177,17 @@ def test_a_missing_mtl_or_texture_is_said_on_stderr_and_in_the_verdict(tmp_path,
     import html
 
     assert html.escape(said) in (tmp_path / "out" / "report.html").read_text()
+
+
+@pytest.mark.parametrize("frames", ["[m/plane.obj, m/plane.obj]", "m/*.obj"])
+def test_a_mesh_file_as_a_sequence_frame_is_told_it_is_not_supported(tmp_path, capsys, frames):
+    textured_plane(tmp_path / "m")
+    cfg = tmp_path / "seq.yaml"
+    cfg.write_text(f"sequence: {frames}\nout: o\n")
+    before = snapshot(tmp_path)
+    assert main(["sequence", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    assert ("sequence frames are range captures (scan folders with a scan.yaml), mesh files are not supported as "
+            "frames: flatten each with `flatscan flatten MESH --out ...` or list them under a batch's `scans:`") in err
+    assert "has no scan.yaml" not in err and "matches no scan folder" not in err
+    assert changed(before, snapshot(tmp_path)) == []

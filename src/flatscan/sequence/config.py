@@ -41,7 +41,7 @@ from flatscan.config.schema import (
     Problems, as_bool, as_number, as_str, check_keys, describe, line_of,
 )
 from flatscan.config.settings import SETTINGS_KEYS, Settings, parse_settings
-from flatscan.sources import SIDECAR_NAME, parse_sidecar
+from flatscan.sources import MESH_SUFFIXES, SIDECAR_NAME, parse_sidecar
 
 __all__ = ["SequenceConfig", "SequenceJob", "load_sequence_config", "parse_sequence_config", "parse_sequence_entry",
            "parse_sequence_jobs", "frames_in_folder", "ALIGN_DEFAULTS", "SEQUENCE_ENTRY_KEYS"]
@@ -82,6 +82,11 @@ def frames_in_folder(folder: str | Path) -> list[Path]:
     return subs
 
 
+# What a mesh file given as a frame is told: the alignment works on range captures' (u, v) grids.
+MESH_FRAMES = ("sequence frames are range captures (scan folders with a scan.yaml), mesh files are not supported "
+               "as frames: flatten each with `flatscan flatten MESH --out ...` or list them under a batch's `scans:`")
+
+
 def _frames_from_string(value: str, base: Path, problems: Problems, line: int) -> list:
     p = base / value
     if p.is_dir() and not (p / SIDECAR_NAME).is_file():
@@ -92,7 +97,11 @@ def _frames_from_string(value: str, base: Path, problems: Problems, line: int) -
             return []
     hits = sorted((Path(x) for x in glob.glob(str(p))), key=lambda q: (str(q.parent), q.name))
     scans = [h for h in hits if h.is_dir() and (h / SIDECAR_NAME).is_file()]
-    if not scans:
+    meshes = [h for h in hits if h.is_file() and h.suffix.lower() in MESH_SUFFIXES]
+    if not scans and meshes:
+        problems.add("sequence", f"{value!r} matches {len(meshes)} mesh file{'s' if len(meshes) > 1 else ''} "
+                                 f"({meshes[0].name}{', ...' if len(meshes) > 1 else ''}); {MESH_FRAMES}", line)
+    elif not scans:
         problems.add("sequence", f"{value!r} matches no scan folder (a folder with {SIDECAR_NAME})", line)
     return scans
 
@@ -108,6 +117,9 @@ def _frame_entry(i: int, item: Any, base: Path, source: str, problems: Problems,
         return None
     folder = base / folder_s
     name = as_str(item["name"], f"{path}.name", problems, line_of(item, "name")) if "name" in item else None
+    if folder.is_file() and folder.suffix.lower() in MESH_SUFFIXES:
+        problems.add(f"{path}.path", f"{folder} is a mesh file; {MESH_FRAMES}", line_of(item, "path"))
+        return None
     if "sidecar" not in item:
         if not (folder / SIDECAR_NAME).is_file():
             problems.add(f"{path}.path", f"{folder} has no {SIDECAR_NAME} (add one, or give an inline `sidecar:`)",

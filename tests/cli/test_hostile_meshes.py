@@ -191,3 +191,18 @@ def test_a_mesh_file_as_a_sequence_frame_is_told_it_is_not_supported(tmp_path, c
             "frames: flatten each with `flatscan flatten MESH --out ...` or list them under a batch's `scans:`") in err
     assert "has no scan.yaml" not in err and "matches no scan folder" not in err
     assert changed(before, snapshot(tmp_path)) == []
+
+
+def test_a_batch_out_beside_a_mesh_file_is_accepted_as_flatten_accepts_it(tmp_path, capsys):
+    obj = textured_plane(tmp_path / "m")
+    cfg = tmp_path / "batch.yaml"
+    cfg.write_text("scans: [{path: m/plane.obj, mesh_options: {landmarks: 12}}]\nout: m/out\nexecutor: serial\n"
+                   "defaults: {outputs: [metrics], metrics: {pair_samples: 200}}\n")
+    before = snapshot(tmp_path)
+    assert main(["validate", str(cfg)]) == 0
+    assert main(["run", str(cfg)]) == 0
+    assert (obj.parent / "out" / "plane" / "metrics.json").is_file()
+    assert changed(before, snapshot(tmp_path), own="m/out") == []
+    cfg.write_text(cfg.read_text().replace("out: m/out", "out: m/plane.obj"))
+    assert main(["validate", str(cfg)]) == 2  # the mesh file itself still is an input
+    assert "is the input" in capsys.readouterr().err

@@ -13,8 +13,11 @@ __all__ = ["load_config", "job_inputs"]
 
 def job_inputs(job) -> list[Path]:
     """What one batch entry reads: its scan folder, sidecar, range and texture, or its mesh file and texture."""
+    from flatscan.batch.sources import is_mesh
+
     src = job.sidecar
-    found = [getattr(job, "folder", None), getattr(src, "path", None), getattr(src, "range", None),
+    folder = None if is_mesh(src) else getattr(job, "folder", None)  # a mesh file is the file, not its folder
+    found = [folder, getattr(src, "path", None), getattr(src, "range", None),
              getattr(src, "texture", None), getattr(getattr(src, "options", None), "texture", None)]
     return [Path(p) for p in found if p is not None]
 

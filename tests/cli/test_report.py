@@ -31,3 +31,21 @@ def test_report_never_replaces_a_report_html_flatscan_did_not_write(cyl, tmp_pat
     assert tree(tmp_path) == before
     (out / "run.json").unlink()  # an output of an older flatscan: its metrics.json shows what it is
     assert main(["report", str(out)]) == 0
+
+
+def test_report_refuses_a_capture_folder_and_an_empty_folder(cyl, tmp_path, capsys):
+    """Issue 25 item 12: an empty report.html was written there with exit 0."""
+    from tests.cli.hostile import changed, snapshot
+
+    (tmp_path / "empty").mkdir()
+    before = snapshot(tmp_path)
+    assert main(["report", str(cyl)]) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"flatscan report: error: {cyl}: holds a scan folder (its scan.yaml), not an output (no run.json, "
+        "metrics.json, summary.json or scan folders with metrics.json); name the output folder of flatscan "
+        "flatten or of a batch; nothing was written")
+    assert main(["report", str(tmp_path / "empty")]) == 2
+    assert f"{tmp_path / 'empty'}: holds no flatscan results" in capsys.readouterr().err
+    assert main(["report", str(tmp_path / "nowhere")]) == 2
+    assert f"{tmp_path / 'nowhere'}: folder not found" in capsys.readouterr().err
+    assert changed(before, snapshot(tmp_path)) == []

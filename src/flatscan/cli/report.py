@@ -24,9 +24,18 @@ def run(args) -> int:
 
     folder = Path(args.out_dir)
     page = folder / "report.html"
-    if os.path.lexists(page) and folder.is_dir() and not _holds_results(folder):
+    if not folder.is_dir():
+        raise CommandError(f"{folder}: {'not a folder' if os.path.lexists(folder) else 'folder not found'}; "
+                           "name the output folder of flatscan flatten or of a batch")
+    if os.path.lexists(page) and not _holds_results(folder):
         raise CommandError(f"{page}: exists in a folder that holds no flatscan results (no run.json, "
                            f"metrics.json or summary.json); it is left as it is: name a flatscan output folder")
+    if not _holds_results(folder):  # a capture folder, an empty one: nothing to report, nothing written
+        what = "a scan folder (its scan.yaml), not an output" if (folder / "scan.yaml").is_file() else \
+            "no flatscan results"
+        raise CommandError(f"{folder}: holds {what} (no run.json, metrics.json, summary.json or scan folders "
+                           "with metrics.json); name the output folder of flatscan flatten or of a batch; "
+                           "nothing was written")
     path = write_report(args.out_dir)
     print(f"wrote {path}")
     return 0

@@ -381,3 +381,19 @@ def test_parse_from_a_mapping(root):
 def test_misspelt_setting_at_the_top_names_it_and_defaults(root):
     assert problems(root, "scans: [scans/a]\nout: out\nlandmark: {grid: 5}\n") == [
         "batch.yaml:3: landmark: unknown key (did you mean `landmarks`? settings go under `defaults:`)"]
+
+
+def test_an_executor_key_at_the_top_level_points_to_the_executor_mapping(tmp_path):
+    """Issue 25 item 12: the README's comment led users to write `address:` at the top level."""
+    import pytest
+
+    from flatscan.batch import BatchConfigError, load_batch_config
+
+    (tmp_path / "s").mkdir()
+    cfg = tmp_path / "b.yaml"
+    cfg.write_text("scans: [s]\nexecutor: dask\naddress: tcp://10.0.0.5:8786\n")
+    with pytest.raises(BatchConfigError) as info:
+        load_batch_config(cfg)
+    assert (f"{cfg}:3: address: `address` belongs to the executor: write `executor: {{type: dask, address: "
+            "tcp://HOST:8786}` (or `{type: processes, workers: 4}`)") in str(info.value).splitlines()
+    assert "unknown key" not in str(info.value)

@@ -298,8 +298,12 @@ def parse_batch_config(raw: Any, path: str | Path, *, out: str | Path | None = N
             problems.add(str(k), f"`{k}` is a setting: put it under `defaults:` (or in a scan entry)",
                          line_of(raw, k))
         near_setting = set()
+        for k in [k for k in raw if k in ("address", "workers", "type")]:  # executor keys at the top level
+            problems.add(str(k), f"`{k}` belongs to the executor: write `executor: {{type: dask, address: "
+                                 "tcp://HOST:8786}` (or `{type: processes, workers: 4}`)", line_of(raw, k))
+            near_setting.add(k)
         for k in raw:
-            if k in SETTINGS_KEYS or k in TOP_KEYS:
+            if k in SETTINGS_KEYS or k in TOP_KEYS or k in near_setting:
                 continue
             close = difflib.get_close_matches(str(k), SETTINGS_KEYS, n=1, cutoff=0.6)
             if close and not difflib.get_close_matches(str(k), TOP_KEYS, n=1, cutoff=0.6):

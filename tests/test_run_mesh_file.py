@@ -171,7 +171,9 @@ def test_mesh_options_are_validated_together():
             r"'furlong'\nmesh_options\.orientation: expected one of `x`, `uv`, got 'z'$")):
         parse_mesh_options({"landmark": 5, "units": "furlong", "orientation": "z"})
     with pytest.raises(ValueError, match=r"cut_plane: expected \{normal: \[nx, ny, nz\], offset: d\} or "
-                                         r"\[nx, ny, nz, d\], got a list"):
+                                         r"\[nx, ny, nz, d\], got a list of 3 items"):
+        parse_mesh_options({"cut_plane": [0, 0, 1]})
+    with pytest.raises(ValueError, match=r"cut_plane: the normal \(nx, ny, nz\) is zero \(0, 0, 0, 1\)"):
         parse_mesh_options({"cut_plane": [0, 0, 0, 1]})
     with pytest.raises(ValueError, match=r"landmarks: expected an integer >= 3, got 2"):
         parse_mesh_options({"landmarks": 2})

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flatscan.formats.paths import named_file
+from flatscan.formats.paths import local_name, named_file
 
 __all__ = ["read_obj_tables", "fan_triangles", "polygon_triangles"]
 
@@ -118,7 +118,9 @@ class _Lines:
         elif key == "f":
             self.face(path, ln, parts[1:])
         elif key == "mtllib":
-            self.mtllibs.extend((ln, name) for name in _split_names(line[len("mtllib"):].strip()))
+            rest = line[len("mtllib"):].strip()
+            whole = (path.parent / rest).is_file()  # one name with spaces (Blender writes them unquoted)
+            self.mtllibs.extend((ln, name) for name in ([rest] if whole else _split_names(rest)))
         elif key == "usemtl":
             self.material = line[len("usemtl"):].strip() or None
         else:  # normals, groups, curves ... (unknown keywords are noted)
@@ -157,11 +159,17 @@ def _texture_names(path: Path, obj: _Lines, notes: list[str], allow_outside: boo
 
 def _read_obj(path: Path, allow_outside: bool = False):
     obj = _Lines()
-    with open(path, encoding="utf-8", errors="replace") as fh:
+    with open(path, encoding="utf-8-sig", errors="replace") as fh:  # -sig: a byte-order mark is not a keyword
+        held, start = "", 0
         for ln, raw in enumerate(fh, 1):
             line = raw.split("#", 1)[0].strip()
+            if line.endswith("\\"):  # a statement continued on the next line
+                held, start = held + line[:-1] + " ", start or ln
+                continue
+            line, held, at = (held + line).strip(), "", start or ln
+            start = 0
             if line:
-                obj.line(path, ln, line)
+                obj.line(path, at, line)
     if not obj.verts:
         raise ValueError(f"{path}: no vertices (v lines)")
     if not obj.poly_v:
@@ -202,6 +210,7 @@ def _read_mtl_maps(path: Path, mtllibs: list[tuple[int, str]], notes: list[str],
 
     maps: dict[str, str] = {}
     for ln, lib in mtllibs:
+        lib = local_name(path.parent, lib, notes)
         p = named_file(path.parent, lib, what="mtllib", where=f"{path}:{ln}", allow_outside=allow_outside)
         if not p.is_file():
             notes.append(f"material library {lib} not found")
@@ -215,12 +224,12 @@ def _read_mtl_maps(path: Path, mtllibs: list[tuple[int, str]], notes: list[str],
                 line = raw.split("#", 1)[0].strip()
                 if not line:
                     continue
-                key, _, rest = line.partition(" ")
-                rest = rest.strip()
+                key, rest = (line.split(None, 1) + [""])[:2]
+                key, rest = key.lower(), rest.strip()  # `map_kd`, `Map_Kd`: exporters differ
                 if key == "newmtl":
                     current = rest
-                elif key == "map_Kd" and current is not None and rest:
-                    name = _map_file(path.parent, rest)
+                elif key == "map_kd" and current is not None and rest:
+                    name = local_name(path.parent, _map_file(path.parent, rest), notes)
                     named_file(path.parent, name, what="map_Kd", where=f"{p}:{mln}", allow_outside=allow_outside)
                     maps[current] = name
     return maps
@@ -228,7 +237,7 @@ def _read_mtl_maps(path: Path, mtllibs: list[tuple[int, str]], notes: list[str],
 
 def _map_file(folder: Path, rest: str) -> str:
     """The file name of a ``map_Kd`` statement (options such as ``-s 1 1 1`` skipped)."""
-    if (folder / rest).is_file():
+    if (folder / rest).is_file() or (folder / rest.replace("\\", "/")).is_file():
         return rest
     tokens = rest.split()
     return tokens[-1] if tokens else rest

@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-__all__ = ["OUTSIDE_HINT", "named_file"]
+__all__ = ["OUTSIDE_HINT", "named_file", "local_name"]
 
 #: What a refusal advises.
 OUTSIDE_HINT = ("copy the file beside the mesh, or allow it with `allow_outside_paths: true` in the batch "
@@ -54,3 +54,22 @@ def named_file(folder: Path, name: str, *, what: str, where: str, allow_outside:
             raise ValueError(f"{where}: {what} {name} leads outside the mesh's folder {folder} "
                              f"(it resolves to {real}); {OUTSIDE_HINT}")
     return p
+
+
+def local_name(folder: Path, name: str, notes: list[str] | None = None) -> str:
+    """``name`` as a file beside a mesh exported elsewhere: Windows separators, or only its base name.
+
+    Exporters on Windows write ``textures\\skin.png`` or ``C:\\Users\\...\\skin.png``. The
+    backslashes become ``/``; a name that is not found but whose base name is a file in ``folder``
+    is taken as that file (trimesh and MeshLab do the same), with a note. An absolute POSIX path
+    stays as it is, for :func:`named_file` to refuse.
+    """
+    unix = name.replace("\\", "/") if "\\" in name else name
+    if (Path(folder) / unix).is_file() or unix.startswith("/"):
+        return unix
+    base = unix.rsplit("/", 1)[-1]
+    if base != unix and (Path(folder) / base).is_file():
+        if notes is not None:
+            notes.append(f"{name} taken as {base} beside the mesh (a path of the machine it was exported on)")
+        return base
+    return unix

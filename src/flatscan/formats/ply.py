@@ -72,6 +72,8 @@ def read_ply_tables(path: Path):
     key = "vertex_indices" if "vertex_indices" in fprops else "vertex_index" if "vertex_index" in fprops else None
     if key is None:
         raise ValueError(f"{path}: the face element has no 'vertex_indices' list")
+    if any(c in fprops for c in ("red", "r", "diffuse_red")):
+        notes.append("per-face colours ignored (a mesh file is coloured by its vertices or its texture)")
     polys = [np.asarray(f, dtype=np.int64) for f in face[key]]
     if not polys:
         raise ValueError(f"{path}: no faces")

@@ -60,7 +60,7 @@ import numpy as np
 
 from flatscan.formats.headers import excerpt
 from flatscan.formats.objread import read_obj_tables
-from flatscan.formats.paths import named_file
+from flatscan.formats.paths import local_name, named_file
 from flatscan.formats.ply import load_ply, read_ply_tables, write_ply
 
 __all__ = ["MeshFile", "read_mesh", "uv_to_pixel", "write_ply", "MESH_SUFFIXES", "read_obj_tables", "load_ply",
@@ -217,8 +217,8 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None, allow_outs
         raise ValueError(f"{path}: the faces use {len(tex_names)} textures ({', '.join(tex_names)}); "
                          "only one texture per mesh is supported (pass texture= to choose one)")
     elif tex_names:
-        cand = named_file(path.parent, tex_names[0], what="texture", where=str(path),
-                          allow_outside=allow_outside_paths)
+        cand = named_file(path.parent, local_name(path.parent, tex_names[0], notes), what="texture",
+                          where=str(path), allow_outside=allow_outside_paths)
         if cand.is_file():
             tex_path = cand
         else:

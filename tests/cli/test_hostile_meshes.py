@@ -206,3 +206,16 @@ def test_a_batch_out_beside_a_mesh_file_is_accepted_as_flatten_accepts_it(tmp_pa
     cfg.write_text(cfg.read_text().replace("out: m/out", "out: m/plane.obj"))
     assert main(["validate", str(cfg)]) == 2  # the mesh file itself still is an input
     assert "is the input" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("which", ["mesh", "mtl", "texture"])
+def test_a_fifo_mesh_mtl_or_texture_is_refused_not_waited_on_or_called_missing(tmp_path, capsys, which):
+    obj = textured_plane(tmp_path / "m")
+    fifo = {"mesh": tmp_path / "m" / "f.obj", "mtl": obj.parent / "plane.mtl", "texture": obj.parent / "skin.png"}[which]
+    fifo.unlink(missing_ok=True)
+    os.mkfifo(fifo)
+    before = snapshot(tmp_path)
+    assert _flatten(tmp_path, fifo if which == "mesh" else obj) == 1
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.endswith(f"{fifo}: not a regular file (a FIFO); only regular files are read"), err
+    assert changed(before, snapshot(tmp_path)) == []

@@ -212,7 +212,7 @@ def _read_mtl_maps(path: Path, mtllibs: list[tuple[int, str]], notes: list[str],
     for ln, lib in mtllibs:
         lib = local_name(path.parent, lib, notes)
         p = named_file(path.parent, lib, what="mtllib", where=f"{path}:{ln}", allow_outside=allow_outside)
-        if not p.is_file():
+        if not p.exists():  # a FIFO or folder is refused below, not waited on or called missing
             notes.append(f"material library {lib} not found")
             files["missing"].append(f"{p} (mtllib, {path.name}:{ln}) not found")
             continue

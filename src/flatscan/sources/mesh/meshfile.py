@@ -58,7 +58,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flatscan.formats.headers import excerpt
+from flatscan.formats.headers import excerpt, require_regular_file
 from flatscan.formats.objread import read_obj_tables
 from flatscan.formats.paths import local_name, named_file
 from flatscan.formats.ply import load_ply, read_ply_tables, write_ply
@@ -219,7 +219,9 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None, allow_outs
     elif tex_names:
         cand = named_file(path.parent, local_name(path.parent, tex_names[0], notes), what="texture",
                           where=str(path), allow_outside=allow_outside_paths)
-        if cand.is_file():
+        if cand.exists():
+            require_regular_file(cand)  # a FIFO or folder: refused, not waited on
+
             tex_path = cand
         else:
             notes.append(f"texture {tex_names[0]} not found beside the mesh; ignored")

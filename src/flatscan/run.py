@@ -247,8 +247,7 @@ def _measure(surface: Surface, flat: Flattening, settings: Settings, stress) -> 
     refinement = refinement_section(flat.refinement, surface.F, flat.seconds.get("refine"))
     mds = mds_section(flat.scaling, flat.refined, settings.refine, refinement)
     warning = refinement_warning(refinement)
-    # a mesh file's missing .mtl or texture, then the refinement's warning
-    reasons = tuple(surface.source.get("warnings", ())) + (() if warning is None else (warning,))
+    reasons = tuple(surface.source.get("warnings", ())) + (() if warning is None else (warning,))  # missing files
     distortion, quality = measure(surface.V, surface.F, flat.ST, spectrum_share=mds.spectrum_share,
                                   settings=settings.quality, extra_reasons=reasons,
                                   dropped_sizes=surface.cleaning.dropped_component_sizes)
@@ -318,10 +317,9 @@ def _mesh_sections(surface: Surface, record: MeshInput, flat: Flattening) -> dic
             file=src["file"], format=src["format"], vertices=src["vertices"], triangles=src["triangles"],
             polygons=src["polygons"], units_m=float(src["units_m"]), texture=src["texture"], has_uv=src["has_uv"],
             has_vertex_colors=src["has_vertex_colors"], notes=tuple(src["notes"]), cut_plane=cut,
-            resolved_paths=src.get("resolved_paths"),
+            resolved_paths=src.get("resolved_paths"), options=mesh_options_to_dict(opts),
             orientation={"rule": flat.orientation.rule, "mirrored_from_classical": flat.orientation.mirrored,
-                         "positive_area_fraction": flat.positive_fraction},
-            options=mesh_options_to_dict(opts), clean_report=dict(surface.cleaning.details)))
+                         "positive_area_fraction": flat.positive_fraction}, clean_report=dict(surface.cleaning.details)))
 
 
 def _output_data(surface: Surface, record, flat: Flattening, tex: TextureImages):
@@ -384,9 +382,8 @@ def process_mesh_file(path, out_dir, settings: Settings = Settings(), *, mesh_op
                       progress: Callable[[str], None] | None = None, allow_outside_paths: bool = False) -> dict:
     """Flatten one OBJ/PLY mesh file with ``mesh_options`` (see :func:`flatscan.config.mesh_options.parse_mesh_options`).
 
-    ``name`` is the scan's name in the summary and in errors (default: the
-    file name); ``allow_outside_paths`` lets the file's ``mtllib`` / ``map_Kd``
-    / ``TextureFile`` names lead out of its folder. See :func:`flatten_scan`.
+    ``name`` is the scan's name in the summary and in errors (default: the file name); ``allow_outside_paths``
+    lets its ``mtllib`` / ``map_Kd`` / ``TextureFile`` names leave its folder. See :func:`flatten_scan`.
 
     Examples
     --------

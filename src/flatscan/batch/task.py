@@ -27,7 +27,7 @@ from flatscan.batch.sources import ScanSource, plain
 from flatscan.config.settings import Settings
 from flatscan.errors import ScanError
 from flatscan.outputs import TMP_PREFIX, atomic_output_dir, disk_full_message, write_json, write_text
-from flatscan.outputs.files import tmp_stem
+from flatscan.outputs.tmpnames import tmp_stem
 
 __all__ = ["Task", "run_task", "record", "now", "remove_tmp", "process_function"]
 

@@ -22,15 +22,13 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterable
 
+from flatscan.outputs.tmpnames import NAME_MAX, TMP_PREFIX, name_too_long, tmp_stem  # noqa: F401 (re-exported)
 
 __all__ = ["atomic_output_dir", "remove_stale", "write_json", "write_text", "write_marker", "read_marker",
            "check_output_target", "disk_full_message", "list_outputs", "foreign_files", "OutputTargetError", "RUN_JSON", "TMP_PREFIX",
            "BATCH_ROOT_FILES", "NAME_MAX", "tmp_stem"]
 
-TMP_PREFIX = ".tmp-"
 RUN_JSON = "run.json"
-# Longest file name (bytes) of the usual file systems (ext4, xfs, btrfs, tmpfs, APFS, NTFS in UTF-16 units).
-NAME_MAX = 255
 KINDS = ("scan", "batch", "compare", "sequence")
 # What a batch writes into its output root beside the scans' folders: a root without a marker
 # (written before roots had one) is recognised as flatscan's when it holds only these.
@@ -232,9 +230,8 @@ def check_output_target(out: str | Path, inputs: Iterable[str | Path] = (), *, k
     given = str(out)
     out = Path(out).resolve()
     label = f"{what} {given}" if given == str(out) else f"{what} {given} ({out})"
-    if len(os.fsencode(out.name)) > NAME_MAX:
-        raise OutputTargetError(f"{what}: the folder name {out.name[:40]}... is {len(os.fsencode(out.name))} bytes "
-                                f"long, more than the {NAME_MAX} a file name may have; nothing was written")
+    if name_too_long(out.name):
+        raise OutputTargetError(f"{what}: {name_too_long(out.name)}; nothing was written")
     inputs = [(raw, Path(raw).resolve()) for raw in inputs]
     for raw, src in inputs:
         if out == src:
@@ -313,20 +310,6 @@ def _replaceable(final: Path) -> None:
         raise OutputTargetError(f"{final}: is a folder that flatscan did not write (no flatscan {RUN_JSON}), "
                                 f"holding {_describe_entries(final)}; left untouched")
     _refuse_foreign(final, marker, str(final), "left untouched")
-
-
-def tmp_stem(name: str) -> str:
-    """The part of ``name`` the hidden temporary names beside it carry (``.tmp-STEM.xxxxxxxx``, ``.old.PID``).
-
-    ``name`` itself when those names fit in :data:`NAME_MAX` bytes; else its
-    first 80 characters and a hash of the whole (a 250-character ``--out``
-    would otherwise give a temporary name the system refuses).
-    """
-    if len(os.fsencode(f"{TMP_PREFIX}{name}.old.{2 ** 22}")) <= NAME_MAX:
-        return name
-    import hashlib
-
-    return f"{name[:80]}~{hashlib.sha1(os.fsencode(name)).hexdigest()[:10]}"
 
 
 @contextmanager

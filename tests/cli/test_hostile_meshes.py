@@ -219,3 +219,25 @@ def test_a_fifo_mesh_mtl_or_texture_is_refused_not_waited_on_or_called_missing(t
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert err.endswith(f"{fifo}: not a regular file (a FIFO); only regular files are read"), err
     assert changed(before, snapshot(tmp_path)) == []
+
+
+def test_several_textures_name_the_flag_that_chooses_one(tmp_path, capsys):
+    """Photogrammetry exports (several texture atlases): the hint names --texture, not a Python argument."""
+    from tests.sources.mesh.planes import obj_text, plane_grid, triangles
+
+    V, quads, UV = plane_grid(6, 6)
+    F = triangles(quads)
+    folder = tmp_path / "m"
+    folder.mkdir()
+    for name in ("a.png", "b.png"):
+        write_texture(folder / name)
+    (folder / "two.mtl").write_text("newmtl A\nmap_Kd a.png\nnewmtl B\nmap_Kd b.png\n")
+    text = obj_text(V, [], UV, head=["mtllib two.mtl"]).rstrip("\n").split("\n")
+    text += ["usemtl A"] + ["f " + " ".join(f"{i + 1}/{i + 1}" for i in f) for f in F[:25]]
+    text += ["usemtl B"] + ["f " + " ".join(f"{i + 1}/{i + 1}" for i in f) for f in F[25:]]
+    (folder / "two.obj").write_text("\n".join(text) + "\n")
+    assert _flatten(tmp_path, folder / "two.obj") == 1
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.endswith("the faces use 2 textures (a.png, b.png); only one texture per mesh is supported "
+                        "(choose one with --texture FILE; in a batch: mesh_options: {texture: FILE})"), err
+    assert _flatten(tmp_path, folder / "two.obj", "--texture", str(folder / "b.png")) == 0

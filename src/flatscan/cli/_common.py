@@ -54,6 +54,7 @@ _HINTS = (
     ("pass cut_plane=(normal, offset) to cut it open",
      "cut it open with --cut-plane NX NY NZ D (triangles whose centroid c has n.c < D are removed, in the file's units; in a batch: "
      "mesh_options: {cut_plane: [nx, ny, nz, d]})"),
+    ("(pass texture= to choose one)", "(choose one with --texture FILE; in a batch: mesh_options: {texture: FILE})"),
 )
 
 

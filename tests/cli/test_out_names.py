@@ -6,7 +6,7 @@ import os
 import tempfile
 
 from flatscan.cli import main
-from flatscan.outputs.files import NAME_MAX, atomic_output_dir, tmp_stem
+from flatscan.outputs.files import NAME_MAX, tmp_stem
 from tests.cli.conftest import tree
 
 
@@ -38,14 +38,14 @@ def test_tmp_stem_keeps_short_names_and_bounds_long_ones():
     assert tmp_stem("y" * 250) == long != tmp_stem("y" * 249 + "x")
 
 
-def test_an_unwritable_parent_names_the_users_folder(tmp_path, monkeypatch):
+def test_an_unwritable_parent_names_the_users_folder_and_exits_2(cyl, tmp_path, monkeypatch, capsys):
     def refuse(prefix, dir):
         raise PermissionError(13, "Permission denied", os.path.join(dir, prefix + "abcdefgh"))
 
-    monkeypatch.setattr(tempfile, "mkdtemp", refuse)
-    try:
-        with atomic_output_dir(tmp_path / "out"):
-            raise AssertionError("not reached")
-    except PermissionError as exc:
-        assert str(exc) == f"{tmp_path / 'out'}: cannot be written there (Permission denied in {tmp_path})"
-        assert exc.errno == 13 and ".tmp-" not in str(exc)
+    monkeypatch.setattr(tempfile, "mkdtemp", refuse)  # root ignores a read-only mode: the refusal is simulated
+    before = tree(tmp_path)
+    assert main(["flatten", str(cyl), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err == (f"flatscan flatten: error: {tmp_path / 'out'}: cannot be written there (Permission denied in "
+                   f"{tmp_path})"), err
+    assert tree(tmp_path) == before

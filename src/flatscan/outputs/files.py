@@ -17,12 +17,11 @@ import json
 import os
 import re
 import shutil
-import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterable
 
-from flatscan.outputs.tmpnames import NAME_MAX, TMP_PREFIX, name_too_long, tmp_stem  # noqa: F401 (re-exported)
+from flatscan.outputs.tmpnames import NAME_MAX, TMP_PREFIX, make_tmp_dir, name_too_long, tmp_stem  # noqa: F401
 
 __all__ = ["atomic_output_dir", "remove_stale", "write_json", "write_text", "write_marker", "read_marker",
            "check_output_target", "disk_full_message", "list_outputs", "foreign_files", "OutputTargetError", "RUN_JSON", "TMP_PREFIX",
@@ -334,12 +333,7 @@ def atomic_output_dir(final: str | Path, *, replace: bool = True):
             raise FileExistsError(f"{final}: already exists")
         _replaceable(final)
     final.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        tmp = Path(tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{tmp_stem(final.name)}.", dir=final.parent))
-    except OSError as exc:  # the user's folder named, not the hidden temporary one
-        err = type(exc)(f"{final}: cannot be written there ({exc.strerror or exc} in {final.parent})")
-        err.errno = exc.errno  # a full disk is still told as one (disk_full_message)
-        raise err from None
+    tmp = make_tmp_dir(final, OutputTargetError)
     try:
         yield tmp
         from flatscan.formats.images import _umask

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import os
+import tempfile
+from pathlib import Path
 
-__all__ = ["TMP_PREFIX", "NAME_MAX", "tmp_stem", "name_too_long"]
+__all__ = ["TMP_PREFIX", "NAME_MAX", "tmp_stem", "name_too_long", "make_tmp_dir"]
 
 TMP_PREFIX = ".tmp-"
 # Longest file name (bytes) of the usual file systems (ext4, xfs, btrfs, tmpfs, APFS, NTFS in UTF-16 units).
@@ -30,3 +33,20 @@ def name_too_long(name: str) -> str | None:
     if n <= NAME_MAX:
         return None
     return f"the folder name {name[:40]}... is {n} bytes long, more than the {NAME_MAX} a file name may have"
+
+
+def make_tmp_dir(final: Path, refused: type = ValueError) -> Path:
+    """A fresh hidden folder beside ``final`` (``.tmp-STEM.xxxxxxxx``); a failure names ``final``, not it.
+
+    A parent that may not be written (permissions, read-only file system) raises ``refused`` (the
+    output place is wrong); any other ``OSError`` keeps its type and errno (a full disk stays one).
+    """
+    try:
+        return Path(tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{tmp_stem(final.name)}.", dir=final.parent))
+    except OSError as exc:
+        msg = f"{final}: cannot be written there ({exc.strerror or exc} in {final.parent})"
+        if exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+            raise refused(msg) from None
+        err = type(exc)(msg)
+        err.errno = exc.errno
+        raise err from None

@@ -13,6 +13,7 @@ a fan would make zero-area or overlapping triangles (:func:`polygon_triangles`).
 from __future__ import annotations
 
 import shlex
+from itertools import chain
 from pathlib import Path
 
 import numpy as np
@@ -245,7 +246,7 @@ def _map_file(folder: Path, rest: str) -> str:
 
 def _corner_table(polys) -> np.ndarray:
     """The polygons' indices concatenated (corner ``j`` of polygon ``p`` at ``start[p] + j``)."""
-    return np.fromiter((i for p in polys for i in p), dtype=np.int64, count=sum(len(p) for p in polys))
+    return np.fromiter(chain.from_iterable(polys), dtype=np.int64, count=sum(map(len, polys)))
 
 
 def polygon_triangles(V: np.ndarray, polys, notes: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

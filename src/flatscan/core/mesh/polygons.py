@@ -23,6 +23,8 @@ Frames: ``V`` in any length unit; the winding of each polygon is kept
 
 from __future__ import annotations
 
+from itertools import chain
+
 import numpy as np
 
 __all__ = ["triangulate_polygons"]
@@ -43,15 +45,21 @@ def _fan(sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.stack([s, s + k + 1, s + k + 2], axis=1), polygon, start
 
 
-def _newell(P: np.ndarray, sizes: np.ndarray, start: np.ndarray) -> np.ndarray:
-    """(p, 3) Newell normal of each polygon (twice its vector area; zero for a degenerate one)."""
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (k, 3) arrays (numpy's ``cross`` is several times slower on many rows)."""
+    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
+
+
+def _newell(P: np.ndarray, sizes: np.ndarray, start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(p, 3) Newell normal of each polygon (twice its vector area; zero for a degenerate one), and the
+    (corners,) index of each corner's successor in its polygon."""
     poly = np.repeat(np.arange(len(sizes)), sizes)
     nxt = np.arange(len(P)) + 1
-    last = start + sizes - 1
-    nxt[last] = start
-    N = np.zeros((len(sizes), 3))
-    np.add.at(N, poly, np.cross(P, P[nxt]))
-    return N
+    nxt[start + sizes - 1] = start
+    c = _cross(P, P[nxt])
+    N = np.stack([np.bincount(poly, weights=c[:, k], minlength=len(sizes)) for k in range(3)], axis=1)
+    return N, nxt
 
 
 def _ear_clip(Q: np.ndarray) -> np.ndarray | None:
@@ -118,22 +126,19 @@ def triangulate_polygons(V: np.ndarray, polys) -> tuple[np.ndarray, np.ndarray, 
         Polygons triangulated by ear clipping instead of a fan (a polygon that
         cannot be, e.g. self-intersecting or all corners on a line, keeps its fan).
     """
-    sizes = np.fromiter((len(p) for p in polys), dtype=np.int64, count=len(polys))
+    sizes = np.fromiter(map(len, polys), dtype=np.int64, count=len(polys))
     C, polygon, start = _fan(sizes)
     big = np.flatnonzero(sizes > 3)
     if not len(big):
         return C, polygon, 0
-    flat = np.fromiter((i for p in polys for i in p), dtype=np.int64, count=int(sizes.sum()))
+    flat = np.fromiter(chain.from_iterable(polys), dtype=np.int64, count=int(sizes.sum()))
     P = np.asarray(V, dtype=np.float64)[flat]
-    N = _newell(P, sizes, start)
+    N, nxt = _newell(P, sizes, start)
     rows = np.flatnonzero(sizes[polygon] > 3)
     a, b, c = P[C[rows, 0]], P[C[rows, 1]], P[C[rows, 2]]
-    area = np.einsum("ij,ij->i", np.cross(b - a, c - a), N[polygon[rows]])  # 2 area x |N| along the normal
-    edge = np.linalg.norm(P - P[np.r_[1:len(P), 0]], axis=1)  # the last corner's 'next' is fixed below
-    perim = np.zeros(len(sizes))
-    last = start + sizes - 1
-    edge[last] = np.linalg.norm(P[last] - P[start], axis=1)
-    np.add.at(perim, np.repeat(np.arange(len(sizes)), sizes), edge)
+    area = np.einsum("ij,ij->i", _cross(b - a, c - a), N[polygon[rows]])  # 2 area x |N| along the normal
+    edge = np.linalg.norm(P - P[nxt], axis=1)
+    perim = np.bincount(np.repeat(np.arange(len(sizes)), sizes), weights=edge, minlength=len(sizes))
     norm_n = np.linalg.norm(N, axis=1)
     bad = area <= _RTOL * perim[polygon[rows]] ** 2 * norm_n[polygon[rows]]
     redo = np.unique(polygon[rows[bad]])

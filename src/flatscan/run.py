@@ -224,8 +224,10 @@ def _measure(surface: Surface, flat: Flattening, settings: Settings, stress) -> 
     refinement = refinement_section(flat.refinement, surface.F, flat.seconds.get("refine"))
     mds = mds_section(flat.scaling, flat.refined, settings.refine, refinement)
     warning = refinement_warning(refinement)
+    reasons = surface.warnings + (() if warning is None else (warning,))  # missing files first
     distortion, quality = measure(surface.V, surface.F, flat.ST, spectrum_share=mds.spectrum_share,
-                                  settings=settings.quality, extra_reasons=() if warning is None else (warning,))
+                                  settings=settings.quality, extra_reasons=reasons,
+                                  dropped_sizes=surface.cleaning.dropped_component_sizes)
     return dict(mds=mds, stress1=stress, distortion=distortion, quality=quality)
 
 
@@ -255,11 +257,11 @@ def process_scan(sidecar, out_dir, settings: Settings = Settings(), *,
 
 
 def process_mesh_file(path, out_dir, settings: Settings = Settings(), *, mesh_options=None, name: str | None = None,
-                      progress: Callable[[str], None] | None = None) -> dict:
+                      progress: Callable[[str], None] | None = None, allow_outside_paths: bool = False) -> dict:
     """Flatten one OBJ/PLY mesh file with ``mesh_options`` (see :func:`flatscan.config.mesh_options.parse_mesh_options`).
 
-    ``name`` is the scan's name in the summary and in errors (default: the
-    file name). See :func:`flatten_scan`.
+    ``name`` is the scan's name in the summary and in errors (default: the file name); ``allow_outside_paths``
+    lets its ``mtllib`` / ``map_Kd`` / ``TextureFile`` names leave its folder. See :func:`flatten_scan`.
 
     Examples
     --------
@@ -284,4 +286,4 @@ def process_mesh_file(path, out_dir, settings: Settings = Settings(), *, mesh_op
         opts = parse_mesh_options(mesh_options)
     except Exception as exc:  # noqa: BLE001 -- reported like any failure of the scan
         raise ScanError(name, "read", exc) from exc
-    return flatten_scan(MeshSource(path, name, opts), out_dir, settings, progress=progress)
+    return flatten_scan(MeshSource(path, name, opts, allow_outside_paths), out_dir, settings, progress=progress)

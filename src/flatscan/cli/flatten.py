@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,7 +39,10 @@ def settings_from_args(args, *, mesh: bool):
     """
     from flatscan.config.settings import Settings, load_settings
 
-    settings = load_settings(args.config) if args.config else Settings()
+    try:
+        settings = load_settings(args.config) if args.config else Settings()
+    except ValueError as exc:  # a bad --config is a usage error (exit 2), like a bad flag
+        raise CommandError(str(exc)) from None
     overrides = {}
     if args.interpolation:
         overrides["interpolation"] = args.interpolation
@@ -101,7 +105,7 @@ def _mesh_file(args) -> _Job:
 
     settings = settings_from_args(args, mesh=True)
     tex = {} if args.texture is None else {"texture": os.path.realpath(args.texture)}
-    return _Job(MeshSource(args.scan, args.scan.name, _mesh_options(args)), settings,
+    return _Job(MeshSource(args.scan, args.scan.name, _mesh_options(args), args.allow_outside_paths), settings,
                 [args.scan] + ([args.texture] if args.texture is not None else []),
                 lambda: {"mesh": os.path.realpath(args.scan), **tex})
 
@@ -147,6 +151,8 @@ def run(args) -> int:
         error("flatten", explain(exc, out))
         return EXIT_FAILED
     print(f"flattened {summary['scan']} -> {args.out}")
+    if summary.get("quality") == "warning":  # a verdict is never only inside metrics.json
+        print(f"flatscan flatten: warning: {summary.get('quality_reasons')}", file=sys.stderr)
     for key in _SUMMARY_KEYS:
         if key in summary:
             v = summary[key]
@@ -179,6 +185,9 @@ def register(sub) -> None:
     p.add_argument("--cut-plane", type=float, nargs=4, metavar=("NX", "NY", "NZ", "D"),
                    help="mesh files: remove the triangles whose centroid c has n.c < D (file units), e.g. to "
                         "open a closed surface")
+    p.add_argument("--allow-outside-paths", action="store_true",
+                   help="mesh files: read the .mtl and texture files the mesh names even when they lie outside "
+                        "its folder (../, absolute paths, links leading out; refused by default)")
     p.add_argument("--config", type=Path, help="settings YAML (the keys of configs/reference.yaml's defaults)")
     p.add_argument("--interpolation", choices=["landmark", "bilinear"], help="override (u,v)->(s,t) method")
     p.add_argument("--refine", choices=["injective", "none", "smacof"],

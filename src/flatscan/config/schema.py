@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Iterable
 
-from flatscan.config.loader import MarkedDict, MarkedList
+from flatscan.config.loader import MarkedDict, MarkedList, summary
 
 __all__ = [
     "ConfigError", "Problem", "Problems", "check_keys", "as_number", "as_int", "as_bool",
@@ -70,7 +70,16 @@ def describe(value: Any) -> str:
         return "a mapping"
     if isinstance(value, list):
         return "a list"
+    if isinstance(value, str) and len(value) > 60:  # a file's text (a link to /etc/passwd ...): never whole
+        return summary(value)
     return repr(value)
+
+
+def describe_list(value: Any) -> str:
+    """:func:`describe`, a list by its length (where a list was expected: "got a list" would not say why)."""
+    if isinstance(value, list):
+        return f"a list of {len(value)} item{'s' if len(value) != 1 else ''}" if value else "an empty list"
+    return describe(value)
 
 
 def join(path: str, key: Any) -> str:

@@ -23,7 +23,7 @@ _EXPORTS = {
     "GridMesh": "flatscan.core.mesh",
     "triangulate_grid": "flatscan.core.mesh",
     "clean_mesh": "flatscan.core.mesh.checks",
-    "CleanMesh": "flatscan.core.mesh.checks",
+    "CleanMesh": "flatscan.core.mesh.report",
     "grid_footprint": "flatscan.core.mesh.triangulate",
     "distortion_summary": "flatscan.core.metrics",
     "pair_sample": "flatscan.core.metrics",

@@ -237,6 +237,9 @@ class Surface:
     V_file : ndarray, shape (n, 3), float64, optional
         The vertices in the file's own coordinates and units (the output
         meshes are written in them); with ``vertex_file``.
+    warnings : tuple of str
+        What the front end could not do as the file asked (a named ``.mtl``
+        or texture that is missing): reasons of the quality verdict.
 
     Examples
     --------
@@ -261,6 +264,7 @@ class Surface:
     info: CaptureInfo | MeshFileInfo | None = None
     vertex_file: np.ndarray | None = None
     V_file: np.ndarray | None = None
+    warnings: tuple[str, ...] = ()
 
     def __post_init__(self):
         V, F = check_mesh(self.V, self.F)

@@ -17,19 +17,18 @@ import json
 import os
 import re
 import shutil
-import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterable
 
 from flatscan.formats.atomic import write_text
+from flatscan.outputs.tmpnames import NAME_MAX, TMP_PREFIX, make_tmp_dir, name_too_long, tmp_stem  # noqa: F401
 
 
 __all__ = ["atomic_output_dir", "remove_stale", "write_json", "write_text", "write_marker", "read_marker",
            "check_output_target", "disk_full_message", "list_outputs", "foreign_files", "OutputTargetError", "RUN_JSON", "TMP_PREFIX",
-           "BATCH_ROOT_FILES"]
+           "BATCH_ROOT_FILES", "NAME_MAX", "tmp_stem"]
 
-TMP_PREFIX = ".tmp-"
 RUN_JSON = "run.json"
 KINDS = ("scan", "batch", "compare", "sequence")
 # What a batch writes into its output root beside the scans' folders: a root without a marker
@@ -232,6 +231,8 @@ def check_output_target(out: str | Path, inputs: Iterable[str | Path] = (), *, k
     given = str(out)
     out = Path(out).resolve()
     label = f"{what} {given}" if given == str(out) else f"{what} {given} ({out})"
+    if name_too_long(out.name):
+        raise OutputTargetError(f"{what}: {name_too_long(out.name)}; nothing was written")
     inputs = [(raw, Path(raw).resolve()) for raw in inputs]
     for raw, src in inputs:
         if out == src:
@@ -334,7 +335,7 @@ def atomic_output_dir(final: str | Path, *, replace: bool = True):
             raise FileExistsError(f"{final}: already exists")
         _replaceable(final)
     final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{final.name}.", dir=final.parent))
+    tmp = make_tmp_dir(final, OutputTargetError)
     try:
         yield tmp
         from flatscan.formats.atomic import _umask
@@ -347,7 +348,7 @@ def atomic_output_dir(final: str | Path, *, replace: bool = True):
             if _exchange(tmp, final):  # tmp now holds the old result
                 shutil.rmtree(tmp, ignore_errors=True)
                 return
-            old = final.with_name(f"{TMP_PREFIX}{final.name}.old.{os.getpid()}")
+            old = final.with_name(f"{TMP_PREFIX}{tmp_stem(final.name)}.old.{os.getpid()}")
             os.replace(final, old)
             os.replace(tmp, final)
             shutil.rmtree(old, ignore_errors=True)

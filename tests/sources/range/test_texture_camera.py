@@ -135,7 +135,7 @@ def test_texture_camera_key_validates():
     ({"R": [[1, 0, 0], [0, 1, 0], [0, 0, 2]]},
      ("texture_camera.R", "not a rotation: R R^T differs from the identity by 3 (tolerance 0.001)")),
     ({"R": [[1, 0, 0], [0, 1, 0], [0, 0, -1]]}, ("texture_camera.R", "not a rotation: det(R) is negative (a reflection)")),
-    ({"T": [1, 2]}, ("texture_camera.T", "expected a list of 3 numbers, got a list")),
+    ({"T": [1, 2]}, ("texture_camera.T", "expected a list of 3 numbers, got a list of 2 items")),
     ({"units": "inch"}, ("texture_camera.units", "expected one of `m`, `cm`, `mm`, `um`, `in`, `ft`, got 'inch' "
                                                  "(did you mean `in`?)")),
     ({"units": "furlong"}, ("texture_camera.units", "expected one of `m`, `cm`, `mm`, `um`, `in`, `ft`, got 'furlong'")),

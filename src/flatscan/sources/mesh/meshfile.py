@@ -33,8 +33,11 @@ shared with the range-grid PLY and grid-OBJ readers of :mod:`flatscan.sources.ra
   groups, smoothing groups, lines and points are ignored. Its vertices and
   triangles agree with trimesh's ``maintain_order=True`` load (tested).
 
-Polygons are split into triangle fans ``(p0, p_i, p_i+1)``, keeping the
-file's winding; ``polygon`` maps every triangle to its polygon.
+Polygons are split into triangles keeping the file's winding: fans
+``(p0, p_i, p_i+1)``, or by ear clipping where a fan would make zero-area or
+overlapping triangles (collinear corners at a T-junction, concave polygons;
+:mod:`flatscan.core.mesh.polygons`); ``polygon`` maps every triangle to its
+polygon.
 
 Frames and conventions
 ----------------------
@@ -49,13 +52,15 @@ opposite of the package's grid convention (:class:`flatscan.core.mesh.GridMesh`)
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import os
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from flatscan.formats.headers import excerpt
+from flatscan.formats.headers import excerpt, require_regular_file
 from flatscan.formats.objread import read_obj_tables
+from flatscan.formats.paths import local_name, named_file
 from flatscan.formats.ply import load_ply, read_ply_tables, write_ply
 
 __all__ = ["MeshFile", "read_mesh", "uv_to_pixel", "write_ply", "MESH_SUFFIXES", "read_obj_tables", "load_ply",
@@ -92,6 +97,13 @@ class MeshFile:
         Per-vertex RGB in [0, 1].
     notes : tuple of str
         What the reader noticed (ignored elements, texture choice ...).
+    resolved_paths : dict
+        ``{role: path}`` of the files read (``mesh``, ``mtl``, ``mtl2`` ...,
+        ``texture``), links followed.
+    missing : tuple of str
+        The ``.mtl`` and texture files the mesh names that are not there,
+        one sentence each (the run's verdict says them: the surface is then
+        shaded, not textured).
     """
 
     path: Path
@@ -104,6 +116,8 @@ class MeshFile:
     texture_path: Path | None
     colors: np.ndarray | None
     notes: tuple[str, ...]
+    resolved_paths: dict = field(default_factory=dict)
+    missing: tuple[str, ...] = ()
 
     @property
     def n_vertices(self) -> int:
@@ -143,7 +157,7 @@ def uv_to_pixel(UV: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     return np.stack([(1.0 - UV[..., 1]) * H - 0.5, UV[..., 0] * W - 0.5], axis=-1)
 
 
-def read_mesh(path: str | Path, *, texture: str | Path | None = None) -> MeshFile:
+def read_mesh(path: str | Path, *, texture: str | Path | None = None, allow_outside_paths: bool = False) -> MeshFile:
     """Read a triangle mesh (OBJ or PLY) with its texture or vertex colours.
 
     Parameters
@@ -153,7 +167,12 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None) -> MeshFil
     texture : str or Path, optional, keyword-only
         Texture image to use instead of the one the file names (the OBJ's
         ``map_Kd`` or the PLY's ``TextureFile`` comment); relative paths are
-        taken relative to the mesh file's folder.
+        taken relative to the mesh file's folder (a name the caller gives:
+        it may lie anywhere).
+    allow_outside_paths : bool, keyword-only
+        Accept ``mtllib``, ``map_Kd`` and ``TextureFile`` names that lead out
+        of the mesh file's folder (``..``, absolute paths, links); refused by
+        default (:func:`flatscan.formats.paths.named_file`).
 
     Returns
     -------
@@ -165,7 +184,8 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None) -> MeshFil
         If ``path`` or the ``texture`` override does not exist.
     ValueError
         On an unknown suffix, a malformed file (naming the file and line), a
-        face index out of range, or several textures in one OBJ.
+        face index out of range, several textures in one OBJ, or a file name
+        leading out of the mesh's folder.
     """
     path = Path(path)
     if not path.is_file():
@@ -180,8 +200,12 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None) -> MeshFil
             override = path.parent / override
         if not override.is_file():
             raise FileNotFoundError(f"texture: {override}: file not found")
-    raw = read_obj_tables(path) if suffix == ".obj" else read_ply_tables(path)
-    V, F, polygon, UV, F_uv, colors, tex_names, notes = raw
+    if suffix == ".obj":
+        V, F, polygon, UV, F_uv, colors, tex_names, notes, files = read_obj_tables(
+            path, allow_outside_paths=allow_outside_paths)
+    else:
+        (V, F, polygon, UV, F_uv, colors, tex_names, notes), files = read_ply_tables(path), {"mtl": [], "missing": []}
+    missing = list(files["missing"])
     _refuse_unwelded(path, V, F)
     notes = list(notes)
     tex_path = None
@@ -193,11 +217,15 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None) -> MeshFil
         raise ValueError(f"{path}: the faces use {len(tex_names)} textures ({', '.join(tex_names)}); "
                          "only one texture per mesh is supported (pass texture= to choose one)")
     elif tex_names:
-        cand = path.parent / tex_names[0]
-        if cand.is_file():
+        cand = named_file(path.parent, local_name(path.parent, tex_names[0], notes), what="texture",
+                          where=str(path), allow_outside=allow_outside_paths)
+        if cand.exists():
+            require_regular_file(cand)  # a FIFO or folder: refused, not waited on
+
             tex_path = cand
         else:
             notes.append(f"texture {tex_names[0]} not found beside the mesh; ignored")
+            missing.append(f"{cand} (the texture {'map_Kd' if suffix == '.obj' else 'TextureFile'}) not found")
     image = None
     if tex_path is not None:
         from flatscan.formats.images import read_color
@@ -206,8 +234,13 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None) -> MeshFil
         if UV is None:
             notes.append(f"texture {tex_path.name} ignored: the mesh has no texture coordinates")
             image, tex_path = None, None
+    resolved = {"mesh": os.path.realpath(path)}
+    resolved.update({f"mtl{i or ''}": os.path.realpath(m) for i, m in enumerate(files["mtl"])})
+    if tex_path is not None:
+        resolved["texture"] = os.path.realpath(tex_path)
     return MeshFile(path=path, V=V, F=F, polygon=polygon, UV=UV, F_uv=F_uv, texture=image,
-                    texture_path=tex_path, colors=colors, notes=tuple(notes))
+                    texture_path=tex_path, colors=colors, notes=tuple(notes), resolved_paths=resolved,
+                    missing=tuple(missing))
 
 
 def _refuse_unwelded(path: Path, V: np.ndarray, F: np.ndarray) -> None:

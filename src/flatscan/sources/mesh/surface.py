@@ -48,11 +48,12 @@ class MeshSource:
     path: Path
     name: str
     options: MeshOptions = MeshOptions()
+    allow_outside_paths: bool = False  # mtllib / map_Kd / TextureFile may lead out of the mesh's folder
 
     def read(self) -> MeshFile:
         """The file as read (its ``texture`` option overriding the file's)."""
         opts = parse_mesh_options(self.options)
-        return read_mesh(self.path, texture=opts.texture)
+        return read_mesh(self.path, texture=opts.texture, allow_outside_paths=self.allow_outside_paths)
 
     def surface(self, mf: MeshFile, settings=None) -> Surface:
         """The file cleaned into a :class:`Surface` (:func:`surface_from_mesh_file`; ``settings`` unused)."""
@@ -122,7 +123,12 @@ def surface_from_mesh_file(mf: MeshFile, options=None, *, name: str | None = Non
     if clean.report.kept_vertices < _MIN_VERTICES:
         raise ValueError(f"the kept component has only {clean.report.kept_vertices} vertices")
     Fp = clean.F[:, [0, 2, 1]]  # package winding
-    F_uv = mf.F_uv[clean.face_old][:, [0, 2, 1]] if mf.F_uv is not None else None
+    F_uv = None
+    if mf.F_uv is not None:
+        F_uv = mf.F_uv[clean.face_old]
+        if clean.flipped is not None:  # the corners of triangles the clean-up re-oriented
+            F_uv[clean.flipped] = F_uv[clean.flipped][:, [0, 2, 1]]
+        F_uv = F_uv[:, [0, 2, 1]]
     start = None
     if opts.start_vertex is not None:
         if not 0 <= opts.start_vertex < mf.n_vertices or clean.vertex_new[opts.start_vertex] < 0:
@@ -141,7 +147,9 @@ def surface_from_mesh_file(mf: MeshFile, options=None, *, name: str | None = Non
                         triangles=mf.n_triangles, polygons=mf.n_polygons, units_m=float(opts.units),
                         texture=str(mf.texture_path) if mf.texture_path else None, has_uv=mf.UV is not None,
                         has_vertex_colors=mf.colors is not None, notes=tuple(mf.notes), cut_plane=cut,
+                        resolved_paths=dict(mf.resolved_paths),
                         options=mesh_options_to_dict(opts), clean_report=dict(cleaning.details))
     return Surface(name=str(name) if name is not None else path.name, V=clean.V * opts.units, F=Fp,
                    colors=_colors(mf, clean, F_uv), cleaning=cleaning, orient_to=align, start_vertex=start,
-                   info=info, vertex_file=clean.vertex_old, V_file=mf.V[clean.vertex_old])
+                   info=info, vertex_file=clean.vertex_old, V_file=mf.V[clean.vertex_old],
+                   warnings=tuple(f"{m}: the flat texture shows grey shading instead" for m in mf.missing))

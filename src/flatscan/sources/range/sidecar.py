@@ -204,6 +204,9 @@ def parse_sidecar(raw: Any, path: Path, *, problems: Problems | None = None,
         return None
     n0 = len(problems.items)
     sc = parse_tree(Sidecar, raw, problems, base_dir=base, given={"path": path, "name": base.name})
+    if sc is not None and sc.depth_is == "ray" and isinstance(sc.camera, Orthographic):  # parallel rays: depth is z
+        problems.add("depth_is", "`ray` needs a pinhole camera {fx, fy, cx, cy}; an orthographic camera's "
+                                 "rays are parallel to z (use `depth_is: z`)", line_of(raw, "depth_is"))
     if isinstance(raw, dict):
         for k in ("range", "texture"):
             if isinstance(raw.get(k), str) and raw[k]:

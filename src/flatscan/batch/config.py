@@ -19,7 +19,9 @@ documented key by key in ``configs/reference.yaml``:
           depth_scale: 0.0002
       - sequence: ../captures/turn/frame_*   # a capture sequence: its frames in one (s, t) plane,
         reference: 0             # into OUT/<name>/ (name: default the last folder, here `turn`)
-    out: ../out/batch            # output root, relative to this file (`--out` overrides)
+      - s3://lab-scans/2026/*/   # URLs too (s3://, gs://, az://, memory://; file:// is a path)
+    out: ../out/batch            # output root, relative to this file (`--out` overrides); or a URL prefix
+    storage_options: {}          # passed to fsspec for every URL (credentials: prefer AWS_* / ~/.aws)
     executor: processes          # processes | serial | dask, or a mapping {type, workers, address}
     allow_outside_paths: false   # sidecars may name files outside their scan folder (default: refused)
     defaults:                    # settings for every scan (flatscan.config.settings)
@@ -36,7 +38,7 @@ import difflib
 import importlib.util
 import os
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -48,13 +50,14 @@ from flatscan.config.schema import (
 )
 from flatscan.config.settings import SETTINGS_KEYS, Settings, parse_settings
 from flatscan.outputs import check_output_target
+from flatscan.storage import default_mirror, is_url, local_path, url_of
 
 __all__ = [
     "BatchConfig", "BatchConfigError", "BatchError", "ExecutorConfig", "ScanJob", "load_batch_config",
     "parse_batch_config", "default_workers", "TOP_KEYS", "ENTRY_KEYS", "EXECUTORS", "RESERVED_NAMES",
 ]
 
-TOP_KEYS = ["scans", "out", "executor", "defaults", "allow_outside_paths"]
+TOP_KEYS = ["scans", "out", "executor", "defaults", "allow_outside_paths", "storage_options"]
 EXECUTOR_KEYS = ["type", "workers", "address"]
 EXECUTORS = ["processes", "serial", "dask"]
 _ADDRESS = re.compile(r"^(?:[a-z][a-z0-9+.-]*://\S+|[^\s/:]+:\d+)$")
@@ -101,6 +104,8 @@ class BatchConfig:
     defaults: Settings
     out_line: int = 0  # line of `out:` in the config; 0 when given by --out
     sequences: tuple = ()  # SequenceJob of each `sequence:` entry (flatscan.sequence.config)
+    # `storage_options:` for every URL (fsspec); may hold credentials: never shown
+    storage_options: dict = field(default_factory=dict, repr=False, compare=False)
 
     def inputs(self) -> list[Path]:
         """Every path the batch reads: scan folders, sidecar files, range, texture and mesh files, images."""
@@ -133,6 +138,11 @@ class BatchConfig:
             A ValueError naming the output root and the input (or what is there).
         """
         what = f"{self.path}:{self.out_line}: out:" if self.out_line else "--out"
+        if url_of(self.out) is not None:  # an out: prefix on object storage
+            from flatscan.batch.remote import check_out
+
+            check_out(self.out, self.inputs(), self.storage_options, what)
+            return self.out
         return check_output_target(self.out, self.inputs(), kind="batch", what=what)
 
 
@@ -232,7 +242,8 @@ def _defaults(raw: Any, problems: Problems, base_dir: Path, line: int) -> Settin
 def _out(raw: Any, out: str | Path | None, problems: Problems, base_dir: Path, line: int,
          present: bool) -> Path:
     if out is not None:
-        return abspath(out)
+        out = local_path(str(out))
+        return default_mirror().local(out.rstrip("/")) if is_url(out) else abspath(out)
     if not present:
         problems.add("out", "required key is missing (the output root; or give --out DIR)", line)
         return abspath(base_dir / "out")
@@ -242,7 +253,23 @@ def _out(raw: Any, out: str | Path | None, problems: Problems, base_dir: Path, l
     if bad_path_chars(value):
         problems.add("out", f"control characters in the path {value!r}", line)
         return abspath(base_dir / "out")
+    value = local_path(value)
+    if is_url(value):
+        return default_mirror().local(value.rstrip("/"))
     return abspath(base_dir / os.path.expanduser(value))
+
+
+def _storage_options(raw: Any, problems: Problems, line: int) -> dict:
+    """``storage_options:``: a mapping passed to fsspec as it is (its values are never echoed)."""
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict) or not all(isinstance(k, str) for k in raw):
+        problems.add("storage_options", f"expected a mapping of fsspec options (key: value), got {describe(raw)}",
+                     line)
+        return {}
+    from flatscan.batch.sources import plain
+
+    return plain(dict(raw))
 
 
 def _sequences(scans: Any, base_dir: Path, src: str, problems: Problems, defaults: Settings, jobs) -> list:
@@ -321,6 +348,7 @@ def parse_batch_config(raw: Any, path: str | Path, *, out: str | Path | None = N
                          line_of(raw, "executor"))
     defaults = _defaults(raw.get("defaults"), problems, base_dir, line_of(raw, "defaults"))
     out_root = _out(raw.get("out"), out, problems, base_dir, line_of(raw, "out"), "out" in raw)
+    options = _storage_options(raw.get("storage_options"), problems, line_of(raw, "storage_options"))
 
     jobs, seqs = [], []
     if "scans" in raw:
@@ -328,14 +356,19 @@ def parse_batch_config(raw: Any, path: str | Path, *, out: str | Path | None = N
         if as_bool(allow, "allow_outside_paths", problems, line_of(raw, "allow_outside_paths")) is None:
             allow = False
         jobs = resolve_jobs(raw["scans"], line_of(raw, "scans"), base_dir=base_dir, out_root=out_root,
-                            defaults=defaults, src=src, col=col, problems=problems, allow_outside=allow)
+                            defaults=defaults, src=src, col=col, problems=problems, allow_outside=allow,
+                            storage_options=options)
         seqs = _sequences(raw["scans"], base_dir, src, problems, defaults, jobs)
+        if seqs and url_of(out_root) is not None:
+            problems.add("out", "sequence entries write to a folder on disk; object storage is for scans only "
+                                "(give the sequences a batch config of their own)", line_of(raw, "out"))
     col.take(src, problems)
     # the config's problems first, in line order; then each sidecar's, as found
     col.items.sort(key=lambda sp: (0, sp[1].line) if sp[0] == src else (1, 0))
     col.raise_if_any()
     return BatchConfig(path=path, scans=tuple(jobs), out=out_root, executor=executor, defaults=defaults,
-                       out_line=line_of(raw, "out") if out is None else 0, sequences=tuple(seqs))
+                       out_line=line_of(raw, "out") if out is None else 0, sequences=tuple(seqs),
+                       storage_options=options)
 
 
 def load_batch_config(path: str | Path, *, out: str | Path | None = None) -> BatchConfig:

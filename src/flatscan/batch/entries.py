@@ -26,6 +26,7 @@ from flatscan.sources import MESH_SUFFIXES
 from flatscan.sources.range import sidecar_keys
 from flatscan.sources.range.sidecar import KEYS as SIDECAR_KEYS
 from flatscan.sources import SIDECAR_NAME, parse_sidecar
+from flatscan.storage import StorageError, is_url, local_path
 
 __all__ = ["ENTRY_KEYS", "RESERVED_NAMES", "resolve_jobs", "abspath", "bad_path_chars"]
 
@@ -129,12 +130,25 @@ def _scan_entries(raw: Any, problems: Problems, line: int):
 
 
 def _resolve_paths(i: int, item: dict | None, path: str, base_dir: Path, out_root: Path,
-                   problems: Problems, ln: int) -> list[Path]:
+                   problems: Problems, ln: int, storage_options: dict | None = None) -> list[Path]:
     pp = f"scans[{i}]" if item is None else f"scans[{i}].path"
     pln = line_of(item, "path") if item is not None else ln
     if bad_path_chars(path):
         problems.add(pp, f"control characters in the path {path!r}", pln)
         return []
+    path = local_path(path)
+    if is_url(path):  # object storage: listed once, sidecars fetched into the local mirror
+        from flatscan.batch.remote import stage_entry
+
+        try:
+            found = stage_entry(path, storage_options or {}, out_root, MESH_SUFFIXES)
+        except StorageError as exc:
+            problems.add(pp, str(exc), pln)
+            return []
+        if not found:
+            problems.add(pp, f"{path!r} matches no scan folder, sidecar or mesh file" if _GLOB_CHARS.search(path)
+                         else f"{path!r} does not exist", pln)
+        return found
     try:
         if _GLOB_CHARS.search(path):
             found, in_out = _matches(path, base_dir, out_root)
@@ -325,18 +339,20 @@ def _source(i, item, target, n_targets, src, col, problems, ln, allow_outside):
 
 
 def resolve_jobs(scans: Any, scans_line: int, *, base_dir: Path, out_root: Path, defaults: Settings, src: str,
-                 col, problems: Problems, allow_outside: bool = False) -> list[ScanJob]:
+                 col, problems: Problems, allow_outside: bool = False,
+                 storage_options: dict | None = None) -> list[ScanJob]:
     """The jobs of a ``scans:`` list, in order; every problem recorded.
 
     ``problems`` collects the batch file's problems, ``col`` (``add(source,
     Problem)``) those of the sidecar files the entries name. ``allow_outside``
-    lets sidecars name files outside their scan folder (``allow_outside_paths: true``).
+    lets sidecars name files outside their scan folder (``allow_outside_paths: true``);
+    ``storage_options`` go to fsspec for URL entries (:func:`flatscan.batch.remote.stage_entry`).
     """
     jobs: list[ScanJob] = []
     names = _Names()
     folders: dict[tuple, tuple[int, int]] = {}
     for i, item, spath, ln in _scan_entries(scans, problems, scans_line):
-        targets = _resolve_paths(i, item, spath, base_dir, out_root, problems, ln)
+        targets = _resolve_paths(i, item, spath, base_dir, out_root, problems, ln, storage_options)
         settings = defaults
         if item is not None:
             settings = parse_settings(item, problems, prefix=f"scans[{i}]", base_dir=base_dir, base=defaults)

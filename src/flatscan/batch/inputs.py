@@ -70,5 +70,12 @@ def _check_mesh_inputs(job: ScanJob) -> list[str]:
 
 
 def check_inputs(config: BatchConfig) -> dict[str, list[str]]:
-    """``{scan name: problems}`` for every scan of the batch (empty lists when fine)."""
-    return {job.name: check_scan_inputs(job) for job in config.scans}
+    """``{scan name: problems}`` for every scan of the batch (empty lists when fine).
+
+    A scan on object storage: each URL exists (from the listing the config
+    made) and its first bytes read (:func:`flatscan.batch.remote.check_inputs`).
+    """
+    from flatscan.batch.remote import check_inputs as check_urls, is_remote
+
+    return {job.name: check_urls(job, config.storage_options) if is_remote(job) else check_scan_inputs(job)
+            for job in config.scans}

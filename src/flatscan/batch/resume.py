@@ -1,8 +1,9 @@
 """Resume: what a scan's result depends on, and whether ``OUT/<name>/`` already holds it.
 
 A scan is skipped when ``OUT/<name>/run.json`` holds the same key -- the
-SHA-256 of the resolved sidecar and settings, the input files' SHA-256 and the
-flatscan version -- and every output it lists is there with its size.
+SHA-256 of the resolved sidecar and settings, the input files' SHA-256 (their
+ETags on object storage) and the flatscan version -- and every output it lists
+is there with its size.
 
 A sequence entry is skipped the same way (:func:`sequence_key`,
 :func:`sequence_up_to_date`): its key covers every frame's scan key, in order
@@ -55,18 +56,29 @@ def scan_key(sidecar: dict, settings: dict, inputs: dict) -> str:
     from flatscan import __version__
 
     # extras name files by path: put their hashes in instead
-    swap = {v["path"]: "sha256:" + v["sha256"] for role, v in inputs.items() if role.startswith("extra")}
+    swap = {v["path"]: _content(v) for role, v in inputs.items() if role.startswith("extra")}
     sc = _swap({k: v for k, v in sidecar.items() if k not in ("name", "range", "texture")}, swap)
     st = json.loads(json.dumps(settings))
     st.get("chessboard", {}).pop("image", None)
     doc = {"flatscan": __version__, "sidecar": sc, "settings": st,
-           "inputs": {role: v["sha256"] for role, v in sorted(inputs.items())}}
+           "inputs": {role: v["sha256"] if "sha256" in v else _content(v) for role, v in sorted(inputs.items())}}
     text = json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=True)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-def up_to_date(final: Path, key: str) -> dict | None:
-    """The stored run.json when ``final`` holds complete results for ``key``."""
+def _content(v: dict) -> str:
+    """What identifies an input's bytes: its SHA-256, or its ETag on object storage."""
+    return "sha256:" + v["sha256"] if "sha256" in v else "etag:" + v["etag"]
+
+
+def up_to_date(final: Path, key: str, storage_options: dict | None = None) -> dict | None:
+    """The stored run.json when ``final`` holds complete results for ``key`` (a URL prefix's too)."""
+    from flatscan.storage import url_of
+
+    if url_of(final) is not None:
+        from flatscan.batch.remote import up_to_date as remote_up_to_date
+
+        return remote_up_to_date(final, key, storage_options or {})
     try:
         run = json.loads((final / RUN_JSON).read_text(encoding="utf-8"))
     except (OSError, ValueError):
@@ -90,8 +102,15 @@ def _files_intact(folder: Path, listed, skip: str | None = None) -> bool:
 
 
 
-def input_hashes(job: ScanJob) -> dict[str, dict]:
-    """``{role: {path, sha256, bytes}}`` of every file the scan reads (OSError when one does not open)."""
+def input_hashes(job: ScanJob, storage_options: dict | None = None) -> dict[str, dict]:
+    """``{role: {path, sha256, bytes}}`` of every file the scan reads (OSError when one does not open).
+
+    Files on object storage are identified by their ETag instead (``{path: URL, etag, bytes}``).
+    """
+    from flatscan.batch.remote import input_hashes as remote_hashes, is_remote
+
+    if is_remote(job):
+        return remote_hashes(job, storage_options or {})
     inputs = {}
     for role, p in scan_inputs(job).items():
         inputs[role] = {"path": str(p), "sha256": file_sha256(p), "bytes": p.stat().st_size}

@@ -35,7 +35,9 @@ from flatscan.batch.sources import scan_inputs, sidecar_to_dict, source_to_dict
 from flatscan.batch.summary import STATUSES, SUMMARY_COLUMNS, BatchLog, BatchResult, log, log_record, write_summary
 from flatscan.batch.task import Task, now, record, run_task
 from flatscan.config.settings import settings_to_dict
+from flatscan.batch.remote import RemoteSpec, display, is_remote, publish, pull_log, to_urls
 from flatscan.outputs import remove_stale
+from flatscan.storage import StorageError, default_mirror, url_of
 
 __all__ = ["BatchResult", "BatchError", "Task", "run_batch", "run_task", "scan_inputs", "scan_key",
            "sidecar_to_dict", "file_sha256", "quality_warning", "STATUSES", "SUMMARY_COLUMNS", "RUN_JSON",
@@ -68,12 +70,16 @@ def _lock(out: Path):
 def _prepare(config: BatchConfig, force: bool, process: Callable | None) -> list:
     """Per scan: a Task to run, or a finished record (skipped, or failed reading inputs)."""
     out = []
+    opts = config.storage_options
     for job in config.scans:
         final = config.out / job.name
-        sc_dict = source_to_dict(job.source)
+        sc_dict = to_urls(source_to_dict(job.source))  # a mirror path is its URL (the key stays the same)
         st_dict = settings_to_dict(job.settings)
         try:
-            inputs = input_hashes(job)
+            inputs = input_hashes(job, opts)
+        except StorageError as exc:
+            out.append(record(job.name, "failed", stage="read", error=str(exc)))
+            continue
         except FileNotFoundError as exc:
             out.append(record(job.name, "failed", stage="read", error=f"{exc.filename}: file not found"))
             continue
@@ -82,15 +88,20 @@ def _prepare(config: BatchConfig, force: bool, process: Callable | None) -> list
                               error=f"{exc.filename}: cannot read ({exc.strerror or exc})"))
             continue
         key = scan_key(sc_dict, st_dict, inputs)
-        stored = None if force else up_to_date(final, key)
+        stored = None if force else up_to_date(final, key, opts)
         if stored is not None:
             out.append(record(job.name, "skipped", seconds=float(stored.get("seconds") or 0.0),
-                              folder=str(final), key=key, metrics=stored.get("metrics") or {}))
+                              folder=display(final), key=key, metrics=stored.get("metrics") or {}))
             continue
+        remote = url_of(final) is not None or is_remote(job)
+        files = scan_inputs(job)
         out.append(Task(name=job.name, sidecar=job.source, settings=job.settings, out=str(config.out), key=key,
                         inputs=inputs, config={"scan": job.name, "sidecar": sc_dict, "settings": st_dict},
                         batch_config=str(config.path), process=process,
-                        resolved_paths={role: os.path.realpath(p) for role, p in scan_inputs(job).items()}))
+                        resolved_paths={role: url_of(p) or os.path.realpath(p) for role, p in files.items()},
+                        storage=RemoteSpec(root=str(default_mirror().root), options=opts,
+                                           inputs=tuple(u for u in map(url_of, files.values()) if u))
+                        if remote else None))
     return out
 
 
@@ -149,12 +160,18 @@ def _finish(config: BatchConfig, rows: dict, interrupted: bool, strict: bool, st
     result = BatchResult(rows=tuple(ordered), interrupted=interrupted, out=config.out,
                          exit_code=130 if interrupted else (1 if failed else 0), sequences=tuple(sequences or ()))
     write_summary(config, result, started, time.perf_counter() - t0)
-    try:  # the page over all scans; a failure here must not cost the batch its results
-        from flatscan.report.html import write_report
+    if url_of(config.out) is not None:  # the summary goes to the out prefix (the log at the very end)
+        try:
+            publish(config.out, ("summary.json", "summary.csv"), config.storage_options)
+        except StorageError as exc:
+            log.error("summary not uploaded: %s", exc)
+    else:
+        try:  # the page over all scans; a failure here must not cost the batch its results
+            from flatscan.report.html import write_report
 
-        write_report(config.out)
-    except Exception as exc:  # noqa: BLE001
-        log.warning("report.html not written: %s", exc)
+            write_report(config.out)
+        except Exception as exc:  # noqa: BLE001
+            log.warning("report.html not written: %s", exc)
     c = result.counts
     seqs = ""
     if result.sequences:
@@ -162,7 +179,7 @@ def _finish(config: BatchConfig, rows: dict, interrupted: bool, strict: bool, st
         seqs = "; sequences: " + ", ".join(f"{v} {k}" for k, v in n.items() if v)
     log.info("done in %.1f s: %d ok, %d failed, %d skipped%s%s; summary in %s", time.perf_counter() - t0,
              c["ok"], c["failed"], c["skipped"], f", {c['interrupted']} interrupted" if interrupted else "", seqs,
-             config.out / "summary.csv")
+             display(config.out / "summary.csv"))
     return result
 
 
@@ -172,7 +189,7 @@ def _announce(config: BatchConfig, tasks: list[Task], rows: dict) -> None:
     workers = "" if ex.type == "serial" else (
         f", {ex.address}" if ex.address else f", {min(ex.n_workers, max(1, len(tasks)))} workers")
     log.info("flatscan run %s: %d scans (%d to run), executor %s%s, out %s", config.path, len(config.scans),
-             len(tasks), ex.type, workers, config.out)
+             len(tasks), ex.type, workers, display(config.out))
     for rec in rows.values():
         log_record(rec)
 
@@ -209,7 +226,10 @@ def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None
     ------
     BatchError
         The output root cannot be used (it overlaps an input, is locked by
-        another run or is not writable), or the executor cannot start.
+        another run or is not writable; a prefix on object storage holds
+        objects flatscan did not write or cannot be listed), or the executor
+        cannot start. A URL ``out:`` gets the summary when the scans are done
+        and ``flatscan.log`` last (no ``report.html``: ``flatscan report`` makes it).
     """
     from tqdm import tqdm
 
@@ -225,6 +245,9 @@ def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None
         lock = _lock(out)
     except OSError as exc:
         raise BatchError(f"{out}: cannot use the output root ({exc.strerror or exc})") from None
+    remote = url_of(out) is not None
+    if remote:  # this run's log lines go after the earlier runs'
+        pull_log(out, config.storage_options)
     logs = BatchLog()
     logs.start(out, log_to_stderr)
     bar = None
@@ -253,3 +276,12 @@ def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None
             bar.close()
         logs.stop()
         lock.close()
+        if remote:
+            _publish_log(config)
+
+
+def _publish_log(config: BatchConfig) -> None:
+    try:
+        publish(config.out, ("flatscan.log",), config.storage_options)
+    except StorageError as exc:
+        print(f"flatscan run: flatscan.log not uploaded: {exc}", file=sys.stderr)

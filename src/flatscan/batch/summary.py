@@ -24,6 +24,7 @@ from flatscan.batch.config import BatchConfig
 from flatscan.batch.sources import plain
 from flatscan.batch.task import now
 from flatscan.outputs import write_json, write_text
+from flatscan.storage import url_of
 
 __all__ = ["STATUSES", "SUMMARY_COLUMNS", "BatchResult", "BatchLog", "log", "log_record", "write_summary"]
 
@@ -144,7 +145,7 @@ def write_summary(config: BatchConfig, result: BatchResult, started: str, second
 
     rows = [{k: v for k, v in r.items() if k != "traceback"} for r in result.rows]
     write_json(config.out / "summary.json", {
-        "config": str(config.path), "out": str(config.out), "flatscan": __version__, "started": started,
+        "config": str(config.path), "out": url_of(config.out) or str(config.out), "flatscan": __version__, "started": started,
         "finished": now(), "seconds": seconds, "executor": dataclasses.asdict(config.executor),
         "interrupted": result.interrupted, "exit_code": result.exit_code, "counts": result.counts, "scans": rows,
         "sequences": list(result.sequences)})

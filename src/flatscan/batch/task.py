@@ -56,6 +56,7 @@ class Task:
     batch_config: str
     process: Callable | None = None
     resolved_paths: dict | None = None  # {role: the input file with its links followed}, for run.json
+    storage: object | None = None  # a flatscan.batch.remote.RemoteSpec when inputs or outputs are URLs
 
 
 def now() -> str:
@@ -86,6 +87,10 @@ def run_task(task: Task) -> dict:
     ``traceback``). ``KeyboardInterrupt`` propagates after the temporary folder
     is removed. Warnings raised by the scan are recorded, not printed.
     """
+    if task.storage is not None:  # object storage: inputs fetched, result uploaded, by this worker
+        from flatscan.batch.remote import run_remote
+
+        return run_remote(task, run_task)
     t0 = time.perf_counter()
     started = now()
     final = Path(task.out) / task.name

@@ -50,6 +50,16 @@ def load_config(args, command: str):
         overrides["workers"] = args.workers
     if overrides:
         cfg = dataclasses.replace(cfg, executor=dataclasses.replace(cfg.executor, **overrides))
+    from flatscan.storage import url_of
+
+    if url_of(cfg.out) is not None:  # a prefix on object storage: listed once, refused with exit 2
+        from flatscan.outputs import OutputTargetError
+
+        try:
+            cfg.check_out()
+        except OutputTargetError as exc:
+            raise CommandError(str(exc)) from None
+        return cfg
     inputs = [p for job in cfg.scans for p in job_inputs(job)]
     checked_out(cfg.out, inputs, kind="batch", what="cannot use the output root")
     return cfg

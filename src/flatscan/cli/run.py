@@ -54,7 +54,7 @@ def register(sub) -> None:
                     "an input. Exit code 0 all ok, 1 some scan failed (--strict: or has a quality warning), "
                     "2 config or OUT error, 130 interrupted (rerun to finish).")
     p.add_argument("config", type=Path, help="batch config YAML")
-    p.add_argument("--out", type=Path, help="output root (overrides `out:` of the config)")
+    p.add_argument("--out", help="output root, a folder or a URL prefix (overrides `out:` of the config)")
     p.add_argument("--force", action="store_true", help="redo scans whose results are up to date")
     p.add_argument("--strict", action="store_true",
                    help="a scan whose quality verdict is a warning counts as failed (exit 1)")

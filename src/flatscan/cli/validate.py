@@ -15,10 +15,13 @@ __all__ = ["register", "main_validate"]
 
 
 def _job_line(job, mark: str, width: int) -> str:
+    from flatscan.batch.remote import display
+
     s = job.settings
     src = getattr(job.sidecar, "range", None)
+    src = display(src) if src is not None else None
     if src is None:  # a mesh file: farthest-point landmarks
-        return (f"  {mark:6s} {job.name:{width}s}  {job.sidecar.path}  mesh, {job.sidecar.options.landmarks} "
+        return (f"  {mark:6s} {job.name:{width}s}  {display(job.sidecar.path)}  mesh, {job.sidecar.options.landmarks} "
                 f"landmarks, {s.geodesic.method}, refine {s.refine}")
     return (f"  {mark:6s} {job.name:{width}s}  {src}  landmarks {s.landmarks.grid[0]}x"
             f"{s.landmarks.grid[1]}, {s.geodesic.method}, {s.interpolation}, refine {s.refine}")
@@ -35,6 +38,7 @@ def main_validate(args) -> int:
 def _main_validate(args) -> int:
     """``flatscan validate``: exit 0 valid, 1 some input does not open, 2 config error."""
     from flatscan.batch.inputs import check_inputs
+    from flatscan.batch.remote import display
 
     cfg = load_config(args, "validate")
     if cfg is None:
@@ -43,7 +47,7 @@ def _main_validate(args) -> int:
     ex = cfg.executor
     where = "" if ex.type == "serial" else (f" at {ex.address}" if ex.address else f", {ex.n_workers} workers")
     print(f"{cfg.path}: {len(cfg.scans)} scan{'s' if len(cfg.scans) != 1 else ''}, executor {ex.type}{where}, "
-          f"out {cfg.out}")
+          f"out {display(cfg.out)}")
     width = max([len(j.name) for j in cfg.scans] + [len(q.name) for q in cfg.sequences], default=4)
     for job in cfg.scans:
         print(_job_line(job, "FAILED" if job.name in bad else "ok", width))
@@ -67,5 +71,5 @@ def register(sub) -> None:
                     "root), then check that every input file exists and opens, reading headers only. Exit code "
                     "0 valid, 1 some input does not open, 2 config or output root error.")
     p.add_argument("config", type=Path, help="batch config YAML")
-    p.add_argument("--out", type=Path, help="output root (overrides `out:` of the config)")
+    p.add_argument("--out", help="output root, a folder or a URL prefix (overrides `out:` of the config)")
     p.set_defaults(func=main_validate)

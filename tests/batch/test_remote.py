@@ -46,3 +46,121 @@ def test_s3_to_s3_batch_writes_every_output_and_the_summary(s3_bucket, tmp_path)
         "a": ("ok", f"s3://{bucket}/out/a"), "b": ("ok", f"s3://{bucket}/out/b")}
     assert summary["out"] == f"s3://{bucket}/out"
     assert fs.exists(f"{bucket}/out/summary.csv") and fs.exists(f"{bucket}/out/flatscan.log")
+
+
+def test_a_rerun_skips_both_scans_and_rewrites_no_scan_object_force_redoes(s3_bucket, tmp_path, capsys):
+    fs, bucket = s3_bucket
+    put_scans(fs, bucket, tmp_path)
+    cfg = write_config(tmp_path, bucket)
+    assert cli_main(["run", str(cfg)]) == 0
+    before = {p: (i["ETag"], i["LastModified"]) for p, i in fs.find(f"{bucket}/out", detail=True).items()}
+    fs.invalidate_cache()
+    assert cli_main(["run", str(cfg)]) == 0
+    fs.invalidate_cache()
+    after = {p: (i["ETag"], i["LastModified"]) for p, i in fs.find(f"{bucket}/out", detail=True).items()}
+    scan_objects = {p for p in before if p.split("/")[2] in ("a", "b")}
+    assert len(scan_objects) >= 10 and {p: after[p] for p in scan_objects} == {p: before[p] for p in scan_objects}
+    assert set(after) == set(before)  # nothing added, nothing removed
+    summary = json.loads(fs.cat(f"{bucket}/out/summary.json"))
+    assert [r["status"] for r in summary["scans"]] == ["skipped", "skipped"]
+    log = fs.cat(f"{bucket}/out/flatscan.log").decode()
+    assert log.count("flatscan run ") == 2 and "skipped  a (up to date)" in log  # appended, not replaced
+
+    # a changed input (new ETag) redoes its scan only; --force redoes both
+    fakes.write_tiny_scan(tmp_path / "scans" / "b", amplitude=0.009)
+    fs.put_file(str(tmp_path / "scans" / "b" / "range.exr"), f"{bucket}/scans/b/range.exr")
+    assert cli_main(["run", str(cfg)]) == 0
+    summary = json.loads(fs.cat(f"{bucket}/out/summary.json"))
+    assert [r["status"] for r in summary["scans"]] == ["skipped", "ok"]
+    fs.invalidate_cache()
+    a_run = fs.info(f"{bucket}/out/a/run.json")["LastModified"]
+    assert cli_main(["run", str(cfg), "--force"]) == 0
+    fs.invalidate_cache()
+    assert fs.info(f"{bucket}/out/a/run.json")["LastModified"] >= a_run
+    assert [r["status"] for r in json.loads(fs.cat(f"{bucket}/out/summary.json"))["scans"]] == ["ok", "ok"]
+    assert not fs.exists(f"{bucket}/out/a/.flatscan-upload.json")
+
+
+@pytest.mark.parametrize("where", ["foreign.txt", "a/notes.txt", "other/thing.bin"])
+def test_an_out_prefix_holding_a_foreign_object_is_refused_with_exit_2_and_left_unchanged(
+        s3_bucket, tmp_path, capsys, where):
+    fs, bucket = s3_bucket
+    put_scans(fs, bucket, tmp_path)
+    cfg = write_config(tmp_path, bucket)
+    if where.startswith("a/"):  # a user's file inside a scan's finished result
+        assert cli_main(["run", str(cfg)]) == 0
+    fs.pipe(f"{bucket}/out/{where}", b"not flatscan's")
+    fs.invalidate_cache()
+    before = etags(fs, f"{bucket}/out")
+    capsys.readouterr()
+    assert cli_main(["run", str(cfg), "--force"]) == 2
+    err = capsys.readouterr().err
+    assert f"s3://{bucket}/out: holds 1 object flatscan did not write ({where})" in err
+    assert "nothing was written" in err
+    fs.invalidate_cache()
+    assert etags(fs, f"{bucket}/out") == before
+    assert cli_main(["validate", str(cfg)]) == 2
+
+
+def test_an_out_prefix_inside_or_holding_an_input_is_refused(s3_bucket, tmp_path, capsys):
+    fs, bucket = s3_bucket
+    put_scans(fs, bucket, tmp_path)
+    cfg = write_config(tmp_path, bucket, out="scans/a/out")
+    assert cli_main(["run", str(cfg)]) == 2
+    assert f"s3://{bucket}/scans/a/out: lies inside the input s3://{bucket}/scans/a" in capsys.readouterr().err
+    cfg = write_config(tmp_path, bucket, out="scans")  # the glob's folders are in the output root: no scans
+    assert cli_main(["run", str(cfg)]) == 2
+    assert f"'s3://{bucket}/scans/*/' matches only 2 paths inside the output root s3://{bucket}/scans " \
+           f"(s3://{bucket}/scans/a ...)" in capsys.readouterr().err
+    cfg.write_text(f"scans: ['s3://{bucket}/scans/a']\nout: s3://{bucket}/scans\n")
+    assert cli_main(["run", str(cfg)]) == 2
+    assert f"s3://{bucket}/scans: holds the input s3://{bucket}/scans/a" in capsys.readouterr().err
+    fs.invalidate_cache()
+    assert not fs.exists(f"{bucket}/scans/a/out") and not fs.exists(f"{bucket}/scans/summary.json")
+
+
+def test_a_missing_bucket_is_named_for_scans_and_for_out(s3_bucket, tmp_path, capsys):
+    fs, bucket = s3_bucket
+    put_scans(fs, bucket, tmp_path, names=("a",))
+    cfg = tmp_path / "batch.yaml"
+    cfg.write_text(f"scans: ['s3://no-such-bucket-{bucket}/scans/*/']\nout: s3://{bucket}/out\n")
+    assert cli_main(["validate", str(cfg)]) == 2
+    assert f"s3://no-such-bucket-{bucket}/scans: the bucket 'no-such-bucket-{bucket}' does not exist" in \
+        capsys.readouterr().err
+    cfg = write_config(tmp_path, bucket)
+    assert cli_main(["run", str(cfg), "--out", f"s3://gone-{bucket}/out"]) == 2
+    assert f"s3://gone-{bucket}/out: the bucket 'gone-{bucket}' does not exist; nothing was written" in \
+        capsys.readouterr().err
+
+
+def test_permission_denied_is_named(s3_bucket, tmp_path, capsys, monkeypatch):
+    import moto.settings
+
+    fs, bucket = s3_bucket
+    put_scans(fs, bucket, tmp_path, names=("a",))
+    cfg = write_config(tmp_path, bucket)
+    monkeypatch.setattr(moto.settings, "INITIAL_NO_AUTH_ACTION_COUNT", 0)  # the server now checks credentials
+    assert cli_main(["run", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    assert f"s3://{bucket}/scans: permission denied listing it" in err and "check the credentials" in err
+
+
+def test_credentials_in_storage_options_are_never_printed_logged_or_written(s3_bucket, tmp_path, capsys,
+                                                                            monkeypatch):
+    fs, bucket = s3_bucket
+    put_scans(fs, bucket, tmp_path, names=("a",))
+    secret = "S3cr3t-0f-the-lab-7f1d"
+    monkeypatch.delenv("AWS_SECRET_ACCESS_KEY")  # the only way in is the config's
+    cfg = write_config(tmp_path, bucket, extra=f"storage_options: {{key: testing, secret: {secret}}}\n")
+    assert cli_main(["validate", str(cfg)]) == 0
+    assert cli_main(["run", str(cfg)]) == 0
+    (tmp_path / "scans" / "a" / "range.exr").write_bytes(b"broken")  # a failing scan's record too
+    fs.put_file(str(tmp_path / "scans" / "a" / "range.exr"), f"{bucket}/scans/a/range.exr")
+    assert cli_main(["run", str(cfg)]) == 1
+    printed = capsys.readouterr()
+    assert secret not in printed.out + printed.err
+    objects = fs.find(f"{bucket}/out")
+    assert any(p.endswith("/a/run.json") for p in objects) and any(p.endswith("metrics.json") for p in objects)
+    for p in objects:
+        assert secret.encode() not in fs.cat(p), p
+    assert b"FAILED   a" in fs.cat(f"{bucket}/out/flatscan.log")

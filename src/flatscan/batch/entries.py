@@ -26,7 +26,7 @@ from flatscan.sources import MESH_SUFFIXES
 from flatscan.sources.range import sidecar_keys
 from flatscan.sources.range.sidecar import KEYS as SIDECAR_KEYS
 from flatscan.sources import SIDECAR_NAME, parse_sidecar
-from flatscan.storage import StorageError, is_url, local_path
+from flatscan.storage import StorageError, is_url, local_path, url_of
 
 __all__ = ["ENTRY_KEYS", "RESERVED_NAMES", "resolve_jobs", "abspath", "bad_path_chars"]
 
@@ -141,11 +141,15 @@ def _resolve_paths(i: int, item: dict | None, path: str, base_dir: Path, out_roo
         from flatscan.batch.remote import stage_entry
 
         try:
-            found = stage_entry(path, storage_options or {}, out_root, MESH_SUFFIXES)
+            found, in_out = stage_entry(path, storage_options or {}, out_root, MESH_SUFFIXES)
         except StorageError as exc:
             problems.add(pp, str(exc), pln)
             return []
-        if not found:
+        if not found and in_out:
+            problems.add(pp, f"{path!r} matches only {_count(in_out, 'path')} inside the output root "
+                             f"{url_of(out_root)} ({in_out[0]} ...), which the batch never reads as scans; "
+                             "move `out:` away from the scans or narrow the glob", pln)
+        elif not found:
             problems.add(pp, f"{path!r} matches no scan folder, sidecar or mesh file" if _GLOB_CHARS.search(path)
                          else f"{path!r} does not exist", pln)
         return found

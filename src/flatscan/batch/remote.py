@@ -77,8 +77,8 @@ def to_urls(x: Any) -> Any:
 
 # --- config: URL entries ---------------------------------------------------------------------------
 
-def stage_entry(pattern: str, options: dict, out_root: Path, mesh_suffixes) -> list[Path]:
-    """Mirror paths of what a URL entry of ``scans:`` names, inside ``out_root`` left out.
+def stage_entry(pattern: str, options: dict, out_root: Path, mesh_suffixes) -> tuple[list[Path], list[str]]:
+    """Mirror paths of what a URL entry of ``scans:`` names, and the URLs it names inside ``out_root`` (left out).
 
     A folder (any prefix with objects below it; its ``scan.yaml`` fetched),
     a ``.yaml`` sidecar (fetched) or a mesh file (an empty stand-in: the worker
@@ -92,7 +92,8 @@ def stage_entry(pattern: str, options: dict, out_root: Path, mesh_suffixes) -> l
     _INFO.update(found)
     dirs, files = _matches(url, root, found, g is not None)
     mirror = default_mirror()
-    keep = lambda u: not _inside(mirror.local(u), out_root)  # noqa: E731
+    keep = lambda u: g is None or not _inside(mirror.local(u), out_root)  # noqa: E731 -- a glob's, as on disk
+    in_out = [u for u in (*dirs, *files) if not keep(u)]
     dirs, files = [d for d in dirs if keep(d)], [f for f in files if keep(f)]
     files = [f for f in files if f.lower().endswith((".yaml", ".yml", *mesh_suffixes)) or g is None]
     pairs = [(join(d, "scan.yaml"), mirror.local(join(d, "scan.yaml"))) for d in dirs if join(d, "scan.yaml") in found]
@@ -104,7 +105,7 @@ def stage_entry(pattern: str, options: dict, out_root: Path, mesh_suffixes) -> l
         if not f.lower().endswith((".yaml", ".yml")):
             mirror.local(f).parent.mkdir(parents=True, exist_ok=True)
             mirror.local(f).touch()
-    return sorted(mirror.local(u) for u in (*dirs, *files))
+    return sorted(mirror.local(u) for u in (*dirs, *files)), in_out
 
 
 def _matches(url: str, root: str, found: dict, glob: bool) -> tuple[list[str], list[str]]:

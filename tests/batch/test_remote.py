@@ -164,3 +164,141 @@ def test_credentials_in_storage_options_are_never_printed_logged_or_written(s3_b
     for p in objects:
         assert secret.encode() not in fs.cat(p), p
     assert b"FAILED   a" in fs.cat(f"{bucket}/out/flatscan.log")
+
+
+def test_validate_checks_every_url_without_reading_the_captures(s3_bucket, tmp_path, capsys):
+    fs, bucket = s3_bucket
+    put_scans(fs, bucket, tmp_path)
+    cfg = write_config(tmp_path, bucket)
+    assert cli_main(["validate", str(cfg)]) == 0
+    out = capsys.readouterr().out
+    assert f"s3://{bucket}/scans/a/range.exr" in out and f"out s3://{bucket}/out" in out
+    fs.rm_file(f"{bucket}/scans/b/texture.png")
+    fs.pipe(f"{bucket}/scans/a/range.exr", b"GIF89a not an EXR at all")
+    assert cli_main(["validate", str(cfg)]) == 1
+    out = capsys.readouterr().out
+    assert f"s3://{bucket}/scans/a/range.exr: does not start like a .exr file (range)" in out
+    assert f"s3://{bucket}/scans/b/texture.png: not found (texture)" in out
+    fs.invalidate_cache()
+    assert not fs.exists(f"{bucket}/out")  # validate writes nothing
+
+
+def test_an_upload_cut_by_the_network_leaves_no_marker_and_a_rerun_completes(s3_bucket, tmp_path, monkeypatch,
+                                                                            capsys):
+    """The S3 server goes away after the first output object: no run.json, the scan failed at stage upload."""
+    import socket
+
+    from moto.server import ThreadedMotoServer
+
+    import flatscan.storage.transfer as transfer
+
+    fs, bucket = s3_bucket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    server = ThreadedMotoServer(ip_address="127.0.0.1", port=port, verbose=False)  # moto's state is shared
+    server.start()
+    monkeypatch.setenv("AWS_ENDPOINT_URL", f"http://127.0.0.1:{port}")
+    put_scans(fs, bucket, tmp_path, names=("a",))
+    cfg = write_config(tmp_path, bucket, extra="storage_options: {config_kwargs: "
+                                               "{retries: {max_attempts: 1}, connect_timeout: 2}}\n")
+    real = transfer.upload_result
+
+    def cut(local, url, options=None, *, put=None):
+        def one_then_down(files, urls):
+            fs1, _ = transfer.filesystem(urls[0], options)
+            fs1.put_file(str(files[0]), urls[0].partition("://")[2])
+            server.stop()  # the network is gone for the rest
+            fs1.put([str(f) for f in files[1:]], [u.partition("://")[2] for u in urls[1:]])
+        return real(local, url, options, put=one_then_down)
+
+    monkeypatch.setattr(transfer, "upload_result", cut)
+    import flatscan.batch.remote as remote
+
+    monkeypatch.setattr(remote, "upload_result", cut)
+    assert cli_main(["run", str(cfg)]) == 1
+    server.start()
+    fs.invalidate_cache()
+    left = [p.rsplit("/", 1)[1] for p in fs.find(f"{bucket}/out/a")]
+    assert "run.json" not in left and ".flatscan-upload.json" in left and len(left) >= 2
+    err = capsys.readouterr().err  # the summary could not be uploaded either: the console has the record
+    assert f"FAILED   a: upload: s3://{bucket}/out/a: cannot reach the storage endpoint uploading to it" in err
+    assert "the result was not marked done (no run.json): rerun to upload it again" in err
+    assert f"summary not uploaded: s3://{bucket}/out/summary.json: cannot reach the storage endpoint" in err
+    monkeypatch.setattr(remote, "upload_result", real)
+    assert cli_main(["run", str(cfg)]) == 0  # the half-upload is flatscan's: replaced, now complete
+    fs.invalidate_cache()
+    left = {p.rsplit("/", 1)[1] for p in fs.find(f"{bucket}/out/a")}
+    assert "run.json" in left and ".flatscan-upload.json" not in left
+    server.stop()
+
+
+def test_memory_urls_in_and_out_with_hashes_instead_of_etags(tmp_path):
+    import fsspec
+
+    mem = fsspec.filesystem("memory")
+    root = f"/flatscan-test-{tmp_path.name}"
+    fakes.write_tiny_scan(tmp_path / "scans" / "a")
+    mem.put(str(tmp_path / "scans" / "a") + "/", f"{root}/scans/a/", recursive=True)
+    cfg = tmp_path / "batch.yaml"
+    cfg.write_text(f"scans: ['memory://{root}/scans/*/']\nout: memory://{root}/out\nexecutor: serial\n"
+                   + fakes.TINY_DEFAULTS)
+    try:
+        assert cli_main(["run", str(cfg)]) == 0
+        run = json.loads(mem.cat(f"{root}/out/a/run.json"))
+        assert len(run["inputs"]["range"]["sha256"]) == 64  # no ETags on this store: the bytes' hash
+        stamp = mem.info(f"{root}/out/a/run.json")["created"]
+        assert cli_main(["run", str(cfg)]) == 0
+        assert mem.info(f"{root}/out/a/run.json")["created"] == stamp
+        assert json.loads(mem.cat(f"{root}/out/summary.json"))["scans"][0]["status"] == "skipped"
+    finally:
+        mem.rm(root, recursive=True)
+
+
+def test_config_problems_name_the_url_not_the_local_mirror(s3_bucket, tmp_path, capsys):
+    fs, bucket = s3_bucket
+    put_scans(fs, bucket, tmp_path, names=("a",))
+    fs.pipe(f"{bucket}/scans/c/range.exr", b"no sidecar beside me")
+    fs.pipe(f"{bucket}/scans/d/scan.yaml", b"range: range.exr\ncamera: {fx: -1}\n")
+    cfg = write_config(tmp_path, bucket)
+    assert cli_main(["validate", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    assert f"scans[0]: s3://{bucket}/scans/c has no scan.yaml (a glob's folders must all be scans" in err
+    assert f"s3://{bucket}/scans/d/scan.yaml:2: camera: pinhole intrinsics need fx, fy, cx, cy" in err
+    assert "flatscan-mirror-" not in err
+
+
+def _cluster(tmp_path, n=2):
+    """A Dask cluster of ``n`` worker processes on 127.0.0.1, each with its own temporary folder."""
+    from distributed import Nanny, Scheduler, SpecCluster
+
+    temps = [tmp_path / f"worker{i}-tmp" for i in range(n)]
+    for t in temps:
+        t.mkdir()
+    workers = {f"w{i}": {"cls": Nanny, "options": {"nthreads": 1, "host": "127.0.0.1",
+                                                   "env": {"TMPDIR": str(t)}}} for i, t in enumerate(temps)}
+    scheduler = {"cls": Scheduler, "options": {"host": "127.0.0.1", "dashboard_address": None}}
+    return SpecCluster(workers=workers, scheduler=scheduler), temps
+
+
+@pytest.mark.slow
+def test_dask_workers_without_a_shared_disk_read_from_and_upload_to_the_bucket(s3_bucket, tmp_path):
+    pytest.importorskip("distributed")
+    fs, bucket = s3_bucket
+    names = ("a", "b", "c", "d")
+    put_scans(fs, bucket, tmp_path, names=names)
+    cluster, temps = _cluster(tmp_path)
+    with cluster:
+        cfg = write_config(tmp_path, bucket, executor=f"{{type: dask, address: '{cluster.scheduler_address}'}}")
+        assert cli_main(["run", str(cfg)]) == 0
+    summary = json.loads(fs.cat(f"{bucket}/out/summary.json"))
+    assert {r["scan"]: r["status"] for r in summary["scans"]} == dict.fromkeys(names, "ok")
+    read_in = {}
+    for name in names:
+        metrics = json.loads(fs.cat(f"{bucket}/out/{name}/metrics.json"))
+        where = metrics["grid"]["capture"]["resolved_paths"]["range"]  # the copy the worker read
+        read_in[name] = next(i for i, t in enumerate(temps) if where.startswith(str(t) + "/"))
+        assert json.loads(fs.cat(f"{bucket}/out/{name}/run.json"))["status"] == "ok"
+    assert set(read_in.values()) == {0, 1}  # both workers took scans, each into its own folder
+    for t in temps:  # and removed its copies when done
+        assert not list(t.glob("flatscan-scan-*"))

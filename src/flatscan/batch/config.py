@@ -34,6 +34,7 @@ sidecar keys are the reader's (:func:`flatscan.sources.range.sidecar.parse_sidec
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import importlib.util
 import os
@@ -50,7 +51,7 @@ from flatscan.config.schema import (
 )
 from flatscan.config.settings import SETTINGS_KEYS, Settings, parse_settings
 from flatscan.outputs import check_output_target
-from flatscan.storage import default_mirror, is_url, local_path, url_of
+from flatscan.storage import default_mirror, is_url, local_path, url_of, urls_in_text
 
 __all__ = [
     "BatchConfig", "BatchConfigError", "BatchError", "ExecutorConfig", "ScanJob", "load_batch_config",
@@ -158,6 +159,8 @@ class BatchConfigError(ConfigError):
     """
 
     def __init__(self, source: str, items: list[tuple[str, Problem]]):
+        # a scan on object storage is named by its URL, not by the local mirror that validated it
+        items = [(urls_in_text(s), dataclasses.replace(p, message=urls_in_text(p.message))) for s, p in items]
         super().__init__(source, [p for _, p in items])
         self.items = list(items)
         self.args = ("\n".join(_format(s, p) for s, p in self.items),)

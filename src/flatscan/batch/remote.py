@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from flatscan.batch.sources import ScanJob, scan_inputs
-from flatscan.storage import Mirror, StorageError, default_mirror, filesystem, join, storage_error, url_of
+from flatscan.storage import Mirror, StorageError, canonical, default_mirror, filesystem, join, storage_error, url_of
 from flatscan.storage.transfer import CLAIM, MARKER, fetch, foreign_objects, listing, read_bytes, upload_result
 
 __all__ = ["RemoteSpec", "OutSnapshot", "stage_entry", "is_remote", "input_hashes", "up_to_date", "check_out",
@@ -85,7 +85,7 @@ def stage_entry(pattern: str, options: dict, out_root: Path, mesh_suffixes) -> t
     reads the mesh). Raises :class:`StorageError` naming the URL (missing bucket,
     permission denied, unreachable endpoint).
     """
-    url = pattern.rstrip("/")
+    url = canonical(pattern)
     g = _GLOB.search(url)
     root = url if g is None else url[:g.start()].rsplit("/", 1)[0]
     found = listing(root, options)

@@ -12,8 +12,8 @@ including ``AWS_ENDPOINT_URL``, ``~/.aws``, instance roles) and a batch's
 ``storage_options:``; flatscan never prints, logs or writes them.
 """
 
-from flatscan.storage.mirror import Mirror, default_mirror, url_of
-from flatscan.storage.urls import StorageError, filesystem, is_url, join, local_path, storage_error
+from flatscan.storage.mirror import Mirror, default_mirror, url_of, urls_in_text
+from flatscan.storage.urls import StorageError, canonical, filesystem, is_url, join, local_path, storage_error
 
-__all__ = ["Mirror", "StorageError", "default_mirror", "filesystem", "is_url", "join", "local_path",
-           "storage_error", "url_of"]
+__all__ = ["Mirror", "StorageError", "canonical", "default_mirror", "filesystem", "is_url", "join", "local_path",
+           "storage_error", "url_of", "urls_in_text"]

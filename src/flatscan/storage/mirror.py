@@ -11,12 +11,13 @@ worker that flattens them, into its own temporary folder.
 from __future__ import annotations
 
 import atexit
+import re
 import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["Mirror", "default_mirror", "url_of"]
+__all__ = ["Mirror", "default_mirror", "url_of", "urls_in_text"]
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,14 @@ def default_mirror() -> Mirror:
         atexit.register(_remove, root)
         _DEFAULT.append(Mirror(root))
     return _DEFAULT[0]
+
+
+def urls_in_text(text: str) -> str:
+    """``text`` with every path of this process's mirror written as its URL (for messages)."""
+    if not _DEFAULT or not isinstance(text, str):
+        return text
+    root = re.escape(str(_DEFAULT[0].root))
+    return re.sub(root + r"/([a-z0-9+.-]+)/", lambda m: m.group(1) + "://", text)
 
 
 def url_of(path: str | Path | None) -> str | None:

@@ -27,7 +27,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Callable
 
-from flatscan.storage.urls import StorageError, filesystem, join, storage_error
+from flatscan.storage.urls import StorageError, canonical, filesystem, join, storage_error
 
 __all__ = ["CLAIM", "MARKER", "LATE_OBJECTS", "etag_of", "slow", "listing", "fetch", "read_bytes", "read_json",
            "foreign_objects", "upload_result", "put_file", "remove"]
@@ -91,7 +91,7 @@ def listing(url: str, options: dict | None = None, *, say: Callable[[str], None]
     out = {}
     for p, info in found.items():
         if info.get("type", "file") == "file":
-            out[fs.unstrip_protocol(p)] = {"bytes": int(info.get("size") or 0), "etag": etag_of(info)}
+            out[canonical(fs.unstrip_protocol(p))] = {"bytes": int(info.get("size") or 0), "etag": etag_of(info)}
     if time.perf_counter() - t0 > every:
         (say or _say)(f"flatscan: listed {len(out)} objects below {url} in {time.perf_counter() - t0:.1f} s")
     return out

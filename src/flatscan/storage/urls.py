@@ -15,7 +15,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-__all__ = ["StorageError", "is_url", "local_path", "filesystem", "join", "storage_error", "EXTRAS"]
+__all__ = ["StorageError", "is_url", "local_path", "filesystem", "canonical", "join", "storage_error", "EXTRAS"]
 
 _URL = re.compile(r"^([A-Za-z][A-Za-z0-9+.-]+)://")
 # scheme -> (the fsspec package, flatscan's extra that installs it)
@@ -40,6 +40,11 @@ def local_path(s: str) -> str:
     if isinstance(s, str) and s.lower().startswith("file://"):
         return s[len("file://"):] or "/"
     return s
+
+
+def canonical(url: str) -> str:
+    """``scheme://a/b`` with the scheme in lower case, no empty or ``.`` parts and no trailing slash."""
+    return join(url.partition("://")[0].lower() + "://" + url.partition("://")[2])
 
 
 def join(url: str, *parts: str) -> str:

@@ -93,7 +93,18 @@ scans:
 # Output root, relative to this file; `flatscan run --out DIR` overrides it. It may not be, lie
 # inside or hold any input (a scan folder, a file a sidecar names, a mesh file): `validate` and
 # `run` refuse it, naming both. A glob's matches inside it are never scans.
+# `out:` (like any `scans:` entry) may be a URL: s3://bucket/prefix (pip install 'flatscan[s3]'),
+# gs://, az://, memory://; file:// is a local path. Each scan's outputs are built in the worker's
+# temporary folder and uploaded with its run.json last; a prefix holding objects flatscan did not
+# write is refused (exit 2). See README, "Running at scale".
 out: ../out/reference
+
+# --- storage_options (default: none) -----------------------------------------------------------
+# Passed to fsspec for every URL (for s3://, s3fs.S3FileSystem's options, e.g.
+# {anon: true} or {client_kwargs: {region_name: eu-west-1}}). Credentials are best left to the
+# standard places (AWS_* variables incl. AWS_ENDPOINT_URL, ~/.aws, the instance role); any given
+# here are passed on and never printed, logged or written to run.json, metrics.json or the summary.
+storage_options: {}
 
 # --- allow_outside_paths (default: false) ----------------------------------------------------------
 # Whether a sidecar may name files outside its scan folder (`../`, absolute paths, symbolic links

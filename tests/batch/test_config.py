@@ -146,7 +146,8 @@ def test_unknown_top_level_key_names_the_closest(root):
 
 def test_unknown_top_level_key_without_a_close_one_lists_the_keys(root):
     assert problems(root, OK + "zzz: 1\n") == [
-        "batch.yaml:3: zzz: unknown key (valid keys: allow_outside_paths, defaults, executor, out, scans)"]
+        "batch.yaml:3: zzz: unknown key (valid keys: allow_outside_paths, defaults, executor, out, scans, "
+        "storage_options)"]
 
 
 def test_settings_at_top_level_belong_under_defaults(root):

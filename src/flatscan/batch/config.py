@@ -51,7 +51,7 @@ from flatscan.config.schema import (
 )
 from flatscan.config.settings import SETTINGS_KEYS, Settings, parse_settings
 from flatscan.outputs import check_output_target
-from flatscan.storage import default_mirror, is_url, local_path, url_of, urls_in_text
+from flatscan.storage import default_mirror, is_url, join, local_path, url_of, urls_in_text
 
 __all__ = [
     "BatchConfig", "BatchConfigError", "BatchError", "ExecutorConfig", "ScanJob", "load_batch_config",
@@ -257,6 +257,8 @@ def _out(raw: Any, out: str | Path | None, problems: Problems, base_dir: Path, l
         problems.add("out", f"control characters in the path {value!r}", line)
         return abspath(base_dir / "out")
     value = local_path(value)
+    if not is_url(value) and url_of(base_dir) is not None and not os.path.isabs(os.path.expanduser(value)):
+        value = join(url_of(base_dir), value)  # a config fetched from a URL: relative to its URL
     if is_url(value):
         return default_mirror().local(value.rstrip("/"))
     return abspath(base_dir / os.path.expanduser(value))

@@ -26,7 +26,7 @@ from flatscan.sources import MESH_SUFFIXES
 from flatscan.sources.range import sidecar_keys
 from flatscan.sources.range.sidecar import KEYS as SIDECAR_KEYS
 from flatscan.sources import SIDECAR_NAME, parse_sidecar
-from flatscan.storage import StorageError, is_url, local_path, url_of
+from flatscan.storage import StorageError, is_url, join, local_path, url_of
 
 __all__ = ["ENTRY_KEYS", "RESERVED_NAMES", "resolve_jobs", "abspath", "bad_path_chars"]
 
@@ -137,6 +137,8 @@ def _resolve_paths(i: int, item: dict | None, path: str, base_dir: Path, out_roo
         problems.add(pp, f"control characters in the path {path!r}", pln)
         return []
     path = local_path(path)
+    if not is_url(path) and url_of(base_dir) is not None and not os.path.isabs(os.path.expanduser(path)):
+        path = join(url_of(base_dir), path)  # a config fetched from a URL: relative to its URL
     if is_url(path):  # object storage: listed once, sidecars fetched into the local mirror
         from flatscan.batch.remote import stage_entry
 

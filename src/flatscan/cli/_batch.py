@@ -29,8 +29,10 @@ def load_config(args, command: str):
     from flatscan.batch import BatchConfigError, load_batch_config
     from flatscan.config.loader import YamlError
 
+    from flatscan.cli._remote import fetch_config
+
     try:
-        cfg = load_batch_config(args.config, out=args.out)
+        cfg = load_batch_config(fetch_config(args.config), out=args.out)
     except BatchConfigError as exc:
         n = len(exc.items)
         print(f"flatscan {command}: {args.config}: {n} problem{'s' if n != 1 else ''}:", file=sys.stderr)

@@ -90,6 +90,10 @@ def _resolved_paths(args, mesh: bool) -> dict:
 
 
 def run(args) -> int:
+    if isinstance(args.scan, str) or isinstance(args.out, str):  # URLs: a local copy in, the outputs uploaded
+        from flatscan.cli._remote import run_on_urls
+
+        return run_on_urls(args, "flatten", run)
     mesh = _is_mesh(args.scan)
     if not mesh and (args.texture is not None or args.units is not None or args.cut_plane is not None):
         raise CommandError("--texture, --units and --cut-plane are for mesh files (.obj, .ply); "
@@ -149,9 +153,12 @@ def register(sub) -> None:
             f"{d.geodesic.max_vertices} mesh vertices run the geodesics on a decimated grid level. "
             "OUT is replaced only when it is a folder flatscan wrote (its run.json) or empty; it may not be, "
             "lie inside or hold an input. Exit code 0 done, 1 the scan failed, 2 wrong flags or OUT."))
-    p.add_argument("scan", type=Path, help="scan folder holding scan.yaml, or a mesh file (.obj, .ply)")
-    p.add_argument("--out", type=Path, required=True,
-                   help="output folder (new, empty, or written by flatscan; replaced atomically)")
+    from flatscan.cli._remote import path_or_url
+
+    p.add_argument("scan", type=path_or_url,
+                   help="scan folder holding scan.yaml, or a mesh file (.obj, .ply); or its URL (s3://...)")
+    p.add_argument("--out", type=path_or_url, required=True,
+                   help="output folder (new, empty, or written by flatscan; replaced atomically), or a URL prefix")
     p.add_argument("--texture", type=Path, help="mesh files: texture image to use instead of the one the file names")
     p.add_argument("--units", help="mesh files: units of the coordinates (m, cm, mm, um, in, ft or metres per unit)")
     p.add_argument("--cut-plane", type=float, nargs=4, metavar=("NX", "NY", "NZ", "D"),

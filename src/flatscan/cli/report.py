@@ -22,6 +22,10 @@ def _holds_results(folder: Path) -> bool:
 def run(args) -> int:
     from flatscan.report.html import write_report
 
+    if isinstance(args.out_dir, str):  # a prefix on object storage: a local copy, report.html uploaded
+        from flatscan.cli._remote import report_on_url
+
+        return report_on_url(args, run)
     folder = Path(args.out_dir)
     page = folder / "report.html"
     if os.path.lexists(page) and folder.is_dir() and not _holds_results(folder):
@@ -41,5 +45,7 @@ def register(sub) -> None:
             "summary table. OUT_DIR is a scan's output folder (with metrics.json) or a batch root with "
             "one such folder per scan (failed scans are listed from summary.json). A report.html is "
             "replaced only in a folder flatscan wrote."))
-    r.add_argument("out_dir", type=Path, help="output folder of flatscan flatten or of a batch")
+    from flatscan.cli._remote import path_or_url
+
+    r.add_argument("out_dir", type=path_or_url, help="output folder of flatscan flatten or of a batch, or its URL")
     r.set_defaults(func=run)

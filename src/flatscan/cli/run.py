@@ -53,7 +53,9 @@ def register(sub) -> None:
                     "OUT must be new, empty or a batch output of flatscan's, and may not be, lie inside or hold "
                     "an input. Exit code 0 all ok, 1 some scan failed (--strict: or has a quality warning), "
                     "2 config or OUT error, 130 interrupted (rerun to finish).")
-    p.add_argument("config", type=Path, help="batch config YAML")
+    from flatscan.cli._remote import path_or_url
+
+    p.add_argument("config", type=path_or_url, help="batch config YAML (a path or a URL)")
     p.add_argument("--out", help="output root, a folder or a URL prefix (overrides `out:` of the config)")
     p.add_argument("--force", action="store_true", help="redo scans whose results are up to date")
     p.add_argument("--strict", action="store_true",

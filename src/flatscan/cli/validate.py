@@ -70,6 +70,8 @@ def register(sub) -> None:
         description="Validate CONFIG like `flatscan run` does (all problems with file and line, and the output "
                     "root), then check that every input file exists and opens, reading headers only. Exit code "
                     "0 valid, 1 some input does not open, 2 config or output root error.")
-    p.add_argument("config", type=Path, help="batch config YAML")
+    from flatscan.cli._remote import path_or_url
+
+    p.add_argument("config", type=path_or_url, help="batch config YAML (a path or a URL)")
     p.add_argument("--out", help="output root, a folder or a URL prefix (overrides `out:` of the config)")
     p.set_defaults(func=main_validate)

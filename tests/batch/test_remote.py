@@ -302,3 +302,36 @@ def test_dask_workers_without_a_shared_disk_read_from_and_upload_to_the_bucket(s
     assert set(read_in.values()) == {0, 1}  # both workers took scans, each into its own folder
     for t in temps:  # and removed its copies when done
         assert not list(t.glob("flatscan-scan-*"))
+
+
+def test_a_mesh_file_and_a_sidecar_naming_a_file_beside_its_folder(s3_bucket, tmp_path):
+    """Mesh files are scans too; ``../`` in a sidecar resolves against the URL (allow_outside_paths)."""
+    from tests.batch.test_mesh_entries import write_patch
+
+    fs, bucket = s3_bucket
+    fs.put_file(str(write_patch(tmp_path / "m" / "patch.obj")), f"{bucket}/meshes/patch.obj")
+    fakes.write_tiny_scan(tmp_path / "cap")
+    fs.put_file(str(tmp_path / "cap" / "range.exr"), f"{bucket}/shared/range.exr")
+    fs.pipe(f"{bucket}/scans/up/scan.yaml", b"range: ../../shared/range.exr\ncamera: {pixel_pitch: [0.002, 0.002]}\n")
+    cfg = tmp_path / "batch.yaml"
+    cfg.write_text(f"scans:\n  - {{path: 's3://{bucket}/meshes/patch.obj', mesh_options: {{landmarks: 20}}}}\n"
+                   f"  - s3://{bucket}/scans/up\nout: s3://{bucket}/out\nexecutor: serial\n"
+                   "allow_outside_paths: true\n" + fakes.TINY_DEFAULTS)
+    assert cli_main(["run", str(cfg)]) == 0
+    assert json.loads(fs.cat(f"{bucket}/out/patch/run.json"))["inputs"]["mesh"]["path"] == \
+        f"s3://{bucket}/meshes/patch.obj"
+    run = json.loads(fs.cat(f"{bucket}/out/up/run.json"))
+    assert run["inputs"]["range"]["path"] == f"s3://{bucket}/shared/range.exr" and run["status"] == "ok"
+    config = fs.cat(f"{bucket}/out/patch/config.yaml").decode()
+    assert f"path: s3://{bucket}/meshes/patch.obj" in config and "flatscan-mirror" not in config
+
+
+@pytest.mark.slow
+def test_the_default_processes_executor_on_s3(s3_bucket, tmp_path):
+    fs, bucket = s3_bucket
+    put_scans(fs, bucket, tmp_path)
+    cfg = write_config(tmp_path, bucket, executor="{type: processes, workers: 2}")
+    assert cli_main(["run", str(cfg)]) == 0
+    assert [r["status"] for r in json.loads(fs.cat(f"{bucket}/out/summary.json"))["scans"]] == ["ok", "ok"]
+    assert cli_main(["run", str(cfg)]) == 0
+    assert [r["status"] for r in json.loads(fs.cat(f"{bucket}/out/summary.json"))["scans"]] == ["skipped"] * 2

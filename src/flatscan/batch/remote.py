@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import os
 import re
 import shutil
 import tempfile
@@ -349,8 +350,8 @@ def publish(out: Path, names: tuple[str, ...], options: dict) -> None:
 def rebase(x: Any, old: Path, new: Path) -> Any:
     """``x`` (dataclasses, dicts, lists of paths) with every path below ``old`` moved below ``new``."""
     if isinstance(x, Path):
-        try:
-            return new / x.relative_to(old)
+        try:  # normalised: a sidecar's ../ may pass through folders the worker's copy does not have
+            return new / Path(os.path.normpath(x)).relative_to(old)
         except ValueError:
             return x
     if dataclasses.is_dataclass(x) and not isinstance(x, type):

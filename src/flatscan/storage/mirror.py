@@ -11,6 +11,7 @@ worker that flattens them, into its own temporary folder.
 from __future__ import annotations
 
 import atexit
+import os
 import re
 import shutil
 import tempfile
@@ -37,7 +38,7 @@ class Mirror:
     def url(self, path: str | Path) -> str | None:
         """The URL that ``path`` (below the root) mirrors; None for any other path."""
         try:
-            parts = Path(path).relative_to(self.root).parts
+            parts = Path(os.path.normpath(path)).relative_to(self.root).parts  # a sidecar's ../ resolved
         except ValueError:
             return None
         if not parts:

@@ -84,6 +84,40 @@ def timed(cfg_path: Path, *, force: bool) -> tuple[float, object]:
     return time.perf_counter() - t, res
 
 
+def transfer_only(fs, root: Path, n: int, local_s: float, repeats: int = 5) -> None:
+    """The storage steps of one scan alone, timed apart from the pipeline (less exposed to CPU load).
+
+    Per scan: its share of the input listing, the download of its inputs into a
+    temporary folder, and the upload of one finished result folder (12 objects)
+    with the claim first and the marker last; the median of ``repeats``.
+    """
+    import statistics
+
+    from flatscan.storage import Mirror
+    from flatscan.storage.transfer import fetch, listing, upload_result
+
+    result = next(p for p in (root / "out-0-serial").iterdir() if (p / "run.json").is_file())
+    times = []
+    for r in range(repeats):
+        t = time.perf_counter()
+        found = listing("s3://bench/scans")
+        t_list = (time.perf_counter() - t) / n
+        one = [u for u in found if "/00-cylinder/" in u]
+        with tempfile.TemporaryDirectory() as tmp:
+            t = time.perf_counter()
+            fetch([(u, Mirror(Path(tmp)).local(u)) for u in one])
+            t_get = time.perf_counter() - t
+        t = time.perf_counter()
+        upload_result(result, f"s3://bench/transfer-{r}/{result.name}")
+        t_put = time.perf_counter() - t
+        times.append((t_list, t_get, t_put))
+    med = [statistics.median(x[i] for x in times) for i in range(3)]
+    total = sum(med)
+    print(f"storage steps alone {total:.3f} s/scan (listing {med[0]:.3f}, download {med[1]:.3f}, upload "
+          f"{med[2]:.3f}; median of {repeats}) = {100 * total / local_s:.1f} % of the local serial "
+          f"{local_s:.2f} s/scan")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scans", type=int, default=6, help="number of scans (default 6)")
@@ -136,6 +170,7 @@ def main() -> None:
         assert res.counts["skipped"] == args.scans
         print(f"rerun (all skipped) {t:5.2f} s, {counter.n - n0} requests for {args.scans} scans "
               f"(listing the inputs and the out prefix, one read per marker, the summary and log)")
+        transfer_only(fs, root, args.scans, rows["serial"][0]["local"] / args.scans)
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         print(f"peak RSS           {peak:.0f} MB (this process: the serial runs, one scan at a time)")
     server.stop()

@@ -154,8 +154,7 @@ def _info(url: str, options: dict) -> dict:
 
     if info.get("type", "file") != "file":
         raise StorageError(f"{url}: is a folder, not a file")
-    _INFO[url] = {"bytes": int(info.get("size") or 0), "etag": etag_of(info)}
-    return _INFO[url]
+    return {"bytes": int(info.get("size") or 0), "etag": etag_of(info)}  # not kept: asked again next run
 
 
 def input_hashes(job: ScanJob, options: dict) -> dict[str, dict]:

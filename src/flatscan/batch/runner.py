@@ -97,7 +97,7 @@ def _prepare(config: BatchConfig, force: bool, process: Callable | None) -> list
         files = scan_inputs(job)
         out.append(Task(name=job.name, sidecar=job.source, settings=job.settings, out=str(config.out), key=key,
                         inputs=inputs, config={"scan": job.name, "sidecar": sc_dict, "settings": st_dict},
-                        batch_config=str(config.path), process=process,
+                        batch_config=display(config.path), process=process,
                         resolved_paths={role: url_of(p) or os.path.realpath(p) for role, p in files.items()},
                         storage=RemoteSpec(root=str(default_mirror().root), options=opts,
                                            inputs=tuple(u for u in map(url_of, files.values()) if u))
@@ -188,8 +188,8 @@ def _announce(config: BatchConfig, tasks: list[Task], rows: dict) -> None:
     ex = config.executor
     workers = "" if ex.type == "serial" else (
         f", {ex.address}" if ex.address else f", {min(ex.n_workers, max(1, len(tasks)))} workers")
-    log.info("flatscan run %s: %d scans (%d to run), executor %s%s, out %s", config.path, len(config.scans),
-             len(tasks), ex.type, workers, display(config.out))
+    log.info("flatscan run %s: %d scans (%d to run), executor %s%s, out %s", display(config.path),
+             len(config.scans), len(tasks), ex.type, workers, display(config.out))
     for rec in rows.values():
         log_record(rec)
 

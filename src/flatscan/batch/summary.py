@@ -145,7 +145,8 @@ def write_summary(config: BatchConfig, result: BatchResult, started: str, second
 
     rows = [{k: v for k, v in r.items() if k != "traceback"} for r in result.rows]
     write_json(config.out / "summary.json", {
-        "config": str(config.path), "out": url_of(config.out) or str(config.out), "flatscan": __version__, "started": started,
+        "config": url_of(config.path) or str(config.path), "out": url_of(config.out) or str(config.out),
+        "flatscan": __version__, "started": started,
         "finished": now(), "seconds": seconds, "executor": dataclasses.asdict(config.executor),
         "interrupted": result.interrupted, "exit_code": result.exit_code, "counts": result.counts, "scans": rows,
         "sequences": list(result.sequences)})

@@ -2,7 +2,9 @@
 
 An existing cluster (``executor.address``) or a ``LocalCluster`` on 127.0.0.1
 without dashboard (``pip install 'flatscan[dask]'``). Workers must see the
-output root at the same path. A task whose worker dies (``KilledWorker``) or
+output root at the same path -- unless the scans and ``out:`` are URLs
+(:mod:`flatscan.batch.remote`): then each worker reads its scan from the bucket
+into its own temporary folder and uploads its outputs, sharing no disk. A task whose worker dies (``KilledWorker``) or
 whose connection is lost is one failed scan; the others go on.
 """
 

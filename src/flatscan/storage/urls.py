@@ -50,8 +50,8 @@ def canonical(url: str) -> str:
 def join(url: str, *parts: str) -> str:
     """``url/part/...`` with single slashes; ``..`` and ``.`` parts resolved (never above the bucket)."""
     head, _, rest = url.partition("://")
-    segs = rest.split("/", 1)[:1]  # the bucket (or first part) stays
-    for p in (rest.split("/", 1)[1:] + list(parts)):
+    segs: list[str] = []
+    for p in (rest, *parts):
         for s in str(p).split("/"):
             if s in ("", "."):
                 continue

@@ -27,6 +27,7 @@ import dataclasses
 import itertools
 import logging
 import os
+import re
 import resource
 import shutil
 import socket
@@ -45,9 +46,13 @@ class Requests(logging.Handler):
     def __init__(self):
         super().__init__(logging.INFO)
         self.n = 0
+        self.by_method: dict[str, int] = {}
 
     def emit(self, record):
         self.n += 1
+        parts = re.sub(r"\x1b\[[0-9;]*m", "", str(record.getMessage())).split('"')  # no terminal colours
+        method = parts[1].split(" ", 1)[0] if len(parts) > 1 else "?"
+        self.by_method[method] = self.by_method.get(method, 0) + 1
 
 
 def start_server() -> tuple[object, str, Requests]:
@@ -128,6 +133,7 @@ def main() -> None:
     server, endpoint, counter = start_server()
     fs = s3fs.S3FileSystem()
     fs.mkdir("bench")
+    methods: dict[str, int] = {}
     with tempfile.TemporaryDirectory(prefix="flatscan-storage-bench-") as tmp:
         root = Path(tmp)
         for i, name in zip(range(args.scans), itertools.cycle(SAMPLES)):
@@ -149,21 +155,22 @@ def main() -> None:
                     scans = str(root / "scans" / "*/") if kind == "local" else "s3://bench/scans/*/"
                     out = str(root / f"out-{r}-{label[:6]}") if kind == "local" else f"s3://bench/out-{r}-{label[:6]}"
                     cfg = write_config(root / f"{kind}.yaml", scans, out, executor)
-                    n0 = counter.n
+                    n0, m0 = counter.n, dict(counter.by_method)
                     t, res = timed(cfg, force=True)
                     assert res.exit_code == 0, res.rows
                     if kind == "s3":
                         req = counter.n - n0
+                        methods = {k: v - m0.get(k, 0) for k, v in counter.by_method.items() if v - m0.get(k, 0)}
                     best[kind] = min(best[kind], t)
             rows[label] = (best, req)
             ratio = best["s3"] / best["local"] - 1.0
             print(f"{label:18s} local {best['local'] / args.scans:6.2f} s/scan   s3:// {best['s3'] / args.scans:6.2f} "
-                  f"s/scan   overhead {100 * ratio:+5.1f} %   {req / args.scans:5.1f} requests/scan")
-        out_objs = fs.find("bench/out-0-serial", detail=True)
-        out_bytes = sum(i["size"] for p, i in out_objs.items() if p.split("/")[2] not in ("summary.csv",
-                                                                                        "summary.json", "flatscan.log"))
+                  f"s/scan   overhead {100 * ratio:+5.1f} %   {req / args.scans:5.1f} requests/scan ("
+                  + ", ".join(f"{k} {v / args.scans:.1f}" for k, v in sorted(methods.items())) + ")")
+        out_objs = {p: i for p, i in fs.find("bench/out-0-serial", detail=True).items() if p.count("/") >= 3}
+        out_bytes = sum(i["size"] for i in out_objs.values())
         print(f"outputs            {len(out_objs) / args.scans:5.1f} objects, {out_bytes / args.scans / 1e6:.2f} MB "
-              "uploaded per scan")
+              "uploaded per scan (the summary and log aside)")
         n0 = counter.n
         cfg = write_config(root / "rerun.yaml", "s3://bench/scans/*/", "s3://bench/out-0-serial", "serial")
         t, res = timed(cfg, force=False)

@@ -248,11 +248,12 @@ def _read_docs(urls: list[str], options: dict, chunk: int = 1000) -> dict[str, d
     fs, _ = filesystem(urls[0], options)
     for i in range(0, len(urls), chunk):
         part = urls[i:i + chunk]
+        paths = [fs._strip_protocol(u) for u in part]
         try:
-            got = fs.cat([filesystem(u, options)[1] for u in part], on_error="return")
+            got = fs.cat(paths, on_error="return")
         except Exception as exc:  # noqa: BLE001
             raise storage_error(exc, part[0]) from None
-        for u, p in zip(part, [filesystem(u, options)[1] for u in part]):
+        for u, p in zip(part, paths):
             raw = got.get(p) if isinstance(got, dict) else None
             try:
                 doc = json.loads(raw) if isinstance(raw, (bytes, str)) else None

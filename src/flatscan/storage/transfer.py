@@ -106,13 +106,12 @@ def fetch(pairs: list[tuple[str, Path]], options: dict | None = None) -> None:
         Path(local).parent.mkdir(parents=True, exist_ok=True)
     try:
         fs.get([filesystem(u, options)[1] for u, _ in pairs], [str(p) for _, p in pairs])
-    except Exception:  # noqa: BLE001 -- find which one, and say so
+    except Exception:  # noqa: BLE001 -- one by one: the one that fails is named (a passing retry is fine)
         for u, local in pairs:
             try:
                 fs.get_file(filesystem(u, options)[1], str(local))
             except Exception as exc:  # noqa: BLE001
                 raise storage_error(exc, u) from None
-        raise
 
 
 def read_bytes(url: str, options: dict | None = None, start: int | None = None, end: int | None = None) -> bytes:

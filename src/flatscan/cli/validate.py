@@ -15,10 +15,13 @@ __all__ = ["register", "main_validate"]
 
 
 def _job_line(job, mark: str, width: int) -> str:
+    from flatscan.batch.remote import display
+
     s = job.settings
     src = getattr(job.source, "range", None)
+    src = display(src) if src is not None else None
     if src is None:  # a mesh file: farthest-point landmarks
-        return (f"  {mark:6s} {job.name:{width}s}  {job.source.path}  mesh, {s.landmarks.count} "
+        return (f"  {mark:6s} {job.name:{width}s}  {display(job.source.path)}  mesh, {s.landmarks.count} "
                 f"landmarks, {s.geodesic.method}, refine {s.refine}")
     return (f"  {mark:6s} {job.name:{width}s}  {src}  landmarks {s.landmarks.grid[0]}x"
             f"{s.landmarks.grid[1]}, {s.geodesic.method}, {s.interpolation}, refine {s.refine}")
@@ -35,6 +38,7 @@ def main_validate(args) -> int:
 def _main_validate(args) -> int:
     """``flatscan validate``: exit 0 valid, 1 some input does not open, 2 config error."""
     from flatscan.batch.inputs import check_inputs
+    from flatscan.batch.remote import display
 
     cfg = load_config(args, "validate")
     if cfg is None:
@@ -43,7 +47,7 @@ def _main_validate(args) -> int:
     ex = cfg.executor
     where = "" if ex.type == "serial" else (f" at {ex.address}" if ex.address else f", {ex.n_workers} workers")
     print(f"{cfg.path}: {len(cfg.scans)} scan{'s' if len(cfg.scans) != 1 else ''}, executor {ex.type}{where}, "
-          f"out {cfg.out}")
+          f"out {display(cfg.out)}")
     width = max([len(j.name) for j in cfg.scans] + [len(q.name) for q in cfg.sequences], default=4)
     for job in cfg.scans:
         print(_job_line(job, "FAILED" if job.name in bad else "ok", width))
@@ -67,6 +71,8 @@ def register(sub) -> None:
         description="Validate CONFIG like `flatscan run` does (all problems with file and line, and the output "
                     "root), then check that every input file exists and opens, reading headers only. Exit code "
                     "0 valid, 1 some input does not open, 2 config or output root error.")
-    p.add_argument("config", type=Path, help="batch config YAML")
-    p.add_argument("--out", type=Path, help="output root (overrides `out:` of the config)")
+    from flatscan.cli._remote import path_or_url
+
+    p.add_argument("config", type=path_or_url, help="batch config YAML (a path or a URL)")
+    p.add_argument("--out", help="output root, a folder or a URL prefix (overrides `out:` of the config)")
     p.set_defaults(func=main_validate)

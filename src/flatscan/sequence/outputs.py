@@ -17,10 +17,14 @@ __all__ = ["CSV_COLUMNS", "texture_stats", "contact_sheet", "write_video", "writ
            "count_image"]
 
 #: Columns of ``alignment.csv``, in order. Angles in degrees, shifts in metres of (s, t)
-#: (``st_ref = R(angle) st_frame + shift``), ECC in [-1, 1], flow in canvas pixels.
+#: (``st_ref = R(angle) st_frame + shift``), ECC in [-1, 1], flow in canvas pixels. The 3D motion
+#: (``x_ref = R x + t``, the reference camera's x/y/z metres) as angle, unit axis and translation, with the
+#: ICP's RMS point-to-plane residual (mm), its inlier share, the share of vertices that took the
+#: reference's (s, t) (``matched``) and where ICP started (``coarse``); empty with ``register: 2d``.
 CSV_COLUMNS = ("frame", "status", "in_mean", "angle_deg", "shift_s_m", "shift_t_m", "initial_angle_deg",
                "ecc_before", "ecc_rigid", "ecc_after", "residual_flow_mean_px", "residual_flow_max_px",
-               "grid", "flat_size", "error")
+               "rot_angle_deg", "rot_axis_x", "rot_axis_y", "rot_axis_z", "tx_m", "ty_m", "tz_m", "icp_rms_mm",
+               "icp_inliers", "matched", "coarse", "grid", "flat_size", "error")
 
 
 def texture_stats(textures: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -40,6 +40,7 @@ import numpy as np
 from flatscan.config.settings import Settings
 from flatscan.sequence import align as al
 from flatscan.sequence.rewrite import read_rgba, rewrite_frame
+from flatscan.sequence.transfer import compose_residuals
 
 __all__ = ["flatten_sequence", "frame_inputs", "frame_names", "resolve_reference", "SequenceError", "MIN_ECC", "SEQUENCE_DIR", "NEEDED_OUTPUTS"]
 
@@ -172,27 +173,37 @@ def _ecc(a: np.ndarray, b: np.ndarray) -> float:
     return al.masked_ecc(ga, gb, ma & mb)
 
 
-def _align(ref_c, img, own_bounds, bounds, size, centers, opts) -> dict:
-    """Align one frame on the work canvas: motion, resampled texture and the ECC figures."""
+def _align(ref_c, img, own_bounds, bounds, size, centers, opts, solid=None) -> dict:
+    """Align one frame on the work canvas: motion, resampled texture and the ECC figures.
+
+    ``solid`` is the frame's 3D alignment (:class:`~flatscan.sequence.align3d.Aligned3D`): its
+    motion of the plane replaces the 2D search, and the 2D residual, if any, comes after it.
+    """
     placed = al.resample_rgba(img, own_bounds, centers)
-    fit = al.align_rigid(ref_c, placed)
-    rigid = al.rigid_from_warp(fit.warp, bounds, size)
-    own_st = al.reference_to_frame(centers, rigid)
-    aligned = al.resample_rgba(img, own_bounds, own_st)
-    rec = dict(rigid=rigid, residual=None, aligned=aligned, own_st=own_st, initial_angle_deg=fit.initial_angle_deg,
-               ecc_before=_ecc(ref_c, placed), ecc_rigid=_ecc(ref_c, aligned), converged=fit.converged)
+    if solid is None:
+        fit = al.align_rigid(ref_c, placed)
+        rigid, base, init = al.rigid_from_warp(fit.warp, bounds, size), None, fit.initial_angle_deg
+        sample = lambda st: al.resample_rgba(img, own_bounds, st)  # noqa: E731
+    else:  # the colours sampled once, from the capture (not from the frame's own flat texture)
+        rigid, base, init = solid.rigid, solid.residual, None
+        sample = lambda st: solid.frame.texture_at(st, own_bounds, img.shape[:2])  # noqa: E731
+    own_st = al.reference_to_frame(centers, rigid, base)
+    aligned = sample(own_st)
+    rec = dict(rigid=rigid, residual=base, aligned=aligned, own_st=own_st, initial_angle_deg=init,
+               ecc_before=_ecc(ref_c, placed), ecc_rigid=_ecc(ref_c, aligned))
     rec["ecc_after"] = rec["ecc_rigid"]
     if opts["residual"]:
         res = al.residual_flow(ref_c, aligned, bounds, sigma=opts["residual_sigma"], max_px=opts["residual_max_px"])
-        st2 = al.reference_to_frame(centers, rigid, res)
-        warped = al.resample_rgba(img, own_bounds, st2)
+        full = res if base is None else compose_residuals(res, base)
+        st2 = al.reference_to_frame(centers, rigid, full)
+        warped = sample(st2)
         e2 = _ecc(ref_c, warped)
         mag = np.linalg.norm(res.d, axis=-1) / ((bounds[2] - bounds[0]) / size[1])
         covered = (ref_c[..., 3] > 127) & (warped[..., 3] > 127)
         rec["residual_flow_mean_px"] = float(mag[covered].mean()) if covered.any() else 0.0
         rec["residual_flow_max_px"] = float(mag[covered].max()) if covered.any() else 0.0
         if e2 >= rec["ecc_rigid"]:  # the residual is kept only when it helps
-            rec.update(residual=res, aligned=warped, own_st=st2, ecc_after=e2)
+            rec.update(residual=full, aligned=warped, own_st=st2, ecc_after=e2)
     return rec
 
 
@@ -211,7 +222,7 @@ def _settings_for_frames(settings: Settings) -> Settings:
 
 def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(), *, reference: int | str = 0,
                      residual: bool = True, residual_sigma: float = 4.0, residual_max_px: float = 3.0,
-                     min_ecc: float = MIN_ECC, fps: float = 5.0,
+                     min_ecc: float = MIN_ECC, fps: float = 5.0, register: str = "3d",
                      progress: Callable[[str], None] | None = None, key: str | None = None) -> dict:
     """Flatten a capture sequence into one (s, t) plane (see the module docstring).
 
@@ -236,6 +247,12 @@ def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(
         Frames below this ECC correlation after alignment are ``low_ecc``.
     fps : float, keyword-only
         Frame rate of ``aligned.mp4``.
+    register : {"3d", "2d"}, keyword-only
+        ``"3d"``: each frame's surface is registered to the reference's
+        (:mod:`flatscan.sequence.register`) and takes the reference's (s, t)
+        through the 3D correspondence (:mod:`flatscan.sequence.transfer`);
+        ``"2d"``: the flat textures are aligned by a rigid motion of the
+        plane (:func:`flatscan.sequence.align.align_rigid`), as before.
     progress : callable, optional, keyword-only
         Called with a short message as each frame starts and ends.
     key : str, optional, keyword-only
@@ -270,7 +287,9 @@ def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(
     out.mkdir(parents=True, exist_ok=True)
     _mark_root(out, names, ref, "running")  # a run stopped half-way may be rerun into the same folder
     say = progress or (lambda msg: None)
-    opts = dict(residual=residual, residual_sigma=residual_sigma, residual_max_px=residual_max_px)
+    if register not in ("3d", "2d"):
+        raise SequenceError(f"register: expected '3d' or '2d', got {register!r}")
+    opts = dict(residual=residual, residual_sigma=residual_sigma, residual_max_px=residual_max_px, register=register)
 
     settings = _settings_for_frames(settings)
     order = [ref] + [i for i in range(len(frames)) if i != ref]
@@ -289,15 +308,17 @@ def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(
 
             p = json.loads((out / names[i] / "metrics.json").read_text())["texture"]["pixel_size_m"]
             settings = dataclasses.replace(settings, texture=dataclasses.replace(settings.texture, pixel_size=p))
-    result = _align_all(out, names, ref, rows, opts, min_ecc, fps, say)
+    result = _align_all(out, names, ref, rows, opts, min_ecc, fps, say, frames=frames, settings=settings)
     complete = all(r["in_mean"] for r in result["rows"])
     # lists every file below OUT: a rerun may replace them, none else
     _mark_root(out, names, ref, "done", **({} if key is None else {"key": key, "complete": complete}))
     return result
 
 
-def _align_all(out: Path, names, ref, rows, opts, min_ecc, fps, say) -> dict:
+def _align_all(out: Path, names, ref, rows, opts, min_ecc, fps, say, *, frames, settings) -> dict:
     import json
+
+    from flatscan.sequence import align3d
 
     own = {i: _own_texture(out / names[i]) for i, r in enumerate(rows) if r["status"] != "failed"}
     for i in own:
@@ -310,12 +331,17 @@ def _align_all(out: Path, names, ref, rows, opts, min_ecc, fps, say) -> dict:
     recs = {ref: dict(rigid=al.RigidST(), residual=None, aligned=ref_c, own_st=centers, ecc_before=1.0,
                       ecc_rigid=1.0, ecc_after=1.0, initial_angle_deg=0.0)}
     rows[ref].update(status="reference", in_mean=True)
+    solids = {} if opts["register"] != "3d" else align3d.align_frames(
+        frames, [out / n for n in names], ref, list(own), bounds, size, jump_factor=settings.mesh.jump_factor, say=say)
     for i in own:
         if i == ref:
             continue
         say(f"align {names[i]}")
         try:
-            recs[i] = _align(ref_c, own[i][0], own[i][1], bounds, size, centers, opts)
+            if isinstance(solids.get(i), str):
+                raise ValueError(solids[i])
+            recs[i] = _align(ref_c, own[i][0], own[i][1], bounds, size, centers, opts, solids.get(i))
+            recs[i]["solid"] = solids.get(i)
         except ValueError as exc:
             rows[i].update(status="align_failed", error=str(exc))
             continue
@@ -332,8 +358,11 @@ def _align_all(out: Path, names, ref, rows, opts, min_ecc, fps, say) -> dict:
         rg = rec["rigid"]
         rows[i].update(angle_deg=rg.angle_deg, shift_s_m=rg.shift[0], shift_t_m=rg.shift[1],
                        **{k: rec.get(k) for k in ("initial_angle_deg", "ecc_before", "ecc_rigid", "ecc_after",
-                                                   "residual_flow_mean_px", "residual_flow_max_px")})
+                                                   "residual_flow_mean_px", "residual_flow_max_px")},
+                       **align3d.motion_fields(rec.get("solid")))
         rec["aligned"] = rec["aligned"][rs, cs]
+        if rec.get("solid") is not None:
+            rec["distance_map"] = rec["solid"].distance_map[rs, cs]
         info = {"reference": names[ref], "angle_deg": rg.angle_deg, "shift_st_m": list(rg.shift),
                 "residual": rec["residual"] is not None, "status": rows[i]["status"],
                 "ecc_before": rec["ecc_before"], "ecc_after": rec["ecc_after"],

@@ -1,0 +1,246 @@
+"""One flattening for every frame: each frame's vertices get their (s, t) from the reference's, through 3D.
+
+After :mod:`flatscan.sequence.register` has carried a frame's surface into
+the reference's camera frame, every frame vertex looks for the closest point
+of the reference surface (:func:`closest_points`). Where one passes a
+distance and a normal test, and does not lie on the reference's boundary
+edge, the vertex takes the reference's (s, t) there, interpolated
+barycentrically: the same surface point has the same (s, t) in every frame,
+to the accuracy of the registration (:func:`transfer_st`).
+
+The parts of a frame the reference does not see keep the shape of the
+frame's own flattening: its own (s, t) are brought over by the 2D rigid
+motion that best fits the matched vertices, plus a correction that equals
+the matched vertices' misfit and continues it harmonically (the mesh's
+graph Laplacian) across the unmatched ones, so the two kinds meet without
+a seam (:func:`extend_st`).
+
+:func:`residual_on_canvas` writes the result as the sequence's motion of
+the flat plane (:mod:`flatscan.sequence.transform`): a
+:class:`~flatscan.sequence.transform.RigidST` and a dense
+:class:`~flatscan.sequence.transform.Residual` on the reference canvas with
+``st_own = rigid^-1(st_ref + d(st_ref))``, the form every output of a frame
+is rewritten through (:func:`flatscan.sequence.rewrite.rewrite_frame`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from flatscan.sequence.transform import Residual, RigidST
+
+__all__ = ["Match", "closest_points", "transfer_st", "fit_rigid_st", "extend_st", "residual_on_canvas",
+           "compose_residuals"]
+
+
+@dataclass(frozen=True, eq=False)
+class Match:
+    """Closest points of query points on a triangle mesh (:func:`closest_points`).
+
+    Attributes
+    ----------
+    triangle : ndarray, shape (n,), int64
+        The triangle holding the closest point.
+    bary : ndarray, shape (n, 3), float64
+        Its barycentric weights on that triangle's corners.
+    distance : ndarray, shape (n,), float64
+        Signed distance along the triangle's unit normal, metres (point minus closest point).
+    ok : ndarray, shape (n,), bool
+        Passed the distance, normal and boundary tests.
+    """
+
+    triangle: np.ndarray
+    bary: np.ndarray
+    distance: np.ndarray
+    ok: np.ndarray
+
+
+def _vertex_faces(F: np.ndarray, n: int) -> np.ndarray:
+    """(n, k) triangles at each vertex, padded with -1 (k = the largest valence)."""
+    flat = F.ravel()
+    order = np.argsort(flat, kind="stable")
+    counts = np.bincount(flat, minlength=n)
+    k = int(counts.max()) if len(counts) else 0
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    out = np.full((n, max(k, 1)), -1, np.int64)
+    rank = np.arange(len(flat)) - np.repeat(start, counts)
+    out[flat[order], rank] = order // 3
+    return out
+
+
+def closest_points(X: np.ndarray, NX: np.ndarray, V: np.ndarray, F: np.ndarray, *, max_dist: float,
+                   max_angle_deg: float = 45.0, boundary: np.ndarray | None = None, tree=None) -> Match:
+    """Closest points of ``X`` on the mesh ``(V, F)``, tested (see :class:`Match`).
+
+    The candidates are the triangles around the nearest vertex (a KD-tree,
+    SciPy); the point-triangle distance is trimesh's
+    (:func:`trimesh.triangles.closest_point`).
+
+    Parameters
+    ----------
+    X, NX : ndarray, shape (n, 3), float64
+        Query points (x/y/z metres, the mesh's frame) and their unit normals.
+    V, F : ndarray, shapes (m, 3) float64 and (f, 3) int64
+        The mesh.
+    max_dist : float, keyword-only
+        Largest distance of a match, metres.
+    max_angle_deg : float, keyword-only
+        Largest angle between a query normal and the matched triangle's.
+    boundary : ndarray, shape (m,), bool, optional, keyword-only
+        Mesh vertices on its boundary: a match whose nearest vertex is one is
+        refused (beyond the mesh's edge every point's closest point is on it).
+    """
+    import trimesh.triangles as tt
+    from scipy.spatial import cKDTree
+
+    from flatscan.core.geometry import face_normals
+
+    if not max_dist > 0:
+        raise ValueError(f"max_dist: expected a positive distance, got {max_dist!r}")
+    X, NX = np.asarray(X, np.float64), np.asarray(NX, np.float64)
+    tree = cKDTree(V) if tree is None else tree
+    _, nv = tree.query(X)
+    cand = _vertex_faces(F, len(V))[nv]  # (n, k)
+    n, k = cand.shape
+    qi = np.repeat(np.arange(n), k)
+    ci = cand.ravel()
+    valid = ci >= 0
+    tris = V[F[ci[valid]]]
+    cp = tt.closest_point(tris, X[qi[valid]])
+    dist = np.full(n * k, np.inf)
+    dist[valid] = np.linalg.norm(cp - X[qi[valid]], axis=1)
+    best = np.argmin(dist.reshape(n, k), axis=1)
+    tri = cand[np.arange(n), best]
+    row = np.arange(n) * k + best
+    pos = np.full((n * k,), -1, np.int64)
+    pos[np.flatnonzero(valid)] = np.arange(valid.sum())
+    closest = cp[pos[row]]
+    bary = tt.points_to_barycentric(V[F[tri]], closest)
+    fn = face_normals(V, F[tri])
+    fn /= np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-300)
+    signed = ((X - closest) * fn).sum(1)
+    ok = (dist.reshape(n, k)[np.arange(n), best] <= max_dist) & ((NX * fn).sum(1) >= math.cos(math.radians(max_angle_deg)))
+    if boundary is not None:
+        ok &= ~np.asarray(boundary, bool)[nv]
+    return Match(triangle=tri, bary=bary, distance=signed, ok=ok)
+
+
+def transfer_st(match: Match, F_ref: np.ndarray, ST_ref: np.ndarray) -> np.ndarray:
+    """The reference's (s, t) at each matched point, shape (n, 2) metres; NaN where ``match.ok`` is False."""
+    st = np.einsum("nk,nkd->nd", match.bary, np.asarray(ST_ref, np.float64)[F_ref[match.triangle]])
+    st[~match.ok] = np.nan
+    st[~np.isfinite(st).all(1)] = np.nan
+    return st
+
+
+def fit_rigid_st(own: np.ndarray, ref: np.ndarray) -> RigidST:
+    """The 2D rigid motion (no scale, no reflection) that best carries ``own`` (n, 2) onto ``ref`` (least squares)."""
+    own, ref = np.asarray(own, np.float64), np.asarray(ref, np.float64)
+    if len(own) < 3:
+        raise ValueError(f"own, ref: expected at least 3 matched points, got {len(own)}")
+    co, cr = own.mean(0), ref.mean(0)
+    H = (own - co).T @ (ref - cr)
+    a = math.atan2(H[0, 1] - H[1, 0], H[0, 0] + H[1, 1])
+    R = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+    shift = cr - R @ co
+    return RigidST(math.degrees(a), (float(shift[0]), float(shift[1])))
+
+
+def extend_st(F: np.ndarray, own_st: np.ndarray, st: np.ndarray) -> tuple[np.ndarray, RigidST]:
+    """Every vertex's reference (s, t): the matched ones' as given, the others' continued (module docstring).
+
+    Parameters
+    ----------
+    F : ndarray, shape (m, 3), int64
+        The frame's triangles.
+    own_st : ndarray, shape (n, 2), float64
+        The frame's own flattening, metres (NaN where it has none).
+    st : ndarray, shape (n, 2), float64
+        The transferred reference (s, t) (NaN where unmatched).
+
+    Returns
+    -------
+    (st_all, rigid)
+        ``st_all`` (n, 2) with every vertex that has an own (s, t) filled;
+        ``rigid`` the own -> reference fit on the matched vertices.
+    """
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import spsolve
+
+    n = len(own_st)
+    have = np.isfinite(own_st).all(1)
+    known = have & np.isfinite(st).all(1)
+    rigid = fit_rigid_st(own_st[known], st[known])
+    base = np.where(have[:, None], own_st @ rigid.R.T + np.asarray(rigid.shift), np.nan)
+    out = st.copy()
+    unknown = np.flatnonzero(have & ~known)
+    if not len(unknown):
+        return out, rigid
+    e = np.zeros((n, 2))
+    e[known] = st[known] - base[known]
+    i = np.concatenate([F[:, 0], F[:, 1], F[:, 2], F[:, 1], F[:, 2], F[:, 0]])
+    j = np.concatenate([F[:, 1], F[:, 2], F[:, 0], F[:, 0], F[:, 1], F[:, 2]])
+    A = sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n)).tocsr()
+    A.data[:] = 1.0
+    L = sp.diags(np.asarray(A.sum(1)).ravel()) - A
+    Lu = L[unknown][:, unknown] + 1e-8 * sp.identity(len(unknown))
+    rhs = -(L[unknown][:, np.flatnonzero(known)] @ e[known])
+    eu = np.column_stack([spsolve(Lu.tocsc(), rhs[:, k]) for k in range(2)])
+    out[unknown] = base[unknown] + eu
+    return out, rigid
+
+
+def residual_on_canvas(F: np.ndarray, own_st: np.ndarray, ref_st: np.ndarray, rigid: RigidST, bounds,
+                       size) -> tuple[Residual, np.ndarray]:
+    """The motion ``own -> ref`` of a frame as ``rigid`` plus a dense residual on the reference canvas.
+
+    The frame's mesh is drawn at its reference (s, t) with its own (s, t) as
+    the attribute (:func:`flatscan.core.texture.raster.rasterize`), so each
+    canvas pixel ``c`` it covers knows ``own(c)``; there ``d(c) = rigid(own(c))
+    - c`` and :func:`~flatscan.sequence.transform.reference_to_frame` gives
+    back ``own(c)``. Beyond the frame's coverage ``d`` continues by a
+    normalised Gaussian fill (so that the fixed-point inverse
+    :func:`~flatscan.sequence.transform.frame_to_reference` is defined at the
+    frame's edge).
+
+    Returns
+    -------
+    (Residual, covered)
+        ``covered`` (h, w) bool: the canvas pixels the frame's mesh covers.
+    """
+    import cv2
+
+    from flatscan.core.texture.raster import pixel_centers, rasterize
+
+    ok = np.isfinite(own_st).all(1) & np.isfinite(ref_st).all(1)
+    Fk = F[ok[F].all(1)]
+    st = np.where(ok[:, None], ref_st, 0.0)
+    r = rasterize(st, Fk, np.where(ok[:, None], own_st, 0.0), bounds=tuple(bounds), size=tuple(size))
+    C = pixel_centers(bounds, size)
+    cov = r.coverage
+    d = np.zeros(tuple(size) + (2,), np.float64)
+    d[cov] = r.values[cov] @ rigid.R.T + np.asarray(rigid.shift) - C[cov]
+    m = cov.astype(np.float32)
+    sigma = 3.0
+    den = cv2.GaussianBlur(m, (0, 0), sigma)
+    for k in range(2):
+        num = cv2.GaussianBlur((d[..., k] * m).astype(np.float32), (0, 0), sigma)
+        fill = np.where(den > 1e-4, num / np.maximum(den, 1e-4), 0.0)
+        d[..., k] = np.where(cov, d[..., k], fill)
+    return Residual(d=d.astype(np.float32), bounds=tuple(bounds), size=tuple(size)), cov
+
+
+def compose_residuals(first: Residual, then: Residual) -> Residual:
+    """The residual of ``then`` applied after ``first`` (both on one canvas): ``d(c) = d1(c) + d2(c + d1(c))``.
+
+    With ``st_own = rigid^-1(z + d2(z))`` (``then``, e.g. the 3D transfer) and
+    ``z = c + d1(c)`` (``first``, e.g. a 2D flow on the aligned textures).
+    """
+    from flatscan.sequence.transform import canvas_centers
+
+    C = canvas_centers(first.bounds, first.size)
+    z = C + first.d.astype(np.float64)
+    return Residual(d=(first.d + then.at(z)).astype(np.float32), bounds=first.bounds, size=first.size)

@@ -65,6 +65,8 @@ def _one(cfg, args, source: Path, kind: str, what: str) -> int:
     align = dict(cfg.align)
     if args.no_residual:
         align["residual"] = False
+    if args.register is not None:
+        align["register"] = args.register
     if args.min_ecc is not None:
         if not 0.0 <= args.min_ecc <= 1.0:
             raise CommandError(f"--min-ecc: expected a number in [0, 1], got {args.min_ecc:g}")
@@ -112,8 +114,10 @@ def register(sub) -> None:
     p = sub.add_parser(
         "sequence", help="flatten every frame of a capture sequence into one common (s, t) plane",
         description=(
-            "Flatten each frame of a capture sequence, align every flat texture rigidly (log-polar phase "
-            "correlation + ECC, optionally a small DIS optical-flow residual) to the reference frame's, rewrite "
+            "Flatten each frame of a capture sequence, register every frame's surface to the reference's in 3D "
+            "(robust point-to-plane ICP) and give its pixels the reference's (s, t) through that correspondence "
+            "(--register 2d: align the flat textures rigidly instead, by log-polar phase correlation + ECC), "
+            "optionally with a small DIS optical-flow residual after it, rewrite "
             "each frame's st_map.exr, flat texture and mesh UVs in that plane, and write OUT/<frame>/ and "
             "OUT/sequence/ (aligned textures, mean, median, count, contact sheet, MP4, alignment.csv, index.html) and OUT/report.html. "
             "CONFIG_OR_FOLDER: a folder whose scan sub-folders are the frames (name order), or a sequence YAML "
@@ -126,6 +130,9 @@ def register(sub) -> None:
     p.add_argument("--reference", help="reference frame: index (0 = first) or name")
     p.add_argument("--config", type=Path, help="folder form: settings YAML (the keys of a batch's defaults)")
     p.add_argument("--no-residual", action="store_true", help="rigid alignment only (no dense residual)")
+    p.add_argument("--register", choices=("3d", "2d"),
+                   help="3d (default): register the surfaces and carry the reference's (s, t) over; "
+                        "2d: align the flat textures by a rigid motion of the plane")
     p.add_argument("--min-ecc", type=float, metavar="R",
                    help="leave frames below this ECC correlation after alignment out of the mean (default 0.5)")
     p.set_defaults(func=run)

@@ -10,7 +10,12 @@
     reference: 0                        # index or name of the reference frame (default the first)
     out: ../out/sequence                # OUT (``--out`` overrides)
     defaults: {landmarks: {grid: 25}}   # pipeline settings for every frame (as a batch's defaults)
-    align: {residual: true, residual_sigma: 4.0, residual_max_px: 3.0, min_ecc: 0.5, fps: 5}
+    align: {register: 3d, residual: true, residual_sigma: 4.0, residual_max_px: 3.0, min_ecc: 0.5, fps: 5}
+
+``align.register``: ``3d`` (default) registers every frame's surface to the
+reference's and gives it the reference's (s, t) through 3D
+(:mod:`flatscan.sequence.align3d`); ``2d`` aligns the frames' own flat
+textures by a rigid motion of the plane (:mod:`flatscan.sequence.align`).
 
 The same keys make a batch entry (:func:`parse_sequence_jobs`): a mapping
 with ``sequence:`` in a batch config's ``scans:`` list, with ``name:``
@@ -38,7 +43,7 @@ from typing import Any
 
 from flatscan.config.loader import load_yaml
 from flatscan.config.schema import (
-    Problems, as_bool, as_number, as_str, check_keys, describe, line_of,
+    Problems, as_bool, as_choice, as_number, as_str, check_keys, describe, line_of,
 )
 from flatscan.config.settings import SETTINGS_KEYS, Settings, parse_settings
 from flatscan.sources import SIDECAR_NAME, parse_sidecar
@@ -46,7 +51,8 @@ from flatscan.sources import SIDECAR_NAME, parse_sidecar
 __all__ = ["SequenceConfig", "SequenceJob", "load_sequence_config", "parse_sequence_config", "parse_sequence_entry",
            "parse_sequence_jobs", "frames_in_folder", "ALIGN_DEFAULTS", "SEQUENCE_ENTRY_KEYS"]
 
-ALIGN_DEFAULTS = {"residual": True, "residual_sigma": 4.0, "residual_max_px": 3.0, "min_ecc": 0.5, "fps": 5.0}
+ALIGN_DEFAULTS = {"register": "3d", "residual": True, "residual_sigma": 4.0, "residual_max_px": 3.0, "min_ecc": 0.5,
+                  "fps": 5.0}
 
 
 @dataclass(frozen=True)
@@ -157,6 +163,9 @@ def _align(raw: Any, problems: Problems, line: int) -> dict:
     out = dict(ALIGN_DEFAULTS)
     if raw is None or not check_keys(raw, list(ALIGN_DEFAULTS), "align", problems, line=line):
         return out
+    if "register" in raw:
+        v = as_choice(raw["register"], ("3d", "2d"), "align.register", problems, line_of(raw, "register"))
+        out["register"] = out["register"] if v is None else v
     if "residual" in raw:
         v = as_bool(raw["residual"], "align.residual", problems, line_of(raw, "residual"))
         out["residual"] = out["residual"] if v is None else v

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 __all__ = ["CSV_COLUMNS", "texture_stats", "contact_sheet", "write_video", "write_alignment_csv",
-           "count_image"]
+           "count_image", "distance_image"]
 
 #: Columns of ``alignment.csv``, in order. Angles in degrees, shifts in metres of (s, t)
 #: (``st_ref = R(angle) st_frame + shift``), ECC in [-1, 1], flow in canvas pixels. The 3D motion
@@ -66,6 +66,19 @@ def count_image(count: np.ndarray, n: int) -> np.ndarray:
     rgb = cv2.cvtColor(cv2.applyColorMap(scaled, cv2.COLORMAP_VIRIDIS), cv2.COLOR_BGR2RGB)
     rgb[count == 0] = 0
     return rgb
+
+
+def distance_image(d: np.ndarray, scale: float) -> np.ndarray:
+    """A registration residual map (h, w) metres as RGBA: colour map from 0 to ``scale`` metres, clear where NaN."""
+    if not scale > 0:
+        raise ValueError(f"scale: expected a positive distance, got {scale!r}")
+    ok = np.isfinite(d)
+    v = np.round(np.clip(np.nan_to_num(d) / scale, 0, 1) * 255).astype(np.uint8)
+    rgb = cv2.cvtColor(cv2.applyColorMap(v, cv2.COLORMAP_INFERNO), cv2.COLOR_BGR2RGB)
+    out = np.zeros(d.shape + (4,), np.uint8)
+    out[ok, :3] = rgb[ok]
+    out[ok, 3] = 255
+    return out
 
 
 def _on_grey(rgba: np.ndarray, grey: int = 64) -> np.ndarray:

@@ -83,8 +83,10 @@ class Rigid3:
 
     @property
     def angle_deg(self) -> float:
-        """The rotation's angle about its axis, degrees in [0, 180]."""
-        return float(np.degrees(np.arccos(np.clip((np.trace(self.R) - 1.0) / 2.0, -1.0, 1.0))))
+        """The rotation's angle about its axis, degrees in [0, 180] (from the rotation vector: exact near 0)."""
+        from scipy.spatial.transform import Rotation
+
+        return float(np.degrees(np.linalg.norm(Rotation.from_matrix(self.R).as_rotvec())))
 
     @property
     def axis(self) -> np.ndarray:

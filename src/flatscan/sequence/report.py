@@ -36,7 +36,8 @@ figcaption { font-size: 0.85em; color: #555; }
 _COLUMNS = (("frame", "frame"), ("status", "status"), ("in_mean", "in mean"), ("angle_deg", "angle (deg)"),
             ("shift_s_m", "shift s (mm)"), ("shift_t_m", "shift t (mm)"), ("ecc_before", "ECC before"),
             ("ecc_rigid", "ECC rigid"), ("ecc_after", "ECC after"), ("residual_flow_mean_px", "flow mean (px)"),
-            ("residual_flow_max_px", "flow max (px)"), ("grid", "grid"), ("error", "error"))
+            ("residual_flow_max_px", "flow max (px)"), ("rot_angle_deg", "3D turn (deg)"),
+            ("icp_rms_mm", "ICP RMS (mm)"), ("matched", "matched"), ("grid", "grid"), ("error", "error"))
 
 
 def _cell(key: str, v) -> str:
@@ -81,6 +82,9 @@ def sequence_fragment(meta: dict, *, prefix: str = "", title: str = "Sequence") 
     figs = [("contact_sheet.png", "Aligned flat textures (contact sheet)", True),
             ("mean.png", "Per-texel mean", False), ("median.png", "Per-texel median", False),
             ("count_map.png", "Frames covering each texel", False)]
+    if meta.get("registration_scale_mm"):
+        figs.append(("registration_sheet.png", "Registration residual of each frame: distance to the reference "
+                     f"surface after ICP, black 0 to yellow {meta['registration_scale_mm']:g} mm", True))
     fig_html = "".join(
         f'<figure{" class=wide" if wide else ""}><a href="{q(f)}"><img src="{q(f)}" alt="{html.escape(cap)}"></a>'
         f"<figcaption>{html.escape(cap)}</figcaption></figure>" for f, cap, wide in figs)

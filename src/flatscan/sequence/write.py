@@ -5,7 +5,12 @@ plane), ``mean.png`` / ``median.png`` (per texel over the frames in the
 mean: the reference and the ``ok`` ones), ``count.png`` (uint8: how many of
 those frames cover each texel) with ``count_map.png`` (the same as a colour
 map), ``contact_sheet.png``, ``aligned.mp4``, ``alignment.csv``,
-``sequence.json``, ``index.html`` and flatscan's ``run.json`` marker.
+``sequence.json``, ``index.html`` and flatscan's ``run.json`` marker. With the
+3D registration, ``registration/<frame>.exr`` (channel ``D``: each texel's
+distance from the frame's registered surface to the reference's, metres; NaN
+where the frame has no match there) and ``registration/<frame>.png`` (the same
+as a colour map, 0 to ``registration_scale_mm`` of ``sequence.json``), and
+``registration_sheet.png`` (all of them side by side).
 """
 
 from __future__ import annotations
@@ -44,11 +49,29 @@ def write_sequence_dir(folder: Path, names: list[str], ref: int, rows: list[dict
         write_png(tmp / "contact_sheet.png", so.contact_sheet(tiles))
         so.write_video(tmp / "aligned.mp4", [(names[i], recs[i]["aligned"]) for i in order], fps=fps)
         so.write_alignment_csv(tmp / "alignment.csv", rows)
+        maps = [(names[i], recs[i]["distance_map"]) for i in order if recs[i].get("distance_map") is not None]
+        scale_mm = None
+        if maps:
+            from flatscan.formats.images import write_exr
+
+            rms = [rows[i]["icp_rms_mm"] for i in order if rows[i].get("icp_rms_mm") is not None]
+            scale_mm = max(0.5, float(np.ceil(6.0 * float(np.median(rms)))) / 2.0) if rms else 1.0
+            (tmp / "registration").mkdir()
+            tiles = []
+            for name, d in maps:
+                write_exr(tmp / "registration" / f"{name}.exr", {"D": d.astype(np.float32)})
+                img = so.distance_image(d, scale_mm * 1e-3)
+                write_png(tmp / "registration" / f"{name}.png", img)
+                tiles.append((f"{name}", img))
+                written += [f"registration/{name}.exr", f"registration/{name}.png"]
+            write_png(tmp / "registration_sheet.png", so.contact_sheet(tiles))
+            written.append("registration_sheet.png")
         all_cover = count == len(used)
         meta = {"reference": names[ref], "frames": names, "in_mean": [names[i] for i in used],
                 "min_ecc": min_ecc, "canvas": {"bounds_st_m": list(bounds), "size": list(size),
                                                "pixel_size_m": (bounds[2] - bounds[0]) / size[1]},
                 "texels_covered_by_all": int(all_cover.sum()),
+                "registration_scale_mm": scale_mm,
                 "rows": [{k: v for k, v in r.items() if k != "folder"} for r in rows],
                 "rule": "st_ref = R(angle_deg) st_frame + (shift_s_m, shift_t_m); R = [[cos, -sin], [sin, cos]]"}
         write_json(tmp / "sequence.json", meta)

@@ -17,7 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from flatscan.sequence.register import Registration, Rigid3, coarse_from_features, register_surface, vertex_normals
+from flatscan.sequence.register import (
+    Registration, Rigid3, Target, coarse_from_features, register_surface, target, vertex_normals,
+)
 from flatscan.sequence.transform import Residual, RigidST
 
 __all__ = ["FrameSurface", "Aligned3D", "read_frame_surface", "align_frame_3d"]
@@ -156,7 +158,7 @@ def _best(regs: list[Registration]) -> Registration:
 
 
 def align_frame_3d(ref: FrameSurface, frame: FrameSurface, bounds, size, *, init: Rigid3 | None = None,
-                   max_angle_deg: float = 45.0) -> Aligned3D:
+                   max_angle_deg: float = 45.0, ref_target: Target | None = None) -> Aligned3D:
     """Register ``frame`` to ``ref`` in 3D and carry the reference's (s, t) over (see the module docstring).
 
     Parameters
@@ -169,35 +171,43 @@ def align_frame_3d(ref: FrameSurface, frame: FrameSurface, bounds, size, *, init
         capture's): ICP starts there instead of from features and centroids.
     max_angle_deg : float, keyword-only
         The normal test of a match.
+    ref_target : Target, optional, keyword-only
+        :func:`~flatscan.sequence.register.target` of the reference's surface, when made already.
+
+    ICP starts from ``init``, else from SIFT matches (:func:`coarse_from_features`); it starts
+    from the centroids too when there are no usable matches, or when the fit from the matches
+    rests on less than 70 % of the frame or did not converge (the better of the two is kept).
 
     Raises
     ------
     ValueError
         Too little overlap to register or to fit the plane's motion.
     """
-    from scipy.spatial import cKDTree
-
     from flatscan.core.texture.raster import rasterize
     from flatscan.sequence import transfer as tr
-    from flatscan.sequence.register import boundary_vertices
 
-    if init is not None:
-        regs = [register_surface(frame.V, frame.F, ref.V, ref.F, init=init, coarse="given")]
-    else:
-        regs = [register_surface(frame.V, frame.F, ref.V, ref.F)]
-        feat = coarse_from_features(ref.image, ref.xyz, frame.image, frame.xyz)
-        if feat is not None:
-            try:
-                regs.append(register_surface(frame.V, frame.F, ref.V, ref.F, init=feat, coarse="features"))
-            except ValueError:
-                pass
+    tg = target(ref.V, ref.F) if ref_target is None else ref_target
+    regs = []
+    start = init if init is not None else coarse_from_features(ref.image, ref.xyz, frame.image, frame.xyz)
+    if start is not None:
+        try:
+            regs.append(register_surface(frame.V, frame.F, tg, init=start,
+                                         coarse="given" if init is not None else "features"))
+        except ValueError:
+            pass
+    if not regs or not regs[0].converged or regs[0].inlier_fraction < 0.7:
+        try:
+            regs.append(register_surface(frame.V, frame.F, tg))
+        except ValueError:
+            if not regs:
+                raise
     reg = _best(regs)
     X = reg.motion.apply(frame.V)
     NX = reg.motion.rotate(vertex_normals(frame.V, frame.F))
     edge = float(np.median(np.linalg.norm(ref.V[ref.F[:, 0]] - ref.V[ref.F[:, 1]], axis=1)))
     gate = max(4.0 * reg.rms_m, 2.0 * edge)
-    m = tr.closest_points(X, NX, ref.V, ref.F, max_dist=gate, max_angle_deg=max_angle_deg,
-                          boundary=boundary_vertices(ref.F, len(ref.V)), tree=cKDTree(ref.V))
+    m = tr.closest_points(X, NX, ref.V, ref.F, max_dist=gate, max_angle_deg=max_angle_deg, boundary=tg.boundary,
+                          tree=tg.tree)
     st = tr.transfer_st(m, ref.F, ref.own_st)
     matched = np.isfinite(st).all(1) & np.isfinite(frame.own_st).all(1)
     if matched.sum() < 16:
@@ -245,6 +255,7 @@ def align_frames(frames, folders, ref: int, indices, bounds, size, *, jump_facto
         Index -> :class:`Aligned3D`, or the error message (str) of a frame that could not be aligned.
     """
     ref_fs = read_frame_surface(frames[ref], folders[ref], jump_factor=jump_factor)
+    tg = target(ref_fs.V, ref_fs.F)
     out = {}
     for i in indices:
         if i == ref:
@@ -252,7 +263,8 @@ def align_frames(frames, folders, ref: int, indices, bounds, size, *, jump_facto
         say(f"register {Path(folders[i]).name}")
         try:
             fs = read_frame_surface(frames[i], folders[i], jump_factor=jump_factor)
-            out[i] = align_frame_3d(ref_fs, fs, bounds, size, init=None if poses is None else poses.get(i))
+            out[i] = align_frame_3d(ref_fs, fs, bounds, size, init=None if poses is None else poses.get(i),
+                                    ref_target=tg)
         except (ValueError, np.linalg.LinAlgError) as exc:
             out[i] = f"3D registration: {exc}"
     return out

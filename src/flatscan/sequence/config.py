@@ -16,6 +16,9 @@
 reference's and gives it the reference's (s, t) through 3D
 (:mod:`flatscan.sequence.align3d`); ``2d`` aligns the frames' own flat
 textures by a rigid motion of the plane (:mod:`flatscan.sequence.align`).
+``align.poses``: a Stanford ``.conf`` file (relative to the config) placing
+the frames -- the views of a multi-view capture -- in one world frame
+(:mod:`flatscan.sequence.poses`); ICP starts from those poses.
 
 The same keys make a batch entry (:func:`parse_sequence_jobs`): a mapping
 with ``sequence:`` in a batch config's ``scans:`` list, with ``name:``
@@ -51,8 +54,8 @@ from flatscan.sources import SIDECAR_NAME, parse_sidecar
 __all__ = ["SequenceConfig", "SequenceJob", "load_sequence_config", "parse_sequence_config", "parse_sequence_entry",
            "parse_sequence_jobs", "frames_in_folder", "ALIGN_DEFAULTS", "SEQUENCE_ENTRY_KEYS"]
 
-ALIGN_DEFAULTS = {"register": "3d", "residual": True, "residual_sigma": 4.0, "residual_max_px": 3.0, "min_ecc": 0.5,
-                  "fps": 5.0}
+ALIGN_DEFAULTS = {"register": "3d", "poses": None, "residual": True, "residual_sigma": 4.0, "residual_max_px": 3.0,
+                  "min_ecc": 0.5, "fps": 5.0}
 
 
 @dataclass(frozen=True)
@@ -159,10 +162,16 @@ def _named(folder: Path, name: str):
         return _Named(folder, name)  # its error is reported when the frame is flattened
 
 
-def _align(raw: Any, problems: Problems, line: int) -> dict:
+def _align(raw: Any, problems: Problems, line: int, base: Path = Path(".")) -> dict:
     out = dict(ALIGN_DEFAULTS)
     if raw is None or not check_keys(raw, list(ALIGN_DEFAULTS), "align", problems, line=line):
         return out
+    if raw.get("poses") is not None:
+        v = as_str(raw["poses"], "align.poses", problems, line_of(raw, "poses"))
+        if v is not None and not (base / v).is_file():
+            problems.add("align.poses", f"{base / v}: poses file not found", line_of(raw, "poses"))
+        elif v is not None:
+            out["poses"] = base / v
     if "register" in raw:
         v = as_choice(raw["register"], ("3d", "2d"), "align.register", problems, line_of(raw, "register"))
         out["register"] = out["register"] if v is None else v
@@ -210,7 +219,7 @@ def parse_sequence_entry(raw: Any, base: Path, source: str, problems: Problems, 
         ref = 0
     elif frames and not local.items:
         _check_reference(ref, frames, local, line_of(raw, "reference") or ln)
-    align = _align(raw.get("align"), local, line_of(raw, "align"))
+    align = _align(raw.get("align"), local, line_of(raw, "align"), base)
     for p in local.items:
         problems.add(prefix + p.path if p.path else prefix.rstrip("."), p.message, p.line)
     return frames, ref, align

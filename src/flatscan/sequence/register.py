@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Rigid3", "Registration", "vertex_normals", "boundary_vertices", "fit_rigid", "icp_point_to_plane",
+__all__ = ["Rigid3", "Registration", "Target", "target", "vertex_normals", "boundary_vertices", "fit_rigid", "icp_point_to_plane",
            "coarse_from_features", "register_surface"]
 
 
@@ -131,6 +131,37 @@ class Registration:
     iterations: int
     coarse: str
     converged: bool
+
+
+@dataclass(frozen=True, eq=False)
+class Target:
+    """A reference surface prepared once for many registrations and closest-point queries (:func:`target`).
+
+    Attributes
+    ----------
+    V, F : ndarray
+        The surface, x/y/z metres.
+    N : ndarray, shape (n, 3), float64
+        Unit vertex normals.
+    boundary : ndarray, shape (n,), bool
+        Vertices on a boundary loop.
+    tree : scipy.spatial.cKDTree
+        Of ``V``.
+    """
+
+    V: np.ndarray
+    F: np.ndarray
+    N: np.ndarray
+    boundary: np.ndarray
+    tree: object
+
+
+def target(V: np.ndarray, F: np.ndarray) -> Target:
+    """A :class:`Target` of the surface ``(V, F)``."""
+    from scipy.spatial import cKDTree
+
+    V, F = np.asarray(V, np.float64), np.asarray(F, np.int64)
+    return Target(V=V, F=F, N=vertex_normals(V, F), boundary=boundary_vertices(F, len(V)), tree=cKDTree(V))
 
 
 def vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
@@ -312,7 +343,7 @@ def _sample(n: int, k: int, seed: int = 0) -> np.ndarray:
     return np.sort(np.random.default_rng(seed).choice(n, k, replace=False))
 
 
-def register_surface(V: np.ndarray, F: np.ndarray, V_ref: np.ndarray, F_ref: np.ndarray, *,
+def register_surface(V: np.ndarray, F: np.ndarray, V_ref: np.ndarray | Target, F_ref: np.ndarray | None = None, *,
                      init: Rigid3 | None = None, coarse: str = "centroids", sample: int = 6000,
                      max_dist: float = 0.03, seed: int = 0) -> Registration:
     """Register a surface ``(V, F)`` onto a reference surface ``(V_ref, F_ref)`` (see the module docstring).
@@ -322,7 +353,7 @@ def register_surface(V: np.ndarray, F: np.ndarray, V_ref: np.ndarray, F_ref: np.
     V, F : ndarray, shapes (n, 3) float64 and (m, 3) int64
         The frame's surface, x/y/z metres.
     V_ref, F_ref : ndarray
-        The reference's.
+        The reference's (or a :class:`Target` of it as ``V_ref``, ``F_ref`` None).
     init : Rigid3, optional, keyword-only
         A coarse start (from features or given poses); without one the
         centroids are aligned.
@@ -342,15 +373,13 @@ def register_surface(V: np.ndarray, F: np.ndarray, V_ref: np.ndarray, F_ref: np.
     ValueError
         When the surfaces do not overlap enough to register.
     """
-    from scipy.spatial import cKDTree
-
-    V, V_ref = np.asarray(V, np.float64), np.asarray(V_ref, np.float64)
-    N, N_ref = vertex_normals(V, F), vertex_normals(V_ref, F_ref)
+    tg = V_ref if isinstance(V_ref, Target) else target(V_ref, F_ref)
+    V = np.asarray(V, np.float64)
+    N = vertex_normals(V, F)
     if init is None:
-        init, coarse = Rigid3(np.eye(3), V_ref.mean(0) - V.mean(0)), "centroids"
+        init, coarse = Rigid3(np.eye(3), tg.V.mean(0) - V.mean(0)), "centroids"
     keep = np.flatnonzero(np.linalg.norm(N, axis=1) > 0)
     idx = keep[_sample(len(keep), sample, seed)]
     motion, rms, frac, it, conv = icp_point_to_plane(
-        V[idx], N[idx], V_ref, N_ref, init=init, q_boundary=boundary_vertices(F_ref, len(V_ref)),
-        max_dist=max_dist, tree=cKDTree(V_ref))
+        V[idx], N[idx], tg.V, tg.N, init=init, q_boundary=tg.boundary, max_dist=max_dist, tree=tg.tree)
     return Registration(motion=motion, rms_m=rms, inlier_fraction=frac, iterations=it, coarse=coarse, converged=conv)

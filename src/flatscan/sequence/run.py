@@ -222,7 +222,7 @@ def _settings_for_frames(settings: Settings) -> Settings:
 
 def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(), *, reference: int | str = 0,
                      residual: bool = True, residual_sigma: float = 4.0, residual_max_px: float = 3.0,
-                     min_ecc: float = MIN_ECC, fps: float = 5.0, register: str = "3d",
+                     min_ecc: float = MIN_ECC, fps: float = 5.0, register: str = "3d", poses=None,
                      progress: Callable[[str], None] | None = None, key: str | None = None) -> dict:
     """Flatten a capture sequence into one (s, t) plane (see the module docstring).
 
@@ -253,6 +253,10 @@ def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(
         through the 3D correspondence (:mod:`flatscan.sequence.transfer`);
         ``"2d"``: the flat textures are aligned by a rigid motion of the
         plane (:func:`flatscan.sequence.align.align_rigid`), as before.
+    poses : path, optional, keyword-only
+        A Stanford ``.conf`` file placing the frames (the views of a
+        multi-view capture) in one world frame
+        (:mod:`flatscan.sequence.poses`): ICP starts from them.
     progress : callable, optional, keyword-only
         Called with a short message as each frame starts and ends.
     key : str, optional, keyword-only
@@ -289,7 +293,18 @@ def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(
     say = progress or (lambda msg: None)
     if register not in ("3d", "2d"):
         raise SequenceError(f"register: expected '3d' or '2d', got {register!r}")
-    opts = dict(residual=residual, residual_sigma=residual_sigma, residual_max_px=residual_max_px, register=register)
+    known = None
+    if poses is not None:
+        from flatscan.sequence.poses import PosesError, frame_poses, read_conf
+
+        if register != "3d":
+            raise SequenceError("poses: known poses need register: 3d")
+        try:
+            known = frame_poses(read_conf(poses), frames, names, ref, source=str(poses))
+        except PosesError as exc:
+            raise SequenceError(str(exc)) from None
+    opts = dict(residual=residual, residual_sigma=residual_sigma, residual_max_px=residual_max_px, register=register,
+                poses=known)
 
     settings = _settings_for_frames(settings)
     order = [ref] + [i for i in range(len(frames)) if i != ref]
@@ -332,7 +347,8 @@ def _align_all(out: Path, names, ref, rows, opts, min_ecc, fps, say, *, frames, 
                       ecc_rigid=1.0, ecc_after=1.0, initial_angle_deg=0.0)}
     rows[ref].update(status="reference", in_mean=True)
     solids = {} if opts["register"] != "3d" else align3d.align_frames(
-        frames, [out / n for n in names], ref, list(own), bounds, size, jump_factor=settings.mesh.jump_factor, say=say)
+        frames, [out / n for n in names], ref, list(own), bounds, size, jump_factor=settings.mesh.jump_factor,
+        poses=opts["poses"], say=say)
     for i in own:
         if i == ref:
             continue

@@ -115,6 +115,10 @@ class Aligned3D:
         each canvas texel, metres (NaN where unmatched or not covered).
     frame : FrameSurface
         The frame (its capture's colour, for :meth:`FrameSurface.texture_at`).
+    V : ndarray, shape (n, 3), float64
+        The frame's vertices carried into the reference's camera frame.
+    st : ndarray, shape (n, 2), float64
+        Their (s, t) in the reference's plane (NaN where the frame's own flattening has none).
     """
 
     registration: Registration
@@ -123,6 +127,8 @@ class Aligned3D:
     matched: float
     distance_map: np.ndarray
     frame: FrameSurface
+    V: np.ndarray
+    st: np.ndarray
 
 
 def read_frame_surface(frame, folder: str | Path, *, jump_factor: float = 5.0) -> FrameSurface:
@@ -158,7 +164,8 @@ def _best(regs: list[Registration]) -> Registration:
 
 
 def align_frame_3d(ref: FrameSurface, frame: FrameSurface, bounds, size, *, init: Rigid3 | None = None,
-                   max_angle_deg: float = 45.0, ref_target: Target | None = None) -> Aligned3D:
+                   max_angle_deg: float = 45.0, ref_target: Target | None = None, onto=None,
+                   agree: float = 3.0) -> Aligned3D:
     """Register ``frame`` to ``ref`` in 3D and carry the reference's (s, t) over (see the module docstring).
 
     Parameters
@@ -173,6 +180,15 @@ def align_frame_3d(ref: FrameSurface, frame: FrameSurface, bounds, size, *, init
         The normal test of a match.
     ref_target : Target, optional, keyword-only
         :func:`~flatscan.sequence.register.target` of the reference's surface, when made already.
+    onto : (Target, ndarray), optional, keyword-only
+        A surface beyond the reference and its (s, t) per vertex (n, 2): :func:`align_frames`
+        passes the union of the reference and the frames done before. A frame vertex the
+        reference does not see takes the (s, t) of its closest point there (same tests) when that
+        agrees, within ``agree`` edge lengths of the reference, with the (s, t) the frame's own
+        flattening continues to: a part two frames see beyond the reference then gets one (s, t),
+        while a part their own flattenings place differently (a thin bridge, as a neck under the
+        chin) keeps each frame's own shape rather than being torn between the two.
+    agree : float, keyword-only
 
     ICP starts from ``init``, else from SIFT matches (:func:`coarse_from_features`); it starts
     from the centroids too when there are no usable matches, or when the fit from the matches
@@ -204,24 +220,36 @@ def align_frame_3d(ref: FrameSurface, frame: FrameSurface, bounds, size, *, init
     reg = _best(regs)
     X = reg.motion.apply(frame.V)
     NX = reg.motion.rotate(vertex_normals(frame.V, frame.F))
-    edge = float(np.median(np.linalg.norm(ref.V[ref.F[:, 0]] - ref.V[ref.F[:, 1]], axis=1)))
-    gate = max(4.0 * reg.rms_m, 2.0 * edge)
+    gate = max(4.0 * reg.rms_m, 2.0 * _edge(ref))
     m = tr.closest_points(X, NX, ref.V, ref.F, max_dist=gate, max_angle_deg=max_angle_deg, boundary=tg.boundary,
                           tree=tg.tree)
     st = tr.transfer_st(m, ref.F, ref.own_st)
-    matched = np.isfinite(st).all(1) & np.isfinite(frame.own_st).all(1)
-    if matched.sum() < 16:
-        raise ValueError(f"too little overlap to carry (s, t) over ({int(matched.sum())} matched vertices)")
+    dist = np.where(np.isfinite(st).all(1), np.abs(m.distance), np.nan)
+    if (np.isfinite(st).all(1) & np.isfinite(frame.own_st).all(1)).sum() < 16:
+        raise ValueError(f"too little overlap to carry (s, t) over ({int(np.isfinite(st).all(1).sum())} matched "
+                         "vertices)")
     st_all, rigid = tr.extend_st(frame.F, frame.own_st, st)
+    if onto is not None:  # beyond the reference: the frames done before, where they agree with this one
+        on, on_st = onto
+        m2 = tr.closest_points(X, NX, on.V, on.F, max_dist=gate, max_angle_deg=max_angle_deg, boundary=on.boundary,
+                               tree=on.tree)
+        st2 = tr.transfer_st(m2, on.F, on_st)
+        extra = ~np.isfinite(st).all(1) & np.isfinite(st2).all(1) & np.isfinite(st_all).all(1)
+        extra[extra] = np.linalg.norm(st2[extra] - st_all[extra], axis=1) < agree * _edge(ref)
+        if extra.any():
+            st[extra] = st2[extra]
+            dist[extra] = np.abs(m2.distance[extra])
+            st_all, rigid = tr.extend_st(frame.F, frame.own_st, st)
+    matched = np.isfinite(st).all(1) & np.isfinite(frame.own_st).all(1)
     residual, _ = tr.residual_on_canvas(frame.F, frame.own_st, st_all, rigid, bounds, size)
     ok = np.isfinite(st_all).all(1)
-    dist = np.where(matched, np.abs(m.distance), np.nan)
+    dist = np.where(matched, dist, np.nan)
     Fk = frame.F[ok[frame.F].all(1)]
     attrs = np.column_stack([np.nan_to_num(dist, nan=0.0), matched.astype(np.float64)])
     r = rasterize(np.where(ok[:, None], st_all, 0.0), Fk, attrs, bounds=tuple(bounds), size=tuple(size))
     dmap = np.where(r.coverage & (r.values[..., 1] > 0.999), r.values[..., 0], np.nan).astype(np.float32)
     return Aligned3D(registration=reg, rigid=rigid, residual=residual, matched=float(matched.mean()), distance_map=dmap,
-                     frame=frame)
+                     frame=frame, V=X, st=st_all)
 
 
 def motion_fields(solid: Aligned3D | None) -> dict:
@@ -251,20 +279,47 @@ def align_frames(frames, folders, ref: int, indices, bounds, size, *, jump_facto
 
     Returns
     -------
-    dict
-        Index -> :class:`Aligned3D`, or the error message (str) of a frame that could not be aligned.
+    (FrameSurface, dict)
+        The reference, and index -> :class:`Aligned3D` or the error message (str) of a frame that
+        could not be aligned.
     """
+    from flatscan.sequence.union import union_surface
+
     ref_fs = read_frame_surface(frames[ref], folders[ref], jump_factor=jump_factor)
     tg = target(ref_fs.V, ref_fs.F)
+    gate = 2.0 * _edge(ref_fs)
+    parts = [(ref_fs.V, ref_fs.F, ref_fs.own_st)]
+    onto = (tg, ref_fs.own_st)
     out = {}
-    for i in indices:
-        if i == ref:
-            continue
+    for i in sorted((i for i in indices if i != ref), key=lambda i: (abs(i - ref), i)):  # nearest frames first
         say(f"register {Path(folders[i]).name}")
         try:
             fs = read_frame_surface(frames[i], folders[i], jump_factor=jump_factor)
             out[i] = align_frame_3d(ref_fs, fs, bounds, size, init=None if poses is None else poses.get(i),
-                                    ref_target=tg)
+                                    ref_target=tg, onto=onto)
         except (ValueError, np.linalg.LinAlgError) as exc:
             out[i] = f"3D registration: {exc}"
-    return out
+            continue
+        parts.append((out[i].V, fs.F, out[i].st))
+        V, F, ST = union_surface(parts, gate=gate)
+        onto = (target(V, F), ST)
+    return ref_fs, {i: out[i] for i in sorted(out)}
+
+
+def _edge(fs: FrameSurface) -> float:
+    """The median edge length of a frame's surface, metres."""
+    return float(np.median(np.linalg.norm(fs.V[fs.F[:, 0]] - fs.V[fs.F[:, 1]], axis=1)))
+
+
+def sequence_surface(ref: FrameSurface, solids, bounds) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The reference and the registered frames as one surface (:func:`flatscan.sequence.union.union_surface`).
+
+    Returns ``(V, F, VT)`` for an OBJ: x/y/z metres in the reference's camera frame, triangles wound
+    towards the camera (as ``mesh.obj``), texture coordinates into the common canvas ``bounds``.
+    """
+    from flatscan.core.texture.raster import texcoords
+    from flatscan.sequence.union import union_surface
+
+    parts = [(ref.V, ref.F, ref.own_st)] + [(s.V, s.frame.F, s.st) for s in solids]
+    V, F, ST = union_surface(parts, gate=2.0 * _edge(ref))
+    return V, F[:, [0, 2, 1]], texcoords(ST, tuple(bounds))

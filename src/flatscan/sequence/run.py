@@ -346,7 +346,7 @@ def _align_all(out: Path, names, ref, rows, opts, min_ecc, fps, say, *, frames, 
     recs = {ref: dict(rigid=al.RigidST(), residual=None, aligned=ref_c, own_st=centers, ecc_before=1.0,
                       ecc_rigid=1.0, ecc_after=1.0, initial_angle_deg=0.0)}
     rows[ref].update(status="reference", in_mean=True)
-    solids = {} if opts["register"] != "3d" else align3d.align_frames(
+    ref_fs, solids = (None, {}) if opts["register"] != "3d" else align3d.align_frames(
         frames, [out / n for n in names], ref, list(own), bounds, size, jump_factor=settings.mesh.jump_factor,
         poses=opts["poses"], say=say)
     for i in own:
@@ -390,6 +390,9 @@ def _align_all(out: Path, names, ref, rows, opts, min_ecc, fps, say, *, frames, 
                       canvas_size=csize, aligned_rgba=rec["aligned"], own_st=rec["own_st"][rs, cs], info=info)
     from flatscan.sequence.write import write_sequence_dir
 
-    outputs = write_sequence_dir(out / SEQUENCE_DIR, names, ref, rows, recs, cb, csize, fps=fps, min_ecc=min_ecc)
+    surface = None if ref_fs is None else align3d.sequence_surface(
+        ref_fs, [recs[i]["solid"] for i in sorted(recs) if i != ref and rows[i]["in_mean"]], cb)
+    outputs = write_sequence_dir(out / SEQUENCE_DIR, names, ref, rows, recs, cb, csize, fps=fps, min_ecc=min_ecc,
+                                 surface=surface)
     return {"rows": rows, "reference": names[ref], "canvas": {"bounds_st_m": list(cb), "size": list(csize),
                                                                "pixel_size_m": p}, "outputs": outputs}

@@ -10,7 +10,10 @@ map), ``contact_sheet.png``, ``aligned.mp4``, ``alignment.csv``,
 distance from the frame's registered surface to the reference's, metres; NaN
 where the frame has no match there) and ``registration/<frame>.png`` (the same
 as a colour map, 0 to ``registration_scale_mm`` of ``sequence.json``), and
-``registration_sheet.png`` (all of them side by side).
+``registration_sheet.png`` (all of them side by side), and ``surface.obj`` /
+``surface.mtl``: the reference and the registered frames in the mean as one
+surface (:func:`flatscan.sequence.align3d.sequence_surface`) textured by
+``mean.png``.
 """
 
 from __future__ import annotations
@@ -25,8 +28,11 @@ __all__ = ["write_sequence_dir"]
 
 
 def write_sequence_dir(folder: Path, names: list[str], ref: int, rows: list[dict], recs: dict, bounds, size, *,
-                       fps: float, min_ecc: float) -> list[str]:
-    """Write the sequence folder; returns the files written (relative names)."""
+                       fps: float, min_ecc: float, surface=None) -> list[str]:
+    """Write the sequence folder; returns the files written (relative names).
+
+    ``surface`` is ``(V, F, VT)`` of the sequence as one surface (3D registration), written as ``surface.obj``.
+    """
     from flatscan.formats.images import write_png
     from flatscan.outputs import atomic_output_dir, write_json
     from flatscan.sequence.report import write_sequence_page
@@ -44,6 +50,11 @@ def write_sequence_dir(folder: Path, names: list[str], ref: int, rows: list[dict
         write_png(tmp / "median.png", median)
         write_png(tmp / "count.png", np.clip(count, 0, 255).astype(np.uint8))
         write_png(tmp / "count_map.png", so.count_image(count, len(used)))
+        if surface is not None:
+            from flatscan.formats.obj import write_textured_obj
+
+            write_textured_obj(tmp / "surface.obj", *surface, "mean.png")
+            written += ["surface.obj", "surface.mtl"]
         tiles = [(f"{names[i]} ({rows[i]['status']})", recs[i]["aligned"]) for i in order]
         tiles += [("mean", mean), ("median", median)]
         write_png(tmp / "contact_sheet.png", so.contact_sheet(tiles))

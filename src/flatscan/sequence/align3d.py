@@ -119,6 +119,8 @@ class Aligned3D:
         The frame's vertices carried into the reference's camera frame.
     st : ndarray, shape (n, 2), float64
         Their (s, t) in the reference's plane (NaN where the frame's own flattening has none).
+    on_reference : ndarray, shape (n,), bool
+        The vertices that took the reference's (s, t) (the others lie beyond what it sees).
     """
 
     registration: Registration
@@ -129,6 +131,7 @@ class Aligned3D:
     frame: FrameSurface
     V: np.ndarray
     st: np.ndarray
+    on_reference: np.ndarray
 
 
 def read_frame_surface(frame, folder: str | Path, *, jump_factor: float = 5.0) -> FrameSurface:
@@ -182,7 +185,7 @@ def align_frame_3d(ref: FrameSurface, frame: FrameSurface, bounds, size, *, init
         :func:`~flatscan.sequence.register.target` of the reference's surface, when made already.
     onto : (Target, ndarray), optional, keyword-only
         A surface beyond the reference and its (s, t) per vertex (n, 2): :func:`align_frames`
-        passes the union of the reference and the frames done before. A frame vertex the
+        passes the union of what the frames done before see beyond the reference. A frame vertex the
         reference does not see takes the (s, t) of its closest point there (same tests) when that
         agrees, within ``agree`` edge lengths of the reference, with the (s, t) the frame's own
         flattening continues to: a part two frames see beyond the reference then gets one (s, t),
@@ -225,6 +228,7 @@ def align_frame_3d(ref: FrameSurface, frame: FrameSurface, bounds, size, *, init
                           tree=tg.tree)
     st = tr.transfer_st(m, ref.F, ref.own_st)
     dist = np.where(np.isfinite(st).all(1), np.abs(m.distance), np.nan)
+    on_ref = np.isfinite(st).all(1)
     if (np.isfinite(st).all(1) & np.isfinite(frame.own_st).all(1)).sum() < 16:
         raise ValueError(f"too little overlap to carry (s, t) over ({int(np.isfinite(st).all(1).sum())} matched "
                          "vertices)")
@@ -249,7 +253,7 @@ def align_frame_3d(ref: FrameSurface, frame: FrameSurface, bounds, size, *, init
     r = rasterize(np.where(ok[:, None], st_all, 0.0), Fk, attrs, bounds=tuple(bounds), size=tuple(size))
     dmap = np.where(r.coverage & (r.values[..., 1] > 0.999), r.values[..., 0], np.nan).astype(np.float32)
     return Aligned3D(registration=reg, rigid=rigid, residual=residual, matched=float(matched.mean()), distance_map=dmap,
-                     frame=frame, V=X, st=st_all)
+                     frame=frame, V=X, st=st_all, on_reference=on_ref)
 
 
 def motion_fields(solid: Aligned3D | None) -> dict:
@@ -288,9 +292,7 @@ def align_frames(frames, folders, ref: int, indices, bounds, size, *, jump_facto
     ref_fs = read_frame_surface(frames[ref], folders[ref], jump_factor=jump_factor)
     tg = target(ref_fs.V, ref_fs.F)
     gate = 2.0 * _edge(ref_fs)
-    parts = [(ref_fs.V, ref_fs.F, ref_fs.own_st)]
-    onto = (tg, ref_fs.own_st)
-    out = {}
+    beyond, onto, out = [], None, {}
     for i in sorted((i for i in indices if i != ref), key=lambda i: (abs(i - ref), i)):  # nearest frames first
         say(f"register {Path(folders[i]).name}")
         try:
@@ -300,9 +302,11 @@ def align_frames(frames, folders, ref: int, indices, bounds, size, *, jump_facto
         except (ValueError, np.linalg.LinAlgError) as exc:
             out[i] = f"3D registration: {exc}"
             continue
-        parts.append((out[i].V, fs.F, out[i].st))
-        V, F, ST = union_surface(parts, gate=gate)
-        onto = (target(V, F), ST)
+        a = out[i]
+        if (~a.on_reference).sum() >= 3:  # what this frame sees beyond the reference, for the next ones
+            beyond.append((a.V, fs.F, np.where(a.on_reference[:, None], np.nan, a.st)))
+            V, F, ST = union_surface(beyond, gate=gate)
+            onto = (target(V, F), ST) if len(F) else None
     return ref_fs, {i: out[i] for i in sorted(out)}
 
 

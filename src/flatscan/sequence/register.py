@@ -168,10 +168,9 @@ def vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """Area-weighted unit vertex normals (following the winding of ``F``), shape (n, 3); 0 on unused vertices."""
     from flatscan.core.geometry import face_normals
 
-    N = np.zeros((len(V), 3))
     fn = face_normals(V, F)
-    for k in range(3):
-        np.add.at(N, F[:, k], fn)
+    idx = np.asarray(F, np.int64).ravel()
+    N = np.stack([np.bincount(idx, np.repeat(fn[:, d], 3), minlength=len(V)) for d in range(3)], 1)
     n = np.linalg.norm(N, axis=1, keepdims=True)
     return np.divide(N, n, out=np.zeros_like(N), where=n > 0)
 

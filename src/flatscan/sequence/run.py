@@ -42,12 +42,17 @@ from flatscan.sequence import align as al
 from flatscan.sequence.rewrite import read_rgba, rewrite_frame
 from flatscan.sequence.transfer import compose_residuals
 
-__all__ = ["flatten_sequence", "frame_inputs", "frame_names", "resolve_reference", "SequenceError", "MIN_ECC", "SEQUENCE_DIR", "NEEDED_OUTPUTS"]
+__all__ = ["flatten_sequence", "frame_inputs", "frame_names", "resolve_reference", "SequenceError", "MIN_ECC", "SEQUENCE_DIR",
+           "NEEDED_OUTPUTS", "FRAME_LANDMARKS"]
 
 #: A frame whose ECC correlation with the reference after alignment is below this is ``low_ecc``.
 #: Aligned synthetic frames reach > 0.9 and the real Kinect frames ~0.8; an unrelated texture ~0.
 MIN_ECC = 0.5
 SEQUENCE_DIR = "sequence"
+#: With ``register: 3d`` every frame takes the reference's (s, t) where the reference sees it; a frame's own
+#: flattening only shapes the rest, and is made with at most this landmark grid (about half the time of
+#: the default 25 x 25 on a 27k-vertex frame; the reference keeps the settings' grid).
+FRAME_LANDMARKS = (12, 12)
 #: Outputs every frame needs for the alignment (added to the settings' list).
 NEEDED_OUTPUTS = ("flat_texture", "st_map", "metrics")
 
@@ -215,6 +220,13 @@ def _crop_box(textures, pad: int = 2) -> tuple[slice, slice]:
             slice(max(0, c.min() - pad), min(w, c.max() + 1 + pad)))
 
 
+def _frame_settings(settings: Settings) -> Settings:
+    """The settings of the frames after the reference with ``register: 3d``: at most
+    :data:`FRAME_LANDMARKS` landmarks (their own flattening only shapes what the reference does not see)."""
+    grid = tuple(min(int(g), int(m)) for g, m in zip(settings.landmarks.grid, FRAME_LANDMARKS))
+    return dataclasses.replace(settings, landmarks=dataclasses.replace(settings.landmarks, grid=grid))
+
+
 def _settings_for_frames(settings: Settings) -> Settings:
     outs = tuple(dict.fromkeys(tuple(settings.outputs) + NEEDED_OUTPUTS))
     return dataclasses.replace(settings, outputs=outs)
@@ -251,6 +263,8 @@ def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(
         ``"3d"``: each frame's surface is registered to the reference's
         (:mod:`flatscan.sequence.register`) and takes the reference's (s, t)
         through the 3D correspondence (:mod:`flatscan.sequence.transfer`);
+        the frames after the reference are flattened with at most
+        :data:`FRAME_LANDMARKS` landmarks;
         ``"2d"``: the flat textures are aligned by a rigid motion of the
         plane (:func:`flatscan.sequence.align.align_rigid`), as before.
     poses : path, optional, keyword-only
@@ -323,6 +337,8 @@ def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(
 
             p = json.loads((out / names[i] / "metrics.json").read_text())["texture"]["pixel_size_m"]
             settings = dataclasses.replace(settings, texture=dataclasses.replace(settings.texture, pixel_size=p))
+        if i == ref and register == "3d":
+            settings = _frame_settings(settings)
     result = _align_all(out, names, ref, rows, opts, min_ecc, fps, say, frames=frames, settings=settings)
     complete = all(r["in_mean"] for r in result["rows"])
     # lists every file below OUT: a rerun may replace them, none else

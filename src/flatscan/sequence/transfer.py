@@ -76,8 +76,9 @@ def closest_points(X: np.ndarray, NX: np.ndarray, V: np.ndarray, F: np.ndarray, 
     """Closest points of ``X`` on the mesh ``(V, F)``, tested (see :class:`Match`).
 
     The candidates are the triangles around the nearest vertex (a KD-tree,
-    SciPy); the point-triangle distance is trimesh's
-    (:func:`trimesh.triangles.closest_point`).
+    SciPy). Where the foot of the perpendicular on a candidate's plane falls
+    inside it, that is the closest point; elsewhere the point-triangle
+    distance is trimesh's (:func:`trimesh.triangles.closest_point`).
 
     Parameters
     ----------
@@ -103,26 +104,51 @@ def closest_points(X: np.ndarray, NX: np.ndarray, V: np.ndarray, F: np.ndarray, 
     X, NX = np.asarray(X, np.float64), np.asarray(NX, np.float64)
     tree = cKDTree(V) if tree is None else tree
     _, nv = tree.query(X)
-    cand = _vertex_faces(F, len(V))[nv]  # (n, k)
+    cand = _vertex_faces(F, len(V))[nv]  # (n, k): the triangles around the nearest vertex
     n, k = cand.shape
-    qi = np.repeat(np.arange(n), k)
-    ci = cand.ravel()
-    valid = ci >= 0
-    tris = V[F[ci[valid]]]
-    cp = tt.closest_point(tris, X[qi[valid]])
-    dist = np.full(n * k, np.inf)
-    dist[valid] = np.linalg.norm(cp - X[qi[valid]], axis=1)
-    best = np.argmin(dist.reshape(n, k), axis=1)
-    tri = cand[np.arange(n), best]
-    row = np.arange(n) * k + best
-    pos = np.full((n * k,), -1, np.int64)
-    pos[np.flatnonzero(valid)] = np.arange(valid.sum())
-    closest = cp[pos[row]]
-    bary = tt.points_to_barycentric(V[F[tri]], closest)
+    # First the foot of the perpendicular on each candidate's plane: where it falls inside the
+    # triangle, it is the closest point of that triangle (the common case, done in numpy).
+    c = np.maximum(cand, 0)
+    A, B, C = V[F[c, 0]], V[F[c, 1]], V[F[c, 2]]  # (n, k, 3)
+    e0, e1, w = B - A, C - A, X[:, None, :] - A
+    d00, d01, d11 = (e0 * e0).sum(-1), (e0 * e1).sum(-1), (e1 * e1).sum(-1)
+    d20, d21 = (w * e0).sum(-1), (w * e1).sum(-1)
+    den = d00 * d11 - d01 * d01
+    with np.errstate(divide="ignore", invalid="ignore"):
+        b1 = (d11 * d20 - d01 * d21) / den
+        b2 = (d00 * d21 - d01 * d20) / den
+    b0 = 1.0 - b1 - b2
+    inside = (cand >= 0) & (den > 0) & (b0 >= -1e-9) & (b1 >= -1e-9) & (b2 >= -1e-9)
+    foot = A + b1[..., None] * e0 + b2[..., None] * e1
+    dist = np.where(inside, np.linalg.norm(X[:, None, :] - foot, axis=-1), np.inf)
+    best = np.argmin(dist, axis=1)
+    rows = np.arange(n)
+    tri = cand[rows, best]
+    closest = foot[rows, best]
+    bary = np.stack([b0[rows, best], b1[rows, best], b2[rows, best]], 1)
+    d_best = dist[rows, best]
+    # The rest (the foot outside every candidate: near an edge, a crease or the boundary): trimesh's
+    # point-triangle distance over the candidates.
+    rest = np.flatnonzero(~np.isfinite(d_best))
+    if len(rest):
+        qi = np.repeat(rest, k)
+        ci = cand[rest].ravel()
+        valid = ci >= 0
+        cp = tt.closest_point(V[F[ci[valid]]], X[qi[valid]])
+        dd = np.full(len(ci), np.inf)
+        dd[valid] = np.linalg.norm(cp - X[qi[valid]], axis=1)
+        pick = np.argmin(dd.reshape(len(rest), k), axis=1)
+        flat_pos = np.full(len(ci), -1, np.int64)
+        flat_pos[np.flatnonzero(valid)] = np.arange(valid.sum())
+        row = np.arange(len(rest)) * k + pick
+        tri[rest] = cand[rest, pick]
+        closest[rest] = cp[flat_pos[row]]
+        d_best[rest] = dd[row]
+        bary[rest] = tt.points_to_barycentric(V[F[tri[rest]]], closest[rest])
     fn = face_normals(V, F[tri])
     fn /= np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-300)
     signed = ((X - closest) * fn).sum(1)
-    ok = (dist.reshape(n, k)[np.arange(n), best] <= max_dist) & ((NX * fn).sum(1) >= math.cos(math.radians(max_angle_deg)))
+    ok = (d_best <= max_dist) & ((NX * fn).sum(1) >= math.cos(math.radians(max_angle_deg)))
     if boundary is not None:
         ok &= ~np.asarray(boundary, bool)[nv]
     return Match(triangle=tri, bary=bary, distance=signed, ok=ok)

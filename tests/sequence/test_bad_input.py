@@ -182,6 +182,24 @@ def test_config_problems_name_file_line_and_key(tmp_path):
         load_sequence_config(cfg)
 
 
+def test_config_register_and_poses_problems(tmp_path):
+    _frames(tmp_path / "cap", [(0, 0, 0, 0, 0, 0), (0, 0, 6, 0, 0, 0)])
+    cfg = tmp_path / "seq.yaml"
+    cfg.write_text("sequence: cap\nalign: {register: 3D, poses: views.conf}\n")
+    with pytest.raises(ConfigError) as info:
+        load_sequence_config(cfg)
+    msg = str(info.value).splitlines()
+    assert f"{cfg}:2: align.register: expected one of `3d`, `2d`, got '3D'" in msg
+    assert f"{cfg}:2: align.poses: {tmp_path / 'views.conf'}: poses file not found" in msg
+    (tmp_path / "views.conf").write_text("bmesh frame_000 0 0 0 0 0 0 1\nbmesh frame_001 0 0 0 0 0 0 1\n")
+    cfg.write_text("sequence: cap\nalign: {register: 2d, poses: views.conf}\n")
+    c = load_sequence_config(cfg)
+    assert c.align["register"] == "2d" and c.align["poses"] == tmp_path / "views.conf"
+    with pytest.raises(SequenceError, match="poses: known poses need register: 3d"):
+        flatten_sequence(c.frames, tmp_path / "out", **c.align)
+    assert not (tmp_path / "out").exists()
+
+
 def test_config_list_with_inline_sidecars(tmp_path):
     folders = _frames(tmp_path / "cap", [(0, 0, 0, 0, 0, 0), (0, 0, 6, 0, 0, 0)])
     cfg = tmp_path / "seq.yaml"

@@ -299,12 +299,6 @@ def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(
         raise SequenceError(f"fps: expected a positive number, got {fps!r}")
     names = frame_names(frames)
     ref = resolve_reference(reference, names)
-    from flatscan.outputs.files import check_output_target
-
-    out = check_output_target(out_dir, frame_inputs(frames), kind="sequence", what="out_dir")
-    out.mkdir(parents=True, exist_ok=True)
-    _mark_root(out, names, ref, "running")  # a run stopped half-way may be rerun into the same folder
-    say = progress or (lambda msg: None)
     if register not in ("3d", "2d"):
         raise SequenceError(f"register: expected '3d' or '2d', got {register!r}")
     known = None
@@ -317,6 +311,12 @@ def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(
             known = frame_poses(read_conf(poses), frames, names, ref, source=str(poses))
         except PosesError as exc:
             raise SequenceError(str(exc)) from None
+    from flatscan.outputs.files import check_output_target
+
+    out = check_output_target(out_dir, frame_inputs(frames), kind="sequence", what="out_dir")
+    out.mkdir(parents=True, exist_ok=True)
+    _mark_root(out, names, ref, "running")  # a run stopped half-way may be rerun into the same folder
+    say = progress or (lambda msg: None)
     opts = dict(residual=residual, residual_sigma=residual_sigma, residual_max_px=residual_max_px, register=register,
                 poses=known)
 

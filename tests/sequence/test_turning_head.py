@@ -110,3 +110,16 @@ def test_outputs_of_the_registration(turning):
         assert (seq / "registration" / f"{r['frame']}.png").is_file()
     page = (seq / "index.html").read_text()
     assert "registration_sheet.png" in page and "ICP RMS (mm)" in page
+
+
+def test_a_turn_of_40_degrees_from_the_first_frame(tmp_path):
+    """Reference the first frame (-20 degrees): the last is 40 degrees away, too far for the colour features
+    alone; ICP also starts from its neighbour's motion (the frame registered before it)."""
+    frames = synthetic.face_sequence([(0, a, 0, 0, 0, 0) for a in (-20, 0, 20)], rows=110, cols=99, head=True)
+    folders = synthetic.write_sequence_folder(frames, tmp_path / "in")
+    rows = flatten_sequence(folders, tmp_path / "out", SETTINGS, reference=0, residual=False)["rows"]
+    print("\n" + ", ".join(f"{r['frame']}: {r.get('rot_angle_deg') or 0:.3f} deg from {r.get('coarse')}, "
+                           f"ECC {r['ecc_after']:.3f}" for r in rows))
+    assert [r["status"] for r in rows] == ["reference", "ok", "ok"]
+    assert rows[1]["rot_angle_deg"] == pytest.approx(20.0, abs=0.1) and rows[2]["rot_angle_deg"] == pytest.approx(40.0, abs=0.1)
+    assert min(r["ecc_after"] for r in rows) > 0.9

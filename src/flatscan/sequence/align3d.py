@@ -162,13 +162,14 @@ def read_frame_surface(frame, folder: str | Path, *, jump_factor: float = 5.0) -
 
 
 def _best(regs: list[Registration]) -> Registration:
-    """The registration resting on the most overlap, then the smallest residual."""
-    return max(regs, key=lambda r: (round(r.inlier_fraction, 2), -r.rms_m))
+    """The smallest residual among the registrations resting on at least 0.8 of the largest overlap."""
+    most = max(r.inlier_fraction for r in regs)
+    return min((r for r in regs if r.inlier_fraction >= 0.8 * most), key=lambda r: r.rms_m)
 
 
 def align_frame_3d(ref: FrameSurface, frame: FrameSurface, bounds, size, *, init: Rigid3 | None = None,
                    max_angle_deg: float = 45.0, ref_target: Target | None = None, onto=None,
-                   agree: float = 3.0) -> Aligned3D:
+                   agree: float = 3.0, neighbour: Rigid3 | None = None) -> Aligned3D:
     """Register ``frame`` to ``ref`` in 3D and carry the reference's (s, t) over (see the module docstring).
 
     Parameters
@@ -192,10 +193,14 @@ def align_frame_3d(ref: FrameSurface, frame: FrameSurface, bounds, size, *, init
         while a part their own flattenings place differently (a thin bridge, as a neck under the
         chin) keeps each frame's own shape rather than being torn between the two.
     agree : float, keyword-only
+    neighbour : Rigid3, optional, keyword-only
+        The motion of the frame next to this one towards the reference (registered before): a
+        second start, which holds where a turn is too large for the features alone.
 
-    ICP starts from ``init``, else from SIFT matches (:func:`coarse_from_features`); it starts
-    from the centroids too when there are no usable matches, or when the fit from the matches
-    rests on less than 70 % of the frame or did not converge (the better of the two is kept).
+    ICP starts from ``init``, else from SIFT matches (:func:`coarse_from_features`) and from
+    ``neighbour``; from the centroids too when no fit converged resting on at least 70 % of the
+    frame. The fit kept has the smallest residual among those resting on at least 0.8 of the
+    largest overlap.
 
     Raises
     ------
@@ -207,14 +212,16 @@ def align_frame_3d(ref: FrameSurface, frame: FrameSurface, bounds, size, *, init
 
     tg = target(ref.V, ref.F) if ref_target is None else ref_target
     regs = []
-    start = init if init is not None else coarse_from_features(ref.image, ref.xyz, frame.image, frame.xyz)
-    if start is not None:
+    starts = [(init, "given")] if init is not None else [
+        (coarse_from_features(ref.image, ref.xyz, frame.image, frame.xyz), "features"), (neighbour, "neighbour")]
+    for start, label in starts:
+        if start is None:
+            continue
         try:
-            regs.append(register_surface(frame.V, frame.F, tg, init=start,
-                                         coarse="given" if init is not None else "features"))
+            regs.append(register_surface(frame.V, frame.F, tg, init=start, coarse=label))
         except ValueError:
             pass
-    if not regs or not regs[0].converged or regs[0].inlier_fraction < 0.7:
+    if not any(r.converged and r.inlier_fraction >= 0.7 for r in regs):
         try:
             regs.append(register_surface(frame.V, frame.F, tg))
         except ValueError:
@@ -297,8 +304,11 @@ def align_frames(frames, folders, ref: int, indices, bounds, size, *, jump_facto
         say(f"register {Path(folders[i]).name}")
         try:
             fs = read_frame_surface(frames[i], folders[i], jump_factor=jump_factor)
+            side = [j for j in out if not isinstance(out[j], str) and (j - ref) * (i - ref) > 0]
+            near = min(side, key=lambda j: abs(i - j)) if side else None
             out[i] = align_frame_3d(ref_fs, fs, bounds, size, init=None if poses is None else poses.get(i),
-                                    ref_target=tg, onto=onto)
+                                    ref_target=tg, onto=onto,
+                                    neighbour=None if near is None else out[near].registration.motion)
         except (ValueError, np.linalg.LinAlgError) as exc:
             out[i] = f"3D registration: {exc}"
             continue

@@ -120,7 +120,7 @@ class Registration:
         overlap the fit rests on).
     iterations : int
     coarse : str
-        Where ICP started: ``"features"``, ``"centroids"`` or ``"given"``.
+        Where ICP started: ``"features"``, ``"neighbour"`` (the next frame's motion), ``"centroids"`` or ``"given"``.
     converged : bool
         The last step moved less than the tolerances.
     """

@@ -1,8 +1,10 @@
 """A capture sequence end to end: flatten every frame, bring all into the reference's (s, t) plane.
 
 :func:`flatten_sequence` runs :func:`flatscan.run.process_scan` on each
-frame into ``OUT/<frame>/`` (atomically, as the batch does), then aligns each
-frame's flat texture to the reference's (:mod:`flatscan.sequence.align`),
+frame into ``OUT/<frame>/`` (atomically, as the batch does), then registers
+each frame's surface to the reference's and carries the reference's (s, t)
+over (:mod:`flatscan.sequence.align3d`; ``register="2d"``: aligns each
+frame's flat texture to the reference's, :mod:`flatscan.sequence.align`),
 rewrites the frame's ``st_map.exr``, flat texture, mesh ``vt`` and landmarks
 in the common plane (:mod:`flatscan.sequence.rewrite`) and writes
 ``OUT/sequence/`` (:mod:`flatscan.sequence.outputs`).

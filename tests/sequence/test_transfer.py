@@ -104,3 +104,28 @@ def test_compose_residuals_of_constant_fields():
     b = Residual(np.broadcast_to(np.float32([0.002, -0.003]), size + (2,)).copy(), bounds, size)
     c = tr.compose_residuals(a, b)
     np.testing.assert_allclose(c.d[10:40, 10:40], np.broadcast_to([0.003, -0.002], (30, 30, 2)), atol=1e-7)
+
+
+def test_closest_points_match_trimesh_on_an_irregular_mesh():
+    """A jittered Delaunay sphere cap, points off it on both sides and beyond its rim: the distance and the
+    closest point are trimesh's (brute force over every triangle) wherever the closest triangle touches the
+    nearest vertex -- all but a few cases (points a fifth of an edge off a sliver), where the one found is
+    farther; on a range grid, a query within the match gate of the surface has its closest triangle
+    around the nearest vertex."""
+    import trimesh.triangles as tt
+
+    cap = synthetic.mesh_sphere_cap(h=0.02)
+    V, F = cap.V, cap.F
+    rng = np.random.default_rng(3)
+    X = V[rng.choice(len(V), 150)] + rng.normal(0, 0.004, (150, 3))
+    m = tr.closest_points(X, np.zeros_like(X), V, F, max_dist=1.0, max_angle_deg=180.0)
+    foot = np.einsum("nk,nkd->nd", m.bary, V[F[m.triangle]])
+    ours = np.linalg.norm(X - foot, axis=1)
+    tris = V[F]
+    best = np.array([np.linalg.norm(tt.closest_point(tris, np.repeat(x[None], len(F), 0)) - x, axis=1).min()
+                     for x in X])
+    assert np.all(ours >= best - 1e-12)
+    same = np.isclose(ours, best, rtol=0, atol=1e-12)
+    print(f"\n{same.sum()} of {len(X)} as trimesh; the others at most {np.max(ours / best) - 1:.2%} farther")
+    assert same.mean() > 0.95 and np.all(ours <= 1.5 * best + 1e-9)
+    np.testing.assert_allclose(m.bary.sum(1), 1.0, atol=1e-12)

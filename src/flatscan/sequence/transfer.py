@@ -77,8 +77,12 @@ def closest_points(X: np.ndarray, NX: np.ndarray, V: np.ndarray, F: np.ndarray, 
 
     The candidates are the triangles around the nearest vertex (a KD-tree,
     SciPy). Where the foot of the perpendicular on a candidate's plane falls
-    inside it, that is the closest point; elsewhere the point-triangle
-    distance is trimesh's (:func:`trimesh.triangles.closest_point`).
+    inside it, that is the closest point; elsewhere the closest point lies on
+    a candidate's edge (each edge's segment projection, clamped to its ends).
+    Written out here rather than taken from trimesh
+    (:func:`trimesh.triangles.closest_point` does the same), whose import
+    brings in its whole package: 2 to 7 s on this machine, more than the
+    whole transfer.
 
     Parameters
     ----------
@@ -94,7 +98,6 @@ def closest_points(X: np.ndarray, NX: np.ndarray, V: np.ndarray, F: np.ndarray, 
         Mesh vertices on its boundary: a match whose nearest vertex is one is
         refused (beyond the mesh's edge every point's closest point is on it).
     """
-    import trimesh.triangles as tt
     from scipy.spatial import cKDTree
 
     from flatscan.core.geometry import face_normals
@@ -127,24 +130,30 @@ def closest_points(X: np.ndarray, NX: np.ndarray, V: np.ndarray, F: np.ndarray, 
     closest = foot[rows, best]
     bary = np.stack([b0[rows, best], b1[rows, best], b2[rows, best]], 1)
     d_best = dist[rows, best]
-    # The rest (the foot outside every candidate: near an edge, a crease or the boundary): trimesh's
-    # point-triangle distance over the candidates.
+    # The rest (the foot outside every candidate: near an edge, a crease or the boundary): the closest
+    # point then lies on a candidate's edge -- each edge's segment projection, clamped to its ends.
     rest = np.flatnonzero(~np.isfinite(d_best))
     if len(rest):
-        qi = np.repeat(rest, k)
-        ci = cand[rest].ravel()
-        valid = ci >= 0
-        cp = tt.closest_point(V[F[ci[valid]]], X[qi[valid]])
-        dd = np.full(len(ci), np.inf)
-        dd[valid] = np.linalg.norm(cp - X[qi[valid]], axis=1)
-        pick = np.argmin(dd.reshape(len(rest), k), axis=1)
-        flat_pos = np.full(len(ci), -1, np.int64)
-        flat_pos[np.flatnonzero(valid)] = np.arange(valid.sum())
-        row = np.arange(len(rest)) * k + pick
-        tri[rest] = cand[rest, pick]
-        closest[rest] = cp[flat_pos[row]]
-        d_best[rest] = dd[row]
-        bary[rest] = tt.points_to_barycentric(V[F[tri[rest]]], closest[rest])
+        P = X[rest][:, None, None, :]  # (r, 1, 1, 3)
+        corner = np.stack([A[rest], B[rest], C[rest]], 2)  # (r, k, 3 corners, 3)
+        a, b = corner, np.roll(corner, -1, axis=2)  # edges AB, BC, CA
+        ab = b - a
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = np.clip(((P - a) * ab).sum(-1) / (ab * ab).sum(-1), 0.0, 1.0)
+        u = np.nan_to_num(u)
+        q = a + u[..., None] * ab
+        dd = np.linalg.norm(P - q, axis=-1)  # (r, k, 3)
+        dd[cand[rest] < 0] = np.inf
+        flat = dd.reshape(len(rest), -1).argmin(1)
+        kk, ee = np.divmod(flat, 3)
+        r_ = np.arange(len(rest))
+        tri[rest] = cand[rest, kk]
+        closest[rest] = q[r_, kk, ee]
+        d_best[rest] = dd[r_, kk, ee]
+        bb = np.zeros((len(rest), 3))
+        bb[r_, ee] = 1.0 - u[r_, kk, ee]
+        bb[r_, (ee + 1) % 3] = u[r_, kk, ee]
+        bary[rest] = bb
     fn = face_normals(V, F[tri])
     fn /= np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-300)
     signed = ((X - closest) * fn).sum(1)

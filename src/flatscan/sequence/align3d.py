@@ -22,7 +22,14 @@ from flatscan.sequence.register import (
 )
 from flatscan.sequence.transform import Residual, RigidST
 
-__all__ = ["FrameSurface", "Aligned3D", "read_frame_surface", "align_frame_3d"]
+__all__ = ["FrameSurface", "Aligned3D", "read_frame_surface", "align_frame_3d", "SMOOTH"]
+
+#: The smoothness weight of the transferred (s, t)'s misfit (:func:`flatscan.sequence.transfer.extend_st`)
+#: per unit of (ICP RMS / median edge)^2, the range noise against the sampling (at most 16): it evens out the
+#: jitter that depth noise gives the closest points. The Biwi Kinect frames (0.63 mm RMS on 1.6 mm edges,
+#: a weight of about 3): ECC after alignment 0.9912 with none, 0.9952 with 4, 0.9944 with 16; the
+#: noise-free synthetic head (0.004 mm) gets ~0 (a weight of 4 there lowered its ECC 0.988-0.992 -> 0.979-0.988).
+SMOOTH = 20.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -231,6 +238,7 @@ def align_frame_3d(ref: FrameSurface, frame: FrameSurface, bounds, size, *, init
     X = reg.motion.apply(frame.V)
     NX = reg.motion.rotate(vertex_normals(frame.V, frame.F))
     gate = max(4.0 * reg.rms_m, 2.0 * _edge(ref))
+    smooth = min(16.0, SMOOTH * (reg.rms_m / _edge(frame)) ** 2)
     m = tr.closest_points(X, NX, ref.V, ref.F, max_dist=gate, max_angle_deg=max_angle_deg, boundary=tg.boundary,
                           tree=tg.tree)
     st = tr.transfer_st(m, ref.F, ref.own_st)
@@ -239,7 +247,7 @@ def align_frame_3d(ref: FrameSurface, frame: FrameSurface, bounds, size, *, init
     if (np.isfinite(st).all(1) & np.isfinite(frame.own_st).all(1)).sum() < 16:
         raise ValueError(f"too little overlap to carry (s, t) over ({int(np.isfinite(st).all(1).sum())} matched "
                          "vertices)")
-    st_all, rigid = tr.extend_st(frame.F, frame.own_st, st)
+    st_all, rigid = tr.extend_st(frame.F, frame.own_st, st, smooth=smooth)
     if onto is not None:  # beyond the reference: the frames done before, where they agree with this one
         on, on_st = onto
         m2 = tr.closest_points(X, NX, on.V, on.F, max_dist=gate, max_angle_deg=max_angle_deg, boundary=on.boundary,
@@ -250,7 +258,7 @@ def align_frame_3d(ref: FrameSurface, frame: FrameSurface, bounds, size, *, init
         if extra.any():
             st[extra] = st2[extra]
             dist[extra] = np.abs(m2.distance[extra])
-            st_all, rigid = tr.extend_st(frame.F, frame.own_st, st)
+            st_all, rigid = tr.extend_st(frame.F, frame.own_st, st, smooth=smooth)
     matched = np.isfinite(st).all(1) & np.isfinite(frame.own_st).all(1)
     residual, _ = tr.residual_on_canvas(frame.F, frame.own_st, st_all, rigid, bounds, size)
     ok = np.isfinite(st_all).all(1)

@@ -184,8 +184,17 @@ def fit_rigid_st(own: np.ndarray, ref: np.ndarray) -> RigidST:
     return RigidST(math.degrees(a), (float(shift[0]), float(shift[1])))
 
 
-def extend_st(F: np.ndarray, own_st: np.ndarray, st: np.ndarray) -> tuple[np.ndarray, RigidST]:
+def extend_st(F: np.ndarray, own_st: np.ndarray, st: np.ndarray, *, smooth: float = 0.0) -> tuple[np.ndarray, RigidST]:
     """Every vertex's reference (s, t): the matched ones' as given, the others' continued (module docstring).
+
+    With ``e`` the misfit ``st - rigid(own_st)`` on the matched vertices, the
+    correction ``c`` minimises ``sum_matched |c - e|^2 + smooth sum_edges
+    |c_i - c_j|^2`` (one sparse solve, SciPy's SuperLU): with ``smooth = 0``
+    the matched vertices keep their (s, t) exactly and the others get the
+    harmonic continuation; a positive ``smooth`` also evens out the matched
+    ones' noise (the difference of two metric flattenings of one surface is
+    smooth; a range camera's depth noise, moving a closest point along a
+    sloped surface, is not) over about ``sqrt(smooth)`` rings.
 
     Parameters
     ----------
@@ -195,6 +204,8 @@ def extend_st(F: np.ndarray, own_st: np.ndarray, st: np.ndarray) -> tuple[np.nda
         The frame's own flattening, metres (NaN where it has none).
     st : ndarray, shape (n, 2), float64
         The transferred reference (s, t) (NaN where unmatched).
+    smooth : float, keyword-only
+        The weight of the smoothness term (>= 0).
 
     Returns
     -------
@@ -203,16 +214,17 @@ def extend_st(F: np.ndarray, own_st: np.ndarray, st: np.ndarray) -> tuple[np.nda
         ``rigid`` the own -> reference fit on the matched vertices.
     """
     import scipy.sparse as sp
-    from scipy.sparse.linalg import spsolve
+    from scipy.sparse.linalg import splu
 
+    if not smooth >= 0:
+        raise ValueError(f"smooth: expected a weight >= 0, got {smooth!r}")
     n = len(own_st)
     have = np.isfinite(own_st).all(1)
     known = have & np.isfinite(st).all(1)
     rigid = fit_rigid_st(own_st[known], st[known])
     base = np.where(have[:, None], own_st @ rigid.R.T + np.asarray(rigid.shift), np.nan)
     out = st.copy()
-    unknown = np.flatnonzero(have & ~known)
-    if not len(unknown):
+    if smooth == 0 and not (have & ~known).any():
         return out, rigid
     e = np.zeros((n, 2))
     e[known] = st[known] - base[known]
@@ -221,10 +233,16 @@ def extend_st(F: np.ndarray, own_st: np.ndarray, st: np.ndarray) -> tuple[np.nda
     A = sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n)).tocsr()
     A.data[:] = 1.0
     L = sp.diags(np.asarray(A.sum(1)).ravel()) - A
-    Lu = L[unknown][:, unknown] + 1e-8 * sp.identity(len(unknown))
-    rhs = -(L[unknown][:, np.flatnonzero(known)] @ e[known])
-    eu = np.column_stack([spsolve(Lu.tocsc(), rhs[:, k]) for k in range(2)])
-    out[unknown] = base[unknown] + eu
+    if smooth == 0:  # the matched fixed, the others harmonic
+        unknown, fixed = np.flatnonzero(have & ~known), np.flatnonzero(known)
+        M = (L[unknown][:, unknown] + 1e-8 * sp.identity(len(unknown))).tocsc()
+        rhs = -(L[unknown][:, fixed] @ e[fixed])
+        out[unknown] = base[unknown] + splu(M).solve(rhs)
+        return out, rigid
+    idx = np.flatnonzero(have)
+    M = (sp.diags(known[idx].astype(np.float64) + 1e-8) + smooth * L[idx][:, idx]).tocsc()
+    c = splu(M).solve(e[idx] * known[idx, None])
+    out[idx] = base[idx] + c
     return out, rigid
 
 

@@ -51,11 +51,13 @@ def load(source: Path, out: Path | None, config: Path | None) -> list:
 def _table(result: dict, out) -> None:
     rows = result["rows"]
     print(f"sequence of {len(rows)} frame(s), reference {result['reference']} -> {out}")
-    print(f"  {'frame':24s} {'status':12s} {'angle':>8s} {'ECC before':>10s} {'ECC after':>10s}")
+    print(f"  {'frame':24s} {'status':12s} {'angle':>8s} {'ECC before':>10s} {'ECC after':>10s} {'3D turn':>8s} "
+          f"{'ICP RMS mm':>10s}")
     f = lambda v, spec: format(v, spec) if isinstance(v, float) else ""  # noqa: E731
     for r in rows:
         a, b, e = r.get("angle_deg"), r.get("ecc_before"), r.get("ecc_after")
-        print(f"  {r['frame']:24s} {r['status']:12s} {f(a, '8.2f'):>8s} {f(b, '10.3f'):>10s} {f(e, '10.3f'):>10s}"
+        print(f"  {r['frame']:24s} {r['status']:12s} {f(a, '8.2f'):>8s} {f(b, '10.3f'):>10s} {f(e, '10.3f'):>10s} "
+              f"{f(r.get('rot_angle_deg'), '8.2f'):>8s} {f(r.get('icp_rms_mm'), '10.3f'):>10s}"
               + (f"  {r['error']}" if r.get("error") else ""))
 
 

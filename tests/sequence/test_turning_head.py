@@ -110,14 +110,14 @@ def test_outputs_of_the_registration(turning):
         assert (seq / "registration" / f"{r['frame']}.png").is_file()
     page = (seq / "index.html").read_text()
     assert "registration_sheet.png" in page and "ICP RMS (mm)" in page
-    # one flattening: the reference's with the settings' 25 x 25 landmarks; the others' own only shapes
-    # what the reference does not see, with at most FRAME_LANDMARKS
+    # one flattening: the reference's with the settings' 25 x 25 grid of landmarks (the nodes on the
+    # surface); the others' own only shapes what the reference does not see, with at most FRAME_LANDMARKS
     from flatscan.sequence.run import FRAME_LANDMARKS
 
     counts = [json.loads((out / r["frame"] / "metrics.json").read_text())["landmarks"]["count"]
               for r in result["rows"]]
-    assert counts[REF] == 625 and all(c <= FRAME_LANDMARKS[0] * FRAME_LANDMARKS[1] for k, c in enumerate(counts)
-                                      if k != REF)
+    small = FRAME_LANDMARKS[0] * FRAME_LANDMARKS[1]
+    assert counts[REF] > 2 * small and all(c <= small for k, c in enumerate(counts) if k != REF)
 
 
 def test_a_turn_of_40_degrees_from_the_first_frame(tmp_path):

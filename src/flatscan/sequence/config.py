@@ -10,7 +10,15 @@
     reference: 0                        # index or name of the reference frame (default the first)
     out: ../out/sequence                # OUT (``--out`` overrides)
     defaults: {landmarks: {grid: 25}}   # pipeline settings for every frame (as a batch's defaults)
-    align: {residual: true, residual_sigma: 4.0, residual_max_px: 3.0, min_ecc: 0.5, fps: 5}
+    align: {register: 3d, residual: true, residual_sigma: 4.0, residual_max_px: 3.0, min_ecc: 0.5, fps: 5}
+
+``align.register``: ``3d`` (default) registers every frame's surface to the
+reference's and gives it the reference's (s, t) through 3D
+(:mod:`flatscan.sequence.align3d`); ``2d`` aligns the frames' own flat
+textures by a rigid motion of the plane (:mod:`flatscan.sequence.align`).
+``align.poses``: a Stanford ``.conf`` file (relative to the config) placing
+the frames -- the views of a multi-view capture -- in one world frame
+(:mod:`flatscan.sequence.poses`); ICP starts from those poses.
 
 The same keys make a batch entry (:func:`parse_sequence_jobs`): a mapping
 with ``sequence:`` in a batch config's ``scans:`` list, with ``name:``
@@ -47,15 +55,27 @@ __all__ = ["AlignOptions", "SequenceConfig", "SequenceJob", "load_sequence_confi
 
 
 
+def _check_align(node, raw, path, problems, line):
+    if node.poses is not None and not node.poses.is_file():
+        problems.add(f"{path}.poses" if path else "poses", f"{node.poses}: poses file not found",
+                     line_of(raw, "poses"))
+        return dataclasses.replace(node, poses=None)
+    return node
+
+
 @dataclass(frozen=True)
 class AlignOptions:
     """``align:``, how the frames are aligned to the reference (a dataclass tree read by config/tree.py)."""
 
+    register: str = field(default="3d", metadata={"choices": ("3d", "2d")})  # 3d: ICP, then one (s, t); 2d: flat textures
+    poses: Path | None = None  # a Stanford-style .conf of the frames' known poses (ICP starts there)
     residual: bool = True  # a residual flow after the rigid alignment
     residual_sigma: float = field(default=4.0, metadata={"positive": True})  # its smoothing, pixels
     residual_max_px: float = field(default=3.0, metadata={"positive": True})  # its largest shift, pixels
     min_ecc: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})  # a frame aligned worse is reported
     fps: float = field(default=5.0, metadata={"positive": True})  # of the written animation
+
+    _tree_check = staticmethod(_check_align)
 
 
 #: ``align:`` with its defaults, as the mapping the sequence run reads.
@@ -178,8 +198,9 @@ def _named(folder: Path, name: str):
         return _Named(folder, name)  # its error is reported when the frame is flattened
 
 
-def _align(raw: Any, problems: Problems, line: int) -> dict:
-    return tree_to_dict(parse_tree(AlignOptions, raw, problems, prefix="align", line=line))
+def _align(raw: Any, problems: Problems, line: int, base: Path = Path(".")) -> dict:
+    node = parse_tree(AlignOptions, raw, problems, prefix="align", line=line, base_dir=base)
+    return {**tree_to_dict(node), "poses": node.poses}  # the poses file as the Path the run reads
 
 
 def _check_reference(ref, frames, problems: Problems, line: int) -> None:
@@ -215,7 +236,7 @@ def parse_sequence_entry(raw: Any, base: Path, source: str, problems: Problems, 
         ref = 0
     elif frames and not local.items:
         _check_reference(ref, frames, local, line_of(raw, "reference") or ln)
-    align = _align(raw.get("align"), local, line_of(raw, "align"))
+    align = _align(raw.get("align"), local, line_of(raw, "align"), base)
     for p in local.items:
         problems.add(prefix + p.path if p.path else prefix.rstrip("."), p.message, p.line)
     return frames, ref, align

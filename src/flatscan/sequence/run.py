@@ -1,8 +1,10 @@
 """A capture sequence end to end: flatten every frame, bring all into the reference's (s, t) plane.
 
 :func:`flatten_sequence` runs :func:`flatscan.run.process_scan` on each
-frame into ``OUT/<frame>/`` (atomically, as the batch does), then aligns each
-frame's flat texture to the reference's (:mod:`flatscan.sequence.align`),
+frame into ``OUT/<frame>/`` (atomically, as the batch does), then registers
+each frame's surface to the reference's and carries the reference's (s, t)
+over (:mod:`flatscan.sequence.align3d`; ``register="2d"``: aligns each
+frame's flat texture to the reference's, :mod:`flatscan.sequence.align`),
 rewrites the frame's ``st_map.exr``, flat texture, mesh ``vt`` and landmarks
 in the common plane (:mod:`flatscan.sequence.rewrite`) and writes
 ``OUT/sequence/`` (:mod:`flatscan.sequence.outputs`).
@@ -41,12 +43,18 @@ from flatscan.config.settings import Settings
 from flatscan.outputs.sequence_page import SEQUENCE_DIR
 from flatscan.sequence import align as al
 from flatscan.sequence.rewrite import read_rgba, rewrite_frame
+from flatscan.sequence.transfer import compose_residuals
 
-__all__ = ["flatten_sequence", "frame_inputs", "frame_names", "resolve_reference", "SequenceError", "MIN_ECC", "SEQUENCE_DIR", "NEEDED_OUTPUTS"]
+__all__ = ["flatten_sequence", "frame_inputs", "frame_names", "resolve_reference", "SequenceError", "MIN_ECC", "SEQUENCE_DIR",
+           "NEEDED_OUTPUTS", "FRAME_LANDMARKS"]
 
 #: A frame whose ECC correlation with the reference after alignment is below this is ``low_ecc``.
 #: Aligned synthetic frames reach > 0.9 and the real Kinect frames ~0.8; an unrelated texture ~0.
 MIN_ECC = 0.5
+#: With ``register: 3d`` every frame takes the reference's (s, t) where the reference sees it; a frame's own
+#: flattening only shapes the rest, and is made with at most this landmark grid (about half the time of
+#: the default 25 x 25 on a 27k-vertex frame; the reference keeps the settings' grid).
+FRAME_LANDMARKS = (12, 12)
 #: Outputs every frame needs for the alignment (added to the settings' list).
 NEEDED_OUTPUTS = ("flat_texture", "st_map", "metrics")
 
@@ -173,27 +181,37 @@ def _ecc(a: np.ndarray, b: np.ndarray) -> float:
     return al.masked_ecc(ga, gb, ma & mb)
 
 
-def _align(ref_c, img, own_bounds, bounds, size, centers, opts) -> dict:
-    """Align one frame on the work canvas: motion, resampled texture and the ECC figures."""
+def _align(ref_c, img, own_bounds, bounds, size, centers, opts, solid=None) -> dict:
+    """Align one frame on the work canvas: motion, resampled texture and the ECC figures.
+
+    ``solid`` is the frame's 3D alignment (:class:`~flatscan.sequence.align3d.Aligned3D`): its
+    motion of the plane replaces the 2D search, and the 2D residual, if any, comes after it.
+    """
     placed = al.resample_rgba(img, own_bounds, centers)
-    fit = al.align_rigid(ref_c, placed)
-    rigid = al.rigid_from_warp(fit.warp, bounds, size)
-    own_st = al.reference_to_frame(centers, rigid)
-    aligned = al.resample_rgba(img, own_bounds, own_st)
-    rec = dict(rigid=rigid, residual=None, aligned=aligned, own_st=own_st, initial_angle_deg=fit.initial_angle_deg,
-               ecc_before=_ecc(ref_c, placed), ecc_rigid=_ecc(ref_c, aligned), converged=fit.converged)
+    if solid is None:
+        fit = al.align_rigid(ref_c, placed)
+        rigid, base, init = al.rigid_from_warp(fit.warp, bounds, size), None, fit.initial_angle_deg
+        sample = lambda st: al.resample_rgba(img, own_bounds, st)  # noqa: E731
+    else:  # the colours sampled once, from the capture (not from the frame's own flat texture)
+        rigid, base, init = solid.rigid, solid.residual, None
+        sample = lambda st: solid.frame.texture_at(st, own_bounds, img.shape[:2])  # noqa: E731
+    own_st = al.reference_to_frame(centers, rigid, base)
+    aligned = sample(own_st)
+    rec = dict(rigid=rigid, residual=base, aligned=aligned, own_st=own_st, initial_angle_deg=init,
+               ecc_before=_ecc(ref_c, placed), ecc_rigid=_ecc(ref_c, aligned))
     rec["ecc_after"] = rec["ecc_rigid"]
     if opts["residual"]:
         res = al.residual_flow(ref_c, aligned, bounds, sigma=opts["residual_sigma"], max_px=opts["residual_max_px"])
-        st2 = al.reference_to_frame(centers, rigid, res)
-        warped = al.resample_rgba(img, own_bounds, st2)
+        full = res if base is None else compose_residuals(res, base)
+        st2 = al.reference_to_frame(centers, rigid, full)
+        warped = sample(st2)
         e2 = _ecc(ref_c, warped)
         mag = np.linalg.norm(res.d, axis=-1) / ((bounds[2] - bounds[0]) / size[1])
         covered = (ref_c[..., 3] > 127) & (warped[..., 3] > 127)
         rec["residual_flow_mean_px"] = float(mag[covered].mean()) if covered.any() else 0.0
         rec["residual_flow_max_px"] = float(mag[covered].max()) if covered.any() else 0.0
         if e2 >= rec["ecc_rigid"]:  # the residual is kept only when it helps
-            rec.update(residual=res, aligned=warped, own_st=st2, ecc_after=e2)
+            rec.update(residual=full, aligned=warped, own_st=st2, ecc_after=e2)
     return rec
 
 
@@ -205,6 +223,13 @@ def _crop_box(textures, pad: int = 2) -> tuple[slice, slice]:
             slice(max(0, c.min() - pad), min(w, c.max() + 1 + pad)))
 
 
+def _frame_settings(settings: Settings) -> Settings:
+    """The settings of the frames after the reference with ``register: 3d``: at most
+    :data:`FRAME_LANDMARKS` landmarks (their own flattening only shapes what the reference does not see)."""
+    grid = tuple(min(int(g), int(m)) for g, m in zip(settings.landmarks.grid, FRAME_LANDMARKS))
+    return dataclasses.replace(settings, landmarks=dataclasses.replace(settings.landmarks, grid=grid))
+
+
 def _settings_for_frames(settings: Settings) -> Settings:
     outs = tuple(dict.fromkeys(tuple(settings.outputs) + NEEDED_OUTPUTS))
     return dataclasses.replace(settings, outputs=outs)
@@ -212,7 +237,7 @@ def _settings_for_frames(settings: Settings) -> Settings:
 
 def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(), *, reference: int | str = 0,
                      residual: bool = True, residual_sigma: float = 4.0, residual_max_px: float = 3.0,
-                     min_ecc: float = MIN_ECC, fps: float = 5.0,
+                     min_ecc: float = MIN_ECC, fps: float = 5.0, register: str = "3d", poses=None,
                      progress: Callable[[str], None] | None = None, key: str | None = None) -> dict:
     """Flatten a capture sequence into one (s, t) plane (see the module docstring).
 
@@ -237,6 +262,18 @@ def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(
         Frames below this ECC correlation after alignment are ``low_ecc``.
     fps : float, keyword-only
         Frame rate of ``aligned.mp4``.
+    register : {"3d", "2d"}, keyword-only
+        ``"3d"``: each frame's surface is registered to the reference's
+        (:mod:`flatscan.sequence.register`) and takes the reference's (s, t)
+        through the 3D correspondence (:mod:`flatscan.sequence.transfer`);
+        the frames after the reference are flattened with at most
+        :data:`FRAME_LANDMARKS` landmarks;
+        ``"2d"``: the flat textures are aligned by a rigid motion of the
+        plane (:func:`flatscan.sequence.align.align_rigid`), as before.
+    poses : path, optional, keyword-only
+        A Stanford ``.conf`` file placing the frames (the views of a
+        multi-view capture) in one world frame
+        (:mod:`flatscan.sequence.poses`): ICP starts from them.
     progress : callable, optional, keyword-only
         Called with a short message as each frame starts and ends.
     key : str, optional, keyword-only
@@ -265,13 +302,26 @@ def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(
         raise SequenceError(f"fps: expected a positive number, got {fps!r}")
     names = frame_names(frames)
     ref = resolve_reference(reference, names)
+    if register not in ("3d", "2d"):
+        raise SequenceError(f"register: expected '3d' or '2d', got {register!r}")
+    known = None
+    if poses is not None:
+        from flatscan.sequence.poses import PosesError, frame_poses, read_conf
+
+        if register != "3d":
+            raise SequenceError("poses: known poses need register: 3d")
+        try:
+            known = frame_poses(read_conf(poses), frames, names, ref, source=str(poses))
+        except PosesError as exc:
+            raise SequenceError(str(exc)) from None
     from flatscan.outputs.files import check_output_target
 
     out = check_output_target(out_dir, frame_inputs(frames), kind="sequence", what="out_dir")
     out.mkdir(parents=True, exist_ok=True)
     _mark_root(out, names, ref, "running")  # a run stopped half-way may be rerun into the same folder
     say = progress or (lambda msg: None)
-    opts = dict(residual=residual, residual_sigma=residual_sigma, residual_max_px=residual_max_px)
+    opts = dict(residual=residual, residual_sigma=residual_sigma, residual_max_px=residual_max_px, register=register,
+                poses=known)
 
     settings = _settings_for_frames(settings)
     order = [ref] + [i for i in range(len(frames)) if i != ref]
@@ -290,15 +340,19 @@ def flatten_sequence(frames, out_dir: str | Path, settings: Settings = Settings(
 
             p = read_metrics(out / names[i]).texture.pixel_size_m
             settings = dataclasses.replace(settings, texture=dataclasses.replace(settings.texture, pixel_size=p))
-    result = _align_all(out, names, ref, rows, opts, min_ecc, fps, say)
+        if i == ref and register == "3d":
+            settings = _frame_settings(settings)
+    result = _align_all(out, names, ref, rows, opts, min_ecc, fps, say, frames=frames, settings=settings)
     complete = all(r["in_mean"] for r in result["rows"])
     # lists every file below OUT: a rerun may replace them, none else
     _mark_root(out, names, ref, "done", **({} if key is None else {"key": key, "complete": complete}))
     return result
 
 
-def _align_all(out: Path, names, ref, rows, opts, min_ecc, fps, say) -> dict:
+def _align_all(out: Path, names, ref, rows, opts, min_ecc, fps, say, *, frames, settings) -> dict:
     from flatscan.outputs import read_metrics
+
+    from flatscan.sequence import align3d
 
     own = {i: _own_texture(out / names[i]) for i, r in enumerate(rows) if r["status"] != "failed"}
     for i in own:
@@ -311,12 +365,18 @@ def _align_all(out: Path, names, ref, rows, opts, min_ecc, fps, say) -> dict:
     recs = {ref: dict(rigid=al.RigidST(), residual=None, aligned=ref_c, own_st=centers, ecc_before=1.0,
                       ecc_rigid=1.0, ecc_after=1.0, initial_angle_deg=0.0)}
     rows[ref].update(status="reference", in_mean=True)
+    ref_fs, solids = (None, {}) if opts["register"] != "3d" else align3d.align_frames(
+        frames, [out / n for n in names], ref, list(own), bounds, size, jump_factor=settings.mesh.jump_factor,
+        poses=opts["poses"], say=say)
     for i in own:
         if i == ref:
             continue
         say(f"align {names[i]}")
         try:
-            recs[i] = _align(ref_c, own[i][0], own[i][1], bounds, size, centers, opts)
+            if isinstance(solids.get(i), str):
+                raise ValueError(solids[i])
+            recs[i] = _align(ref_c, own[i][0], own[i][1], bounds, size, centers, opts, solids.get(i))
+            recs[i]["solid"] = solids.get(i)
         except ValueError as exc:
             rows[i].update(status="align_failed", error=str(exc))
             continue
@@ -333,8 +393,11 @@ def _align_all(out: Path, names, ref, rows, opts, min_ecc, fps, say) -> dict:
         rg = rec["rigid"]
         rows[i].update(angle_deg=rg.angle_deg, shift_s_m=rg.shift[0], shift_t_m=rg.shift[1],
                        **{k: rec.get(k) for k in ("initial_angle_deg", "ecc_before", "ecc_rigid", "ecc_after",
-                                                   "residual_flow_mean_px", "residual_flow_max_px")})
+                                                   "residual_flow_mean_px", "residual_flow_max_px")},
+                       **align3d.motion_fields(rec.get("solid")))
         rec["aligned"] = rec["aligned"][rs, cs]
+        if rec.get("solid") is not None:
+            rec["distance_map"] = rec["solid"].distance_map[rs, cs]
         info = {"reference": names[ref], "angle_deg": rg.angle_deg, "shift_st_m": list(rg.shift),
                 "residual": rec["residual"] is not None, "status": rows[i]["status"],
                 "ecc_before": rec["ecc_before"], "ecc_after": rec["ecc_after"],
@@ -346,6 +409,9 @@ def _align_all(out: Path, names, ref, rows, opts, min_ecc, fps, say) -> dict:
                       canvas_size=csize, aligned_rgba=rec["aligned"], own_st=rec["own_st"][rs, cs], info=info)
     from flatscan.sequence.write import write_sequence_dir
 
-    outputs = write_sequence_dir(out / SEQUENCE_DIR, names, ref, rows, recs, cb, csize, fps=fps, min_ecc=min_ecc)
+    surface = None if ref_fs is None else align3d.sequence_surface(
+        ref_fs, [recs[i]["solid"] for i in sorted(recs) if i != ref and rows[i]["in_mean"]], cb)
+    outputs = write_sequence_dir(out / SEQUENCE_DIR, names, ref, rows, recs, cb, csize, fps=fps, min_ecc=min_ecc,
+                                 surface=surface)
     return {"rows": rows, "reference": names[ref], "canvas": {"bounds_st_m": list(cb), "size": list(csize),
                                                                "pixel_size_m": p}, "outputs": outputs}

@@ -154,7 +154,7 @@ def test_a_cluster_that_cannot_be_unfolded_leaves_the_others_unfolded(monkeypatc
     real = local._unfold_patch
     # the patch around `stuck` cannot be untangled (as a fold whose pinned ring leaves it no room)
     monkeypatch.setattr(local, "_unfold_patch",
-                        lambda V, F, S, free, it: None if free[stuck] else real(V, F, S, free, it))
+                        lambda V, F, S, free, *a: None if free[stuck] else real(V, F, S, free, *a))
     out, before, after, freed = unfold_local(mesh.V, mesh.F, ST)
     near_good = np.isin(mesh.F, np.flatnonzero(np.abs(mesh.vertex_pixel - [6, 6]).max(axis=1) <= 3)).any(axis=1)
     assert len(folded(out, mesh.F[near_good])) == 0  # unfolded, although the other cluster failed

@@ -55,7 +55,7 @@ def test_folded_landmark_map_comes_out_fold_free_with_lower_stress(ear):
     mesh, flat = ear
     assert (signed_areas(flat.ST, mesh.F) < 0).sum() > 0  # plain landmark MDS folds here
     r = refine_injective(mesh.V, mesh.F, flat.ST, flat.D, flat.landmarks.vertex)
-    assert r.fold_free and r.converged and r.start == "untangled"
+    assert r.fold_free and r.converged and r.start == "repaired"  # local first: the folds repaired, the rest pinned
     assert signed_areas(r.ST, mesh.F).min() > 0
     assert all_pairs_stress(flat, r.ST) < all_pairs_stress(flat, flat.ST)
     assert r.stress_final < r.stress_initial
@@ -67,9 +67,10 @@ def test_every_iterate_keeps_every_area_positive(ear):
     mesh, flat = ear
     r = refine_injective(mesh.V, mesh.F, flat.ST, flat.D, flat.landmarks.vertex, init="tutte", max_iter=60)
     assert r.start == "tutte" and r.untangle_iterations == 0
-    assert len(r.min_area) == r.iterations + 1 >= 20
+    assert len(r.min_area) == r.iterations + 1 >= 10
     assert (r.min_area > 0).all()
     assert r.energy[-1] < 0.05 * r.energy[0]
+    assert r.converged and r.iterations < 40  # projected Newton: tens of steps, not hundreds
 
 
 def test_cylinder_stays_exact():

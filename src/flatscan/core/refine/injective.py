@@ -39,11 +39,20 @@ import numpy as np
 
 from flatscan.core.geometry import signed_areas
 from flatscan.core.refine import _kernels as K
-from flatscan.core.refine._solver import Energy, lbfgs, preconditioner, untangle
+from flatscan.core.refine._newton import newton
+from flatscan.core.refine._solver import Energy, preconditioner, untangle
 from flatscan.core.mesh.manifold import boundary_loops
 from flatscan.core.refine.start import convex_outline, tutte_start
 
-__all__ = ["InjectiveResult", "landmark_subset", "refine_injective", "rest_frames"]
+__all__ = ["InjectiveResult", "REPAIR_DISTORTION", "landmark_subset", "refine_injective", "rest_frames"]
+
+#: Symmetric Dirichlet energy (4 at an isometry) above which a triangle of the given map is repaired
+#: locally before the global refinement, like a fold: on the Biwi face 4 % of the landmark map's
+#: triangles are above it and hold all but 1e-5 of its L2 stretch; 90 % of them are below 4.4.
+REPAIR_DISTORTION = 20.0
+# Newton steps per factorisation of the Hessian: on the Biwi face (11,824 vertices, from its repaired map)
+# 16 steps / 16 factorisations every step, 20 / 7 reusing each for 3 steps (2.2x less time), 27 / 6 for 5.
+_REUSE = 3
 
 @dataclass(frozen=True, eq=False)
 class InjectiveResult:
@@ -231,19 +240,43 @@ def _tutte(V, F, ST0):
     return X, ""
 
 
-def _start(V, F, R, ST0, init, energy, lu, budget):
-    """A fold-free start: (X or None, its name, iterations spent, why none)."""
+def _start(V, F, R, ST0, init, energy, make_lu, budget):
+    """A fold-free start: (X or None, its name, iterations spent, why none).
+
+    Local first: the folds of ``ST0`` and its nearly collapsed triangles
+    (symmetric Dirichlet energy over :data:`REPAIR_DISTORTION`) are repaired
+    with every other vertex pinned (:func:`flatscan.core.refine.local.unfold_local`);
+    only what that leaves folded is untangled globally, and only what that
+    cannot unfold starts from Tutte.
+    """
+    from flatscan.core.refine.local import Anchor, unfold_local
+
     used = 0
     if init != "tutte":
-        if K.min_det(ST0, F, R) > 0:
-            return ST0.copy(), "given", 0, ""
-        X, used = untangle(ST0.copy(), energy, lu, F, R, budget)
+        anchor = Anchor(energy.lv, energy.D, energy.w, energy.mu * energy.area_scale)
+        X, _, left, freed = unfold_local(V, F, ST0, max_distortion=REPAIR_DISTORTION, anchor=anchor)
+        if K.min_det(X, F, R) > 0:
+            return X, ("given" if freed == 0 else "repaired"), 0, ""
+        X, used = untangle(X.copy(), energy, make_lu(), F, R, budget)
         if X is not None:
             return X, "untangled", used, ""
         if init == "untangle":
             return None, "none", used, f"untangling ST0 did not remove every fold in {used} iterations"
     X, why = _tutte(V, F, ST0)
     return X, ("tutte" if X is not None else "none"), used, why
+
+
+def _measured(V, F, X, lv, D):
+    """``(folds, Stress-1 over the refinement's pairs, Sander's L2 stretch)`` of a map, as metrics.json ranks them."""
+    from flatscan.core.geometry import folded_triangles
+    from flatscan.core.metrics import distortion_summary
+
+    return len(folded_triangles(X, F)), _stress1(X, lv, D), float(distortion_summary(V, F, X)["stretch_l2"])
+
+
+def _better(a, b) -> bool:
+    """Whether measures ``a`` beat ``b``: fewer folds, or as few with lower Stress-1 at no worse L2."""
+    return a[0] < b[0] or (a[0] == b[0] and a[1] < b[1] and a[2] <= b[2])
 
 
 def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter: int = 300,
@@ -321,18 +354,25 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
     Aw = float(mu) * A / A.sum()
     energy = Energy(F, R, A / A.sum(), lvs, Ds, w, float(mu), barrier)
     energy.area_scale = 1.0 / float(A.sum())
-    lu = preconditioner(F, R, Aw, lvs, len(V), w)
-    X, start, used, why = _start(V, F, R, ST0, init, energy, lu, int(max_iter) // 2)
+    X, start, used, why = _start(V, F, R, ST0, init, energy, lambda: preconditioner(F, R, Aw, lvs, len(V), w),
+                                 int(max_iter) // 2)
     if X is None:
         a0 = float(signed_areas(ST0, F).min())
         return InjectiveResult(ST=ST0.copy(), iterations=used, energy=np.zeros(0), stress_initial=s0,
                                stress_final=s0, min_area=np.array([a0]), seconds=time.perf_counter() - t0,
                                start="none", untangle_iterations=used, converged=False, fold_free=False,
                                reason=f"no fold-free start: {why}", landmarks=len(lvs), vertices=len(V))
-    X, hist, amin, converged, reason = lbfgs(X, energy, lu, F, int(max_iter) - used, float(tol), bounded=True,
-                                            patient=True)
-    fold_free = bool(amin[-1] > 0)
-    return InjectiveResult(ST=X, iterations=used + len(hist) - 1, energy=hist, stress_initial=s0,
-                           stress_final=_stress1(X, lvs, Ds), min_area=amin, seconds=time.perf_counter() - t0,
+    base = X if start in ("given", "repaired") else ST0
+    Y, hist, amin, converged, reason = newton(X, energy, F, int(max_iter) - used, float(tol), reuse=_REUSE)
+    mb, my = _measured(V, F, base, lvs, Ds), _measured(V, F, Y, lvs, Ds)
+    if not _better(my, mb):
+        # never worse: the global result is written only when it beats the start, measured as metrics.json does
+        what = "the locally repaired map" if start == "repaired" else "the given map"
+        reason += (f"; kept {what}: the global refinement's Stress-1 {my[1]:.5f}, L2 {my[2]:.5f} and {my[0]} folds "
+                   f"do not beat its {mb[1]:.5f}, {mb[2]:.5f} and {mb[0]}")
+        Y = base
+    fold_free = bool(signed_areas(Y, F).min() > 0)
+    return InjectiveResult(ST=Y, iterations=used + len(hist) - 1, energy=hist, stress_initial=s0,
+                           stress_final=_stress1(Y, lvs, Ds), min_area=amin, seconds=time.perf_counter() - t0,
                            start=start, untangle_iterations=used, converged=converged, fold_free=fold_free,
                            reason=reason, landmarks=len(lvs), vertices=len(V))

@@ -33,22 +33,53 @@ vertices outside the level re-placed by
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from flatscan.core.geometry import folded_triangles, signed_areas
 from flatscan.core.mesh.manifold import vertex_rings
-from flatscan.core.refine._solver import Energy, lbfgs, preconditioner, untangle
+from flatscan.core.refine._newton import Hessian, newton
+from flatscan.core.refine._solver import Energy, preconditioner, untangle
 
-__all__ = ["unfold_local"]
+__all__ = ["Anchor", "distorted_triangles", "unfold_local"]
 
-_POLISH = 50  # bounded L-BFGS steps on the symmetric Dirichlet energy after the untangling
+_POLISH = 50  # bounded projected-Newton steps on the symmetric Dirichlet energy after the untangling
 # Untangling rounds of up to 100 steps to a relative decrease of 1e-6, 50 rounds without fewer folds
 # before giving up: folds in a squeezed part of a scene's map needed 1000-2000 steps on a 2-ring patch
 _SCHEDULE = {"inner": 100, "inner_tol": 1e-6, "patience": 50}
 
 
-def _unfold_patch(V, F, ST, free, max_iter):
-    """Untangle the triangles touching ``free`` vertices, the others pinned; new ST or None."""
+@dataclass(frozen=True)
+class Anchor:
+    """The global refinement's stress term, to hold a patch's free vertices where the geodesics put them.
+
+    Attributes
+    ----------
+    landmark_vertex : ndarray, shape (k,), int64
+        Vertex ids of the landmarks (pinned unless inside a patch).
+    D : ndarray, shape (k, n), float64
+        Their geodesic distances to every vertex, metres.
+    weight : float
+        The stress's weight ``w`` (``1 / sum D^2``).
+    barrier : float
+        The barrier's weight per unit surface area (``mu / surface area``).
+    """
+
+    landmark_vertex: np.ndarray
+    D: np.ndarray
+    weight: float
+    barrier: float
+
+
+def _unfold_patch(V, F, ST, free, max_iter, anchor=None):
+    """Untangle the triangles touching ``free`` vertices, the others pinned; new ST or None.
+
+    Without ``anchor`` the patch's energy is its symmetric Dirichlet energy
+    alone; with it, the global refinement's (stress to the landmarks, which
+    stay where they are unless freed, plus the barrier): on a free border a
+    vertex is then held by its geodesic distances, not only by its triangles.
+    """
     from flatscan.core.refine.injective import rest_frames
 
     tri = np.flatnonzero(free[F].any(axis=1))
@@ -57,11 +88,31 @@ def _unfold_patch(V, F, ST, free, max_iter):
     R, A = rest_frames(V[verts], Fp)
     if not (A > 0).all():
         return None
-    a = A / A.sum()
-    lv, D = np.zeros(0, np.int64), np.zeros((0, len(verts)))
-    energy = Energy(Fp, R, a, lv, D, 0.0, 1.0, "dirichlet")
-    lu = preconditioner(Fp, R, a, lv, len(verts), 0.0, free=np.flatnonzero(free[verts]))
+    # Untangled on the patch's own symmetric Dirichlet energy (with the stress, the untangling gave up
+    # more often: the stress pulls toward the folded map); polished on the anchored energy when given.
+    a, n = A / A.sum(), len(verts)
+    plain = Energy(Fp, R, a, np.zeros(0, np.int64), np.zeros((0, n)), 0.0, 1.0, "dirichlet")
+    polish, pverts = plain, verts
+    if anchor is not None:  # the landmarks outside the patch join it as pinned vertices of no triangle
+        pverts = np.r_[verts, np.setdiff1d(anchor.landmark_vertex, verts)]
+        polish = Energy(Fp, R, anchor.barrier * A, _index(pverts, anchor.landmark_vertex),
+                        np.ascontiguousarray(anchor.D[:, pverts]), anchor.weight, 1.0, "dirichlet")
     X = np.ascontiguousarray(ST[verts])
+    if not (signed_areas(X, Fp) > 0).all():
+        X = _untangle_patch(X, Fp, R, a, np.flatnonzero(free[verts]), plain, max_iter)
+        if X is None:
+            return None
+    out = ST.copy()
+    out[verts] = X
+    hess = Hessian(Fp, len(pverts), free=np.flatnonzero(free[pverts]))
+    Y, *_ = newton(np.ascontiguousarray(out[pverts]), polish, Fp, _POLISH, 1e-6, hessian=hess)
+    out[pverts] = Y
+    return out
+
+
+def _untangle_patch(X, Fp, R, a, free, energy, max_iter):
+    """The patch ``X`` untangled with its ``free`` vertices moving (None: not untangled)."""
+    lu = preconditioner(Fp, R, a, np.zeros(0, np.int64), len(X), 0.0, free=free)
     # eps starts at the patch's own det J scale: where the map is squeezed (det J ~ 1e-3, a scene's
     # distorted border) eps = 1 spent its rounds far above the folds' scale and gave up
     det = np.abs(2.0 * signed_areas(X, Fp) * np.linalg.det(R))
@@ -72,16 +123,12 @@ def _unfold_patch(V, F, ST, free, max_iter):
     for bounded in (True, False):
         Y, _ = untangle(X, energy, lu, Fp, R, max_iter, bounded=bounded, eps=eps, **_SCHEDULE)
         if Y is not None:
-            break
-    if Y is None:
-        return None
-    Y, *_ = lbfgs(Y, energy, lu, Fp, _POLISH, 1e-4, bounded=True)
-    out = ST.copy()
-    out[verts] = Y
-    return out
+            return Y
+    return None
 
 
-def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8), max_iter: int = 5000):
+def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8), max_iter: int = 5000,
+                 max_distortion: float | None = None, anchor: Anchor | None = None):
     """Remove the folded triangles of a map by moving only the vertices near them.
 
     Parameters
@@ -100,6 +147,15 @@ def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8
     max_iter : int, keyword-only
         Untangling steps per try (each of the bounded and the unbounded
         untangling).
+    max_distortion : float, optional, keyword-only
+        Also repair the triangles whose symmetric Dirichlet energy
+        ``|J|^2 + |J^-1|^2`` (4 for an isometry) exceeds this: the nearly
+        collapsed triangles beside the folds of a landmark map. A try on
+        them is kept when it folds nothing and lowers the patch's energy.
+    anchor : Anchor, optional, keyword-only
+        The global refinement's stress term: the patches then minimise the
+        global energy (stress + barrier) with the rest pinned, instead of
+        their symmetric Dirichlet energy alone.
 
     Returns
     -------
@@ -111,7 +167,8 @@ def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8
         Vertices freed by the kept tries (0 when nothing changed).
     """
     F = np.asarray(F, np.int64)
-    bad = folded_triangles(ST, F)
+    folded = folded_triangles(ST, F)
+    bad = folded if max_distortion is None else np.union1d(folded, distorted_triangles(V, F, ST, max_distortion))
     out, moved = ST, np.zeros(len(V), bool)
     if len(bad):
         # Every try stays within max(rings) edges of the folds: work on those triangles only.
@@ -120,8 +177,14 @@ def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8
         # Each cluster of folds is its own patch: one that cannot be untangled (its pinned ring leaves
         # no room) must not keep the others folded, as one patch over all of them did on scenes.
         for seed in _clusters(near, len(V), seeds, int(rings[0])):
-            out = _unfold_cluster(V, near, out, seed, rings, max_iter, moved)
-    return out, len(bad), len(folded_triangles(out, F)), int(moved.sum())
+            out = _unfold_cluster(V, near, out, seed, rings, max_iter, moved, anchor)
+    return out, len(folded), len(folded_triangles(out, F)), int(moved.sum())
+
+
+def _index(verts: np.ndarray, ids: np.ndarray) -> np.ndarray:
+    """Positions of ``ids`` in ``verts`` (every id is in it)."""
+    order = np.argsort(verts, kind="stable")
+    return order[np.searchsorted(verts[order], ids)].astype(np.int64)
 
 
 def _clusters(F: np.ndarray, n: int, seeds: np.ndarray, rings: int) -> list[np.ndarray]:
@@ -137,26 +200,44 @@ def _clusters(F: np.ndarray, n: int, seeds: np.ndarray, rings: int) -> list[np.n
     return np.split(seeds[order], np.flatnonzero(np.diff(label[seeds][order])) + 1)
 
 
-def _unfold_cluster(V, F, ST, seed, rings, max_iter, moved):
+def _unfold_cluster(V, F, ST, seed, rings, max_iter, moved, anchor=None):
     """``ST`` with one cluster unfolded by the smallest neighbourhood of ``rings`` that clears it.
 
     A try is kept when it leaves fewer folded triangles among those it could
-    change (the ones touching its freed vertices); ``moved`` marks the
-    vertices of the kept try.
+    change (the ones touching its freed vertices), or none where there were
+    none (a distorted cluster: its patch's energy only went down); ``moved``
+    marks the vertices of the kept try.
     """
     best, best_free = ST, None
     for r in rings:
         free = vertex_rings(F, len(V), seed, int(r))
         touched = free[F].any(axis=1)
         before = len(folded_triangles(best, F[touched]))
-        out = _unfold_patch(V, F, best, free, max_iter)
+        out = _unfold_patch(V, F, best, free, max_iter, anchor)
         if out is None:
             continue
         left = len(folded_triangles(out, F[touched]))
-        if left < before:
+        if left < before or left == before == 0:  # fewer folds; or, with none, the Newton polish's lower energy
             best, best_free = out, free
         if left == 0:
             break
     if best_free is not None:
         moved |= best_free
     return best
+
+
+def distorted_triangles(V: np.ndarray, F: np.ndarray, ST: np.ndarray, limit: float) -> np.ndarray:
+    """Ids of the positive triangles whose symmetric Dirichlet energy exceeds ``limit``, shape (b,), int64.
+
+    ``|J|^2 + |J^-1|^2`` of the Jacobian ``J`` (surface -> ``(s, t)``), 4 for
+    an isometry; ``V`` x/y/z metres, ``ST`` (s, t) metres.
+    """
+    from flatscan.core.refine.injective import rest_frames
+
+    R = rest_frames(V, F)[0]
+    E = np.stack([ST[F[:, 1]] - ST[F[:, 0]], ST[F[:, 2]] - ST[F[:, 0]]], axis=2)
+    J = E @ R
+    det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sd = np.einsum("tij,tij->t", J, J) * (1.0 + 1.0 / det ** 2)
+    return np.flatnonzero((det > 0) & (sd > limit))

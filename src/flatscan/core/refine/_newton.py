@@ -1,0 +1,189 @@
+"""Projected Newton on the injective refinement's energy (stress + barrier), from a fold-free start.
+
+Every step solves ``H P = -G`` with ``H`` the energy's Hessian made positive
+definite term by term: each triangle's barrier Hessian in closed form
+(:func:`flatscan.core.refine._hessian.barrier_hessian`, Smith, de Goes and
+Kim 2019) and the stress's per-vertex 2 x 2 blocks with the landmarks held
+fixed (:func:`flatscan.core.refine._hessian.stress_hessian`). The step is cut
+below the first zero signed area (Smith and Schaefer 2015, as the L-BFGS
+minimiser does), then backtracked (Armijo). After every step the map is
+scaled about its centroid by the factor that minimises the stress exactly
+(the Sander barrier is scale-invariant, so this never raises the energy): the
+one direction the per-vertex stress blocks do not see.
+
+The landmarks: every vertex's stress couples it to the 64 landmarks, so the
+exact Hessian has 128 dense rows and columns. Holding the landmark positions
+fixed in it keeps the Hessian as sparse as the mesh (and it is the exact
+Hessian of every other vertex); a landmark's own rows keep the sum of its
+pairs' blocks. Measured on the Biwi face (11,863 vertices, from its
+locally unfolded map), see the commit that introduced this module.
+
+Factorisation: sparse Cholesky by cholespy (CHOLMOD) when it is installed,
+else SuperLU in symmetric mode; the sparsity pattern (the mesh's vertex
+adjacency, 2 x 2 blocks) is built once.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from flatscan.core.refine import _hessian as H
+from flatscan.core.refine import _kernels as K
+from flatscan.core.geometry import signed_areas
+
+__all__ = ["Hessian", "newton"]
+
+_STEP_FRACTION = 0.8
+_ARMIJO = 1e-4
+
+
+def _factor(n, indptr, indices, data):
+    """A solver for the SPD matrix in CSC arrays: cholespy (CHOLMOD) if importable, else SuperLU."""
+    try:
+        import cholespy
+    except ImportError:  # pragma: no cover - cholespy is a core dependency; SuperLU keeps it working without
+        cholespy = None
+    if cholespy is not None:
+        s = cholespy.CholeskySolverD(n, indptr.astype(np.int32), indices.astype(np.int32), data,
+                                     cholespy.MatrixType.CSC)
+
+        def solve(b):
+            x = np.zeros_like(b)
+            s.solve(np.ascontiguousarray(b), x)
+            return x
+        return solve
+    from scipy.sparse.linalg import splu
+
+    lu = splu(sp.csc_matrix((data, indices, indptr), shape=(n, n)), permc_spec="MMD_AT_PLUS_A",
+              options={"SymmetricMode": True})
+    return lu.solve
+
+
+class Hessian:
+    """The projected Hessian of :class:`flatscan.core.refine._solver.Energy` on one mesh, pattern built once.
+
+    Dofs are interleaved, ``2 v + (0: s, 1: t)``.
+    """
+
+    def __init__(self, F, n, free=None):
+        self.n = n
+        # free vertices only (the others pinned): their dofs
+        self.free = None if free is None else (2 * np.asarray(free)[:, None] + np.arange(2)).ravel()
+        dof = (2 * F[:, :, None] + np.arange(2)).reshape(len(F), 6)  # (m, 6)
+        rows = np.repeat(dof, 6, axis=1).ravel()
+        cols = np.tile(dof, (1, 6)).ravel()
+        vd = (2 * np.arange(n)[:, None] + np.arange(2)).reshape(n, 2)
+        brow = np.repeat(vd, 2, axis=1).ravel()
+        bcol = np.tile(vd, (1, 2)).ravel()
+        r, c = np.r_[rows, brow], np.r_[cols, bcol]
+        key = c.astype(np.int64) * (2 * n) + r  # column-major: CSC order
+        uniq, self.slot = np.unique(key, return_inverse=True)
+        self.indices = (uniq % (2 * n)).astype(np.int64)
+        self.indptr = np.searchsorted(uniq // (2 * n), np.arange(2 * n + 1)).astype(np.int64)
+        self.nnz = len(uniq)
+        self.diag = np.flatnonzero(self.indices == np.repeat(np.arange(2 * n), np.diff(self.indptr)))
+        self.Ht = np.empty((len(F), 6, 6))
+        self.B = np.empty((n, 2, 2))
+        self.G = np.empty((n, 2))
+
+    def factor(self, X, energy):
+        """Factorised ``H(X)``: a function ``(2n,) -> (2n,)`` (None where the barrier is infinite)."""
+        e = energy
+        self.G[:] = 0.0
+        if e.sander:
+            scale = float(np.abs(signed_areas(X, e.F)).sum()) * e.area_scale  # flat / surface area
+            b = H.barrier_hessian(X, e.F, e.R, e.a, 0.0, 0.5, self.G, self.Ht)
+            w = e.mu * scale
+        else:
+            b = H.barrier_hessian(X, e.F, e.R, e.a, 1.0, 1.0, self.G, self.Ht)
+            w = e.mu
+        if not np.isfinite(b):
+            return None
+        H.stress_hessian(X, e.lv, e.D, e.w, self.B)
+        vals = np.r_[w * self.Ht.ravel(), self.B.ravel()]
+        data = np.bincount(self.slot, weights=vals, minlength=self.nnz)
+        data[self.diag] += 1e-10 * float(data[self.diag].max())  # a ridge: a vertex touching no landmark pair
+        if self.free is None:
+            return _factor(2 * self.n, self.indptr, self.indices, data)
+        fd = self.free
+        M = sp.csc_matrix((data, self.indices, self.indptr), shape=(2 * self.n,) * 2)[fd][:, fd].tocsc()
+        M.sort_indices()
+        sub = _factor(len(fd), M.indptr, M.indices, M.data)
+
+        def solve(b):
+            x = np.zeros_like(b)
+            x[fd] = sub(b[fd])
+            return x
+        return solve
+
+
+def _rescale(X, energy):
+    """``X`` scaled about its centroid by the factor minimising the stress (1 when there is no stress)."""
+    if energy.w == 0.0 or len(energy.lv) == 0:
+        return X
+    lv, D = energy.lv, energy.D
+    d = np.linalg.norm(X[None, :, :] - X[lv][:, None, :], axis=2)
+    d[np.arange(len(lv)), lv] = 0.0
+    den = float(np.sum(d * d))
+    s = float(np.sum(d * D)) / den if den > 0 else 1.0
+    if not s > 0:
+        return X
+    c = X.mean(axis=0)
+    return c + s * (X - c)
+
+
+def newton(X, energy, F, max_iter, tol, *, hessian=None, reuse=0):
+    """Projected Newton from a fold-free ``X``: every iterate keeps every signed area positive.
+
+    Stops when a step lowers the energy by less than ``tol`` times it (a
+    step not cut by the area bound), or when the Newton decrement
+    ``-G . P / 2`` falls below ``tol`` times the energy. Returns X, the
+    energies, the min signed areas of the iterates, converged, reason.
+    """
+    hess = hessian or Hessian(F, len(X))
+    E, G = energy.grad(X)
+    hist, amin = [E], [float(signed_areas(X, F).min())]
+    reason, converged = f"max_iter ({max_iter}) reached", False
+    age, solve = reuse, None
+    for _ in range(max_iter):
+        if age >= reuse or solve is None:
+            solve, age = hess.factor(X, energy), 0
+        age += 1
+        P = -solve(G.ravel()).reshape(-1, 2)
+        slope = K.dot(G, P)
+        if not slope < 0 and age > 1:  # a lagged factor: refresh it
+            solve, age = hess.factor(X, energy), 1
+            P = -solve(G.ravel()).reshape(-1, 2)
+            slope = K.dot(G, P)
+        if not slope < 0:
+            reason, converged = "the Newton direction is not a descent direction", True
+            break
+        if -0.5 * slope <= tol * abs(E):
+            reason, converged = f"Newton decrement {-0.5 * slope / abs(E):.2e} of the energy < tol {tol:g}", True
+            break
+        bound = _STEP_FRACTION * K.max_step(X, P, F)
+        t = min(1.0, bound)
+        Xn = X + t * P
+        En = energy(Xn)
+        while not En <= E + _ARMIJO * t * slope and t > 1e-12:
+            t *= 0.5
+            Xn = X + t * P
+            En = energy(Xn)
+        if not En < E:
+            reason, converged = "the line search made no progress", True
+            break
+        if hess.free is None:  # (a patch with pinned vertices is not rescaled)
+            Xs = _rescale(Xn, energy)
+            Es = energy(Xs)
+            if Es < En:
+                Xn, En = Xs, Es
+        rel = (E - En) / max(abs(E), 1e-300)
+        X = Xn
+        E, G = energy.grad(X)
+        hist.append(E)
+        amin.append(float(signed_areas(X, F).min()))
+        if rel < tol and t >= 1.0:
+            reason, converged = f"relative energy decrease {rel:.2e} < tol {tol:g}", True
+            break
+    return X, np.asarray(hist), np.asarray(amin), converged, reason

@@ -138,16 +138,19 @@ def newton(X, energy, F, max_iter, tol, *, hessian=None, reuse=0):
 
     Stops when a step lowers the energy by less than ``tol`` times it (a
     step not cut by the area bound), or when the Newton decrement
-    ``-G . P / 2`` falls below ``tol`` times the energy. Returns X, the
-    energies, the min signed areas of the iterates, converged, reason.
+    ``-G . P / 2`` falls below ``tol`` times the energy. With ``reuse``, a
+    factorisation serves up to that many steps in a row as long as each
+    takes the full Newton step (a step cut by the area bound or backtracked
+    refreshes it). Returns X, the energies, the min signed areas of the
+    iterates, converged, reason.
     """
     hess = hessian or Hessian(F, len(X))
     E, G = energy.grad(X)
     hist, amin = [E], [float(signed_areas(X, F).min())]
     reason, converged = f"max_iter ({max_iter}) reached", False
-    age, solve = reuse, None
+    age, solve, t = reuse, None, 0.0
     for _ in range(max_iter):
-        if age >= reuse or solve is None:
+        if age >= reuse or solve is None or t < 1.0:  # a cut or backtracked step: far from the optimum
             solve, age = hess.factor(X, energy), 0
         age += 1
         P = -solve(G.ravel()).reshape(-1, 2)

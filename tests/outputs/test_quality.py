@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -199,3 +201,22 @@ def test_edge_table_matches_a_reference_count(case):
     two = [sorted(t, key=lambda x: (x[1], x[0])) for t in two]
     assert e.same.tolist() == [t[0][1] == t[1][1] for t in two]
     assert e.face_a.tolist() == [t[0][0] for t in two] and e.face_b.tolist() == [t[1][0] for t in two]
+
+
+def test_a_refinement_whose_boundary_crosses_itself_is_a_warning():
+    # A fold-free map of an annular sector laid over 400 degrees: locally injective, its ends overlap.
+    from flatscan.outputs.sections import refinement_section, refinement_warning
+    from flatscan.core.refine import InjectiveResult
+    from tests.core.refine.test_overlap import sector
+
+    _, F = sector(300)
+    coil, _ = sector(400)
+    res = InjectiveResult(ST=coil[:, :2], iterations=1, energy=np.zeros(1), stress_initial=0.1, stress_final=0.1,
+                          min_area=np.ones(1), seconds=0.0, start="given", untangle_iterations=0, converged=True,
+                          fold_free=True, reason="r")
+    ref = refinement_section(res, F)
+    assert ref.fold_free and ref.boundary_overlaps > 0
+    assert refinement_warning(ref) == (f"the map's boundary crosses itself ({ref.boundary_overlaps} pairs of boundary "
+                                       "edges overlap in (s, t)): two parts of the surface share texels")
+    plain = refinement_section(dataclasses.replace(res, ST=sector(300)[0][:, :2]), F)
+    assert plain.boundary_overlaps == 0 and refinement_warning(plain) is None

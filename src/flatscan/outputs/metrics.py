@@ -124,7 +124,7 @@ class Refinement:
     """``refine: injective`` (:func:`flatscan.core.refine.refine_injective`): the map made fold-free."""
 
     method: str  # "injective"
-    start: str  # "given", "untangled", "tutte" or "none" (no fold-free start found)
+    start: str  # "given", "repaired" (locally), "untangled", "tutte" or "none" (no fold-free start found)
     iterations: int  # untangling included
     untangle_iterations: int
     stress1_before: float | None  # over the refinement's landmark -> vertex pairs, metric scale
@@ -137,6 +137,8 @@ class Refinement:
     seconds: float | None = None
     on: str = "mesh"  # "mesh", or "geodesic level": refined there, then upsampled (and its folds unfolded locally)
     vertices: int | None = None  # vertices of the mesh the refinement ran on
+    # pairs of boundary edges that cross in (s, t): 0 with fold_free is a globally injective map
+    boundary_overlaps: int | None = None
 
 
 @dataclass(frozen=True)

@@ -47,10 +47,12 @@ def refinement_section(result, F: np.ndarray, seconds: float | None = None) -> R
         The whole refinement stage (full-resolution distances included).
     """
     from flatscan.core.geometry import folded_triangles
+    from flatscan.core.refine.overlap import boundary_overlaps
 
     if result is None:
         return None
     folded = len(folded_triangles(result.ST, F))
+    overlaps = boundary_overlaps(result.ST, F)
     return Refinement(method="injective", start=str(result.start), iterations=int(result.iterations),
                       untangle_iterations=int(result.untangle_iterations),
                       stress1_before=_finite(result.stress_initial), stress1_after=_finite(result.stress_final),
@@ -58,14 +60,21 @@ def refinement_section(result, F: np.ndarray, seconds: float | None = None) -> R
                       converged=bool(result.converged), reason=str(result.reason),
                       landmarks=int(result.landmarks),
                       seconds=None if seconds is None else float(seconds), on=str(getattr(result, "on", "mesh")),
-                      vertices=int(result.vertices) if getattr(result, "vertices", 0) else None)
+                      vertices=int(result.vertices) if getattr(result, "vertices", 0) else None,
+                      boundary_overlaps=overlaps)
 
 
 def refinement_warning(refinement: Refinement | None) -> str | None:
-    """The quality reason of a refinement that did not reach a fold-free map (None when it did)."""
-    if refinement is None or refinement.fold_free:
+    """The quality reason of a refinement that did not reach a fold-free, globally injective map (None when it did)."""
+    if refinement is None:
         return None
-    return f"refinement could not remove {refinement.folded_triangles} folded triangles: {refinement.reason}"
+    why = []
+    if not refinement.fold_free:
+        why.append(f"refinement could not remove {refinement.folded_triangles} folded triangles: {refinement.reason}")
+    if refinement.boundary_overlaps:
+        why.append(f"the map's boundary crosses itself ({refinement.boundary_overlaps} pairs of boundary edges "
+                   "overlap in (s, t)): two parts of the surface share texels")
+    return "; ".join(why) or None
 
 
 def _finite(x) -> float | None:

@@ -133,7 +133,7 @@ def _rescale(X, energy):
     return c + s * (X - c)
 
 
-def newton(X, energy, F, max_iter, tol, *, hessian=None, reuse=0):
+def newton(X, energy, F, max_iter, tol, *, hessian=None, reuse=0, admissible=None):
     """Projected Newton from a fold-free ``X``: every iterate keeps every signed area positive.
 
     Stops when a step lowers the energy by less than ``tol`` times it (a
@@ -141,8 +141,10 @@ def newton(X, energy, F, max_iter, tol, *, hessian=None, reuse=0):
     ``-G . P / 2`` falls below ``tol`` times the energy. With ``reuse``, a
     factorisation serves up to that many steps in a row as long as each
     takes the full Newton step (a step cut by the area bound or backtracked
-    refreshes it). Returns X, the energies, the min signed areas of the
-    iterates, converged, reason.
+    refreshes it). With ``admissible`` (a test of a map), a step it refuses
+    is halved like one that does not lower the energy enough (the boundary
+    overlap test, :mod:`flatscan.core.refine.overlap`). Returns X, the
+    energies, the min signed areas of the iterates, converged, reason.
     """
     hess = hessian or Hessian(F, len(X))
     E, G = energy.grad(X)
@@ -169,17 +171,19 @@ def newton(X, energy, F, max_iter, tol, *, hessian=None, reuse=0):
         t = min(1.0, bound)
         Xn = X + t * P
         En = energy(Xn)
-        while not En <= E + _ARMIJO * t * slope and t > 1e-12:
+        ok = lambda: En <= E + _ARMIJO * t * slope and (admissible is None or admissible(Xn))
+        while not ok() and t > 1e-12:
             t *= 0.5
             Xn = X + t * P
             En = energy(Xn)
-        if not En < E:
-            reason, converged = "the line search made no progress", True
+        if not (En < E and ok()):
+            reason, converged = ("the line search made no progress" if not En < E else
+                                 "every shorter step ran the boundary over itself (it stops at the contact)"), True
             break
         if hess.free is None:  # (a patch with pinned vertices is not rescaled)
             Xs = _rescale(Xn, energy)
             Es = energy(Xs)
-            if Es < En:
+            if Es < En:  # a uniform scale moves no boundary across another
                 Xn, En = Xs, Es
         rel = (E - En) / max(abs(E), 1e-300)
         X = Xn

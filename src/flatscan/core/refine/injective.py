@@ -40,6 +40,7 @@ import numpy as np
 from flatscan.core.geometry import signed_areas
 from flatscan.core.refine import _kernels as K
 from flatscan.core.refine._newton import newton
+from flatscan.core.refine.overlap import boundary_edges_of, boundary_overlaps
 from flatscan.core.refine._solver import Energy, preconditioner, untangle
 from flatscan.core.mesh.manifold import boundary_loops
 from flatscan.core.refine.start import convex_outline, tutte_start
@@ -75,7 +76,9 @@ class InjectiveResult:
         fold-free start on; all positive when ``fold_free``.
     seconds : float
     start : str
-        ``"given"`` (``ST0`` was fold-free), ``"untangled"`` (``ST0`` with
+        ``"given"`` (``ST0`` was fold-free and nowhere nearly collapsed),
+        ``"repaired"`` (``ST0`` with its folds and nearly collapsed triangles
+        repaired locally, :func:`_start`), ``"untangled"`` (``ST0`` with
         its folds removed), ``"tutte"`` (a Tutte/Floater embedding, see
         :func:`_tutte`) or ``"none"`` (no fold-free start was found).
     untangle_iterations : int
@@ -93,6 +96,10 @@ class InjectiveResult:
     on : str
         ``"mesh"`` (the surface itself) or ``"geodesic level"`` (its coarse
         level, the map then upsampled; :func:`flatscan.core.refine.stage.refine_level`).
+    boundary_overlaps : int
+        Pairs of boundary edges of ``ST`` that cross
+        (:func:`flatscan.core.refine.overlap.boundary_overlaps`); 0 with
+        ``fold_free``: the map is globally injective.
     """
 
     ST: np.ndarray
@@ -110,6 +117,7 @@ class InjectiveResult:
     landmarks: int = 0
     vertices: int = 0
     on: str = "mesh"
+    boundary_overlaps: int = 0
 
 
 def _check(V, F, ST0, D, landmark_vertex):
@@ -361,9 +369,14 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
         return InjectiveResult(ST=ST0.copy(), iterations=used, energy=np.zeros(0), stress_initial=s0,
                                stress_final=s0, min_area=np.array([a0]), seconds=time.perf_counter() - t0,
                                start="none", untangle_iterations=used, converged=False, fold_free=False,
-                               reason=f"no fold-free start: {why}", landmarks=len(lvs), vertices=len(V))
+                               reason=f"no fold-free start: {why}", landmarks=len(lvs), vertices=len(V),
+                               boundary_overlaps=boundary_overlaps(ST0, F))
     base = X if start in ("given", "repaired") else ST0
-    Y, hist, amin, converged, reason = newton(X, energy, F, int(max_iter) - used, float(tol), reuse=_REUSE)
+    edges = boundary_edges_of(F)
+    simple = boundary_overlaps(X, F, edges) == 0  # then every iterate keeps the boundary simple
+    admissible = (lambda Z: boundary_overlaps(Z, F, edges) == 0) if simple else None
+    Y, hist, amin, converged, reason = newton(X, energy, F, int(max_iter) - used, float(tol), reuse=_REUSE,
+                                              admissible=admissible)
     mb, my = _measured(V, F, base, lvs, Ds), _measured(V, F, Y, lvs, Ds)
     if not _better(my, mb):
         # never worse: the global result is written only when it beats the start, measured as metrics.json does
@@ -375,4 +388,5 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
     return InjectiveResult(ST=Y, iterations=used + len(hist) - 1, energy=hist, stress_initial=s0,
                            stress_final=_stress1(Y, lvs, Ds), min_area=amin, seconds=time.perf_counter() - t0,
                            start=start, untangle_iterations=used, converged=converged, fold_free=fold_free,
-                           reason=reason, landmarks=len(lvs), vertices=len(V))
+                           reason=reason, landmarks=len(lvs), vertices=len(V),
+                           boundary_overlaps=boundary_overlaps(Y, F, edges))

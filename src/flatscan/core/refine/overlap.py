@@ -1,0 +1,56 @@
+"""Global injectivity of a flat map: boundary edges that cross in ``(s, t)``.
+
+A fold-free (locally injective) map of a disk is injective exactly when its
+boundary does not run over itself: a free boundary that crosses itself draws
+two parts of the surface on the same texels with no fold to show it.
+:func:`boundary_overlaps` counts the pairs of boundary edges that meet
+without sharing a vertex (shapely's STRtree over the edges as segments);
+the refinement's line search refuses a step that adds one
+(:func:`flatscan.core.refine._newton.newton`, ``admissible``), which keeps
+every iterate globally injective when the start is.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["boundary_edges_of", "boundary_overlaps"]
+
+
+def boundary_edges_of(F: np.ndarray) -> np.ndarray:
+    """Edges used by one triangle only, shape (b, 2), int64 (each as its vertex ids, sorted)."""
+    F = np.asarray(F, dtype=np.int64)
+    e = np.sort(np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    uniq, count = np.unique(e, axis=0, return_counts=True)
+    return uniq[count == 1]
+
+
+def boundary_overlaps(ST: np.ndarray, F: np.ndarray, edges: np.ndarray | None = None) -> int:
+    """Pairs of boundary edges of ``F`` that touch or cross in ``ST`` without sharing a vertex.
+
+    Parameters
+    ----------
+    ST : ndarray, shape (n, 2), float64
+        The map, ``(s, t)`` metres.
+    F : ndarray, shape (m, 3), int64
+        Triangles in the package winding.
+    edges : ndarray, shape (b, 2), int64, optional
+        ``boundary_edges_of(F)``, when the caller already has it.
+
+    Returns
+    -------
+    int
+        0 for a boundary that is a set of disjoint simple loops (with a
+        fold-free map: a globally injective one).
+    """
+    import shapely
+
+    E = boundary_edges_of(F) if edges is None else edges
+    if len(E) < 2:
+        return 0
+    seg = shapely.linestrings(np.stack([ST[E[:, 0]], ST[E[:, 1]]], axis=1))
+    a, b = shapely.STRtree(seg).query(seg, predicate="intersects")
+    keep = a < b
+    a, b = a[keep], b[keep]
+    shared = (E[a, 0] == E[b, 0]) | (E[a, 0] == E[b, 1]) | (E[a, 1] == E[b, 0]) | (E[a, 1] == E[b, 1])
+    return int((~shared).sum())

@@ -111,3 +111,44 @@ def test_real_bunny_range_grid(shared_scans):
     y = data.points[..., 1]
     rows = np.nonzero(ok.any(1))[0]
     assert np.nanmean(y[rows[:20]]) > 0.15 > 0.06 > np.nanmean(y[rows[-20:]])
+
+
+def test_the_ascii_fast_path_reads_what_plyfile_reads(tmp_path):
+    from flatscan.formats.plygrid import read_ascii_range_grid
+    from flatscan.sources.range.ply import _read_plyfile
+
+    xyz, index = _grid()
+    write_range_grid(tmp_path / "t.ply", xyz, index, text=True)
+    fast = read_ascii_range_grid(tmp_path / "t.ply")
+    assert fast is not None
+    got, cells, lines = fast
+    np.testing.assert_array_equal(got, xyz.astype(np.float64))
+    np.testing.assert_array_equal(cells, index.ravel())
+    assert "num_rows 5" in lines and "num_cols 7" in lines
+    _, points, _, _, _, _ = _read_plyfile(tmp_path / "t.ply")
+    np.testing.assert_array_equal(read_range_grid_ply(tmp_path / "t.ply").points, points)
+    # binary files, and a cell with two indices, go to plyfile
+    write_range_grid(tmp_path / "b.ply", xyz, index, text=False)
+    assert read_ascii_range_grid(tmp_path / "b.ply") is None
+    text = (tmp_path / "t.ply").read_bytes()
+    head, body = text.split(b"end_header\n")
+    lines = body.split(b"\n")
+    lines[len(xyz)] = b"2 0 1"
+    (tmp_path / "two.ply").write_bytes(head + b"end_header\n" + b"\n".join(lines))
+    assert read_ascii_range_grid(tmp_path / "two.ply") is None
+    with pytest.raises(ValueError, match="entries hold at most one vertex index, got one with 2"):
+        read_range_grid_ply(tmp_path / "two.ply")
+
+
+def test_bun000_reads_the_same_through_the_fast_path():
+    from pathlib import Path
+
+    from flatscan.sources.range.ply import _read_plyfile
+
+    path = Path(__file__).resolve().parents[3] / ".." / "shared" / "scans" / "stanford-bunny-rangegrid" / "bun000.ply"
+    if not path.is_file():
+        pytest.skip("../shared/scans is not present")
+    data = read_range_grid_ply(path)
+    _, points, index, _, rows, cols = _read_plyfile(path)
+    assert data.shape == (rows, cols) == (400, 512) and data.meta["samples"] == 40256 == (index >= 0).sum()
+    np.testing.assert_array_equal(data.points, points)

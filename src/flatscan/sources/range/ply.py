@@ -28,14 +28,19 @@ import numpy as np
 
 from flatscan.formats.headers import check_size
 from flatscan.formats.ply import load_ply
+from flatscan.formats.plygrid import read_ascii_range_grid
 from flatscan.sources.range.rangedata import RangeData
 
 __all__ = ["read_range_grid_ply", "range_grid_points", "check_range_grid_ply"]
 
 
 def _obj_info(ply) -> dict[str, str]:
+    return _obj_info_lines(ply.obj_info)
+
+
+def _obj_info_lines(lines) -> dict[str, str]:
     info = {}
-    for line in ply.obj_info:
+    for line in lines:
         parts = str(line).split(None, 1)
         if parts:
             info[parts[0]] = parts[1].strip() if len(parts) > 1 else ""
@@ -73,8 +78,17 @@ def range_grid_points(xyz: np.ndarray, lists, rows: int, cols: int) -> tuple[np.
     one = lens == 1
     if one.any():
         index[one] = np.concatenate([np.asarray(e, dtype=np.int64) for e, k in zip(lists, one) if k])
+    return _place(xyz, index, rows, cols)
+
+
+def _place(xyz: np.ndarray, index: np.ndarray, rows: int, cols: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`range_grid_points` from the cells' vertex ids in file order (``index``, -1: no sample)."""
+    if len(index) != rows * cols:
+        raise ValueError(f"range_grid: expected num_rows x num_cols = {rows} x {cols} = {rows * cols} "
+                         f"entries, got {len(index)}")
     n = len(xyz)
-    if one.any() and (index[one].min() < 0 or index[one].max() >= n):
+    one = index >= 0
+    if (one.any() and index[one].max() >= n) or (index < -1).any():
         raise ValueError(f"range_grid: vertex index out of range (the file has {n} vertices)")
     index = index.reshape(rows, cols)[::-1].copy()
     points = np.full((rows, cols, 3), np.nan)
@@ -105,6 +119,34 @@ def read_range_grid_ply(path: Path, sidecar=None) -> RangeData:
     if not path.is_file():
         raise FileNotFoundError(f"{path}: file not found")
     check_range_grid_ply(path, sidecar, None if sidecar is None else sidecar.max_pixels)
+    fast = read_ascii_range_grid(path)  # the ASCII Cyberware layout, ~30x faster than plyfile; else None
+    if fast is not None:
+        xyz, cells, lines = fast
+        info = _obj_info_lines(lines)
+        rows, cols = _grid_shape(path, info)
+        try:
+            points, index = _place(xyz, cells, rows, cols)
+        except ValueError as exc:
+            raise ValueError(f"{path}: {exc}") from None
+    else:
+        xyz, points, index, info, rows, cols = _read_plyfile(path)
+    scale = 1.0 if sidecar is None or sidecar.depth_scale is None else sidecar.depth_scale
+    meta = {"range_kind": "ply_range_grid", "num_rows": rows, "num_cols": cols,
+            "vertices": int(len(xyz)), "samples": int((index >= 0).sum()),
+            "row_order": "flipped (file row 0 is the bottom of the scan)",
+            "obj_info": {k: info[k] for k in info if not k.startswith("echo_")}}
+    return RangeData(points=points * scale, meta=meta)
+
+
+def _grid_shape(path, info) -> tuple[int, int]:
+    try:
+        return int(info["num_rows"]), int(info["num_cols"])
+    except (KeyError, ValueError):
+        raise ValueError(f"{path}: range-grid PLY needs `obj_info num_rows` and `obj_info num_cols`") from None
+
+
+def _read_plyfile(path):
+    """Any range-grid PLY through plyfile: ``(xyz, points, index, obj_info, rows, cols)``."""
     ply = load_ply(path)
     names = [e.name for e in ply.elements]
     if "range_grid" not in names:
@@ -113,10 +155,7 @@ def read_range_grid_ply(path: Path, sidecar=None) -> RangeData:
     if "vertex" not in names:
         raise ValueError(f"{path}: range-grid PLY without `element vertex`")
     info = _obj_info(ply)
-    try:
-        rows, cols = int(info["num_rows"]), int(info["num_cols"])
-    except (KeyError, ValueError):
-        raise ValueError(f"{path}: range-grid PLY needs `obj_info num_rows` and `obj_info num_cols`") from None
+    rows, cols = _grid_shape(path, info)
     v = ply["vertex"]
     try:
         xyz = np.stack([np.asarray(v[k], dtype=np.float64) for k in ("x", "y", "z")], axis=-1)
@@ -130,12 +169,7 @@ def read_range_grid_ply(path: Path, sidecar=None) -> RangeData:
         points, index = range_grid_points(xyz, grid[prop], rows, cols)
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}") from None
-    scale = 1.0 if sidecar is None or sidecar.depth_scale is None else sidecar.depth_scale
-    meta = {"range_kind": "ply_range_grid", "num_rows": rows, "num_cols": cols,
-            "vertices": int(len(xyz)), "samples": int((index >= 0).sum()),
-            "row_order": "flipped (file row 0 is the bottom of the scan)",
-            "obj_info": {k: info[k] for k in info if not k.startswith("echo_")}}
-    return RangeData(points=points * scale, meta=meta)
+    return xyz, points, index, info, rows, cols
 
 
 def check_range_grid_ply(path: Path, sidecar, max_pixels: int | None) -> tuple[tuple[int, int] | None, str]:

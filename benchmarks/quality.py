@@ -23,12 +23,18 @@ the least-squares scale of the flat distances, as in ``compare.csv``;
 stretch after the best global scale, flipped and collapsed triangles (area
 below 1e-9 of the median), seconds, and the injective / SLIM time ratio.
 
+The injective row's note has the refinement's start, iterations, whether
+it converged, its boundary overlaps and the refine / geodesic seconds (the
+geodesics' seconds are in the landmark row's note); the targets add
+"converged", "no boundary overlap" and "refine<=geodesic" (issue 22).
+
 Then the analytic checks: the cylinder sample (Stress-1 of the refined map
 must stay <= 1e-6) and a cylinder patch triangulated by scipy's Delaunay
-from 6,000 random points, rim included (general-mesh path: 625
-farthest-point landmarks; four seeds), with its largest distance from the
-exact unrolling after the best rigid motion, as a fraction of the patch's
-extent.
+from 6,000 random points, rim included, then without the rim (issue 22:
+the hull carries slivers) and the same plane without the rim (general-mesh
+path: 625 farthest-point landmarks; four seeds each), with the largest and
+the mean distance from the exact unrolling after the best rigid motion, as
+a fraction of the patch's extent.
 
 Timings on a shared machine are noisy: read the ratio, measured in the same
 run, rather than the seconds.
@@ -115,15 +121,19 @@ def run_scan(name, sidecar, settings) -> list[dict]:
     arap, t_arap = timed(flatten_arap, V, F)
     slim, t_slim = timed(flatten_slim, V, F)
     rows = []
+    geo = flat.seconds.get("geodesic", float("nan"))
     for method, ST, sec, note in (
-            ("landmark", flat.ST, t_land, ""),
-            ("landmark+injective", res.ST, t_inj, f"{res.start}, {res.iterations} it"
+            ("landmark", flat.ST, t_land, f"geodesics {geo:.2f} s"),
+            ("landmark+injective", res.ST, t_inj, f"{res.start}, {res.iterations} it, converged {res.converged}, "
+                                                    f"boundary overlaps {res.boundary_overlaps}, "
+                                                    f"refine/geodesic {t_inj / geo:.2f}"
                                                     + ("" if flat.level is None else ", multi-resolution")
                                                     + ("" if res.fold_free else f", NOT fold-free: {res.reason}")),
             ("arap", arap, t_arap, ""), ("slim", slim, t_slim, "")):
         rows.append({"scan": name, "n": mesh.n_vertices, "method": method, **measure(V, F, ST, pairs),
                      "sec": sec, "note": note})
     rows[1]["ratio"] = t_inj / t_slim
+    rows[1].update(geodesic=geo, converged=bool(res.converged), overlaps=int(res.boundary_overlaps))
     return rows
 
 
@@ -135,16 +145,18 @@ def print_rows(rows):
 
 
 def verdict(rows):
-    """Targets of issue 14 for one scan's rows: fold-free, Stress-1 < ARAP and SLIM, L2 <= SLIM, faster than SLIM."""
+    """Targets of issues 14 and 22 for one scan's rows: fold-free, converged, no boundary overlap, Stress-1 < ARAP
+    and SLIM, L2 <= SLIM, faster than SLIM, the refinement no longer than the geodesics."""
     m = {r["method"]: r for r in rows}
     inj, arap, slim = m["landmark+injective"], m["arap"], m["slim"]
-    checks = {"fold-free": inj["flipped"] == 0 and inj["collapsed"] == 0,
+    checks = {"fold-free": inj["flipped"] == 0 and inj["collapsed"] == 0, "converged": inj["converged"],
+              "no boundary overlap": inj["overlaps"] == 0,
               "S1<arap,slim": inj["S1"] < min(arap["S1"], slim["S1"]), "L2<=slim": inj["L2"] <= slim["L2"],
-              "faster than slim": inj["sec"] < slim["sec"]}
+              "faster than slim": inj["sec"] < slim["sec"], "refine<=geodesic": inj["sec"] <= inj["geodesic"]}
     return "  ".join(f"{k}: {'yes' if v else 'NO'}" for k, v in checks.items())
 
 
-def cylinder_patch(n_points=6000, R=0.1, angle_deg=120.0, height=0.15, seed=0):
+def cylinder_patch(n_points=6000, R=0.1, angle_deg=120.0, height=0.15, seed=0, rim=True, plane=False):
     """Random points on the unrolled rectangle, Delaunay, rolled onto the cylinder.
 
     The rim is sampled too (uniform random positions along each side, at the
@@ -164,34 +176,42 @@ def cylinder_patch(n_points=6000, R=0.1, angle_deg=120.0, height=0.15, seed=0):
         f = np.sort(rng.uniform(0, 1, int(np.linalg.norm(b - a) / h)))
         sides.append(a + f[:, None] * (b - a))
     corners = np.array([[-w / 2, 0], [w / 2, 0], [w / 2, height], [-w / 2, height]])
-    rim = np.vstack([corners] + sides)
-    P = np.vstack([rim, rng.uniform([-w / 2, 0], [w / 2, height], (n_points - len(rim), 2))])
+    edge = np.vstack([corners] + sides) if rim else np.zeros((0, 2))
+    P = np.vstack([edge, rng.uniform([-w / 2, 0], [w / 2, height], (n_points - len(edge), 2))])
     F = Delaunay(P).simplices.astype(np.int64)
     a, b, c = P[F[:, 0]], P[F[:, 1]], P[F[:, 2]]
     cross = (b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0]
     F[cross < 0] = F[cross < 0][:, [0, 2, 1]]
     F = F[np.abs(cross) > 1e-14 * w * height]
     V = np.stack([R * np.sin(P[:, 0] / R), P[:, 1], R * np.cos(P[:, 0] / R)], axis=1)
+    if plane:
+        V = np.stack([P[:, 0], P[:, 1], np.zeros(len(P))], axis=1)
     return V, F, P
 
 
-def rigid_error(ST, P) -> float:
-    """Largest distance of ``ST`` from ``P`` after the best rotation + translation, over P's extent."""
+def rigid_error(ST, P) -> tuple[float, float]:
+    """Largest and mean distance of ``ST`` from ``P`` after the best rotation + translation, over P's extent."""
     a, b = ST - ST.mean(0), P - P.mean(0)
     U, _, Wt = np.linalg.svd(a.T @ b)
     Rm = U @ np.diag([1.0, np.sign(np.linalg.det(U @ Wt))]) @ Wt
-    return float(np.linalg.norm(a @ Rm - b, axis=1).max() / np.ptp(P, axis=0).max())
+    d = np.linalg.norm(a @ Rm - b, axis=1) / np.ptp(P, axis=0).max()
+    return float(d.max()), float(d.mean())
 
 
 def run_delaunay_cylinder(seeds=(0, 1, 2, 3)):
-    for seed in seeds:
-        V, F, P = cylinder_patch(seed=seed)
-        flat, t_land, res, t_inj = landmark_and_injective(Surface("delaunay cylinder", V, F), Settings())
-        for label, ST, sec in (("landmark", flat.ST, t_land), ("landmark+injective", res.ST, t_inj)):
-            d = distortion_summary(V, F, ST)
-            print(f"delaunay cylinder seed {seed} {len(V):6d} {label:20s} flipped {d['foldovers']:3d}  collapsed "
-                  f"{_collapsed(ST, F):3d}  off the exact unrolling {100 * rigid_error(ST, P):.3f} % of the extent  "
-                  f"{sec:.2f} s")
+    """The Delaunay patches: the cylinder with its rim sampled, then without (issue 22), and a plane without."""
+    for name, kw in (("delaunay cylinder", {}), ("delaunay cylinder, no rim", {"rim": False}),
+                     ("delaunay plane, no rim", {"rim": False, "plane": True})):
+        for seed in seeds:
+            V, F, P = cylinder_patch(seed=seed, **kw)
+            flat, t_land, res, t_inj = landmark_and_injective(Surface(name, V, F), Settings())
+            for label, ST, sec in (("landmark", flat.ST, t_land), ("landmark+injective", res.ST, t_inj)):
+                d = distortion_summary(V, F, ST)
+                emax, emean = rigid_error(ST, P)
+                print(f"{name} seed {seed} {len(V):6d} {label:20s} flipped {d['foldovers']:3d}  collapsed "
+                      f"{_collapsed(ST, F):3d}  off the exact unrolling: max {100 * emax:.3f} %, mean "
+                      f"{100 * emean:.4f} % of the extent  {sec:.2f} s"
+                      + ("" if label == "landmark" else f"  ({res.start}, {res.iterations} it)"), flush=True)
 
 
 def main(argv=None) -> int:
@@ -207,7 +227,8 @@ def main(argv=None) -> int:
     warm = build_mesh(*jobs["cylinder"])
     flatten(warm, Settings(landmarks=LandmarkSettings(grid=(5, 5))))
     print(f"{'scan':24s} {'n':>6s} {'method':20s} {'S1':>8s} {'S1_m':>8s} {'L2':>10s} {'flip':>5s} {'coll':>5s} "
-          f"{'sec':>7s} {'inj/slim':>6s}")
+          f"{'sec':>7s} {'inj/slim':>6s}  (landmark sec: geodesics + MDS + interpolation; injective: the refine "
+          "stage; arap/slim: libigl)")
     verdicts = []
     for name in names:
         rows = run_scan(name, *jobs[name])

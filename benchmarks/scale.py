@@ -257,15 +257,20 @@ def _measure_sizes(tmp: Path, sizes: list, refine: str, repeat: int) -> list:
     return rows
 
 
-def _refinement_text(ref: dict | None) -> str:
+def _refinement_text(ref: dict | None, seconds: dict | None = None) -> str:
     """One line of the metrics' ``mds.refinement`` section ('' without one; its reason when it did not run)."""
     if not ref:
         return ""
     if ref.get("stress1_before") is None:
         return f"; refine: {ref.get('reason')}"
+    s = seconds or {}
+    timing = (f", refine {s['refine']:.2f} s beside geodesic {s['geodesic']:.2f} s (x{s['refine'] / s['geodesic']:.2f})"
+              if s.get("refine") and s.get("geodesic") else "")
     return (f"; refine on the {ref.get('on', 'mesh')} ({ref.get('vertices')} vertices): {ref['start']} start, "
-            f"{ref['iterations']} iterations, fold-free {ref['fold_free']}, folded {ref['folded_triangles']}, "
-            f"stress {ref['stress1_before']:.4f} -> {ref['stress1_after']:.4f} ({ref['landmarks']} landmarks)")
+            f"{ref['iterations']} iterations, converged {ref.get('converged')}, fold-free {ref['fold_free']}, "
+            f"folded {ref['folded_triangles']}, boundary overlaps {ref.get('boundary_overlaps')}, "
+            f"stress {ref['stress1_before']:.4f} -> {ref['stress1_after']:.4f} ({ref['landmarks']} landmarks)"
+            + timing)
 
 
 def _print_stages(rows: list, refine: str) -> None:
@@ -278,7 +283,7 @@ def _print_stages(rows: list, refine: str) -> None:
         s = r["seconds"]
         print(f"{w:>4d}x{h:<5d} {r['vertices']:9d} {lv:>12s} "
               + " ".join(f"{s.get(k, 0.0):9.2f}" for k in ORDER) + f" {r['maxrss_mb']:8.0f}")
-        print(f"{'':>10s} foldovers {r['foldovers']}" + _refinement_text(r.get("refinement")))
+        print(f"{'':>10s} foldovers {r['foldovers']}" + _refinement_text(r.get("refinement"), s))
 
 
 def _print_growth(rows: list) -> None:

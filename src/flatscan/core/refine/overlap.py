@@ -4,10 +4,14 @@ A fold-free (locally injective) map of a disk is injective exactly when its
 boundary does not run over itself: a free boundary that crosses itself draws
 two parts of the surface on the same texels with no fold to show it.
 :func:`boundary_overlaps` counts the pairs of boundary edges that meet
-without sharing a vertex (shapely's STRtree over the edges as segments);
-the refinement's line search refuses a step that adds one
-(:func:`flatscan.core.refine._newton.newton`, ``admissible``), which keeps
-every iterate globally injective when the start is.
+without sharing a vertex (shapely's STRtree over the edges as segments).
+When the refinement's minimum has one and its start had none, the
+minimisation runs again with a line search that refuses every step adding
+one (:func:`flatscan.core.refine._newton.newton`, ``admissible``), which
+keeps every iterate globally injective. (Refusing steps from the first
+iteration on stopped a Tutte start far from the minimum, where the circle's
+boundary met itself on the way to the surface's outline: a boundary barrier,
+Smith and Schaefer 2015, would deflect those steps instead.)
 """
 
 from __future__ import annotations

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["barrier_hessian", "stress_hessian"]
+__all__ = ["barrier_hessian", "stress_hessian", "stress_scale"]
 
 
 @njit(cache=True, inline="always")
@@ -160,3 +160,20 @@ def stress_hessian(X, lv, D, w, B):
         B[j, 0, 1] += L[l, 1]
         B[j, 1, 0] += L[l, 1]
         B[j, 1, 1] += L[l, 2]
+
+
+@njit(cache=True)
+def stress_scale(X, lv, D):
+    """The factor ``s`` minimising ``sum_{l, i} (s |x_i - x_lv[l]| - D_li)^2``: ``sum d D / sum d^2`` (0 if no pair)."""
+    k, n = D.shape
+    num, den = 0.0, 0.0
+    for l in range(k):
+        j = lv[l]
+        for i in range(n):
+            if i == j:
+                continue
+            dx, dy = X[i, 0] - X[j, 0], X[i, 1] - X[j, 1]
+            d = np.sqrt(dx * dx + dy * dy)
+            num += d * D[l, i]
+            den += d * d
+    return num / den if den > 0.0 else 0.0

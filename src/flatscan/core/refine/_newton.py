@@ -122,11 +122,7 @@ def _rescale(X, energy):
     """``X`` scaled about its centroid by the factor minimising the stress (1 when there is no stress)."""
     if energy.w == 0.0 or len(energy.lv) == 0:
         return X
-    lv, D = energy.lv, energy.D
-    d = np.linalg.norm(X[None, :, :] - X[lv][:, None, :], axis=2)
-    d[np.arange(len(lv)), lv] = 0.0
-    den = float(np.sum(d * d))
-    s = float(np.sum(d * D)) / den if den > 0 else 1.0
+    s = H.stress_scale(X, energy.lv, energy.D)
     if not s > 0:
         return X
     c = X.mean(axis=0)

@@ -48,7 +48,7 @@ def test_default_is_fold_free_where_landmark_mds_folds(ear):
     assert flipped_triangles(signed_areas(none.ST, s.F)).sum() > 0  # the paper's map folds at the flap
     assert folded(default.ST, s.F) == 0 and signed_areas(default.ST, s.F).min() > 0
     r = default.refinement
-    assert r.fold_free and r.start == "untangled" and r.stress_final < r.stress_initial
+    assert r.fold_free and r.start == "repaired" and r.stress_final < r.stress_initial
     assert default.positive_fraction == 1.0 and "refine" in default.seconds
     assert np.array_equal(default.X, default.ST[default.landmark_vertex])
 

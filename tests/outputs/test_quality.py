@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -150,3 +152,22 @@ def test_a_conformal_mean_carried_by_collapsed_triangles_is_flagged():
     d = flagged(V, F, ST)
     assert d.conformal_mean is None and d.conformal_p95 == pytest.approx(1.0)
     assert flagged(V, F, V[:, :2]).conformal_mean == pytest.approx(1.0)
+
+
+def test_a_refinement_whose_boundary_crosses_itself_is_a_warning():
+    # A fold-free map of an annular sector laid over 400 degrees: locally injective, its ends overlap.
+    from flatscan.outputs.sections import refinement_section, refinement_warning
+    from flatscan.core.refine import InjectiveResult
+    from tests.core.refine.test_overlap import sector
+
+    _, F = sector(300)
+    coil, _ = sector(400)
+    res = InjectiveResult(ST=coil[:, :2], iterations=1, energy=np.zeros(1), stress_initial=0.1, stress_final=0.1,
+                          min_area=np.ones(1), seconds=0.0, start="given", untangle_iterations=0, converged=True,
+                          fold_free=True, reason="r")
+    ref = refinement_section(res, F)
+    assert ref.fold_free and ref.boundary_overlaps > 0
+    assert refinement_warning(ref) == (f"the map's boundary crosses itself ({ref.boundary_overlaps} pairs of boundary "
+                                       "edges overlap in (s, t)): two parts of the surface share texels")
+    plain = refinement_section(dataclasses.replace(res, ST=sector(300)[0][:, :2]), F)
+    assert plain.boundary_overlaps == 0 and refinement_warning(plain) is None

@@ -39,11 +39,21 @@ import numpy as np
 
 from flatscan.core.geometry import signed_areas
 from flatscan.core.refine import _kernels as K
-from flatscan.core.refine._solver import Energy, lbfgs, preconditioner, untangle
-from flatscan.core.mesh.topology import boundary_loops
+from flatscan.core.refine._newton import newton
+from flatscan.core.refine.overlap import boundary_overlaps
+from flatscan.core.refine._solver import Energy, preconditioner, untangle
+from flatscan.core.mesh.topology import boundary_edges, boundary_loops
 from flatscan.core.refine.start import convex_outline, tutte_start
 
-__all__ = ["InjectiveResult", "landmark_subset", "refine_injective", "rest_frames"]
+__all__ = ["InjectiveResult", "REPAIR_DISTORTION", "landmark_subset", "refine_injective", "rest_frames"]
+
+#: Symmetric Dirichlet energy (4 at an isometry) above which a triangle of the given map is repaired
+#: locally before the global refinement, like a fold: on the Biwi face 4 % of the landmark map's
+#: triangles are above it and hold all but 1e-5 of its L2 stretch; 90 % of them are below 4.4.
+REPAIR_DISTORTION = 20.0
+# Newton steps per factorisation of the Hessian while the steps are full ones: on Biwi frame 2 (11,824
+# vertices, from its repaired map) 16 steps / 16 factorisations without reuse, 16 / 8 with 3 (1.7x less time).
+_REUSE = 3
 
 @dataclass(frozen=True, eq=False)
 class InjectiveResult:
@@ -66,7 +76,9 @@ class InjectiveResult:
         fold-free start on; all positive when ``fold_free``.
     seconds : float
     start : str
-        ``"given"`` (``ST0`` was fold-free), ``"untangled"`` (``ST0`` with
+        ``"given"`` (``ST0`` was fold-free and nowhere nearly collapsed),
+        ``"repaired"`` (``ST0`` with its folds and nearly collapsed triangles
+        repaired locally, :func:`_start`), ``"untangled"`` (``ST0`` with
         its folds removed), ``"tutte"`` (a Tutte/Floater embedding, see
         :func:`_tutte`) or ``"none"`` (no fold-free start was found).
     untangle_iterations : int
@@ -84,6 +96,10 @@ class InjectiveResult:
     on : str
         ``"mesh"`` (the surface itself) or ``"geodesic level"`` (its coarse
         level, the map then upsampled; :func:`flatscan.core.refine.stage.refine_level`).
+    boundary_overlaps : int
+        Pairs of boundary edges of ``ST`` that cross
+        (:func:`flatscan.core.refine.overlap.boundary_overlaps`); 0 with
+        ``fold_free``: the map is globally injective.
     """
 
     ST: np.ndarray
@@ -101,6 +117,7 @@ class InjectiveResult:
     landmarks: int = 0
     vertices: int = 0
     on: str = "mesh"
+    boundary_overlaps: int = 0
 
 
 def _check(V, F, ST0, D, landmark_vertex):
@@ -231,19 +248,43 @@ def _tutte(V, F, ST0):
     return X, ""
 
 
-def _start(V, F, R, ST0, init, energy, lu, budget):
-    """A fold-free start: (X or None, its name, iterations spent, why none)."""
+def _start(V, F, R, ST0, init, energy, make_lu, budget):
+    """A fold-free start: (X or None, its name, iterations spent, why none).
+
+    Local first: the folds of ``ST0`` and its nearly collapsed triangles
+    (symmetric Dirichlet energy over :data:`REPAIR_DISTORTION`) are repaired
+    with every other vertex pinned (:func:`flatscan.core.refine.local.unfold_local`);
+    only what that leaves folded is untangled globally, and only what that
+    cannot unfold starts from Tutte.
+    """
+    from flatscan.core.refine.local import Anchor, unfold_local
+
     used = 0
     if init != "tutte":
-        if K.min_det(ST0, F, R) > 0:
-            return ST0.copy(), "given", 0, ""
-        X, used = untangle(ST0.copy(), energy, lu, F, R, budget)
+        anchor = Anchor(energy.lv, energy.D, energy.w, energy.mu * energy.area_scale)
+        X, _, left, freed = unfold_local(V, F, ST0, max_distortion=REPAIR_DISTORTION, anchor=anchor)
+        if K.min_det(X, F, R) > 0:
+            return X, ("given" if freed == 0 else "repaired"), 0, ""
+        X, used = untangle(X.copy(), energy, make_lu(), F, R, budget)
         if X is not None:
             return X, "untangled", used, ""
         if init == "untangle":
             return None, "none", used, f"untangling ST0 did not remove every fold in {used} iterations"
     X, why = _tutte(V, F, ST0)
     return X, ("tutte" if X is not None else "none"), used, why
+
+
+def _measured(V, F, X, lv, D):
+    """``(folds, Stress-1 over the refinement's pairs, Sander's L2 stretch)`` of a map, as metrics.json ranks them."""
+    from flatscan.core.geometry import folded_triangles
+    from flatscan.core.metrics import distortion_summary
+
+    return len(folded_triangles(X, F)), _stress1(X, lv, D), float(distortion_summary(V, F, X)["stretch_l2"])
+
+
+def _better(a, b) -> bool:
+    """Whether measures ``a`` beat ``b``: fewer folds, or as few with lower Stress-1 at no worse L2."""
+    return a[0] < b[0] or (a[0] == b[0] and a[1] < b[1] and a[2] <= b[2])
 
 
 def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter: int = 300,
@@ -321,18 +362,33 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
     Aw = float(mu) * A / A.sum()
     energy = Energy(F, R, A / A.sum(), lvs, Ds, w, float(mu), barrier)
     energy.area_scale = 1.0 / float(A.sum())
-    lu = preconditioner(F, R, Aw, lvs, len(V), w)
-    X, start, used, why = _start(V, F, R, ST0, init, energy, lu, int(max_iter) // 2)
+    X, start, used, why = _start(V, F, R, ST0, init, energy, lambda: preconditioner(F, R, Aw, lvs, len(V), w),
+                                 int(max_iter) // 2)
     if X is None:
         a0 = float(signed_areas(ST0, F).min())
         return InjectiveResult(ST=ST0.copy(), iterations=used, energy=np.zeros(0), stress_initial=s0,
                                stress_final=s0, min_area=np.array([a0]), seconds=time.perf_counter() - t0,
                                start="none", untangle_iterations=used, converged=False, fold_free=False,
-                               reason=f"no fold-free start: {why}", landmarks=len(lvs), vertices=len(V))
-    X, hist, amin, converged, reason = lbfgs(X, energy, lu, F, int(max_iter) - used, float(tol), bounded=True,
-                                            patient=True)
-    fold_free = bool(amin[-1] > 0)
-    return InjectiveResult(ST=X, iterations=used + len(hist) - 1, energy=hist, stress_initial=s0,
-                           stress_final=_stress1(X, lvs, Ds), min_area=amin, seconds=time.perf_counter() - t0,
+                               reason=f"no fold-free start: {why}", landmarks=len(lvs), vertices=len(V),
+                               boundary_overlaps=boundary_overlaps(ST0, F))
+    base = X if start in ("given", "repaired") else ST0
+    edges = boundary_edges(F)
+    Y, hist, amin, converged, reason = newton(X, energy, F, int(max_iter) - used, float(tol), reuse=_REUSE)
+    if boundary_overlaps(Y, F, edges) and not boundary_overlaps(X, F, edges):
+        # the minimum ran the boundary over itself: again, refusing every step that would (the result is then
+        # globally injective, stopped where two parts of the boundary meet)
+        Y, hist, amin, converged, reason = newton(X, energy, F, int(max_iter) - used, float(tol), reuse=_REUSE,
+                                                  admissible=lambda Z: boundary_overlaps(Z, F, edges) == 0)
+    mb, my = _measured(V, F, base, lvs, Ds), _measured(V, F, Y, lvs, Ds)
+    if not _better(my, mb):
+        # never worse: the global result is written only when it beats the start, measured as metrics.json does
+        what = "the locally repaired map" if start == "repaired" else "the given map"
+        reason += (f"; kept {what}: the global refinement's Stress-1 {my[1]:.5f}, L2 {my[2]:.5f} and {my[0]} folds "
+                   f"do not beat its {mb[1]:.5f}, {mb[2]:.5f} and {mb[0]}")
+        Y = base
+    fold_free = bool(signed_areas(Y, F).min() > 0)
+    return InjectiveResult(ST=Y, iterations=used + len(hist) - 1, energy=hist, stress_initial=s0,
+                           stress_final=_stress1(Y, lvs, Ds), min_area=amin, seconds=time.perf_counter() - t0,
                            start=start, untangle_iterations=used, converged=converged, fold_free=fold_free,
-                           reason=reason, landmarks=len(lvs), vertices=len(V))
+                           reason=reason, landmarks=len(lvs), vertices=len(V),
+                           boundary_overlaps=boundary_overlaps(Y, F, edges))

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 __all__ = ["Settings", "MeshSettings", "LandmarkSettings", "GeodesicSettings", "SmacofSettings",
-           "InjectiveSettings", "TextureSettings", "ChessboardSettings", "MetricsSettings", "QualitySettings", "OUTPUTS", "MIN_LEVEL_VERTICES"]
+           "InjectiveSettings", "AtlasSettings", "TextureSettings", "ChessboardSettings", "MetricsSettings", "QualitySettings", "OUTPUTS", "MIN_LEVEL_VERTICES"]
 
 # Smallest non-zero ``geodesic.max_vertices`` accepted from YAML (a coarser level cannot hold a
 # landmark grid worth flattening).
@@ -109,6 +109,21 @@ class QualitySettings:
 
 
 @dataclass(frozen=True)
+class AtlasSettings:
+    """Options of the atlas (:func:`flatscan.core.atlas.build.build_atlas`) a surface gets when it is no disk."""
+
+    # auto: an atlas when the surface is closed, has handles, fails the inner-loop rule, or its one map
+    # folds or exceeds disk_max_stretch; always; never (one map, the paper's, whatever the surface)
+    mode: str = field(default="auto", metadata={"choices": ("auto", "always", "never")})
+    disk_max_stretch: float = field(default=1.5, metadata={"min": 1.0})  # Sander L2 bound of a disk's one map
+    max_stretch: float = field(default=1.01, metadata={"min": 1.0})  # Sander L2 bound of every chart's map
+    max_curvature: float = field(default=4.0, metadata={"min": 0.0})  # steradians a merged chart may hold
+    sharp_angle_deg: float = field(default=60.0, metadata={"positive": True, "max": 180.0})  # creases are seams
+    gutter: int = field(default=4, metadata={"min": 0, "max": 256})  # texels between charts
+    chart_landmarks: int = field(default=32, metadata={"min": 3})  # farthest-point landmarks per chart
+
+
+@dataclass(frozen=True)
 class Settings:
     """Options of every pipeline stage, one field per top-level YAML key.
 
@@ -133,6 +148,7 @@ class Settings:
     chessboard: ChessboardSettings = field(default_factory=ChessboardSettings)
     metrics: MetricsSettings = field(default_factory=MetricsSettings)
     quality: QualitySettings = field(default_factory=QualitySettings)
+    atlas: AtlasSettings = field(default_factory=AtlasSettings)
     # output names; "all" stands for every one (kept in the order of OUTPUTS)
     outputs: tuple[str, ...] = field(default=OUTPUTS, metadata={"choices": OUTPUTS, "all": True,
                                                                "expected": "a list of output names"})

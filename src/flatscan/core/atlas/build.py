@@ -1,0 +1,196 @@
+"""An atlas end to end: charts (:mod:`.segment`), each flattened (:mod:`.chart`), checked, packed (:mod:`.pack`).
+
+:func:`build_atlas`:
+
+1. cuts the surface into disk charts (:func:`flatscan.core.atlas.segment.segment_charts`);
+2. flattens every chart by the paper's method (:func:`flatscan.core.atlas.chart.flatten_chart`);
+3. splits in two, and flattens again, every chart whose map folds a
+   triangle, overlaps itself (a texel covered twice) or has an L2 stretch
+   above ``atlas.max_stretch`` -- until every chart passes or is one
+   triangle;
+4. packs the charts into one image (xatlas's packer) at the texture's pixel
+   size, ``atlas.gutter`` texels apart.
+
+Frames: ``V`` x/y/z metres. The atlas's ``ST`` is metres in the flat image's
+frame (:mod:`flatscan.core.texture.raster`: ``s`` along columns, ``t`` along
+rows, row 0 at the top), so the atlas image is ``bounds = (0, 0, w * pixel,
+h * pixel)`` with ``size = (h, w)``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flatscan.core.atlas.chart import ChartMap, flatten_chart
+from flatscan.core.atlas.graph import face_graph
+from flatscan.core.atlas.overlap import self_overlapping
+from flatscan.core.atlas.pack import pack_charts
+from flatscan.core.atlas.segment import segment_charts, split_chart
+from flatscan.core.geometry import signed_areas
+from flatscan.core.settings import Settings
+from flatscan.core.surface import Surface
+
+__all__ = ["Atlas", "build_atlas"]
+
+# Rounds of splitting the charts that fail their check.
+_MAX_ROUNDS = 12
+# Side of an untextured mesh's atlas, texels (before texture.scale).
+_AUTO_SIDE = 1024
+
+
+@dataclass(frozen=True, eq=False)
+class Atlas:
+    """A surface cut into charts, flattened chart by chart and packed in one image.
+
+    Attributes
+    ----------
+    vertex : ndarray, shape (N,), int64
+        Surface vertex of every atlas vertex (vertices split at seams: one
+        copy per chart that uses the vertex).
+    F : ndarray, shape (m, 3), int64
+        The surface's triangles (same order and winding) into the atlas vertices.
+    chart : ndarray, shape (m,), int64
+        Chart of every triangle, ``0 .. k-1``.
+    ST : ndarray, shape (N, 2), float64
+        Atlas position of every atlas vertex, metres (module docstring).
+    size : (h, w)
+        Atlas image size, texels.
+    pixel : float
+        Metres per texel.
+    gutter : int
+        Texels between charts.
+    charts : tuple of ChartMap
+        Each chart's flattening, in its own frame (index = chart id).
+    utilization : float
+        Share of the atlas's texels the charts cover, as xatlas reports it.
+    seconds : dict
+        ``segment``, ``flatten``, ``pack``.
+    """
+
+    vertex: np.ndarray
+    F: np.ndarray
+    chart: np.ndarray
+    ST: np.ndarray
+    size: tuple[int, int]
+    pixel: float
+    gutter: int
+    charts: tuple
+    utilization: float
+    seconds: dict = field(default_factory=dict)
+
+    @property
+    def n_charts(self) -> int:
+        return len(self.charts)
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        h, w = self.size
+        return 0.0, 0.0, w * self.pixel, h * self.pixel
+
+
+def _passes(cm: ChartMap, max_stretch: float) -> bool:
+    if cm.folded or not np.isfinite(cm.stretch_l2):
+        return False
+    if cm.stretch_l2 > max_stretch:
+        return False
+    return not self_overlapping(cm.ST, cm.local_F)
+
+
+def _flattened_charts(surface: Surface, label: np.ndarray, settings: Settings, g) -> list[ChartMap]:
+    """Every chart flattened; those failing their check split and flattened again (step 3)."""
+    a = settings.atlas
+    todo = [np.flatnonzero(label == c) for c in range(int(label.max()) + 1)]
+    done: list[ChartMap] = []
+    for _ in range(_MAX_ROUNDS):
+        nxt = []
+        for faces in todo:
+            cm = flatten_chart(surface.V, surface.F, faces, settings, landmarks=a.chart_landmarks)
+            if len(faces) == 1 or _passes(cm, a.max_stretch):
+                done.append(cm)
+                continue
+            half = split_chart(g, faces)
+            nxt += [faces[half == 0], faces[half == 1]]
+        todo = [f for f in nxt if len(f)]
+        if not todo:
+            break
+    else:
+        done += [flatten_chart(surface.V, surface.F, f, settings, landmarks=a.chart_landmarks) for f in todo]
+    done.sort(key=lambda cm: int(cm.faces.min()))
+    return done
+
+
+def _pixel(charts: list[ChartMap], surface: Surface, settings: Settings) -> float:
+    """Metres per texel: ``texture.pixel_size``; else the mesh texture's own density when it has one; else
+    an atlas of about ``_AUTO_SIDE`` texels a side, finer if a mean edge would be under two texels; then
+    times ``texture.scale``, and coarser if needed to keep the atlas within ``texture.max_size``."""
+    ts = settings.texture
+    area = float(sum(np.abs(_areas(cm)).sum() for cm in charts))
+    c = surface.colors
+    if ts.pixel_size is not None:
+        pixel = float(ts.pixel_size)
+    elif c.corner_rc is not None:
+        m = surface.n_triangles
+        a_px = float(np.abs(signed_areas(c.corner_rc.reshape(-1, 2)[:, ::-1], np.arange(3 * m).reshape(m, 3))).sum())
+        pixel = ts.scale * float(np.sqrt(area / a_px)) if a_px > 0 else np.sqrt(area / _AUTO_SIDE ** 2)
+    else:
+        E = surface.V[surface.F]
+        edge = float(np.mean(np.linalg.norm(E - E[:, [1, 2, 0]], axis=2)))
+        pixel = ts.scale * min(np.sqrt(area / (0.7 * _AUTO_SIDE ** 2)), edge / 2.0)
+    side = np.sqrt(area / 0.5) / pixel  # a side at 50 % utilization
+    if side > ts.max_size:
+        pixel *= side / ts.max_size
+    return float(pixel)
+
+
+def _areas(cm: ChartMap) -> np.ndarray:
+    return signed_areas(cm.ST, cm.local_F)
+
+
+def build_atlas(surface: Surface, settings: Settings = Settings()) -> Atlas:
+    """Cut, flatten and pack a surface into one atlas (module docstring).
+
+    Parameters
+    ----------
+    surface : Surface
+        Any edge-manifold, orientable surface: closed, of any genus, or with
+        boundaries.
+    settings : Settings
+        ``atlas`` (``max_stretch``, ``max_curvature``, ``sharp_angle_deg``,
+        ``gutter``, ``chart_landmarks``), ``texture`` (``pixel_size``,
+        ``scale``, ``max_size``) and the flattening's settings.
+
+    Returns
+    -------
+    Atlas
+    """
+    a = settings.atlas
+    sec = {}
+    t0 = time.perf_counter()
+    g = face_graph(surface.V, surface.F)
+    label = segment_charts(surface.V, surface.F, max_curvature=a.max_curvature,
+                           sharp_angle=np.radians(a.sharp_angle_deg), graph=g)
+    sec["segment"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    charts = _flattened_charts(surface, label, settings, g)
+    sec["flatten"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    m = surface.n_triangles
+    chart = np.empty(m, np.int64)
+    Fa = np.empty((m, 3), np.int64)
+    vertex, ST = [], []
+    base = 0
+    for c, cm in enumerate(charts):
+        chart[cm.faces] = c
+        Fa[cm.faces] = cm.local_F + base
+        vertex.append(cm.vertices)
+        ST.append(cm.ST)
+        base += len(cm.vertices)
+    vertex, ST = np.concatenate(vertex), np.concatenate(ST)
+    pixel = _pixel(charts, surface, settings)
+    pk = pack_charts(ST, Fa, chart, texels_per_metre=1.0 / pixel, gutter=a.gutter, brute_force=True)
+    sec["pack"] = time.perf_counter() - t0
+    return Atlas(vertex=vertex, F=Fa, chart=chart, ST=pk.XY * pixel, size=pk.size, pixel=pixel, gutter=a.gutter,
+                 charts=tuple(charts), utilization=pk.utilization, seconds=sec)

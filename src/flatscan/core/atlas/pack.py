@@ -1,0 +1,161 @@
+"""Packing flattened charts into one rectangle: xatlas's packer (``xatlas.Atlas.add_uv_mesh`` + ``PackOptions``).
+
+The charts arrive flattened, each in its own (s, t) frame in metres. Each is
+first rotated (any angle, never mirrored) to its smallest bounding box
+(rotating calipers over its convex hull); the packer then only places
+them: ``gutter`` texels of padding between charts, the same texel density
+for all (``texels_per_unit``) and one atlas of the size it needs
+(``resolution`` 0). xatlas's own ``rotate_charts`` is off: its 90-degree
+placements transpose a chart (a mirror image, which would flip every
+triangle), and it stretches each chart to whole texels; so only its
+placement is kept, each chart translated to it unchanged. It is xatlas's packer, not one written here: charts already packed by
+a maintained library (the one behind Blender add-ons and the three.js /
+Godot light-mappers) rather than a hand-written bin packer.
+
+Frames: the packed positions are ``(x, y)`` texels with ``x`` along the
+image columns and ``y`` along the rows (row 0 at the top, as the flat image
+convention of :mod:`flatscan.core.texture.raster`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Packing", "pack_charts"]
+
+
+@dataclass(frozen=True, eq=False)
+class Packing:
+    """Charts placed in one image.
+
+    Attributes
+    ----------
+    XY : ndarray, shape (N, 2), float64
+        Texel position of every input vertex, ``(x, y)`` = (column, row),
+        pixel centres at half-integers (xatlas's convention).
+    size : (h, w)
+        Atlas size, texels.
+    utilization : float
+        Flat area of the charts over the atlas's ``w * h`` texels.
+    """
+
+    XY: np.ndarray
+    size: tuple[int, int]
+    utilization: float
+
+
+def pack_charts(ST: np.ndarray, F: np.ndarray, chart: np.ndarray, *, texels_per_metre: float, gutter: int = 4,
+                brute_force: bool = False) -> Packing:
+    """Pack disjoint flattened charts into one atlas with xatlas.
+
+    Parameters
+    ----------
+    ST : ndarray, shape (N, 2), float64
+        Flat position of every vertex, metres; each vertex belongs to one
+        chart (vertices split at seams), each chart in its own frame.
+    F : ndarray, shape (m, 3), int64
+        Triangles into ``ST``.
+    chart : ndarray, shape (m,), int64
+        Chart of each triangle, ``0 .. k-1``.
+    texels_per_metre : float, keyword-only
+        Texel density of every chart.
+    gutter : int, keyword-only
+        Texels of padding around each chart (>= 0).
+    brute_force : bool, keyword-only
+        xatlas's slower, tighter placement search.
+
+    Returns
+    -------
+    Packing
+
+    Raises
+    ------
+    ValueError
+        On a bad ``texels_per_metre`` or ``gutter``, or when xatlas makes
+        more than one atlas or changes a chart's size.
+    """
+    import xatlas
+
+    if not (np.isfinite(texels_per_metre) and texels_per_metre > 0):
+        raise ValueError(f"texels_per_metre: expected a finite number > 0, got {texels_per_metre!r}")
+    if int(gutter) != gutter or gutter < 0:
+        raise ValueError(f"gutter: expected an integer >= 0, got {gutter!r}")
+    F = np.asarray(F, np.int64)
+    chart = np.asarray(chart, np.int64)
+    k = int(chart.max()) + 1
+    vchart = np.zeros(len(ST), np.int64)
+    vchart[F.ravel()] = np.repeat(chart, 3)
+    # Placed on a grid ``r = gutter`` times coarser with one texel of padding, then scaled back up: a
+    # uniform scaling of a packing keeps it free of overlaps, the padding becomes ``gutter`` texels, and
+    # the packer searches r**2 fewer texels (so its thorough search is affordable).
+    r = float(max(int(gutter), 1))
+    ST = _boxed(np.asarray(ST, np.float64) * texels_per_metre, vchart, k) / r
+    lo, hi = _boxes(ST, vchart, k)
+    # xatlas welds coincident UVs into one chart: lay the charts side by side first (any placement
+    # without overlap will do; the packer moves every chart anyway).
+    width = hi[:, 0] - lo[:, 0] + 4
+    x0 = np.r_[0.0, np.cumsum(width)[:-1]]
+    UV = ST - lo[vchart] + np.stack([x0[vchart], np.zeros(len(ST))], axis=1)
+    atlas = xatlas.Atlas()
+    atlas.add_uv_mesh(UV.astype(np.float32), F.astype(np.uint32))
+    opts = xatlas.PackOptions()
+    opts.padding = 1 if gutter else 0
+    opts.texels_per_unit = 1.0
+    opts.resolution = 0
+    opts.rotate_charts = False
+    opts.rotate_charts_to_axis = False
+    opts.bilinear = False
+    opts.bruteForce = bool(brute_force)
+    atlas.generate(pack_options=opts)
+    if atlas.atlas_count != 1:
+        raise ValueError(f"xatlas made {atlas.atlas_count} atlases, expected one")
+    if atlas.chart_count != k:
+        raise ValueError(f"xatlas packed {atlas.chart_count} charts, expected {k} (charts welded or split)")
+    vmap, idx, uv = atlas.get_mesh(0)
+    w, h = int(atlas.width), int(atlas.height)
+    placed = np.empty((len(ST), 2))
+    placed[vmap.astype(np.int64)] = uv.astype(np.float64) * [w, h]
+    w, h = int(np.ceil(w * r)), int(np.ceil(h * r))
+    if not np.array_equal(vmap[idx.astype(np.int64)], F):
+        raise ValueError("xatlas reordered the triangles")
+    at, _ = _boxes(placed, vchart, k)
+    XY = (ST - lo[vchart] + at[vchart]) * r  # each chart as it was, its box's corner where xatlas put it
+    from flatscan.core.geometry import signed_areas
+
+    return Packing(XY=XY, size=(h, w), utilization=float(np.abs(signed_areas(XY, F)).sum() / (w * h)))
+
+
+def _boxes(P: np.ndarray, vchart: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per-chart lower and upper corners of the bounding boxes, (k, 2) each."""
+    lo = np.full((k, 2), np.inf)
+    hi = np.full((k, 2), -np.inf)
+    np.minimum.at(lo, vchart, P)
+    np.maximum.at(hi, vchart, P)
+    return lo, hi
+
+
+def _boxed(P: np.ndarray, vchart: np.ndarray, k: int) -> np.ndarray:
+    """Every chart rotated about its centroid to its smallest-area bounding box, the longer side along x."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    out = P.copy()
+    order = np.argsort(vchart, kind="stable")
+    for idx in np.split(order, np.cumsum(np.bincount(vchart, minlength=k))[:-1]):
+        Q = P[idx] - P[idx].mean(axis=0)
+        try:
+            H = Q[ConvexHull(Q).vertices]
+        except (QhullError, ValueError):  # a degenerate chart: leave it
+            continue
+        e = np.roll(H, -1, axis=0) - H
+        ang = np.arctan2(e[:, 1], e[:, 0])
+        c, s = np.cos(ang), np.sin(ang)
+        x = H[:, 0][None, :] * c[:, None] + H[:, 1][None, :] * s[:, None]
+        y = -H[:, 0][None, :] * s[:, None] + H[:, 1][None, :] * c[:, None]
+        dx, dy = np.ptp(x, axis=1), np.ptp(y, axis=1)
+        i = int(np.argmin(dx * dy))
+        a = ang[i] + (np.pi / 2 if dy[i] > dx[i] else 0.0)
+        R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        out[idx] = Q @ R
+    return out

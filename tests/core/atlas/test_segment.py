@@ -1,0 +1,70 @@
+"""segment_charts: creases are seams, every chart a disk, the curvature budget bounds what a chart holds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from flatscan.core.atlas.segment import chart_euler, segment_charts, split_chart, vertex_defects
+from flatscan.core.atlas.graph import face_graph
+from tests.core.atlas import shapes
+
+
+def test_a_cube_is_cut_along_its_twelve_edges_into_its_six_faces():
+    V, F = shapes.cube()
+    label = segment_charts(V, F)
+    assert label.max() + 1 == 6
+    normals = face_graph(V, F).normal
+    for c in range(6):
+        n = normals[label == c]
+        assert np.allclose(n, n[0])  # one face of the cube each
+    assert np.all(chart_euler(F, label, len(V)) == 1)
+
+
+def test_angle_defects_of_a_closed_surface_sum_to_its_total_curvature():
+    V, F = shapes.sphere()
+    assert vertex_defects(V, F).sum() == pytest.approx(4 * np.pi, rel=1e-9)  # Gauss-Bonnet, all positive
+    V, F = shapes.cube()
+    d = vertex_defects(V, F)
+    assert np.sort(d)[-8:] == pytest.approx(np.full(8, np.pi / 2))  # the corners
+    assert d[np.argsort(d)[:-8]] == pytest.approx(0, abs=1e-12)
+
+
+@pytest.mark.parametrize("budget", [1.0, 4.0])
+def test_sphere_charts_are_disks_each_within_the_curvature_budget(budget):
+    V, F = shapes.sphere()
+    label = segment_charts(V, F, max_curvature=budget)
+    assert np.all(chart_euler(F, label, len(V)) == 1)
+    d = vertex_defects(V, F)
+    k = label.max() + 1
+    assert k >= 2  # a closed surface is never one disk
+    for c in range(k):  # curvature at the vertices all of whose triangles are in the chart
+        inner = np.ones(len(V), bool)
+        np.logical_and.at(inner, F.ravel(), np.repeat(label == c, 3))
+        assert d[inner].sum() <= budget + 1e-9
+
+
+def test_the_torus_genus_one_is_cut_into_disks():
+    V, F = shapes.torus()
+    assert shapes.euler(V, F) == 0
+    label = segment_charts(V, F)
+    assert label.max() + 1 >= 2
+    assert np.all(chart_euler(F, label, len(V)) == 1)
+    assert np.array_equal(np.unique(label), np.arange(label.max() + 1))
+
+
+def test_split_chart_makes_two_connected_halves():
+    V, F = shapes.sphere(2)
+    g = face_graph(V, F)
+    faces = np.arange(len(F))
+    half = split_chart(g, faces)
+    assert set(np.unique(half)) == {0, 1}
+    assert 0.3 < half.mean() < 0.7
+
+
+@pytest.mark.parametrize("kw, msg", [({"max_curvature": -1.0}, "max_curvature"), ({"sharp_angle": 0.0}, "sharp_angle"),
+                                     ({"faces_per_seed": 0}, "faces_per_seed")])
+def test_bad_options_are_refused_naming_them(kw, msg):
+    V, F = shapes.cube(1)
+    with pytest.raises(ValueError, match=msg):
+        segment_charts(V, F, **kw)

@@ -137,7 +137,7 @@ def test_ply_with_vertex_colours(tmp_path):
     np.testing.assert_allclose(st - st.mean(axis=0), P - P.mean(axis=0), atol=2e-4)
 
 
-def test_closed_mesh_error_names_file_and_stage_and_a_cut_opens_it(tmp_path):
+def test_closed_mesh_without_atlas_error_names_file_and_stage_and_a_cut_opens_it(tmp_path):
     from scipy.spatial import ConvexHull
 
     k = np.arange(200) + 0.5
@@ -148,10 +148,11 @@ def test_closed_mesh_error_names_file_and_stage_and_a_cut_opens_it(tmp_path):
     write_ply(tmp_path / "ball.ply", P, F)
     out = tmp_path / "out"
     out.mkdir()
+    never = settings_from({"metrics": {"pair_samples": 2000}, "atlas": {"mode": "never"}})
     with pytest.raises(ScanError, match=(
             r"^ball\.ply: mesh: F: the mesh is a closed surface \(no boundary edge; Euler characteristic 2\); "
             r"it cannot be flattened without a cut: pass cut_plane=\(normal, offset\) to cut it open$")) as info:
-        process_mesh_file(tmp_path / "ball.ply", out, FAST)
+        process_mesh_file(tmp_path / "ball.ply", out, never)
     assert info.value.stage == "mesh"
     s = process_mesh_file(tmp_path / "ball.ply", out, settings_from({"metrics": {"pair_samples": 2000}, "outputs": ["metrics",]}),
                           mesh_options={"cut_plane": {"normal": [0, 0, 1], "offset": 0.01}, "landmarks": 20})

@@ -45,8 +45,11 @@ from flatscan.core import sample_pairs_stress
 from flatscan.core import Settings
 from flatscan.core import Surface
 from flatscan.core import TextureImages, texture_stage
+from flatscan.core.atlas.decide import atlas_reason, map_reason
 from flatscan.errors import ScanError
 from flatscan.outputs import metrics as M
+from flatscan.run_atlas import flatten_atlas
+from flatscan.run_sections import shared_sections
 from flatscan.sources import MeshInput, MeshSource, read_mesh_source, surface_from_mesh_file
 from flatscan.sources import Sidecar
 from flatscan.sources import RangeSource, read_range, surface_from_capture
@@ -83,7 +86,8 @@ def _surface(source, settings: Settings, clock: StageClock):
     if isinstance(source, RangeSource):
         surface, record = surface_from_capture(raw, jump_factor=settings.mesh.jump_factor), raw
     else:
-        surface, record = surface_from_mesh_file(raw, source.options, name=source.name)
+        surface, record = surface_from_mesh_file(raw, source.options, name=source.name,
+                                                 closed="error" if settings.atlas.mode == "never" else "keep")
     clock.stop()
     level = None
     if surface.grid is not None:
@@ -160,6 +164,9 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
             source = dataclasses.replace(source, options=parse_mesh_options(source.options))
         surface, record, level = _surface(source, settings, clock)
         name = surface.name
+        if (why := atlas_reason(surface, settings)) is not None:  # no one disk: an atlas (flatscan.run_atlas)
+            return flatten_atlas(surface, record, out_dir, settings, clock, why, board_image=_board_image(settings),
+                                 shared=partial(shared_sections, surface, settings))
         clock.start("geodesic")
         geo = surface if level is None else level.mesh  # the mesh the geodesics run on
         _check_budget(geo.n_vertices, record, settings)
@@ -170,6 +177,9 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
         flat = flatten(surface, settings, solver, level=level, n_landmarks=n_lm,
                        advance=getattr(progress, "advance", None))
         clock.seconds.update(flat.seconds)
+        if (why := map_reason(surface, flat.ST, settings)) is not None:  # one map, not good enough: an atlas
+            return flatten_atlas(surface, record, out_dir, settings, clock, why, board_image=_board_image(settings),
+                                 shared=partial(shared_sections, surface, settings))
 
         # Stages metrics and texture side by side: independent (both read the flattening only), and
         # neither keeps both cores busy all the time (Python between kernels, single-threaded image
@@ -263,45 +273,14 @@ def _metrics(surface: Surface, record, flat: Flattening, tex: TextureImages, sec
                               n_landmarks=flat.landmarks.k, stress=sections["stress1"], mds=sections["mds"],
                               foldovers=tex.raster.n_foldovers, texture_size=tex.raster.size, quality=q,
                               geodesic_step=(1 if flat.level is None else flat.level.step) if grid else None)
-    cl = surface.cleaning
-    details = cl.details if not grid else {}
-    surf = M.SurfaceCounts(vertices=surface.n_vertices, triangles=surface.n_triangles,
-                           components=1 + len(cl.dropped_component_sizes),
-                           dropped_component_sizes=tuple(int(c) for c in cl.dropped_component_sizes[:49]),
-                           boundary_loops=details.get("boundary_loops", q.boundary_loops),
-                           nonmanifold_vertices=details.get("nonmanifold_vertices", 0))
-    cleaning = M.Cleaning(dropped_components=len(cl.dropped_component_sizes),
-                          depth_jump_triangles=cl.depth_jump_triangles,
-                          filters=cl.details.get("filters") if grid else None,
-                          cut_plane_triangles=cl.cut_plane_triangles, nonmanifold_edges=details.get("nonmanifold_edges"),
-                          nonmanifold_triangles=cl.nonmanifold_triangles, degenerate_triangles=cl.degenerate_triangles,
-                          duplicate_triangles=cl.duplicate_triangles, unreferenced_vertices=cl.unreferenced_vertices,
-                          inconsistent_edges=details.get("inconsistent_edges"),
-                          nonmanifold_vertices=cl.nonmanifold_vertices, hinged_pieces=cl.hinged_pieces,
-                          hinged_triangles=cl.hinged_triangles, fan_triangles=cl.fan_triangles)
+    shared = shared_sections(surface, settings, q, flat=flat)
     texture = M.TextureInfo(source=tex.source, pixel_size_m=tex.pixel, size=tuple(tex.raster.size),
                             bounds_st_m=tuple(tex.bounds), foldover_triangles=int(tex.raster.n_foldovers))
-    out = dict(summary=summary, surface=surf, cleaning=cleaning, texture=texture,
-               settings=settings_to_dict(settings), seconds=seconds, **sections)
-    out.update(_grid_sections(surface, flat, settings) if grid else _mesh_sections(surface, record, flat))
+    out = dict(summary=summary, texture=texture, settings=settings_to_dict(settings), seconds=seconds, **sections,
+               **shared)
+    if not grid:
+        out.update(_mesh_sections(surface, record, flat))
     return out
-
-
-def _grid_sections(surface: Surface, flat: Flattening, settings: Settings) -> dict:
-    """Range captures: grid landmarks and the ``grid`` section (capture, geodesic level)."""
-    lm, level, c = flat.landmarks, flat.level, surface.source
-    capture = M.CaptureInfo(grid=tuple(c["grid"]), valid_pixels=c["valid_pixels"],
-                            depth_range_m=tuple(c["depth_range_m"]), footprint_median_m=c["footprint_median_m"],
-                            range_kind=c["range_kind"], texture_kind=c["texture_kind"],
-                            texture_coverage=c["texture_coverage"], invalid_counts=c.get("invalid_counts"),
-                            resolved_paths=c.get("resolved_paths"))
-    return dict(
-        landmarks=M.LandmarkInfo(count=lm.k, kind="grid", grid=tuple(lm.grid_shape),
-                                 missing_nodes=int((lm.node_vertex < 0).sum())),
-        grid=M.Grid(capture=capture, geodesic_level=None if level is None else M.GeodesicLevelInfo(
-            step=level.step, origin_pixel=tuple(level.origin), vertices=level.mesh.n_vertices,
-            triangles=level.mesh.n_triangles, max_vertices=settings.geodesic.max_vertices,
-            grid=tuple(level.mesh.shape))))
 
 
 def _mesh_sections(surface: Surface, record: MeshInput, flat: Flattening) -> dict:

@@ -28,7 +28,7 @@ __all__ = ["Settings", "MeshSettings", "LandmarkSettings", "GeodesicSettings", "
 MIN_LEVEL_VERTICES = 100
 
 OUTPUTS = ("flat_texture", "chessboard_overlay", "flat_chessboard", "st_map", "mesh", "landmarks",
-           "metrics", "geodesic_vs_flat", "distortion")
+           "metrics", "geodesic_vs_flat", "distortion", "chart_ids", "atlas_seams")
 
 
 @dataclass(frozen=True)

@@ -114,6 +114,20 @@ def _distortion(out: Path, data: OutputData) -> list[str]:
     return ["distortion.png"]
 
 
+def _chart_ids(out: Path, data: OutputData) -> list[str]:
+    from flatscan.formats.images import write_png
+
+    write_png(out / "chart_ids.png", data.chart_ids)
+    return ["chart_ids.png"]
+
+
+def _atlas_seams(out: Path, data: OutputData) -> list[str]:
+    from flatscan.formats.images import write_png
+
+    write_png(out / "atlas_seams.png", _to_u8(data.atlas_seams))
+    return ["atlas_seams.png"]
+
+
 @dataclass(frozen=True)
 class Entry:
     """One output of a scan.
@@ -176,6 +190,11 @@ CATALOG: tuple[Entry, ...] = (
           description="geodesic against flat distance of the landmark pairs (the paper's Fig. 5)"),
     Entry("distortion", ("distortion.png",), _distortion, caption="Area distortion",
           description="|log(flat area / surface area)| per pixel"),
+    Entry("chart_ids", ("chart_ids.png",), _chart_ids, needs=("chart_ids",),
+          description="an atlas: chart + 1 of every texel of flat_texture.png (16-bit, 0 off the charts)"),
+    Entry("atlas_seams", ("atlas_seams.png",), _atlas_seams, needs=("atlas_seams",),
+          caption="Atlas seams on the shaded surface (front, back)",
+          description="an atlas: the surface seen from the front and the back, its seams in red"),
 )
 
 if tuple(e.name for e in CATALOG) != tuple(OUTPUTS):  # one list of names: core.settings.OUTPUTS

@@ -81,6 +81,11 @@ class OutputData:
         with ``s, t, flat_s, flat_t, source_vertex``); None: no PLY.
     ply_comment : str
         Comment line of ``mesh.ply``.
+    chart_ids : ndarray, shape (h, w), uint16, optional
+        An atlas only: ``chart + 1`` of every texel of the flat texture, 0
+        off the charts (``chart_ids.png``); None: one map, no atlas.
+    atlas_seams : ndarray, shape (H, W, 3), float, optional
+        An atlas only: the shaded surface with its seams (``atlas_seams.png``).
     """
 
     V: np.ndarray
@@ -98,6 +103,8 @@ class OutputData:
     st_map: np.ndarray | None = None
     ply_properties: Mapping[str, np.ndarray] | None = None
     ply_comment: str = ""
+    chart_ids: np.ndarray | None = None
+    atlas_seams: np.ndarray | None = None
 
     def __post_init__(self):
         V = _check_array(self.V, "V", "(n, 3)", (3,), np.float64)
@@ -119,6 +126,12 @@ class OutputData:
         if self.overlay is not None:
             _check_array(self.overlay, "overlay", "(H, W, 3)", (3,))
         st = None if self.st_map is None else _check_array(self.st_map, "st_map", "(H, W, 2)", (2,), np.float64)
+        if self.chart_ids is not None:
+            ids = _check_array(self.chart_ids, "chart_ids", "(h, w)", (), np.uint16)
+            if ids.shape != flat.shape[:2]:
+                raise ValueError(f"chart_ids: expected shape {flat.shape[:2]}, got {ids.shape}")
+        if self.atlas_seams is not None:
+            _check_array(self.atlas_seams, "atlas_seams", "(H, W, 3)", (3,))
         if not isinstance(self.landmarks, Mapping):
             raise TypeError(f"landmarks: expected a mapping (the landmarks.json document), "
                             f"got {type(self.landmarks).__name__}")

@@ -22,9 +22,11 @@ from types import NoneType, UnionType
 
 import numpy as np
 
+from flatscan.outputs.atlas_metrics import Atlas, AtlasChart
+
 __all__ = ["SCHEMA_VERSION", "Metrics", "Summary", "SurfaceCounts", "Cleaning", "LandmarkInfo", "Smacof",
            "Refinement", "Mds", "Stress1", "Distortion", "TextureInfo", "Quality", "CaptureInfo", "GeodesicLevelInfo", "Grid",
-           "MeshFile", "MetricsSchemaError"]
+           "MeshFile", "Atlas", "AtlasChart", "MetricsSchemaError"]
 
 #: Version of the layout below; version 1 is the unversioned dictionary of flatscan before the schema.
 SCHEMA_VERSION = 2
@@ -49,7 +51,7 @@ class Summary:
     negative_mass: float | None
     foldovers: int
     flat_texture_size: tuple[int, ...]
-    quality: str = "ok"  # "ok" or "warning"
+    quality: str = "ok"  # "ok", "warning" or "atlas"
     quality_reasons: str = ""  # the reasons, "; "-joined
     geodesic_step: int | None = None  # range captures: pixels between geodesic-level vertices
     seconds: float | None = None  # the whole scan
@@ -208,7 +210,7 @@ class TextureInfo:
 class Quality:
     """The verdict on a flattening (:func:`flatscan.outputs.quality.assess`)."""
 
-    verdict: str  # "ok" or "warning"
+    verdict: str  # "ok", "warning", or "atlas" (no disk: an atlas of fold-free charts, see the atlas section)
     reasons: tuple[str, ...] = ()
     foldover_fraction: float | None = None
     collapsed_area_fraction: float | None = None
@@ -287,6 +289,7 @@ class Metrics:
     seconds: dict = field(default_factory=dict)
     grid: Grid | None = None
     mesh_file: MeshFile | None = None
+    atlas: Atlas | None = None  # surfaces that are no disk (quality verdict "atlas")
     schema_version: int = SCHEMA_VERSION
 
     def __post_init__(self):
@@ -402,6 +405,8 @@ def _value(hint, v, path: str):
     if typing.get_origin(hint) is tuple:
         if not isinstance(v, list):
             raise MetricsSchemaError(f"{path}: expected a list, got {type(v).__name__}")
+        if args and dataclasses.is_dataclass(args[0]):
+            return tuple(_build(args[0], x, f"{path}[{i}].") for i, x in enumerate(v))
         return tuple(v)
     if hint is float:
         if v is None or isinstance(v, bool) or not isinstance(v, (int, float)):

@@ -59,6 +59,11 @@ class ChartMap:
     stress1 : float or None
         Stress-1 of the chart's landmark -> vertex geodesics against the flat
         distances (the refinement's figure), None for a projection.
+    landmark_D : ndarray, shape (k, k), float64, optional
+        Geodesic distances between the chart's landmarks, metres (None for a
+        projection).
+    landmark_X : ndarray, shape (k, 2), float64, optional
+        Their (s, t) in ``ST``.
     """
 
     faces: np.ndarray
@@ -69,6 +74,8 @@ class ChartMap:
     stretch_l2: float
     folded: int
     stress1: float | None = None
+    landmark_D: np.ndarray | None = None
+    landmark_X: np.ndarray | None = None
 
 
 def submesh(F: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -137,7 +144,7 @@ def flatten_chart(V: np.ndarray, F: np.ndarray, faces: np.ndarray, settings: Set
     faces = np.asarray(faces, np.int64)
     vertices, Fl = submesh(F, faces)
     P = np.asarray(V, np.float64)[vertices]
-    stress = None
+    stress = lm_D = lm_X = None
     if _is_planar(P):
         ST, method = _projection(P, Fl, None), "plane"
     elif len(vertices) < _MIN_LANDMARK_VERTICES:
@@ -149,11 +156,13 @@ def flatten_chart(V: np.ndarray, F: np.ndarray, faces: np.ndarray, settings: Set
         ST, method = flat.ST, "flatten"
         res = flat.refinement
         stress = None if res is None else res.stress_final
+        lm_D, lm_X = flat.D_landmarks, flat.ST[flat.landmark_vertex]
     d = triangle_distortion(P, Fl, ST)
     ST = ST * d.scale
     ok = d.valid
     A = d.area_surface[ok]
     l2 = float(np.sqrt(np.sum(A * d.stretch_l2[ok] ** 2) / np.sum(A))) if ok.any() else float("nan")
     return ChartMap(faces=faces, vertices=vertices, local_F=Fl, ST=ST, method=method, stretch_l2=l2,
-                    folded=int(len(folded_triangles(ST, Fl))), stress1=None if stress is None else float(stress))
+                    folded=int(len(folded_triangles(ST, Fl))), stress1=None if stress is None else float(stress),
+                    landmark_D=lm_D, landmark_X=None if lm_X is None else lm_X * d.scale)
 

@@ -192,7 +192,7 @@ def _edge_groups(F: np.ndarray, n: int):
     return uniq, inv, counts
 
 
-def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None) -> CleanMesh:
+def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None, closed: str = "error") -> CleanMesh:
     """Check a triangle mesh and keep its largest disk-like component.
 
     Parameters
@@ -225,6 +225,8 @@ def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None) -> CleanMesh
     """
     if nonmanifold not in ("error", "remove"):
         raise ValueError(f"nonmanifold: expected 'error' or 'remove', got {nonmanifold!r}")
+    if closed not in ("error", "keep"):
+        raise ValueError(f"closed: expected 'error' or 'keep', got {closed!r}")
     plane = _check_plane(cut_plane)
     V, F = _check_input(V, F)
     n, m0 = len(V), len(F)
@@ -236,7 +238,7 @@ def clean_mesh(V, F, *, nonmanifold: str = "error", cut_plane=None) -> CleanMesh
     n_unref = int(n - np.count_nonzero(np.bincount(F.ravel(), minlength=n)))
     F, face, n_cut = _cut(V, F, face, plane, msgs)
     F, face, n_nm_edges, n_nm_tri = _nonmanifold_edges(F, face, n, nonmanifold, msgs)
-    F, face, vertex_old, sizes, pinch = _keep_component(F, face, n, msgs)
+    F, face, vertex_old, sizes, pinch = _keep_component(F, face, n, msgs, need_boundary=closed == "error")
     vertex_new = np.full(n, -1, np.int64)
     vertex_new[vertex_old] = np.arange(len(vertex_old))
     Fk = vertex_new[F]
@@ -319,9 +321,9 @@ def _nonmanifold_edges(F, face, n, nonmanifold, msgs):
     return F, face, n_nm_edges, n_nm_tri
 
 
-def _keep_component(F, face, n, msgs):
-    """The largest edge-connected component with a boundary, no pinch vertex left; its input vertex ids."""
-    mm = resolve_pinches(F, n, np.arange(len(F)), pinch="drop", consistent=False, need_boundary=True)
+def _keep_component(F, face, n, msgs, need_boundary=True):
+    """The largest edge-connected component (with a boundary), no pinch vertex left; its input vertex ids."""
+    mm = resolve_pinches(F, n, np.arange(len(F)), pinch="drop", consistent=False, need_boundary=need_boundary)
     live = np.zeros(n, bool)
     live[F.ravel()] = True
     if mm is None:

@@ -236,8 +236,8 @@ def _capture_frame(surface: Surface, ST: np.ndarray, board_at, log_area: np.ndar
     return over, st_map, triangle_values_to_pixels(log_area, surface.F, g.vertex_pixel, g.shape)
 
 
-def texture_stage(surface: Surface, ST: np.ndarray, settings, *, board_image: np.ndarray | None = None
-                  ) -> TextureImages:
+def texture_stage(surface: Surface, ST: np.ndarray, settings, *, board_image: np.ndarray | None = None,
+                  frame: tuple | None = None) -> TextureImages:
     """Every image of a flattened surface (module docstring; paper Sections V and VI).
 
     Parameters
@@ -250,6 +250,10 @@ def texture_stage(surface: Surface, ST: np.ndarray, settings, *, board_image: np
     board_image : ndarray, shape (h, w, 3), optional, keyword-only
         A user image laid on the flat plane instead of the chessboard
         (``settings.chessboard.image``, read by the caller).
+    frame : (bounds, size, pixel), optional, keyword-only
+        The flat image's box ``(s0, t0, s1, t1)`` metres, ``(h, w)`` and
+        metres per pixel, when the caller fixed them (an atlas's packed
+        image); by default one output pixel ~ one input pixel around ``ST``.
 
     Returns
     -------
@@ -260,7 +264,7 @@ def texture_stage(surface: Surface, ST: np.ndarray, settings, *, board_image: np
         raise ValueError(f"ST: expected shape ({surface.n_vertices}, 2), got {ST.shape}")
     areas = surface_and_flat_areas(surface.V, surface.F, ST)  # once, for the pixel size and the area map
     log_area = log_area_from_areas(*areas)
-    bounds, size, pixel = _frame(surface, ST, settings.texture, areas)
+    bounds, size, pixel = _frame(surface, ST, settings.texture, areas) if frame is None else frame
     square = settings.chessboard.square
     if board_image is not None:
         board = texture_from_image(pixel_centers(bounds, size), board_image, bounds=bounds)

@@ -115,7 +115,8 @@ def _cleaning(clean: CleanMesh) -> Cleaning:
                     messages=rep.messages, details=rep.to_dict())
 
 
-def surface_from_mesh_file(mf: MeshFile, options=None, *, name: str | None = None) -> tuple[Surface, MeshInput]:
+def surface_from_mesh_file(mf: MeshFile, options=None, *, name: str | None = None,
+                           closed: str = "error") -> tuple[Surface, MeshInput]:
     """Clean a mesh file and make it a :class:`Surface` (metres, package winding).
 
     Parameters
@@ -127,6 +128,9 @@ def surface_from_mesh_file(mf: MeshFile, options=None, *, name: str | None = Non
         :func:`flatscan.config.mesh_options.parse_mesh_options`).
     name : str, optional, keyword-only
         The scan's name (default: the file name).
+    closed : {"error", "keep"}, keyword-only
+        A closed surface: refused, or kept (it gets an atlas,
+        :mod:`flatscan.core.atlas`); see :func:`flatscan.core.mesh.checks.clean_mesh`.
 
     Returns
     -------
@@ -145,7 +149,7 @@ def surface_from_mesh_file(mf: MeshFile, options=None, *, name: str | None = Non
         ``orientation: uv`` is asked of a mesh without texture coordinates.
     """
     opts = parse_mesh_options(options)
-    clean = clean_mesh(mf.V, mf.F, nonmanifold=opts.nonmanifold, cut_plane=opts.cut_plane)
+    clean = clean_mesh(mf.V, mf.F, nonmanifold=opts.nonmanifold, cut_plane=opts.cut_plane, closed=closed)
     if clean.report.kept_vertices < _MIN_VERTICES:
         raise ValueError(f"the kept component has only {clean.report.kept_vertices} vertices")
     Fp = clean.F[:, [0, 2, 1]]  # package winding

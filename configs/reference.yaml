@@ -161,5 +161,15 @@ defaults:
     collapse_ratio: 1.0e-3            # a triangle is collapsed below this flat / surface area ratio
     max_inner_loop_ratio: 0.5         # longest inner boundary loop / outer loop length
     min_spectrum_share: 0.7           # share of the two kept classical-scaling eigenvalues
+  atlas:                              # surfaces that are no disk: charts, each flattened, packed in one image
+    mode: auto                        # auto (closed, handles, the inner-loop rule, a one map that folds or is
+                                      # over disk_max_stretch), always, never (one map whatever the surface)
+    disk_max_stretch: 1.5             # Sander L2 stretch above which a disk's one map gives way to an atlas
+    max_stretch: 1.01                 # Sander L2 stretch bound of every chart (a chart over it is split)
+    max_curvature: 4.0                # steradians of Gaussian curvature a merged chart may hold
+    sharp_angle_deg: 60.0             # creases (normals this far apart) are seams
+    gutter: 4                         # texels between charts
+    chart_landmarks: 32               # farthest-point landmarks per chart
   outputs: [all]                      # all, or any of: flat_texture, chessboard_overlay, flat_chessboard,
-                                      # st_map, mesh, landmarks, metrics, geodesic_vs_flat, distortion
+                                      # st_map, mesh, landmarks, metrics, geodesic_vs_flat, distortion,
+                                      # chart_ids, atlas_seams (these two: an atlas only)

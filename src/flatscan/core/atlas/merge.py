@@ -26,13 +26,19 @@ class _Charts:
         k = int(label.max()) + 1
         self.F, self.label, self.defect = F, label.copy(), defect
         order = np.argsort(F.ravel(), kind="stable")
-        self.vf_ptr = np.searchsorted(F.ravel()[order], np.arange(n + 1))
-        self.vf = order // 3
+        vf_ptr = np.searchsorted(F.ravel()[order], np.arange(n + 1))
+        vf = order // 3
+        self.degree = np.diff(vf_ptr).tolist()  # triangles at each vertex
+        self.defect_list = defect.tolist()
         self.faces = [list(x) for x in np.split(np.argsort(label, kind="stable"),
                                                np.cumsum(np.bincount(label, minlength=k))[:-1])]
-        self.verts = [set(F[f].ravel().tolist()) for f in self.faces]
-        lo = np.minimum.reduceat(label[self.vf], self.vf_ptr[:-1]) if len(self.vf) else np.zeros(0, np.int64)
-        hi = np.maximum.reduceat(label[self.vf], self.vf_ptr[:-1]) if len(self.vf) else np.zeros(0, np.int64)
+        # per chart: vertex -> its triangles in the chart (a vertex is interior when they are all of them)
+        pairs, cnt = np.unique(np.repeat(label, 3) * n + F.ravel(), return_counts=True)
+        self.verts = [dict() for _ in range(k)]
+        for key, c in zip(pairs.tolist(), cnt.tolist()):
+            self.verts[key // n][key % n] = c
+        lo = np.minimum.reduceat(label[vf], vf_ptr[:-1]) if len(vf) else np.zeros(0, np.int64)
+        hi = np.maximum.reduceat(label[vf], vf_ptr[:-1]) if len(vf) else np.zeros(0, np.int64)
         inner = lo == hi
         self.curv = np.bincount(lo[inner], weights=defect[inner], minlength=k).tolist()
         diff = label[g.f1] != label[g.f2]
@@ -70,17 +76,14 @@ class _Charts:
 
     def union_curvature(self, a, b) -> float | None:
         """Curvature of ``a`` with ``b`` at its interior vertices, or None when the union is no disk."""
-        shared = self.verts[a] & self.verts[b] if len(self.verts[a]) < len(self.verts[b]) else \
-            self.verts[b] & self.verts[a]
+        va, vb = self.verts[a], self.verts[b]
+        if len(va) > len(vb):
+            va, vb = vb, va
+        shared = [v for v in va if v in vb]
         if len(shared) - self.nb[a][b][2] != 1:  # chi(A u B) = 1 + 1 - chi(A n B): a disk needs chi(A n B) = 1
             return None
-        lab = self.label
-        extra = 0.0
-        for v in shared:
-            fs = self.vf[self.vf_ptr[v]:self.vf_ptr[v + 1]]
-            ls = lab[fs]
-            if np.all((ls == a) | (ls == b)):
-                extra += self.defect[v]
+        deg, dfc = self.degree, self.defect_list
+        extra = sum(dfc[v] for v in shared if va[v] + vb[v] == deg[v])  # made interior by the merge
         return self.curv[a] + self.curv[b] + extra
 
     def merge(self, a, b, curv):
@@ -90,7 +93,9 @@ class _Charts:
         seam = self.nb[a][b][0]
         self.label[self.faces[b]] = a
         self.faces[a].extend(self.faces[b])
-        self.verts[a] |= self.verts[b]
+        va = self.verts[a]
+        for v, c in self.verts[b].items():
+            va[v] = va.get(v, 0) + c
         self.curv[a] = curv
         self.per[a] = self.per[a] + self.per[b] - 2 * seam
         del self.nb[a][b]
@@ -103,7 +108,7 @@ class _Charts:
             self.nb[d].pop(b)
             self.nb[d][a] = mine
         self.nb[b] = {}
-        self.faces[b], self.verts[b] = [], set()
+        self.faces[b], self.verts[b] = [], {}
         self.alive[b] = False
         self.version[a] += 1
         return a

@@ -3,9 +3,11 @@
 ``python benchmarks/atlas.py [--only NAME ...]`` runs both on every mesh, in
 this process, one after the other:
 
-* ``flatscan``: charts grown and merged under the curvature budget, each
-  flattened by geodesic MDS + the injective refinement, packed by xatlas's
-  packer (the default settings of ``flatscan flatten``);
+* ``flatscan``: what ``flatscan flatten`` does by default -- one map of a
+  disk (625 farthest-point landmarks), or an atlas when the surface is no
+  disk (or its one map folds or is over ``atlas.disk_max_stretch``): charts
+  grown and merged under the curvature budget, each flattened by geodesic
+  MDS + the injective refinement, packed by xatlas's packer;
 * ``xatlas``: ``xatlas.Atlas.add_mesh`` + ``generate()`` with its default
   chart and pack options (its own charts, parametrisation and packing).
 
@@ -131,11 +133,26 @@ def measure(P: np.ndarray, F: np.ndarray, XY: np.ndarray, size) -> dict:
 
 
 def run_flatscan(V: np.ndarray, F: np.ndarray) -> tuple[dict, float]:
+    """flatscan's default: an atlas when the surface is no disk (or its one map is not good enough), else one map."""
     from flatscan.core import Settings, Surface
     from flatscan.core.atlas.build import build_atlas
+    from flatscan.core.atlas.decide import atlas_reason, map_reason
+    from flatscan.core.flatten import flatten
+    from flatscan.core.texture.raster import flat_bounds, raster_size, resolution_from_areas, surface_and_flat_areas
 
+    s = Settings()
+    surface = Surface("bench", V, F[:, [0, 2, 1]])
     t0 = time.perf_counter()
-    at = build_atlas(Surface("bench", V, F[:, [0, 2, 1]]), Settings())
+    if atlas_reason(surface, s) is None:
+        flat = flatten(surface, s, n_landmarks=min(625, len(V)))
+        if map_reason(surface, flat.ST, s) is None:
+            sec = time.perf_counter() - t0
+            pixel = resolution_from_areas(*surface_and_flat_areas(surface.V, surface.F, flat.ST))
+            b = flat_bounds(flat.ST, pad=2 * pixel, pixel=pixel)
+            h, w = raster_size(b, pixel)
+            XY = (flat.ST - [b[0], b[1]]) * [w / (b[2] - b[0]), h / (b[3] - b[1])]
+            return measure(V, surface.F, XY, (h, w)), sec
+    at = build_atlas(surface, s)
     sec = time.perf_counter() - t0
     return measure(V[at.vertex], at.F, at.ST / at.pixel, at.size), sec
 

@@ -165,7 +165,7 @@ defaults:
     mode: auto                        # auto (closed, handles, the inner-loop rule, a one map that folds or is
                                       # over disk_max_stretch), always, never (one map whatever the surface)
     disk_max_stretch: 1.5             # Sander L2 stretch above which a disk's one map gives way to an atlas
-    max_stretch: 1.01                 # Sander L2 stretch bound of every chart (a chart over it is split)
+    max_stretch: 1.003                # Sander L2 stretch bound of every chart (a chart over it is split)
     max_curvature: 4.0                # steradians of Gaussian curvature a merged chart may hold
     sharp_angle_deg: 60.0             # creases (normals this far apart) are seams
     gutter: 4                         # texels between charts

@@ -77,8 +77,8 @@ def flatten_atlas(surface: Surface, record, out_dir, settings: Settings, clock, 
     clock.start("texture")
     split = split_surface(surface, at)
     tex = texture_stage(split, at.ST, settings, board_image=board_image, frame=(at.bounds, at.size, at.pixel))
-    if surface.colors.kind == "shading":
-        tex = dataclasses.replace(tex, source="shading")
+    if surface.colors.kind == "shading" or surface.grid is not None and surface.colors.kind == "texture":
+        tex = dataclasses.replace(tex, source="shading" if surface.colors.kind == "shading" else "capture")
     clock.stop()
     metrics = _metrics(surface, record, at, tex, sections, settings, clock.seconds, shared)
     clock.start("outputs")
@@ -141,7 +141,8 @@ def _output_data(surface: Surface, record, at, tex):
     grid = surface.grid is not None
     V3 = surface.V if grid else record.V_file
     F = at.F[:, [0, 2, 1]]  # the file winding (counter-clockwise seen from the front)
-    view = seams_view(V3, at.vertex[at.F], at.chart)
+    # a capture seen as the scanner saw it (camera x right, y down, z ahead: the view's y up, z towards it)
+    view = seams_view(V3 * [1.0, -1.0, -1.0] if grid else V3, at.vertex[at.F], at.chart)
     delta, d = _fig5(at)
     return OutputData(
         V=V3[at.vertex], F=F, VT=VT, flat_rgba=tex.flat_rgba, board_rgba=tex.board_rgba,

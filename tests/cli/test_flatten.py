@@ -93,12 +93,17 @@ def test_landmarks_zero_is_refused_naming_the_flag(cyl, tmp_path, capsys, value,
     assert tree(tmp_path) == before
 
 
-def test_closed_mesh_hint_names_the_flag_and_cut_plane_opens_it(tmp_path, capsys):
+def test_closed_mesh_gets_an_atlas_or_without_atlases_a_hint_naming_the_flag(tmp_path, capsys):
     obj = _sphere_obj(tmp_path / "ball.obj")
-    assert main(["flatten", str(obj), "--out", str(tmp_path / "o"), "--landmarks", "20"]) == 1
+    (tmp_path / "never.yaml").write_text("atlas: {mode: never}\n")
+    assert main(["flatten", str(obj), "--out", str(tmp_path / "o"), "--landmarks", "20",
+                 "--config", str(tmp_path / "never.yaml")]) == 1
     err = capsys.readouterr().err
     assert "the mesh is a closed surface" in err and "--cut-plane NX NY NZ D" in err and "cut_plane=" not in err
     assert not (tmp_path / "o").exists()
+    assert main(["flatten", str(obj), "--out", str(tmp_path / "a")]) == 0
+    m = json.loads((tmp_path / "a" / "metrics.json").read_text())
+    assert m["quality"]["verdict"] == "atlas" and m["atlas"]["flips"] == 0 and m["atlas"]["overlap_texels"] == 0
     assert main(["flatten", str(obj), "--out", str(tmp_path / "o"), "--landmarks", "20",
                  "--cut-plane", "0", "0", "1", "0"]) == 0
     m = json.loads((tmp_path / "o" / "metrics.json").read_text())

@@ -116,7 +116,7 @@ class AtlasSettings:
     # folds or exceeds disk_max_stretch; always; never (one map, the paper's, whatever the surface)
     mode: str = field(default="auto", metadata={"choices": ("auto", "always", "never")})
     disk_max_stretch: float = field(default=1.5, metadata={"min": 1.0})  # Sander L2 bound of a disk's one map
-    max_stretch: float = field(default=1.01, metadata={"min": 1.0})  # Sander L2 bound of every chart's map
+    max_stretch: float = field(default=1.003, metadata={"min": 1.0})  # Sander L2 bound of every chart's map
     max_curvature: float = field(default=4.0, metadata={"min": 0.0})  # steradians a merged chart may hold
     sharp_angle_deg: float = field(default=60.0, metadata={"positive": True, "max": 180.0})  # creases are seams
     gutter: int = field(default=4, metadata={"min": 0, "max": 256})  # texels between charts

@@ -24,6 +24,10 @@ def test_a_cube_is_cut_along_its_twelve_edges_into_its_six_faces():
 def test_angle_defects_of_a_closed_surface_sum_to_its_total_curvature():
     V, F = shapes.sphere()
     assert vertex_defects(V, F).sum() == pytest.approx(4 * np.pi, rel=1e-9)  # Gauss-Bonnet, all positive
+    V, F = shapes.torus()
+    d = vertex_defects(V, F, signed=True)
+    assert d.sum() == pytest.approx(0.0, abs=1e-9) and d.min() < 0 < d.max()  # genus 1: saddles inside
+    assert vertex_defects(V, F).sum() > 1.0
     V, F = shapes.cube()
     d = vertex_defects(V, F)
     assert np.sort(d)[-8:] == pytest.approx(np.full(8, np.pi / 2))  # the corners
@@ -35,13 +39,13 @@ def test_sphere_charts_are_disks_each_within_the_curvature_budget(budget):
     V, F = shapes.sphere()
     label = segment_charts(V, F, max_curvature=budget)
     assert np.all(chart_euler(F, label, len(V)) == 1)
-    d = vertex_defects(V, F)
+    d = vertex_defects(V, F, signed=True)
     k = label.max() + 1
     assert k >= 2  # a closed surface is never one disk
     for c in range(k):  # curvature at the vertices all of whose triangles are in the chart
         inner = np.ones(len(V), bool)
         np.logical_and.at(inner, F.ravel(), np.repeat(label == c, 3))
-        assert d[inner].sum() <= budget + 1e-9
+        assert abs(d[inner].sum()) <= budget + 1e-9
 
 
 def test_the_torus_genus_one_is_cut_into_disks():

@@ -4,7 +4,8 @@ See :mod:`flatscan.core.atlas.segment` (step 2). The pair whose shared seam
 is the largest share of the smaller chart's perimeter is merged first (the
 seams get short, small charts are absorbed first); a merge is refused when
 the union would not be a disk, would swallow a crease, or would hold more
-than ``max_curvature`` steradians at its interior vertices.
+than ``max_curvature`` steradians at its interior vertices (the absolute
+value of the sum of their angle defects).
 """
 
 from __future__ import annotations
@@ -126,7 +127,8 @@ def merge_charts(V: np.ndarray, F: np.ndarray, g: FaceGraph, label: np.ndarray, 
     label : ndarray, shape (m,), int64
         Charts ``0 .. k-1``, each a topological disk.
     defect : ndarray, shape (n,), float64
-        Absolute angle defect of every vertex (0 on the mesh's boundary).
+        Angle defect of every vertex (0 on the mesh's boundary); a chart's
+        curvature is the absolute value of the sum over its interior vertices.
     max_curvature : float, keyword-only
         Steradians.
     sharp_angle : float, keyword-only
@@ -149,7 +151,7 @@ def merge_charts(V: np.ndarray, F: np.ndarray, g: FaceGraph, label: np.ndarray, 
         if sharp > 0.5 * seam:
             continue
         curv = c.union_curvature(a, b)
-        if curv is None or curv > max_curvature:
+        if curv is None or abs(curv) > max_curvature:
             continue
         push(c.merge(a, b, curv))
     return np.unique(c.label, return_inverse=True)[1].astype(np.int64)

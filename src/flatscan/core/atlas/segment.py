@@ -13,11 +13,15 @@ The segmentation works on the face graph (:func:`flatscan.core.atlas.graph.face_
    seam is the largest share of the smaller chart's perimeter first (so
    seams get short), while the union stays a topological disk (Euler
    characteristic 1), does not swallow a crease (at most half of the shared
-   seam sharp) and holds at most ``max_curvature`` steradians of absolute
-   Gaussian curvature at its interior vertices (the angle defect,
-   :func:`vertex_defects`): by Gauss-Bonnet a chart
+   seam sharp) and holds at most ``max_curvature`` steradians of Gaussian
+   curvature at its interior vertices (the absolute value of the sum of
+   their angle defects, :func:`vertex_defects`): by Gauss-Bonnet a chart
    without curvature is developable and flattens isometrically, and the
-   distortion a flattening needs grows with the curvature it holds.
+   distortion a flattening needs grows with the curvature it holds. The
+   sum is signed so that a scan's noise (bumps and dents, each with a large
+   defect of either sign) cancels out instead of filling the budget; a chart
+   whose curvature cancels but whose map is distorted (a dome beside a
+   saddle) is caught when it is flattened.
 
 The result is a label per triangle; whether each chart's flattening is
 fold-free and under the distortion bound is checked when it is flattened
@@ -42,8 +46,9 @@ __all__ = ["segment_charts", "split_chart", "chart_euler", "vertex_defects"]
 _BEND_WEIGHT = 4.0
 
 
-def vertex_defects(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """Absolute angle defect ``|2 pi - sum of angles|`` of each vertex, 0 on the mesh's boundary (n,)."""
+def vertex_defects(V: np.ndarray, F: np.ndarray, *, signed: bool = False) -> np.ndarray:
+    """Angle defect ``2 pi - sum of angles`` of each vertex (its absolute value unless ``signed``), 0 on the
+    mesh's boundary; shape (n,), steradians (integrated Gaussian curvature)."""
     n = len(V)
     P = V[F]
     ang = np.empty((len(F), 3))
@@ -60,7 +65,8 @@ def vertex_defects(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     one = cnt[inv] == 1
     bnd[a[one]] = True
     bnd[b[one]] = True
-    return np.where(bnd, 0.0, np.abs(2 * np.pi - total))
+    d = 2 * np.pi - total
+    return np.where(bnd, 0.0, d if signed else np.abs(d))
 
 
 def chart_euler(F: np.ndarray, label: np.ndarray, n: int) -> np.ndarray:
@@ -166,7 +172,8 @@ def segment_charts(V: np.ndarray, F: np.ndarray, *, max_curvature: float = 0.5, 
     seeds = _voxel_seeds(g, allf, max(1, len(F) // int(faces_per_seed)))
     label = _grow(g, allf, seeds, w)
     label = _disks(V, F, g, label, w)
-    return merge_charts(V, F, g, label, vertex_defects(V, F), max_curvature=max_curvature, sharp_angle=sharp_angle)
+    return merge_charts(V, F, g, label, vertex_defects(V, F, signed=True), max_curvature=max_curvature,
+                        sharp_angle=sharp_angle)
 
 
 def _disks(V, F, g, label, w) -> np.ndarray:

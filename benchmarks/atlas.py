@@ -22,7 +22,8 @@ The meshes (no download: each is made in code or read from ``../shared/scans``):
   along the surface by up to a third of an edge (irregular triangles);
 * ``torus``: trimesh's torus, 96 x 32 sections (genus 1);
 * ``realsense-face``: the RealSense face mesh of ``../shared/scans`` (18,722
-  vertices, holes at the nose; skipped when absent).
+  vertices, holes at the nose; its largest component after flatscan's mesh
+  clean-up; skipped when absent).
 
 Measures, the same function for both outputs (a map ``(x, y)`` in texels of
 every atlas vertex, triangles into them, and the 3D vertex of each):
@@ -86,11 +87,12 @@ def meshes() -> dict:
     }
     face = SCANS / "realsense-face-mesh" / "realsense_face3_sf2_deep_input.obj"
     if face.is_file():
-        def _face():
+        def _face():  # flatscan's mesh clean-up (the largest component), in metres, the file's winding
             from flatscan.sources.mesh.meshfile import read_mesh
+            from flatscan.sources.mesh.surface import surface_from_mesh_file
 
-            mf = read_mesh(face)
-            return mf.V * 1e-3, mf.F
+            surface, _ = surface_from_mesh_file(read_mesh(face), {"units": "mm"})
+            return surface.V, surface.F[:, [0, 2, 1]]
         out["realsense-face"] = _face
     return out
 

@@ -132,3 +132,20 @@ def test_a_textured_closed_mesh_is_baked_through_its_own_uvs(tmp_path):
     px = np.clip((VT[:, 0] * w).astype(int), 0, w - 1), np.clip(((1 - VT[:, 1]) * h).astype(int), 0, h - 1)
     got = tex[px[1], px[0]][:, :2]
     assert np.abs(got - want).max() < 0.03  # to a texel of either image
+
+
+def test_a_range_capture_gets_an_atlas_when_asked_its_texture_from_the_capture(tmp_path):
+    from flatscan.run import process_scan
+
+    scan = synthetic.write_scan_folder(synthetic.sinsin(40, amplitude=0.05), tmp_path / "sinsin")
+    out = tmp_path / "out"
+    out.mkdir()
+    s = process_scan(scan, out, settings_from({"metrics": {"pair_samples": 2000}, "atlas": {"mode": "always"},
+                                               "landmarks": {"grid": [5, 5]}}))
+    m = json.loads((out / "metrics.json").read_text())
+    assert s["quality"] == "atlas" and m["atlas"]["reason"] == "atlas.mode: always"
+    assert m["texture"]["source"] == "capture" and m["grid"]["capture"]["grid"] == [40, 40]
+    assert m["atlas"]["flips"] == 0 and m["atlas"]["overlap_texels"] == 0 and m["atlas"]["area_kept"] == 1.0
+    _, _, _, _, area, cover = _judge(out)
+    assert (area > 0).all() and cover.max() == 1
+    assert (out / "chessboard_overlay.png").is_file()  # the chessboard mapped back onto the capture

@@ -77,3 +77,12 @@ def test_a_fold_free_one_map_that_overlaps_itself_gives_way_to_an_atlas():
     V[:, 2] = np.linalg.norm(ST, axis=1)  # any surface: the map is judged, not the surface
     assert map_reason(Surface("strip", V, F), ST) == \
         "its one map overlaps itself (its boundary crosses itself: texels covered twice)"
+
+
+def test_a_sphere_with_a_small_hole_is_nearly_closed_a_hemisphere_is_not():
+    V, F = shapes.sphere(3)
+    c = (V[F].mean(axis=1) @ [0, 0, 1.0])
+    why = atlas_reason(Surface("holed", V, F[c < 0.95]))  # a hole round the north pole
+    assert why is not None and why.startswith("it holds 12.") and why.endswith("a closed surface with holes, no one disk")
+    assert atlas_reason(Surface("half", V, F[c < -0.05])) is None  # a little less than a hemisphere
+    assert atlas_reason(Surface("holed", V, F[c < 0.95]), _with(refine="none")) is None

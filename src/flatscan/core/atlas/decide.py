@@ -5,7 +5,10 @@ result; it needs a disk. :func:`atlas_reason` says, before any flattening,
 that the surface is no disk -- closed, with handles (genus above 0), or a
 disk whose longest inner boundary loop is more than
 ``quality.max_inner_loop_ratio`` of the outer one (a tube, or a full-frame
-scene: the quality verdict's inner-loop rule). :func:`map_reason` says,
+scene: the quality verdict's inner-loop rule), or a disk holding more
+Gaussian curvature than a hemisphere (a closed surface with small holes,
+such as a scanned bunny: its one map could only be very distorted).
+:func:`map_reason` says,
 after the one map is made, that it is not good enough: the injective
 refinement left folded triangles, the map overlaps itself (fold-free, but
 its boundary crosses itself, so some texels would be covered twice), or its
@@ -61,7 +64,11 @@ def atlas_reason(surface: Surface, settings: Settings = Settings()) -> str | Non
         return f"a closed surface of genus {g} (no boundary): no one disk"
     if g > 0:
         return f"genus {g} (handles): no one disk"
-    if settings.refine == "none" or len(loops) < 2:
+    if settings.refine == "none":
+        return None
+    if (why := _nearly_closed(surface)) is not None:
+        return why
+    if len(loops) < 2:
         return None
     V = surface.V
     lengths = sorted((float(np.linalg.norm(V[lp] - V[np.roll(lp, -1)], axis=1).sum()) for lp in loops), reverse=True)
@@ -70,6 +77,17 @@ def atlas_reason(surface: Surface, settings: Settings = Settings()) -> str | Non
     if ratio > limit:
         return (f"{len(loops)} boundary loops, the longest inner one {100 * ratio:.0f} % of the outer "
                 f"(limit {100 * limit:g} %): a tube or a scene, no one disk")
+    return None
+
+
+def _nearly_closed(surface: Surface) -> str | None:
+    """A disk holding more Gaussian curvature than a hemisphere (2 pi sr): a closed surface with small holes."""
+    from flatscan.core.atlas.segment import vertex_defects
+
+    k = float(vertex_defects(surface.V, surface.F, signed=True).sum())
+    if k > 2 * np.pi:
+        return (f"it holds {k:.2f} sr of Gaussian curvature, more than a hemisphere (2 pi): a closed surface "
+                "with holes, no one disk")
     return None
 
 

@@ -48,7 +48,7 @@ _BEND_WEIGHT = 4.0
 
 def vertex_defects(V: np.ndarray, F: np.ndarray, *, signed: bool = False) -> np.ndarray:
     """Angle defect ``2 pi - sum of angles`` of each vertex (its absolute value unless ``signed``), 0 on the
-    mesh's boundary; shape (n,), steradians (integrated Gaussian curvature)."""
+    mesh's boundary (and at a vertex of no triangle); shape (n,), steradians (integrated Gaussian curvature)."""
     n = len(V)
     P = V[F]
     ang = np.empty((len(F), 3))
@@ -65,6 +65,7 @@ def vertex_defects(V: np.ndarray, F: np.ndarray, *, signed: bool = False) -> np.
     one = cnt[inv] == 1
     bnd[a[one]] = True
     bnd[b[one]] = True
+    bnd[np.bincount(F.ravel(), minlength=n) == 0] = True  # a vertex of no triangle holds no curvature either
     d = 2 * np.pi - total
     return np.where(bnd, 0.0, d if signed else np.abs(d))
 

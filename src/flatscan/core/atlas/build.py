@@ -7,7 +7,7 @@
 3. splits in two, and flattens again, every chart whose map folds a
    triangle, overlaps itself (a texel covered twice) or has an L2 stretch
    above ``atlas.max_stretch`` -- until every chart passes or is one
-   triangle;
+   triangle, or (the stretch alone) the split stopped helping;
 4. packs the charts into one image (xatlas's packer) at the texture's pixel
    size, ``atlas.gutter`` texels apart.
 
@@ -19,6 +19,7 @@ h * pixel)`` with ``size = (h, w)``.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -37,6 +38,12 @@ __all__ = ["Atlas", "build_atlas"]
 
 # Rounds of splitting the charts that fail their check.
 _MAX_ROUNDS = 12
+# The injective refinement of a chart stops at this relative energy change (or injective.tol, if looser):
+# on a 6,809-vertex sphere chart 1e-6 took 4.3 s and 1e-4 1.2 s for the same L2 stretch (1.00224).
+_CHART_TOL = 1e-4
+# ... and after at most this many iterations (50 there: the same L2, 1.2 s); the refinement's linear solves are
+# 90 % of an atlas's time on a scan.
+_CHART_MAX_ITER = 40
 # Side of an untextured mesh's atlas, texels (before texture.scale).
 _AUTO_SIDE = 1024
 
@@ -100,24 +107,36 @@ def _passes(cm: ChartMap, max_stretch: float) -> bool:
 
 
 def _flattened_charts(surface: Surface, label: np.ndarray, settings: Settings, g) -> list[ChartMap]:
-    """Every chart flattened; those failing their check split and flattened again (step 3)."""
+    """Every chart flattened; those failing their check split and flattened again (step 3).
+
+    A chart over the stretch bound alone (fold-free, not overlapping) is kept when splitting its parent
+    removed less than a fifth of the parent's stretch above 1: a scan's noise, unlike curvature, does not
+    get less by cutting, and splitting on would cut a noisy surface into single triangles.
+    """
     a = settings.atlas
-    todo = [np.flatnonzero(label == c) for c in range(int(label.max()) + 1)]
+    inj = settings.injective
+    settings = dataclasses.replace(settings, injective=dataclasses.replace(
+        inj, tol=max(inj.tol, _CHART_TOL), max_iter=min(inj.max_iter, _CHART_MAX_ITER)))
+    todo = [(np.flatnonzero(label == c), np.inf) for c in range(int(label.max()) + 1)]
     done: list[ChartMap] = []
     for _ in range(_MAX_ROUNDS):
         nxt = []
-        for faces in todo:
+        for faces, parent in todo:
             cm = flatten_chart(surface.V, surface.F, faces, settings, landmarks=a.chart_landmarks)
-            if len(faces) == 1 or _passes(cm, a.max_stretch):
+            ok = _passes(cm, a.max_stretch)
+            if not ok and not cm.folded and cm.stretch_l2 > a.max_stretch and \
+                    cm.stretch_l2 - 1 > 0.8 * (parent - 1) and not self_overlapping(cm.ST, cm.local_F):
+                ok = True  # the split did not help: noise, not curvature
+            if len(faces) == 1 or ok:
                 done.append(cm)
                 continue
             half = split_chart(g, faces)
-            nxt += [faces[half == 0], faces[half == 1]]
-        todo = [f for f in nxt if len(f)]
+            nxt += [(faces[half == 0], cm.stretch_l2), (faces[half == 1], cm.stretch_l2)]
+        todo = [(f, p) for f, p in nxt if len(f)]
         if not todo:
             break
     else:
-        done += [flatten_chart(surface.V, surface.F, f, settings, landmarks=a.chart_landmarks) for f in todo]
+        done += [flatten_chart(surface.V, surface.F, f, settings, landmarks=a.chart_landmarks) for f, _ in todo]
     done.sort(key=lambda cm: int(cm.faces.min()))
     return done
 

@@ -39,7 +39,7 @@ def test_the_catalog_names_every_output_once_in_the_settings_order():
     files = [f for e in CATALOG for f in e.files]
     assert len(files) == len(set(files))
     assert [f for f, _ in FIGURES] == ["flat_texture.png", "chessboard_overlay.png", "geodesic_vs_flat.png",
-                                       "distortion.png"]
+                                       "distortion.png", "atlas_seams.png"]
     assert [e.name for e in selected(["mesh"])] == ["flat_texture", "flat_chessboard", "mesh"]
     assert files_for(["landmarks", "st_map"]) == ("st_map.exr", "landmarks.json")
     with pytest.raises(ValueError, match="^outputs: unknown output 'meshes'; expected one of flat_texture, "):

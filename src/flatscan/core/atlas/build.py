@@ -41,6 +41,8 @@ _MAX_ROUNDS = 12
 # The injective refinement of a chart stops at this relative energy change (or injective.tol, if looser):
 # on a 6,809-vertex sphere chart 1e-6 took 4.3 s and 1e-4 1.2 s for the same L2 stretch (1.00224).
 _CHART_TOL = 1e-4
+# A chart holding less curvature than this (steradians) whose split did not lower its stretch: noise.
+_NOISE_CURVATURE = 0.25
 # ... and after at most this many iterations (50 there: the same L2, 1.2 s); the refinement's linear solves are
 # 90 % of an atlas's time on a scan.
 _CHART_MAX_ITER = 40
@@ -109,10 +111,20 @@ def _passes(cm: ChartMap, max_stretch: float) -> bool:
 def _flattened_charts(surface: Surface, label: np.ndarray, settings: Settings, g) -> list[ChartMap]:
     """Every chart flattened; those failing their check split and flattened again (step 3).
 
-    A chart over the stretch bound alone (fold-free, not overlapping) is kept when splitting its parent
-    removed less than a fifth of the parent's stretch above 1: a scan's noise, unlike curvature, does not
-    get less by cutting, and splitting on would cut a noisy surface into single triangles.
+    A chart over the stretch bound alone (fold-free, not overlapping) is kept when it holds little curvature
+    (under ``_NOISE_CURVATURE`` sr at its interior vertices) and splitting its parent removed less than a
+    twentieth of the parent's stretch above 1: a scan's noise, unlike curvature, does not get less by
+    cutting, and splitting on would cut a noisy surface into single triangles.
     """
+    from flatscan.core.atlas.segment import vertex_defects
+
+    defect = vertex_defects(surface.V, surface.F, signed=True)
+    degree = np.bincount(surface.F.ravel(), minlength=surface.n_vertices)
+
+    def curvature(cm: ChartMap) -> float:
+        inner = np.bincount(cm.local_F.ravel(), minlength=len(cm.vertices)) == degree[cm.vertices]
+        return abs(float(defect[cm.vertices[inner]].sum()))
+
     a = settings.atlas
     inj = settings.injective
     settings = dataclasses.replace(settings, injective=dataclasses.replace(
@@ -125,7 +137,8 @@ def _flattened_charts(surface: Surface, label: np.ndarray, settings: Settings, g
             cm = flatten_chart(surface.V, surface.F, faces, settings, landmarks=a.chart_landmarks)
             ok = _passes(cm, a.max_stretch)
             if not ok and not cm.folded and cm.stretch_l2 > a.max_stretch and \
-                    cm.stretch_l2 - 1 > 0.8 * (parent - 1) and not self_overlapping(cm.ST, cm.local_F):
+                    cm.stretch_l2 - 1 > 0.95 * (parent - 1) and curvature(cm) < _NOISE_CURVATURE and \
+                    not self_overlapping(cm.ST, cm.local_F):
                 ok = True  # the split did not help: noise, not curvature
             if len(faces) == 1 or ok:
                 done.append(cm)

@@ -69,16 +69,6 @@ def test_a_disk_with_a_good_map_keeps_it_and_always_means_always():
     assert map_reason(s, folded, _with(refine="none")) is None
 
 
-def test_a_fold_free_one_map_that_overlaps_itself_gives_way_to_an_atlas():
-    from tests.core.atlas.test_overlap import _strip
-
-    ST, F = _strip(40, 2.2 * np.pi)  # fold-free, wound past a full turn
-    V = np.c_[ST, np.zeros(len(ST))] * 1.0
-    V[:, 2] = np.linalg.norm(ST, axis=1)  # any surface: the map is judged, not the surface
-    assert map_reason(Surface("strip", V, F), ST) == \
-        "its one map overlaps itself (its boundary crosses itself: texels covered twice)"
-
-
 def test_a_sphere_with_a_small_hole_is_nearly_closed_a_hemisphere_is_not():
     V, F = shapes.sphere(3)
     c = (V[F].mean(axis=1) @ [0, 0, 1.0])

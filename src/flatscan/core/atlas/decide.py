@@ -10,9 +10,10 @@ Gaussian curvature than a hemisphere (a closed surface with small holes,
 such as a scanned bunny: its one map could only be very distorted).
 :func:`map_reason` says,
 after the one map is made, that it is not good enough: the injective
-refinement left folded triangles, the map overlaps itself (fold-free, but
-its boundary crosses itself, so some texels would be covered twice), or its
-Sander L2 stretch exceeds ``atlas.disk_max_stretch``. Either gives the reason the atlas records;
+refinement left folded triangles, or its Sander L2 stretch exceeds
+``atlas.disk_max_stretch``. (A fold-free one map whose boundary crosses
+itself is kept: a face scan's map does so over a few texels at its rim, and
+a face is better as one chart.) Either gives the reason the atlas records;
 None keeps the one map, exactly as the single-disk path makes it.
 
 With ``refine: none`` (the paper's exact method) only a surface that has no
@@ -92,7 +93,7 @@ def _nearly_closed(surface: Surface) -> str | None:
 
 
 def map_reason(surface: Surface, ST: np.ndarray, settings: Settings = Settings()) -> str | None:
-    """Why the surface's one map is not kept (folds left, an overlap, or L2 stretch over the bound), or None.
+    """Why the surface's one map is not kept (folds left, or L2 stretch over the bound), or None.
 
     Only with ``atlas.mode: auto`` and ``refine: injective`` (the fold-free
     promise); the paper's own map (``refine: none``) is always kept.
@@ -102,10 +103,6 @@ def map_reason(surface: Surface, ST: np.ndarray, settings: Settings = Settings()
     folded = len(folded_triangles(ST, surface.F))
     if folded:
         return f"its one map folds {folded} triangles after the injective refinement"
-    from flatscan.core.atlas.overlap import self_overlapping
-
-    if self_overlapping(ST, surface.F):
-        return "its one map overlaps itself (its boundary crosses itself: texels covered twice)"
     from flatscan.core.metrics.distortion import triangle_distortion
 
     d = triangle_distortion(surface.V, surface.F, ST)

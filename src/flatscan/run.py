@@ -48,7 +48,9 @@ from flatscan.core import sample_pairs_stress
 from flatscan.core import Settings
 from flatscan.core import Surface
 from flatscan.core import texture_stage
+from flatscan.core.atlas.decide import atlas_reason, map_reason
 from flatscan.errors import ScanError
+from flatscan.run_atlas import flatten_atlas
 from flatscan.sources import MeshSource, RangeSource, as_source
 
 __all__ = ["STAGES", "MeshSource", "RangeSource", "StageClock", "flatten_scan", "process_mesh_file",
@@ -139,6 +141,8 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
         name = source.name
         surface, level = _surface(source, settings, clock)  # read
         name = surface.name
+        if (why := atlas_reason(surface, settings)) is not None:  # no one disk: an atlas (flatscan.run_atlas)
+            return flatten_atlas(surface, out_dir, settings, clock, why, board_image=_board_image(settings))
 
         clock.start("geodesic")  # flatten
         geo = surface if level is None else level.mesh  # the mesh the geodesics run on
@@ -148,6 +152,8 @@ def flatten_scan(source, out_dir, settings: Settings = Settings(), *,
         clock.start("flatten", report=False)
         flat = flatten(surface, settings, solver, level=level, advance=getattr(progress, "advance", None))
         clock.seconds.update(flat.seconds)
+        if (why := map_reason(surface, flat.ST, settings)) is not None:  # one map, not good enough: an atlas
+            return flatten_atlas(surface, out_dir, settings, clock, why, board_image=_board_image(settings))
 
         # Measure, and the images: stages metrics and texture side by side, independent (both read the
         # flattening only), and neither keeps both cores busy all the time (Python between kernels,

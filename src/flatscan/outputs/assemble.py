@@ -23,7 +23,7 @@ from flatscan.outputs import metrics as M
 from flatscan.outputs.data import OutputData, fig5_pairs, grid_landmarks_document, point_landmarks_document
 from flatscan.outputs.sections import summary_section
 
-__all__ = ["metrics_document", "output_data"]
+__all__ = ["metrics_document", "output_data", "surface_sections"]
 
 
 def metrics_document(surface: Surface, flat: Flattening, tex: TextureImages, sections: dict, settings: Settings,
@@ -55,21 +55,7 @@ def metrics_document(surface: Surface, flat: Flattening, tex: TextureImages, sec
                               n_landmarks=flat.landmarks.k, stress=sections["stress1"], mds=sections["mds"],
                               foldovers=tex.raster.n_foldovers, texture_size=tex.raster.size, quality=q,
                               geodesic_step=(1 if flat.level is None else flat.level.step) if grid else None)
-    cl = surface.cleaning
-    details = cl.details if not grid else {}
-    surf = M.SurfaceCounts(vertices=surface.n_vertices, triangles=surface.n_triangles,
-                           components=1 + len(cl.dropped_component_sizes),
-                           dropped_component_sizes=tuple(int(c) for c in cl.dropped_component_sizes[:49]),
-                           boundary_loops=details.get("boundary_loops", q.boundary_loops),
-                           nonmanifold_vertices=details.get("nonmanifold_vertices", 0))
-    cleaning = M.CleaningCounts(
-        dropped_components=len(cl.dropped_component_sizes), depth_jump_triangles=cl.depth_jump_triangles,
-        filters=cl.details.get("filters") if grid else None, cut_plane_triangles=cl.cut_plane_triangles,
-        nonmanifold_edges=details.get("nonmanifold_edges"), nonmanifold_triangles=cl.nonmanifold_triangles,
-        degenerate_triangles=cl.degenerate_triangles, duplicate_triangles=cl.duplicate_triangles,
-        unreferenced_vertices=cl.unreferenced_vertices, inconsistent_edges=details.get("inconsistent_edges"),
-        nonmanifold_vertices=cl.nonmanifold_vertices, hinged_pieces=cl.hinged_pieces,
-        hinged_triangles=cl.hinged_triangles, fan_triangles=cl.fan_triangles)
+    shared = surface_sections(surface, q)
     texture = M.TextureInfo(source=tex.source, pixel_size_m=tex.pixel, size=tuple(tex.raster.size),
                             bounds_st_m=tuple(tex.bounds), foldover_triangles=int(tex.raster.n_foldovers))
     lm = flat.landmarks
@@ -90,8 +76,34 @@ def metrics_document(surface: Surface, flat: Flattening, tex: TextureImages, sec
         orientation = {"rule": flat.orientation.rule, "mirrored_from_classical": flat.orientation.mirrored,
                        "positive_area_fraction": flat.positive_fraction}
         inputs = dict(mesh_file=dataclasses.replace(surface.info, orientation=orientation))
-    return M.Metrics(summary=summary, surface=surf, cleaning=cleaning, landmarks=landmarks, texture=texture,
-                     settings=settings_to_dict(settings), seconds=seconds, **sections, **inputs)
+    return M.Metrics(summary=summary, landmarks=landmarks, texture=texture, settings=settings_to_dict(settings),
+                     seconds=seconds, **shared, **sections, **inputs)
+
+
+def surface_sections(surface: Surface, quality: M.Quality) -> dict:
+    """The ``surface`` and ``cleaning`` sections of ``metrics.json``, one map or an atlas alike.
+
+    ``quality`` gives the boundary loops of a capture (a mesh file's
+    clean-up counted them itself).
+    """
+    grid = surface.grid is not None
+    q = quality
+    cl = surface.cleaning
+    details = cl.details if not grid else {}
+    surf = M.SurfaceCounts(vertices=surface.n_vertices, triangles=surface.n_triangles,
+                           components=1 + len(cl.dropped_component_sizes),
+                           dropped_component_sizes=tuple(int(c) for c in cl.dropped_component_sizes[:49]),
+                           boundary_loops=details.get("boundary_loops", q.boundary_loops),
+                           nonmanifold_vertices=details.get("nonmanifold_vertices", 0))
+    cleaning = M.CleaningCounts(
+        dropped_components=len(cl.dropped_component_sizes), depth_jump_triangles=cl.depth_jump_triangles,
+        filters=cl.details.get("filters") if grid else None, cut_plane_triangles=cl.cut_plane_triangles,
+        nonmanifold_edges=details.get("nonmanifold_edges"), nonmanifold_triangles=cl.nonmanifold_triangles,
+        degenerate_triangles=cl.degenerate_triangles, duplicate_triangles=cl.duplicate_triangles,
+        unreferenced_vertices=cl.unreferenced_vertices, inconsistent_edges=details.get("inconsistent_edges"),
+        nonmanifold_vertices=cl.nonmanifold_vertices, hinged_pieces=cl.hinged_pieces,
+        hinged_triangles=cl.hinged_triangles, fan_triangles=cl.fan_triangles)
+    return dict(surface=surf, cleaning=cleaning)
 
 
 def output_data(surface: Surface, flat: Flattening, tex: TextureImages) -> OutputData:

@@ -90,6 +90,8 @@ def _value(hint, v, path: str):
     if typing.get_origin(hint) is tuple:
         if not isinstance(v, list):
             raise MetricsSchemaError(f"{path}: expected a list, got {type(v).__name__}")
+        if args and dataclasses.is_dataclass(args[0]):  # a tuple of sections (the atlas's charts)
+            return tuple(from_plain(args[0], x, f"{path}[{i}].") for i, x in enumerate(v))
         return tuple(v)
     if hint is float:
         if v is None or isinstance(v, bool) or not isinstance(v, (int, float)):

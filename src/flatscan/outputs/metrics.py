@@ -25,10 +25,11 @@ from dataclasses import dataclass, field
 from flatscan.outputs.doctree import MetricsSchemaError, from_plain, to_plain
 
 from flatscan.core.provenance import CaptureInfo, MeshFileInfo
+from flatscan.outputs.atlas_metrics import AtlasInfo, AtlasChart
 
 __all__ = ["SCHEMA_VERSION", "Metrics", "Summary", "SurfaceCounts", "CleaningCounts", "LandmarkInfo", "Smacof",
            "Refinement", "Mds", "Stress1", "Distortion", "TextureInfo", "Quality", "CaptureInfo", "GeodesicLevelInfo",
-           "GridInfo", "MeshFileInfo", "SequenceAlignment", "MetricsSchemaError"]
+           "GridInfo", "MeshFileInfo", "SequenceAlignment", "AtlasInfo", "AtlasChart", "MetricsSchemaError"]
 
 #: Version of the layout below; version 1 is the unversioned dictionary of flatscan before the schema.
 SCHEMA_VERSION = 3
@@ -53,7 +54,7 @@ class Summary:
     negative_mass: float | None
     foldovers: int
     flat_texture_size: tuple[int, ...]
-    quality: str = "ok"  # "ok" or "warning"
+    quality: str = "ok"  # "ok", "warning" or "atlas"
     quality_reasons: str = ""  # the reasons, "; "-joined
     geodesic_step: int | None = None  # range captures: pixels between geodesic-level vertices
     seconds: float | None = None  # the whole scan
@@ -214,7 +215,7 @@ class TextureInfo:
 class Quality:
     """The verdict on a flattening (:func:`flatscan.outputs.quality.assess`)."""
 
-    verdict: str  # "ok" or "warning"
+    verdict: str  # "ok", "warning", or "atlas" (no disk: an atlas of fold-free charts, see the atlas section)
     reasons: tuple[str, ...] = ()
     foldover_fraction: float | None = None
     collapsed_area_fraction: float | None = None
@@ -286,6 +287,7 @@ class Metrics:
     grid: GridInfo | None = None
     mesh_file: MeshFileInfo | None = None
     sequence: SequenceAlignment | None = None
+    atlas: AtlasInfo | None = None  # surfaces that are no disk (quality verdict "atlas")
     schema_version: int = SCHEMA_VERSION
 
     def __post_init__(self):

@@ -56,8 +56,10 @@ class MeshSource:
         return read_mesh(self.path, texture=opts.texture, allow_outside_paths=self.allow_outside_paths)
 
     def surface(self, mf: MeshFile, settings=None) -> Surface:
-        """The file cleaned into a :class:`Surface` (:func:`surface_from_mesh_file`; ``settings`` unused)."""
-        return surface_from_mesh_file(mf, self.options, name=self.name)
+        """The file cleaned into a :class:`Surface` (:func:`surface_from_mesh_file`; a closed one kept for an
+        atlas unless ``settings.atlas.mode`` is ``never``)."""
+        keep = settings is not None and settings.atlas.mode != "never"  # a closed surface gets an atlas
+        return surface_from_mesh_file(mf, self.options, name=self.name, closed="keep" if keep else "error")
 
 
 def _vertex_uv_pixels(corner_rc: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
@@ -88,7 +90,8 @@ def _cleaning(clean: CleanMesh) -> Cleaning:
                     messages=rep.messages, details=rep.to_dict())
 
 
-def surface_from_mesh_file(mf: MeshFile, options=None, *, name: str | None = None) -> Surface:
+def surface_from_mesh_file(mf: MeshFile, options=None, *, name: str | None = None,
+                           closed: str = "error") -> Surface:
     """Clean a mesh file and make it a :class:`Surface` (metres, package winding).
 
     Parameters
@@ -100,6 +103,9 @@ def surface_from_mesh_file(mf: MeshFile, options=None, *, name: str | None = Non
         :func:`flatscan.config.mesh_options.parse_mesh_options`).
     name : str, optional, keyword-only
         The scan's name (default: the file name).
+    closed : {"error", "keep"}, keyword-only
+        A closed surface: refused, or kept (it gets an atlas,
+        :mod:`flatscan.core.atlas`); see :func:`flatscan.core.mesh.checks.clean_mesh`.
 
     Returns
     -------
@@ -119,7 +125,7 @@ def surface_from_mesh_file(mf: MeshFile, options=None, *, name: str | None = Non
         ``orientation: uv`` is asked of a mesh without texture coordinates.
     """
     opts = parse_mesh_options(options)
-    clean = clean_mesh(mf.V, mf.F, nonmanifold=opts.nonmanifold, cut_plane=opts.cut_plane)
+    clean = clean_mesh(mf.V, mf.F, nonmanifold=opts.nonmanifold, cut_plane=opts.cut_plane, closed=closed)
     if clean.report.kept_vertices < _MIN_VERTICES:
         raise ValueError(f"the kept component has only {clean.report.kept_vertices} vertices")
     Fp = clean.F[:, [0, 2, 1]]  # package winding

@@ -105,7 +105,8 @@ def test_a_version_2_document_is_refused_saying_what_version_3_added():
         M.Metrics.from_dict({**doc, "schema_version": 2})
     assert str(err.value) == ("schema_version 2 is not supported; this flatscan reads version 3 (version 3 added the "
                               "'sequence' section (a sequence frame's motion into the reference plane; null for a "
-                              "single scan)); run the scan again")
+                              "single scan), the 'atlas' section, mds.refinement.boundary_overlaps, "
+                              "quality.dropped_fraction and mesh_file.resolved_paths); run the scan again")
     assert M.Metrics.from_dict({**doc, "schema_version": 3}).sequence is None  # the section is optional
 
 

@@ -36,7 +36,8 @@ SCHEMA_VERSION = 3
 
 #: What each earlier version lacks, for the message that refuses it.
 _CHANGES = {2: "version 3 added the 'sequence' section (a sequence frame's motion into the reference plane; "
-               "null for a single scan)"}
+               "null for a single scan), the 'atlas' section, mds.refinement.boundary_overlaps, "
+               "quality.dropped_fraction and mesh_file.resolved_paths"}
 
 
 @dataclass(frozen=True)

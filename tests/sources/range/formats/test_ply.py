@@ -140,14 +140,10 @@ def test_the_ascii_fast_path_reads_what_plyfile_reads(tmp_path):
         read_range_grid_ply(tmp_path / "two.ply")
 
 
-def test_bun000_reads_the_same_through_the_fast_path():
-    from pathlib import Path
-
+def test_bun000_reads_the_same_through_the_fast_path(shared_scans):
     from flatscan.sources.range.formats.ply import _read_plyfile
 
-    path = Path(__file__).resolve().parents[3] / ".." / "shared" / "scans" / "stanford-bunny-rangegrid" / "bun000.ply"
-    if not path.is_file():
-        pytest.skip("../shared/scans is not present")
+    path = shared_scans / "stanford-bunny-rangegrid" / "bun000.ply"
     data = read_range_grid_ply(path)
     _, points, index, _, rows, cols = _read_plyfile(path)
     assert data.shape == (rows, cols) == (400, 512) and data.meta["samples"] == 40256 == (index >= 0).sum()

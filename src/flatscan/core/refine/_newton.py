@@ -129,7 +129,7 @@ def _rescale(X, energy):
     return c + s * (X - c)
 
 
-def newton(X, energy, F, max_iter, tol, *, hessian=None, reuse=0, admissible=None):
+def newton(X, energy, F, max_iter, tol, *, hessian=None, reuse=0, admissible=None, lazy=False):
     """Projected Newton from a fold-free ``X``: every iterate keeps every signed area positive.
 
     Stops when a step lowers the energy by less than ``tol`` times it (a
@@ -139,15 +139,50 @@ def newton(X, energy, F, max_iter, tol, *, hessian=None, reuse=0, admissible=Non
     takes the full Newton step (a step cut by the area bound or backtracked
     refreshes it). With ``admissible`` (a test of a map), a step it refuses
     is halved like one that does not lower the energy enough (the boundary
-    overlap test, :mod:`flatscan.core.refine.overlap`). Returns X, the
-    energies, the min signed areas of the iterates, converged, reason.
+    overlap test, :mod:`flatscan.core.refine.overlap`). With ``lazy`` too,
+    the test binds only when an admissible ``X`` would otherwise end
+    inadmissible: the steps run unguarded (the test applied once to each
+    accepted step), and when the end fails it the guarded search resumes
+    from the iteration whose step first failed it. Up to there the guarded
+    run takes the same steps, so this is the result of running guarded from
+    ``X`` (the minimisation is deterministic) without repeating its common
+    start. Returns X, the energies, the min signed areas of the iterates,
+    converged, reason.
     """
     hess = hessian or Hessian(F, len(X))
     E, G = energy.grad(X)
+    first = dict(X=X, E=E, G=G, k=0, n=1, age=reuse, solve=None, t=0.0)
     hist, amin = [E], [float(signed_areas(X, F).min())]
+    if not lazy or admissible is None:
+        return _run(first, hist, amin, energy, F, max_iter, tol, hess, reuse, admissible, None)
+    if not admissible(X):  # an inadmissible start is never guarded
+        return _run(first, hist, amin, energy, F, max_iter, tol, hess, reuse, None, None)
+    snap = []
+    out = _run(dict(first), hist, amin, energy, F, max_iter, tol, hess, reuse, None, (admissible, snap))
+    if admissible(out[0]):
+        return out
+    state = snap[0] if snap else first
+    hist, amin = hist[:state["n"]], amin[:state["n"]]
+    return _run(state, hist, amin, energy, F, max_iter, tol, hess, reuse, admissible, None)
+
+
+def _trial(X, P, t, E, slope, energy, admissible):
+    """``(X + t P, its energy or None, accepted)``: Armijo's decrease and ``admissible``, the test first
+    (a refused trial needs no energy; the verdict is the same in either order)."""
+    Xn = X + t * P
+    if admissible is not None and not admissible(Xn):
+        return Xn, None, False
+    En = energy(Xn)
+    return Xn, En, bool(En <= E + _ARMIJO * t * slope)
+
+
+def _run(state, hist, amin, energy, F, max_iter, tol, hess, reuse, admissible, watch):
+    """The iterations of :func:`newton` from ``state`` on; ``watch = (test, snaps)`` saves the state
+    before the first iteration whose accepted step fails ``test`` into ``snaps``."""
+    X, E, G, age, solve, t = (state[k] for k in ("X", "E", "G", "age", "solve", "t"))
     reason, converged = f"max_iter ({max_iter}) reached", False
-    age, solve, t = reuse, None, 0.0
-    for _ in range(max_iter):
+    for k in range(state["k"], max_iter):
+        here = dict(X=X, E=E, G=G, k=k, n=len(hist), age=age, solve=solve, t=t)
         if age >= reuse or solve is None or t < 1.0:  # a cut or backtracked step: far from the optimum
             solve, age = hess.factor(X, energy), 0
         age += 1
@@ -165,17 +200,18 @@ def newton(X, energy, F, max_iter, tol, *, hessian=None, reuse=0, admissible=Non
             break
         bound = _STEP_FRACTION * K.max_step(X, P, F)
         t = min(1.0, bound)
-        Xn = X + t * P
-        En = energy(Xn)
-        ok = lambda: En <= E + _ARMIJO * t * slope and (admissible is None or admissible(Xn))
-        while not ok() and t > 1e-12:
+        Xn, En, good = _trial(X, P, t, E, slope, energy, admissible)
+        while not good and t > 1e-12:
             t *= 0.5
-            Xn = X + t * P
+            Xn, En, good = _trial(X, P, t, E, slope, energy, admissible)
+        if En is None:  # (the last trial was refused before its energy was needed)
             En = energy(Xn)
-        if not (En < E and ok()):
+        if not (En < E and good):
             reason, converged = ("the line search made no progress" if not En < E else
                                  "every shorter step ran the boundary over itself (it stops at the contact)"), True
             break
+        if watch is not None and not watch[1] and not watch[0](Xn):
+            watch[1].append(here)
         if hess.free is None:  # (a patch with pinned vertices is not rescaled)
             Xs = _rescale(Xn, energy)
             Es = energy(Xs)

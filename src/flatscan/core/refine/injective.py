@@ -373,12 +373,11 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
                                boundary_overlaps=boundary_overlaps(ST0, F))
     base = X if start in ("given", "repaired") else ST0
     edges = boundary_edges(F)
-    Y, hist, amin, converged, reason = newton(X, energy, F, int(max_iter) - used, float(tol), reuse=_REUSE)
-    if boundary_overlaps(Y, F, edges) and not boundary_overlaps(X, F, edges):
-        # the minimum ran the boundary over itself: again, refusing every step that would (the result is then
-        # globally injective, stopped where two parts of the boundary meet)
-        Y, hist, amin, converged, reason = newton(X, energy, F, int(max_iter) - used, float(tol), reuse=_REUSE,
-                                                  admissible=lambda Z: boundary_overlaps(Z, F, edges) == 0)
+    # when the minimum would run the boundary over itself (and X does not), the steps from the first one that
+    # did are searched again refusing every step that would (the result is then globally injective, stopped
+    # where two parts of the boundary meet): newton's lazy guard, the guarded run without its common start
+    Y, hist, amin, converged, reason = newton(X, energy, F, int(max_iter) - used, float(tol), reuse=_REUSE,
+                                              admissible=lambda Z: boundary_overlaps(Z, F, edges) == 0, lazy=True)
     mb, my = _measured(V, F, base, lvs, Ds), _measured(V, F, Y, lvs, Ds)
     if not _better(my, mb):
         # never worse: the global result is written only when it beats the start, measured as metrics.json does

@@ -133,7 +133,7 @@ def newton(X, energy, F, max_iter, tol, *, hessian=None, reuse=0, admissible=Non
     """Projected Newton from a fold-free ``X``: every iterate keeps every signed area positive.
 
     Stops when a step lowers the energy by less than ``tol`` times it (a
-    step not cut by the area bound), or when the Newton decrement
+    step not cut by the area bound, or one ``admissible`` shortened), or when the Newton decrement
     ``-G . P / 2`` falls below ``tol`` times the energy. With ``reuse``, a
     factorisation serves up to that many steps in a row as long as each
     takes the full Newton step (a step cut by the area bound or backtracked
@@ -168,10 +168,11 @@ def newton(X, energy, F, max_iter, tol, *, hessian=None, reuse=0, admissible=Non
 
 def _trial(X, P, t, E, slope, energy, admissible):
     """``(X + t P, its energy or None, accepted)``: Armijo's decrease and ``admissible``, the test first
-    (a refused trial needs no energy; the verdict is the same in either order)."""
+    (a refused trial needs no energy; the verdict is the same in either order); accepted is None for a
+    trial ``admissible`` refused."""
     Xn = X + t * P
     if admissible is not None and not admissible(Xn):
-        return Xn, None, False
+        return Xn, None, None
     En = energy(Xn)
     return Xn, En, bool(En <= E + _ARMIJO * t * slope)
 
@@ -201,9 +202,11 @@ def _run(state, hist, amin, energy, F, max_iter, tol, hess, reuse, admissible, w
         bound = _STEP_FRACTION * K.max_step(X, P, F)
         t = min(1.0, bound)
         Xn, En, good = _trial(X, P, t, E, slope, energy, admissible)
+        refused = good is None
         while not good and t > 1e-12:
             t *= 0.5
             Xn, En, good = _trial(X, P, t, E, slope, energy, admissible)
+            refused = refused or good is None
         if En is None:  # (the last trial was refused before its energy was needed)
             En = energy(Xn)
         if not (En < E and good):
@@ -222,7 +225,10 @@ def _run(state, hist, amin, energy, F, max_iter, tol, hess, reuse, admissible, w
         E, G = energy.grad(X)
         hist.append(E)
         amin.append(float(signed_areas(X, F).min()))
-        if rel < tol and t >= 1.0:
-            reason, converged = f"relative energy decrease {rel:.2e} < tol {tol:g}", True
+        if rel < tol and (t >= 1.0 or refused):
+            # (a step the guard shortened creeps along the contact: on biwi-face-0 13 more steps, each
+            # with its factorisation, took the energy down by 1.3e-7 of itself)
+            reason, converged = (f"relative energy decrease {rel:.2e} < tol {tol:g}"
+                                 + (" along the boundary's contact with itself" if t < 1.0 else "")), True
             break
     return X, np.asarray(hist), np.asarray(amin), converged, reason

@@ -67,3 +67,31 @@ def test_the_refinement_reports_and_keeps_a_simple_boundary():
     V, F, D, lv, _ = _coil_energy(0.01)
     r = refine_injective(V, F, V[:, :2].copy(), D, lv, mu=0.01)
     assert r.fold_free and r.boundary_overlaps == 0 == boundary_overlaps(r.ST, F)
+
+
+def test_the_lazy_guard_resumes_the_guarded_run_it_shares_a_start_with():
+    # lazy: unguarded until a step overlaps; the guarded search from there on is the guarded run from X0,
+    # step for step (same energies, same map), without its common start
+    from flatscan.core.refine._newton import newton
+
+    V, F, D, lv, energy = _coil_energy(0.01)
+    X0 = np.ascontiguousarray(V[:, :2])
+    test = lambda Z: boundary_overlaps(Z, F) == 0
+    calls = []
+    counted = lambda Z: calls.append(1) or test(Z)
+    guarded, hist, amin, conv, why = newton(X0, energy, F, 100, 1e-9, admissible=test)
+    lazy, hist_l, amin_l, conv_l, why_l = newton(X0, energy, F, 100, 1e-9, admissible=counted, lazy=True)
+    assert boundary_overlaps(lazy, F) == 0 and len(folded_triangles(lazy, F)) == 0
+    np.testing.assert_array_equal(lazy, guarded)
+    np.testing.assert_array_equal(hist_l, hist)
+    np.testing.assert_array_equal(amin_l, amin)
+    assert (conv_l, why_l) == (conv, why)
+    # an overlapping start is never guarded: the lazy run is then the unguarded one
+    Xo = newton(X0, energy, F, 1, 1e-9)[0]
+    assert boundary_overlaps(Xo, F) > 0
+    free, hist_f, *_ = newton(Xo, energy, F, 100, 1e-9)
+    calls.clear()
+    same, hist_s, *_ = newton(Xo, energy, F, 100, 1e-9, admissible=counted, lazy=True)
+    np.testing.assert_array_equal(same, free)
+    np.testing.assert_array_equal(hist_s, hist_f)
+    assert len(calls) == 1  # the start's test only

@@ -27,7 +27,7 @@ def _flatten(tmp_path, obj, *extra):
 
 def _refused(tmp_path, capsys, obj, message):
     before = snapshot(tmp_path)
-    assert _flatten(tmp_path, obj) == 1  # the scan failed (flatten's exit 1), as for a sidecar's outside path
+    assert _flatten(tmp_path, obj) == 2  # refused as given (flatten exits 2 for a refused input)
     err = capsys.readouterr().err
     assert err.strip().endswith(message), err
     assert changed(before, snapshot(tmp_path)) == [] and not (tmp_path / "out").exists()
@@ -215,7 +215,7 @@ def test_a_fifo_mesh_mtl_or_texture_is_refused_not_waited_on_or_called_missing(t
     fifo.unlink(missing_ok=True)
     os.mkfifo(fifo)
     before = snapshot(tmp_path)
-    assert _flatten(tmp_path, fifo if which == "mesh" else obj) == 1
+    assert _flatten(tmp_path, fifo if which == "mesh" else obj) == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert err.endswith(f"{fifo}: not a regular file (a FIFO); only regular files are read"), err
     assert changed(before, snapshot(tmp_path)) == []
@@ -236,7 +236,7 @@ def test_several_textures_name_the_flag_that_chooses_one(tmp_path, capsys):
     text += ["usemtl A"] + ["f " + " ".join(f"{i + 1}/{i + 1}" for i in f) for f in F[:25]]
     text += ["usemtl B"] + ["f " + " ".join(f"{i + 1}/{i + 1}" for i in f) for f in F[25:]]
     (folder / "two.obj").write_text("\n".join(text) + "\n")
-    assert _flatten(tmp_path, folder / "two.obj") == 1
+    assert _flatten(tmp_path, folder / "two.obj") == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert err.endswith("the faces use 2 textures (a.png, b.png); only one texture per mesh is supported "
                         "(choose one with --texture FILE; in a batch: mesh_options: {texture: FILE})"), err

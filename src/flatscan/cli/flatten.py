@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from flatscan.cli._common import EXIT_FAILED, CommandError, checked_out, error, explain, landmark_count
+from flatscan.cli._common import EXIT_FAILED, EXIT_USAGE, CommandError, checked_out, error, explain, landmark_count
 
 __all__ = ["register", "run", "settings_from_args", "scan_folder_inputs"]
 
@@ -153,7 +153,9 @@ def run(args) -> int:
                          seconds=time.perf_counter() - t0, stages=progress.seconds, summary=summary)
     except ScanError as exc:
         error("flatten", explain(exc, out))
-        return EXIT_FAILED
+        from flatscan.formats.paths import InputRefused
+
+        return EXIT_USAGE if isinstance(exc.cause, InputRefused) else EXIT_FAILED  # refused as given: exit 2
     print(f"flattened {summary['scan']} -> {args.out}")
     if summary.get("quality") == "warning":  # a verdict is never only inside metrics.json
         print(f"flatscan flatten: warning: {summary.get('quality_reasons')}", file=sys.stderr)
@@ -180,7 +182,8 @@ def register(sub) -> None:
             f"depth-jump cut at {d.mesh.jump_factor:g} pixel footprints; captures with more than "
             f"{d.geodesic.max_vertices} mesh vertices run the geodesics on a decimated grid level. "
             "OUT is replaced only when it is a folder flatscan wrote (its run.json) or empty; it may not be, "
-            "lie inside or hold an input. Exit code 0 done, 1 the scan failed, 2 wrong flags or OUT."))
+            "lie inside or hold an input. Exit code 0 done, 1 the scan failed, 2 wrong flags or OUT, or an input refused "
+            "as given (a name leading out of the mesh's folder, a FIFO or folder where a file belongs, several textures)."))
     from flatscan.cli._remote import path_or_url
 
     p.add_argument("scan", type=path_or_url,

@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from flatscan.formats.paths import InputRefused
+
 __all__ = ["ImageHeader", "ImageTooLarge", "DEFAULT_MAX_PIXELS", "image_header", "exr_header",
            "require_regular_file", "check_size", "excerpt"]
 
@@ -87,7 +89,7 @@ def require_regular_file(path: str | Path) -> Path:
     if not stat.S_ISREG(st.st_mode):
         kind = ("a folder" if stat.S_ISDIR(st.st_mode) else "a FIFO" if stat.S_ISFIFO(st.st_mode)
                 else "a device or socket")
-        raise ValueError(f"{path}: not a regular file ({kind}); only regular files are read")
+        raise InputRefused(f"{path}: not a regular file ({kind}); only regular files are read")
     return path
 
 

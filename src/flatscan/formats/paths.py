@@ -14,7 +14,13 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-__all__ = ["OUTSIDE_HINT", "named_file", "local_name"]
+__all__ = ["OUTSIDE_HINT", "InputRefused", "named_file", "local_name"]
+
+
+class InputRefused(ValueError):
+    """An input file flatscan will not read as given: a name leading out of its folder, a FIFO or folder where
+    a file belongs, a mesh naming several textures. ``flatscan flatten`` exits 2 for it (the user's call to
+    change), not 1 (a scan that failed)."""
 
 #: What a refusal advises.
 OUTSIDE_HINT = ("copy the file beside the mesh, or allow it with `allow_outside_paths: true` in the batch "
@@ -51,7 +57,7 @@ def named_file(folder: Path, name: str, *, what: str, where: str, allow_outside:
     if not allow_outside:
         real, root = os.path.realpath(p), os.path.realpath(folder)
         if os.path.commonpath([real, root]) != root:
-            raise ValueError(f"{where}: {what} {name} leads outside the mesh's folder {folder} "
+            raise InputRefused(f"{where}: {what} {name} leads outside the mesh's folder {folder} "
                              f"(it resolves to {real}); {OUTSIDE_HINT}")
     return p
 

@@ -60,7 +60,7 @@ import numpy as np
 
 from flatscan.formats.headers import excerpt, require_regular_file
 from flatscan.formats.objread import read_obj_tables
-from flatscan.formats.paths import local_name, named_file
+from flatscan.formats.paths import InputRefused, local_name, named_file
 from flatscan.formats.ply import load_ply, read_ply_tables, write_ply
 
 __all__ = ["MeshFile", "read_mesh", "uv_to_pixel", "write_ply", "MESH_SUFFIXES", "read_obj_tables", "load_ply",
@@ -214,7 +214,7 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None, allow_outs
         if tex_names:
             notes.append(f"texture override {override.name} used instead of {', '.join(tex_names)}")
     elif len(tex_names) > 1:
-        raise ValueError(f"{path}: the faces use {len(tex_names)} textures ({', '.join(tex_names)}); "
+        raise InputRefused(f"{path}: the faces use {len(tex_names)} textures ({', '.join(tex_names)}); "
                          "only one texture per mesh is supported (pass texture= to choose one)")
     elif tex_names:
         cand = named_file(path.parent, local_name(path.parent, tex_names[0], notes), what="texture",

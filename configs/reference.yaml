@@ -178,6 +178,8 @@ defaults:
   atlas:                              # surfaces that are no disk: charts, each flattened, packed in one image
     mode: auto                        # auto (closed, handles, the inner-loop rule, a one map that folds or is
                                       # over disk_max_stretch), always, never (one map whatever the surface)
+    max_vertices: 60000               # auto: a disk-like surface above this keeps its one map (an atlas of a
+                                      # full-frame scene costs minutes; `mode: always` makes it anyway)
     disk_max_stretch: 1.5             # Sander L2 stretch above which a disk's one map gives way to an atlas
     max_stretch: 1.003                # Sander L2 stretch bound of every chart (a chart over it is split)
     max_curvature: 4.0                # steradians of Gaussian curvature a merged chart may hold

@@ -125,6 +125,10 @@ class AtlasSettings:
     sharp_angle_deg: float = field(default=60.0, metadata={"positive": True, "max": 180.0})  # creases are seams
     gutter: int = field(default=4, metadata={"min": 0, "max": 256})  # texels between charts
     chart_landmarks: int = field(default=32, metadata={"min": 3})  # farthest-point landmarks per chart
+    # auto: a surface that could be one map (a disk by its topology: the inner-loop rule, a fold, the stretch
+    # bound) gets an atlas only up to this many vertices; a full-frame range scene (130k-270k) took 3-7 min
+    # as an atlas against 20-50 s as one map. Closed surfaces and handles get an atlas at any size.
+    max_vertices: int = field(default=60_000, metadata={"min": 1})
 
 
 @dataclass(frozen=True)

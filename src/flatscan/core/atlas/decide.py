@@ -66,8 +66,8 @@ def atlas_reason(surface: Surface, settings: Settings = Settings()) -> str | Non
         return f"a closed surface of genus {g} (no boundary): no one disk"
     if g > 0:
         return f"genus {g} (handles): no one disk"
-    if settings.refine == "none":
-        return None
+    if settings.refine == "none" or surface.n_vertices > settings.atlas.max_vertices:
+        return None  # a disk by its topology: one map (over atlas.max_vertices an atlas costs minutes)
     if (why := _nearly_closed(surface)) is not None:
         return why
     if len(loops) < 2:
@@ -96,10 +96,11 @@ def _nearly_closed(surface: Surface) -> str | None:
 def map_reason(surface: Surface, ST: np.ndarray, settings: Settings = Settings()) -> str | None:
     """Why the surface's one map is not kept (folds left, or L2 stretch over the bound), or None.
 
-    Only with ``atlas.mode: auto`` and ``refine: injective`` (the fold-free
-    promise); the paper's own map (``refine: none``) is always kept.
+    Only with ``atlas.mode: auto``, ``refine: injective`` (the fold-free
+    promise) and at most ``atlas.max_vertices`` vertices; the paper's own
+    map (``refine: none``) is always kept.
     """
-    if settings.atlas.mode != "auto" or settings.refine != "injective":
+    if settings.atlas.mode != "auto" or settings.refine != "injective" or surface.n_vertices > settings.atlas.max_vertices:
         return None
     folded = len(folded_triangles(ST, surface.F))
     if folded:

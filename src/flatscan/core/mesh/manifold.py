@@ -33,7 +33,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from flatscan.core.mesh.topology import edges
+from flatscan.core.mesh.topology import edges, faces_and_count
 
 __all__ = ["ManifoldMesh", "manifold_mesh", "resolve_pinches", "vertex_rings"]
 
@@ -94,20 +94,6 @@ class ManifoldMesh:
     @property
     def n_vertices(self) -> int:
         return int(len(self.vertex_old))
-
-
-def _check_faces(F, n) -> tuple[np.ndarray, int]:
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
-        raise ValueError(f"n: expected a non-negative integer, got {n!r}")
-    F = np.asarray(F)
-    if F.ndim != 2 or F.shape[1] != 3:
-        raise ValueError(f"F: expected an array of shape (m, 3), got shape {F.shape}")
-    if not np.issubdtype(F.dtype, np.integer):
-        raise ValueError(f"F: expected an integer array, got dtype {F.dtype}")
-    F = np.ascontiguousarray(F, dtype=np.int64)
-    if len(F) and (F.min() < 0 or F.max() >= n):
-        raise ValueError(f"F: vertex indices must lie in [0, {n}), got min {F.min()} and max {F.max()}")
-    return F, int(n)
 
 
 def _manifold_pairs(F: np.ndarray, n: int, consistent: bool = True):
@@ -211,7 +197,7 @@ def manifold_mesh(F, n, *, pinch: str = "split") -> ManifoldMesh:
     """
     if pinch not in ("split", "drop"):
         raise ValueError(f"pinch: expected 'split' or 'drop', got {pinch!r}")
-    F, n = _check_faces(F, n)
+    F, n = faces_and_count(F, n)
     face = np.flatnonzero(_drop_bad(F, n)) if len(F) else np.zeros(0, np.int64)
     if len(face) == 0:
         raise ValueError("F: no valid triangle (each repeats a vertex or lies on a non-manifold edge)")

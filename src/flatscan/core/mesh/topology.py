@@ -28,7 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-__all__ = ["EdgeTable", "boundary_edges", "boundary_loop_lengths", "boundary_loops", "boundary_pieces", "edges",
+from flatscan.core.geometry import check_faces
+
+__all__ = ["EdgeTable", "faces_and_count", "boundary_edges", "boundary_loop_lengths", "boundary_loops", "boundary_pieces", "edges",
            "grid_edge_map", "is_non_orientable"]
 
 # Buckets (the edges of one lower vertex) longer than this are sorted by mergesort, not by insertion.
@@ -61,19 +63,16 @@ class EdgeTable:
     n: int
 
 
-def _check(F, n) -> tuple[np.ndarray, int]:
-    F = np.asarray(F)
-    if F.ndim != 2 or F.shape[1] != 3:
-        raise ValueError(f"F: expected an array of shape (m, 3), got shape {F.shape}")
-    if not np.issubdtype(F.dtype, np.integer):
-        raise ValueError(f"F: expected an integer array, got dtype {F.dtype}")
-    F = np.ascontiguousarray(F, dtype=np.int64)
-    if n is None:
-        n = int(F.max()) + 1 if len(F) else 0
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+def faces_and_count(F, n=None) -> tuple[np.ndarray, int]:
+    """``F`` checked by :func:`flatscan.core.geometry.check_faces` (empty allowed) and ``n`` (default
+    ``F.max() + 1``), or a ValueError naming the bad one; at most 2**31 / 3 triangles (int32 half-edge ids)."""
+    if n is not None and (isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0):
         raise ValueError(f"n: expected a non-negative integer, got {n!r}")
-    if len(F) and (F.min() < 0 or F.max() >= n):
-        raise ValueError(f"F: vertex indices must lie in [0, {n}), got min {F.min()} and max {F.max()}")
+    if n is None:  # from the indices themselves (a bad F is then named by check_faces)
+        A = np.asarray(F)
+        ok = A.ndim == 2 and A.shape[1:] == (3,) and A.size and np.issubdtype(A.dtype, np.integer)
+        n = int(A.max()) + 1 if ok else 0
+    F = check_faces(F, int(n), allow_empty=True)
     if 3 * len(F) >= 2**31:
         raise ValueError(f"F: at most {(2**31 - 1) // 3} triangles, got {len(F)}")
     return F, int(n)
@@ -99,7 +98,7 @@ def edges(F, n: int | None = None) -> EdgeTable:
         Naming ``F`` or ``n``: not an (m, 3) integer array, an index outside
         ``[0, n)``.
     """
-    F, n = _check(F, n)
+    F, n = faces_and_count(F, n)
     E, count, emap, pairs = _edge_kernel(F, np.int64(n), _INSERTION_MAX)
     return EdgeTable(E=E, count=count, EMAP=emap, pairs=pairs, n=n)
 
@@ -243,7 +242,7 @@ def boundary_edges(F, n: int | None = None, *, table: EdgeTable | None = None) -
         ``(a, b)`` in the winding of their triangle (for counter-clockwise
         triangles the outer loop runs counter-clockwise), in half-edge order.
     """
-    F, n = _check(F, n)
+    F, n = faces_and_count(F, n)
     table = table or edges(F, n)
     h = np.flatnonzero(table.count[table.EMAP] == 1)
     a = F.reshape(-1)[h]
@@ -272,7 +271,7 @@ def boundary_loops(F, *, table: EdgeTable | None = None) -> list[np.ndarray]:
         longest first, ties by the lowest first vertex. Empty for a closed
         surface.
     """
-    F, n = _check(F, None)
+    F, n = faces_and_count(F, None)
     if len(F) == 0:
         return []
     ab = boundary_edges(F, n, table=table)

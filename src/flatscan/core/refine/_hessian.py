@@ -23,6 +23,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from flatscan.core.refine._kernels import _jac
+
 __all__ = ["barrier_hessian", "stress_hessian", "stress_scale"]
 
 
@@ -52,12 +54,7 @@ def barrier_hessian(X, F, R, Aw, alpha, beta, G, H):
     q6 = np.empty(6)
     for t in range(m):
         a, b, c = F[t, 0], F[t, 1], F[t, 2]
-        e00, e10 = X[b, 0] - X[a, 0], X[b, 1] - X[a, 1]
-        e01, e11 = X[c, 0] - X[a, 0], X[c, 1] - X[a, 1]
-        j00 = e00 * R[t, 0, 0] + e01 * R[t, 1, 0]
-        j01 = e00 * R[t, 0, 1] + e01 * R[t, 1, 1]
-        j10 = e10 * R[t, 0, 0] + e11 * R[t, 1, 0]
-        j11 = e10 * R[t, 0, 1] + e11 * R[t, 1, 1]
+        j00, j01, j10, j11 = _jac(X, F, R, t)  # the barrier's own Jacobian (core.refine._kernels)
         if not j00 * j11 - j01 * j10 > 0.0:
             return np.inf
         s1, s2, phi, theta = _svd2(j00, j01, j10, j11)

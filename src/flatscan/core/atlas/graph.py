@@ -35,6 +35,12 @@ class FaceGraph:
     area : ndarray, shape (m,), float64
         3D area of each triangle, square metres.
     centroid : ndarray, shape (m, 3), float64
+    F : ndarray, shape (m, 3), int64
+        The triangles.
+    edge : ndarray, shape (m, 3), int64
+        The interior edge (index into ``f1`` ...) at each triangle's edge
+        slot ``j`` (from ``F[:, j]`` to ``F[:, j + 1]``), -1 on the mesh's
+        boundary (and at a non-manifold edge).
     """
 
     f1: np.ndarray
@@ -46,6 +52,8 @@ class FaceGraph:
     normal: np.ndarray
     area: np.ndarray
     centroid: np.ndarray
+    F: np.ndarray
+    edge: np.ndarray
 
     @property
     def n_faces(self) -> int:
@@ -83,7 +91,9 @@ def face_graph(V: np.ndarray, F: np.ndarray) -> FaceGraph:
     t1, t2 = h1 // 3, h2 // 3
     cosb = np.clip(np.einsum("ij,ij->i", unit[t1], unit[t2]), -1.0, 1.0)
     ea, eb = a[h1], b[h1]
+    edge = np.full(3 * m, -1, np.int64)
+    edge[h1] = edge[h2] = np.arange(len(h1))
     return FaceGraph(f1=t1, f2=t2, a=ea, b=eb, length=np.linalg.norm(V[ea] - V[eb], axis=1),
                      bend=np.arccos(cosb), normal=unit, area=0.5 * nn if m else np.zeros(0),
-                     centroid=V[F].mean(axis=1))
+                     centroid=V[F].mean(axis=1), F=F, edge=edge.reshape(m, 3))
 

@@ -39,6 +39,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 
 from flatscan.core.atlas.graph import FaceGraph, face_graph
 from flatscan.core.atlas.merge import merge_charts
+from flatscan.core.atlas.smooth import smooth_charts
 
 __all__ = ["segment_charts", "split_chart", "chart_euler", "vertex_defects"]
 
@@ -173,8 +174,9 @@ def segment_charts(V: np.ndarray, F: np.ndarray, *, max_curvature: float = 0.5, 
     seeds = _voxel_seeds(g, allf, max(1, len(F) // int(faces_per_seed)))
     label = _grow(g, allf, seeds, w)
     label = _disks(V, F, g, label, w)
-    return merge_charts(V, F, g, label, vertex_defects(V, F, signed=True), max_curvature=max_curvature,
-                        sharp_angle=sharp_angle)
+    defect = vertex_defects(V, F, signed=True)
+    label = merge_charts(V, F, g, label, defect, max_curvature=max_curvature, sharp_angle=sharp_angle)
+    return smooth_charts(g, label, sharp_angle=sharp_angle, defect=defect, max_curvature=max_curvature)
 
 
 def _disks(V, F, g, label, w) -> np.ndarray:
@@ -213,5 +215,6 @@ def split_chart(g: FaceGraph, faces: np.ndarray, w: np.ndarray | None = None) ->
     s1 = int(np.argmax(np.linalg.norm(C - C[s0], axis=1)))
     if s1 == s0:
         s1 = (s0 + 1) % len(faces)
-    lab = _grow(g, faces, faces[[s0, s1]], w)
-    return np.minimum(lab, 1)
+    lab = np.full(g.n_faces, -1, np.int64)
+    lab[faces] = np.minimum(_grow(g, faces, faces[[s0, s1]], w), 1)
+    return smooth_charts(g, lab, sharp_angle=np.pi, absorb=False)[faces]

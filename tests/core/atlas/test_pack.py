@@ -18,9 +18,10 @@ def _squares(k: int, side: float = 0.1):
     return ST, F, np.repeat(np.arange(k), 2)
 
 
-def test_charts_keep_their_size_and_orientation_and_get_gutters():
+@pytest.mark.parametrize("tries", [1, 8])
+def test_charts_keep_their_size_and_orientation_and_get_gutters(tries):
     ST, F, chart = _squares(5)
-    pk = pack_charts(ST, F, chart, texels_per_metre=200.0, gutter=4)
+    pk = pack_charts(ST, F, chart, texels_per_metre=200.0, gutter=4, tries=tries)
     XY = pk.XY
     assert (signed_areas(XY, F) > 0).all()
     for c in range(5):
@@ -38,9 +39,27 @@ def test_charts_keep_their_size_and_orientation_and_get_gutters():
 
 
 @pytest.mark.parametrize("kw, msg", [({"texels_per_metre": 0.0}, "texels_per_metre"), ({"gutter": -1}, "gutter"),
-                                     ({"gutter": 1.5}, "gutter")])
+                                     ({"gutter": 1.5}, "gutter"), ({"tries": 0}, "tries")])
 def test_bad_options_are_refused_naming_them(kw, msg):
     ST, F, chart = _squares(2)
     args = {"texels_per_metre": 100.0, "gutter": 2, **kw}
     with pytest.raises(ValueError, match=msg):
         pack_charts(ST, F, chart, **args)
+
+
+def test_more_tries_never_pack_worse_and_turn_charts_without_mirroring():
+    rng = np.random.default_rng(0)
+    ST, F, chart = [], [], []
+    for c in range(9):  # rectangles of assorted sides, and each a right triangle's worth of orientation check
+        w, h = rng.uniform(0.05, 0.3, 2)
+        ST.append(np.array([[0, 0], [w, 0], [w, h], [0, h]]))
+        F.append(np.array([[0, 1, 2], [0, 2, 3]]) + 4 * c)
+        chart += [c, c]
+    ST, F, chart = np.vstack(ST), np.vstack(F), np.array(chart)
+    one = pack_charts(ST, F, chart, texels_per_metre=200.0, gutter=2)
+    many = pack_charts(ST, F, chart, texels_per_metre=200.0, gutter=2, tries=12)
+    assert many.utilization >= one.utilization
+    assert (signed_areas(many.XY, F) > 0).all()
+    assert texel_cover_counts(many.XY, F, many.size).max() == 1
+    d0 = np.linalg.norm(ST[F[:, 1]] - ST[F[:, 0]], axis=1) * 200.0
+    assert np.linalg.norm(many.XY[F[:, 1]] - many.XY[F[:, 0]], axis=1) == pytest.approx(d0)

@@ -46,6 +46,8 @@ _NOISE_CURVATURE = 0.25
 # ... and after at most this many iterations (50 there: the same L2, 1.2 s); the refinement's linear solves are
 # 90 % of an atlas's time on a scan.
 _CHART_MAX_ITER = 40
+# Packings tried, each chart turned by random quarter turns (benchmarks/atlas.py: see the README's table).
+_PACK_TRIES = 16
 # Side of an untextured mesh's atlas, texels (before texture.scale).
 _AUTO_SIDE = 1024
 
@@ -222,7 +224,8 @@ def build_atlas(surface: Surface, settings: Settings = Settings()) -> Atlas:
         base += len(cm.vertices)
     vertex, ST = np.concatenate(vertex), np.concatenate(ST)
     pixel = _pixel(charts, surface, settings)
-    pk = pack_charts(ST, Fa, chart, texels_per_metre=1.0 / pixel, gutter=a.gutter, brute_force=True)
+    pk = pack_charts(ST, Fa, chart, texels_per_metre=1.0 / pixel, gutter=a.gutter, brute_force=True,
+                     tries=_PACK_TRIES)
     sec["pack"] = time.perf_counter() - t0
     return Atlas(vertex=vertex, F=Fa, chart=chart, ST=pk.XY * pixel, size=pk.size, pixel=pixel, gutter=a.gutter,
                  charts=tuple(charts), utilization=pk.utilization, seconds=sec)

@@ -47,8 +47,14 @@ class Packing:
 
 
 def pack_charts(ST: np.ndarray, F: np.ndarray, chart: np.ndarray, *, texels_per_metre: float, gutter: int = 4,
-                brute_force: bool = False) -> Packing:
+                brute_force: bool = False, tries: int = 1, seed: int = 0) -> Packing:
     """Pack disjoint flattened charts into one atlas with xatlas.
+
+    xatlas places the charts in a fixed order (largest first), each where it
+    fits first; how well they fit depends on how each is turned. With
+    ``tries`` above 1 the packing is repeated with every chart turned by a
+    random quarter turn (a rotation, never a mirror; the first try turns
+    none), and the packing of the highest utilization is kept.
 
     Parameters
     ----------
@@ -65,6 +71,10 @@ def pack_charts(ST: np.ndarray, F: np.ndarray, chart: np.ndarray, *, texels_per_
         Texels of padding around each chart (>= 0).
     brute_force : bool, keyword-only
         xatlas's slower, tighter placement search.
+    tries : int, keyword-only
+        Packings tried (>= 1).
+    seed : int, keyword-only
+        Seed of the random quarter turns.
 
     Returns
     -------
@@ -73,15 +83,15 @@ def pack_charts(ST: np.ndarray, F: np.ndarray, chart: np.ndarray, *, texels_per_
     Raises
     ------
     ValueError
-        On a bad ``texels_per_metre`` or ``gutter``, or when xatlas makes
-        more than one atlas or changes a chart's size.
+        On a bad ``texels_per_metre``, ``gutter`` or ``tries``, or when
+        xatlas makes more than one atlas or changes a chart's size.
     """
-    import xatlas
-
     if not (np.isfinite(texels_per_metre) and texels_per_metre > 0):
         raise ValueError(f"texels_per_metre: expected a finite number > 0, got {texels_per_metre!r}")
     if int(gutter) != gutter or gutter < 0:
         raise ValueError(f"gutter: expected an integer >= 0, got {gutter!r}")
+    if int(tries) != tries or tries < 1:
+        raise ValueError(f"tries: expected an integer >= 1, got {tries!r}")
     F = np.asarray(F, np.int64)
     chart = np.asarray(chart, np.int64)
     k = int(chart.max()) + 1
@@ -92,22 +102,46 @@ def pack_charts(ST: np.ndarray, F: np.ndarray, chart: np.ndarray, *, texels_per_
     # the packer searches r**2 fewer texels (so its thorough search is affordable).
     r = float(max(int(gutter), 1))
     ST = _boxed(np.asarray(ST, np.float64) * texels_per_metre, vchart, k) / r
-    lo, hi = _boxes(ST, vchart, k)
+    rng = np.random.default_rng(seed)
+    best = None
+    for i in range(int(tries)):
+        turn = np.zeros(k, np.int64) if i == 0 else rng.integers(0, 4, k)
+        c, s = np.round(np.cos(turn * np.pi / 2)), np.round(np.sin(turn * np.pi / 2))
+        X, Y = ST[:, 0], ST[:, 1]
+        S = np.stack([c[vchart] * X - s[vchart] * Y, s[vchart] * X + c[vchart] * Y], axis=1)
+        XY, (h, w) = _placed(S, F, vchart, k, padding=1 if gutter else 0, brute_force=bool(brute_force))
+        XY *= r
+        w, h = int(np.ceil(w * r)), int(np.ceil(h * r))
+        if best is None or w * h < best[1][0] * best[1][1]:
+            best = XY, (h, w)
+    XY, (h, w) = best
+    from flatscan.core.geometry import signed_areas
+
+    return Packing(XY=XY, size=(h, w), utilization=float(np.abs(signed_areas(XY, F)).sum() / (w * h)))
+
+
+def _placed(S: np.ndarray, F: np.ndarray, vchart: np.ndarray, k: int, *, padding: int,
+            brute_force: bool) -> tuple[np.ndarray, tuple[int, int]]:
+    """One packing by xatlas of the charts ``S`` (texels of the packing grid), each translated to its place;
+    ``XY, (h, w)``."""
+    import xatlas
+
+    lo, hi = _boxes(S, vchart, k)
     # xatlas welds coincident UVs into one chart: lay the charts side by side first (any placement
     # without overlap will do; the packer moves every chart anyway).
     width = hi[:, 0] - lo[:, 0] + 4
     x0 = np.r_[0.0, np.cumsum(width)[:-1]]
-    UV = ST - lo[vchart] + np.stack([x0[vchart], np.zeros(len(ST))], axis=1)
+    UV = S - lo[vchart] + np.stack([x0[vchart], np.zeros(len(S))], axis=1)
     atlas = xatlas.Atlas()
     atlas.add_uv_mesh(UV.astype(np.float32), F.astype(np.uint32))
     opts = xatlas.PackOptions()
-    opts.padding = 1 if gutter else 0
+    opts.padding = padding
     opts.texels_per_unit = 1.0
     opts.resolution = 0
     opts.rotate_charts = False
     opts.rotate_charts_to_axis = False
     opts.bilinear = False
-    opts.bruteForce = bool(brute_force)
+    opts.bruteForce = brute_force
     atlas.generate(pack_options=opts)
     if atlas.atlas_count != 1:
         raise ValueError(f"xatlas made {atlas.atlas_count} atlases, expected one")
@@ -115,16 +149,12 @@ def pack_charts(ST: np.ndarray, F: np.ndarray, chart: np.ndarray, *, texels_per_
         raise ValueError(f"xatlas packed {atlas.chart_count} charts, expected {k} (charts welded or split)")
     vmap, idx, uv = atlas.get_mesh(0)
     w, h = int(atlas.width), int(atlas.height)
-    placed = np.empty((len(ST), 2))
-    placed[vmap.astype(np.int64)] = uv.astype(np.float64) * [w, h]
-    w, h = int(np.ceil(w * r)), int(np.ceil(h * r))
     if not np.array_equal(vmap[idx.astype(np.int64)], F):
         raise ValueError("xatlas reordered the triangles")
+    placed = np.empty((len(S), 2))
+    placed[vmap.astype(np.int64)] = uv.astype(np.float64) * [w, h]
     at, _ = _boxes(placed, vchart, k)
-    XY = (ST - lo[vchart] + at[vchart]) * r  # each chart as it was, its box's corner where xatlas put it
-    from flatscan.core.geometry import signed_areas
-
-    return Packing(XY=XY, size=(h, w), utilization=float(np.abs(signed_areas(XY, F)).sum() / (w * h)))
+    return S - lo[vchart] + at[vchart], (h, w)  # each chart as it was, its box's corner where xatlas put it
 
 
 def _boxes(P: np.ndarray, vchart: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:

@@ -6,7 +6,9 @@ import os
 from concurrent.futures import ThreadPoolExecutor
 from itertools import pairwise
 
-__all__ = ["available_cores", "compute_threads", "in_ranges", "range_workers"]
+__all__ = ["available_cores", "compute_threads", "in_ranges", "one_blas_thread", "range_workers"]
+
+_CONTROLLER = []  # threadpoolctl's controller, made once
 
 
 def available_cores() -> int:
@@ -52,3 +54,17 @@ def in_ranges(kernel, n: int, *args, workers: int) -> None:
     with ThreadPoolExecutor(max_workers=workers) as pool:
         for f in [pool.submit(kernel, *args, lo, hi) for lo, hi in pairwise(cuts)]:
             f.result()
+
+
+def one_blas_thread():
+    """A context in which BLAS runs on one thread (``threadpoolctl``'s ``limit(limits=1, user_api="blas")``).
+
+    The thread-pool controller is made once: ``threadpool_limits`` makes a new
+    one on every call, reading the process's loaded libraries each time (3.0 s
+    of the 843 calls that an atlas of 281 charts made, on the libigl cow).
+    """
+    if not _CONTROLLER:
+        from threadpoolctl import ThreadpoolController
+
+        _CONTROLLER.append(ThreadpoolController())
+    return _CONTROLLER[0].limit(limits=1, user_api="blas")

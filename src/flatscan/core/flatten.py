@@ -53,7 +53,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from threadpoolctl import threadpool_limits
+from flatscan.core._threads import one_blas_thread
 
 from flatscan.core.geodesic import distances_in_chunks, make_solver
 from flatscan.core.geometry import signed_areas
@@ -295,7 +295,7 @@ def _flatten_grid(surface: Surface, settings: Settings, solver, level: CoarseLev
         # mirror test can be fooled by a strongly distorted map (a scene that is no disk, a Tutte start).
         U, _, Wt = np.linalg.svd(R)
         R = U @ np.diag([1.0, -1.0]) @ Wt
-    with threadpool_limits(limits=1, user_api="blas"):  # (n, 2) x (2, 2): 2 OpenBLAS threads took 0.2 s (issue 15)
+    with one_blas_thread():  # (n, 2) x (2, 2): 2 OpenBLAS threads took 0.2 s (issue 15)
         ST = (ST - c) @ R
     X = (coarse.X - c) @ R
     o = coarse.orientation

@@ -18,7 +18,7 @@ surface every vertex lands exactly on its flat position.
 from __future__ import annotations
 
 import numpy as np
-from threadpoolctl import threadpool_limits
+from flatscan.core._threads import one_blas_thread
 
 from flatscan.core.mds.classical import ClassicalScaling
 
@@ -41,7 +41,7 @@ def _classical_positions(D_all: np.ndarray, cs: ClassicalScaling) -> np.ndarray:
     # One buffer for the squared blocks: a fresh (k, 8192) temporary per block is page-faulted in again.
     k = D_all.shape[0]
     buf = np.empty(k * min(_BLOCK, n))
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         offset = cs.pinv @ cs.mean_sq
         for a in range(0, n, _BLOCK):
             w = min(_BLOCK, n - a)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import eigh, eigvalsh
-from threadpoolctl import threadpool_limits
+from flatscan.core._threads import one_blas_thread
 
 __all__ = ["ClassicalScaling", "check_distances", "classical_scaling"]
 
@@ -158,7 +158,7 @@ def classical_scaling(D, *, dim: int = 2) -> ClassicalScaling:
     B, mean_sq = _double_centre(M)
     # One BLAS thread: a k x k problem (k ~ 625) takes ~0.03 s on one core, but OpenBLAS's own
     # threads, started for it on a busy machine, spin and wait for seconds (5 s measured, issue 15).
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         spectrum = eigvalsh(B)[::-1]
         w, Q = eigh(B, subset_by_index=[k - dim, k - 1])
     w, Q = w[::-1], Q[:, ::-1]

@@ -1,6 +1,6 @@
 """Atlases of closed and holed meshes: flatscan's (:func:`flatscan.core.atlas.build.build_atlas`) against xatlas.
 
-``python benchmarks/atlas.py [--only NAME ...]`` runs both on every mesh, in
+``python benchmarks/atlas.py [--only NAME ...] [--mesh PATH ...]`` runs both on every mesh, in
 this process, one after the other:
 
 * ``flatscan``: what ``flatscan flatten`` does by default -- one map of a
@@ -11,7 +11,8 @@ this process, one after the other:
 * ``xatlas``: ``xatlas.Atlas.add_mesh`` + ``generate()`` with its default
   chart and pack options (its own charts, parametrisation and packing).
 
-The meshes (no download: each is made in code or read from ``../shared/scans``):
+The meshes (no download: each is made in code or read from ``../shared/scans``; ``--mesh PATH`` adds a
+file of your own, e.g. libigl's tutorial data ``cow.off``, ``bunny.off``, ``fertility.off`` (genus 4)):
 
 * ``sphere``: trimesh's icosphere, 4 subdivisions (2,562 vertices; genus 0);
 * ``blob``: an icosphere of 5 subdivisions pushed in and out by three
@@ -25,8 +26,8 @@ The meshes (no download: each is made in code or read from ``../shared/scans``):
   vertices, holes at the nose; its largest component after flatscan's mesh
   clean-up; skipped when absent).
 
-Measures, the same function for both outputs (a map ``(x, y)`` in texels of
-every atlas vertex, triangles into them, and the 3D vertex of each):
+Measures, the same function for both outputs
+(:func:`flatscan.compare.atlas.measure_atlas`, as ``flatscan compare MESH`` prints them):
 seconds; charts (connected pieces of the map); Sander's L2 stretch after the
 best global scale; utilization (flat triangle area over the atlas's
 ``w x h`` texels); flips (triangles whose orientation opposes the majority
@@ -40,7 +41,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -91,104 +91,60 @@ def meshes() -> dict:
             from flatscan.sources.mesh.meshfile import read_mesh
             from flatscan.sources.mesh.surface import surface_from_mesh_file
 
-            surface, _ = surface_from_mesh_file(read_mesh(face), {"units": "mm"})
+            surface = surface_from_mesh_file(read_mesh(face), {"units": "mm"})
             return surface.V, surface.F[:, [0, 2, 1]]
         out["realsense-face"] = _face
     return out
 
 
-def _charts_of(F: np.ndarray, n: int) -> np.ndarray:
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
+def mesh_file(path: Path):
+    """A callable returning ``(V, F)`` of a mesh file as trimesh reads it (any format it knows: OBJ, OFF, PLY,
+    STL ...; vertices as stored, unmerged), F as in the file."""
+    def load():
+        import trimesh
 
-    m = len(F)
-    r = np.repeat(np.arange(m), 3)
-    G = coo_matrix((np.ones(3 * m), (r, F.ravel())), shape=(m, n)).tocsr()
-    _, lab = connected_components(G @ G.T, directed=False)
-    return lab
-
-
-def measure(P: np.ndarray, F: np.ndarray, XY: np.ndarray, size) -> dict:
-    """The figures of one atlas: ``P`` (N, 3) 3D position of each atlas vertex, ``XY`` (N, 2) texels."""
-    from flatscan.core.atlas.overlap import texel_cover_counts
-    from flatscan.core.geometry import signed_areas
-    from flatscan.core.metrics.distortion import triangle_distortion
-
-    chart = _charts_of(F, len(XY))
-    sa = signed_areas(XY, F)
-    maj = np.sign(np.bincount(chart, weights=sa))
-    flips = int(((np.sign(sa) * maj[chart]) < 0).sum())
-    # L2 with every chart in the package orientation (a mirrored chart is not a fold)
-    XYo = XY.copy()
-    vchart = np.zeros(len(XY), np.int64)
-    vchart[F.ravel()] = np.repeat(chart, 3)
-    XYo[maj[vchart] < 0, 1] *= -1
-    d = triangle_distortion(P, F, XYo, orientation="majority")
-    ok = d.valid
-    A = d.area_surface[ok]
-    l2 = float(np.sqrt(np.sum(A * d.stretch_l2[ok] ** 2) / np.sum(A)))
-    cover = texel_cover_counts(XY, F, size)
-    A3 = d.area_surface
-    kept = float(A3[np.abs(sa) > 0].sum() / A3.sum())
-    return dict(charts=int(chart.max()) + 1, l2=l2, util=float(np.abs(sa).sum() / np.prod(size)), flips=flips,
-                overlap=int((cover > 1).sum()), kept=kept, size=tuple(size))
+        m = trimesh.load(path, process=False, force="mesh")
+        return np.asarray(m.vertices, np.float64), np.asarray(m.faces, np.int64)
+    return load
 
 
-def run_flatscan(V: np.ndarray, F: np.ndarray) -> tuple[dict, float]:
-    """flatscan's default: an atlas when the surface is no disk (or its one map is not good enough), else one map."""
+def run(method: str, V: np.ndarray, F: np.ndarray) -> dict:
+    """One method on ``(V, F)`` (F outward counter-clockwise: the files' winding), by
+    :mod:`flatscan.compare.atlas` (the rows of ``flatscan compare MESH``)."""
+    from flatscan.compare.atlas import flatscan_map, measure_atlas, xatlas_map
     from flatscan.core import Settings, Surface
-    from flatscan.core.atlas.build import build_atlas
-    from flatscan.core.atlas.decide import atlas_reason, map_reason
-    from flatscan.core.flatten import flatten
-    from flatscan.core.texture.raster import flat_bounds, raster_size, resolution_from_areas, surface_and_flat_areas
 
-    s = Settings()
     surface = Surface("bench", V, F[:, [0, 2, 1]])
-    t0 = time.perf_counter()
-    if atlas_reason(surface, s) is None:
-        flat = flatten(surface, s, n_landmarks=min(625, len(V)))
-        if map_reason(surface, flat.ST, s) is None:
-            sec = time.perf_counter() - t0
-            pixel = resolution_from_areas(*surface_and_flat_areas(surface.V, surface.F, flat.ST))
-            b = flat_bounds(flat.ST, pad=2 * pixel, pixel=pixel)
-            h, w = raster_size(b, pixel)
-            XY = (flat.ST - [b[0], b[1]]) * [w / (b[2] - b[0]), h / (b[3] - b[1])]
-            return measure(V, surface.F, XY, (h, w)), sec
-    at = build_atlas(surface, s)
-    sec = time.perf_counter() - t0
-    return measure(V[at.vertex], at.F, at.ST / at.pixel, at.size), sec
-
-
-def run_xatlas(V: np.ndarray, F: np.ndarray) -> tuple[dict, float]:
-    import xatlas
-
-    t0 = time.perf_counter()
-    a = xatlas.Atlas()
-    a.add_mesh(V.astype(np.float32), F.astype(np.uint32))
-    a.generate()
-    vmap, idx, uv = a.get_mesh(0)
-    sec = time.perf_counter() - t0
-    XY = uv.astype(np.float64) * [a.width, a.height]
-    # xatlas's faces keep the input winding (outward CCW); the package's is the reverse
-    return measure(V[vmap.astype(np.int64)], idx.astype(np.int64)[:, [0, 2, 1]], XY, (a.height, a.width)), sec
+    tm = flatscan_map(surface, Settings()) if method == "flatscan" else xatlas_map(surface)
+    return measure_atlas(surface.V, tm)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", nargs="*", default=None)
+    ap.add_argument("--only", nargs="*", default=None, metavar="NAME",
+                    help="run only these meshes (the built-in names, or a --mesh file's stem)")
+    ap.add_argument("--mesh", action="append", default=[], type=Path, metavar="PATH",
+                    help="a mesh file to add to the table (repeatable; any format trimesh reads, e.g. libigl's "
+                         "tutorial data or alecjacobson/common-3d-test-models, never copied into the repository)")
     args = ap.parse_args(argv)
+    todo = meshes()
+    for p in args.mesh:
+        if not p.is_file():
+            ap.error(f"--mesh {p}: no such file")
+        todo[p.stem] = mesh_file(p)
     # numba's one-time loading paid before any clock (both sides then start warm)
-    run_flatscan(*_blob(2))
+    run("flatscan", *_blob(2))
     print(f"{'mesh':16s} {'verts':>6s} {'method':9s} {'sec':>6s} {'charts':>6s} {'L2':>7s} {'util':>5s} "
           f"{'flips':>5s} {'overlap':>7s} {'kept':>6s}  size")
-    for name, make in meshes().items():
+    for name, make in todo.items():
         if args.only and name not in args.only:
             continue
         V, F = make()
-        for method, fn in (("flatscan", run_flatscan), ("xatlas", run_xatlas)):
-            r, sec = fn(V, F)
-            print(f"{name:16s} {len(V):6d} {method:9s} {sec:6.2f} {r['charts']:6d} {r['l2']:7.4f} {r['util']:5.2f} "
-                  f"{r['flips']:5d} {r['overlap']:7d} {r['kept']:6.1%}  {r['size'][1]}x{r['size'][0]}", flush=True)
+        for method in ("flatscan", "xatlas"):
+            r = run(method, V, F)
+            print(f"{name:16s} {len(V):6d} {method:9s} {r['seconds']:6.2f} {r['charts']:6d} {r['stretch_l2']:7.4f} "
+                  f"{r['utilization']:5.2f} {r['flips']:5d} {r['texels_twice']:7d} {r['area_kept']:6.1%}  "
+                  f"{r['width']}x{r['height']}", flush=True)
     return 0
 
 

@@ -1,4 +1,5 @@
-"""``flatscan compare SCAN --out OUT``: flatscan against baseline parameterisations on one scan."""
+"""``flatscan compare SCAN --out OUT``: flatscan against baseline parameterisations on one scan folder, or
+against xatlas on one mesh file."""
 
 from __future__ import annotations
 
@@ -8,13 +9,15 @@ from pathlib import Path
 
 from flatscan.cli._common import CommandError, checked_out, landmark_count
 
-__all__ = ["METHOD_NAMES", "register", "run"]
+__all__ = ["ATLAS_METHOD_NAMES", "METHOD_NAMES", "register", "run"]
 
 # flatscan.compare.run.METHODS, spelled out so that `flatscan --help` does not load numba
 # (tests/cli/test_compare.py checks that the two agree).
 METHOD_NAMES = ("classical+landmark", "classical+landmark+smacof", "classical+bilinear",
                 "classical+bilinear+smacof", "classical+landmark+injective", "tutte-circle", "tutte-convex", "lscm",
                 "arap", "slim", "uv-grid")
+# flatscan.compare.atlas.ATLAS_METHODS: a mesh file's methods (flatscan's default map or atlas against xatlas).
+ATLAS_METHOD_NAMES = ("flatscan", "xatlas")
 
 
 def _need_libigl(methods) -> None:
@@ -55,7 +58,43 @@ def _scan_and_settings(args):
     return job.source, job.settings, job_inputs(job)
 
 
+def _run_mesh(args) -> int:
+    """A mesh file: flatscan's default (an atlas for a closed surface or handles) against xatlas."""
+    from flatscan.compare.atlas import format_atlas_table
+    from flatscan.compare.scan import compare_mesh
+    from flatscan.config.settings import Settings, load_settings, settings_to_dict
+    from flatscan.outputs import atomic_output_dir, write_marker
+    from flatscan.sources import MeshSource
+
+    if args.batch is not None:
+        raise CommandError("--batch names a scan of a batch config; a mesh file is compared as it is")
+    methods = tuple(args.methods) if args.methods else ATLAS_METHOD_NAMES
+    bad = [m for m in methods if m not in ATLAS_METHOD_NAMES]
+    if bad:
+        raise CommandError(f"--methods {' '.join(bad)}: a mesh file is compared by {' and '.join(ATLAS_METHOD_NAMES)} "
+                           f"(the one-disk baselines are for scan folders)")
+    settings = load_settings(args.config) if args.config else Settings()
+    n = landmark_count(args.landmarks, mesh=True)
+    if n is not None:
+        settings = dataclasses.replace(settings, landmarks=dataclasses.replace(settings.landmarks, count=n))
+    source = MeshSource(args.scan, args.scan.name)  # the file's units do not change a comparison's figures
+    out = checked_out(args.out, [args.scan], kind="compare")
+    t0 = time.perf_counter()
+    with atomic_output_dir(out) as tmp:
+        rows = compare_mesh(source, tmp, settings, methods=methods)
+        write_marker(tmp, "compare", command="compare", input=str(args.scan.resolve()),
+                     inputs=[str(args.scan.resolve())], methods=list(methods),
+                     settings=settings_to_dict(settings), seconds=time.perf_counter() - t0)
+    print(f"compared {len(rows)} methods on {args.scan} -> {args.out}/compare.csv")
+    print(format_atlas_table(rows))
+    return 0
+
+
 def run(args) -> int:
+    from flatscan.cli.flatten import _is_mesh
+
+    if _is_mesh(args.scan):
+        return _run_mesh(args)
     from flatscan.compare import METHODS, compare_scan, comparison_rows, format_table
     from flatscan.config.settings import LandmarkSettings, settings_to_dict
     from flatscan.outputs import atomic_output_dir, write_marker
@@ -91,13 +130,15 @@ def register(sub) -> None:
             "method's (s, t) grid and its chessboard on the capture, as in the paper's Fig. 13) and run.json "
             "into OUT, and prints the table. OUT is replaced only when it is a folder flatscan wrote or empty. "
             "The baselines need libigl (pip install 'flatscan[compare]')."))
-    p.add_argument("scan", type=Path, help="scan folder holding scan.yaml (or, with --batch, a scan's name)")
+    p.add_argument("scan", type=Path, help="scan folder holding scan.yaml (or, with --batch, a scan's name), or a "
+                                           "mesh file (.obj, .ply): flatscan's atlas against xatlas")
     p.add_argument("--out", type=Path, required=True,
                    help="output folder (new, empty, or written by flatscan; replaced atomically)")
     p.add_argument("--config", type=Path, help="settings YAML (as for flatscan flatten)")
     p.add_argument("--batch", type=Path, metavar="CONFIG",
                    help="take the scan (by name) and its settings from a batch config, e.g. configs/real.yaml")
-    p.add_argument("--methods", nargs="+", choices=METHODS, metavar="METHOD",
-                   help=f"methods to run (default: all): {', '.join(METHODS)}")
+    p.add_argument("--methods", nargs="+", choices=METHODS + ATLAS_METHOD_NAMES, metavar="METHOD",
+                   help=f"methods to run (default: all): {', '.join(METHODS)}; for a mesh file "
+                        f"{', '.join(ATLAS_METHOD_NAMES)}")
     p.add_argument("--landmarks", type=int, metavar="N", help="landmark sub-grid size N (N x N, 2..200)")
     p.set_defaults(func=run)

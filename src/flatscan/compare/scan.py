@@ -1,4 +1,5 @@
-"""``flatscan compare`` on one scan folder: read, mesh, compare, write the table and figure."""
+"""``flatscan compare`` on one scan folder (read, mesh, compare, write the table and figure) or one mesh file
+(read, clean, flatscan's atlas against xatlas, write the table)."""
 
 from __future__ import annotations
 
@@ -9,13 +10,14 @@ from pathlib import Path
 from flatscan.config.settings import Settings, settings_to_dict
 from flatscan.compare.run import COLUMNS, METHODS, Comparison, compare_methods, comparison_rows
 
-__all__ = ["compare_scan", "rows_to_csv"]
+__all__ = ["compare_mesh", "compare_scan", "rows_to_csv"]
 
 
-def rows_to_csv(rows: list[dict]) -> str:
-    """CSV text of :func:`flatscan.compare.run.comparison_rows` (header ``method`` + :data:`COLUMNS`)."""
+def rows_to_csv(rows: list[dict], columns=COLUMNS) -> str:
+    """CSV text of :func:`flatscan.compare.run.comparison_rows` (header ``method`` + :data:`COLUMNS`), or of
+    other rows with their ``columns``."""
     buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=["method", *COLUMNS], lineterminator="\n")
+    w = csv.DictWriter(buf, fieldnames=["method", *columns], lineterminator="\n")
     w.writeheader()
     for r in rows:
         w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
@@ -81,3 +83,49 @@ def compare_scan(scan, out_dir, settings: Settings = Settings(), *, methods=METH
                         vertex_pixel=mesh.grid.vertex_pixel, texture=cap.texture,
                         path=out_dir / "compare.png", square=settings.chessboard.square)
     return cmp
+
+
+def compare_mesh(source, out_dir, settings: Settings = Settings(), *, methods=None) -> list[dict]:
+    """flatscan's atlas (or one map, as ``flatscan flatten`` decides) against xatlas on one mesh file.
+
+    Writes ``compare.csv`` (one row per method,
+    :data:`flatscan.compare.atlas.ATLAS_COLUMNS`) and ``compare.json`` (the
+    same rows, the mesh size, why it is an atlas input, and the settings).
+
+    Parameters
+    ----------
+    source : MeshSource
+        The mesh file, cleaned as ``flatscan flatten`` cleans it (a closed
+        surface kept for an atlas).
+    out_dir : str or Path
+        An existing folder.
+    settings : Settings
+    methods : sequence of str, optional, keyword-only
+        Names from :data:`flatscan.compare.atlas.ATLAS_METHODS` (default: both).
+
+    Returns
+    -------
+    list of dict
+        The rows (:func:`flatscan.compare.atlas.atlas_rows`).
+    """
+    from flatscan.compare.atlas import ATLAS_COLUMNS, ATLAS_METHODS, atlas_rows
+    from flatscan.core.atlas.decide import atlas_reason
+    from flatscan.outputs import write_json, write_text
+
+    out_dir = Path(out_dir)
+    surface = source.surface(source.read(), settings)
+    rows = atlas_rows(surface, settings, methods=ATLAS_METHODS if methods is None else methods)
+    write_text(out_dir / "compare.csv", rows_to_csv(rows, ATLAS_COLUMNS))
+    write_json(out_dir / "compare.json", {
+        "scan": source.name,
+        "mesh": {"vertices": surface.n_vertices, "triangles": surface.n_triangles},
+        "atlas_reason": atlas_reason(surface, settings),
+        "notes": ("each method's map in texels of its own image, measured the same way "
+                  "(flatscan.compare.atlas.measure_atlas): charts are connected pieces of the map, stretch_l2 "
+                  "Sander's L2 after the best global scale, utilization the flat area over width x height, flips "
+                  "the triangles turned against their chart, texels_twice the texels two triangles cover; "
+                  "flatscan's seconds include its decision (one map or an atlas), xatlas ran with its defaults"),
+        "methods": rows,
+        "settings": settings_to_dict(settings),
+    })
+    return rows

@@ -62,3 +62,40 @@ def test_the_command_lines_method_names_are_the_comparisons():
     from flatscan.compare.run import METHODS
 
     assert METHOD_NAMES == METHODS
+    from flatscan.cli.compare import ATLAS_METHOD_NAMES
+    from flatscan.compare.atlas import ATLAS_METHODS
+
+    assert ATLAS_METHOD_NAMES == ATLAS_METHODS
+
+
+def _closed_obj(path):
+    """A closed box (a unit cube, each face two triangles, outward counter-clockwise) as an OBJ file."""
+    import trimesh
+
+    trimesh.creation.box().subdivide().export(path)
+    return path
+
+
+def test_compare_on_a_closed_mesh_gives_flatscans_atlas_and_xatlas_rows(tmp_path, capsys):
+    import csv
+
+    mesh = _closed_obj(tmp_path / "box.obj")
+    out = tmp_path / "cmp"
+    assert main(["compare", str(mesh), "--out", str(out)]) == 0
+    rows = list(csv.DictReader((out / "compare.csv").read_text().splitlines()))
+    assert [r["method"] for r in rows] == ["flatscan", "xatlas"]
+    fs = rows[0]
+    assert int(fs["charts"]) == 6 and float(fs["stretch_l2"]) == 1.0  # the cube's six faces, exactly flat
+    assert int(fs["flips"]) == 0 and int(fs["texels_twice"]) == 0 and 0 < float(fs["utilization"]) <= 1
+    info = json.loads((out / "compare.json").read_text())
+    assert info["atlas_reason"].startswith("a closed surface of genus 0") and info["mesh"]["triangles"] == 48
+    assert json.loads((out / "run.json").read_text())["methods"] == ["flatscan", "xatlas"]
+    assert "flatscan" in capsys.readouterr().out
+
+
+def test_compare_on_a_mesh_refuses_the_one_disk_baselines(tmp_path, capsys):
+    mesh = _closed_obj(tmp_path / "box.obj")
+    before = tree(tmp_path)
+    assert main(["compare", str(mesh), "--out", str(tmp_path / "o"), "--methods", "lscm"]) == 2
+    assert "--methods lscm: a mesh file is compared by flatscan and xatlas" in capsys.readouterr().err
+    assert tree(tmp_path) == before

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from flatscan.core import Settings, Surface
-from flatscan.core.atlas.build import build_atlas
+from flatscan.core.atlas.build import build_atlas, chart_bound
 from flatscan.core.atlas.overlap import texel_cover_counts
 from flatscan.core.geometry import face_areas, signed_areas
 from flatscan.core.metrics.distortion import triangle_distortion
@@ -67,7 +67,9 @@ def test_a_sphere_atlas_has_its_l2_within_the_bound():
     at = build_atlas(Surface("sphere", V, F), s)
     _check_atlas(V, F, at)
     assert at.n_charts >= 2
-    assert all(c.stretch_l2 <= s.atlas.max_stretch for c in at.charts)
+    A = face_areas(V, F)
+    for c in at.charts:  # each within the bound of its share of the area
+        assert c.stretch_l2 <= chart_bound(s.atlas.max_stretch, A[c.faces].sum() / A.sum())
     assert all(c.folded == 0 and c.method == "flatten" for c in at.charts)
     d = triangle_distortion(V[at.vertex], at.F, at.ST)
     A = face_areas(V, F)
@@ -79,3 +81,13 @@ def test_a_torus_of_genus_one_gets_a_fold_free_atlas():
     at = build_atlas(Surface("torus", V, F))
     _check_atlas(V, F, at)
     assert at.n_charts >= 2
+
+
+def test_a_charts_bound_is_the_surfaces_for_a_tenth_of_it_and_looser_as_its_share_of_the_area_falls():
+    for share in (1.0, 0.1):
+        assert chart_bound(1.003, share) == pytest.approx(1.003)
+    for share in (0.05, 0.001):  # excess L2**2 - 1 times sqrt(0.1 / share): its part of the whole's sqrt(share / 10)
+        b = chart_bound(1.003, share)
+        assert (b ** 2 - 1) * share == pytest.approx((1.003 ** 2 - 1) * np.sqrt(share * 0.1))
+    assert chart_bound(1.003, 0.001) > chart_bound(1.003, 0.05) > 1.003
+    assert chart_bound(1.0, 0.001) == 1.0

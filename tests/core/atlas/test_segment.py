@@ -72,3 +72,18 @@ def test_bad_options_are_refused_naming_them(kw, msg):
     V, F = shapes.cube(1)
     with pytest.raises(ValueError, match=msg):
         segment_charts(V, F, **kw)
+
+
+def test_a_triangle_a_crease_cut_off_joins_its_neighbour_but_a_cube_face_does_not():
+    n, h = 4, 0.25
+    i, j = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
+    V = np.stack([i.ravel() * h, j.ravel() * h, np.zeros(i.size)], axis=1)
+    q = (i[:-1, :-1] * (n + 1) + j[:-1, :-1]).ravel()
+    F = np.concatenate([np.stack([q, q + n + 1, q + n + 2], 1), np.stack([q, q + n + 2, q + 1], 1)])
+    corner = n * (n + 1)  # vertex (n, 0): only the triangle [q, q + n + 1, q + n + 2] of the last square has it
+    assert np.sum(np.any(F == corner, axis=1)) == 1
+    V[corner] = [V[corner - n - 1, 0], 0.0, h]  # folded up by 90 degrees along the triangle's inner edge
+    assert face_graph(V, F).bend.max() == pytest.approx(np.pi / 2)
+    assert segment_charts(V, F).max() == 0  # one chart: the flap joined
+    V, F = shapes.cube(1)  # eight triangles a face: never merged across the cube's edges
+    assert segment_charts(V, F).max() + 1 == 6

@@ -6,7 +6,8 @@
 2. flattens every chart by the paper's method (:func:`flatscan.core.atlas.chart.flatten_chart`);
 3. splits in two, and flattens again, every chart whose map folds a
    triangle, overlaps itself (a texel covered twice) or has an L2 stretch
-   above ``atlas.max_stretch`` -- until every chart passes or is one
+   above ``atlas.max_stretch`` (loosened for a chart of under a tenth of the
+   area, :func:`chart_bound`) -- until every chart passes or is one
    triangle, or (the stretch alone) the split stopped helping;
 4. packs the charts into one image (xatlas's packer) at the texture's pixel
    size, ``atlas.gutter`` texels apart.
@@ -34,10 +35,12 @@ from flatscan.core.geometry import signed_areas
 from flatscan.core.settings import Settings
 from flatscan.core.surface import Surface
 
-__all__ = ["Atlas", "build_atlas"]
+__all__ = ["Atlas", "build_atlas", "chart_bound"]
 
 # Rounds of splitting the charts that fail their check.
 _MAX_ROUNDS = 12
+# A chart holding at least this share of the area is held to atlas.max_stretch itself (chart_bound).
+_FULL_SHARE = 0.1
 # The injective refinement of a chart stops at this relative energy change (or injective.tol, if looser):
 # on a 6,809-vertex sphere chart 1e-6 took 4.3 s and 1e-4 1.2 s for the same L2 stretch (1.00224).
 _CHART_TOL = 1e-4
@@ -102,10 +105,26 @@ class Atlas:
         return 0.0, 0.0, w * self.pixel, h * self.pixel
 
 
-def _passes(cm: ChartMap, max_stretch: float) -> bool:
+def chart_bound(max_stretch: float, share: float) -> float:
+    """The L2 stretch a chart holding ``share`` (0 .. 1] of the surface's area may have.
+
+    ``max_stretch`` for a chart of at least ``_FULL_SHARE`` (a tenth) of the
+    area; a smaller chart may have an excess ``L2**2 - 1`` larger by
+    ``sqrt(_FULL_SHARE / share)``. Its part of the whole's ``L2**2`` (the
+    area-weighted mean) is its excess times its share, so it adds at most
+    ``sqrt(share * _FULL_SHARE)`` times a full chart's excess: a chart of 1 %
+    of the area about a thirtieth of it, at three times the excess.
+    Splitting the small charts on to meet one bound made most of the charts
+    of the libigl cow (187 for 33 grown; now 106, xatlas 107-111) for a
+    thousandth of its L2.
+    """
+    return float(np.sqrt(1.0 + (max_stretch ** 2 - 1.0) * max(1.0, np.sqrt(_FULL_SHARE / max(share, 1e-12)))))
+
+
+def _passes(cm: ChartMap, bound: float) -> bool:
     if cm.folded or not np.isfinite(cm.stretch_l2):
         return False
-    if cm.stretch_l2 > max_stretch:
+    if cm.stretch_l2 > bound:
         return False
     return not self_overlapping(cm.ST, cm.local_F)
 
@@ -132,13 +151,15 @@ def _flattened_charts(surface: Surface, label: np.ndarray, settings: Settings, g
     settings = dataclasses.replace(settings, injective=dataclasses.replace(
         inj, tol=max(inj.tol, _CHART_TOL), max_iter=min(inj.max_iter, _CHART_MAX_ITER)))
     todo = [(np.flatnonzero(label == c), np.inf) for c in range(int(label.max()) + 1)]
+    total = max(float(g.area.sum()), 1e-300)
     done: list[ChartMap] = []
     for _ in range(_MAX_ROUNDS):
         nxt = []
         for faces, parent in todo:
             cm = flatten_chart(surface.V, surface.F, faces, settings, landmarks=a.chart_landmarks)
-            ok = _passes(cm, a.max_stretch)
-            if not ok and not cm.folded and cm.stretch_l2 > a.max_stretch and \
+            bound = chart_bound(a.max_stretch, float(g.area[faces].sum()) / total)
+            ok = _passes(cm, bound)
+            if not ok and not cm.folded and cm.stretch_l2 > bound and \
                     cm.stretch_l2 - 1 > 0.95 * (parent - 1) and curvature(cm) < _NOISE_CURVATURE and \
                     not self_overlapping(cm.ST, cm.local_F):
                 ok = True  # the split did not help: noise, not curvature

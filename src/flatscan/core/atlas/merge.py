@@ -18,6 +18,9 @@ from flatscan.core.atlas.graph import FaceGraph
 
 __all__ = ["merge_charts"]
 
+# A chart of at most this many triangles may join a neighbour across a crease (a sliver a crease cut off).
+_TINY = 4
+
 
 class _Charts:
     """Mutable book-keeping of the merge (private to :func:`merge_charts`; never returned)."""
@@ -148,7 +151,7 @@ def merge_charts(V: np.ndarray, F: np.ndarray, g: FaceGraph, label: np.ndarray, 
         if not (c.alive[a] and c.alive[b]) or c.version[a] != va or c.version[b] != vb or b not in c.nb[a]:
             continue
         seam, sharp, _ = c.nb[a][b]
-        if sharp > 0.5 * seam:
+        if sharp > 0.5 * seam and min(len(c.faces[a]), len(c.faces[b])) > _TINY:
             continue
         curv = c.union_curvature(a, b)
         if curv is None or abs(curv) > max_curvature:

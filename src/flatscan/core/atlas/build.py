@@ -48,7 +48,7 @@ _CHART_TOL = 1e-4
 _NOISE_CURVATURE = 0.25
 # ... and after at most this many iterations (50 there: the same L2, 1.2 s); the refinement's linear solves are
 # 90 % of an atlas's time on a scan.
-_CHART_MAX_ITER = 40
+_CHART_MAX_ITER = 15
 # Packings tried, each chart turned by random quarter turns (benchmarks/atlas.py: see the README's table).
 _PACK_TRIES = 16
 # Side of an untextured mesh's atlas, texels (before texture.scale).

@@ -131,17 +131,23 @@ def flatscan_map(surface: Surface, settings: Settings = Settings()) -> TexelMap:
 
 
 def xatlas_map(surface: Surface) -> TexelMap:
-    """xatlas with its default options (``Atlas.add_mesh`` + ``generate``); the triangles keep their winding."""
+    """xatlas with its default options (``Atlas.add_mesh`` + ``generate``) on the surface in the files' winding.
+
+    xatlas is given the triangles as a mesh file holds them (counter-clockwise seen from outside: the package
+    winding reversed), as its users call it -- its charts depend on the winding (on trimesh's torus and the
+    jittered sphere, the reversed winding gave it 0.61 and 0.62 utilization, the files' 0.54 and 0.53); its
+    triangles come back in the package winding.
+    """
     import xatlas
 
     t0 = time.perf_counter()
     a = xatlas.Atlas()
-    a.add_mesh(surface.V.astype(np.float32), surface.F.astype(np.uint32))
+    a.add_mesh(surface.V.astype(np.float32), surface.F[:, [0, 2, 1]].astype(np.uint32))
     a.generate()
     vmap, idx, uv = a.get_mesh(0)
     sec = time.perf_counter() - t0
-    return TexelMap(vmap.astype(np.int64), idx.astype(np.int64), uv.astype(np.float64) * [a.width, a.height],
-                    (int(a.height), int(a.width)), sec)
+    return TexelMap(vmap.astype(np.int64), idx.astype(np.int64)[:, [0, 2, 1]],
+                    uv.astype(np.float64) * [a.width, a.height], (int(a.height), int(a.width)), sec)
 
 
 def atlas_rows(surface: Surface, settings: Settings = Settings(), *, methods=ATLAS_METHODS) -> list[dict]:

@@ -7,9 +7,13 @@
   way (no I/O);
 * :mod:`flatscan.compare.figure` -- the side-by-side figure;
 * :mod:`flatscan.compare.scan` -- one scan folder in, ``compare.csv``,
-  ``compare.json`` and ``compare.png`` out.
+  ``compare.json`` and ``compare.png`` out (or one mesh file in,
+  ``compare.csv`` and ``compare.json`` out);
+* :mod:`flatscan.compare.atlas` -- a mesh file's map (an atlas for a
+  closed surface or handles) against xatlas, both measured the same way.
 
-Command line: ``flatscan compare SCAN --out OUT`` (:mod:`flatscan.cli.compare`).
+Command line: ``flatscan compare SCAN --out OUT`` or ``flatscan compare MESH --out OUT``
+(:mod:`flatscan.cli.compare`).
 """
 
 from __future__ import annotations

@@ -45,8 +45,12 @@ def _factor(n, indptr, indices, data):
     except ImportError:  # pragma: no cover - cholespy is a core dependency; SuperLU keeps it working without
         cholespy = None
     if cholespy is not None:
-        s = cholespy.CholeskySolverD(n, indptr.astype(np.int32), indices.astype(np.int32), data,
-                                     cholespy.MatrixType.CSC)
+        # Handed over as CSR (the same arrays: the matrix is symmetric): cholespy converts CSR and COO into
+        # buffers of its own, but sorts a CSC matrix in the caller's arrays and realloc()s them (2.2.0,
+        # cholesky_solver.cpp, csc_sum_duplicates): numpy memory that malloc did not hand out, e.g. an
+        # unpickled array's, aborts the process ("realloc(): invalid pointer").
+        s = cholespy.CholeskySolverD(n, indptr.astype(np.int32), indices.astype(np.int32),
+                                     np.ascontiguousarray(data, dtype=np.float64), cholespy.MatrixType.CSR)
 
         def solve(b):
             x = np.zeros_like(b)

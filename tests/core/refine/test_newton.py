@@ -1,0 +1,50 @@
+"""The projected Newton minimiser's linear algebra: the factorisation, and the steps solved on a lagged one."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import scipy.sparse as sp
+
+from flatscan.core.refine._newton import _factor
+
+
+def grid_laplacian(k):
+    """An SPD matrix with a mesh's pattern: the 5-point Laplacian of a k x k grid plus the identity, CSC."""
+    T = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(k, k))
+    return (sp.kronsum(T, T) + sp.identity(k * k)).tocsc()
+
+
+def test_the_factorisation_solves_and_leaves_the_callers_arrays_alone():
+    A = grid_laplacian(30)
+    A.sort_indices()
+    indptr, indices, data = A.indptr.astype(np.int64), A.indices.astype(np.int64), A.data.copy()
+    before = (indptr.copy(), indices.copy(), data.copy())
+    b = np.random.default_rng(0).standard_normal(A.shape[0])
+    x = _factor(A.shape[0], indptr, indices, data)(b)
+    assert np.linalg.norm(A @ x - b) <= 1e-10 * np.linalg.norm(b)
+    for a, c in zip((indptr, indices, data), before):
+        np.testing.assert_array_equal(a, c)
+
+
+def test_arrays_that_malloc_did_not_allocate_do_not_abort_the_process():
+    # cholespy 2.2.0 realloc()s the arrays of a CSC matrix it is given; an unpickled array's memory lies
+    # inside a bytes object, and glibc aborts ("realloc(): invalid pointer"). Run in a child: an abort
+    # would take pytest down with it.
+    code = textwrap.dedent("""
+        import pickle, numpy as np, scipy.sparse as sp
+        from flatscan.core.refine._newton import _factor
+        T = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(60, 60))
+        A = (sp.kronsum(T, T) + sp.identity(3600)).tocsc()
+        A.sort_indices()
+        ip, ix, d = pickle.loads(pickle.dumps((A.indptr.astype(np.int64), A.indices.astype(np.int64), A.data)))
+        b = np.ones(3600)
+        x = _factor(3600, ip, ix, d)(b)
+        print(float(np.abs(A @ x - b).max()))
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-500:]
+    assert float(out.stdout.strip()) < 1e-9

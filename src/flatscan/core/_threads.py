@@ -6,7 +6,7 @@ import os
 from concurrent.futures import ThreadPoolExecutor
 from itertools import pairwise
 
-__all__ = ["available_cores", "compute_threads", "in_ranges", "range_workers"]
+__all__ = ["available_cores", "compute_threads", "in_ranges", "one_blas_thread", "range_workers"]
 
 
 def available_cores() -> int:
@@ -52,3 +52,20 @@ def in_ranges(kernel, n: int, *args, workers: int) -> None:
     with ThreadPoolExecutor(max_workers=workers) as pool:
         for f in [pool.submit(kernel, *args, lo, hi) for lo, hi in pairwise(cuts)]:
             f.result()
+
+
+_BLAS = []  # the ThreadpoolController, made at first use (it sees the BLAS libraries loaded by then)
+
+
+def one_blas_thread():
+    """A context in which BLAS runs on one thread, for code made of vector operations.
+
+    OpenBLAS threads on a 77k-vector ``dot`` took 7.6 ms against 15 us on one thread on a
+    loaded 2-core machine (the conjugate gradients of the refinement). The controller is
+    made once: a ``threadpool_limits`` call scans the loaded libraries every time (5-15 ms).
+    """
+    if not _BLAS:
+        from threadpoolctl import ThreadpoolController
+
+        _BLAS.append(ThreadpoolController())
+    return _BLAS[0].limit(limits=1, user_api="blas")

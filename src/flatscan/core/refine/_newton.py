@@ -20,14 +20,24 @@ locally unfolded map), see the commit that introduced this module.
 
 Factorisation: sparse Cholesky by cholespy (CHOLMOD) when it is installed,
 else SuperLU in symmetric mode; the sparsity pattern (the mesh's vertex
-adjacency, 2 x 2 blocks) is built once.
+adjacency, 2 x 2 blocks) is built once. cholespy redoes its symbolic analysis
+with every factorisation (0.6 s at 77k unknowns, the bunny range grid), so a
+factor serves many steps: each later step solves its own Hessian by
+conjugate gradients preconditioned by the factor (an inexact Newton step,
+relative residual ``_CG_RTOL``), and the Hessian is factorised again when CG
+needs more than ``_CG_REFRESH`` iterations. On the bunny this took 13
+factorisations in 20 steps (the lagged factor used as the Hessian) to 3 in
+11, refine 23.1 s -> 9.4 s; Biwi face 0 6.6 s -> 3.0 s (same run, loaded
+machine), the same Stress-1 and L2 to 4 digits.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.linalg import LinearOperator, cg
 
+from flatscan.core._threads import one_blas_thread
 from flatscan.core.refine import _hessian as H
 from flatscan.core.refine import _kernels as K
 from flatscan.core.geometry import signed_areas
@@ -36,6 +46,12 @@ __all__ = ["Hessian", "newton"]
 
 _STEP_FRACTION = 0.8
 _ARMIJO = 1e-4
+# CG on a step's Hessian, preconditioned by an earlier step's factor: solved to this relative residual
+# (an inexact Newton step), a refactorisation when it takes more than _CG_REFRESH iterations, and the
+# exact factor when it does not converge in _CG_MAX
+_CG_RTOL = 1e-2
+_CG_REFRESH = 30
+_CG_MAX = 80
 
 
 def _factor(n, indptr, indices, data):
@@ -91,8 +107,8 @@ class Hessian:
         self.B = np.empty((n, 2, 2))
         self.G = np.empty((n, 2))
 
-    def factor(self, X, energy):
-        """Factorised ``H(X)``: a function ``(2n,) -> (2n,)`` (None where the barrier is infinite)."""
+    def matrix(self, X, energy):
+        """``H(X)`` on the free dofs, CSC with sorted indices (None where the barrier is infinite)."""
         e = energy
         self.G[:] = 0.0
         if e.sander:
@@ -108,18 +124,59 @@ class Hessian:
         vals = np.r_[w * self.Ht.ravel(), self.B.ravel()]
         data = np.bincount(self.slot, weights=vals, minlength=self.nnz)
         data[self.diag] += 1e-10 * float(data[self.diag].max())  # a ridge: a vertex touching no landmark pair
+        M = sp.csc_matrix((data, self.indices, self.indptr), shape=(2 * self.n,) * 2)
+        if self.free is not None:
+            M = M[self.free][:, self.free].tocsc()
+            M.sort_indices()
+        return M
+
+    def solver(self, M):
+        """A function ``(2n,) -> (2n,)`` applying ``M^-1`` (``M`` from :meth:`matrix`, zero on pinned dofs)."""
+        sub = _factor(M.shape[0], M.indptr, M.indices, M.data)
         if self.free is None:
-            return _factor(2 * self.n, self.indptr, self.indices, data)
+            return sub
         fd = self.free
-        M = sp.csc_matrix((data, self.indices, self.indptr), shape=(2 * self.n,) * 2)[fd][:, fd].tocsc()
-        M.sort_indices()
-        sub = _factor(len(fd), M.indptr, M.indices, M.data)
 
         def solve(b):
             x = np.zeros_like(b)
             x[fd] = sub(b[fd])
             return x
         return solve
+
+    def factor(self, X, energy):
+        """Factorised ``H(X)``: a function ``(2n,) -> (2n,)`` (None where the barrier is infinite)."""
+        M = self.matrix(X, energy)
+        return None if M is None else self.solver(M)
+
+    def product(self, M):
+        """A function ``(2n,) -> (2n,)`` applying ``M`` (from :meth:`matrix`) on the free dofs, zero elsewhere."""
+        if self.free is None:
+            return lambda v: M @ v
+        fd = self.free
+
+        def apply(v):
+            out = np.zeros_like(v)
+            out[fd] = M @ v[fd]
+            return out
+        return apply
+
+
+def _pcg(apply, b, precond, rtol, maxiter):
+    """``(x, iterations, converged)``: scipy's conjugate gradients on ``M x = b`` from 0, preconditioned.
+
+    Every iterate from 0 of CG on an SPD matrix is a descent direction of the
+    quadratic model, so a truncated solve is still a step downhill; with the
+    exact factor as ``precond`` it is ``precond(b)`` after one iteration.
+    """
+    n = len(b)
+    count = [0]
+
+    def tick(_):
+        count[0] += 1
+    op = LinearOperator((n, n), matvec=apply, dtype=np.float64)
+    pre = LinearOperator((n, n), matvec=precond, dtype=np.float64)
+    x, info = cg(op, b, rtol=rtol, maxiter=maxiter, M=pre, callback=tick)
+    return x, count[0], info == 0
 
 
 def _rescale(X, energy):
@@ -139,9 +196,9 @@ def newton(X, energy, F, max_iter, tol, *, hessian=None, reuse=0, admissible=Non
     Stops when a step lowers the energy by less than ``tol`` times it (a
     step not cut by the area bound, or one ``admissible`` shortened), or when the Newton decrement
     ``-G . P / 2`` falls below ``tol`` times the energy. With ``reuse``, a
-    factorisation serves up to that many steps in a row as long as each
-    takes the full Newton step (a step cut by the area bound or backtracked
-    refreshes it). With ``admissible`` (a test of a map), a step it refuses
+    factorisation serves up to that many steps in a row: the later ones solve
+    their own Hessian by CG preconditioned by it (refactorised when CG needs
+    more than ``_CG_REFRESH`` iterations or does not converge). With ``admissible`` (a test of a map), a step it refuses
     is halved like one that does not lower the energy enough (the boundary
     overlap test, :mod:`flatscan.core.refine.overlap`). With ``lazy`` too,
     the test binds only when an admissible ``X`` would otherwise end
@@ -153,6 +210,11 @@ def newton(X, energy, F, max_iter, tol, *, hessian=None, reuse=0, admissible=Non
     start. Returns X, the energies, the min signed areas of the iterates,
     converged, reason.
     """
+    with one_blas_thread():
+        return _newton(X, energy, F, max_iter, tol, hessian, reuse, admissible, lazy)
+
+
+def _newton(X, energy, F, max_iter, tol, hessian, reuse, admissible, lazy):
     hess = hessian or Hessian(F, len(X))
     E, G = energy.grad(X)
     first = dict(X=X, E=E, G=G, k=0, n=1, age=reuse, solve=None, t=0.0)
@@ -188,15 +250,25 @@ def _run(state, hist, amin, energy, F, max_iter, tol, hess, reuse, admissible, w
     reason, converged = f"max_iter ({max_iter}) reached", False
     for k in range(state["k"], max_iter):
         here = dict(X=X, E=E, G=G, k=k, n=len(hist), age=age, solve=solve, t=t)
-        if age >= reuse or solve is None or t < 1.0:  # a cut or backtracked step: far from the optimum
-            solve, age = hess.factor(X, energy), 0
+        M = hess.matrix(X, energy)
+        if M is None:
+            reason = "the barrier is infinite at the iterate"
+            break
+        if age >= reuse or solve is None:
+            solve, age = hess.solver(M), 0
         age += 1
-        P = -solve(G.ravel()).reshape(-1, 2)
+        if age == 1:
+            P = -solve(G.ravel())
+        else:
+            # a lagged factor preconditions CG on this step's Hessian: the Newton step without a factorisation
+            P, used, ok = _pcg(hess.product(M), -G.ravel(), solve, _CG_RTOL, _CG_MAX)
+            if not ok:
+                solve, age = hess.solver(M), 1
+                P = -solve(G.ravel())
+            elif used > _CG_REFRESH:
+                age = reuse  # refactor at the next step
+        P = P.reshape(-1, 2)
         slope = K.dot(G, P)
-        if not slope < 0 and age > 1:  # a lagged factor: refresh it
-            solve, age = hess.factor(X, energy), 1
-            P = -solve(G.ravel()).reshape(-1, 2)
-            slope = K.dot(G, P)
         if not slope < 0:
             reason, converged = "the Newton direction is not a descent direction", True
             break

@@ -51,9 +51,10 @@ __all__ = ["InjectiveResult", "REPAIR_DISTORTION", "landmark_subset", "refine_in
 #: locally before the global refinement, like a fold: on the Biwi face 4 % of the landmark map's
 #: triangles are above it and hold all but 1e-5 of its L2 stretch; 90 % of them are below 4.4.
 REPAIR_DISTORTION = 20.0
-# Newton steps per factorisation of the Hessian while the steps are full ones: on Biwi frame 2 (11,824
-# vertices, from its repaired map) 16 steps / 16 factorisations without reuse, 16 / 8 with 3 (1.7x less time).
-_REUSE = 3
+# Newton steps per factorisation of the Hessian at most (the later ones solved by CG preconditioned by
+# it, refactorised when CG slows down: flatscan.core.refine._newton): on the bunny range grid 3
+# factorisations in 11 steps; with the lagged factor as the Hessian and 3 it took 13 in 20.
+_REUSE = 1000
 
 @dataclass(frozen=True, eq=False)
 class InjectiveResult:

@@ -48,3 +48,32 @@ def test_arrays_that_malloc_did_not_allocate_do_not_abort_the_process():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-500:]
     assert float(out.stdout.strip()) < 1e-9
+
+
+def test_steps_on_a_lagged_factor_reach_the_exact_newton_minimum(monkeypatch):
+    # the ear-and-hole bump of test_injective: every step factorised (reuse 0) against one factor serving
+    # every step it can (the later ones solved by CG on their own Hessian): the same minimum, fewer factors
+    from flatscan.core.refine import _newton, injective
+    from flatscan.core.refine import refine_injective
+    from tests.core.refine.test_injective import ear_and_hole, landmark_flattening
+
+    mesh = ear_and_hole()
+    flat = landmark_flattening(mesh)
+    counts = []
+    real = _newton._factor
+
+    def counted(*a):
+        counts[-1] += 1
+        return real(*a)
+    monkeypatch.setattr(_newton, "_factor", counted)
+    out = {}
+    for reuse in (0, 1000):
+        monkeypatch.setattr(injective, "_REUSE", reuse)
+        counts.append(0)
+        out[reuse] = refine_injective(mesh.V, mesh.F, flat.ST, flat.D, flat.landmarks.vertex)
+    exact, lagged = out[0], out[1000]
+    assert exact.converged and lagged.converged and exact.fold_free and lagged.fold_free
+    assert abs(lagged.energy[-1] - exact.energy[-1]) <= 1e-5 * exact.energy[-1]
+    extent = np.ptp(exact.ST, axis=0).max()
+    assert np.abs(lagged.ST - exact.ST).max() <= 1e-3 * extent
+    assert counts[1] < counts[0]

@@ -81,7 +81,9 @@ class InjectiveSettings:
 
     mu: float = field(default=0.4, metadata={"positive": True})  # weight of the distortion barrier
     max_iter: int = field(default=300, metadata={"min": 1})
-    tol: float = field(default=1e-6, metadata={"positive": True})  # relative energy change to stop at
+    # relative energy change to stop at: the Newton steps of a range scene end in a linear crawl (projected
+    # Hessians), the OpenNI frame at 1e-6 took 56 steps where 1e-5 stops at 34, Stress-1 0.13900 -> 0.13893
+    tol: float = field(default=1e-5, metadata={"positive": True})
     # landmark rows of the stress term (farthest-point subset when there are more)
     max_landmarks: int = field(default=64, metadata={"min": 3})
     seed: int = field(default=0, metadata={"min": 0})  # seed of that subset

@@ -289,7 +289,7 @@ def _better(a, b) -> bool:
 
 
 def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter: int = 300,
-                     tol: float = 1e-6, max_landmarks: int = 64, seed: int = 0,
+                     tol: float = 1e-5, max_landmarks: int = 64, seed: int = 0,
                      init: str = "auto", barrier: str = "sander") -> InjectiveResult:
     """Fold-free refinement of a flattening (see the module docstring for the energy).
 

@@ -48,8 +48,10 @@ _STEP_FRACTION = 0.8
 _ARMIJO = 1e-4
 # CG on a step's Hessian, preconditioned by an earlier step's factor: solved to this relative residual
 # (an inexact Newton step), a refactorisation when it takes more than _CG_REFRESH iterations, and the
-# exact factor when it does not converge in _CG_MAX
-_CG_RTOL = 1e-2
+# exact factor when it does not converge in _CG_MAX. Counted in triangular solves (a factorisation ~ 50
+# at 77k unknowns), 1e-1 against 1e-2: OpenNI frame 573 against 993 (37 steps against 34), bunny 223
+# against 260, RealSense 231 against 206, Biwi 0 262 against 275; Stress-1 and L2 within 0.3 %.
+_CG_RTOL = 1e-1
 _CG_REFRESH = 30
 _CG_MAX = 80
 

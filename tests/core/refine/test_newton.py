@@ -77,3 +77,28 @@ def test_steps_on_a_lagged_factor_reach_the_exact_newton_minimum(monkeypatch):
     extent = np.ptp(exact.ST, axis=0).max()
     assert np.abs(lagged.ST - exact.ST).max() <= 1e-3 * extent
     assert counts[1] < counts[0]
+
+
+def test_the_hessian_pattern_places_every_value_where_a_sparse_sum_does():
+    # random triangles of a small irregular mesh (shared edges, vertices in several triangles): the
+    # assembled CSC matrix equals scipy's sum of the 6 x 6 triangle and 2 x 2 vertex blocks
+    from scipy.spatial import Delaunay
+    from flatscan.core.refine._newton import _pattern
+
+    rng = np.random.default_rng(3)
+    P = rng.random((40, 2))
+    F = Delaunay(P).simplices.astype(np.int64)
+    n, m = len(P), len(F)
+    slot, indices, indptr, diag = _pattern(F, n)
+    Ht, B = rng.standard_normal((m, 6, 6)), rng.standard_normal((n, 2, 2))
+    data = np.bincount(slot, weights=np.r_[Ht.ravel(), B.ravel()], minlength=len(indices))
+    M = sp.csc_matrix((data, indices, indptr), shape=(2 * n, 2 * n))
+    dof = (2 * F[:, :, None] + np.arange(2)).reshape(m, 6)
+    vd = (2 * np.arange(n)[:, None] + np.arange(2)).reshape(n, 2)
+    rows = np.r_[np.repeat(dof, 6, axis=1).ravel(), np.repeat(vd, 2, axis=1).ravel()]
+    cols = np.r_[np.tile(dof, (1, 6)).ravel(), np.tile(vd, (1, 2)).ravel()]
+    ref = sp.coo_matrix((np.r_[Ht.ravel(), B.ravel()], (rows, cols)), shape=(2 * n, 2 * n)).tocsc()
+    assert M.has_sorted_indices and abs(M - ref).max() < 1e-12
+    assert M.nnz == ref.nnz
+    np.testing.assert_array_equal(indices[diag], np.repeat(np.arange(2 * n), np.diff(indptr))[diag])
+    assert len(diag) == 2 * n

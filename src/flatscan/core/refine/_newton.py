@@ -82,6 +82,48 @@ def _factor(n, indptr, indices, data):
     return lu.solve
 
 
+def _pattern(F, n):
+    """The CSC pattern of the 2 x 2-block Hessian over the triangles ``F`` and every vertex's own block.
+
+    Returns ``slot`` (each value of ``Ht (m, 6, 6)`` then ``B (n, 2, 2)``, raveled: its position in
+    ``data``), ``indices``, ``indptr`` (sorted CSC over the interleaved dofs ``2 v + (0: s, 1: t)``) and
+    ``diag`` (the diagonal's positions). Built on the vertex pattern, a quarter of the dof pattern's
+    entries (the megapixel level's 1.0 M: 0.43 s with ``np.unique`` over the dof entries).
+    """
+    m = len(F)
+    a = np.r_[np.repeat(F, 3, axis=1).ravel(), np.arange(n)]  # row vertex of (t, i, j), then (v, v)
+    b = np.r_[np.tile(F, (1, 3)).ravel(), np.arange(n)]  # column vertex
+    uniq, vslot = np.unique(b * n + a, return_inverse=True)  # column-major: CSC order
+    vrow, vcol = uniq % n, uniq // n
+    vptr = np.searchsorted(vcol, np.arange(n + 1))
+    count = np.diff(vptr)
+    rank = np.arange(len(uniq)) - vptr[vcol]
+    # dof entry (2 row + p, 2 col + q) of vertex entry e: column 2 col + q holds the rows 2 r + p of the
+    # vertex column's rows r in order
+    base = 4 * vptr[vcol] + 2 * rank  # (p, q) = (0, 0)
+    step_q = 2 * count[vcol]
+
+    def where(e, p, q):
+        return base[e] + p + q * step_q[e]
+    pq = np.array([[0, 0], [0, 1], [1, 0], [1, 1]])
+    indices = np.empty(4 * len(uniq), np.int64)
+    for p, q in pq:
+        indices[where(np.arange(len(uniq)), p, q)] = 2 * vrow + p
+    indptr = np.empty(2 * n + 1, np.int64)
+    indptr[0:2 * n:2] = 4 * vptr[:-1]
+    indptr[1:2 * n:2] = 4 * vptr[:-1] + 2 * count
+    indptr[-1] = 4 * len(uniq)
+    et = vslot[:9 * m].reshape(m, 3, 1, 3, 1)  # (t, i, p, j, q): Ht's (2 i + p, 2 j + q)
+    P = np.arange(2).reshape(1, 1, 2, 1, 1)
+    Q = np.arange(2).reshape(1, 1, 1, 1, 2)
+    tri = (base[et] + P + Q * step_q[et]).reshape(-1)
+    ev = vslot[9 * m:].reshape(n, 1, 1)
+    blk = (base[ev] + np.arange(2).reshape(1, 2, 1) + np.arange(2).reshape(1, 1, 2) * step_q[ev]).reshape(-1)
+    diag_e = np.flatnonzero(vrow == vcol)
+    diag = np.sort(np.r_[where(diag_e, 0, 0), where(diag_e, 1, 1)])
+    return np.r_[tri, blk], indices, indptr, diag
+
+
 class Hessian:
     """The projected Hessian of :class:`flatscan.core.refine._solver.Energy` on one mesh, pattern built once.
 
@@ -92,19 +134,8 @@ class Hessian:
         self.n = n
         # free vertices only (the others pinned): their dofs
         self.free = None if free is None else (2 * np.asarray(free)[:, None] + np.arange(2)).ravel()
-        dof = (2 * F[:, :, None] + np.arange(2)).reshape(len(F), 6)  # (m, 6)
-        rows = np.repeat(dof, 6, axis=1).ravel()
-        cols = np.tile(dof, (1, 6)).ravel()
-        vd = (2 * np.arange(n)[:, None] + np.arange(2)).reshape(n, 2)
-        brow = np.repeat(vd, 2, axis=1).ravel()
-        bcol = np.tile(vd, (1, 2)).ravel()
-        r, c = np.r_[rows, brow], np.r_[cols, bcol]
-        key = c.astype(np.int64) * (2 * n) + r  # column-major: CSC order
-        uniq, self.slot = np.unique(key, return_inverse=True)
-        self.indices = (uniq % (2 * n)).astype(np.int64)
-        self.indptr = np.searchsorted(uniq // (2 * n), np.arange(2 * n + 1)).astype(np.int64)
-        self.nnz = len(uniq)
-        self.diag = np.flatnonzero(self.indices == np.repeat(np.arange(2 * n), np.diff(self.indptr)))
+        self.slot, self.indices, self.indptr, self.diag = _pattern(np.asarray(F, np.int64), n)
+        self.nnz = len(self.indices)
         self.Ht = np.empty((len(F), 6, 6))
         self.B = np.empty((n, 2, 2))
         self.G = np.empty((n, 2))

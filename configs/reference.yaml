@@ -154,7 +154,7 @@ defaults:
   injective:                          # options of refine: injective
     mu: 0.4                           # > 0, weight of the distortion barrier (Sander's L2 stretch) vs the stress
     max_iter: 300                     # >= 1, iterations (untangling a folded start included)
-    tol: 1.0e-6                       # > 0, relative energy change to stop at
+    tol: 1.0e-5                       # > 0, relative energy change to stop at
     max_landmarks: 64                 # >= 3, landmarks of the stress term (a farthest-point subset of them)
     seed: 0                           # >= 0, seed of that subset
     max_vertices: 100000              # surfaces with more vertices are not refined (the verdict warns); null: no limit

@@ -387,7 +387,7 @@ def test_existing_dask_cluster_by_address(tmp_path):
     from distributed import LocalCluster
 
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
+                      dashboard_address=":0") as cluster:  # (None still listens on 8787)
         cfg = make_batch(tmp_path, good=("a", "b"), executor=f"{{type: dask, address: '{cluster.scheduler_address}'}}")
         res = run(cfg, process=fakes.fixed_metrics)
     assert res.exit_code == 0 and statuses(tmp_path / "out") == {"a": "ok", "b": "ok"}

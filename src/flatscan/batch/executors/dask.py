@@ -1,7 +1,7 @@
 """The ``dask`` executor: the same per-scan task on a Dask cluster.
 
 An existing cluster (``executor.address``) or a ``LocalCluster`` on 127.0.0.1
-without dashboard (``pip install 'flatscan[dask]'``). Workers must see the
+whose HTTP routes take a free port (``pip install 'flatscan[dask]'``). Workers must see the
 output root at the same path -- unless the scans and ``out:`` are URLs
 (:mod:`flatscan.batch.remote`): then each worker reads its scan from the bucket
 into its own temporary folder and uploads its outputs, sharing no disk. A task whose worker dies (``KilledWorker``) or
@@ -35,8 +35,10 @@ class DaskExecutor(Executor):
             except (OSError, TimeoutError) as exc:
                 raise BatchError(f"executor.address: cannot reach the Dask scheduler at {ex.address} "
                                  f"({exc})") from None
+        # ":0": the scheduler's HTTP routes on a free port (None still listens on 8787, and a second
+        # batch or any other Dask on the machine made it warn about the port taken)
         cluster = LocalCluster(n_workers=ex.n_workers, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None)
+                               host="127.0.0.1", dashboard_address=":0")
         return Client(cluster), cluster
 
     def run(self, tasks: list[Task], done: Callable[[dict], None]) -> None:

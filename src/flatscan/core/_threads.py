@@ -62,6 +62,9 @@ def one_blas_thread():
     The thread-pool controller is made once: ``threadpool_limits`` makes a new
     one on every call, reading the process's loaded libraries each time (3.0 s
     of the 843 calls that an atlas of 281 charts made, on the libigl cow).
+    Code made of vector operations needs it: OpenBLAS threads on a 77k-vector
+    ``dot`` took 7.6 ms against 15 us on one thread on a loaded 2-core machine
+    (the refinement's conjugate gradients).
     """
     if not _CONTROLLER:
         from threadpoolctl import ThreadpoolController

@@ -76,7 +76,7 @@ def real_sidecars() -> dict:
     # The config names ../../shared/scans/... relative to configs/: parse it as if it sat beside shared/.
     where = base / REPO.name / "configs" / "real.yaml"
     cfg = parse_batch_config(load_yaml(REPO / "configs" / "real.yaml"), where, out=base / "unused")
-    return {j.name: (j.sidecar, j.settings) for j in cfg.scans if j.name in REAL}
+    return {j.name: (j.source, j.settings) for j in cfg.scans if j.name in REAL}
 
 
 def build_mesh(sidecar, settings: Settings) -> Surface:

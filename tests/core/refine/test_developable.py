@@ -48,7 +48,7 @@ def refined(V, F):
     return flat, refine_map(surface, flat, Settings())
 
 
-@pytest.mark.parametrize("seed", [0])  # more seeds (0-3) in benchmarks/quality.py
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
 def test_a_plane_with_slivers_stays_at_its_unrolling(seed):
     V, F, P = random_patch(seed, bend=False)
     flat, out = refined(V, F)
@@ -58,13 +58,20 @@ def test_a_plane_with_slivers_stays_at_its_unrolling(seed):
     assert out.refinement.boundary_overlaps == 0
 
 
-def test_a_cylinder_with_slivers_keeps_its_interior_at_the_unrolling():
+# Seed 0: the locally repaired map is kept (max 1.23 %, mean 0.055 %): the global result (max 0.72 %, mean 0.086 %)
+# has a lower L2 but a 1.3 % higher Stress-1, and the issue's rule writes it only at a lower Stress-1.
+_SEEDS = [pytest.param(0, marks=pytest.mark.xfail(strict=True, reason="the repaired map is kept: max 1.23 %")), 1, 2, 3]
+
+
+@pytest.mark.parametrize("seed", _SEEDS)
+def test_a_cylinder_with_slivers_stays_at_its_unrolling(seed):
     # Without rim points, the hull's triangles join rim points far apart along the curved sides: chords
-    # that cut through the cylinder, up to 0.0031 m^2 in 3D where the unrolling gives them 2.4e-7 m^2 (seed
-    # 0). No map true to those triangles stays at the unrolling near them; the rest of the map must.
-    V, F, P = random_patch(1)
+    # that cut through the cylinder, up to 12,830 times their unrolled area (seed 0). The barrier gives them
+    # no weight (core.refine.weights): the map stays at the unrolling, issue 22's targets.
+    V, F, P = random_patch(seed)
     flat, out = refined(V, F)
     err = unrolling_error(out.ST, P)
     assert len(folded_triangles(flat.ST, F)) > 0  # the paper's map folds on the hull
     assert len(folded_triangles(out.ST, F)) == 0 and out.refinement.fold_free and out.refinement.converged
-    assert err.mean() <= 0.001 and np.median(err) <= 0.0002
+    assert out.refinement.boundary_overlaps == 0
+    assert err.max() <= 0.01 and err.mean() <= 0.001

@@ -92,7 +92,7 @@ class Hessian:
         e = energy
         self.G[:] = 0.0
         if e.sander:
-            scale = float(np.abs(signed_areas(X, e.F)).sum()) * e.area_scale  # flat / surface area
+            scale = float(np.abs(signed_areas(X, e.Fa)).sum()) * e.area_scale  # flat / surface area
             b = H.barrier_hessian(X, e.F, e.R, e.a, 0.0, 0.5, self.G, self.Ht)
             w = e.mu * scale
         else:

@@ -65,6 +65,12 @@ class Energy:
     |J^-1|^2 / 2) (flat area / surface area)`` -- scale-invariant, so the
     stress alone sets the scale. ``eps > 0`` switches the barrier to the
     regularised untangling energy (:func:`flatscan.core.refine._kernels.barrier_energy`).
+
+    ``Fa`` (default ``F``) are the triangles whose flat area the Sander
+    barrier's scale counts, ``area_scale`` one over their surface area:
+    the triangles of non-negligible barrier weight
+    (:func:`flatscan.core.refine.weights.barrier_weights`), so that ``L2`` is
+    that of the surface they sample and 1 exactly at its isometry.
     """
 
     def __init__(self, F, R, a, lv, D, w, mu, barrier):
@@ -72,7 +78,8 @@ class Energy:
         self.mu, self.sander = mu, barrier == "sander"
         self.T = np.empty((len(F), 3, 2))
         self.eps = 0.0
-        self.area_scale = 1.0  # 1 / surface area (set by the caller)
+        self.area_scale = 1.0  # 1 / surface area of Fa (set by the caller)
+        self.Fa = F
 
     def _barrier(self, X, G):
         """Barrier energy; adds its gradient to ``G`` unless ``G`` is None."""
@@ -88,7 +95,7 @@ class Energy:
         if not np.isfinite(b1):
             return np.inf
         G2 = np.zeros_like(X)
-        b2 = K.area_grad(X, F, self.area_scale, G2)  # flat area / surface area
+        b2 = K.area_grad(X, self.Fa, self.area_scale, G2)  # flat area / surface area
         if G is not None:
             G += mu * (b2 * G1 + b1 * G2)
         return mu * (b1 * b2 - 1.0)

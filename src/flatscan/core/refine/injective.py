@@ -13,7 +13,10 @@ square of Stress-1) over the landmark -> vertex geodesic distances the
 pipeline already has (Section IV's objective, here over every vertex); the
 second is the symmetric Dirichlet energy of the per-triangle Jacobians
 ``J_t`` (surface -> plane), zero for an isometry and infinite when a
-triangle collapses. The boundary is free. The minimisation starts from a
+triangle collapses (with the default ``barrier="sander"``, Sander's L2
+stretch instead). A triangle far larger than the triangles around it (a
+chord across a curved border, :mod:`flatscan.core.refine.weights`) keeps
+the barrier with a negligible weight. The boundary is free. The minimisation starts from a
 fold-free map (the given one if it has no flipped triangle, else a Tutte
 embedding, :mod:`flatscan.core.refine.start`) and every step is cut below the
 first time any triangle's signed area would reach zero (Smith and Schaefer,
@@ -44,6 +47,7 @@ from flatscan.core.refine.overlap import boundary_overlaps
 from flatscan.core.refine._solver import Energy, preconditioner, untangle
 from flatscan.core.mesh.topology import boundary_edges, boundary_loops
 from flatscan.core.refine.start import convex_outline, tutte_start
+from flatscan.core.refine.weights import OUTLIER_AREA, barrier_weights
 
 __all__ = ["InjectiveResult", "REPAIR_DISTORTION", "landmark_subset", "refine_injective", "rest_frames"]
 
@@ -248,7 +252,7 @@ def _tutte(V, F, ST0):
     return X, ""
 
 
-def _start(V, F, R, ST0, init, energy, make_lu, budget):
+def _start(V, F, R, ST0, init, energy, make_lu, budget, weight):
     """A fold-free start: (X or None, its name, iterations spent, why none).
 
     Local first: the folds of ``ST0`` and its nearly collapsed triangles
@@ -262,7 +266,7 @@ def _start(V, F, R, ST0, init, energy, make_lu, budget):
     used = 0
     if init != "tutte":
         anchor = Anchor(energy.lv, energy.D, energy.w, energy.mu * energy.area_scale)
-        X, _, left, freed = unfold_local(V, F, ST0, max_distortion=REPAIR_DISTORTION, anchor=anchor)
+        X, _, left, freed = unfold_local(V, F, ST0, max_distortion=REPAIR_DISTORTION, anchor=anchor, weight=weight)
         if K.min_det(X, F, R) > 0:
             return X, ("given" if freed == 0 else "repaired"), 0, ""
         X, used = untangle(X.copy(), energy, make_lu(), F, R, budget)
@@ -274,12 +278,17 @@ def _start(V, F, R, ST0, init, energy, make_lu, budget):
     return X, ("tutte" if X is not None else "none"), used, why
 
 
-def _measured(V, F, X, lv, D):
-    """``(folds, Stress-1 over the refinement's pairs, Sander's L2 stretch)`` of a map, as metrics.json ranks them."""
+def _measured(V, F, X, lv, D, sampled):
+    """``(folds, Stress-1 over the refinement's pairs, Sander's L2 stretch)`` of a map, as metrics.json ranks them.
+
+    The L2 over the ``sampled`` triangles (weight 1 in the barrier, :mod:`flatscan.core.refine.weights`): the
+    exact unrolling of a cylinder patch has L2 2,878 over all its triangles, the hull's chords included.
+    """
     from flatscan.core.geometry import folded_triangles
     from flatscan.core.metrics import distortion_summary
 
-    return len(folded_triangles(X, F)), _stress1(X, lv, D), float(distortion_summary(V, F, X)["stretch_l2"])
+    Fs = F if sampled.all() else F[sampled]
+    return len(folded_triangles(X, F)), _stress1(X, lv, D), float(distortion_summary(V, Fs, X)["stretch_l2"])
 
 
 def _better(a, b) -> bool:
@@ -359,11 +368,14 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
     Ds, lvs = np.ascontiguousarray(D[rows]), np.ascontiguousarray(lv[rows])
     s0 = _stress1(ST0, lvs, Ds)
     w = 1.0 / float(np.sum(Ds * Ds))
-    Aw = float(mu) * A / A.sum()
-    energy = Energy(F, R, A / A.sum(), lvs, Ds, w, float(mu), barrier)
-    energy.area_scale = 1.0 / float(A.sum())
-    X, start, used, why = _start(V, F, R, ST0, init, energy, lambda: preconditioner(F, R, Aw, lvs, len(V), w),
-                                 int(max_iter) // 2)
+    weight = barrier_weights(A, F)  # triangles far larger than their neighbours: no pull (core.refine.weights)
+    sampled = weight == 1.0
+    Ab = A * weight / float(A[sampled].sum())
+    energy = Energy(F, R, Ab, lvs, Ds, w, float(mu), barrier)
+    energy.area_scale = 1.0 / float(A[sampled].sum())
+    energy.Fa = np.ascontiguousarray(F[sampled])
+    X, start, used, why = _start(V, F, R, ST0, init, energy, lambda: preconditioner(F, R, float(mu) * Ab, lvs, len(V), w),
+                                 int(max_iter) // 2, weight)
     if X is None:
         a0 = float(signed_areas(ST0, F).min())
         return InjectiveResult(ST=ST0.copy(), iterations=used, energy=np.zeros(0), stress_initial=s0,
@@ -378,13 +390,16 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
     # where two parts of the boundary meet): newton's lazy guard, the guarded run without its common start
     Y, hist, amin, converged, reason = newton(X, energy, F, int(max_iter) - used, float(tol), reuse=_REUSE,
                                               admissible=lambda Z: boundary_overlaps(Z, F, edges) == 0, lazy=True)
-    mb, my = _measured(V, F, base, lvs, Ds), _measured(V, F, Y, lvs, Ds)
+    mb, my = _measured(V, F, base, lvs, Ds, sampled), _measured(V, F, Y, lvs, Ds, sampled)
     if not _better(my, mb):
         # never worse: the global result is written only when it beats the start, measured as metrics.json does
         what = "the locally repaired map" if start == "repaired" else "the given map"
         reason += (f"; kept {what}: the global refinement's Stress-1 {my[1]:.5f}, L2 {my[2]:.5f} and {my[0]} folds "
                    f"do not beat its {mb[1]:.5f}, {mb[2]:.5f} and {mb[0]}")
         Y = base
+    if not sampled.all():
+        reason += (f"; {int((~sampled).sum())} triangles over {OUTLIER_AREA:g} times the area of the triangles around "
+                   "them (spans across the surface, not samples of it) kept in the barrier without weight")
     fold_free = bool(signed_areas(Y, F).min() > 0)
     return InjectiveResult(ST=Y, iterations=used + len(hist) - 1, energy=hist, stress_initial=s0,
                            stress_final=_stress1(Y, lvs, Ds), min_area=amin, seconds=time.perf_counter() - t0,

@@ -72,13 +72,14 @@ class Anchor:
     barrier: float
 
 
-def _unfold_patch(V, F, ST, free, max_iter, anchor=None):
+def _unfold_patch(V, F, ST, free, max_iter, anchor=None, weight=None):
     """Untangle the triangles touching ``free`` vertices, the others pinned; new ST or None.
 
     Without ``anchor`` the patch's energy is its symmetric Dirichlet energy
     alone; with it, the global refinement's (stress to the landmarks, which
     stay where they are unless freed, plus the barrier): on a free border a
     vertex is then held by its geodesic distances, not only by its triangles.
+    ``weight`` (per triangle of ``F``) scales each triangle's area weight.
     """
     from flatscan.core.refine.injective import rest_frames
 
@@ -88,6 +89,8 @@ def _unfold_patch(V, F, ST, free, max_iter, anchor=None):
     R, A = rest_frames(V[verts], Fp)
     if not (A > 0).all():
         return None
+    if weight is not None:
+        A = A * weight[tri]
     # Untangled on the patch's own symmetric Dirichlet energy (with the stress, the untangling gave up
     # more often: the stress pulls toward the folded map); polished on the anchored energy when given.
     a, n = A / A.sum(), len(verts)
@@ -128,7 +131,7 @@ def _untangle_patch(X, Fp, R, a, free, energy, max_iter):
 
 
 def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8), max_iter: int = 5000,
-                 max_distortion: float | None = None, anchor: Anchor | None = None):
+                 max_distortion: float | None = None, anchor: Anchor | None = None, weight: np.ndarray | None = None):
     """Remove the folded triangles of a map by moving only the vertices near them.
 
     Parameters
@@ -156,6 +159,11 @@ def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8
         The global refinement's stress term: the patches then minimise the
         global energy (stress + barrier) with the rest pinned, instead of
         their symmetric Dirichlet energy alone.
+    weight : ndarray, shape (m,), float64, optional, keyword-only
+        Multipliers of the triangles' area weights in the patches' energies
+        (:func:`flatscan.core.refine.weights.barrier_weights`); a triangle
+        of weight below 1 is not repaired for its distortion (its 3D shape
+        is not one the map should have), only for a fold.
 
     Returns
     -------
@@ -168,16 +176,22 @@ def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8
     """
     F = np.asarray(F, np.int64)
     folded = folded_triangles(ST, F)
-    bad = folded if max_distortion is None else np.union1d(folded, distorted_triangles(V, F, ST, max_distortion))
+    bad = folded
+    if max_distortion is not None:
+        distorted = distorted_triangles(V, F, ST, max_distortion)
+        if weight is not None:
+            distorted = distorted[weight[distorted] == 1.0]
+        bad = np.union1d(folded, distorted)
     out, moved = ST, np.zeros(len(V), bool)
     if len(bad):
         # Every try stays within max(rings) edges of the folds: work on those triangles only.
         seeds = np.unique(F[bad])
-        near = F[vertex_rings(F, len(V), seeds, max(int(r) for r in rings))[F].any(axis=1)]
+        keep = vertex_rings(F, len(V), seeds, max(int(r) for r in rings))[F].any(axis=1)
+        near, wnear = F[keep], None if weight is None else weight[keep]
         # Each cluster of folds is its own patch: one that cannot be untangled (its pinned ring leaves
         # no room) must not keep the others folded, as one patch over all of them did on scenes.
         for seed in _clusters(near, len(V), seeds, int(rings[0])):
-            out = _unfold_cluster(V, near, out, seed, rings, max_iter, moved, anchor)
+            out = _unfold_cluster(V, near, out, seed, rings, max_iter, moved, anchor, wnear)
     return out, len(folded), len(folded_triangles(out, F)), int(moved.sum())
 
 
@@ -200,7 +214,7 @@ def _clusters(F: np.ndarray, n: int, seeds: np.ndarray, rings: int) -> list[np.n
     return np.split(seeds[order], np.flatnonzero(np.diff(label[seeds][order])) + 1)
 
 
-def _unfold_cluster(V, F, ST, seed, rings, max_iter, moved, anchor=None):
+def _unfold_cluster(V, F, ST, seed, rings, max_iter, moved, anchor=None, weight=None):
     """``ST`` with one cluster unfolded by the smallest neighbourhood of ``rings`` that clears it.
 
     A try is kept when it leaves fewer folded triangles among those it could
@@ -213,7 +227,7 @@ def _unfold_cluster(V, F, ST, seed, rings, max_iter, moved, anchor=None):
         free = vertex_rings(F, len(V), seed, int(r))
         touched = free[F].any(axis=1)
         before = len(folded_triangles(best, F[touched]))
-        out = _unfold_patch(V, F, best, free, max_iter, anchor)
+        out = _unfold_patch(V, F, best, free, max_iter, anchor, weight)
         if out is None:
             continue
         left = len(folded_triangles(out, F[touched]))

@@ -95,3 +95,27 @@ def test_the_lazy_guard_resumes_the_guarded_run_it_shares_a_start_with():
     np.testing.assert_array_equal(same, free)
     np.testing.assert_array_equal(hist_s, hist_f)
     assert len(calls) == 1  # the start's test only
+
+
+def test_a_tutte_start_of_the_biwi_face_ends_where_its_landmark_map_does(shared_scans):
+    # The circle's boundary runs over itself on the way to the face's outline and clears again; the guard
+    # resumed at that first contact stopped there (Stress-1 0.189, L2 4.08); from the last one the Tutte
+    # start ends at the minimum, globally injective (0.0307, 1.0041 against 0.0312, 1.0036 from the landmark map)
+    import dataclasses
+
+    from flatscan.batch.config import load_batch_config
+    from flatscan.compare.run import manifold_surface
+    from flatscan.core.flatten import flatten
+    from flatscan.core.metrics import distortion_summary
+    from flatscan.sources.range.capture import capture_from_sidecar
+    from flatscan.sources.range.surface import surface_from_capture
+    from tests.conftest import REPO
+
+    job = next(j for j in load_batch_config(REPO / "configs" / "real.yaml", out=shared_scans.parent / "unused").scans
+               if j.name == "biwi-face-0")
+    mesh = manifold_surface(surface_from_capture(capture_from_sidecar(job.source)))
+    flat = flatten(mesh, dataclasses.replace(job.settings, refine="none"))
+    res = refine_injective(mesh.V, mesh.F, flat.ST, flat.D, flat.landmark_vertex, init="tutte")
+    assert res.start == "tutte" and res.converged and res.fold_free and res.boundary_overlaps == 0
+    assert res.stress_final < 0.9 * res.stress_initial  # below the landmark map's own Stress-1 (0.0384)
+    assert distortion_summary(mesh.V, mesh.F, res.ST)["stretch_l2"] < 1.01

@@ -143,11 +143,16 @@ def newton(X, energy, F, max_iter, tol, *, hessian=None, reuse=0, admissible=Non
     the test binds only when an admissible ``X`` would otherwise end
     inadmissible: the steps run unguarded (the test applied once to each
     accepted step), and when the end fails it the guarded search resumes
-    from the iteration whose step first failed it. Up to there the guarded
-    run takes the same steps, so this is the result of running guarded from
-    ``X`` (the minimisation is deterministic) without repeating its common
-    start. Returns X, the energies, the min signed areas of the iterates,
-    converged, reason.
+    from the iteration whose step last went from an admissible map to one
+    that is not. When the path fails the test once, from there on, this is
+    the result of running guarded from ``X`` (up to there the guarded run
+    takes the same steps) without repeating their common start; a path that
+    crosses itself on the way and clears again (a Tutte start's circle
+    becoming the surface's outline) is guarded only where it ends: resuming
+    at its first contact stopped the Biwi face's Tutte start at Stress-1
+    0.189, L2 4.08 (from the last: 0.0307, 1.0041, against 0.0312, 1.0036
+    from its repaired map). Returns X, the energies, the min signed areas
+    of the iterates, converged, reason.
     """
     hess = hessian or Hessian(F, len(X))
     E, G = energy.grad(X)
@@ -161,7 +166,7 @@ def newton(X, energy, F, max_iter, tol, *, hessian=None, reuse=0, admissible=Non
     out = _run(dict(first), hist, amin, energy, F, max_iter, tol, hess, reuse, None, (admissible, snap))
     if admissible(out[0]):
         return out
-    state = snap[0] if snap else first
+    state = snap[0] if snap and snap[0] is not None else first
     hist, amin = hist[:state["n"]], amin[:state["n"]]
     return _run(state, hist, amin, energy, F, max_iter, tol, hess, reuse, admissible, None)
 
@@ -178,8 +183,9 @@ def _trial(X, P, t, E, slope, energy, admissible):
 
 
 def _run(state, hist, amin, energy, F, max_iter, tol, hess, reuse, admissible, watch):
-    """The iterations of :func:`newton` from ``state`` on; ``watch = (test, snaps)`` saves the state
-    before the first iteration whose accepted step fails ``test`` into ``snaps``."""
+    """The iterations of :func:`newton` from ``state`` on; ``watch = (test, snaps)`` keeps in ``snaps[0]``
+    the state before the last iteration whose accepted step went from passing ``test`` to failing it
+    (None while the latest accepted step passes)."""
     X, E, G, age, solve, t = (state[k] for k in ("X", "E", "G", "age", "solve", "t"))
     reason, converged = f"max_iter ({max_iter}) reached", False
     for k in range(state["k"], max_iter):
@@ -213,8 +219,12 @@ def _run(state, hist, amin, energy, F, max_iter, tol, hess, reuse, admissible, w
             reason, converged = ("the line search made no progress" if not En < E else
                                  "every shorter step ran the boundary over itself (it stops at the contact)"), True
             break
-        if watch is not None and not watch[1] and not watch[0](Xn):
-            watch[1].append(here)
+        if watch is not None:  # the state before the last step that went from admissible to not
+            ok = watch[0](Xn)
+            if not ok and (not watch[1] or watch[1][-1] is None):
+                watch[1][:] = [here]
+            elif ok and watch[1]:
+                watch[1][-1] = None
         if hess.free is None:  # (a patch with pinned vertices is not rescaled)
             Xs = _rescale(Xn, energy)
             Es = energy(Xs)

@@ -58,16 +58,12 @@ def test_a_plane_with_slivers_stays_at_its_unrolling(seed):
     assert out.refinement.boundary_overlaps == 0
 
 
-# Seed 0: the locally repaired map is kept (max 1.23 %, mean 0.055 %): the global result (max 0.72 %, mean 0.086 %)
-# has a lower L2 but a 1.3 % higher Stress-1, and the issue's rule writes it only at a lower Stress-1.
-_SEEDS = [pytest.param(0, marks=pytest.mark.xfail(strict=True, reason="the repaired map is kept: max 1.23 %")), 1, 2, 3]
-
-
-@pytest.mark.parametrize("seed", _SEEDS)
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
 def test_a_cylinder_with_slivers_stays_at_its_unrolling(seed):
     # Without rim points, the hull's triangles join rim points far apart along the curved sides: chords
-    # that cut through the cylinder, up to 12,830 times their unrolled area (seed 0). The barrier gives them
-    # no weight (core.refine.weights): the map stays at the unrolling, issue 22's targets.
+    # that cut through the cylinder, up to 12,830 times their unrolled area (seed 0), and the geodesics run
+    # through them (up to 14 % of the extent short). The barrier gives them no weight (core.refine.weights) and
+    # the never-worse rule also ranks by metrics.json's vertex pairs: the map stays at the unrolling (issue 22).
     V, F, P = random_patch(seed)
     flat, out = refined(V, F)
     err = unrolling_error(out.ST, P)

@@ -44,3 +44,25 @@ def test_a_factor_not_over_one_is_refused():
     V, F = grid()
     with pytest.raises(ValueError, match=r"factor: expected a number > 1, got 1.0"):
         outlier_triangles(rest_frames(V, F)[1], F, factor=1.0)
+
+
+
+def test_the_cylinder_patch_folds_are_repaired_locally_beside_its_outliers():
+    # random_patch(0): 5 folds on the hull, beside chords of no barrier weight; weighing the untangling
+    # by those weights too left all 5 (a triangle of no weight is never pushed back to a positive area)
+    import dataclasses
+
+    from flatscan.core.flatten import flatten
+    from flatscan.core.geometry import folded_triangles
+    from flatscan.core.refine.injective import REPAIR_DISTORTION
+    from flatscan.core.refine.local import unfold_local
+    from flatscan.core.settings import Settings
+    from flatscan.core.surface import Surface
+    from tests.core.refine.test_developable import random_patch
+
+    V, F, _ = random_patch(0)
+    flat = flatten(Surface("patch", V, F), dataclasses.replace(Settings(), refine="none"))
+    weight = barrier_weights(rest_frames(V, F)[1], F)
+    assert (weight < 1).sum() > 10 and len(folded_triangles(flat.ST, F)) == 5
+    out, before, after, freed = unfold_local(V, F, flat.ST, max_distortion=REPAIR_DISTORTION, weight=weight)
+    assert (before, after) == (5, 0) and freed > 0 and len(folded_triangles(out, F)) == 0

@@ -71,6 +71,8 @@ class Energy:
     the triangles of non-negligible barrier weight
     (:func:`flatscan.core.refine.weights.barrier_weights`), so that ``L2`` is
     that of the surface they sample and 1 exactly at its isometry.
+    ``a_untangle`` (default ``a``) weighs the triangles while untangling:
+    their surface areas, so that no triangle of small weight stays folded.
     """
 
     def __init__(self, F, R, a, lv, D, w, mu, barrier):
@@ -80,12 +82,13 @@ class Energy:
         self.eps = 0.0
         self.area_scale = 1.0  # 1 / surface area of Fa (set by the caller)
         self.Fa = F
+        self.a_untangle = a  # the weights while untangling (eps > 0): every triangle must come out positive
 
     def _barrier(self, X, G):
         """Barrier energy; adds its gradient to ``G`` unless ``G`` is None."""
         F, R, mu = self.F, self.R, self.mu
         if self.eps > 0 or not self.sander:
-            aw = mu * self.a
+            aw = mu * (self.a_untangle if self.eps > 0 else self.a)
             if G is None:
                 return K.barrier_energy(X, F, R, aw, self.eps, 1.0)
             return K.barrier_grad(X, F, R, aw, G, self.T, self.eps, 1.0)

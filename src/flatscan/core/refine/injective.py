@@ -58,6 +58,8 @@ REPAIR_DISTORTION = 20.0
 # Newton steps per factorisation of the Hessian while the steps are full ones: on Biwi frame 2 (11,824
 # vertices, from its repaired map) 16 steps / 16 factorisations without reuse, 16 / 8 with 3 (1.7x less time).
 _REUSE = 3
+# Vertex pairs of the never-worse rule's Stress-1: metrics.json's sample (MetricsSettings.pair_samples, seed 0)
+_PAIRS = 20000
 
 @dataclass(frozen=True, eq=False)
 class InjectiveResult:
@@ -278,22 +280,46 @@ def _start(V, F, R, ST0, init, energy, make_lu, budget, weight):
     return X, ("tutte" if X is not None else "none"), used, why
 
 
-def _measured(V, F, X, lv, D, sampled):
-    """``(folds, Stress-1 over the refinement's pairs, Sander's L2 stretch)`` of a map, as metrics.json ranks them.
+def _vertex_pairs(lv, D):
+    """metrics.json's vertex-pair sample (:func:`flatscan.core.metrics.sample_pairs_stress` with the landmark rows
+    known): ``(i, j, delta)``, the pairs and their geodesic distances."""
+    from flatscan.core.metrics.stress import pair_sample
 
-    The L2 over the ``sampled`` triangles (weight 1 in the barrier, :mod:`flatscan.core.refine.weights`): the
-    exact unrolling of a cylinder patch has L2 2,878 over all its triangles, the hull's chords included.
+    n = D.shape[1]
+    i, j = pair_sample(n, count=_PAIRS, seed=0, n_sources=int(min(n - 1, 64)), candidates=lv)
+    first = np.full(n, -1, np.int64)
+    first[lv[::-1]] = np.arange(len(lv))[::-1]  # the first row of each landmark vertex
+    return i, j, D[first[i], j]
+
+
+def _measured(V, F, X, samples, sampled):
+    """``(folds, Stress-1 over each of ``samples``, Sander's L2 stretch)`` of a map, as metrics.json ranks them.
+
+    ``samples``: ``(lv, D)`` (the stress's own landmark -> vertex pairs) and ``(i, j, delta)``
+    (:func:`_vertex_pairs`, metrics.json's vertex pairs). The L2 over the ``sampled`` triangles (weight 1
+    in the barrier, :mod:`flatscan.core.refine.weights`): the exact unrolling of a cylinder patch has L2
+    2,878 over all its triangles, the hull's chords included.
     """
     from flatscan.core.geometry import folded_triangles
-    from flatscan.core.metrics import distortion_summary
+    from flatscan.core.metrics import distortion_summary, stress1_pairs
 
+    (lv, D), (i, j, delta) = samples
     Fs = F if sampled.all() else F[sampled]
-    return len(folded_triangles(X, F)), _stress1(X, lv, D), float(distortion_summary(V, Fs, X)["stretch_l2"])
+    return (len(folded_triangles(X, F)), (_stress1(X, lv, D), stress1_pairs(delta, X, i, j)),
+            float(distortion_summary(V, Fs, X)["stretch_l2"]))
 
 
 def _better(a, b) -> bool:
-    """Whether measures ``a`` beat ``b``: fewer folds, or as few with lower Stress-1 at no worse L2."""
-    return a[0] < b[0] or (a[0] == b[0] and a[1] < b[1] and a[2] <= b[2])
+    """Whether measures ``a`` beat ``b``: fewer folds, or as few with a lower Stress-1 at no worse L2.
+
+    Lower on either pair sample: the landmark pairs alone kept the repaired map of a cylinder patch (seed 0,
+    whose geodesics run 14 % of the extent short through the hull's chords; 1.78 % off the exact unrolling,
+    the global result 0.61 %), metrics.json's pairs alone that of the RealSense face (L2 1.0244, the global
+    result 1.0058 at a Stress-1 higher by 0.2 %); a result higher on both (the issue's cylinder: 0.026
+    against 0.0032) is never written.
+    """
+    lower = a[1][0] < b[1][0] or a[1][1] < b[1][1]
+    return a[0] < b[0] or (a[0] == b[0] and lower and a[2] <= b[2])
 
 
 def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter: int = 300,
@@ -374,6 +400,7 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
     energy = Energy(F, R, Ab, lvs, Ds, w, float(mu), barrier)
     energy.area_scale = 1.0 / float(A[sampled].sum())
     energy.Fa = np.ascontiguousarray(F[sampled])
+    energy.a_untangle = A / float(A[sampled].sum())
     X, start, used, why = _start(V, F, R, ST0, init, energy, lambda: preconditioner(F, R, float(mu) * Ab, lvs, len(V), w),
                                  int(max_iter) // 2, weight)
     if X is None:
@@ -390,12 +417,14 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
     # where two parts of the boundary meet): newton's lazy guard, the guarded run without its common start
     Y, hist, amin, converged, reason = newton(X, energy, F, int(max_iter) - used, float(tol), reuse=_REUSE,
                                               admissible=lambda Z: boundary_overlaps(Z, F, edges) == 0, lazy=True)
-    mb, my = _measured(V, F, base, lvs, Ds, sampled), _measured(V, F, Y, lvs, Ds, sampled)
+    samples = (lvs, Ds), _vertex_pairs(lv, D)
+    mb, my = _measured(V, F, base, samples, sampled), _measured(V, F, Y, samples, sampled)
     if not _better(my, mb):
         # never worse: the global result is written only when it beats the start, measured as metrics.json does
         what = "the locally repaired map" if start == "repaired" else "the given map"
-        reason += (f"; kept {what}: the global refinement's Stress-1 {my[1]:.5f}, L2 {my[2]:.5f} and {my[0]} folds "
-                   f"do not beat its {mb[1]:.5f}, {mb[2]:.5f} and {mb[0]}")
+        reason += (f"; kept {what}: the global refinement's Stress-1 {my[1][0]:.5f} (landmark pairs), "
+                   f"{my[1][1]:.5f} (vertex pairs), L2 {my[2]:.5f} and {my[0]} folds do not beat its "
+                   f"{mb[1][0]:.5f}, {mb[1][1]:.5f}, {mb[2]:.5f} and {mb[0]}")
         Y = base
     if not sampled.all():
         reason += (f"; {int((~sampled).sum())} triangles over {OUTLIER_AREA:g} times the area of the triangles around "

@@ -89,16 +89,18 @@ def _unfold_patch(V, F, ST, free, max_iter, anchor=None, weight=None):
     R, A = rest_frames(V[verts], Fp)
     if not (A > 0).all():
         return None
-    if weight is not None:
-        A = A * weight[tri]
     # Untangled on the patch's own symmetric Dirichlet energy (with the stress, the untangling gave up
-    # more often: the stress pulls toward the folded map); polished on the anchored energy when given.
+    # more often: the stress pulls toward the folded map), every triangle weighed by its area (one of no
+    # weight would never be pushed back to a positive area); polished on the weighted (anchored) energy.
     a, n = A / A.sum(), len(verts)
     plain = Energy(Fp, R, a, np.zeros(0, np.int64), np.zeros((0, n)), 0.0, 1.0, "dirichlet")
+    Aw = A if weight is None else A * weight[tri]
     polish, pverts = plain, verts
+    if weight is not None:
+        polish = Energy(Fp, R, Aw / Aw.sum(), np.zeros(0, np.int64), np.zeros((0, n)), 0.0, 1.0, "dirichlet")
     if anchor is not None:  # the landmarks outside the patch join it as pinned vertices of no triangle
         pverts = np.r_[verts, np.setdiff1d(anchor.landmark_vertex, verts)]
-        polish = Energy(Fp, R, anchor.barrier * A, _index(pverts, anchor.landmark_vertex),
+        polish = Energy(Fp, R, anchor.barrier * Aw, _index(pverts, anchor.landmark_vertex),
                         np.ascontiguousarray(anchor.D[:, pverts]), anchor.weight, 1.0, "dirichlet")
     X = np.ascontiguousarray(ST[verts])
     if not (signed_areas(X, Fp) > 0).all():

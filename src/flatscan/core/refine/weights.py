@@ -34,6 +34,7 @@ __all__ = ["OUTLIER_AREA", "OUTLIER_WEIGHT", "barrier_weights", "outlier_triangl
 OUTLIER_AREA = 10.0
 #: Barrier weight of an outlier triangle (1 for the others): a barrier still, no pull on the map.
 OUTLIER_WEIGHT = 1e-8
+_PASSES = 8  # rounds of outliers left out of their neighbours' medians (the cylinder patches: 2-3)
 
 
 def outlier_triangles(A: np.ndarray, F: np.ndarray, *, factor: float = OUTLIER_AREA) -> np.ndarray:
@@ -52,7 +53,9 @@ def outlier_triangles(A: np.ndarray, F: np.ndarray, *, factor: float = OUTLIER_A
     -------
     ndarray, shape (m,), bool
         False for a triangle sharing no vertex with another. (The median of
-        an even count is its lower middle value.)
+        an even count is its lower middle value.) The median leaves out the
+        outliers already found, in a few rounds, so that a row of chords
+        does not hide its own members.
     """
     if not factor > 1.0:
         raise ValueError(f"factor: expected a number > 1, got {factor!r}")
@@ -67,13 +70,24 @@ def outlier_triangles(A: np.ndarray, F: np.ndarray, *, factor: float = OUTLIER_A
     rank = np.empty(m, np.int64)
     rank[by_area] = np.arange(m)
     key = np.sort(row * m + rank[col])
-    row, vals = key // m, A[by_area[key % m]]
-    count = np.bincount(row, minlength=m)
-    start = np.r_[0, np.cumsum(count)[:-1]]
-    med = np.zeros(m)
-    has = count > 0
-    med[has] = vals[start[has] + (count[has] - 1) // 2]
-    return has & (A > factor * med)
+    row, col = key // m, by_area[key % m]
+    out = np.zeros(m, bool)
+    for _ in range(_PASSES):
+        # the outliers found so far do not set the scale of their neighbours: the hull's chords of a
+        # cylinder patch lie side by side and raised each other's median (seed 0: two of 216 and 253
+        # times their unrolled area were 5.5 and 5.9 times the median of all their neighbours)
+        ok = ~out[col]
+        r, vals = row[ok], A[col[ok]]
+        count = np.bincount(r, minlength=m)
+        start = np.r_[0, np.cumsum(count)[:-1]]
+        med = np.zeros(m)
+        has = count > 0
+        med[has] = vals[start[has] + (count[has] - 1) // 2]
+        new = out | (has & (A > factor * med))
+        if (new == out).all():
+            break
+        out = new
+    return out
 
 
 def barrier_weights(A: np.ndarray, F: np.ndarray) -> np.ndarray:

@@ -14,7 +14,10 @@ on that mesh:
   stage (:func:`flatscan.core.flatten.refine_map`, the default of
   ``flatscan flatten`` / ``run``; seconds: the refinement alone, with the
   full-resolution distances on the multi-resolution path);
-* ``arap`` and ``slim``: libigl, from :mod:`flatscan.compare.baselines`.
+* ``arap`` and ``slim``: libigl, from :mod:`flatscan.compare.baselines`;
+* ``injective from tutte``: the refinement of the same map from a Tutte start
+  (``init="tutte"``; issue 22 item 3: it must end as good as the default's
+  start), on a mesh refined at full resolution.
 
 Measures: Stress-1 against fast-marching geodesics over one fixed sample of
 20,000 vertex pairs from 64 sources (the same pairs for every method; after
@@ -54,6 +57,7 @@ from flatscan.compare.baselines import flatten_arap, flatten_slim
 from flatscan.compare.run import _collapsed, manifold_surface
 from flatscan.core.flatten import flatten, refine_map
 from flatscan.core.geodesic import make_solver
+from flatscan.core.refine import refine_injective
 from flatscan.core.metrics import distortion_summary, pair_sample, stress1_pairs
 from flatscan.core.settings import LandmarkSettings, Settings
 from flatscan.core.surface import Surface
@@ -123,14 +127,21 @@ def run_scan(name, sidecar, settings) -> list[dict]:
     slim, t_slim = timed(flatten_slim, V, F)
     rows = []
     geo = flat.seconds.get("geodesic", float("nan"))
-    for method, ST, sec, note in (
-            ("landmark", flat.ST, t_land, f"geodesics {geo:.2f} s"),
-            ("landmark+injective", res.ST, t_inj, f"{res.start}, {res.iterations} it, converged {res.converged}, "
-                                                    f"boundary overlaps {res.boundary_overlaps}, "
-                                                    f"refine/geodesic {t_inj / geo:.2f}"
-                                                    + ("" if flat.level is None else ", multi-resolution")
-                                                    + ("" if res.fold_free else f", NOT fold-free: {res.reason}")),
-            ("arap", arap, t_arap, ""), ("slim", slim, t_slim, "")):
+    cases = [
+        ("landmark", flat.ST, t_land, f"geodesics {geo:.2f} s"),
+        ("landmark+injective", res.ST, t_inj, f"{res.start}, {res.iterations} it, converged {res.converged}, "
+                                                f"boundary overlaps {res.boundary_overlaps}, "
+                                                f"refine/geodesic {t_inj / geo:.2f}"
+                                                + ("" if flat.level is None else ", multi-resolution")
+                                                + ("" if res.fold_free else f", NOT fold-free: {res.reason}")),
+        ("arap", arap, t_arap, ""), ("slim", slim, t_slim, "")]
+    if flat.level is None:  # issue 22 item 3: the same refinement from a Tutte start
+        inj = settings.injective
+        tut, t_tut = timed(refine_injective, V, F, flat.ST, flat.D, flat.landmark_vertex, init="tutte", mu=inj.mu,
+                           max_iter=inj.max_iter, tol=inj.tol, max_landmarks=inj.max_landmarks, seed=inj.seed)
+        cases.append(("injective from tutte", tut.ST, t_tut, f"{tut.start}, {tut.iterations} it, converged "
+                                                             f"{tut.converged}, boundary overlaps {tut.boundary_overlaps}"))
+    for method, ST, sec, note in cases:
         rows.append({"scan": name, "n": mesh.n_vertices, "method": method, **measure(V, F, ST, pairs),
                      "sec": sec, "note": note})
     rows[1]["ratio"] = t_inj / t_slim

@@ -49,9 +49,10 @@ _ARMIJO = 1e-4
 # CG on a step's Hessian, preconditioned by an earlier step's factor: solved to this relative residual
 # (an inexact Newton step), a refactorisation when it takes more than _CG_REFRESH iterations, and the
 # exact factor when it does not converge in _CG_MAX. Counted in triangular solves (a factorisation ~ 50
-# at 77k unknowns), 1e-1 against 1e-2: OpenNI frame 573 against 993 (37 steps against 34), bunny 223
-# against 260, RealSense 231 against 206, Biwi 0 262 against 275; Stress-1 and L2 within 0.3 %.
-_CG_RTOL = 1e-1
+# at 77k unknowns), 1e-1 would save some (OpenNI frame 573 against 993, bunny 223 against 260), but its
+# steps lead a Tutte start of the Biwi face along another path, whose boundary meets itself where the
+# overlap guard then stops it (Stress-1 0.185 against 0.0307 at 1e-2: test_overlap.py)
+_CG_RTOL = 1e-2
 _CG_REFRESH = 30
 _CG_MAX = 80
 

@@ -48,23 +48,23 @@ def test_s3_to_s3_batch_writes_every_output_and_the_summary(s3_bucket, tmp_path)
     assert fs.exists(f"{bucket}/out/summary.csv") and fs.exists(f"{bucket}/out/flatscan.log")
 
 
-def test_a_rerun_skips_both_scans_and_rewrites_no_scan_object_force_redoes(s3_bucket, tmp_path, capsys):
+def test_a_rerun_skips_both_scans_and_rewrites_no_object_force_redoes(s3_bucket, tmp_path, capsys):
     fs, bucket = s3_bucket
     put_scans(fs, bucket, tmp_path)
     cfg = write_config(tmp_path, bucket)
     assert cli_main(["run", str(cfg)]) == 0
     before = {p: (i["ETag"], i["LastModified"]) for p, i in fs.find(f"{bucket}/out", detail=True).items()}
     fs.invalidate_cache()
+    capsys.readouterr()
     assert cli_main(["run", str(cfg)]) == 0
+    err = capsys.readouterr().err
+    assert "skipped  a (up to date)" in err and "skipped  b (up to date)" in err
+    assert f"nothing to do: 2 scans up to date; s3://{bucket}/out left as it was" in err
     fs.invalidate_cache()
     after = {p: (i["ETag"], i["LastModified"]) for p, i in fs.find(f"{bucket}/out", detail=True).items()}
-    scan_objects = {p for p in before if p.split("/")[2] in ("a", "b")}
-    assert len(scan_objects) >= 10 and {p: after[p] for p in scan_objects} == {p: before[p] for p in scan_objects}
-    assert set(after) == set(before)  # nothing added, nothing removed
-    summary = json.loads(fs.cat(f"{bucket}/out/summary.json"))
-    assert [r["status"] for r in summary["scans"]] == ["skipped", "skipped"]
-    log = fs.cat(f"{bucket}/out/flatscan.log").decode()
-    assert log.count("flatscan run ") == 2 and "skipped  a (up to date)" in log  # appended, not replaced
+    assert len(before) >= 14 and after == before  # the scans, the summary, the report and the log: not written
+    assert [r["status"] for r in json.loads(fs.cat(f"{bucket}/out/summary.json"))["scans"]] == ["ok", "ok"]
+    assert fs.cat(f"{bucket}/out/flatscan.log").decode().count("flatscan run ") == 1
 
     # a changed input (new ETag) redoes its scan only; --force redoes both
     fakes.write_tiny_scan(tmp_path / "scans" / "b", amplitude=0.009)
@@ -72,6 +72,8 @@ def test_a_rerun_skips_both_scans_and_rewrites_no_scan_object_force_redoes(s3_bu
     assert cli_main(["run", str(cfg)]) == 0
     summary = json.loads(fs.cat(f"{bucket}/out/summary.json"))
     assert [r["status"] for r in summary["scans"]] == ["skipped", "ok"]
+    log = fs.cat(f"{bucket}/out/flatscan.log").decode()
+    assert log.count("flatscan run ") == 2 and "skipped  a (up to date)" in log  # appended, not replaced
     fs.invalidate_cache()
     a_run = fs.info(f"{bucket}/out/a/run.json")["LastModified"]
     assert cli_main(["run", str(cfg), "--force"]) == 0
@@ -247,10 +249,14 @@ def test_memory_urls_in_and_out_with_hashes_instead_of_etags(tmp_path):
         assert cli_main(["run", str(cfg)]) == 0
         run = json.loads(mem.cat(f"{root}/out/a/run.json"))
         assert len(run["inputs"]["range"]["sha256"]) == 64  # no ETags on this store: the bytes' hash
-        stamp = mem.info(f"{root}/out/a/run.json")["created"]
+        stamps = {p: mem.info(p)["created"] for p in mem.find(f"{root}/out")}
+        assert len(stamps) >= 8 and {f"{root}/out/summary.json", f"{root}/out/flatscan.log"} <= set(stamps)
+        assert cli_main(["run", str(cfg)]) == 0  # skipped: no object written again, the summary's included
+        assert {p: mem.info(p)["created"] for p in mem.find(f"{root}/out")} == stamps
+        mem.rm_file(f"{root}/out/summary.csv")  # a summary to write: the scan's row says skipped
         assert cli_main(["run", str(cfg)]) == 0
-        assert mem.info(f"{root}/out/a/run.json")["created"] == stamp
         assert json.loads(mem.cat(f"{root}/out/summary.json"))["scans"][0]["status"] == "skipped"
+        assert mem.info(f"{root}/out/a/run.json")["created"] == stamps[f"{root}/out/a/run.json"]
     finally:
         mem.rm(root, recursive=True)
 
@@ -333,5 +339,8 @@ def test_the_default_processes_executor_on_s3(s3_bucket, tmp_path):
     cfg = write_config(tmp_path, bucket, executor="{type: processes, workers: 2}")
     assert cli_main(["run", str(cfg)]) == 0
     assert [r["status"] for r in json.loads(fs.cat(f"{bucket}/out/summary.json"))["scans"]] == ["ok", "ok"]
-    assert cli_main(["run", str(cfg)]) == 0
-    assert [r["status"] for r in json.loads(fs.cat(f"{bucket}/out/summary.json"))["scans"]] == ["skipped"] * 2
+    before = {p: (i["ETag"], i["LastModified"]) for p, i in fs.find(f"{bucket}/out", detail=True).items()}
+    fs.invalidate_cache()
+    assert cli_main(["run", str(cfg)]) == 0  # both up to date: no worker started, no object written
+    fs.invalidate_cache()
+    assert {p: (i["ETag"], i["LastModified"]) for p, i in fs.find(f"{bucket}/out", detail=True).items()} == before

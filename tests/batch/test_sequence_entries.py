@@ -154,8 +154,12 @@ def test_a_rerun_skips_a_complete_sequence_and_redoes_a_changed_one(tree):
     marker = read_marker(out / "turn")
     assert marker["complete"] is True and len(marker["key"]) == 64
     before = stamp()
-    assert main(["run", str(cfg)]) == 0 and status() == "skipped"
-    assert stamp() == before  # nothing rewritten
+    root_files = {n: (out / n).read_bytes() for n in ("summary.json", "summary.csv", "flatscan.log", "report.html")}
+    assert main(["run", str(cfg)]) == 0 and status() == "ok"
+    assert stamp() == before  # nothing rewritten: the sequence, and the summary, log and report of the first run
+    assert {n: (out / n).read_bytes() for n in root_files} == root_files
+    (out / "summary.csv").unlink()  # a summary to write again: the sequence's row says skipped
+    assert main(["run", str(cfg)]) == 0 and status() == "skipped" and stamp() == before
     assert "sequence turn: skipped, up to date" in (out / "flatscan.log").read_text()
     row = list(csv.DictReader(io.StringIO((out / "summary.csv").read_text())))[0]
     assert (row["scan"], row["status"], row["stage"], row["sequence_in_mean"]) == ("turn", "skipped", "sequence", "2")
@@ -163,7 +167,8 @@ def test_a_rerun_skips_a_complete_sequence_and_redoes_a_changed_one(tree):
     assert main(["run", str(cfg), "--force"]) == 0 and status() == "ok" and stamp() != before
     tex = tree / "caps" / "turn" / "frame_000" / "texture.png"
     tex.write_bytes(tex.read_bytes())  # the same bytes: the same key
-    assert main(["run", str(cfg)]) == 0 and status() == "skipped"
+    before = stamp()
+    assert main(["run", str(cfg)]) == 0 and stamp() == before
     (out / "turn" / "sequence" / "mean.png").unlink()
     assert main(["run", str(cfg)]) == 0 and status() == "ok" and (out / "turn" / "sequence" / "mean.png").is_file()
     marker = json.loads((out / "turn" / "run.json").read_text())
@@ -175,4 +180,5 @@ def test_a_rerun_skips_a_complete_sequence_and_redoes_a_changed_one(tree):
 
     write_png(tex, (read_color(tex) * 0.9 * 255).round().astype(np.uint8))  # other bytes: redone
     assert main(["run", str(cfg)]) == 0 and status() == "ok"
-    assert main(["run", str(cfg)]) == 0 and status() == "skipped"
+    before = stamp()
+    assert main(["run", str(cfg)]) == 0 and stamp() == before

@@ -38,7 +38,8 @@ from flatscan.storage import Mirror, StorageError, canonical, default_mirror, fi
 from flatscan.storage.transfer import CLAIM, MARKER, fetch, foreign_objects, listing, read_bytes, upload_result
 
 __all__ = ["RemoteSpec", "OutSnapshot", "stage_entry", "is_remote", "remote_input_hashes", "remote_up_to_date", "check_out",
-           "run_remote", "to_urls", "display", "pull_log", "publish", "check_remote_inputs"]
+           "run_remote", "to_urls", "display", "pull_log", "publish", "previous_summary", "report_rows",
+           "check_remote_inputs"]
 
 _GLOB = re.compile(r"[*?\[]")
 _INFO: dict[str, dict] = {}  # URL -> {"bytes", "etag"}, from this process's listings
@@ -336,13 +337,74 @@ def pull_log(out: Path, options: dict) -> None:
         pass  # a first run: no log yet
 
 
-def publish(out: Path, names: tuple[str, ...], options: dict) -> None:
-    """Upload the batch's own files (summary, log) from the mirror to the out prefix."""
+def previous_summary(out: Path, names: tuple[str, ...], options: dict) -> dict | None:
+    """The out prefix's ``summary.json`` when the listing of :func:`check_out` holds every one of ``names``."""
+    from flatscan.storage.transfer import read_json
+
+    url = url_of(out)
+    snap = _SNAPSHOTS.get(url) or snapshot(url, options)
+    if not all(n in snap.top for n in names):
+        return None
+    return read_json(join_url(url, "summary.json"), options)
+
+
+def _unchanged(local: Path, info: dict | None) -> bool:
+    """Whether the stored object (its listing ``info``) already holds ``local``'s bytes: a single-part ETag
+    is the MD5 of the bytes (a multipart one, ``md5-N``, or none: not known, uploaded again)."""
+    etag = (info or {}).get("etag") or ""
+    if info is None or info.get("bytes") != local.stat().st_size or not re.fullmatch(r"[0-9a-f]{32}", etag):
+        return False
+    return hashlib.md5(local.read_bytes()).hexdigest() == etag  # noqa: S324 -- the store's own checksum
+
+
+def publish(out: Path, names: tuple[str, ...], options: dict) -> list[str]:
+    """Upload the batch's own files (summary, log, report) from the mirror to the out prefix.
+
+    A file whose bytes the prefix already holds (the same MD5 as its ETag in
+    the run's first listing) is not uploaded again. Returns the names uploaded.
+    """
     from flatscan.storage.transfer import put_file
 
+    url = url_of(out)
+    snap = _SNAPSHOTS.get(url)
+    sent = []
     for n in names:
-        if (out / n).is_file():
-            put_file(out / n, join_url(url_of(out), n), options)
+        if (out / n).is_file() and not _unchanged(out / n, snap.top.get(n) if snap is not None else None):
+            put_file(out / n, join_url(url, n), options)
+            sent.append(n)
+    return sent
+
+
+def report_rows(out: Path, rows: list[dict], options: dict) -> list[dict]:
+    """The summary rows with each scan's result fetched into the mirror for ``report.html``.
+
+    One listing of the out prefix, then the ``metrics.json`` of every scan
+    that has a result (one batched download); the figures the page links to
+    are empty stand-ins (the page only links them, relative to itself).
+    Rows keep their order; ``folder`` becomes the scan's mirror path.
+    """
+    from flatscan.report.html import IMAGES
+
+    url = url_of(out)
+    base = url.rstrip("/") + "/"
+    found = {u[len(base):] for u in listing(url, options) if u.startswith(base)}
+    mirror = default_mirror()
+    pairs, shown = [], []
+    for r in rows:
+        folder = url_of(r.get("folder") or "") or (r.get("folder") or "")
+        name = folder[len(base):] if folder.startswith(base) else None
+        if name is None or "/" in name or f"{name}/metrics.json" not in found:
+            shown.append({k: v for k, v in r.items() if k != "folder"})
+            continue
+        local = mirror.local(join_url(url, name))
+        pairs.append((join_url(url, name, "metrics.json"), local / "metrics.json"))
+        for img, _ in IMAGES:
+            if f"{name}/{img}" in found:
+                local.mkdir(parents=True, exist_ok=True)
+                (local / img).touch()
+        shown.append({**r, "folder": str(local)})
+    fetch(pairs, options)
+    return shown
 
 
 # --- the worker ------------------------------------------------------------------------------------

@@ -32,10 +32,12 @@ from flatscan.batch.executors import make_executor
 from flatscan.batch.sequences import run_sequences
 from flatscan.batch.resume import CONFIG_YAML, RUN_JSON, file_sha256, input_hashes, scan_key, up_to_date
 from flatscan.batch.sources import scan_inputs, source_to_dict
-from flatscan.batch.summary import STATUSES, SUMMARY_COLUMNS, BatchLog, BatchResult, log, log_record, write_summary
+from flatscan.batch.summary import (STATUSES, SUMMARY_COLUMNS, SUMMARY_FILES, BatchLog, BatchResult, log, log_record,
+                                    summary_still_true, write_summary)
 from flatscan.batch.task import Task, now, record, run_task
 from flatscan.config.settings import settings_to_dict
-from flatscan.batch.remote import RemoteSpec, display, is_remote, publish, pull_log, to_urls
+from flatscan.batch.remote import (RemoteSpec, display, is_remote, previous_summary, publish, pull_log, report_rows,
+                                   to_urls)
 from flatscan.outputs import remove_stale
 from flatscan.storage import StorageError, default_mirror, url_of
 
@@ -146,7 +148,7 @@ def _run_tasks(config: BatchConfig, tasks: list[Task], done: Callable[[dict], No
 
 
 def _finish(config: BatchConfig, rows: dict, interrupted: bool, strict: bool, started: str,
-            t0: float, sequences: list | None = None) -> BatchResult:
+            t0: float, logs: BatchLog, sequences: list | None = None) -> BatchResult:
     ordered = []
     for job in config.scans:
         rec = rows.get(job.name) or record(job.name, "interrupted", error="not run (interrupted)")
@@ -159,19 +161,28 @@ def _finish(config: BatchConfig, rows: dict, interrupted: bool, strict: bool, st
               or any(q["status"] not in ("ok", "skipped") for q in sequences or ()))
     result = BatchResult(rows=tuple(ordered), interrupted=interrupted, out=config.out,
                          exit_code=130 if interrupted else (1 if failed else 0), sequences=tuple(sequences or ()))
+    if summary_still_true(_previous_summary(config), result):  # a rerun that did nothing writes nothing
+        logs.discard()
+        n, q = len(result.rows), len(result.sequences)
+        log.info("nothing to do: %d scan%s%s up to date; %s left as it was (its summary, log and report are "
+                 "the last run's that did work)", n, "" if n == 1 else "s",
+                 f" and {q} sequence{'' if q == 1 else 's'}" if q else "", display(config.out))
+        return result
+    logs.commit()
     write_summary(config, result, started, time.perf_counter() - t0)
-    if url_of(config.out) is not None:  # the summary goes to the out prefix (the log at the very end)
+    remote = url_of(config.out) is not None
+    try:  # the page over all scans; a failure here must not cost the batch its results
+        from flatscan.report.html import write_report
+
+        scans = report_rows(config.out, list(ordered), config.storage_options) if remote else None
+        write_report(config.out, scans)
+    except Exception as exc:  # noqa: BLE001
+        log.warning("report.html not written: %s", exc)
+    if remote:  # the summary and the report go to the out prefix (the log at the very end)
         try:
-            publish(config.out, ("summary.json", "summary.csv"), config.storage_options)
+            publish(config.out, ("summary.json", "summary.csv", "report.html"), config.storage_options)
         except StorageError as exc:
             log.error("summary not uploaded: %s", exc)
-    else:
-        try:  # the page over all scans; a failure here must not cost the batch its results
-            from flatscan.report.html import write_report
-
-            write_report(config.out)
-        except Exception as exc:  # noqa: BLE001
-            log.warning("report.html not written: %s", exc)
     c = result.counts
     seqs = ""
     if result.sequences:
@@ -181,6 +192,20 @@ def _finish(config: BatchConfig, rows: dict, interrupted: bool, strict: bool, st
              c["ok"], c["failed"], c["skipped"], f", {c['interrupted']} interrupted" if interrupted else "", seqs,
              display(config.out / "summary.csv"))
     return result
+
+
+def _previous_summary(config: BatchConfig) -> dict | None:
+    """The output root's ``summary.json`` when it also holds the rest of a batch's files (else None)."""
+    import json
+
+    if url_of(config.out) is not None:
+        return previous_summary(config.out, SUMMARY_FILES, config.storage_options)
+    if not all((config.out / n).is_file() for n in SUMMARY_FILES):
+        return None
+    try:
+        return json.loads((config.out / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
 
 
 def _announce(config: BatchConfig, tasks: list[Task], rows: dict) -> None:
@@ -228,8 +253,11 @@ def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None
         The output root cannot be used (it overlaps an input, is locked by
         another run or is not writable; a prefix on object storage holds
         objects flatscan did not write or cannot be listed), or the executor
-        cannot start. A URL ``out:`` gets the summary when the scans are done
-        and ``flatscan.log`` last (no ``report.html``: ``flatscan report`` makes it).
+        cannot start. A URL ``out:`` gets the summary and ``report.html`` when the
+        scans are done and ``flatscan.log`` last. A rerun that finds every scan
+        (and sequence) up to date, with the summary already saying so, writes
+        nothing at all (:func:`~flatscan.batch.summary.summary_still_true`):
+        its log lines go to stderr only.
     """
     from tqdm import tqdm
 
@@ -253,10 +281,13 @@ def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None
     bar = None
     try:
         for p in remove_stale(out):
+            logs.commit()
             log.info("removed the temporary folder %s left by an interrupted run", p.name)
         prepared = _prepare(config, force, process)
         tasks = [p for p in prepared if isinstance(p, Task)]
         rows: dict[str, dict] = {p["scan"]: p for p in prepared if isinstance(p, dict)}
+        if tasks or any(r["status"] != "skipped" for r in rows.values()):
+            logs.commit()  # the run does something: its log is written as it goes
         _announce(config, tasks, rows)
         show = sys.stderr.isatty() if progress is None else progress
         bar = tqdm(total=len(config.scans), initial=len(rows), unit="scan", desc="flatscan", disable=not show,
@@ -270,13 +301,13 @@ def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None
 
         interrupted = _run_tasks(config, tasks, done) if tasks else False
         seqs = [] if interrupted or not config.sequences else run_sequences(config, force=force)
-        return _finish(config, rows, interrupted, strict, started, t0, seqs)  # a sequence failed or partial: exit 1
+        return _finish(config, rows, interrupted, strict, started, t0, logs, seqs)  # a sequence failed or partial: exit 1
     finally:
         if bar is not None:
             bar.close()
         logs.stop()
         lock.close()
-        if remote:
+        if remote and logs.written:
             _publish_log(config)
 
 

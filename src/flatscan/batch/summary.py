@@ -26,12 +26,16 @@ from flatscan.batch.task import now
 from flatscan.outputs import write_json, write_text
 from flatscan.storage import url_of
 
-__all__ = ["STATUSES", "SUMMARY_COLUMNS", "BatchResult", "BatchLog", "log", "log_record", "write_summary"]
+__all__ = ["STATUSES", "SUMMARY_COLUMNS", "SUMMARY_FILES", "BatchResult", "BatchLog", "log", "log_record", "write_summary",
+           "summary_still_true"]
 
 STATUSES = ("ok", "failed", "skipped", "interrupted")
 SUMMARY_COLUMNS = ["scan", "status", "stage", "error", "seconds", "folder"]
 
 log = logging.getLogger("flatscan.batch")
+
+#: What a batch writes at the output root itself (besides the scan folders).
+SUMMARY_FILES = ("summary.json", "summary.csv", "flatscan.log", "report.html")
 
 
 class _TqdmHandler(logging.Handler):
@@ -46,17 +50,53 @@ class _TqdmHandler(logging.Handler):
             self.handleError(record)
 
 
+class _DeferredFile(logging.Handler):
+    """``OUT/flatscan.log``, opened (and appended to) only once the run is known to do something.
+
+    Until :meth:`open`, records are held in memory; :meth:`drop` forgets them
+    (a run that found everything up to date leaves the log as it was).
+    """
+
+    def __init__(self, path: Path):
+        super().__init__(logging.DEBUG)
+        self.path = path
+        self.held: list[logging.LogRecord] | None = []
+        self.file: logging.FileHandler | None = None
+
+    def open(self) -> None:
+        if self.file is None and self.held is not None:
+            self.file = logging.FileHandler(self.path, encoding="utf-8")
+            self.file.setFormatter(self.formatter)
+            for r in self.held:
+                self.file.handle(r)
+            self.held = None
+
+    def drop(self) -> None:
+        self.held = None
+
+    def emit(self, record):
+        if self.file is not None:
+            self.file.handle(record)
+        elif self.held is not None:
+            self.held.append(record)
+
+    def close(self):
+        if self.file is not None:
+            self.file.close()
+        super().close()
+
+
 @dataclass
 class BatchLog:
-    """The batch's log handlers: ``OUT/flatscan.log`` always, stderr on request."""
+    """The batch's log handlers: ``OUT/flatscan.log`` (once the run does something), stderr on request."""
 
     handlers: list = field(default_factory=list)
+    file: _DeferredFile | None = None
 
     def start(self, out: Path, stderr: bool) -> None:
-        fh = logging.FileHandler(out / "flatscan.log", encoding="utf-8")
-        fh.setLevel(logging.DEBUG)
-        fh.setFormatter(logging.Formatter("%(asctime)s %(levelname)-7s %(message)s"))
-        self.handlers.append(fh)
+        self.file = _DeferredFile(out / "flatscan.log")
+        self.file.setFormatter(logging.Formatter("%(asctime)s %(levelname)-7s %(message)s"))
+        self.handlers.append(self.file)
         if stderr:
             sh = _TqdmHandler()
             sh.setLevel(logging.INFO)
@@ -66,7 +106,24 @@ class BatchLog:
             log.addHandler(h)
         log.setLevel(logging.DEBUG)
 
+    def commit(self) -> None:
+        """The run does something: its lines (those so far and the rest) go to ``OUT/flatscan.log``."""
+        if self.file is not None:
+            self.file.open()
+
+    def discard(self) -> None:
+        """The run did nothing: ``OUT/flatscan.log`` is left as it was (the lines went to stderr only)."""
+        if self.file is not None:
+            self.file.drop()
+
+    @property
+    def written(self) -> bool:
+        """Whether this run appended to ``OUT/flatscan.log``."""
+        return self.file is not None and self.file.file is not None
+
     def stop(self) -> None:
+        """Detach the handlers; a run neither committed nor discarded (an error) keeps its lines."""
+        self.commit()
         for h in self.handlers:
             log.removeHandler(h)
             h.close()
@@ -171,3 +228,27 @@ def write_summary(config: BatchConfig, result: BatchResult, started: str, second
         row += ["" if f.get(k) is None else (repr(f[k]) if isinstance(f[k], float) else f[k]) for k in metric_cols]
         w.writerow(row)
     write_text(config.out / "summary.csv", buf.getvalue())
+
+
+def summary_still_true(previous: dict | None, result: BatchResult) -> bool:
+    """Whether a run that did nothing leaves ``previous`` (the output root's ``summary.json``) true as it is.
+
+    True when every scan and sequence of ``result`` was skipped (up to date,
+    not interrupted) and ``previous`` lists the same scans with the same keys
+    and the same sequences, in the same order, all ``ok`` or ``skipped``, with
+    exit code 0. Such a rerun writes nothing: the summary, the log and the
+    report stay those of the last run that did work, byte for byte (on object
+    storage: the same ETags, not uploaded again).
+    """
+    if not isinstance(previous, dict) or result.interrupted or result.exit_code != 0:
+        return False
+    if any(r["status"] != "skipped" for r in result.rows) or any(q["status"] != "skipped" for q in result.sequences):
+        return False
+    scans, seqs = previous.get("scans"), previous.get("sequences") or []
+    if previous.get("exit_code") != 0 or previous.get("interrupted") or not isinstance(scans, list) \
+            or not isinstance(seqs, list):
+        return False
+    if not all(isinstance(r, dict) and r.get("status") in ("ok", "skipped") for r in (*scans, *seqs)):
+        return False
+    return ([(r.get("scan"), r.get("key")) for r in scans] == [(r["scan"], r.get("key")) for r in result.rows]
+            and [q.get("name") for q in seqs] == [q["name"] for q in result.sequences])

@@ -1,0 +1,65 @@
+"""``flatscan run`` as a user runs it, in a subprocess, against moto's S3 server: the endpoint and the
+credentials only in the standard ``AWS_*`` variables; every object of the bucket listed with its ETag."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from tests.batch import fakes
+from tests.batch.test_remote import put_scans, write_config
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def flatscan(*args: str) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items()}  # the AWS_* variables the fixture set, nothing else
+    env["PYTHONPATH"] = str(REPO / "src") + os.pathsep + env.get("PYTHONPATH", "")
+    return subprocess.run([sys.executable, "-m", "flatscan.cli", *args], capture_output=True, text=True, env=env,
+                          timeout=300)
+
+
+def objects(fs, bucket: str) -> dict[str, tuple]:
+    """Every object of the bucket -> (ETag, LastModified, size), from a fresh listing."""
+    fs.invalidate_cache()
+    return {p: (i["ETag"], i["LastModified"], i["size"]) for p, i in fs.find(bucket, detail=True).items()}
+
+
+def test_flatscan_run_s3_to_s3_then_a_rerun_rewrites_no_object_then_a_foreign_object_is_refused(s3_bucket, tmp_path):
+    fs, bucket = s3_bucket
+    put_scans(fs, bucket, tmp_path)
+    cfg = write_config(tmp_path, bucket)
+    first = flatscan("run", str(cfg))
+    assert first.returncode == 0, first.stderr
+    done = objects(fs, bucket)
+    out = {p[len(f"{bucket}/out/"):] for p in done if p.startswith(f"{bucket}/out/")}
+    assert {"summary.csv", "summary.json", "flatscan.log", "report.html"} <= out
+    for name in ("a", "b"):
+        run = json.loads(fs.cat(f"{bucket}/out/{name}/run.json"))
+        assert run["status"] == "ok"
+        assert {f"{name}/{o['path']}" for o in run["outputs"]} | {f"{name}/run.json", f"{name}/config.yaml"} == \
+            {n for n in out if n.startswith(f"{name}/")}
+        assert f"{name}/flat_texture.png" in out and f"{name}/metrics.json" in out
+    summary = json.loads(fs.cat(f"{bucket}/out/summary.json"))
+    assert [(r["scan"], r["status"]) for r in summary["scans"]] == [("a", "ok"), ("b", "ok")]
+    assert summary["out"] == f"s3://{bucket}/out"
+    page = fs.cat(f"{bucket}/out/report.html").decode()  # the page over both scans, links relative to it
+    assert "2 of 2 scan(s) flattened" in page and 'src="a/flat_texture.png"' in page and "flatscan-mirror" not in page
+
+    again = flatscan("run", str(cfg))
+    assert again.returncode == 0, again.stderr
+    assert "skipped  a (up to date)" in again.stderr and "skipped  b (up to date)" in again.stderr
+    assert f"nothing to do: 2 scans up to date; s3://{bucket}/out left as it was" in again.stderr
+    assert objects(fs, bucket) == done  # same ETags, not one object written again (summary and log included)
+
+    fs.pipe(f"{bucket}/out/notes.txt", b"a user's notes")
+    theirs = fs.info(f"{bucket}/out/notes.txt")["ETag"]
+    before = objects(fs, bucket)
+    refused = flatscan("run", str(cfg), "--force")
+    assert refused.returncode == 2
+    assert f"s3://{bucket}/out: holds 1 object flatscan did not write (notes.txt)" in refused.stderr
+    assert objects(fs, bucket) == before and fs.info(f"{bucket}/out/notes.txt")["ETag"] == theirs
+    assert fs.cat(f"{bucket}/out/notes.txt") == b"a user's notes"

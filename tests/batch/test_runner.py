@@ -151,6 +151,29 @@ def test_rerun_skips_force_redoes_and_a_changed_setting_redoes_its_scan(tmp_path
     assert rows["corrupt"]["error"] == f"{tmp_path / 'scans' / 'corrupt' / 'range.exr'}: file not found"
 
 
+def test_a_rerun_with_nothing_to_do_leaves_every_file_of_the_output_root_as_it_was(tmp_path, capsys):
+    """Summary, report and log included (the lock file, which names the running process, aside)."""
+    cfg = make_batch(tmp_path, good=("a", "b"))
+    out = tmp_path / "out"
+    assert run(cfg, process=fakes.fixed_metrics).exit_code == 0
+
+    def files():
+        return {p.relative_to(out).as_posix(): (p.read_bytes(), p.stat().st_mtime_ns) for p in out.rglob("*")
+                if p.is_file() and p.name != ".flatscan.lock"}
+
+    before = files()
+    assert {"summary.json", "summary.csv", "flatscan.log", "report.html", "a/run.json"} <= set(before)
+    capsys.readouterr()
+    again = run_batch(load_batch_config(cfg), process=fakes.fixed_metrics, progress=False)
+    assert [r["status"] for r in again.rows] == ["skipped", "skipped"] and again.exit_code == 0
+    assert f"nothing to do: 2 scans up to date; {out} left as it was" in capsys.readouterr().err
+    assert files() == before
+    (out / "report.html").unlink()  # a batch file missing: the summary, report and log are written again
+    assert run(cfg, process=fakes.fixed_metrics).exit_code == 0
+    assert statuses(out) == {"a": "skipped", "b": "skipped"} and (out / "report.html").is_file()
+    assert (out / "flatscan.log").read_text().count("flatscan run ") == 2
+
+
 def test_a_failing_scan_keeps_an_earlier_result_untouched(tmp_path):
     cfg = make_batch(tmp_path, good=("a",))
     out = tmp_path / "out"

@@ -46,16 +46,25 @@ def _scan_and_settings(args):
         raise CommandError("--config and --batch: the batch config holds the settings")
     from flatscan.batch.config import load_batch_config
     from flatscan.cli._batch import job_inputs
+    from flatscan.cli._remote import fetch_config, fetch_inputs
 
-    cfg = load_batch_config(args.batch, out=args.out.parent)
+    cfg = load_batch_config(fetch_config(args.batch), out=args.out.parent)
     jobs = {j.name: j for j in cfg.scans}
     if str(args.scan) not in jobs:
         raise CommandError(f"{args.batch}: no scan named {str(args.scan)!r} (the config has {', '.join(jobs)})")
     job = jobs[str(args.scan)]
+    fetch_inputs(job)  # a config on object storage: the scan's files, into the mirror its paths name
     return job.source, job.settings, job_inputs(job)
 
 
 def run(args) -> int:
+    if any(isinstance(getattr(args, a), str) for a in ("scan", "out", "config")):  # URLs: copies in, OUT uploaded
+        from flatscan.cli._remote import run_on_urls
+
+        if args.batch is not None and isinstance(args.scan, str):
+            raise CommandError(f"--batch: SCAN is a scan's name in the batch config, not a URL ({args.scan})")
+        return run_on_urls(args, "compare", run, inputs=() if args.batch is not None else ("scan",),
+                           kind="compare")
     from flatscan.compare import METHODS, compare_scan, comparison_rows, format_table
     from flatscan.config.settings import LandmarkSettings, settings_to_dict
     from flatscan.outputs import atomic_output_dir, write_marker
@@ -91,12 +100,16 @@ def register(sub) -> None:
             "method's (s, t) grid and its chessboard on the capture, as in the paper's Fig. 13) and run.json "
             "into OUT, and prints the table. OUT is replaced only when it is a folder flatscan wrote or empty. "
             "The baselines need libigl (pip install 'flatscan[compare]')."))
-    p.add_argument("scan", type=Path, help="scan folder holding scan.yaml (or, with --batch, a scan's name)")
-    p.add_argument("--out", type=Path, required=True,
-                   help="output folder (new, empty, or written by flatscan; replaced atomically)")
-    p.add_argument("--config", type=Path, help="settings YAML (as for flatscan flatten)")
-    p.add_argument("--batch", type=Path, metavar="CONFIG",
-                   help="take the scan (by name) and its settings from a batch config, e.g. configs/real.yaml")
+    from flatscan.cli._remote import path_or_url
+
+    p.add_argument("scan", type=path_or_url,
+                   help="scan folder holding scan.yaml, or its URL (s3://...); with --batch, a scan's name")
+    p.add_argument("--out", type=path_or_url, required=True,
+                   help="output folder (new, empty, or written by flatscan; replaced atomically), or a URL prefix")
+    p.add_argument("--config", type=path_or_url, help="settings YAML (as for flatscan flatten), a path or a URL")
+    p.add_argument("--batch", type=path_or_url, metavar="CONFIG",
+                   help="take the scan (by name) and its settings from a batch config, e.g. configs/real.yaml "
+                        "(a path or a URL)")
     p.add_argument("--methods", nargs="+", choices=METHODS, metavar="METHOD",
                    help=f"methods to run (default: all): {', '.join(METHODS)}")
     p.add_argument("--landmarks", type=int, metavar="N", help="landmark sub-grid size N (N x N, 2..200)")

@@ -129,7 +129,7 @@ def _scan_folder(args) -> _Job:
 
 
 def run(args) -> int:
-    if isinstance(args.scan, str) or isinstance(args.out, str):  # URLs: a local copy in, the outputs uploaded
+    if any(isinstance(getattr(args, a), str) for a in ("scan", "out", "config")):  # URLs: copies in, OUT uploaded
         from flatscan.cli._remote import run_on_urls
 
         return run_on_urls(args, "flatten", run)
@@ -198,7 +198,8 @@ def register(sub) -> None:
     p.add_argument("--allow-outside-paths", action="store_true",
                    help="mesh files: read the .mtl and texture files the mesh names even when they lie outside "
                         "its folder (../, absolute paths, links leading out; refused by default)")
-    p.add_argument("--config", type=Path, help="settings YAML (the keys of configs/reference.yaml's defaults)")
+    p.add_argument("--config", type=path_or_url,
+                   help="settings YAML (the keys of configs/reference.yaml's defaults), a path or a URL")
     p.add_argument("--interpolation", choices=["landmark", "bilinear"], help="override (u,v)->(s,t) method")
     p.add_argument("--refine", choices=["injective", "none", "smacof"],
                    help="override the refinement: injective (fold-free, default), none (the paper), smacof")

@@ -90,13 +90,48 @@ def _one(cfg, args, source: Path, kind: str, what: str) -> int:
     return EXIT_OK if all(r["in_mean"] for r in result["rows"]) else EXIT_FAILED
 
 
+def _out_of_yaml(source, url: str | None = None):
+    """A sequence YAML's ``out:`` when it is a URL, or relative to a YAML read from ``url`` (then a URL too)."""
+    from flatscan.storage import canonical, is_url, join_url
+
+    if not Path(source).is_file():
+        return None
+    from flatscan.config.loader import YamlError, load_yaml
+
+    try:
+        raw = load_yaml(source)
+    except YamlError:
+        return None  # load() names the problem
+    out = raw.get("out") if isinstance(raw, dict) and "scans" not in raw else None
+    if not isinstance(out, str):
+        return None
+    if is_url(out):
+        return canonical(out)
+    if url is not None and not Path(out).expanduser().is_absolute():
+        return join_url(url.rsplit("/", 1)[0], out)
+    return None
+
+
 def run(args) -> int:
+    if args.out is None and isinstance(args.source, str) and args.source.lower().endswith((".yaml", ".yml")):
+        from flatscan.cli._remote import fetch_config
+
+        args.out = _out_of_yaml(fetch_config(args.source), args.source)
+    elif args.out is None and not isinstance(args.source, str):
+        args.out = _out_of_yaml(args.source)
+    if any(isinstance(getattr(args, a), str) for a in ("source", "out", "config")):  # URLs: copies in, OUT uploaded
+        from flatscan.cli._remote import run_on_urls
+
+        return run_on_urls(args, "sequence", run, inputs=("source",), kind="sequence")
     entries = load(args.source, args.out, args.config)
     if entries[0][1].out is None:
         raise CommandError("--out: give an output folder (or `out:` in the config)")
     if entries[0][0] is None:
         return _one(entries[0][1], args, args.source, "sequence", "--out")
     # a batch config's sequence entries: each OUT/<name>/ checked and written as a sequence output
+    if getattr(args, "remote_out", None):
+        raise CommandError(f"--out {args.remote_out}: a batch config's sequence entries write to a folder on disk "
+                           "(give the sequence a YAML of its own to write it to object storage)")
     root = entries[0][1].out.parent
     checked_out(root, [args.source, *[p for _, c in entries for p in _inputs(c)]], kind="batch")
     codes = [_one(cfg, args, args.source, "sequence", f"{args.source}: sequence {name!r}: out") for name, cfg in entries]
@@ -127,10 +162,15 @@ def register(sub) -> None:
             "(each into OUT/<name>/; the scans themselves are `flatscan run`'s). OUT must be new, empty or a sequence output "
             "flatscan wrote (its run.json); it may not be, lie inside or hold an input. Exit 0 every frame in "
             "the mean, 1 some frame failed or left out, 2 bad config, input or OUT (nothing touched)."))
-    p.add_argument("source", metavar="CONFIG_OR_FOLDER", type=Path, help="sequence folder, sequence YAML or batch config with sequence: entries")
-    p.add_argument("--out", type=Path, help="output folder OUT (a YAML's `out:` otherwise)")
+    from flatscan.cli._remote import path_or_url
+
+    p.add_argument("source", metavar="CONFIG_OR_FOLDER", type=path_or_url,
+                   help="sequence folder, sequence YAML or batch config with sequence: entries (a path or a URL: "
+                        "a YAML on object storage names its frames relative to its URL)")
+    p.add_argument("--out", type=path_or_url, help="output folder OUT or a URL prefix (a YAML's `out:` otherwise)")
     p.add_argument("--reference", help="reference frame: index (0 = first) or name")
-    p.add_argument("--config", type=Path, help="folder form: settings YAML (the keys of a batch's defaults)")
+    p.add_argument("--config", type=path_or_url,
+                   help="folder form: settings YAML (the keys of a batch's defaults), a path or a URL")
     p.add_argument("--no-residual", action="store_true", help="rigid alignment only (no dense residual)")
     p.add_argument("--register", choices=("3d", "2d"),
                    help="3d (default): register the surfaces and carry the reference's (s, t) over; "

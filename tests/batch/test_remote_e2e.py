@@ -36,7 +36,7 @@ def test_flatscan_run_s3_to_s3_then_a_rerun_rewrites_no_object_then_a_foreign_ob
     assert first.returncode == 0, first.stderr
     done = objects(fs, bucket)
     out = {p[len(f"{bucket}/out/"):] for p in done if p.startswith(f"{bucket}/out/")}
-    assert {"summary.csv", "summary.json", "flatscan.log", "report.html"} <= out
+    assert {"summary.csv", "summary.json", "flatscan.log", "report.html"} <= out and ".flatscan.lock" not in out
     for name in ("a", "b"):
         run = json.loads(fs.cat(f"{bucket}/out/{name}/run.json"))
         assert run["status"] == "ok"
@@ -63,3 +63,23 @@ def test_flatscan_run_s3_to_s3_then_a_rerun_rewrites_no_object_then_a_foreign_ob
     assert f"s3://{bucket}/out: holds 1 object flatscan did not write (notes.txt)" in refused.stderr
     assert objects(fs, bucket) == before and fs.info(f"{bucket}/out/notes.txt")["ETag"] == theirs
     assert fs.cat(f"{bucket}/out/notes.txt") == b"a user's notes"
+
+
+def test_a_second_flatscan_run_on_the_same_prefix_is_refused_while_the_first_holds_its_lock(s3_bucket, tmp_path):
+    from flatscan.storage.lock import acquire
+
+    fs, bucket = s3_bucket
+    put_scans(fs, bucket, tmp_path, names=("a",))
+    cfg = write_config(tmp_path, bucket)
+    first = acquire(f"s3://{bucket}/out")  # a run in progress (this process) holds the prefix
+    try:
+        before = objects(fs, bucket)
+        second = flatscan("run", str(cfg))
+        assert second.returncode == 2
+        assert f"s3://{bucket}/out: another flatscan run is writing here (pid {os.getpid()} on " in second.stderr
+        assert second.stderr.rstrip().endswith("; nothing was written")
+        assert objects(fs, bucket) == before
+    finally:
+        first.release()
+    assert flatscan("run", str(cfg)).returncode == 0
+    assert not fs.exists(f"{bucket}/out/.flatscan.lock")

@@ -145,13 +145,16 @@ class BatchConfig:
                 found += frame_inputs(seq.frames)
         return list(dict.fromkeys(found))
 
-    def check_out(self) -> Path:
+    def check_out(self, *, fresh: bool = True) -> Path:
         """Refuse an output root flatscan must not write; the resolved root otherwise.
 
         The one check of every output (:func:`~flatscan.outputs.files.check_output_target`),
         given :meth:`inputs`. ``flatscan run`` and ``flatscan validate`` (and :func:`~flatscan.batch.run_batch`)
         refuse an output root that is, lies inside or holds any input, an
         existing file, or a folder of other things than a batch's results.
+
+        A prefix on object storage is listed (``fresh=False``: the listing
+        this process made last, if any).
 
         Raises
         ------
@@ -162,7 +165,7 @@ class BatchConfig:
         if url_of(self.out) is not None:  # an out: prefix on object storage
             from flatscan.batch.remote import check_out
 
-            check_out(self.out, self.inputs(), self.storage_options, what)
+            check_out(self.out, self.inputs(), self.storage_options, what, fresh=fresh)
             return self.out
         return check_output_target(self.out, self.inputs(), kind="batch", what=what)
 

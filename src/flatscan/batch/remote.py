@@ -35,6 +35,7 @@ from typing import Any, Callable
 
 from flatscan.batch.sources import ScanJob, scan_inputs
 from flatscan.storage import Mirror, StorageError, canonical, default_mirror, filesystem, join_url, storage_error, url_of
+from flatscan.storage.lock import LOCK
 from flatscan.storage.transfer import CLAIM, MARKER, fetch, foreign_objects, listing, read_bytes, upload_result
 
 __all__ = ["RemoteSpec", "OutSnapshot", "stage_entry", "is_remote", "remote_input_hashes", "remote_up_to_date", "check_out",
@@ -44,7 +45,7 @@ __all__ = ["RemoteSpec", "OutSnapshot", "stage_entry", "is_remote", "remote_inpu
 _GLOB = re.compile(r"[*?\[]")
 _INFO: dict[str, dict] = {}  # URL -> {"bytes", "etag"}, from this process's listings
 _SNAPSHOTS: dict[str, "OutSnapshot"] = {}
-ROOT_OBJECTS = frozenset({"summary.csv", "summary.json", "flatscan.log", "report.html", MARKER})
+ROOT_OBJECTS = frozenset({"summary.csv", "summary.json", "flatscan.log", "report.html", MARKER, LOCK})
 
 
 @dataclass(frozen=True)
@@ -270,14 +271,15 @@ def _shown(names) -> str:
     return ", ".join(names[:4]) + (f" and {len(names) - 4} more" if len(names) > 4 else "")
 
 
-def check_out(out: Path, inputs: list[Path], options: dict, label: str) -> str:
+def check_out(out: Path, inputs: list[Path], options: dict, label: str, *, fresh: bool = True) -> str:
     """Refuse an out prefix flatscan must not write (the rules of a folder on disk); its URL otherwise.
 
     Refused, with nothing touched: a prefix that is, lies inside or holds an
     input; an object at the prefix itself; objects in it that are not a
     batch's (its summary and log, and scan folders each holding flatscan's
     marker or upload claim and nothing either does not list). A missing
-    bucket or a refused listing is an error naming the URL.
+    bucket or a refused listing is an error naming the URL. ``fresh=False``
+    checks this process's last listing of the prefix, when there is one.
     """
     from flatscan.outputs import OutputTargetError
 
@@ -293,7 +295,7 @@ def check_out(out: Path, inputs: list[Path], options: dict, label: str) -> str:
         if url.startswith(u + "/"):
             raise OutputTargetError(f"{label} {url}: lies inside the input {u}; nothing was written")
     try:
-        snap = snapshot(url, options)
+        snap = (None if fresh else _SNAPSHOTS.get(url)) or snapshot(url, options)
     except StorageError as exc:
         raise OutputTargetError(f"{label} {exc}; nothing was written") from None
     if "" in snap.top:

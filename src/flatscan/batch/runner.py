@@ -69,6 +69,39 @@ def _lock(out: Path):
     return f
 
 
+class _Locks:
+    """This client's lock file in the mirror and the prefix's lock on object storage, released together."""
+
+    def __init__(self, local, prefix):
+        self.local, self.prefix = local, prefix
+
+    def close(self) -> None:
+        self.local.close()
+        try:
+            self.prefix.release()
+        except StorageError as exc:
+            print(f"flatscan run: {exc}", file=sys.stderr)
+
+
+def _remote_lock(config: BatchConfig, local) -> _Locks:
+    """Take the out prefix's lock (:mod:`flatscan.storage.lock`), then list the prefix again under it."""
+    from flatscan.outputs import OutputTargetError
+    from flatscan.storage.lock import acquire
+
+    try:
+        prefix = acquire(url_of(config.out), config.storage_options)
+    except StorageError as exc:
+        local.close()
+        raise BatchError(f"{exc}; nothing was written") from None
+    locks = _Locks(local, prefix)
+    try:
+        config.check_out()  # what is done is decided under the lock: another run may have finished meanwhile
+    except OutputTargetError as exc:
+        locks.close()
+        raise BatchError(str(exc)) from None
+    return locks
+
+
 def _prepare(config: BatchConfig, force: bool, process: Callable | None) -> list:
     """Per scan: a Task to run, or a finished record (skipped, or failed reading inputs)."""
     out = []
@@ -263,8 +296,9 @@ def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None
 
     from flatscan.outputs import OutputTargetError
 
+    remote = url_of(config.out) is not None
     try:
-        config.check_out()  # never write where an input is, nor over a user's folder
+        config.check_out(fresh=not remote)  # never write where an input is, nor over a user's folder
     except OutputTargetError as exc:
         raise BatchError(str(exc)) from None
     t0, started, out = time.perf_counter(), now(), config.out
@@ -273,9 +307,9 @@ def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None
         lock = _lock(out)
     except OSError as exc:
         raise BatchError(f"{out}: cannot use the output root ({exc.strerror or exc})") from None
-    remote = url_of(out) is not None
-    if remote:  # this run's log lines go after the earlier runs'
-        pull_log(out, config.storage_options)
+    if remote:
+        lock = _remote_lock(config, lock)
+        pull_log(out, config.storage_options)  # this run's log lines go after the earlier runs'
     logs = BatchLog()
     logs.start(out, log_to_stderr)
     bar = None
@@ -306,9 +340,9 @@ def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None
         if bar is not None:
             bar.close()
         logs.stop()
-        lock.close()
         if remote and logs.written:
             _publish_log(config)
+        lock.close()  # the log is uploaded while the prefix is still this run's
 
 
 def _publish_log(config: BatchConfig) -> None:

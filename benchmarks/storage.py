@@ -171,12 +171,19 @@ def main() -> None:
         out_bytes = sum(i["size"] for i in out_objs.values())
         print(f"outputs            {len(out_objs) / args.scans:5.1f} objects, {out_bytes / args.scans / 1e6:.2f} MB "
               "uploaded per scan (the summary and log aside)")
-        n0 = counter.n
         cfg = write_config(root / "rerun.yaml", "s3://bench/scans/*/", "s3://bench/out-0-serial", "serial")
+        fs.invalidate_cache()
+        before = {p: i["ETag"] for p, i in fs.find("bench/out-0-serial", detail=True).items()}
+        n0, m0 = counter.n, dict(counter.by_method)
         t, res = timed(cfg, force=False)
         assert res.counts["skipped"] == args.scans
-        print(f"rerun (all skipped) {t:5.2f} s, {counter.n - n0} requests for {args.scans} scans "
-              f"(listing the inputs and the out prefix, one read per marker, the summary and log)")
+        fs.invalidate_cache()
+        same = {p: i["ETag"] for p, i in fs.find("bench/out-0-serial", detail=True).items()} == before
+        methods = {k: v - m0.get(k, 0) for k, v in counter.by_method.items() if v - m0.get(k, 0)}
+        print(f"rerun (all skipped) {t:5.2f} s, {counter.n - n0} requests for {args.scans} scans ("
+              + ", ".join(f"{k} {v}" for k, v in sorted(methods.items()))
+              + f"; the lock's PUT and DELETE); {len(before)} objects, "
+              + ("none written again (same ETags)" if same else "SOME WRITTEN AGAIN"))
         transfer_only(fs, root, args.scans, rows["serial"][0]["local"] / args.scans)
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         print(f"peak RSS           {peak:.0f} MB (this process: the serial runs, one scan at a time)")

@@ -92,6 +92,13 @@ def test_sequence_of_a_folder_and_of_a_yaml_on_s3_into_s3_prefixes(s3_bucket, tm
     names = {p[len(f"{bucket}/seq/turn/"):] for p in fs.find(f"{bucket}/seq/turn")}
     assert {o["path"] for o in run["outputs"]} | {"run.json", "report.html"} == names
     assert {"frame_000/run.json", "frame_001/st_map.exr", "sequence/mean.png", "report.html"} <= names
+    assert cli_main(["sequence", f"s3://{bucket}/caps/turn", "--out", out, "--no-residual", "--reference", "1",
+                     "--config", f"s3://{bucket}/cfg/fast.yaml"]) == 0  # its own output: replaced
+    again = json.loads(fs.cat(f"{bucket}/seq/turn/run.json"))
+    assert again["reference"] == "frame_001"
+    fs.invalidate_cache()  # the first result's objects the second lacks are gone (frame_001's registration)
+    now = {p[len(f"{bucket}/seq/turn/"):] for p in fs.find(f"{bucket}/seq/turn")}
+    assert now == {o["path"] for o in again["outputs"]} | {"run.json", "report.html"} and now != names
     # a sequence YAML on the bucket: its frames and its out: relative to its URL
     fs.pipe(f"{bucket}/cfg/seq.yaml", b"sequence: ../caps/turn/frame_*\nreference: 1\nout: ../seq/yaml\n"
                                       b"defaults: {landmarks: {grid: 8}, outputs: [flat_texture, st_map, metrics]}\n"

@@ -45,6 +45,7 @@ __all__ = ["RemoteSpec", "OutSnapshot", "stage_entry", "is_remote", "remote_inpu
 _GLOB = re.compile(r"[*?\[]")
 _INFO: dict[str, dict] = {}  # URL -> {"bytes", "etag"}, from this process's listings
 _SNAPSHOTS: dict[str, "OutSnapshot"] = {}
+REUSE = 30.0  # seconds a listing of the out prefix may be reused by the check before the lock
 ROOT_OBJECTS = frozenset({"summary.csv", "summary.json", "flatscan.log", "report.html", MARKER, LOCK})
 
 
@@ -219,6 +220,7 @@ class OutSnapshot:
     top: dict  # objects directly in the prefix
     markers: dict  # scan folder name -> its run.json (a flatscan marker)
     claims: dict  # scan folder name -> its upload claim
+    taken: float = 0.0  # time.monotonic() of the listing
 
 
 def snapshot(url: str, options: dict) -> OutSnapshot:
@@ -236,7 +238,7 @@ def snapshot(url: str, options: dict) -> OutSnapshot:
     docs = _read_docs([join_url(url, g, n) for g, objs in groups.items() for n in (MARKER, CLAIM) if n in objs], options)
     markers = {g: docs[join_url(url, g, MARKER)] for g in groups if join_url(url, g, MARKER) in docs}
     claims = {g: docs[join_url(url, g, CLAIM)] for g in groups if join_url(url, g, CLAIM) in docs}
-    snap = OutSnapshot(url=url, groups=groups, top=top, markers=markers, claims=claims)
+    snap = OutSnapshot(url=url, groups=groups, top=top, markers=markers, claims=claims, taken=time.monotonic())
     _SNAPSHOTS[url] = snap
     return snap
 
@@ -279,7 +281,8 @@ def check_out(out: Path, inputs: list[Path], options: dict, label: str, *, fresh
     batch's (its summary and log, and scan folders each holding flatscan's
     marker or upload claim and nothing either does not list). A missing
     bucket or a refused listing is an error naming the URL. ``fresh=False``
-    checks this process's last listing of the prefix, when there is one.
+    checks this process's listing of the prefix when it is at most ``REUSE``
+    seconds old (``flatscan run``'s check before it takes the prefix's lock).
     """
     from flatscan.outputs import OutputTargetError
 
@@ -295,7 +298,9 @@ def check_out(out: Path, inputs: list[Path], options: dict, label: str, *, fresh
         if url.startswith(u + "/"):
             raise OutputTargetError(f"{label} {url}: lies inside the input {u}; nothing was written")
     try:
-        snap = (None if fresh else _SNAPSHOTS.get(url)) or snapshot(url, options)
+        snap = _SNAPSHOTS.get(url) if not fresh else None
+        if snap is None or time.monotonic() - snap.taken > REUSE:
+            snap = snapshot(url, options)
     except StorageError as exc:
         raise OutputTargetError(f"{label} {exc}; nothing was written") from None
     if "" in snap.top:

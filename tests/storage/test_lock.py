@@ -41,7 +41,7 @@ def test_the_heartbeat_rewrites_the_lock_and_a_stale_lock_is_taken_over_by_one_r
     taker = acquire(url, stale=1.0)  # older than `stale`: replaced on its ETag
     assert json.loads(fs.cat(f"{bucket}/out/{LOCK}"))["started"] >= lock.body["started"]
     with pytest.raises(StorageError, match="another flatscan run is writing here"):
-        acquire(url, stale=1.0)  # the new holder's lock is fresh
+        acquire(url, stale=30.0)  # the new holder's lock is fresh (LastModified counts whole seconds)
     lock.release()  # the killed run's release leaves the new holder's lock alone
     fs.invalidate_cache()
     assert fs.exists(f"{bucket}/out/{LOCK}")
@@ -74,3 +74,25 @@ def test_the_lock_of_an_ended_process_on_this_host_is_taken_over_at_once(s3_buck
     fs.pipe(f"{bucket}/out/{LOCK}", json.dumps({**body, "host": "another-machine"}).encode())
     with pytest.raises(StorageError, match=rf"\(pid {pid} on another-machine, started x; last seen"):
         acquire(f"s3://{bucket}/out")  # on another machine: only its age tells
+
+
+def test_a_store_that_rejects_conditional_writes_gets_a_lock_checked_by_a_read(s3_bucket, monkeypatch):
+    """An S3 API without If-None-Match / If-Match (it answers 501): the lock still works, checked by a read."""
+    import s3fs
+
+    fs, bucket = s3_bucket
+    real = s3fs.S3FileSystem.pipe_file
+
+    def no_conditions(self, path, value, **kw):
+        if kw.get("mode") == "create" or "IfMatch" in kw:
+            raise OSError("NotImplemented: A header you provided implies functionality that is not implemented")
+        return real(self, path, value, **kw)
+
+    monkeypatch.setattr(s3fs.S3FileSystem, "pipe_file", no_conditions)
+    lock = acquire(f"s3://{bucket}/out")
+    assert json.loads(fs.cat(f"{bucket}/out/{LOCK}"))["pid"] == lock.body["pid"]
+    with pytest.raises(StorageError, match="another flatscan run is writing here"):
+        acquire(f"s3://{bucket}/out")
+    lock.release()
+    fs.invalidate_cache()
+    assert not fs.exists(f"{bucket}/out/{LOCK}")

@@ -103,32 +103,35 @@ def _conditional(fs) -> bool:
     return "s3" in protocol
 
 
+def _refused(exc: BaseException) -> bool:
+    """Whether a write failed on its condition (HTTP 412), not for another reason."""
+    text = str(exc).lower()
+    return isinstance(exc, FileExistsError) or "pre-condition" in text or "precondition" in text
+
+
 def _put(url: str, options: dict | None, body: dict, *, create: bool = False, match: str | None = None) -> str | None:
     """Write the lock: only if absent (``create``), or only if its ETag is ``match``; its new ETag.
 
-    Raises FileExistsError when the condition does not hold.
+    A store that rejects the conditional headers (an S3 API without
+    conditional writes) gets the write checked by a read instead. Raises
+    FileExistsError when the condition does not hold.
     """
     fs, path = filesystem(url, options)
     data = json.dumps(body, indent=2).encode() + b"\n"
-    kwargs = {}
+    out = None
     if _conditional(fs):
-        if match is not None:
-            kwargs["IfMatch"] = f'"{match}"'
-    elif create and fs.exists(path):
-        raise FileExistsError(url)
-    try:
-        if create:
-            out = fs.pipe_file(path, data, mode="create", **kwargs)
-        else:
-            out = fs.pipe_file(path, data, **kwargs)
-    except FileExistsError:
-        raise
-    except OSError as exc:
-        if "pre-condition" in str(exc).lower() or "precondition" in str(exc).lower():
-            raise FileExistsError(url) from None
-        raise storage_error(exc, url, "writing") from None
-    except Exception as exc:  # noqa: BLE001
-        raise storage_error(exc, url, "writing") from None
+        try:
+            out = fs.pipe_file(path, data, **({"mode": "create"} if create else {"IfMatch": f'"{match}"'}
+                                              if match is not None else {}))
+        except Exception as exc:  # noqa: BLE001
+            if _refused(exc):
+                raise FileExistsError(url) from None
+            if create or match is not None:  # perhaps the headers: once more, checked by a read
+                out = _checked_put(fs, path, url, data, create, match)
+            else:
+                raise storage_error(exc, url, "writing") from None
+    else:
+        out = _checked_put(fs, path, url, data, create, match)
     etag = out.get("ETag") if isinstance(out, dict) else None
     if etag:
         return str(etag).strip('"')
@@ -136,6 +139,22 @@ def _put(url: str, options: dict | None, body: dict, *, create: bool = False, ma
         return _etag(fs.info(path))
     except Exception:  # noqa: BLE001
         return None
+
+
+def _checked_put(fs, path: str, url: str, data: bytes, create: bool, match: str | None):
+    """The write of :func:`_put` on a store without conditional writes: the condition read first."""
+    try:
+        info = fs.info(path)
+    except FileNotFoundError:
+        info = None
+    except Exception as exc:  # noqa: BLE001
+        raise storage_error(exc, url) from None
+    if (create and info is not None) or (match is not None and (info is None or _etag(info) != match)):
+        raise FileExistsError(url)
+    try:
+        return fs.pipe_file(path, data)
+    except Exception as exc:  # noqa: BLE001
+        raise storage_error(exc, url, "writing") from None
 
 
 _HELD: set[str] = set()  # the locks this process holds now

@@ -83,3 +83,21 @@ def test_a_second_flatscan_run_on_the_same_prefix_is_refused_while_the_first_hol
         first.release()
     assert flatscan("run", str(cfg)).returncode == 0
     assert not fs.exists(f"{bucket}/out/.flatscan.lock")
+
+
+def test_past_the_report_limit_no_page_is_written_and_a_rerun_still_writes_nothing(s3_bucket, tmp_path, monkeypatch,
+                                                                                   capsys):
+    import flatscan.batch.runner as runner
+    from flatscan.cli import main as cli_main
+
+    fs, bucket = s3_bucket
+    put_scans(fs, bucket, tmp_path)
+    cfg = write_config(tmp_path, bucket)
+    monkeypatch.setattr(runner, "REPORT_LIMIT", 1)
+    assert cli_main(["run", str(cfg)]) == 0
+    assert "report.html not written: 2 scans (a page on object storage shows at most 1;" in capsys.readouterr().err
+    done = objects(fs, bucket)
+    assert f"{bucket}/out/summary.json" in done and f"{bucket}/out/report.html" not in done
+    assert cli_main(["run", str(cfg)]) == 0
+    assert "nothing to do: 2 scans up to date" in capsys.readouterr().err
+    assert objects(fs, bucket) == done

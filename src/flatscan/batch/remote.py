@@ -18,6 +18,11 @@ The local pipeline runs unchanged; this module moves bytes around it.
   inputs into its own temporary folder, runs the local task there and uploads
   the result with the marker last (:func:`flatscan.storage.transfer.upload_result`).
   Only the summary record goes back to the client.
+* **The batch's own files.** ``summary.json``, ``summary.csv`` and
+  ``report.html`` (:func:`report_rows` fetches each scan's ``metrics.json`` for
+  it) are uploaded when the scans are done, ``flatscan.log`` last
+  (:func:`publish`: not when the prefix holds the same bytes); a rerun with
+  nothing to do uploads none of them (:func:`previous_summary`).
 """
 
 from __future__ import annotations

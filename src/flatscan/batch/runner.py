@@ -46,6 +46,7 @@ __all__ = ["BatchResult", "BatchError", "Task", "run_batch", "run_task", "scan_i
            "CONFIG_YAML"]
 
 LOCK_NAME = ".flatscan.lock"
+REPORT_LIMIT = 2000  # scans of a report.html written to object storage (each needs its metrics.json fetched)
 
 
 def _lock(out: Path):
@@ -204,13 +205,17 @@ def _finish(config: BatchConfig, rows: dict, interrupted: bool, strict: bool, st
     logs.commit()
     write_summary(config, result, started, time.perf_counter() - t0)
     remote = url_of(config.out) is not None
-    try:  # the page over all scans; a failure here must not cost the batch its results
-        from flatscan.report.html import write_report
+    if remote and len(ordered) > REPORT_LIMIT:  # one GET per scan and a page nobody scrolls
+        log.info("report.html not written: %d scans (a page on object storage shows at most %d; split the batch "
+                 "into shards, or `flatscan report` a prefix of them)", len(ordered), REPORT_LIMIT)
+    else:
+        try:  # the page over all scans; a failure here must not cost the batch its results
+            from flatscan.report.html import write_report
 
-        scans = report_rows(config.out, list(ordered), config.storage_options) if remote else None
-        write_report(config.out, scans)
-    except Exception as exc:  # noqa: BLE001
-        log.warning("report.html not written: %s", exc)
+            scans = report_rows(config.out, list(ordered), config.storage_options) if remote else None
+            write_report(config.out, scans)
+        except Exception as exc:  # noqa: BLE001
+            log.warning("report.html not written: %s", exc)
     if remote:  # the summary and the report go to the out prefix (the log at the very end)
         try:
             publish(config.out, ("summary.json", "summary.csv", "report.html"), config.storage_options)
@@ -232,7 +237,9 @@ def _previous_summary(config: BatchConfig) -> dict | None:
     import json
 
     if url_of(config.out) is not None:
-        return previous_summary(config.out, SUMMARY_FILES, config.storage_options)
+        names = SUMMARY_FILES if len(config.scans) <= REPORT_LIMIT else tuple(n for n in SUMMARY_FILES
+                                                                              if n != "report.html")
+        return previous_summary(config.out, names, config.storage_options)
     if not all((config.out / n).is_file() for n in SUMMARY_FILES):
         return None
     try:

@@ -49,7 +49,9 @@ def register(sub) -> None:
         "run", help="process the scans of a batch config into OUT/<scan>/ folders",
         description="Validate CONFIG (a batch YAML: see configs/reference.yaml), then flatten every scan it names "
                     "into OUT/<scan>/ (written atomically, with config.yaml and run.json), skipping scans whose "
-                    "results are up to date. Writes OUT/summary.csv, OUT/summary.json and OUT/flatscan.log. "
+                    "results are up to date. Writes OUT/summary.csv, OUT/summary.json, OUT/report.html and OUT/flatscan.log "
+                    "(a rerun with nothing to do writes nothing). OUT may be a URL prefix (s3://...; one run at a "
+                    "time: OUT/.flatscan.lock). "
                     "OUT must be new, empty or a batch output of flatscan's, and may not be, lie inside or hold "
                     "an input. Exit code 0 all ok, 1 some scan failed (--strict: or has a quality warning), "
                     "2 config or OUT error, 130 interrupted (rerun to finish).")

@@ -239,7 +239,10 @@ def _previous_summary(config: BatchConfig) -> dict | None:
     if url_of(config.out) is not None:
         names = SUMMARY_FILES if len(config.scans) <= REPORT_LIMIT else tuple(n for n in SUMMARY_FILES
                                                                               if n != "report.html")
-        return previous_summary(config.out, names, config.storage_options)
+        try:
+            return previous_summary(config.out, names, config.storage_options)
+        except StorageError:  # unreadable: written again (and the upload says why if it fails)
+            return None
     if not all((config.out / n).is_file() for n in SUMMARY_FILES):
         return None
     try:

@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from tests.batch import fakes
 from tests.batch.test_remote import put_scans, write_config
 
@@ -100,4 +102,21 @@ def test_past_the_report_limit_no_page_is_written_and_a_rerun_still_writes_nothi
     assert f"{bucket}/out/summary.json" in done and f"{bucket}/out/report.html" not in done
     assert cli_main(["run", str(cfg)]) == 0
     assert "nothing to do: 2 scans up to date" in capsys.readouterr().err
+    assert objects(fs, bucket) == done
+
+
+@pytest.mark.slow
+def test_the_same_with_the_default_executor_and_no_executor_key(s3_bucket, tmp_path):
+    """The config a user writes first: scans and out only (worker processes, the default)."""
+    fs, bucket = s3_bucket
+    put_scans(fs, bucket, tmp_path)
+    cfg = tmp_path / "batch.yaml"
+    cfg.write_text(f"scans: ['s3://{bucket}/scans/*/']\nout: s3://{bucket}/out\n" + fakes.TINY_DEFAULTS)
+    first = flatscan("run", str(cfg))
+    assert first.returncode == 0, first.stderr
+    assert "executor processes, 2 workers" in first.stderr
+    done = objects(fs, bucket)
+    assert sum(p.endswith("/run.json") for p in done) == 2 and f"{bucket}/out/summary.json" in done
+    again = flatscan("run", str(cfg))
+    assert again.returncode == 0 and "nothing to do: 2 scans up to date" in again.stderr
     assert objects(fs, bucket) == done

@@ -251,11 +251,15 @@ def _previous_summary(config: BatchConfig) -> dict | None:
         return None
 
 
+def _count(n: int, what: str) -> str:
+    return f"{n} {what}{'' if n == 1 else 's'}"
+
+
 def _announce(config: BatchConfig, tasks: list[Task], rows: dict) -> None:
     """The log's first line, then the scans already decided (skipped, or failed reading inputs)."""
     ex = config.executor
     workers = "" if ex.type == "serial" else (
-        f", {ex.address}" if ex.address else f", {min(ex.n_workers, max(1, len(tasks)))} workers")
+        f", {ex.address}" if ex.address else f", {_count(min(ex.n_workers, max(1, len(tasks))), 'worker')}")
     log.info("flatscan run %s: %d scans (%d to run), executor %s%s, out %s", display(config.path),
              len(config.scans), len(tasks), ex.type, workers, display(config.out))
     for rec in rows.values():

@@ -18,6 +18,11 @@ The local pipeline runs unchanged; this module moves bytes around it.
   inputs into its own temporary folder, runs the local task there and uploads
   the result with the marker last (:func:`flatscan.storage.transfer.upload_result`).
   Only the summary record goes back to the client.
+* **The batch's own files.** ``summary.json``, ``summary.csv`` and
+  ``report.html`` (:func:`report_rows` fetches each scan's ``metrics.json`` for
+  it) are uploaded when the scans are done, ``flatscan.log`` last
+  (:func:`publish`: not when the prefix holds the same bytes); a rerun with
+  nothing to do uploads none of them (:func:`previous_summary`).
 """
 
 from __future__ import annotations
@@ -35,15 +40,18 @@ from typing import Any, Callable
 
 from flatscan.batch.sources import ScanJob, scan_inputs
 from flatscan.storage import Mirror, StorageError, canonical, default_mirror, filesystem, join_url, storage_error, url_of
+from flatscan.storage.lock import LOCK
 from flatscan.storage.transfer import CLAIM, MARKER, fetch, foreign_objects, listing, read_bytes, upload_result
 
 __all__ = ["RemoteSpec", "OutSnapshot", "stage_entry", "is_remote", "remote_input_hashes", "remote_up_to_date", "check_out",
-           "run_remote", "to_urls", "display", "pull_log", "publish", "check_remote_inputs"]
+           "run_remote", "to_urls", "display", "pull_log", "publish", "previous_summary", "report_rows",
+           "check_remote_inputs"]
 
 _GLOB = re.compile(r"[*?\[]")
 _INFO: dict[str, dict] = {}  # URL -> {"bytes", "etag"}, from this process's listings
 _SNAPSHOTS: dict[str, "OutSnapshot"] = {}
-ROOT_OBJECTS = frozenset({"summary.csv", "summary.json", "flatscan.log", "report.html", MARKER})
+REUSE = 30.0  # seconds a listing of the out prefix may be reused by the check before the lock
+ROOT_OBJECTS = frozenset({"summary.csv", "summary.json", "flatscan.log", "report.html", MARKER, LOCK})
 
 
 @dataclass(frozen=True)
@@ -217,6 +225,7 @@ class OutSnapshot:
     top: dict  # objects directly in the prefix
     markers: dict  # scan folder name -> its run.json (a flatscan marker)
     claims: dict  # scan folder name -> its upload claim
+    taken: float = 0.0  # time.monotonic() of the listing
 
 
 def snapshot(url: str, options: dict) -> OutSnapshot:
@@ -234,7 +243,7 @@ def snapshot(url: str, options: dict) -> OutSnapshot:
     docs = _read_docs([join_url(url, g, n) for g, objs in groups.items() for n in (MARKER, CLAIM) if n in objs], options)
     markers = {g: docs[join_url(url, g, MARKER)] for g in groups if join_url(url, g, MARKER) in docs}
     claims = {g: docs[join_url(url, g, CLAIM)] for g in groups if join_url(url, g, CLAIM) in docs}
-    snap = OutSnapshot(url=url, groups=groups, top=top, markers=markers, claims=claims)
+    snap = OutSnapshot(url=url, groups=groups, top=top, markers=markers, claims=claims, taken=time.monotonic())
     _SNAPSHOTS[url] = snap
     return snap
 
@@ -269,14 +278,16 @@ def _shown(names) -> str:
     return ", ".join(names[:4]) + (f" and {len(names) - 4} more" if len(names) > 4 else "")
 
 
-def check_out(out: Path, inputs: list[Path], options: dict, label: str) -> str:
+def check_out(out: Path, inputs: list[Path], options: dict, label: str, *, fresh: bool = True) -> str:
     """Refuse an out prefix flatscan must not write (the rules of a folder on disk); its URL otherwise.
 
     Refused, with nothing touched: a prefix that is, lies inside or holds an
     input; an object at the prefix itself; objects in it that are not a
     batch's (its summary and log, and scan folders each holding flatscan's
     marker or upload claim and nothing either does not list). A missing
-    bucket or a refused listing is an error naming the URL.
+    bucket or a refused listing is an error naming the URL. ``fresh=False``
+    checks this process's listing of the prefix when it is at most ``REUSE``
+    seconds old (``flatscan run``'s check before it takes the prefix's lock).
     """
     from flatscan.outputs import OutputTargetError
 
@@ -292,7 +303,9 @@ def check_out(out: Path, inputs: list[Path], options: dict, label: str) -> str:
         if url.startswith(u + "/"):
             raise OutputTargetError(f"{label} {url}: lies inside the input {u}; nothing was written")
     try:
-        snap = snapshot(url, options)
+        snap = _SNAPSHOTS.get(url) if not fresh else None
+        if snap is None or time.monotonic() - snap.taken > REUSE:
+            snap = snapshot(url, options)
     except StorageError as exc:
         raise OutputTargetError(f"{label} {exc}; nothing was written") from None
     if "" in snap.top:
@@ -336,13 +349,74 @@ def pull_log(out: Path, options: dict) -> None:
         pass  # a first run: no log yet
 
 
-def publish(out: Path, names: tuple[str, ...], options: dict) -> None:
-    """Upload the batch's own files (summary, log) from the mirror to the out prefix."""
+def previous_summary(out: Path, names: tuple[str, ...], options: dict) -> dict | None:
+    """The out prefix's ``summary.json`` when the listing of :func:`check_out` holds every one of ``names``."""
+    from flatscan.storage.transfer import read_json
+
+    url = url_of(out)
+    snap = _SNAPSHOTS.get(url) or snapshot(url, options)
+    if not all(n in snap.top for n in names):
+        return None
+    return read_json(join_url(url, "summary.json"), options)
+
+
+def _unchanged(local: Path, info: dict | None) -> bool:
+    """Whether the stored object (its listing ``info``) already holds ``local``'s bytes: a single-part ETag
+    is the MD5 of the bytes (a multipart one, ``md5-N``, or none: not known, uploaded again)."""
+    etag = (info or {}).get("etag") or ""
+    if info is None or info.get("bytes") != local.stat().st_size or not re.fullmatch(r"[0-9a-f]{32}", etag):
+        return False
+    return hashlib.md5(local.read_bytes()).hexdigest() == etag  # noqa: S324 -- the store's own checksum
+
+
+def publish(out: Path, names: tuple[str, ...], options: dict) -> list[str]:
+    """Upload the batch's own files (summary, log, report) from the mirror to the out prefix.
+
+    A file whose bytes the prefix already holds (the same MD5 as its ETag in
+    the run's first listing) is not uploaded again. Returns the names uploaded.
+    """
     from flatscan.storage.transfer import put_file
 
+    url = url_of(out)
+    snap = _SNAPSHOTS.get(url)
+    sent = []
     for n in names:
-        if (out / n).is_file():
-            put_file(out / n, join_url(url_of(out), n), options)
+        if (out / n).is_file() and not _unchanged(out / n, snap.top.get(n) if snap is not None else None):
+            put_file(out / n, join_url(url, n), options)
+            sent.append(n)
+    return sent
+
+
+def report_rows(out: Path, rows: list[dict], options: dict) -> list[dict]:
+    """The summary rows with each scan's result fetched into the mirror for ``report.html``.
+
+    One listing of the out prefix, then the ``metrics.json`` of every scan
+    that has a result (one batched download); the figures the page links to
+    are empty stand-ins (the page only links them, relative to itself).
+    Rows keep their order; ``folder`` becomes the scan's mirror path.
+    """
+    from flatscan.report.html import IMAGES
+
+    url = url_of(out)
+    base = url.rstrip("/") + "/"
+    found = {u[len(base):] for u in listing(url, options) if u.startswith(base)}
+    mirror = default_mirror()
+    pairs, shown = [], []
+    for r in rows:
+        folder = url_of(r.get("folder") or "") or (r.get("folder") or "")
+        name = folder[len(base):] if folder.startswith(base) else None
+        if name is None or "/" in name or f"{name}/metrics.json" not in found:
+            shown.append({k: v for k, v in r.items() if k != "folder"})
+            continue
+        local = mirror.local(join_url(url, name))
+        pairs.append((join_url(url, name, "metrics.json"), local / "metrics.json"))
+        for img, _ in IMAGES:
+            if f"{name}/{img}" in found:
+                local.mkdir(parents=True, exist_ok=True)
+                (local / img).touch()
+        shown.append({**r, "folder": str(local)})
+    fetch(pairs, options)
+    return shown
 
 
 # --- the worker ------------------------------------------------------------------------------------

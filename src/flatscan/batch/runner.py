@@ -32,10 +32,12 @@ from flatscan.batch.executors import make_executor
 from flatscan.batch.sequences import run_sequences
 from flatscan.batch.resume import CONFIG_YAML, RUN_JSON, file_sha256, input_hashes, scan_key, up_to_date
 from flatscan.batch.sources import scan_inputs, source_to_dict
-from flatscan.batch.summary import STATUSES, SUMMARY_COLUMNS, BatchLog, BatchResult, log, log_record, write_summary
+from flatscan.batch.summary import (STATUSES, SUMMARY_COLUMNS, SUMMARY_FILES, BatchLog, BatchResult, log, log_record,
+                                    summary_still_true, write_summary)
 from flatscan.batch.task import Task, now, record, run_task
 from flatscan.config.settings import settings_to_dict
-from flatscan.batch.remote import RemoteSpec, display, is_remote, publish, pull_log, to_urls
+from flatscan.batch.remote import (RemoteSpec, display, is_remote, previous_summary, publish, pull_log, report_rows,
+                                   to_urls)
 from flatscan.outputs import remove_stale
 from flatscan.storage import StorageError, default_mirror, url_of
 
@@ -44,6 +46,7 @@ __all__ = ["BatchResult", "BatchError", "Task", "run_batch", "run_task", "scan_i
            "CONFIG_YAML"]
 
 LOCK_NAME = ".flatscan.lock"
+REPORT_LIMIT = 2000  # scans of a report.html written to object storage (each needs its metrics.json fetched)
 
 
 def _lock(out: Path):
@@ -65,6 +68,39 @@ def _lock(out: Path):
     f.write(f"pid {os.getpid()} on {socket.gethostname()}\n")
     f.flush()
     return f
+
+
+class _Locks:
+    """This client's lock file in the mirror and the prefix's lock on object storage, released together."""
+
+    def __init__(self, local, prefix):
+        self.local, self.prefix = local, prefix
+
+    def close(self) -> None:
+        self.local.close()
+        try:
+            self.prefix.release()
+        except StorageError as exc:
+            print(f"flatscan run: {exc}", file=sys.stderr)
+
+
+def _remote_lock(config: BatchConfig, local) -> _Locks:
+    """Take the out prefix's lock (:mod:`flatscan.storage.lock`), then list the prefix again under it."""
+    from flatscan.outputs import OutputTargetError
+    from flatscan.storage.lock import acquire
+
+    try:
+        prefix = acquire(url_of(config.out), config.storage_options)
+    except StorageError as exc:
+        local.close()
+        raise BatchError(f"{exc}; nothing was written") from None
+    locks = _Locks(local, prefix)
+    try:
+        config.check_out()  # what is done is decided under the lock: another run may have finished meanwhile
+    except OutputTargetError as exc:
+        locks.close()
+        raise BatchError(str(exc)) from None
+    return locks
 
 
 def _prepare(config: BatchConfig, force: bool, process: Callable | None) -> list:
@@ -146,7 +182,7 @@ def _run_tasks(config: BatchConfig, tasks: list[Task], done: Callable[[dict], No
 
 
 def _finish(config: BatchConfig, rows: dict, interrupted: bool, strict: bool, started: str,
-            t0: float, sequences: list | None = None) -> BatchResult:
+            t0: float, logs: BatchLog, sequences: list | None = None) -> BatchResult:
     ordered = []
     for job in config.scans:
         rec = rows.get(job.name) or record(job.name, "interrupted", error="not run (interrupted)")
@@ -159,19 +195,32 @@ def _finish(config: BatchConfig, rows: dict, interrupted: bool, strict: bool, st
               or any(q["status"] not in ("ok", "skipped") for q in sequences or ()))
     result = BatchResult(rows=tuple(ordered), interrupted=interrupted, out=config.out,
                          exit_code=130 if interrupted else (1 if failed else 0), sequences=tuple(sequences or ()))
+    if summary_still_true(_previous_summary(config), result):  # a rerun that did nothing writes nothing
+        logs.discard()
+        n, q = len(result.rows), len(result.sequences)
+        log.info("nothing to do: %d scan%s%s up to date; %s left as it was (its summary, log and report are "
+                 "the last run's that did work)", n, "" if n == 1 else "s",
+                 f" and {q} sequence{'' if q == 1 else 's'}" if q else "", display(config.out))
+        return result
+    logs.commit()
     write_summary(config, result, started, time.perf_counter() - t0)
-    if url_of(config.out) is not None:  # the summary goes to the out prefix (the log at the very end)
-        try:
-            publish(config.out, ("summary.json", "summary.csv"), config.storage_options)
-        except StorageError as exc:
-            log.error("summary not uploaded: %s", exc)
+    remote = url_of(config.out) is not None
+    if remote and len(ordered) > REPORT_LIMIT:  # one GET per scan and a page nobody scrolls
+        log.info("report.html not written: %d scans (a page on object storage shows at most %d; split the batch "
+                 "into shards, or `flatscan report` a prefix of them)", len(ordered), REPORT_LIMIT)
     else:
         try:  # the page over all scans; a failure here must not cost the batch its results
             from flatscan.report.html import write_report
 
-            write_report(config.out)
+            scans = report_rows(config.out, list(ordered), config.storage_options) if remote else None
+            write_report(config.out, scans)
         except Exception as exc:  # noqa: BLE001
             log.warning("report.html not written: %s", exc)
+    if remote:  # the summary and the report go to the out prefix (the log at the very end)
+        try:
+            publish(config.out, ("summary.json", "summary.csv", "report.html"), config.storage_options)
+        except StorageError as exc:
+            log.error("summary not uploaded: %s", exc)
     c = result.counts
     seqs = ""
     if result.sequences:
@@ -183,11 +232,34 @@ def _finish(config: BatchConfig, rows: dict, interrupted: bool, strict: bool, st
     return result
 
 
+def _previous_summary(config: BatchConfig) -> dict | None:
+    """The output root's ``summary.json`` when it also holds the rest of a batch's files (else None)."""
+    import json
+
+    if url_of(config.out) is not None:
+        names = SUMMARY_FILES if len(config.scans) <= REPORT_LIMIT else tuple(n for n in SUMMARY_FILES
+                                                                              if n != "report.html")
+        try:
+            return previous_summary(config.out, names, config.storage_options)
+        except StorageError:  # unreadable: written again (and the upload says why if it fails)
+            return None
+    if not all((config.out / n).is_file() for n in SUMMARY_FILES):
+        return None
+    try:
+        return json.loads((config.out / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def _count(n: int, what: str) -> str:
+    return f"{n} {what}{'' if n == 1 else 's'}"
+
+
 def _announce(config: BatchConfig, tasks: list[Task], rows: dict) -> None:
     """The log's first line, then the scans already decided (skipped, or failed reading inputs)."""
     ex = config.executor
     workers = "" if ex.type == "serial" else (
-        f", {ex.address}" if ex.address else f", {min(ex.n_workers, max(1, len(tasks)))} workers")
+        f", {ex.address}" if ex.address else f", {_count(min(ex.n_workers, max(1, len(tasks))), 'worker')}")
     log.info("flatscan run %s: %d scans (%d to run), executor %s%s, out %s", display(config.path),
              len(config.scans), len(tasks), ex.type, workers, display(config.out))
     for rec in rows.values():
@@ -228,15 +300,19 @@ def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None
         The output root cannot be used (it overlaps an input, is locked by
         another run or is not writable; a prefix on object storage holds
         objects flatscan did not write or cannot be listed), or the executor
-        cannot start. A URL ``out:`` gets the summary when the scans are done
-        and ``flatscan.log`` last (no ``report.html``: ``flatscan report`` makes it).
+        cannot start. A URL ``out:`` gets the summary and ``report.html`` when the
+        scans are done and ``flatscan.log`` last. A rerun that finds every scan
+        (and sequence) up to date, with the summary already saying so, writes
+        nothing at all (:func:`~flatscan.batch.summary.summary_still_true`):
+        its log lines go to stderr only.
     """
     from tqdm import tqdm
 
     from flatscan.outputs import OutputTargetError
 
+    remote = url_of(config.out) is not None
     try:
-        config.check_out()  # never write where an input is, nor over a user's folder
+        config.check_out(fresh=not remote)  # never write where an input is, nor over a user's folder
     except OutputTargetError as exc:
         raise BatchError(str(exc)) from None
     t0, started, out = time.perf_counter(), now(), config.out
@@ -245,18 +321,21 @@ def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None
         lock = _lock(out)
     except OSError as exc:
         raise BatchError(f"{out}: cannot use the output root ({exc.strerror or exc})") from None
-    remote = url_of(out) is not None
-    if remote:  # this run's log lines go after the earlier runs'
-        pull_log(out, config.storage_options)
+    if remote:
+        lock = _remote_lock(config, lock)
+        pull_log(out, config.storage_options)  # this run's log lines go after the earlier runs'
     logs = BatchLog()
     logs.start(out, log_to_stderr)
     bar = None
     try:
         for p in remove_stale(out):
+            logs.commit()
             log.info("removed the temporary folder %s left by an interrupted run", p.name)
         prepared = _prepare(config, force, process)
         tasks = [p for p in prepared if isinstance(p, Task)]
         rows: dict[str, dict] = {p["scan"]: p for p in prepared if isinstance(p, dict)}
+        if tasks or any(r["status"] != "skipped" for r in rows.values()):
+            logs.commit()  # the run does something: its log is written as it goes
         _announce(config, tasks, rows)
         show = sys.stderr.isatty() if progress is None else progress
         bar = tqdm(total=len(config.scans), initial=len(rows), unit="scan", desc="flatscan", disable=not show,
@@ -270,14 +349,14 @@ def run_batch(config: BatchConfig, *, force: bool = False, progress: bool | None
 
         interrupted = _run_tasks(config, tasks, done) if tasks else False
         seqs = [] if interrupted or not config.sequences else run_sequences(config, force=force)
-        return _finish(config, rows, interrupted, strict, started, t0, seqs)  # a sequence failed or partial: exit 1
+        return _finish(config, rows, interrupted, strict, started, t0, logs, seqs)  # a sequence failed or partial: exit 1
     finally:
         if bar is not None:
             bar.close()
         logs.stop()
-        lock.close()
-        if remote:
+        if remote and logs.written:
             _publish_log(config)
+        lock.close()  # the log is uploaded while the prefix is still this run's
 
 
 def _publish_log(config: BatchConfig) -> None:

@@ -283,7 +283,7 @@ def _cluster(tmp_path, n=2):
         t.mkdir()
     workers = {f"w{i}": {"cls": Nanny, "options": {"nthreads": 1, "host": "127.0.0.1",
                                                    "env": {"TMPDIR": str(t)}}} for i, t in enumerate(temps)}
-    scheduler = {"cls": Scheduler, "options": {"host": "127.0.0.1", "dashboard_address": None}}
+    scheduler = {"cls": Scheduler, "options": {"host": "127.0.0.1", "dashboard_address": ":0"}}  # (None still listens on 8787)
     return SpecCluster(workers=workers, scheduler=scheduler), temps
 
 

@@ -30,7 +30,7 @@ from flatscan.core.geometry import folded_triangles, signed_areas
 from flatscan.core.metrics.distortion import triangle_distortion
 from flatscan.core.settings import Settings
 
-__all__ = ["ChartMap", "flatten_chart", "submesh"]
+__all__ = ["ChartMap", "flatten_chart", "restrict_chart", "submesh"]
 
 _PLANAR_RTOL = 1e-9
 _MIN_LANDMARK_VERTICES = 6
@@ -157,6 +157,11 @@ def flatten_chart(V: np.ndarray, F: np.ndarray, faces: np.ndarray, settings: Set
         res = flat.refinement
         stress = None if res is None else res.stress_final
         lm_D, lm_X = flat.D_landmarks, flat.ST[flat.landmark_vertex]
+    return _measured(faces, vertices, P, Fl, ST, method, stress, lm_D, lm_X)
+
+
+def _measured(faces, vertices, P, Fl, ST, method, stress, lm_D, lm_X) -> ChartMap:
+    """The chart's map at its best L2 scale, measured."""
     d = triangle_distortion(P, Fl, ST)
     ST = ST * d.scale
     ok = d.valid
@@ -166,3 +171,36 @@ def flatten_chart(V: np.ndarray, F: np.ndarray, faces: np.ndarray, settings: Set
                     folded=int(len(folded_triangles(ST, Fl))), stress1=None if stress is None else float(stress),
                     landmark_D=lm_D, landmark_X=None if lm_X is None else lm_X * d.scale)
 
+
+def restrict_chart(V: np.ndarray, F: np.ndarray, cm: ChartMap, faces: np.ndarray) -> ChartMap:
+    """The map of a chart ``cm`` restricted to some of its triangles ``faces``, rescaled and measured.
+
+    Parameters
+    ----------
+    V : ndarray, shape (n, 3), float64
+        The surface's vertices, x/y/z metres.
+    F : ndarray, shape (m, 3), int64
+        The surface's triangles.
+    cm : ChartMap
+        A chart's flattening.
+    faces : ndarray, shape (mc,), int64
+        Triangle ids (of ``F``), all in ``cm.faces``.
+
+    Returns
+    -------
+    ChartMap
+        ``method`` of ``cm``; no Stress-1 (``cm``'s is over the whole
+        chart's pairs) and no landmarks.
+
+    Raises
+    ------
+    ValueError
+        When a triangle of ``faces`` uses a vertex outside ``cm``.
+    """
+    faces = np.asarray(faces, np.int64)
+    vertices, Fl = submesh(F, faces)
+    where = np.searchsorted(cm.vertices, vertices)
+    if not np.array_equal(cm.vertices[np.minimum(where, len(cm.vertices) - 1)], vertices):
+        raise ValueError("faces: not all in the chart cm")
+    return _measured(faces, vertices, np.asarray(V, np.float64)[vertices], Fl, cm.ST[where], cm.method,
+                     None, None, None)

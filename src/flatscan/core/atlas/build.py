@@ -51,8 +51,10 @@ _CHART_TOL = 1e-4
 # A chart holding less curvature than this (steradians) whose split did not lower its stretch: noise.
 _NOISE_CURVATURE = 0.25
 # ... and after at most this many iterations (50 there: the same L2, 1.2 s); the refinement's linear solves are
-# 90 % of an atlas's time on a scan.
-_CHART_MAX_ITER = 15
+# 90 % of an atlas's time on a scan. With one factorisation serving many Newton steps, 8 against 15: libigl cow
+# 94 charts / 4.8 s against 96 / 5.9 s, elephant 55 / 10.4 s against 55 / ~12 s, the other meshes' charts and
+# L2 the same; 4 made the capsule 7 charts (xatlas 6).
+_CHART_MAX_ITER = 8
 # Packings tried, each chart turned by random quarter turns (benchmarks/atlas.py: see the README's table).
 _PACK_TRIES = 16
 # Side of an untextured mesh's atlas, texels (before texture.scale).

@@ -87,3 +87,34 @@ def test_a_triangle_a_crease_cut_off_joins_its_neighbour_but_a_cube_face_does_no
     assert segment_charts(V, F).max() == 0  # one chart: the flap joined
     V, F = shapes.cube(1)  # eight triangles a face: never merged across the cube's edges
     assert segment_charts(V, F).max() + 1 == 6
+
+
+def test_the_typical_length_is_the_area_weighted_median_of_the_longest_edges():
+    from flatscan.core.atlas.segment import _typical_length
+
+    # a 10 x 10 grid of unit squares, each cut into two right triangles: the longest interior edge is the
+    # diagonal, sqrt(2), except along the border where a triangle's legs are its only interior edges
+    x, y = np.meshgrid(np.arange(11.0), np.arange(11.0), indexing="ij")
+    V = np.stack([x.ravel(), y.ravel(), np.zeros(121)], 1)
+    i = np.arange(11 * 11).reshape(11, 11)
+    a, b, c, d = i[:-1, :-1].ravel(), i[1:, :-1].ravel(), i[1:, 1:].ravel(), i[:-1, 1:].ravel()
+    F = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    g = face_graph(V, F)
+    assert _typical_length(g, np.arange(len(F))) == pytest.approx(np.sqrt(2.0))
+
+
+def test_a_capsules_long_side_triangles_are_not_cut_into_strips():
+    import trimesh
+
+    from flatscan.core import Surface
+    from flatscan.core.atlas.build import build_atlas
+
+    m = trimesh.creation.capsule(height=1.5, radius=0.5, count=[48, 48])
+    V, F = np.asarray(m.vertices), np.asarray(m.faces)[:, [0, 2, 1]]
+    side = np.abs(V[F][:, :, 2]).max(axis=1) <= 0.75 + 1e-9  # the 96 triangles 1.5 m long, 0.065 m wide
+    assert side.sum() == 96
+    at = build_atlas(Surface("capsule", V, F))
+    # seeds spaced by the triangle count alone (a fifth of a side triangle's length apart) grew regions
+    # that took the side's triangles one by one into the caps' charts: 5 charts of fans of spikes, 39 % of
+    # their rectangle; seeds half a typical (side) triangle apart: the side in a few wide pieces
+    assert at.n_charts <= 6 and at.utilization > 0.6

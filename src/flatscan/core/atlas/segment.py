@@ -3,7 +3,9 @@
 The segmentation works on the face graph (:func:`flatscan.core.atlas.graph.face_graph`):
 
 1. **grow**: seeds spread evenly over the surface (one per cell of a voxel
-   grid, about ``faces_per_seed`` triangles each) grow by a multi-source
+   grid, about ``faces_per_seed`` triangles each, and cells at least half
+   a typical triangle wide: the area-weighted median of the longest edges,
+   so that a mesh of long thin triangles is not seeded a sliver apart) grow by a multi-source
    Dijkstra over the face graph whose edge weights are the centroid
    distances scaled up by the bend between the two triangles, so the
    regions meet along creases and silhouettes (high curvature) rather than
@@ -45,6 +47,9 @@ __all__ = ["segment_charts", "split_chart", "chart_euler", "vertex_defects"]
 
 # Weight of the bend (radians) in the growth metric.
 _BEND_WEIGHT = 4.0
+# Seeds are at least this many typical triangle lengths apart (_typical_length): on a mesh whose area is mostly
+# in long thin triangles (a capsule's or a cylinder's side) seeds a few triangles apart grew regions a sliver wide.
+_SLIVER_SPACING = 0.5
 
 
 def vertex_defects(V: np.ndarray, F: np.ndarray, *, signed: bool = False) -> np.ndarray:
@@ -114,13 +119,24 @@ def _grow(g: FaceGraph, faces: np.ndarray, seeds: np.ndarray, w: np.ndarray) -> 
     return lab
 
 
+def _typical_length(g: FaceGraph, faces: np.ndarray) -> float:
+    """The area-weighted median of the triangles' longest interior edges, metres (0 without interior edges)."""
+    e = g.edge[faces]
+    longest = np.where(e >= 0, g.length[np.maximum(e, 0)], 0.0).max(axis=1)
+    order = np.argsort(longest)
+    cum = np.cumsum(g.area[faces][order])
+    if not len(cum) or cum[-1] <= 0:
+        return 0.0
+    return float(longest[order][np.searchsorted(cum, 0.5 * cum[-1])])
+
+
 def _voxel_seeds(g: FaceGraph, faces: np.ndarray, count: int) -> np.ndarray:
     """About ``count`` faces spread over ``faces``: the one nearest each occupied voxel's centre."""
     C = g.centroid[faces]
     lo, hi = C.min(axis=0), C.max(axis=0)
     ext = np.maximum(hi - lo, 1e-12)
     area = float(g.area[faces].sum())
-    h = max(np.sqrt(area / max(count, 1)), 1e-12 * float(ext.max()))
+    h = max(np.sqrt(area / max(count, 1)), _SLIVER_SPACING * _typical_length(g, faces), 1e-12 * float(ext.max()))
     cell = np.floor((C - lo) / h).astype(np.int64)
     key = (cell[:, 0] * (cell[:, 1].max() + 1) + cell[:, 1]) * (cell[:, 2].max() + 1) + cell[:, 2]
     d = np.linalg.norm(C - (lo + (cell + 0.5) * h), axis=1)

@@ -102,3 +102,18 @@ def test_the_hessian_pattern_places_every_value_where_a_sparse_sum_does():
     assert M.nnz == ref.nnz
     np.testing.assert_array_equal(indices[diag], np.repeat(np.arange(2 * n), np.diff(indptr))[diag])
     assert len(diag) == 2 * n
+
+
+def test_the_barrier_hessian_of_a_sliver_of_positive_area_is_finite():
+    # J = diag(1, 1e-17): det J > 0, but the singular value q - r of the closed-form SVD cancels to 0
+    # (1 / s2^2 raised ZeroDivisionError in numba on a Tutte start of the libigl cow's charts)
+    from flatscan.core.refine._hessian import barrier_hessian
+
+    X = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1e-17]])
+    F = np.array([[0, 1, 2]], np.int64)
+    R = np.eye(2)[None].copy()
+    G, Ht = np.zeros((3, 2)), np.empty((1, 6, 6))
+    e = barrier_hessian(X, F, R, np.ones(1), 0.0, 0.5, G, Ht)
+    assert np.isfinite(e) and e > 1e33  # 0.5 / s2^2 with s2 = det / s1 = 1e-17
+    assert np.isfinite(Ht).all() and np.isfinite(G).all()
+    assert np.linalg.eigvalsh(Ht[0]).min() >= -1e-9 * np.abs(Ht[0]).max()

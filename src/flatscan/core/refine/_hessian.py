@@ -55,9 +55,11 @@ def barrier_hessian(X, F, R, Aw, alpha, beta, G, H):
     for t in range(m):
         a, b, c = F[t, 0], F[t, 1], F[t, 2]
         j00, j01, j10, j11 = _jac(X, F, R, t)  # the barrier's own Jacobian (core.refine._kernels)
-        if not j00 * j11 - j01 * j10 > 0.0:
+        det = j00 * j11 - j01 * j10
+        if not det > 0.0:
             return np.inf
         s1, s2, phi, theta = _svd2(j00, j01, j10, j11)
+        s2 = det / s1  # q - r cancels to 0 (or below) on a sliver whose det J is still positive
         w = Aw[t]
         i1, i2 = 1.0 / (s1 * s1), 1.0 / (s2 * s2)
         total += w * (alpha * (s1 * s1 + s2 * s2) + beta * (i1 + i2))

@@ -91,6 +91,9 @@ class InjectiveSettings:
     # locally; without a level under the limit they are not refined (the quality verdict says so):
     # a full-resolution refinement of a 130,000-vertex capture takes a minute on two cores (null: no limit).
     max_vertices: int | None = field(default=100000, metadata={"min": 3})
+    # a triangle over this many times the median area of its neighbours (a chord across a curved border)
+    # stays in the barrier without weight (core.refine.weights); null: none (an atlas chart's triangles)
+    outlier_area: float | None = field(default=10.0, metadata={"min": 1.0})
 
 
 @dataclass(frozen=True)

@@ -40,10 +40,23 @@ def test_a_chord_over_the_grid_is_the_one_outlier():
     assert outlier_triangles(A, F, factor=99.0)[-1] and not outlier_triangles(A, F, factor=101.0).any()
 
 
-def test_a_factor_not_over_one_is_refused():
+def test_a_factor_below_one_is_refused():
     V, F = grid()
-    with pytest.raises(ValueError, match=r"factor: expected a number > 1, got 1.0"):
-        outlier_triangles(rest_frames(V, F)[1], F, factor=1.0)
+    with pytest.raises(ValueError, match=r"factor: expected a number >= 1, got 0.5"):
+        outlier_triangles(rest_frames(V, F)[1], F, factor=0.5)
+
+
+def test_no_factor_weighs_every_triangle_and_a_bad_setting_is_named():
+    # injective.outlier_area: null (an atlas chart's triangles): the chord keeps its full weight
+    from flatscan.core.refine import refine_injective
+
+    V, F = grid()
+    V = np.vstack([V, [[0.0, 2.5, 20.0]]])
+    F = np.vstack([F, [[0, 5, len(V) - 1]]])
+    assert (barrier_weights(rest_frames(V, F)[1], F, None) == 1.0).all()
+    ST0, D, lv = V[:, :2].copy(), np.ones((3, len(V))), np.array([0, 5, 30])
+    with pytest.raises(ValueError, match=r"outlier_area: expected a number >= 1 or None, got 0.5"):
+        refine_injective(V, F, ST0, D, lv, outlier_area=0.5)
 
 
 

@@ -22,6 +22,7 @@ winding (positive signed areas when fold-free).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -152,7 +153,12 @@ def flatten_chart(V: np.ndarray, F: np.ndarray, faces: np.ndarray, settings: Set
 
         ST, method = _projection(P, Fl, face_normals(P, Fl).sum(axis=0)), "plane"
     else:
-        flat = flatten(Surface("chart", P, Fl), settings, n_landmarks=int(min(landmarks, len(vertices))))
+        # every triangle weighs its area: a mesh's triangles may differ tenfold from their neighbours' (the
+        # capsule's poles and sides), and a chart is judged on all of them (with the outlier rule the
+        # capsule came out in 23 charts, not 5)
+        chart_settings = dataclasses.replace(settings, injective=dataclasses.replace(settings.injective,
+                                                                                     outlier_area=None))
+        flat = flatten(Surface("chart", P, Fl), chart_settings, n_landmarks=int(min(landmarks, len(vertices))))
         ST, method = flat.ST, "flatten"
         res = flat.refinement
         stress = None if res is None else res.stress_final

@@ -325,7 +325,8 @@ def _better(a, b) -> bool:
 
 def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter: int = 300,
                      tol: float = 1e-5, max_landmarks: int = 64, seed: int = 0,
-                     init: str = "auto", barrier: str = "sander") -> InjectiveResult:
+                     init: str = "auto", barrier: str = "sander",
+                     outlier_area: float | None = OUTLIER_AREA) -> InjectiveResult:
     """Fold-free refinement of a flattening (see the module docstring for the energy).
 
     Parameters
@@ -363,6 +364,12 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
         ``ST0`` positions, else Tutte's with a circle,
         :func:`flatscan.core.refine.start.tutte_start`). ``"untangle"``:
         never Tutte. ``"tutte"``: always Tutte.
+    outlier_area : float or None, keyword-only
+        A triangle over this many times the median area of the triangles
+        around it stays in the barrier without weight
+        (:mod:`flatscan.core.refine.weights`); None: every triangle weighs
+        its area (an atlas chart's: a mesh's triangles may legitimately
+        differ that much, and a chart is judged on all of them).
 
     Returns
     -------
@@ -382,6 +389,8 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
     for name, val, lo in (("max_iter", max_iter, 0), ("max_landmarks", max_landmarks, 3), ("seed", seed, 0)):
         if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < lo:
             raise ValueError(f"{name}: expected an integer >= {lo}, got {val!r}")
+    if outlier_area is not None and not (isinstance(outlier_area, (int, float)) and outlier_area >= 1):
+        raise ValueError(f"outlier_area: expected a number >= 1 or None, got {outlier_area!r}")
     if not (isinstance(tol, (int, float)) and tol >= 0):
         raise ValueError(f"tol: expected a non-negative number, got {tol!r}")
     if init not in ("auto", "untangle", "tutte"):
@@ -395,7 +404,7 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
     Ds, lvs = np.ascontiguousarray(D[rows]), np.ascontiguousarray(lv[rows])
     s0 = _stress1(ST0, lvs, Ds)
     w = 1.0 / float(np.sum(Ds * Ds))
-    weight = barrier_weights(A, F)  # triangles far larger than their neighbours: no pull (core.refine.weights)
+    weight = barrier_weights(A, F, outlier_area)  # triangles far larger than their neighbours: no pull (core.refine.weights)
     sampled = weight == 1.0
     Ab = A * weight / float(A[sampled].sum())
     energy = Energy(F, R, Ab, lvs, Ds, w, float(mu), barrier)
@@ -428,7 +437,7 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
                    f"{mb[1][0]:.5f}, {mb[1][1]:.5f}, {mb[2]:.5f} and {mb[0]}")
         Y = base
     if not sampled.all():
-        reason += (f"; {int((~sampled).sum())} triangles over {OUTLIER_AREA:g} times the area of the triangles around "
+        reason += (f"; {int((~sampled).sum())} triangles over {outlier_area:g} times the area of the triangles around "
                    "them (spans across the surface, not samples of it) kept in the barrier without weight")
     fold_free = bool(signed_areas(Y, F).min() > 0)
     return InjectiveResult(ST=Y, iterations=used + len(hist) - 1, energy=hist, stress_initial=s0,

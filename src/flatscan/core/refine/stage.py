@@ -152,7 +152,7 @@ def injective_map(surface, flat, settings, solver=None):
         solver = solver or make_solver(settings.geodesic.method, surface.V, surface.F)
         D = solver.distances(lv)
     res = refine_surface(surface.V, surface.F, flat.ST, D, lv, mu=inj.mu, max_iter=inj.max_iter, tol=inj.tol,
-                         max_landmarks=inj.max_landmarks, seed=inj.seed)
+                         max_landmarks=inj.max_landmarks, seed=inj.seed, outlier_area=inj.outlier_area)
     sec = {**flat.seconds, "refine": time.perf_counter() - t0}
     return dataclasses.replace(flat, ST=res.ST, X=res.ST[flat.landmark_vertex].copy(), seconds=sec,
                                refinement=res)

@@ -47,7 +47,7 @@ def outlier_triangles(A: np.ndarray, F: np.ndarray, *, factor: float = OUTLIER_A
     F : ndarray, shape (m, 3), int64
         Triangles.
     factor : float, keyword-only
-        (> 1.)
+        (>= 1.)
 
     Returns
     -------
@@ -57,8 +57,8 @@ def outlier_triangles(A: np.ndarray, F: np.ndarray, *, factor: float = OUTLIER_A
         outliers already found, in a few rounds, so that a row of chords
         does not hide its own members.
     """
-    if not factor > 1.0:
-        raise ValueError(f"factor: expected a number > 1, got {factor!r}")
+    if not factor >= 1.0:
+        raise ValueError(f"factor: expected a number >= 1, got {factor!r}")
     m = len(F)
     n = int(F.max()) + 1 if m else 0
     M = sp.csr_matrix((np.ones(3 * m), (np.repeat(np.arange(m), 3), F.ravel())), shape=(m, n))
@@ -90,7 +90,9 @@ def outlier_triangles(A: np.ndarray, F: np.ndarray, *, factor: float = OUTLIER_A
     return out
 
 
-def barrier_weights(A: np.ndarray, F: np.ndarray) -> np.ndarray:
+def barrier_weights(A: np.ndarray, F: np.ndarray, factor: float | None = OUTLIER_AREA) -> np.ndarray:
     """Per-triangle multipliers of the barrier's area weights, shape (m,), float64: 1, or :data:`OUTLIER_WEIGHT`
-    for an :func:`outlier_triangles` triangle."""
-    return np.where(outlier_triangles(A, F), OUTLIER_WEIGHT, 1.0)
+    for an :func:`outlier_triangles` triangle (over ``factor`` times its neighbours' median area; None: none)."""
+    if factor is None:
+        return np.ones(len(F))
+    return np.where(outlier_triangles(A, F, factor=factor), OUTLIER_WEIGHT, 1.0)

@@ -117,3 +117,19 @@ def test_the_barrier_hessian_of_a_sliver_of_positive_area_is_finite():
     assert np.isfinite(e) and e > 1e33  # 0.5 / s2^2 with s2 = det / s1 = 1e-17
     assert np.isfinite(Ht).all() and np.isfinite(G).all()
     assert np.linalg.eigvalsh(Ht[0]).min() >= -1e-9 * np.abs(Ht[0]).max()
+
+
+def test_a_triangle_of_det_j_below_1e_100_is_collapsed_not_a_division_by_zero():
+    # det J = 1e-120: det^3 underflows to 0 and the Hessian's 1 / det^3 raised ZeroDivisionError in numba;
+    # the barrier is infinite there, as at det J <= 0 (energy, gradient and Hessian agree)
+    from flatscan.core.refine._hessian import barrier_hessian
+    from flatscan.core.refine._kernels import barrier_energy, barrier_grad
+
+    X = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1e-120]])
+    F = np.array([[0, 1, 2]], np.int64)
+    R = np.eye(2)[None].copy()
+    Aw = np.ones(1)
+    for alpha in (0.0, 1.0):
+        assert barrier_energy(X, F, R, Aw, 0.0, alpha) == np.inf
+        assert barrier_grad(X, F, R, Aw, np.zeros((3, 2)), np.empty((1, 3, 2)), 0.0, alpha) == np.inf
+    assert barrier_hessian(X, F, R, Aw, 0.0, 0.5, np.zeros((3, 2)), np.empty((1, 6, 6))) == np.inf

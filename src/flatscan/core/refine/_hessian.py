@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from flatscan.core.refine._kernels import _jac
+from flatscan.core.refine._kernels import DET_MIN, _jac
 
 __all__ = ["barrier_hessian", "stress_hessian", "stress_scale"]
 
@@ -56,7 +56,7 @@ def barrier_hessian(X, F, R, Aw, alpha, beta, G, H):
         a, b, c = F[t, 0], F[t, 1], F[t, 2]
         j00, j01, j10, j11 = _jac(X, F, R, t)  # the barrier's own Jacobian (core.refine._kernels)
         det = j00 * j11 - j01 * j10
-        if not det > 0.0:
+        if not det > DET_MIN:
             return np.inf
         s1, s2, phi, theta = _svd2(j00, j01, j10, j11)
         s2 = det / s1  # q - r cancels to 0 (or below) on a sliver whose det J is still positive

@@ -14,6 +14,10 @@ from numba import njit
 __all__ = ["barrier_energy", "barrier_grad", "max_step", "min_det", "stress_energy", "stress_grad"]
 
 _CHUNKS = 32
+#: A det J at or below this counts as collapsed (the barrier is infinite there): det^3 underflows to 0
+#: below ~1e-108 and det^2 below ~1e-162, and the Hessian's 1 / det^3 then raises ZeroDivisionError in
+#: numba; a Tutte embedding can hold exponentially small triangles
+DET_MIN = 1e-100
 
 
 @njit(cache=True)
@@ -118,7 +122,7 @@ def barrier_energy(X, F, R, Aw, eps, alpha):
         for t in range(c * size, min(m, (c + 1) * size)):
             j00, j01, j10, j11 = _jac(X, F, R, t)
             det = j00 * j11 - j01 * j10
-            if eps == 0.0 and not det > 0.0:
+            if eps == 0.0 and not det > DET_MIN:
                 s = np.inf
                 break
             ch, _ = _chi(det, eps)
@@ -141,7 +145,7 @@ def _barrier_tri_grad(X, F, R, Aw, T, eps, alpha):
         for t in range(c * size, min(m, (c + 1) * size)):
             j00, j01, j10, j11 = _jac(X, F, R, t)
             det = j00 * j11 - j01 * j10
-            if eps == 0.0 and not det > 0.0:
+            if eps == 0.0 and not det > DET_MIN:
                 s = np.inf
                 continue
             ch, dch = _chi(det, eps)

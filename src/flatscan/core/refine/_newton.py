@@ -177,11 +177,6 @@ class Hessian:
             return x
         return solve
 
-    def factor(self, X, energy):
-        """Factorised ``H(X)``: a function ``(2n,) -> (2n,)`` (None where the barrier is infinite)."""
-        M = self.matrix(X, energy)
-        return None if M is None else self.solver(M)
-
     def product(self, M):
         """A function ``(2n,) -> (2n,)`` applying ``M`` (from :meth:`matrix`) on the free dofs, zero elsewhere."""
         if self.free is None:

@@ -62,6 +62,7 @@ _REUSE = 1000
 # Vertex pairs of the never-worse rule's Stress-1: metrics.json's sample (MetricsSettings.pair_samples, seed 0)
 _PAIRS = 20000
 
+
 @dataclass(frozen=True, eq=False)
 class InjectiveResult:
     """Output of :func:`refine_injective`.

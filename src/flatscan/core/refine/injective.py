@@ -426,8 +426,10 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
     # when the minimum would run the boundary over itself (and X does not), the steps from the first one that
     # did are searched again refusing every step that would (the result is then globally injective, stopped
     # where two parts of the boundary meet): newton's lazy guard, the guarded run without its common start
+    near = start in ("given", "repaired") and boundary_overlaps(X, F, edges) == 0
     Y, hist, amin, converged, reason = newton(X, energy, F, int(max_iter) - used, float(tol), reuse=_REUSE,
-                                              admissible=lambda Z: boundary_overlaps(Z, F, edges) == 0, lazy=True)
+                                              admissible=lambda Z: boundary_overlaps(Z, F, edges) == 0,
+                                              lazy=not near)
     samples = (lvs, Ds), _vertex_pairs(lv, D)
     mb, my = _measured(V, F, base, samples, sampled), _measured(V, F, Y, samples, sampled)
     if not _better(my, mb):

@@ -137,6 +137,13 @@ class Hessian:
         self.free = None if free is None else (2 * np.asarray(free)[:, None] + np.arange(2)).ravel()
         self.slot, self.indices, self.indptr, self.diag = _pattern(np.asarray(F, np.int64), n)
         self.nnz = len(self.indices)
+        if self.free is not None:
+            # the free dofs' submatrix pattern, and where each of its values sits in the whole matrix's data
+            # (scipy's fancy indexing every step took 1.8 s of a room scene's 1,813 patch Hessians)
+            pick = sp.csc_matrix((np.arange(1, self.nnz + 1, dtype=np.float64), self.indices, self.indptr),
+                                 shape=(2 * n,) * 2)[self.free][:, self.free].tocsc()
+            pick.sort_indices()
+            self.sub = (pick.data.astype(np.int64) - 1, pick.indices, pick.indptr, pick.shape)
         self.Ht = np.empty((len(F), 6, 6))
         self.B = np.empty((n, 2, 2))
         self.G = np.empty((n, 2))
@@ -158,11 +165,10 @@ class Hessian:
         vals = np.r_[w * self.Ht.ravel(), self.B.ravel()]
         data = np.bincount(self.slot, weights=vals, minlength=self.nnz)
         data[self.diag] += 1e-10 * float(data[self.diag].max())  # a ridge: a vertex touching no landmark pair
-        M = sp.csc_matrix((data, self.indices, self.indptr), shape=(2 * self.n,) * 2)
         if self.free is not None:
-            M = M[self.free][:, self.free].tocsc()
-            M.sort_indices()
-        return M
+            at, indices, indptr, shape = self.sub
+            return sp.csc_matrix((data[at], indices, indptr), shape=shape)
+        return sp.csc_matrix((data, self.indices, self.indptr), shape=(2 * self.n,) * 2)
 
     def solver(self, M):
         """A function ``(2n,) -> (2n,)`` applying ``M^-1`` (``M`` from :meth:`matrix`, zero on pinned dofs)."""

@@ -270,7 +270,8 @@ def _start(V, F, R, ST0, init, energy, make_lu, budget, weight):
     used = 0
     if init != "tutte":
         anchor = Anchor(energy.lv, energy.D, energy.w, energy.mu * energy.area_scale)
-        X, _, left, freed = unfold_local(V, F, ST0, max_distortion=REPAIR_DISTORTION, anchor=anchor, weight=weight)
+        X, _, left, freed = unfold_local(V, F, ST0, max_distortion=REPAIR_DISTORTION, anchor=anchor, weight=weight,
+                                         polish_limit=len(V) // 10)
         if K.min_det(X, F, R) > 0:
             return X, ("given" if freed == 0 else "repaired"), 0, ""
         X, used = untangle(X.copy(), energy, make_lu(), F, R, budget)

@@ -45,6 +45,7 @@ from flatscan.core.refine._solver import Energy, preconditioner, untangle
 __all__ = ["Anchor", "distorted_triangles", "unfold_local"]
 
 _POLISH = 50  # bounded projected-Newton steps on the symmetric Dirichlet energy after the untangling
+_POLISH_BIG = 10  # the same for a patch over ``polish_limit`` vertices (a global refinement follows)
 # Untangling rounds of up to 100 steps to a relative decrease of 1e-6, 50 rounds without fewer folds
 # before giving up: folds in a squeezed part of a scene's map needed 1000-2000 steps on a 2-ring patch
 _SCHEDULE = {"inner": 100, "inner_tol": 1e-6, "patience": 50}
@@ -72,8 +73,10 @@ class Anchor:
     barrier: float
 
 
-def _unfold_patch(V, F, ST, free, max_iter, anchor=None, weight=None):
+def _unfold_patch(V, F, ST, free, max_iter, anchor=None, weight=None, polish_limit=None):
     """Untangle the triangles touching ``free`` vertices, the others pinned; new ST or None.
+
+    A patch of more than ``polish_limit`` free vertices is only untangled, not polished.
 
     Without ``anchor`` the patch's energy is its symmetric Dirichlet energy
     alone; with it, the global refinement's (stress to the landmarks, which
@@ -109,8 +112,9 @@ def _unfold_patch(V, F, ST, free, max_iter, anchor=None, weight=None):
             return None
     out = ST.copy()
     out[verts] = X
+    steps = _POLISH if polish_limit is None or int(free.sum()) <= polish_limit else _POLISH_BIG
     hess = Hessian(Fp, len(pverts), free=np.flatnonzero(free[pverts]))
-    Y, *_ = newton(np.ascontiguousarray(out[pverts]), polish, Fp, _POLISH, 1e-6, hessian=hess)
+    Y, *_ = newton(np.ascontiguousarray(out[pverts]), polish, Fp, steps, 1e-6, hessian=hess)
     out[pverts] = Y
     return out
 
@@ -133,7 +137,8 @@ def _untangle_patch(X, Fp, R, a, free, energy, max_iter):
 
 
 def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8), max_iter: int = 5000,
-                 max_distortion: float | None = None, anchor: Anchor | None = None, weight: np.ndarray | None = None):
+                 max_distortion: float | None = None, anchor: Anchor | None = None, weight: np.ndarray | None = None,
+                 polish_limit: int | None = None):
     """Remove the folded triangles of a map by moving only the vertices near them.
 
     Parameters
@@ -166,6 +171,12 @@ def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8
         (:func:`flatscan.core.refine.weights.barrier_weights`); a triangle
         of weight below 1 is not repaired for its distortion (its 3D shape
         is not one the map should have), only for a fold.
+    polish_limit : int, optional, keyword-only
+        A patch freeing more vertices than this is untangled but not
+        polished (for a caller whose global refinement follows: the polish
+        of such a patch is a global problem, and patch by patch it is
+        factorised every step; a room scene's two patches of 10,771 and
+        11,379 of the 29,789 vertices took 11.0 of its 11.8 s of polish).
 
     Returns
     -------
@@ -193,7 +204,7 @@ def unfold_local(V: np.ndarray, F: np.ndarray, ST: np.ndarray, *, rings=(2, 4, 8
         # Each cluster of folds is its own patch: one that cannot be untangled (its pinned ring leaves
         # no room) must not keep the others folded, as one patch over all of them did on scenes.
         for seed in _clusters(near, len(V), seeds, int(rings[0])):
-            out = _unfold_cluster(V, near, out, seed, rings, max_iter, moved, anchor, wnear)
+            out = _unfold_cluster(V, near, out, seed, rings, max_iter, moved, anchor, wnear, polish_limit)
     return out, len(folded), len(folded_triangles(out, F)), int(moved.sum())
 
 
@@ -216,7 +227,7 @@ def _clusters(F: np.ndarray, n: int, seeds: np.ndarray, rings: int) -> list[np.n
     return np.split(seeds[order], np.flatnonzero(np.diff(label[seeds][order])) + 1)
 
 
-def _unfold_cluster(V, F, ST, seed, rings, max_iter, moved, anchor=None, weight=None):
+def _unfold_cluster(V, F, ST, seed, rings, max_iter, moved, anchor=None, weight=None, polish_limit=None):
     """``ST`` with one cluster unfolded by the smallest neighbourhood of ``rings`` that clears it.
 
     A try is kept when it leaves fewer folded triangles among those it could
@@ -229,7 +240,7 @@ def _unfold_cluster(V, F, ST, seed, rings, max_iter, moved, anchor=None, weight=
         free = vertex_rings(F, len(V), seed, int(r))
         touched = free[F].any(axis=1)
         before = len(folded_triangles(best, F[touched]))
-        out = _unfold_patch(V, F, best, free, max_iter, anchor, weight)
+        out = _unfold_patch(V, F, best, free, max_iter, anchor, weight, polish_limit)
         if out is None:
             continue
         left = len(folded_triangles(out, F[touched]))

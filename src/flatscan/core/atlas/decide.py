@@ -26,19 +26,23 @@ from __future__ import annotations
 import numpy as np
 
 from flatscan.core.geometry import folded_triangles
-from flatscan.core.mesh.topology import boundary_loops
+from flatscan.core.mesh.topology import boundary_loops, edges
 from flatscan.core.settings import Settings
 from flatscan.core.surface import Surface
 
 __all__ = ["atlas_reason", "map_reason", "genus"]
 
 
-def genus(F: np.ndarray, n_loops: int) -> int:
-    """Genus of an orientable edge-manifold mesh from its Euler characteristic and boundary loops."""
-    from flatscan.core.mesh.topology import edges
+def genus(F: np.ndarray, n_loops: int, table=None) -> int:
+    """Genus of an orientable edge-manifold mesh from its Euler characteristic and boundary loops.
 
+    ``table``: :func:`flatscan.core.mesh.topology.edges` of ``F`` when the caller has it.
+    """
     F = np.asarray(F, np.int64)
-    chi = len(np.unique(F)) - len(edges(F).E) + len(F)
+    table = table or edges(F)
+    used = np.zeros(int(F.max()) + 1 if len(F) else 0, bool)
+    used[F.ravel()] = True  # (np.unique over a megapixel mesh's corners: 0.6 s)
+    chi = int(used.sum()) - len(table.E) + len(F)
     return max((2 - chi - int(n_loops)) // 2, 0)
 
 
@@ -60,8 +64,9 @@ def atlas_reason(surface: Surface, settings: Settings = Settings()) -> str | Non
         return None
     if mode == "always":
         return "atlas.mode: always"
-    loops = boundary_loops(surface.F)
-    g = genus(surface.F, len(loops))
+    table = edges(surface.F, surface.n_vertices)
+    loops = boundary_loops(surface.F, table=table)
+    g = genus(surface.F, len(loops), table)
     if not loops:
         return f"a closed surface of genus {g} (no boundary): no one disk"
     if g > 0:

@@ -175,3 +175,31 @@ def test_refining_a_map_whose_level_was_not_refined_says_so():
                                          r"refine other than 'injective'\); flatten the surface with refine: "
                                          r"injective instead$"):
         refine_map(grid_surface(mesh), plain, settings_from(CAPPED))
+
+
+def _dirichlet(V, F, ST):
+    from flatscan.core.refine.injective import rest_frames
+
+    R, A = rest_frames(V, F)
+    E = np.stack([ST[F[:, 1]] - ST[F[:, 0]], ST[F[:, 2]] - ST[F[:, 0]]], axis=2)
+    J = E @ R
+    det = np.linalg.det(J)
+    return float(np.sum(A * np.einsum("tij,tij->t", J, J) * (1.0 + 1.0 / det ** 2)))
+
+
+def test_a_patch_over_the_polish_limit_is_untangled_and_polished_less(monkeypatch):
+    from flatscan.core.refine import local
+
+    mesh = plane()
+    ST = mesh.V[:, :2].copy()
+    ST[int(mesh.pixel_vertex[5, 6])] += [0.025, 0.0]
+    full, *_ = unfold_local(mesh.V, mesh.F, ST, rings=(2,))
+    monkeypatch.setattr(local, "_POLISH_BIG", 0)  # untangled only
+    short, before, after, freed = unfold_local(mesh.V, mesh.F, ST, rings=(2,), polish_limit=0)
+    within, *_ = unfold_local(mesh.V, mesh.F, ST, rings=(2,), polish_limit=mesh.n_vertices)
+    assert after == 0 and (signed_areas(short, mesh.F) > 0).all() and freed > 0
+    moved = np.flatnonzero(np.abs(short - ST).max(axis=1) > 0)
+    assert np.abs(mesh.vertex_pixel[moved] - [5, 6]).max() <= 4  # still only the patch moves
+    # the polish lowers the patch's energy; a patch within the limit gets the whole polish
+    assert _dirichlet(mesh.V, mesh.F, full) < _dirichlet(mesh.V, mesh.F, short)
+    np.testing.assert_array_equal(within, full)

@@ -426,7 +426,10 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
     edges = boundary_edges(F)
     # when the minimum would run the boundary over itself (and X does not), the steps from the first one that
     # did are searched again refusing every step that would (the result is then globally injective, stopped
-    # where two parts of the boundary meet): newton's lazy guard, the guarded run without its common start
+    # where two parts of the boundary meet): newton's lazy guard, the guarded run without its common start.
+    # A start near the result (the given or repaired map) with a clean boundary is guarded from its first step:
+    # its path does not cross and clear again as a Tutte start's does, and the lazy guard's rerun from the
+    # last contact repeated 5 of biwi-face-0's 14 steps (guarded from the start: 9 steps, the same map)
     near = start in ("given", "repaired") and boundary_overlaps(X, F, edges) == 0
     Y, hist, amin, converged, reason = newton(X, energy, F, int(max_iter) - used, float(tol), reuse=_REUSE,
                                               admissible=lambda Z: boundary_overlaps(Z, F, edges) == 0,

@@ -152,7 +152,9 @@ def run_scan(name, sidecar, settings) -> list[dict]:
 def print_rows(rows):
     for r in rows:
         ratio = f"{r['ratio']:.2f}" if "ratio" in r else ""
-        print(f"{r['scan']:24s} {r['n']:6d} {r['method']:20s} {r['S1']:8.4f} {r['S1_m']:8.4f} {r['L2']:10.4f} "
+        # a folded or collapsed triangle's stretch is unbounded: its L2 (3e10 for the bunny's paper map) is no figure
+        l2 = f"{r['L2']:10.4f}" if r["flipped"] == 0 and r["collapsed"] == 0 else f"{'folded':>10s}"
+        print(f"{r['scan']:24s} {r['n']:6d} {r['method']:20s} {r['S1']:8.4f} {r['S1_m']:8.4f} {l2} "
               f"{r['flipped']:5d} {r['collapsed']:5d} {r['sec']:7.2f} {ratio:>6s}  {r['note']}", flush=True)
 
 

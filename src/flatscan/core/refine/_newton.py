@@ -289,13 +289,17 @@ def _run(state, hist, amin, energy, F, max_iter, tol, hess, reuse, admissible, w
     (None while the latest accepted step passes)."""
     X, E, G, age, solve, t = (state[k] for k in ("X", "E", "G", "age", "solve", "t"))
     reason, converged = f"max_iter ({max_iter}) reached", False
+    failed = False  # CG on a lagged factor has failed: the Hessian changes fast (a Tutte start's first tens of steps)
     for k in range(state["k"], max_iter):
         here = dict(X=X, E=E, G=G, k=k, n=len(hist), age=age, solve=solve, t=t)
         M = hess.matrix(X, energy)
         if M is None:
             reason = "the barrier is infinite at the iterate"
             break
-        if age >= reuse or solve is None:
+        # once CG has failed, a step after one the area bound cut is factorised at once (the map moves far,
+        # the lagged factor is stale): a Biwi face's Tutte start, 33 of 46 steps failing CG at 80 iterations
+        # each, 39 factorisations and 3,109 CG iterations -> 49 and 176
+        if age >= reuse or solve is None or (failed and t < 1.0):
             solve, age = hess.solver(M), 0
         age += 1
         if age == 1:
@@ -304,6 +308,7 @@ def _run(state, hist, amin, energy, F, max_iter, tol, hess, reuse, admissible, w
             # a lagged factor preconditions CG on this step's Hessian: the Newton step without a factorisation
             P, used, ok = _pcg(hess.product(M), -G.ravel(), solve, _CG_RTOL, _CG_MAX)
             if not ok:
+                failed = True
                 solve, age = hess.solver(M), 1
                 P = -solve(G.ravel())
             elif used > _CG_REFRESH:

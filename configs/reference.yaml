@@ -185,7 +185,7 @@ defaults:
     max_stretch: 1.003                # Sander L2 stretch bound of every chart (a chart over it is split)
     max_curvature: 4.0                # steradians of Gaussian curvature a merged chart may hold
     sharp_angle_deg: 60.0             # creases (normals this far apart) are seams
-    gutter: 4                         # texels between charts
+    gutter: 2                         # texels between charts (one of its own for each side of a seam)
     chart_landmarks: 32               # farthest-point landmarks per chart
   outputs: [all]                      # all, or any of: flat_texture, chessboard_overlay, flat_chessboard,
                                       # st_map, mesh, landmarks, metrics, geodesic_vs_flat, distortion,

@@ -22,7 +22,7 @@ The same mapping appears in ``flatscan flatten --config`` files, as the
     quality: {max_foldover_fraction: 0.05, max_collapsed_area_fraction: 0.01, collapse_ratio: 1.0e-3,
               max_inner_loop_ratio: 0.5, min_spectrum_share: 0.7}   # thresholds of the quality verdict
     atlas: {mode: auto, disk_max_stretch: 1.5, max_stretch: 1.003, max_curvature: 4.0,
-            sharp_angle_deg: 60.0, gutter: 4, chart_landmarks: 32}   # surfaces that are no disk
+            sharp_angle_deg: 60.0, gutter: 2, chart_landmarks: 32}   # surfaces that are no disk
     outputs: [all]
 """
 

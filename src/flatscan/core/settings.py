@@ -128,7 +128,7 @@ class AtlasSettings:
     max_stretch: float = field(default=1.003, metadata={"min": 1.0})  # Sander L2 bound of every chart's map
     max_curvature: float = field(default=4.0, metadata={"min": 0.0})  # steradians a merged chart may hold
     sharp_angle_deg: float = field(default=60.0, metadata={"positive": True, "max": 180.0})  # creases are seams
-    gutter: int = field(default=4, metadata={"min": 0, "max": 256})  # texels between charts
+    gutter: int = field(default=2, metadata={"min": 0, "max": 256})  # texels between charts
     chart_landmarks: int = field(default=32, metadata={"min": 3})  # farthest-point landmarks per chart
     # auto: a surface that could be one map (a disk by its topology: the inner-loop rule, a fold, the stretch
     # bound) gets an atlas only up to this many vertices; a full-frame range scene (130k-270k) took 3-7 min

@@ -55,6 +55,11 @@ _NOISE_CURVATURE = 0.25
 # 94 charts / 4.8 s against 96 / 5.9 s, elephant 55 / 10.4 s against 55 / ~12 s, the other meshes' charts and
 # L2 the same; 4 made the capsule 7 charts (xatlas 6).
 _CHART_MAX_ITER = 8
+# A chart whose landmark MDS map folds more than this share of its triangles is split without being refined:
+# on the libigl cow and elephant every such chart failed its bound after the refinement (L2 1.04-1.99), while
+# the charts that passed had folded at most 13 % (benchmarks/atlas.py); the refinement of the elephant's
+# first charts (3,304 vertices, 85 % folded) was a quarter of its time.
+_HOPELESS_FOLDS = 0.2
 # Packings tried, each chart turned by random quarter turns (benchmarks/atlas.py: see the README's table).
 _PACK_TRIES = 16
 # Side of an untextured mesh's atlas, texels (before texture.scale).
@@ -169,7 +174,8 @@ def _flattened_charts(surface: Surface, label: np.ndarray, settings: Settings, g
                 if not _passes(cm, bound):
                     cm = None
             if cm is None:
-                cm = flatten_chart(surface.V, surface.F, faces, settings, landmarks=a.chart_landmarks)
+                cm = flatten_chart(surface.V, surface.F, faces, settings, landmarks=a.chart_landmarks,
+                                   max_fold_share=None if len(faces) == 1 else _HOPELESS_FOLDS)
             ok = _passes(cm, bound)
             if not ok and not cm.folded and cm.stretch_l2 > bound and \
                     cm.stretch_l2 - 1 > 0.95 * (parent - 1) and curvature(cm) < _NOISE_CURVATURE and \

@@ -114,7 +114,7 @@ def _is_planar(P: np.ndarray) -> bool:
 
 
 def flatten_chart(V: np.ndarray, F: np.ndarray, faces: np.ndarray, settings: Settings = Settings(), *,
-                  landmarks: int = 32) -> ChartMap:
+                  landmarks: int = 32, max_fold_share: float | None = None) -> ChartMap:
     """Flatten one chart of a surface (module docstring).
 
     Parameters
@@ -129,6 +129,11 @@ def flatten_chart(V: np.ndarray, F: np.ndarray, faces: np.ndarray, settings: Set
         ``geodesic.method``, ``refine``, ``injective``, ``smacof`` are used.
     landmarks : int, keyword-only
         Farthest-point landmarks of the chart (at most its vertex count).
+    max_fold_share : float or None, keyword-only
+        With ``refine: injective``: when the landmark MDS map folds more
+        than this share of the chart's triangles, the map is returned as
+        it is, unrefined (folded: a caller that splits failing charts
+        splits it at once). None: always refined.
 
     Returns
     -------
@@ -140,6 +145,7 @@ def flatten_chart(V: np.ndarray, F: np.ndarray, faces: np.ndarray, settings: Set
         From the flattening (e.g. a chart that is not connected).
     """
     from flatscan.core.flatten import flatten
+    from flatscan.core.refine.stage import refine_map
     from flatscan.core.surface import Surface
 
     faces = np.asarray(faces, np.int64)
@@ -158,7 +164,14 @@ def flatten_chart(V: np.ndarray, F: np.ndarray, faces: np.ndarray, settings: Set
         # capsule came out in 23 charts, not 5)
         chart_settings = dataclasses.replace(settings, injective=dataclasses.replace(settings.injective,
                                                                                      outlier_area=None))
-        flat = flatten(Surface("chart", P, Fl), chart_settings, n_landmarks=int(min(landmarks, len(vertices))))
+        surface = Surface("chart", P, Fl)
+        n_landmarks = int(min(landmarks, len(vertices)))
+        if max_fold_share is not None and settings.refine == "injective":
+            flat = flatten(surface, dataclasses.replace(chart_settings, refine="none"), n_landmarks=n_landmarks)
+            if len(folded_triangles(flat.ST, Fl)) <= max_fold_share * len(Fl):
+                flat = refine_map(surface, flat, chart_settings)  # what flatten() with refine: injective does
+        else:
+            flat = flatten(surface, chart_settings, n_landmarks=n_landmarks)
         ST, method = flat.ST, "flatten"
         res = flat.refinement
         stress = None if res is None else res.stress_final

@@ -47,14 +47,21 @@ class Packing:
 
 
 def pack_charts(ST: np.ndarray, F: np.ndarray, chart: np.ndarray, *, texels_per_metre: float, gutter: int = 4,
-                brute_force: bool = False, tries: int = 1, seed: int = 0) -> Packing:
+                brute_force: bool = False, tries: int = 1, seed: int = 0, shortlist: int = 2) -> Packing:
     """Pack disjoint flattened charts into one atlas with xatlas.
 
     xatlas places the charts in a fixed order (largest first), each where it
     fits first; how well they fit depends on how each is turned. With
     ``tries`` above 1 the packing is repeated with every chart turned by a
     random quarter turn (a rotation, never a mirror; the first try turns
-    none), and the packing of the highest utilization is kept.
+    none), and the packing of the smallest atlas is kept. When ``tries``
+    exceeds ``shortlist + 1``, the tries are ranked on a grid twice as coarse
+    as the packing's (four times fewer texels to search), and only the
+    first try and the ``shortlist`` best are packed on the packing's own
+    grid (on the 10k-vertex blob of benchmarks/atlas.py, 16 tries: 1.0 s of
+    CPU against 2.0 s, the same utilization; the libigl cow and bunny 0.64
+    and 0.62 against 0.64 and 0.64). The tries run in threads (xatlas
+    releases the GIL); the result does not depend on their number.
 
     Parameters
     ----------
@@ -75,6 +82,9 @@ def pack_charts(ST: np.ndarray, F: np.ndarray, chart: np.ndarray, *, texels_per_
         Packings tried (>= 1).
     seed : int, keyword-only
         Seed of the random quarter turns.
+    shortlist : int, keyword-only
+        Tries packed on the fine grid besides the first (>= 1), when
+        ``tries`` is larger than ``shortlist + 1``.
 
     Returns
     -------
@@ -83,8 +93,9 @@ def pack_charts(ST: np.ndarray, F: np.ndarray, chart: np.ndarray, *, texels_per_
     Raises
     ------
     ValueError
-        On a bad ``texels_per_metre``, ``gutter`` or ``tries``, or when
-        xatlas makes more than one atlas or changes a chart's size.
+        On a bad ``texels_per_metre``, ``gutter``, ``tries`` or
+        ``shortlist``, or when xatlas makes more than one atlas or changes a
+        chart's size.
     """
     if not (np.isfinite(texels_per_metre) and texels_per_metre > 0):
         raise ValueError(f"texels_per_metre: expected a finite number > 0, got {texels_per_metre!r}")
@@ -92,6 +103,8 @@ def pack_charts(ST: np.ndarray, F: np.ndarray, chart: np.ndarray, *, texels_per_
         raise ValueError(f"gutter: expected an integer >= 0, got {gutter!r}")
     if int(tries) != tries or tries < 1:
         raise ValueError(f"tries: expected an integer >= 1, got {tries!r}")
+    if int(shortlist) != shortlist or shortlist < 1:
+        raise ValueError(f"shortlist: expected an integer >= 1, got {shortlist!r}")
     F = np.asarray(F, np.int64)
     chart = np.asarray(chart, np.int64)
     k = int(chart.max()) + 1
@@ -101,23 +114,40 @@ def pack_charts(ST: np.ndarray, F: np.ndarray, chart: np.ndarray, *, texels_per_
     # uniform scaling of a packing keeps it free of overlaps, the padding becomes ``gutter`` texels, and
     # the packer searches r**2 fewer texels (so its thorough search is affordable).
     r = float(max(int(gutter), 1))
-    ST = _boxed(np.asarray(ST, np.float64) * texels_per_metre, vchart, k) / r
+    ST = _boxed(np.asarray(ST, np.float64) * texels_per_metre, vchart, k)
     rng = np.random.default_rng(seed)
-    best = None
-    for i in range(int(tries)):
-        turn = np.zeros(k, np.int64) if i == 0 else rng.integers(0, 4, k)
+    turns = [np.zeros(k, np.int64)] + [rng.integers(0, 4, k) for _ in range(int(tries) - 1)]
+    pad = 1 if gutter else 0
+
+    def packed(turn, grid):
         c, s = np.round(np.cos(turn * np.pi / 2)), np.round(np.sin(turn * np.pi / 2))
-        X, Y = ST[:, 0], ST[:, 1]
+        X, Y = ST[:, 0] / grid, ST[:, 1] / grid
         S = np.stack([c[vchart] * X - s[vchart] * Y, s[vchart] * X + c[vchart] * Y], axis=1)
-        XY, (h, w) = _placed(S, F, vchart, k, padding=1 if gutter else 0, brute_force=bool(brute_force))
-        XY *= r
-        w, h = int(np.ceil(w * r)), int(np.ceil(h * r))
-        if best is None or w * h < best[1][0] * best[1][1]:
-            best = XY, (h, w)
-    XY, (h, w) = best
+        XY, (h, w) = _placed(S, F, vchart, k, padding=pad, brute_force=bool(brute_force))
+        return XY * grid, (int(np.ceil(h * grid)), int(np.ceil(w * grid)))
+
+    keep = range(len(turns))
+    if len(turns) > shortlist + 1:
+        coarse = _threaded(lambda t: packed(t, 2 * r)[1], turns)
+        ranked = sorted(range(1, len(turns)), key=lambda i: (coarse[i][0] * coarse[i][1], i))
+        keep = [0] + ranked[:int(shortlist)]
+    fine = _threaded(lambda i: packed(turns[i], r), list(keep))
+    XY, (h, w) = min(fine, key=lambda p: p[1][0] * p[1][1])  # the first of the smallest
     from flatscan.core.geometry import signed_areas
 
     return Packing(XY=XY, size=(h, w), utilization=float(np.abs(signed_areas(XY, F)).sum() / (w * h)))
+
+
+def _threaded(fn, items: list) -> list:
+    """``[fn(x) for x in items]``, on up to one thread per core."""
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    workers = min(len(items), os.cpu_count() or 1)
+    if workers <= 1:
+        return [fn(x) for x in items]
+    with ThreadPoolExecutor(workers) as ex:
+        return list(ex.map(fn, items))
 
 
 def _placed(S: np.ndarray, F: np.ndarray, vchart: np.ndarray, k: int, *, padding: int,

@@ -13,7 +13,12 @@
    (:func:`flatscan.core.atlas.chart.restrict_chart`) and is flattened
    anew only when that fails its own check (on the libigl cow 96 charts in
    8.4 s where a fresh flattening of every half made 106 in 13.5 s);
-4. packs the charts into one image (xatlas's packer) at the texture's pixel
+4. offers every chart of at most ``_SMALL_SHARE`` of the area to its
+   neighbours, whose maps are grown over it isometrically, triangle by
+   triangle, when the union still passes its check
+   (:func:`flatscan.core.atlas.absorb.absorb_small_charts`: the libigl cow
+   73 charts instead of 95, at the same L2);
+5. packs the charts into one image (xatlas's packer) at the texture's pixel
    size, ``atlas.gutter`` texels apart.
 
 Frames: ``V`` x/y/z metres. The atlas's ``ST`` is metres in the flat image's
@@ -30,6 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from flatscan.core.atlas.absorb import absorb_small_charts
 from flatscan.core.atlas.chart import ChartMap, flatten_chart, restrict_chart
 from flatscan.core.atlas.graph import face_graph
 from flatscan.core.atlas.overlap import self_overlapping
@@ -60,8 +66,13 @@ _CHART_MAX_ITER = 8
 # the charts that passed had folded at most 13 % (benchmarks/atlas.py); the refinement of the elephant's
 # first charts (3,304 vertices, 85 % folded) was a quarter of its time.
 _HOPELESS_FOLDS = 0.2
-# Packings tried, each chart turned by random quarter turns (benchmarks/atlas.py: see the README's table).
-_PACK_TRIES = 16
+# Charts of at most this share of the area are offered to their neighbours once all pass (core.atlas.absorb):
+# 0.002 took the libigl cow from 95 charts to 73 (utilization 0.64 -> 0.65); 0.01 to 67, but the grown charts'
+# ragged edges packed worse (0.64, the elephant 0.61 -> 0.60).
+_SMALL_SHARE = 0.002
+# Packings tried, each chart turned by random quarter turns, ranked on a coarse grid; the first and the best three
+# packed on the real one (pack_charts' shortlist): 16 and 2 left the elephant at 0.594 utilization, 24 and 3 0.613.
+_PACK_TRIES = 24
 # Side of an untextured mesh's atlas, texels (before texture.scale).
 _AUTO_SIDE = 1024
 
@@ -191,6 +202,8 @@ def _flattened_charts(surface: Surface, label: np.ndarray, settings: Settings, g
             break
     else:
         done += [flatten_chart(surface.V, surface.F, f, settings, landmarks=a.chart_landmarks) for f, _, _ in todo]
+    done = absorb_small_charts(surface.V, surface.F, g, done, max_share=_SMALL_SHARE,
+                               passes=lambda cm: _passes(cm, chart_bound(a.max_stretch, float(g.area[cm.faces].sum()) / total)))
     done.sort(key=lambda cm: int(cm.faces.min()))
     return done
 
@@ -264,7 +277,7 @@ def build_atlas(surface: Surface, settings: Settings = Settings()) -> Atlas:
     vertex, ST = np.concatenate(vertex), np.concatenate(ST)
     pixel = _pixel(charts, surface, settings)
     pk = pack_charts(ST, Fa, chart, texels_per_metre=1.0 / pixel, gutter=a.gutter, brute_force=True,
-                     tries=_PACK_TRIES)
+                     tries=_PACK_TRIES, shortlist=3)
     sec["pack"] = time.perf_counter() - t0
     return Atlas(vertex=vertex, F=Fa, chart=chart, ST=pk.XY * pixel, size=pk.size, pixel=pixel, gutter=a.gutter,
                  charts=tuple(charts), utilization=pk.utilization, seconds=sec)

@@ -143,7 +143,7 @@ def main(argv=None) -> int:
         for method in ("flatscan", "xatlas"):
             r = run(method, V, F)
             print(f"{name:16s} {len(V):6d} {method:9s} {r['seconds']:6.2f} {r['charts']:6d} {r['stretch_l2']:7.4f} "
-                  f"{r['utilization']:5.2f} {r['flips']:5d} {r['texels_twice']:7d} {r['area_kept']:6.1%}  "
+                  f"{r['utilization']:5.3f} {r['flips']:5d} {r['texels_twice']:7d} {r['area_kept']:6.1%}  "
                   f"{r['width']}x{r['height']}", flush=True)
     return 0
 

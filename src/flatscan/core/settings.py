@@ -94,6 +94,10 @@ class InjectiveSettings:
     # a triangle over this many times the median area of its neighbours (a chord across a curved border)
     # stays in the barrier without weight (core.refine.weights); null: none (an atlas chart's triangles)
     outlier_area: float | None = field(default=10.0, metadata={"min": 1.0})
+    # the free boundary kept from running over itself: "barrier" (the start's crossings uncurled locally,
+    # then a boundary barrier, core.refine.boundary) or "guard" (only steps that would add a crossing to a
+    # start without one are refused)
+    boundary: str = field(default="barrier", metadata={"choices": ("barrier", "guard")})
 
 
 @dataclass(frozen=True)

@@ -131,13 +131,16 @@ class Hessian:
     Dofs are interleaved, ``2 v + (0: s, 1: t)``.
     """
 
-    def __init__(self, F, n, free=None):
+    def __init__(self, F, n, free=None, extra=None):
         self.n = n
         # free vertices only (the others pinned): their dofs
         self.free = None if free is None else (2 * np.asarray(free)[:, None] + np.arange(2)).ravel()
-        self.slot, self.indices, self.indptr, self.diag = _pattern(np.asarray(F, np.int64), n)
+        # extra (k, 3) vertex triples: places for more 6 x 6 blocks (a boundary barrier's pairs)
+        self.m = len(F)
+        T = np.asarray(F, np.int64) if extra is None else np.vstack([np.asarray(F, np.int64), extra])
+        self.slot, self.indices, self.indptr, self.diag = _pattern(T, n)
         self.nnz = len(self.indices)
-        self.Ht = np.empty((len(F), 6, 6))
+        self.Ht = np.zeros((len(T), 6, 6))
         self.B = np.empty((n, 2, 2))
         self.G = np.empty((n, 2))
 
@@ -155,6 +158,8 @@ class Hessian:
         if not np.isfinite(b):
             return None
         H.stress_hessian(X, e.lv, e.D, e.w, self.B)
+        if hasattr(e, "add_hessian"):  # a boundary barrier's blocks (flatscan.core.refine.boundary)
+            e.add_hessian(X, self.B, self.Ht[self.m:], 1.0 / w)
         vals = np.r_[w * self.Ht.ravel(), self.B.ravel()]
         data = np.bincount(self.slot, weights=vals, minlength=self.nnz)
         data[self.diag] += 1e-10 * float(data[self.diag].max())  # a ridge: a vertex touching no landmark pair
@@ -311,9 +316,14 @@ def _run(state, hist, amin, energy, F, max_iter, tol, hess, reuse, admissible, w
             reason, converged = f"Newton decrement {-0.5 * slope / abs(E):.2e} of the energy < tol {tol:g}", True
             break
         bound = _STEP_FRACTION * K.max_step(X, P, F)
+        refused = False
+        if hasattr(energy, "max_step"):  # nor a boundary vertex across a boundary edge (core.refine.boundary)
+            area = min(bound, 1.0)
+            bound = _STEP_FRACTION * energy.max_step(X, P, area / _STEP_FRACTION)
+            refused = bound < area  # (a step the boundary cut: as one the guard refused, below)
         t = min(1.0, bound)
         Xn, En, good = _trial(X, P, t, E, slope, energy, admissible)
-        refused = good is None
+        refused = refused or good is None
         while not good and t > 1e-12:
             t *= 0.5
             Xn, En, good = _trial(X, P, t, E, slope, energy, admissible)

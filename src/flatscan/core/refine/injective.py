@@ -21,7 +21,10 @@ fold-free map (the given one if it has no flipped triangle, else a Tutte
 embedding, :mod:`flatscan.core.refine.start`) and every step is cut below the
 first time any triangle's signed area would reach zero (Smith and Schaefer,
 "Bijective parameterization with free boundaries", SIGGRAPH 2015), so every
-iterate, the result included, is locally injective.
+iterate, the result included, is locally injective. Globally too, by the
+same paper's boundary barrier (:mod:`flatscan.core.refine.boundary`): the
+start's boundary crossings are first uncurled locally, then no step brings
+a boundary vertex onto a boundary edge.
 
 The minimiser is L-BFGS preconditioned by a fixed sparse matrix (the
 stress term's diagonal plus the barrier's Hessian at an isometry, a
@@ -42,7 +45,8 @@ import numpy as np
 
 from flatscan.core.geometry import signed_areas
 from flatscan.core.refine import _kernels as K
-from flatscan.core.refine._newton import newton
+from flatscan.core.refine._newton import Hessian, newton
+from flatscan.core.refine.boundary import BarrierEnergy, BoundaryBarrier, separate_boundary
 from flatscan.core.refine.overlap import boundary_overlaps
 from flatscan.core.refine._solver import Energy, preconditioner, untangle
 from flatscan.core.mesh.topology import boundary_edges, boundary_loops
@@ -294,8 +298,9 @@ def _vertex_pairs(lv, D):
     return i, j, D[first[i], j]
 
 
-def _measured(V, F, X, samples, sampled):
-    """``(folds, Stress-1 over each of ``samples``, Sander's L2 stretch)`` of a map, as metrics.json ranks them.
+def _measured(V, F, X, samples, sampled, overlaps=True):
+    """``((folds, boundary overlaps), Stress-1 over each of ``samples``, Sander's L2 stretch)`` of a map, as
+    metrics.json ranks them (overlaps 0 unless ``overlaps``).
 
     ``samples``: ``(lv, D)`` (the stress's own landmark -> vertex pairs) and ``(i, j, delta)``
     (:func:`_vertex_pairs`, metrics.json's vertex pairs). The L2 over the ``sampled`` triangles (weight 1
@@ -307,12 +312,14 @@ def _measured(V, F, X, samples, sampled):
 
     (lv, D), (i, j, delta) = samples
     Fs = F if sampled.all() else F[sampled]
-    return (len(folded_triangles(X, F)), (_stress1(X, lv, D), stress1_pairs(delta, X, i, j)),
+    crossings = boundary_overlaps(X, F) if overlaps else 0
+    return ((len(folded_triangles(X, F)), crossings), (_stress1(X, lv, D), stress1_pairs(delta, X, i, j)),
             float(distortion_summary(V, Fs, X)["stretch_l2"]))
 
 
 def _better(a, b) -> bool:
-    """Whether measures ``a`` beat ``b``: fewer folds, or as few with a lower Stress-1 at no worse L2.
+    """Whether measures ``a`` beat ``b``: fewer folds (then fewer boundary overlaps), or as few with a lower
+    Stress-1 at no worse L2.
 
     Lower on either pair sample: the landmark pairs alone kept the repaired map of a cylinder patch (seed 0,
     whose geodesics run 14 % of the extent short through the hull's chords; 1.78 % off the exact unrolling,
@@ -324,10 +331,29 @@ def _better(a, b) -> bool:
     return a[0] < b[0] or (a[0] == b[0] and lower and a[2] <= b[2])
 
 
+def _boundary_start(V, F, X, energy, mu):
+    """``boundary="barrier"``: the fold-free start ``X`` uncurled, the energy to minimise and its Newton Hessian.
+
+    A start whose boundary crosses itself is uncurled locally
+    (:func:`flatscan.core.refine.boundary.separate_boundary`), then the
+    barrier keeps it apart from the first step (there the guard alone would
+    stop where the boundary first meets itself: on the bunny range grid at
+    L2 1.0103, the barrier 1.0043). A start that never crossed runs under the
+    guard alone, as with ``boundary="guard"`` (the barrier resumed at the
+    guard's contact instead took biwi-face-0 from Stress-1 0.02737 to 0.02757).
+    Returns ``(X, energy, None)`` for that one.
+    """
+    X, crossed, _ = separate_boundary(V, F, X)
+    if not crossed:
+        return X, energy, None
+    bar = BoundaryBarrier(F, X, mu / len(F))
+    return X, BarrierEnergy(energy, bar), Hessian(F, len(X), extra=bar.pattern_triangles())
+
+
 def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter: int = 300,
                      tol: float = 1e-5, max_landmarks: int = 64, seed: int = 0,
                      init: str = "auto", barrier: str = "sander",
-                     outlier_area: float | None = OUTLIER_AREA) -> InjectiveResult:
+                     outlier_area: float | None = OUTLIER_AREA, boundary: str = "barrier") -> InjectiveResult:
     """Fold-free refinement of a flattening (see the module docstring for the energy).
 
     Parameters
@@ -371,6 +397,14 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
         (:mod:`flatscan.core.refine.weights`); None: every triangle weighs
         its area (an atlas chart's: a mesh's triangles may legitimately
         differ that much, and a chart is judged on all of them).
+    boundary : {"barrier", "guard"}, keyword-only
+        ``"barrier"``: the fold-free start's boundary crossings are uncurled
+        locally (:func:`flatscan.core.refine.boundary.separate_boundary`),
+        then a boundary barrier keeps every boundary vertex off every
+        boundary edge (:class:`flatscan.core.refine.boundary.BoundaryBarrier`),
+        and the never-worse rule counts boundary overlaps after folds.
+        ``"guard"``: only a step that would make a start without crossings
+        cross is refused (the line search's lazy guard, kept under the barrier too).
 
     Returns
     -------
@@ -398,6 +432,8 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
         raise ValueError(f"init: expected 'auto', 'untangle' or 'tutte', got {init!r}")
     if barrier not in ("dirichlet", "sander"):
         raise ValueError(f"barrier: expected 'dirichlet' or 'sander', got {barrier!r}")
+    if boundary not in ("barrier", "guard"):
+        raise ValueError(f"boundary: expected 'barrier' or 'guard', got {boundary!r}")
     R, A = rest_frames(V, F)
     if not (A > 0).all():
         raise ValueError(f"V: {int((A <= 0).sum())} triangles have zero surface area")
@@ -421,21 +457,25 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
                                start="none", untangle_iterations=used, converged=False, fold_free=False,
                                reason=f"no fold-free start: {why}", landmarks=len(lvs), vertices=len(V),
                                boundary_overlaps=boundary_overlaps(ST0, F))
-    base = X if start in ("given", "repaired") else ST0
     edges = boundary_edges(F)
+    X, run_energy, hessian = _boundary_start(V, F, X, energy, float(mu)) if boundary == "barrier" else (X, energy, None)
+    base = X if start in ("given", "repaired") else ST0
     # when the minimum would run the boundary over itself (and X does not), the steps from the first one that
     # did are searched again refusing every step that would (the result is then globally injective, stopped
-    # where two parts of the boundary meet): newton's lazy guard, the guarded run without its common start
-    Y, hist, amin, converged, reason = newton(X, energy, F, int(max_iter) - used, float(tol), reuse=_REUSE,
-                                              admissible=lambda Z: boundary_overlaps(Z, F, edges) == 0, lazy=True)
+    # where two parts of the boundary meet, or deflected by the barrier): newton's lazy guard, the guarded run
+    # without its common start
+    Y, hist, amin, converged, reason = newton(X, run_energy, F, int(max_iter) - used, float(tol), reuse=_REUSE,
+                                              admissible=lambda Z: boundary_overlaps(Z, F, edges) == 0, lazy=True,
+                                              hessian=hessian)
     samples = (lvs, Ds), _vertex_pairs(lv, D)
-    mb, my = _measured(V, F, base, samples, sampled), _measured(V, F, Y, samples, sampled)
+    rank = boundary == "barrier"  # (the guard alone ranks by folds only)
+    mb, my = _measured(V, F, base, samples, sampled, rank), _measured(V, F, Y, samples, sampled, rank)
     if not _better(my, mb):
         # never worse: the global result is written only when it beats the start, measured as metrics.json does
         what = "the locally repaired map" if start == "repaired" else "the given map"
         reason += (f"; kept {what}: the global refinement's Stress-1 {my[1][0]:.5f} (landmark pairs), "
-                   f"{my[1][1]:.5f} (vertex pairs), L2 {my[2]:.5f} and {my[0]} folds do not beat its "
-                   f"{mb[1][0]:.5f}, {mb[1][1]:.5f}, {mb[2]:.5f} and {mb[0]}")
+                   f"{my[1][1]:.5f} (vertex pairs), L2 {my[2]:.5f}, {my[0][0]} folds and {my[0][1]} boundary overlaps "
+                   f"do not beat its {mb[1][0]:.5f}, {mb[1][1]:.5f}, {mb[2]:.5f}, {mb[0][0]} and {mb[0][1]}")
         Y = base
     if not sampled.all():
         reason += (f"; {int((~sampled).sum())} triangles over {outlier_area:g} times the area of the triangles around "

@@ -75,7 +75,7 @@ def refine_surface(V: np.ndarray, F: np.ndarray, ST0: np.ndarray, D: np.ndarray,
         Geodesic distances from the landmarks to every vertex of the surface.
     landmark_vertex : ndarray, shape (k,), int64
     **options
-        ``mu``, ``max_iter``, ``tol``, ``max_landmarks``, ``seed`` of
+        ``mu``, ``max_iter``, ``tol``, ``max_landmarks``, ``seed``, ``outlier_area``, ``boundary`` of
         :func:`refine_injective`.
 
     Returns
@@ -152,7 +152,8 @@ def injective_map(surface, flat, settings, solver=None):
         solver = solver or make_solver(settings.geodesic.method, surface.V, surface.F)
         D = solver.distances(lv)
     res = refine_surface(surface.V, surface.F, flat.ST, D, lv, mu=inj.mu, max_iter=inj.max_iter, tol=inj.tol,
-                         max_landmarks=inj.max_landmarks, seed=inj.seed, outlier_area=inj.outlier_area)
+                         max_landmarks=inj.max_landmarks, seed=inj.seed, outlier_area=inj.outlier_area,
+                         boundary=inj.boundary)
     sec = {**flat.seconds, "refine": time.perf_counter() - t0}
     return dataclasses.replace(flat, ST=res.ST, X=res.ST[flat.landmark_vertex].copy(), seconds=sec,
                                refinement=res)

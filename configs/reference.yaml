@@ -159,7 +159,7 @@ defaults:
     seed: 0                           # >= 0, seed of that subset
     max_vertices: 100000              # surfaces with more vertices are not refined (the verdict warns); null: no limit
     outlier_area: 10.0                # >= 1 or null: a triangle over this many times its neighbours' median area keeps no barrier weight
-    boundary: barrier                 # barrier | guard: the start's boundary crossings uncurled and a boundary barrier, or only no new crossing
+    boundary: guard                   # guard | barrier: no new boundary crossing from a clean start, or the start's crossings uncurled and a boundary barrier (slower)
   texture:
     pixel_size: auto                  # metres per flat-texture pixel (> 0), or auto (~ one input pixel)
     scale: 1.0                        # multiplies the auto pixel size (> 0)

@@ -94,10 +94,11 @@ class InjectiveSettings:
     # a triangle over this many times the median area of its neighbours (a chord across a curved border)
     # stays in the barrier without weight (core.refine.weights); null: none (an atlas chart's triangles)
     outlier_area: float | None = field(default=10.0, metadata={"min": 1.0})
-    # the free boundary kept from running over itself: "barrier" (the start's crossings uncurled locally,
-    # then a boundary barrier, core.refine.boundary) or "guard" (only steps that would add a crossing to a
-    # start without one are refused)
-    boundary: str = field(default="barrier", metadata={"choices": ("barrier", "guard")})
+    # the free boundary kept from running over itself: "guard" (only steps that would add a crossing to a
+    # start without one are refused) or "barrier" (the start's crossings uncurled locally, then a boundary
+    # barrier, core.refine.boundary: 0 overlaps on 5 of the 6 captures of configs/real.yaml that had some,
+    # at 1.3-3.7 times the refine seconds; benchmarks/boundary.py)
+    boundary: str = field(default="guard", metadata={"choices": ("guard", "barrier")})
 
 
 @dataclass(frozen=True)

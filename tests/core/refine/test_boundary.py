@@ -110,7 +110,8 @@ def test_the_refinement_of_a_curled_strip_ends_injective_at_the_plane():
     V, F = strip()
     X = curled(V, 0.24)  # 0.15 m wound on a mean radius of 0.02 m: 1.19 turns
     D, lv = plane_data(V)
-    r = refine_injective(V, F, X, D, lv)
+    assert refine_injective(V, F, X, D, lv).boundary_overlaps > 0  # the guard alone keeps the curl
+    r = refine_injective(V, F, X, D, lv, boundary="barrier")
     assert r.fold_free and r.converged and r.boundary_overlaps == 0 == boundary_overlaps(r.ST, F)
     assert len(folded_triangles(r.ST, F)) == 0
     assert r.stress_final < 1e-3  # back at the strip's exact map (its Stress-1 0)
@@ -128,13 +129,26 @@ def test_an_irregular_plane_stays_at_its_exact_map(seed):
     V = np.c_[P, np.zeros(len(P))]
     assert BoundaryBarrier(F, P, 1.0).energy(P) == 0.0
     D, lv = plane_data(V, 13)
-    r = refine_injective(V, F, P.copy(), D, lv, outlier_area=None)
+    r = refine_injective(V, F, P.copy(), D, lv, outlier_area=None, boundary="barrier")
     assert r.fold_free and r.boundary_overlaps == 0
     assert np.abs(r.ST - P).max() < 1e-6 * 0.1
+    # the barrier's Newton run itself (what a start that crossed gets) leaves the exact map where it is
+    from flatscan.core.refine._newton import Hessian, newton
+    from flatscan.core.refine._solver import Energy
+    from flatscan.core.refine.boundary import BarrierEnergy
+    from flatscan.core.refine.injective import rest_frames
+
+    R, A = rest_frames(V, F)
+    energy = Energy(F, R, A / A.sum(), lv, D, 1.0 / float(np.sum(D * D)), 0.4, "sander")
+    energy.area_scale = 1.0 / A.sum()
+    bar = BoundaryBarrier(F, P, 0.4 / len(F))
+    Y, *_ = newton(P.copy(), BarrierEnergy(energy, bar), F, 20, 1e-9,
+                   hessian=Hessian(F, len(P), extra=bar.pattern_triangles()))
+    assert np.abs(Y - P).max() < 1e-6 * 0.1
 
 
 def test_boundary_is_validated():
     V, F = strip(5, 3)
     D, lv = plane_data(V, 4)
-    with pytest.raises(ValueError, match="boundary: expected 'barrier' or 'guard', got 'scaffold'"):
+    with pytest.raises(ValueError, match="boundary: expected 'guard' or 'barrier', got 'scaffold'"):
         refine_injective(V, F, V[:, :2].copy(), D, lv, boundary="scaffold")

@@ -21,10 +21,11 @@ fold-free map (the given one if it has no flipped triangle, else a Tutte
 embedding, :mod:`flatscan.core.refine.start`) and every step is cut below the
 first time any triangle's signed area would reach zero (Smith and Schaefer,
 "Bijective parameterization with free boundaries", SIGGRAPH 2015), so every
-iterate, the result included, is locally injective. Globally too, by the
-same paper's boundary barrier (:mod:`flatscan.core.refine.boundary`): the
-start's boundary crossings are first uncurled locally, then no step brings
-a boundary vertex onto a boundary edge.
+iterate, the result included, is locally injective. Globally too with
+``boundary="barrier"``, by the same paper's boundary barrier
+(:mod:`flatscan.core.refine.boundary`): the start's boundary crossings are
+first uncurled locally, then no step brings a boundary vertex onto a
+boundary edge.
 
 The minimiser is L-BFGS preconditioned by a fixed sparse matrix (the
 stress term's diagonal plus the barrier's Hessian at an isometry, a
@@ -341,19 +342,21 @@ def _boundary_start(V, F, X, energy, mu):
     L2 1.0103, the barrier 1.0043). A start that never crossed runs under the
     guard alone, as with ``boundary="guard"`` (the barrier resumed at the
     guard's contact instead took biwi-face-0 from Stress-1 0.02737 to 0.02757).
-    Returns ``(X, energy, None)`` for that one.
+    Returns ``(X, energy, None, "")`` for that one; else the fourth item is a note for the reason.
     """
-    X, crossed, _ = separate_boundary(V, F, X)
+    X, crossed, left = separate_boundary(V, F, X)
     if not crossed:
-        return X, energy, None
+        return X, energy, None, ""
     bar = BoundaryBarrier(F, X, mu / len(F))
-    return X, BarrierEnergy(energy, bar), Hessian(F, len(X), extra=bar.pattern_triangles())
+    note = (f"; the start's {crossed} boundary crossings uncurled locally ({left} left, kept out of the "
+            "boundary barrier)" if left else f"; the start's {crossed} boundary crossings uncurled locally")
+    return X, BarrierEnergy(energy, bar), Hessian(F, len(X), extra=bar.pattern_triangles()), note
 
 
 def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter: int = 300,
                      tol: float = 1e-5, max_landmarks: int = 64, seed: int = 0,
                      init: str = "auto", barrier: str = "sander",
-                     outlier_area: float | None = OUTLIER_AREA, boundary: str = "barrier") -> InjectiveResult:
+                     outlier_area: float | None = OUTLIER_AREA, boundary: str = "guard") -> InjectiveResult:
     """Fold-free refinement of a flattening (see the module docstring for the energy).
 
     Parameters
@@ -397,14 +400,15 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
         (:mod:`flatscan.core.refine.weights`); None: every triangle weighs
         its area (an atlas chart's: a mesh's triangles may legitimately
         differ that much, and a chart is judged on all of them).
-    boundary : {"barrier", "guard"}, keyword-only
-        ``"barrier"``: the fold-free start's boundary crossings are uncurled
-        locally (:func:`flatscan.core.refine.boundary.separate_boundary`),
-        then a boundary barrier keeps every boundary vertex off every
-        boundary edge (:class:`flatscan.core.refine.boundary.BoundaryBarrier`),
-        and the never-worse rule counts boundary overlaps after folds.
+    boundary : {"guard", "barrier"}, keyword-only
         ``"guard"``: only a step that would make a start without crossings
-        cross is refused (the line search's lazy guard, kept under the barrier too).
+        cross is refused (the line search's lazy guard; a start that crosses
+        keeps its crossings and may gain more). ``"barrier"``: the fold-free
+        start's boundary crossings are uncurled locally
+        (:func:`flatscan.core.refine.boundary.separate_boundary`), then a
+        boundary barrier keeps every boundary vertex off every boundary edge
+        (:class:`flatscan.core.refine.boundary.BoundaryBarrier`; the guard
+        stays on), and the never-worse rule counts boundary overlaps after folds.
 
     Returns
     -------
@@ -432,8 +436,8 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
         raise ValueError(f"init: expected 'auto', 'untangle' or 'tutte', got {init!r}")
     if barrier not in ("dirichlet", "sander"):
         raise ValueError(f"barrier: expected 'dirichlet' or 'sander', got {barrier!r}")
-    if boundary not in ("barrier", "guard"):
-        raise ValueError(f"boundary: expected 'barrier' or 'guard', got {boundary!r}")
+    if boundary not in ("guard", "barrier"):
+        raise ValueError(f"boundary: expected 'guard' or 'barrier', got {boundary!r}")
     R, A = rest_frames(V, F)
     if not (A > 0).all():
         raise ValueError(f"V: {int((A <= 0).sum())} triangles have zero surface area")
@@ -458,7 +462,8 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
                                reason=f"no fold-free start: {why}", landmarks=len(lvs), vertices=len(V),
                                boundary_overlaps=boundary_overlaps(ST0, F))
     edges = boundary_edges(F)
-    X, run_energy, hessian = _boundary_start(V, F, X, energy, float(mu)) if boundary == "barrier" else (X, energy, None)
+    X, run_energy, hessian, note = (_boundary_start(V, F, X, energy, float(mu)) if boundary == "barrier"
+                                    else (X, energy, None, ""))
     base = X if start in ("given", "repaired") else ST0
     # when the minimum would run the boundary over itself (and X does not), the steps from the first one that
     # did are searched again refusing every step that would (the result is then globally injective, stopped
@@ -467,6 +472,7 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
     Y, hist, amin, converged, reason = newton(X, run_energy, F, int(max_iter) - used, float(tol), reuse=_REUSE,
                                               admissible=lambda Z: boundary_overlaps(Z, F, edges) == 0, lazy=True,
                                               hessian=hessian)
+    reason += note
     samples = (lvs, Ds), _vertex_pairs(lv, D)
     rank = boundary == "barrier"  # (the guard alone ranks by folds only)
     mb, my = _measured(V, F, base, samples, sampled, rank), _measured(V, F, Y, samples, sampled, rank)

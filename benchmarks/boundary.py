@@ -19,6 +19,15 @@ vertex pairs from 64 sources against fast-marching geodesics (``S1_m`` of
 :mod:`benchmarks.quality`, the same pairs for both modes)
 and Sander's L2 stretch of the final map; converged; the refine seconds and
 their ratio barrier / guard (measured in the same run: read the ratio).
+
+Measured on 2 shared cores (guard -> barrier): overlaps biwi-face-2 3 -> 0,
+bunny-bun000 11 -> 0, primesense-person-face 28 -> 0 (refine 1.3, 2.9, 3.0
+times the seconds; Stress-1 and L2 within 0.0005 of the guard's), biwi-face-0
+and realsense-face 0 -> 0 (the same map: their start never crossed); on the
+multi-resolution room scenes (refined on the geodesic level, then upsampled
+and unfolded locally at full resolution) tum-frame 333 -> 272, openni-frame
+32 -> 16, pcl-mug-cloud 40 -> 45, at L2 4.89 -> 6.39, 1.33 -> 1.45,
+1.059 -> 1.066: hence ``boundary: guard`` stays the default.
 """
 
 from __future__ import annotations

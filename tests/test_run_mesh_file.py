@@ -279,3 +279,25 @@ def test_shading_start_vertex_and_option_errors(tmp_path):
         process_mesh_file(tmp_path / "p.ply", out, st, mesh_options={"foo": 1})
     with pytest.raises(ValueError, match=r"^vertex_properties\['s'\]: expected shape \(\d+,\), got \(2,\)$"):
         write_ply(tmp_path / "q.ply", V, F, vertex_properties={"s": [1.0, 2.0]})
+
+
+def test_an_off_mesh_runs_end_to_end_like_its_ply(tmp_path):
+    import trimesh
+
+    r, c = np.mgrid[0:20, 0:22]  # a disk-like height field, written as OFF and as PLY
+    V = np.stack([c * 0.01, r * 0.01, 0.02 * np.sin(c / 5.0) * np.cos(r / 7.0)], -1).reshape(-1, 3)
+    q = (r[:-1, :-1] * 22 + c[:-1, :-1]).ravel()
+    F = np.r_[np.stack([q, q + 1, q + 23], 1), np.stack([q, q + 23, q + 22], 1)]
+    trimesh.Trimesh(V, F, process=False).export(tmp_path / "sheet.off")
+    write_ply(tmp_path / "sheet.ply", V, F)
+    outs = {}
+    for name in ("sheet.off", "sheet.ply"):
+        out = tmp_path / f"out-{name}"
+        out.mkdir()
+        process_mesh_file(tmp_path / name, out, settings_from({"metrics": {"pair_samples": 2000}, "outputs": ["metrics"]}))
+        outs[name] = json.loads((out / "metrics.json").read_text())
+    off, ply = outs["sheet.off"], outs["sheet.ply"]
+    assert off["summary"]["n_vertices"] == ply["summary"]["n_vertices"] == 440
+    assert off["summary"]["foldovers"] == 0
+    # (the OFF text keeps 10 decimals of each coordinate)
+    assert off["summary"]["stress1_pairs"] == pytest.approx(ply["summary"]["stress1_pairs"], rel=1e-6)

@@ -143,7 +143,7 @@ def register(sub) -> None:
 
     p.add_argument("scan", type=path_or_url,
                    help="scan folder holding scan.yaml, or its URL (s3://...); with --batch, a scan's name; or a "
-                        "mesh file (.obj, .ply): flatscan's atlas against xatlas")
+                        "mesh file (.obj, .ply, .off, .stl): flatscan's atlas against xatlas")
     p.add_argument("--out", type=path_or_url, required=True,
                    help="output folder (new, empty, or written by flatscan; replaced atomically), or a URL prefix")
     p.add_argument("--config", type=path_or_url, help="settings YAML (as for flatscan flatten), a path or a URL")

@@ -115,10 +115,10 @@ def _scan_folder(args) -> _Job:
     from flatscan.sources import RangeSource, read_sidecar
 
     if args.texture is not None or args.units is not None or args.cut_plane is not None:
-        raise CommandError("--texture, --units and --cut-plane are for mesh files (.obj, .ply); "
+        raise CommandError("--texture, --units and --cut-plane are for mesh files (.obj, .ply, .off, .stl); "
                            "a scan folder's scan.yaml names its texture and units"
                            if args.cut_plane is not None else
-                           "--texture and --units are for mesh files (.obj, .ply); "
+                           "--texture and --units are for mesh files (.obj, .ply, .off, .stl); "
                            "a scan folder's scan.yaml names its texture and units")
 
     def resolved() -> dict:
@@ -187,7 +187,7 @@ def register(sub) -> None:
     from flatscan.cli._remote import path_or_url
 
     p.add_argument("scan", type=path_or_url,
-                   help="scan folder holding scan.yaml, or a mesh file (.obj, .ply); or its URL (s3://...)")
+                   help="scan folder holding scan.yaml, or a mesh file (.obj, .ply, .off, .stl); or its URL (s3://...)")
     p.add_argument("--out", type=path_or_url, required=True,
                    help="output folder (new, empty, or written by flatscan; replaced atomically), or a URL prefix")
     p.add_argument("--texture", type=Path, help="mesh files: texture image to use instead of the one the file names")

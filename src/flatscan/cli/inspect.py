@@ -68,7 +68,7 @@ def register(sub) -> None:
                         description="Read a scan folder (its scan.yaml) and print grid size, valid "
                                     "fraction, depth range, mesh size and components; or a mesh file (.obj, "
                                     ".ply): its vertices, polygons, texture and what the clean-up keeps.")
-    sp.add_argument("scan", type=Path, help="scan folder holding scan.yaml, or a mesh file (.obj, .ply)")
+    sp.add_argument("scan", type=Path, help="scan folder holding scan.yaml, or a mesh file (.obj, .ply, .off, .stl)")
     sp.add_argument("--jump-factor", type=float, default=5.0,
                     help="cut triangles with an edge longer than this many pixel footprints (default 5)")
     sp.set_defaults(func=run)

@@ -118,8 +118,8 @@ def test_obj_errors_name_the_file_and_line(tmp_path):
     mtl = "newmtl a\nmap_Kd a.png\nnewmtl b\nmap_Kd b.png\n"
     with pytest.raises(ValueError, match=r"the faces use 2 textures \(a\.png, b\.png\); only one texture per mesh"):
         read_mesh(_write(tmp_path, two, mtl=mtl, texture=False))
-    (tmp_path / "m.stl").write_text("solid")
-    with pytest.raises(ValueError, match=r"m\.stl: unsupported mesh format '\.stl' \(expected \.obj or \.ply\)"):
+    (tmp_path / "m.stl").write_text("solid")  # an STL header and nothing else
+    with pytest.raises(ValueError, match=r"m\.stl: no triangles in the STL file$"):
         read_mesh(tmp_path / "m.stl")
     with pytest.raises(FileNotFoundError, match="nope.obj: file not found"):
         read_mesh(tmp_path / "nope.obj")
@@ -196,3 +196,35 @@ def test_unwelded_obj_suggests_welding(tmp_path):
     # two separate triangles that touch nowhere are not a soup: read as they are
     p.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 5 5 0\nv 6 5 0\nv 5 6 0\nf 1 2 3\nf 4 5 6\n")
     assert read_mesh(p).n_triangles == 2
+
+
+def test_off_keeps_the_file_vertices_and_splits_polygons(tmp_path):
+    # a quad, a triangle and an unreferenced vertex: the vertices stay the file's rows, in order
+    (tmp_path / "q.off").write_text("OFF\n6 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n9 9 9\n2 0 0\n4 0 1 2 3\n3 1 5 2\n")
+    m = read_mesh(tmp_path / "q.off")
+    np.testing.assert_array_equal(m.V, [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [9, 9, 9], [2, 0, 0]])
+    assert m.UV is None and m.texture is None and m.n_triangles == 3
+    assert sorted(map(tuple, np.sort(m.F, axis=1))) == [(0, 1, 2), (0, 2, 3), (1, 2, 5)]
+    # the file's winding: every triangle counter-clockwise seen from +z
+    e1, e2 = m.V[m.F[:, 1]] - m.V[m.F[:, 0]], m.V[m.F[:, 2]] - m.V[m.F[:, 0]]
+    assert (np.cross(e1, e2)[:, 2] > 0).all()
+
+
+def test_stl_corners_are_welded_and_the_notes_say_so(tmp_path):
+    import trimesh
+
+    ico = trimesh.creation.icosphere(subdivisions=2)
+    ico.export(tmp_path / "ball.stl")
+    m = read_mesh(tmp_path / "ball.stl")
+    assert (m.n_vertices, m.n_triangles) == (162, 320)
+    assert m.notes == ("STL: the 960 triangle corners welded into 162 shared vertices (trimesh merge_vertices)",)
+    assert np.isclose(np.linalg.norm(m.V, axis=1), 1.0).all()
+
+
+def test_a_broken_off_file_is_named(tmp_path):
+    (tmp_path / "bad.off").write_text("OFF\n3 1 0\n0 0 0\n1 0\n")
+    with pytest.raises(ValueError, match=r"bad\.off: (not a readable OFF file|no triangles in the OFF file)"):
+        read_mesh(tmp_path / "bad.off")
+    (tmp_path / "m.stp").write_text("x")
+    with pytest.raises(ValueError, match=r"m\.stp: unsupported mesh format '\.stp' \(expected \.obj, \.ply, \.off or \.stl\)$"):
+        read_mesh(tmp_path / "m.stp")

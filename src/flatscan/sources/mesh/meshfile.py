@@ -1,4 +1,4 @@
-"""Triangle meshes from OBJ and PLY files, with their texture or vertex colours.
+"""Triangle meshes from OBJ, PLY, OFF and STL files, with their texture or vertex colours.
 
 The general-mesh pipeline (:mod:`flatscan.general`, the paper's Section VI and
 Fig. 12) flattens any disk-like mesh, so the reader must hand over the file's
@@ -10,7 +10,8 @@ with index maps back to the file).
 Readers
 -------
 The parsers are :mod:`flatscan.formats.ply` and :mod:`flatscan.formats.objread`,
-shared with the range-grid PLY and grid-OBJ readers of :mod:`flatscan.sources.range`.
+shared with the range-grid PLY and grid-OBJ readers of :mod:`flatscan.sources.range`;
+OFF and STL (no texture coordinates) come through trimesh (:mod:`flatscan.formats.offstl`).
 
 * **PLY** through ``plyfile`` (a maintained, thin reader that returns the
   elements as stored): ``x, y, z``; optional per-vertex colours
@@ -60,13 +61,14 @@ import numpy as np
 
 from flatscan.formats.headers import excerpt, require_regular_file
 from flatscan.formats.objread import read_obj_tables
+from flatscan.formats.offstl import OFF_STL_SUFFIXES, read_off_stl_tables
 from flatscan.formats.paths import InputRefused, local_name, named_file
 from flatscan.formats.ply import load_ply, read_ply_tables, write_ply
 
 __all__ = ["MeshFile", "read_mesh", "uv_to_pixel", "write_ply", "MESH_SUFFIXES", "read_obj_tables", "load_ply",
            "excerpt"]
 
-MESH_SUFFIXES = (".obj", ".ply")
+MESH_SUFFIXES = (".obj", ".ply", *OFF_STL_SUFFIXES)
 
 
 @dataclass(frozen=True, eq=False)
@@ -158,12 +160,12 @@ def uv_to_pixel(UV: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
 
 
 def read_mesh(path: str | Path, *, texture: str | Path | None = None, allow_outside_paths: bool = False) -> MeshFile:
-    """Read a triangle mesh (OBJ or PLY) with its texture or vertex colours.
+    """Read a triangle mesh (OBJ, PLY, OFF or STL) with its texture or vertex colours.
 
     Parameters
     ----------
     path : str or Path
-        ``.obj`` or ``.ply`` file.
+        ``.obj``, ``.ply``, ``.off`` or ``.stl`` file.
     texture : str or Path, optional, keyword-only
         Texture image to use instead of the one the file names (the OBJ's
         ``map_Kd`` or the PLY's ``TextureFile`` comment); relative paths are
@@ -192,7 +194,7 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None, allow_outs
         raise FileNotFoundError(f"{path}: file not found")
     suffix = path.suffix.lower()
     if suffix not in MESH_SUFFIXES:
-        raise ValueError(f"{path}: unsupported mesh format {path.suffix!r} (expected .obj or .ply)")
+        raise ValueError(f"{path}: unsupported mesh format {path.suffix!r} (expected .obj, .ply, .off or .stl)")
     override = None
     if texture is not None:
         override = Path(texture)
@@ -203,6 +205,9 @@ def read_mesh(path: str | Path, *, texture: str | Path | None = None, allow_outs
     if suffix == ".obj":
         V, F, polygon, UV, F_uv, colors, tex_names, notes, files = read_obj_tables(
             path, allow_outside_paths=allow_outside_paths)
+    elif suffix in OFF_STL_SUFFIXES:
+        (V, F, polygon, UV, F_uv, colors, tex_names, notes), files = (read_off_stl_tables(path),
+                                                                      {"mtl": [], "missing": []})
     else:
         (V, F, polygon, UV, F_uv, colors, tex_names, notes), files = read_ply_tables(path), {"mtl": [], "missing": []}
     missing = list(files["missing"])

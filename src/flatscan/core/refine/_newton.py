@@ -230,7 +230,7 @@ def _rescale(X, energy):
     return c + s * (X - c)
 
 
-def newton(X, energy, F, max_iter, tol, *, hessian=None, reuse=0, admissible=None, lazy=False):
+def newton(X, energy, F, max_iter, tol, *, hessian=None, reuse=0, admissible=None, lazy=False, far=False):
     """Projected Newton from a fold-free ``X``: every iterate keeps every signed area positive.
 
     Stops when a step lowers the energy by less than ``tol`` times it (a
@@ -252,17 +252,19 @@ def newton(X, energy, F, max_iter, tol, *, hessian=None, reuse=0, admissible=Non
     becoming the surface's outline) is guarded only where it ends: resuming
     at its first contact stopped the Biwi face's Tutte start at Stress-1
     0.189, L2 4.08 (from the last: 0.0307, 1.0041, against 0.0312, 1.0036
-    from its repaired map). Returns X, the energies, the min signed areas
-    of the iterates, converged, reason.
+    from its repaired map). ``far``: ``X`` is far from the minimum (a Tutte
+    start); once CG has failed, a step after a cut one is factorised at once.
+    Returns X, the energies, the min signed areas of the iterates,
+    converged, reason.
     """
     with one_blas_thread():
-        return _newton(X, energy, F, max_iter, tol, hessian, reuse, admissible, lazy)
+        return _newton(X, energy, F, max_iter, tol, hessian, reuse, admissible, lazy, far)
 
 
-def _newton(X, energy, F, max_iter, tol, hessian, reuse, admissible, lazy):
+def _newton(X, energy, F, max_iter, tol, hessian, reuse, admissible, lazy, far):
     hess = hessian or Hessian(F, len(X))
     E, G = energy.grad(X)
-    first = dict(X=X, E=E, G=G, k=0, n=1, age=reuse, solve=None, t=0.0)
+    first = dict(X=X, E=E, G=G, k=0, n=1, age=reuse, solve=None, t=0.0, far=bool(far))
     hist, amin = [E], [float(signed_areas(X, F).min())]
     if not lazy or admissible is None:
         return _run(first, hist, amin, energy, F, max_iter, tol, hess, reuse, admissible, None)
@@ -292,19 +294,20 @@ def _run(state, hist, amin, energy, F, max_iter, tol, hess, reuse, admissible, w
     """The iterations of :func:`newton` from ``state`` on; ``watch = (test, snaps)`` keeps in ``snaps[0]``
     the state before the last iteration whose accepted step went from passing ``test`` to failing it
     (None while the latest accepted step passes)."""
-    X, E, G, age, solve, t = (state[k] for k in ("X", "E", "G", "age", "solve", "t"))
+    X, E, G, age, solve, t, far = (state[k] for k in ("X", "E", "G", "age", "solve", "t", "far"))
     reason, converged = f"max_iter ({max_iter}) reached", False
     failed = False  # CG on a lagged factor has failed: the Hessian changes fast (a Tutte start's first tens of steps)
     for k in range(state["k"], max_iter):
-        here = dict(X=X, E=E, G=G, k=k, n=len(hist), age=age, solve=solve, t=t)
+        here = dict(X=X, E=E, G=G, k=k, n=len(hist), age=age, solve=solve, t=t, far=far)
         M = hess.matrix(X, energy)
         if M is None:
             reason = "the barrier is infinite at the iterate"
             break
-        # once CG has failed, a step after one the area bound cut is factorised at once (the map moves far,
-        # the lagged factor is stale): a Biwi face's Tutte start, 33 of 46 steps failing CG at 80 iterations
-        # each, 39 factorisations and 3,109 CG iterations -> 49 and 176
-        if age >= reuse or solve is None or (failed and t < 1.0):
+        # from a far start, once CG has failed, a step after one the area bound cut is factorised at once (the
+        # map moves far, the lagged factor is stale): a Biwi face's Tutte start, 33 of 46 steps failing CG at 80
+        # iterations each, 39 factorisations and 3,109 CG iterations -> 49 and 336 (on the OpenNI frame's
+        # repaired start it took 41 steps against 35, L2 1.33398 against 1.33318: only for far starts)
+        if age >= reuse or solve is None or (far and failed and t < 1.0):
             solve, age = hess.solver(M), 0
         age += 1
         if age == 1:

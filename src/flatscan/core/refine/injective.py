@@ -475,7 +475,7 @@ def refine_injective(V, F, ST0, D, landmark_vertex, *, mu: float = 0.4, max_iter
     near = start in ("given", "repaired") and boundary_overlaps(X, F, edges) == 0
     Y, hist, amin, converged, reason = newton(X, run_energy, F, int(max_iter) - used, float(tol), reuse=_REUSE,
                                               admissible=lambda Z: boundary_overlaps(Z, F, edges) == 0,
-                                              lazy=not near, hessian=hessian)
+                                              lazy=not near, hessian=hessian, far=start == "tutte")
     reason += note
     samples = (lvs, Ds), _vertex_pairs(lv, D)
     rank = boundary == "barrier"  # (the guard alone ranks by folds only)

@@ -51,7 +51,7 @@ def test_mesh_entry_validation_messages(tmp_path):
     assert "batch.yaml:3: scans[0].mesh_options.textur: unknown key (did you mean `texture`?)" in text
     assert ("batch.yaml:4: scans[0].camera: `camera` is a range-capture key; a mesh file takes its options "
             "under `mesh_options:`") in text
-    assert "batch.yaml:6: scans[1].mesh_options: mesh options need `path:` to name a mesh file (.obj, .ply)" in text
+    assert "batch.yaml:6: scans[1].mesh_options: mesh options need `path:` to name a mesh file (.obj, .ply, .off, .stl), not scan" in text
 
 
 def test_three_problem_mesh_options_give_three_lines(tmp_path):

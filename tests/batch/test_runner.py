@@ -338,8 +338,11 @@ def test_sigint_leaves_no_partial_folder_and_the_next_run_completes(tmp_path, ex
     started.mkdir()
     env = dict(os.environ, FLATSCAN_TEST_SLOW=str(started),
                PYTHONPATH=os.pathsep.join([str(hook), str(REPO / "src"), os.environ.get("PYTHONPATH", "")]))
+    # SIGINT at its default in the child, as in a terminal: a shell's background job (`cmd &` without job control)
+    # passes SIGINT on ignored, and Python then never installs its KeyboardInterrupt handler
     p = subprocess.Popen([sys.executable, "-m", "flatscan.cli", "run", str(cfg)], env=env, cwd=tmp_path,
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     out = tmp_path / "out"
     try:
         # a finishes; slow1 (and slow2 with two workers) are mid-scan, each with a temporary folder
@@ -355,6 +358,8 @@ def test_sigint_leaves_no_partial_folder_and_the_next_run_completes(tmp_path, ex
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
             p.wait()
+        p.stdout.close()  # (left open, a failure here would fail a later test with a ResourceWarning)
+        p.stderr.close()
     assert p.returncode == 130, err.decode()
     assert statuses(out) == {"a": "ok", "slow1": "interrupted", "slow2": "interrupted"}
     assert summary(out)["interrupted"] is True

@@ -54,6 +54,7 @@ from numba import njit
 
 from flatscan.core.geometry import folded_triangles, signed_areas
 from flatscan.core.mesh.topology import boundary_edges
+from flatscan.core.refine.overlap import crossing_edges
 
 __all__ = ["BARRIER_EPS", "BarrierEnergy", "BoundaryBarrier", "crossing_edges", "separate_boundary"]
 
@@ -82,23 +83,6 @@ def _ear_vertex(F, E):
     order = np.argsort(key, kind="stable")
     at = order[np.searchsorted(key[order], E[:, 0] * n + E[:, 1])]
     return c[at]
-
-
-def crossing_edges(ST: np.ndarray, E: np.ndarray) -> np.ndarray:
-    """Pairs of boundary edges (rows of ``E``) that touch or cross without sharing a vertex, shape (k, 2), int64.
-
-    The same count as :func:`flatscan.core.refine.overlap.boundary_overlaps`; ``ST`` (s, t) metres.
-    """
-    import shapely
-
-    if len(E) < 2:
-        return np.zeros((0, 2), np.int64)
-    seg = shapely.linestrings(np.stack([ST[E[:, 0]], ST[E[:, 1]]], axis=1))
-    a, b = shapely.STRtree(seg).query(seg, predicate="intersects")
-    keep = a < b
-    a, b = a[keep], b[keep]
-    shared = (E[a, 0] == E[b, 0]) | (E[a, 0] == E[b, 1]) | (E[a, 1] == E[b, 0]) | (E[a, 1] == E[b, 1])
-    return np.stack([a[~shared], b[~shared]], axis=1).astype(np.int64)
 
 
 @njit(cache=True)

@@ -18,7 +18,22 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["boundary_overlaps"]
+__all__ = ["boundary_overlaps", "crossing_edges"]
+
+
+def crossing_edges(ST: np.ndarray, E: np.ndarray) -> np.ndarray:
+    """Pairs of boundary edges (rows of ``E``, shape (b, 2), int64) that touch or cross in ``ST`` ((s, t) metres)
+    without sharing a vertex, shape (k, 2), int64 (shapely's STRtree over the edges as segments)."""
+    import shapely
+
+    if len(E) < 2:
+        return np.zeros((0, 2), np.int64)
+    seg = shapely.linestrings(np.stack([ST[E[:, 0]], ST[E[:, 1]]], axis=1))
+    a, b = shapely.STRtree(seg).query(seg, predicate="intersects")
+    keep = a < b
+    a, b = a[keep], b[keep]
+    shared = (E[a, 0] == E[b, 0]) | (E[a, 0] == E[b, 1]) | (E[a, 1] == E[b, 0]) | (E[a, 1] == E[b, 1])
+    return np.stack([a[~shared], b[~shared]], axis=1).astype(np.int64)
 
 
 def boundary_overlaps(ST: np.ndarray, F: np.ndarray, edges: np.ndarray | None = None) -> int:
@@ -39,16 +54,6 @@ def boundary_overlaps(ST: np.ndarray, F: np.ndarray, edges: np.ndarray | None = 
         0 for a boundary that is a set of disjoint simple loops (with a
         fold-free map: a globally injective one).
     """
-    import shapely
-
     from flatscan.core.mesh.topology import boundary_edges
 
-    E = boundary_edges(F) if edges is None else edges
-    if len(E) < 2:
-        return 0
-    seg = shapely.linestrings(np.stack([ST[E[:, 0]], ST[E[:, 1]]], axis=1))
-    a, b = shapely.STRtree(seg).query(seg, predicate="intersects")
-    keep = a < b
-    a, b = a[keep], b[keep]
-    shared = (E[a, 0] == E[b, 0]) | (E[a, 0] == E[b, 1]) | (E[a, 1] == E[b, 0]) | (E[a, 1] == E[b, 1])
-    return int((~shared).sum())
+    return len(crossing_edges(ST, boundary_edges(F) if edges is None else edges))

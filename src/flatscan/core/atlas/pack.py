@@ -139,11 +139,13 @@ def pack_charts(ST: np.ndarray, F: np.ndarray, chart: np.ndarray, *, texels_per_
 
 
 def _threaded(fn, items: list) -> list:
-    """``[fn(x) for x in items]``, on up to one thread per core."""
-    import os
+    """``[fn(x) for x in items]``, on up to :func:`flatscan.core._threads.compute_threads` threads (a batch
+    worker's share of the cores, not every core of the machine)."""
     from concurrent.futures import ThreadPoolExecutor
 
-    workers = min(len(items), os.cpu_count() or 1)
+    from flatscan.core._threads import compute_threads
+
+    workers = min(len(items), compute_threads())
     if workers <= 1:
         return [fn(x) for x in items]
     with ThreadPoolExecutor(workers) as ex:

@@ -60,8 +60,8 @@ def pack_charts(ST: np.ndarray, F: np.ndarray, chart: np.ndarray, *, texels_per_
     first try and the ``shortlist`` best are packed on the packing's own
     grid (on the 10k-vertex blob of benchmarks/atlas.py, 16 tries: 1.0 s of
     CPU against 2.0 s, the same utilization; the libigl cow and bunny 0.64
-    and 0.62 against 0.64 and 0.64). The tries run in threads (xatlas
-    releases the GIL); the result does not depend on their number.
+    and 0.62 against 0.64 and 0.64). The tries run one after the other (on
+    threads, xatlas hung in a futex wait twice in the test suite).
 
     Parameters
     ----------
@@ -139,17 +139,9 @@ def pack_charts(ST: np.ndarray, F: np.ndarray, chart: np.ndarray, *, texels_per_
 
 
 def _threaded(fn, items: list) -> list:
-    """``[fn(x) for x in items]``, on up to :func:`flatscan.core._threads.compute_threads` threads (a batch
-    worker's share of the cores, not every core of the machine)."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    from flatscan.core._threads import compute_threads
-
-    workers = min(len(items), compute_threads())
-    if workers <= 1:
-        return [fn(x) for x in items]
-    with ThreadPoolExecutor(workers) as ex:
-        return list(ex.map(fn, items))
+    """``[fn(x) for x in items]``, one after the other: xatlas packings on several threads at once hung the
+    test suite twice in a futex wait (at the atlas packing tests), so the tries are not run concurrently."""
+    return [fn(x) for x in items]
 
 
 def _placed(S: np.ndarray, F: np.ndarray, vchart: np.ndarray, k: int, *, padding: int,
